@@ -38,3 +38,12 @@ class RawItem:
     @property
     def lon_deg(self) -> float:
         return self.y / 1e7
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionSet:
+    """Everything one vehicle gets: mission, geofence and rally points, each as raw items."""
+
+    mission: tuple[RawItem, ...] = ()
+    fence: tuple[RawItem, ...] = ()
+    rally: tuple[RawItem, ...] = ()
