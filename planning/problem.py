@@ -1,0 +1,272 @@
+"""What the planners are asked: vehicle limits, UAVs, waypoints, obstacles, settings.
+
+Pure data in local metres (x north, y east of `home`), validated on construction so that a
+planner never sees a half-valid problem. Every error names the field it is about.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from shapely.geometry import Point, Polygon
+
+from planning.plan import Home
+
+Vec2 = tuple[float, float]
+State = tuple[float, float, float, float]  # x, y, vx, vy
+
+COSTS = ("fuel", "time", "mixed")
+ORDERS = ("free", "fixed")
+CORNER_CUTTING = ("inter_sample", "margin")
+OBSTACLE_KINDS = ("obstacle", "no_fly")
+
+
+class ProblemError(ValueError):
+    """A problem field is invalid; the message starts with the field's name."""
+
+    def __init__(self, field_name: str, message: str):
+        super().__init__(f"{field_name}: {message}")
+        self.field = field_name
+
+
+def _finite(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ProblemError(name, "must be a finite number")
+    return float(value)
+
+
+def _positive(name: str, value: object) -> float:
+    v = _finite(name, value)
+    if v <= 0:
+        raise ProblemError(name, "must be a positive number")
+    return v
+
+
+def _vector(name: str, value: object, n: int) -> tuple[float, ...]:
+    if not isinstance(value, tuple | list) or len(value) != n:
+        raise ProblemError(name, f"must be a list of {n} numbers")
+    return tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(value))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Vehicle:
+    """Point-mass limits (thesis ch. 3 values as defaults)."""
+
+    mass: float = 2.8  # kg
+    v_max: float = 20.0  # m/s
+    v_min: float = 5.0  # m/s, stall margin while airborne (0 allowed)
+    f_max: float = 1.5  # N
+    polygon_sides: int = 10  # M in (3.54)-(3.55)
+    altitude: float = 100.0  # m above home, for mission items
+
+    def __post_init__(self) -> None:
+        _positive("vehicle.mass", self.mass)
+        _positive("vehicle.v_max", self.v_max)
+        _positive("vehicle.f_max", self.f_max)
+        if _finite("vehicle.v_min", self.v_min) < 0 or self.v_min >= self.v_max:
+            raise ProblemError("vehicle.v_min", "must be >= 0 and below v_max")
+        if isinstance(self.polygon_sides, bool) or not isinstance(self.polygon_sides, int) \
+                or self.polygon_sides < 4:
+            raise ProblemError("vehicle.polygon_sides", "must be an integer >= 4")
+        _finite("vehicle.altitude", self.altitude)
+
+    @property
+    def v_max_outer(self) -> float:
+        """Largest speed the M-sided polygon admits (its corners)."""
+        return self.v_max / math.cos(math.pi / self.polygon_sides)
+
+    @property
+    def a_max_outer(self) -> float:
+        """Largest acceleration the M-sided force polygon admits."""
+        return self.f_max / math.cos(math.pi / self.polygon_sides) / self.mass
+
+
+@dataclass(frozen=True, kw_only=True)
+class Uav:
+    name: str
+    start: State
+    final: State | None = None  # full state to reach (at the last step for fuel cost)
+    goal: Vec2 | None = None  # position to reach (as early as possible for time cost)
+    base: Vec2 | None = None  # return here, land and stay (6.19-6.20)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ProblemError("uav.name", "must be a non-empty string")
+        n = f"uav '{self.name}'"
+        object.__setattr__(self, "start", _vector(f"{n}.start", self.start, 4))
+        if self.final is not None:
+            object.__setattr__(self, "final", _vector(f"{n}.final", self.final, 4))
+        if self.goal is not None:
+            object.__setattr__(self, "goal", _vector(f"{n}.goal", self.goal, 2))
+        if self.base is not None:
+            object.__setattr__(self, "base", _vector(f"{n}.base", self.base, 2))
+        if sum(v is not None for v in (self.final, self.goal, self.base)) > 1:
+            raise ProblemError(f"{n}", "give at most one of final, goal and base")
+
+    @property
+    def target(self) -> Vec2 | None:
+        """Where the UAV must end up, if anywhere."""
+        if self.base is not None:
+            return self.base
+        if self.goal is not None:
+            return self.goal
+        if self.final is not None:
+            return (self.final[0], self.final[1])
+        return None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Waypoint:
+    at: Vec2
+    tolerance: float | None = None  # Δ, m; None = the planner's waypoint_tolerance
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "at", _vector("waypoint.at", self.at, 2))
+        if self.tolerance is not None and _finite("waypoint.tolerance", self.tolerance) < 0:
+            raise ProblemError("waypoint.tolerance", "must be >= 0")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Obstacle:
+    """A polygon the vehicle must not enter. Non-convex polygons are allowed (the MILP splits them)."""
+
+    polygon: tuple[Vec2, ...]
+    known: bool = True  # False: only radar reveals it, the a-priori planner ignores it
+    kind: str = "obstacle"  # "obstacle" | "no_fly" (same constraint, different meaning for fences)
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        pts = tuple(_vector(f"obstacle.polygon[{i}]", p, 2) for i, p in enumerate(self.polygon))
+        if len(pts) >= 2 and pts[0] == pts[-1]:
+            pts = pts[:-1]
+        if len(pts) < 3:
+            raise ProblemError("obstacle.polygon", "needs at least 3 corners")
+        shape = Polygon(pts)
+        if not shape.is_valid or shape.area <= 0:
+            raise ProblemError("obstacle.polygon", "must be a simple polygon (not self-intersecting)")
+        if not shape.exterior.is_ccw:
+            pts = tuple(reversed(pts))
+        object.__setattr__(self, "polygon", pts)
+        if self.kind not in OBSTACLE_KINDS:
+            raise ProblemError("obstacle.kind", f"must be one of {', '.join(OBSTACLE_KINDS)}")
+        if not isinstance(self.known, bool):
+            raise ProblemError("obstacle.known", "must be true or false")
+
+    @property
+    def shape(self) -> Polygon:
+        return Polygon(self.polygon)
+
+    @classmethod
+    def square(cls, center: Vec2, half_size: float, **kw: object) -> Obstacle:
+        cx, cy = center
+        h = half_size
+        return cls(polygon=((cx - h, cy - h), (cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h)), **kw)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Bounds:
+    x_min: float
+    y_min: float
+    x_max: float
+    y_max: float
+
+    def __post_init__(self) -> None:
+        for f in ("x_min", "y_min", "x_max", "y_max"):
+            _finite(f"bounds.{f}", getattr(self, f))
+        if self.x_min >= self.x_max or self.y_min >= self.y_max:
+            raise ProblemError("bounds", "needs x_min < x_max and y_min < y_max")
+
+    def contains(self, p: Vec2) -> bool:
+        return self.x_min <= p[0] <= self.x_max and self.y_min <= p[1] <= self.y_max
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlannerSettings:
+    dt: float = 3.0  # s
+    horizon: float | None = None  # s; None: sized from the route length (thesis 6.25)
+    cost: str = "fuel"  # "fuel" | "time" | "mixed"
+    fuel_weight: float = 1.0  # mixed: J = fuel_weight * sum|f| + time_weight * t_arrival
+    time_weight: float = 1.0
+    waypoint_tolerance: float = 5.0  # Δ, m
+    time_limit: float = 60.0  # s of solver time
+    mip_gap: float = 0.01  # relative gap at which a plan counts as optimal
+    order: str = "free"  # waypoint visiting order: "free" | "fixed" (6.24)
+    corner_cutting: str = "inter_sample"  # "inter_sample" (shared free side) | "margin" (3.66)
+    separation: float = 20.0  # m between UAVs, per axis (6.1)
+    takeoff_steps: int = 3  # steps at v_min = 0 after a start below v_min (6.21)
+    landing_steps: int = 3  # steps at v_min = 0 before landing at a base or slow final state (6.23)
+    horizon_factor: float = 1.3  # Γ in (6.25)
+
+    def __post_init__(self) -> None:
+        _positive("planner.dt", self.dt)
+        if self.horizon is not None and _positive("planner.horizon", self.horizon) < self.dt:
+            raise ProblemError("planner.horizon", "must be at least one step (dt)")
+        if self.cost not in COSTS:
+            raise ProblemError("planner.cost", f"must be one of {', '.join(COSTS)}")
+        if _finite("planner.fuel_weight", self.fuel_weight) < 0:
+            raise ProblemError("planner.fuel_weight", "must be >= 0")
+        if _finite("planner.time_weight", self.time_weight) < 0:
+            raise ProblemError("planner.time_weight", "must be >= 0")
+        if _finite("planner.waypoint_tolerance", self.waypoint_tolerance) < 0:
+            raise ProblemError("planner.waypoint_tolerance", "must be >= 0")
+        _positive("planner.time_limit", self.time_limit)
+        if not 0 <= _finite("planner.mip_gap", self.mip_gap) < 1:
+            raise ProblemError("planner.mip_gap", "must be in [0, 1)")
+        if self.order not in ORDERS:
+            raise ProblemError("planner.order", f"must be one of {', '.join(ORDERS)}")
+        if self.corner_cutting not in CORNER_CUTTING:
+            raise ProblemError("planner.corner_cutting", f"must be one of {', '.join(CORNER_CUTTING)}")
+        if _finite("planner.separation", self.separation) < 0:
+            raise ProblemError("planner.separation", "must be >= 0")
+        for f in ("takeoff_steps", "landing_steps"):
+            v = getattr(self, f)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ProblemError(f"planner.{f}", "must be an integer >= 0")
+        if _finite("planner.horizon_factor", self.horizon_factor) < 1:
+            raise ProblemError("planner.horizon_factor", "must be >= 1")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Problem:
+    home: Home
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    planner: PlannerSettings = field(default_factory=PlannerSettings)
+    uavs: tuple[Uav, ...]
+    waypoints: tuple[Waypoint, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
+    bounds: Bounds | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "uavs", tuple(self.uavs))
+        object.__setattr__(self, "waypoints", tuple(self.waypoints))
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        if not self.uavs:
+            raise ProblemError("uav", "at least one UAV is needed")
+        names = [u.name for u in self.uavs]
+        for i, n in enumerate(names):
+            if n in names[:i]:
+                raise ProblemError(f"uav[{i}].name", f"'{n}' is used twice")
+        if self.bounds is not None:
+            for i, u in enumerate(self.uavs):
+                if not self.bounds.contains(u.start[:2]):
+                    raise ProblemError(f"uav[{i}].start", "lies outside the area bounds")
+            for i, w in enumerate(self.waypoints):
+                if not self.bounds.contains(w.at):
+                    raise ProblemError(f"waypoint[{i}].at", "lies outside the area bounds")
+
+    def tolerance(self, waypoint: Waypoint) -> float:
+        return self.planner.waypoint_tolerance if waypoint.tolerance is None else waypoint.tolerance
+
+    @property
+    def known_obstacles(self) -> tuple[Obstacle, ...]:
+        return tuple(o for o in self.obstacles if o.known)
+
+    def obstacle_containing(self, p: Vec2, *, known_only: bool = True) -> int | None:
+        """Index of the first obstacle whose interior holds p, if any."""
+        pt = Point(p)
+        for i, o in enumerate(self.obstacles):
+            if (o.known or not known_only) and o.shape.contains(pt):
+                return i
+        return None
