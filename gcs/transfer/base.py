@@ -1,0 +1,144 @@
+"""What every mission operation shares: timeouts, retries, progress, cancel and a finish that fires once.
+
+An operation is sans-IO: the caller feeds it `on_message(msg, now)` and `on_tick(now)` and it hands
+the messages it wants sent to a `send` callback. Time only comes in through `now`, so tests drive it
+with a fake clock and nothing sleeps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
+from gcs.transfer.wire import Target
+
+Send = Callable[[Any], None]
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """Defaults from the MAVLink mission protocol guide and QGC's PlanManager."""
+
+    timeout_s: float = 1.5  # waiting for an answer to COUNT, REQUEST_LIST or CLEAR_ALL
+    item_timeout_s: float = 0.25  # waiting for the next item step before re-sending it
+    retries: int = 5  # re-sends of one step before giving up; progress resets the count
+    no_space_grace_s: float = 5.0  # NO_SPACE this soon after start means "still booting": retry
+    window: int = 1  # download requests in flight (pipelining; only ArduPilot answers out of order)
+
+    def __post_init__(self) -> None:
+        if self.timeout_s <= 0 or self.item_timeout_s <= 0:
+            raise ValueError("transfer timeouts must be positive")
+        if self.retries < 0:
+            raise ValueError("retries must be zero or more")
+        if self.window < 1:
+            raise ValueError("the download window must be at least one request")
+
+
+class Operation:
+    """Base of upload, download, clear and set-current; subclasses define start/handle/timeout."""
+
+    name = "operation"
+
+    def __init__(
+        self,
+        *,
+        target: Target,
+        mission_type: int = 0,
+        send: Send,
+        config: TransferConfig | None = None,
+        progress: Progress | None = None,
+    ) -> None:
+        if mission_type not in MISSION_TYPE_NAME:
+            raise ValueError(f"mission_type must be 0 (mission), 1 (fence) or 2 (rally), not {mission_type}")
+        self.target = target
+        self.mission_type = mission_type
+        self.config = config or TransferConfig()
+        self._send = send
+        self._progress = progress
+        self.error: TransferError | None = None
+        self.finished = False
+        self.deadline = math.inf
+        self.started_at: float | None = None
+        self._retries_left = self.config.retries
+        self._last_reported: tuple[int, int] | None = None
+
+    # -- driven by the caller ------------------------------------------------------------------
+    def start(self, now: float) -> None:
+        self.started_at = now
+        self._start(now)
+
+    def on_message(self, msg: Any, now: float) -> None:
+        if self.finished:
+            return
+        if getattr(msg, "mission_type", self.mission_type) != self.mission_type:
+            return  # another mission type's traffic (e.g. a fence transfer by someone else)
+        self._handle(msg, now)
+
+    def on_tick(self, now: float) -> None:
+        if self.finished or now < self.deadline:
+            return
+        if self._retries_left <= 0:
+            self._fail_timeout(now)
+            return
+        self._retries_left -= 1
+        self._on_timeout(now)
+
+    def cancel(self) -> None:
+        """Stop now; the vehicle is told so it does not wait for us."""
+        if not self.finished:
+            self._on_cancel()
+            self._finish(TransferError(f"The {self.name} was cancelled.", kind="cancelled"))
+
+    @property
+    def ok(self) -> bool:
+        return self.finished and self.error is None
+
+    # -- for subclasses ------------------------------------------------------------------------
+    def _start(self, now: float) -> None:
+        raise NotImplementedError
+
+    def _handle(self, msg: Any, now: float) -> None:
+        raise NotImplementedError
+
+    def _on_timeout(self, now: float) -> None:
+        raise NotImplementedError
+
+    def _on_cancel(self) -> None:
+        pass
+
+    def _fail_timeout(self, now: float) -> None:
+        waited = now - (self.started_at if self.started_at is not None else now)
+        self._finish(TransferError(
+            f"The vehicle stopped answering during {self.name} of the {self._type_name} "
+            f"({self.config.retries} re-sends without an answer, {waited:.1f} s in).",
+            kind="timeout",
+        ))
+
+    @property
+    def _type_name(self) -> str:
+        return MISSION_TYPE_NAME[self.mission_type]
+
+    def _emit(self, msg: Any) -> None:
+        self._send(msg)
+
+    def _wait(self, now: float, seconds: float) -> None:
+        self.deadline = now + seconds
+
+    def _made_progress(self) -> None:
+        self._retries_left = self.config.retries
+
+    def _report(self, done: int, total: int) -> None:
+        if self._progress and (done, total) != self._last_reported:
+            self._last_reported = (done, total)
+            self._progress(done, total)
+
+    def _finish(self, error: TransferError | None = None) -> None:
+        if self.finished:
+            return
+        self.finished = True
+        self.error = error
+        self.deadline = math.inf

@@ -1,0 +1,122 @@
+"""Upload: send MISSION_COUNT, answer each request with MISSION_ITEM_INT, finish on the vehicle's ACK.
+
+The vehicle drives the transfer. We answer MISSION_REQUEST and MISSION_REQUEST_INT alike (ArduPilot
+still sends the former), any seq in range and as often as asked, since a lost item shows up as a
+repeated request. When the vehicle goes quiet we re-send what it last asked for.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from typing import Any
+
+from gcs.transfer import wire
+from gcs.transfer.base import Operation
+from gcs.transfer.results import (
+    MISSION_ACCEPTED,
+    MISSION_INVALID_SEQUENCE,
+    MISSION_NO_SPACE,
+    MISSION_OPERATION_CANCELLED,
+    TransferError,
+    rejected,
+)
+from gcs.transfer.validate import validate_items
+from missions.items import RawItem
+
+
+class Step(enum.Enum):
+    SEND_COUNT = "send count"  # waiting for the first request
+    SEND_ITEMS = "send items"  # answering requests until the ACK
+    NO_SPACE_WAIT = "no space"  # vehicle still booting: COUNT again shortly
+    DONE = "done"
+
+
+class Upload(Operation):
+    name = "upload"
+
+    def __init__(self, items: Sequence[RawItem], **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.items = tuple(items)
+        self.step = Step.SEND_COUNT
+        self._last_requested = -1
+        self._highest = -1
+        self._count_sent_at = 0.0
+        self._count_resent = False
+        self._resend_s = self.config.item_timeout_s
+
+    def _start(self, now: float) -> None:
+        try:
+            validate_items(self.items, self.mission_type)
+        except TransferError as exc:
+            self._finish(exc)
+            return
+        self._send_count(now)
+
+    def _send_count(self, now: float) -> None:
+        self.step = Step.SEND_COUNT
+        self._count_sent_at = now
+        self._emit(wire.count(self.target, len(self.items), self.mission_type))
+        self._report(0, len(self.items))
+        self._wait(now, self.config.timeout_s)
+
+    def _handle(self, msg: Any, now: float) -> None:
+        kind = msg.get_type()
+        if kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT"):
+            self._on_request(msg.seq, now)
+        elif kind == "MISSION_ACK":
+            self._on_ack(msg.type, now)
+
+    def _on_request(self, seq: int, now: float) -> None:
+        if self.step in (Step.SEND_COUNT, Step.NO_SPACE_WAIT):
+            if not self._count_resent:
+                # Round trip of COUNT -> first request, measured only when COUNT went once (Karn).
+                self._resend_s = max(self.config.item_timeout_s, 2.0 * (now - self._count_sent_at))
+            self.step = Step.SEND_ITEMS
+        if not 0 <= seq < len(self.items):
+            return  # nonsense request; the vehicle will time out or re-request
+        self._last_requested = seq
+        self._emit(wire.item_message(self.items[seq], self.target))
+        if seq > self._highest:
+            self._highest = seq
+            self._made_progress()
+            self._report(seq, len(self.items))
+        self._wait(now, self._resend_s)
+
+    def _on_ack(self, result: int, now: float) -> None:
+        total = len(self.items)
+        if result == MISSION_ACCEPTED:
+            if self._highest == total - 1 and (self.step == Step.SEND_ITEMS or total == 0):
+                self.step = Step.DONE
+                self._report(total, total)
+                self._finish()
+            # otherwise a stale ACK from an earlier exchange; the transfer is not over
+            return
+        if result == MISSION_INVALID_SEQUENCE and self.step == Step.SEND_ITEMS:
+            return  # we answered a request that was already superseded; the vehicle re-requests
+        if result == MISSION_NO_SPACE and self.step != Step.SEND_ITEMS and self._booting(now):
+            self.step = Step.NO_SPACE_WAIT
+            self._count_resent = True
+            self._wait(now, max(self.config.item_timeout_s, 0.5))
+            return
+        self.step = Step.DONE
+        at = self._highest if self._highest >= 0 else None
+        self._finish(rejected("upload", self.mission_type, result, at))
+
+    def _booting(self, now: float) -> bool:
+        return self.started_at is not None and now - self.started_at < self.config.no_space_grace_s
+
+    def _on_timeout(self, now: float) -> None:
+        if self.step == Step.NO_SPACE_WAIT:
+            self._retries_left += 1  # waiting out the boot is not a lost message
+            self._send_count(now)
+        elif self.step == Step.SEND_COUNT:
+            self._count_resent = True
+            self._send_count(now)
+        else:
+            self._emit(wire.item_message(self.items[self._last_requested], self.target))
+            self._wait(now, self._resend_s)
+
+    def _on_cancel(self) -> None:
+        self.step = Step.DONE
+        self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))

@@ -1,0 +1,45 @@
+"""Checks on a mission before any of it is sent, so a bad item never half-replaces a good mission."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from gcs.transfer.results import TransferError
+from gcs.transfer.wire import GLOBAL_FRAMES
+from missions.items import RawItem
+
+MAX_ITEMS = 65535  # MISSION_COUNT.count is uint16
+NAV_COMMAND_LIMIT = 100  # MAV_CMD_NAV_* are below 100; only they carry a position in x/y
+
+
+def validate_items(items: Sequence[RawItem], mission_type: int) -> None:
+    """Raise TransferError(kind="invalid") naming the first offending item and field."""
+    if len(items) > MAX_ITEMS:
+        raise _invalid(f"{len(items)} items is more than MAVLink can transfer ({MAX_ITEMS}).")
+    for index, item in enumerate(items):
+        where = f"Item {index}"
+        if item.seq != index:
+            raise _invalid(f"{where} has seq {item.seq}; items must be numbered 0, 1, 2, ... without gaps.")
+        if item.mission_type != mission_type:
+            raise _invalid(
+                f"{where} has mission_type {item.mission_type} but is being sent as "
+                f"mission_type {mission_type}."
+            )
+        for field, value, low, high in (
+            ("frame", item.frame, 0, 255), ("command", item.command, 0, 65535),
+            ("current", item.current, 0, 1), ("autocontinue", item.autocontinue, 0, 1),
+            ("x", item.x, -(2**31), 2**31 - 1), ("y", item.y, -(2**31), 2**31 - 1),
+        ):
+            if not low <= value <= high:
+                raise _invalid(f"{where}: {field} = {value} is outside {low}..{high}.")
+        if item.frame in GLOBAL_FRAMES and item.command < NAV_COMMAND_LIMIT:
+            if not -90e7 <= item.x <= 90e7:
+                raise _invalid(f"{where}: x (latitude) {item.x / 1e7:.7f} deg is outside -90..90.")
+            if not -180e7 <= item.y <= 180e7:
+                raise _invalid(f"{where}: y (longitude) {item.y / 1e7:.7f} deg is outside -180..180.")
+        if item.z != item.z:  # NaN is a legal "unset" for params, never for an altitude
+            raise _invalid(f"{where}: z is NaN.")
+
+
+def _invalid(message: str) -> TransferError:
+    return TransferError(message + " Nothing was sent.", kind="invalid")

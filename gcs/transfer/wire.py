@@ -1,0 +1,63 @@
+"""RawItem <-> MAVLink mission messages (MAVLink 2, ardupilotmega dialect); pure data, no I/O."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from missions.items import RawItem
+
+# Frames whose x/y are latitude/longitude (so a legacy float MISSION_ITEM carries degrees there).
+GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
+
+Target = tuple[int, int]  # (system id, component id) of the vehicle
+
+
+def item_message(item: RawItem, target: Target) -> mavlink.MAVLink_mission_item_int_message:
+    return mavlink.MAVLink_mission_item_int_message(
+        target[0], target[1], item.seq, item.frame, item.command, item.current, item.autocontinue,
+        item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z, item.mission_type,
+    )
+
+
+def item_from_message(msg: Any) -> RawItem:
+    """A RawItem from MISSION_ITEM_INT, or from the legacy float MISSION_ITEM."""
+    x, y = msg.x, msg.y
+    if msg.get_type() == "MISSION_ITEM":
+        if msg.frame in GLOBAL_FRAMES:
+            x, y = round(x * 1e7), round(y * 1e7)
+        else:
+            x, y = round(x), round(y)
+    return RawItem(
+        seq=msg.seq, frame=msg.frame, command=msg.command, current=msg.current,
+        autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2, param3=msg.param3,
+        param4=msg.param4, x=int(x), y=int(y), z=msg.z, mission_type=getattr(msg, "mission_type", 0),
+    )
+
+
+def count(target: Target, n: int, mission_type: int) -> mavlink.MAVLink_mission_count_message:
+    return mavlink.MAVLink_mission_count_message(target[0], target[1], n, mission_type)
+
+
+def request_list(target: Target, mission_type: int) -> mavlink.MAVLink_mission_request_list_message:
+    return mavlink.MAVLink_mission_request_list_message(target[0], target[1], mission_type)
+
+
+def request_int(target: Target, seq: int, mission_type: int) -> mavlink.MAVLink_mission_request_int_message:
+    return mavlink.MAVLink_mission_request_int_message(target[0], target[1], seq, mission_type)
+
+
+def ack(target: Target, result: int, mission_type: int) -> mavlink.MAVLink_mission_ack_message:
+    return mavlink.MAVLink_mission_ack_message(target[0], target[1], result, mission_type)
+
+
+def clear_all(target: Target, mission_type: int) -> mavlink.MAVLink_mission_clear_all_message:
+    return mavlink.MAVLink_mission_clear_all_message(target[0], target[1], mission_type)
+
+
+def set_current_command(target: Target, seq: int, confirmation: int) -> mavlink.MAVLink_command_long_message:
+    return mavlink.MAVLink_command_long_message(
+        target[0], target[1], mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, confirmation,
+        float(seq), 0, 0, 0, 0, 0, 0,
+    )

@@ -1,0 +1,173 @@
+import pytest
+
+from gcs.transfer.base import TransferConfig
+from gcs.transfer.results import RESULT_NAME
+from gcs.transfer.upload import Step, Upload
+from missions.items import RawItem
+from tests.gcs.fakes import Harness, ack, items, request, types
+
+
+def test_lossless_upload_answers_legacy_and_int_requests_with_item_int():
+    h = Harness(Upload, items=items(3))
+    first = h.take()
+    assert types(first) == ["MISSION_COUNT"] and first[0].count == 3
+    for seq, legacy in ((0, True), (1, False), (2, True)):
+        sent = h.feed(request(seq, legacy=legacy))
+        assert types(sent) == ["MISSION_ITEM_INT"] and sent[0].seq == seq
+        assert sent[0].x == 473977420 + seq
+    assert not h.op.finished
+    h.feed(ack(0))
+    assert h.op.ok and h.op.step == Step.DONE
+    assert h.progress == [(0, 3), (1, 3), (2, 3), (3, 3)]
+
+
+def test_duplicate_and_out_of_order_requests_are_answered():
+    h = Harness(Upload, items=items(3))
+    h.take()
+    assert [m.seq for m in h.feed(request(0))] == [0]
+    assert [m.seq for m in h.feed(request(0))] == [0]  # our item was lost: vehicle asks again
+    assert [m.seq for m in h.feed(request(2))] == [2]
+    assert [m.seq for m in h.feed(request(1))] == [1]
+    assert h.feed(request(7)) == []  # beyond the mission: ignored, not a crash
+    h.feed(ack(0))
+    assert h.op.ok
+
+
+def test_stale_accept_before_all_items_does_not_finish():
+    h = Harness(Upload, items=items(2))
+    h.take()
+    h.feed(ack(0))  # e.g. a late ACK of an earlier clear
+    assert not h.op.finished
+    h.feed(request(0))
+    h.feed(ack(0))
+    assert not h.op.finished
+    h.feed(request(1))
+    h.feed(ack(0))
+    assert h.op.ok
+
+
+def test_invalid_sequence_ack_mid_transfer_is_not_fatal():
+    h = Harness(Upload, items=items(2))
+    h.feed(request(0))
+    h.feed(ack(13))
+    assert not h.op.finished
+    h.feed(request(1))
+    h.feed(ack(0))
+    assert h.op.ok
+
+
+@pytest.mark.parametrize("result", [r for r in RESULT_NAME if r not in (0, 13)])
+def test_every_mission_result_ends_in_a_named_error(result):
+    h = Harness(Upload, items=items(2), config=TransferConfig(no_space_grace_s=0.0))
+    h.feed(request(0))
+    h.feed(ack(result))
+    assert h.op.finished and h.op.error is not None
+    assert h.op.error.result == result
+    assert f"MAV_MISSION_{RESULT_NAME[result]}" in str(h.op.error)
+    assert str(h.op.error).startswith("The vehicle ")
+
+
+def test_invalid_sequence_before_any_request_is_an_error():
+    h = Harness(Upload, items=items(2))
+    h.feed(ack(13))
+    assert h.op.error is not None and "INVALID_SEQUENCE" in str(h.op.error)
+
+
+def test_no_space_while_booting_is_retried_then_succeeds():
+    h = Harness(Upload, items=items(1), config=TransferConfig(no_space_grace_s=3.0))
+    h.take()
+    for _ in range(4):  # 2 s of NO_SPACE answers, more than `retries` would allow if counted
+        assert h.feed(ack(4)) == []
+        assert h.op.step == Step.NO_SPACE_WAIT
+        assert types(h.advance(0.5)) == ["MISSION_COUNT"]
+    h.feed(request(0))
+    h.feed(ack(0))
+    assert h.op.ok
+
+
+def test_no_space_after_grace_is_reported():
+    h = Harness(Upload, items=items(1), config=TransferConfig(no_space_grace_s=1.0))
+    h.advance(1.2)
+    h.feed(ack(4))
+    assert h.op.error is not None and h.op.error.result == 4
+
+
+def test_silent_vehicle_gets_count_resent_then_gives_up_after_5_retries():
+    h = Harness(Upload, items=items(2))
+    h.take()
+    resent = []
+    for _ in range(5):
+        assert h.advance(1.49) == []
+        resent += h.advance(0.01)
+    assert types(resent) == ["MISSION_COUNT"] * 5
+    assert not h.op.finished
+    h.advance(1.5)
+    assert h.op.finished and h.op.error.kind == "timeout"
+    assert "stopped answering" in str(h.op.error)
+    assert h.now - 100.0 == pytest.approx(9.0)
+
+
+def test_item_phase_resends_last_requested_item_and_progress_resets_retries():
+    h = Harness(Upload, items=items(3))
+    h.take()
+    h.feed(request(0))
+    for _ in range(5):
+        sent = h.advance(0.25)
+        assert [m.seq for m in sent] == [0]
+    h.feed(request(1))  # progress: a fresh set of retries
+    for _ in range(5):
+        assert [m.seq for m in h.advance(0.25)] == [1]
+    assert not h.op.finished
+    h.advance(0.25)
+    assert h.op.error is not None and h.op.error.kind == "timeout"
+
+
+def test_resend_interval_grows_with_measured_round_trip():
+    h = Harness(Upload, items=items(2))
+    h.advance(0.4)  # COUNT -> first request took 0.4 s on a slow radio
+    h.feed(request(0))
+    assert h.advance(0.5) == []  # 2 x RTT = 0.8 s before re-sending
+    assert [m.seq for m in h.advance(0.31)] == [0]
+
+
+def test_cancel_tells_vehicle_and_finishes_once():
+    h = Harness(Upload, items=items(3))
+    h.feed(request(0))
+    h.op.cancel()
+    sent = h.take()
+    assert types(sent) == ["MISSION_ACK"] and sent[0].type == 15
+    assert h.op.error.kind == "cancelled"
+    h.op.cancel()
+    h.feed(request(1))
+    assert h.take() == [] and h.op.error.kind == "cancelled"
+
+
+def test_other_mission_type_is_ignored():
+    h = Harness(Upload, items=items(1, mission_type=1), mission_type=1)
+    h.take()
+    assert h.feed(request(0, mission_type=0)) == []
+    assert [m.mission_type for m in h.feed(request(0, mission_type=1))] == [1]
+
+
+@pytest.mark.parametrize(
+    "bad, field",
+    [
+        ([RawItem(seq=0, frame=3, command=16), RawItem(seq=2, frame=3, command=16)], "seq 2"),
+        ([RawItem(seq=0, frame=3, command=16, mission_type=1)], "mission_type 1"),
+        ([RawItem(seq=0, frame=3, command=16, x=950000000)], "latitude"),
+        ([RawItem(seq=0, frame=3, command=16, y=-1810000000)], "longitude"),
+        ([RawItem(seq=0, frame=300, command=16)], "frame"),
+    ],
+)
+def test_validation_before_sending(bad, field):
+    h = Harness(Upload, items=bad)
+    assert h.take() == []
+    assert h.op.error.kind == "invalid" and field in str(h.op.error)
+    assert "Nothing was sent" in str(h.op.error)
+
+
+def test_empty_upload_finishes_on_ack():
+    h = Harness(Upload, items=[])
+    assert h.take()[0].count == 0
+    h.feed(ack(0))
+    assert h.op.ok
