@@ -1,0 +1,364 @@
+"""Flying a plan: telemetry in, radar contacts in, re-plans out (thesis 4.2-4.3, fig. 4.8).
+
+`LiveFlight` follows one vehicle flying its verified mission. Each radar contact goes through the
+tracker (new? moved?) and the conflict test against the path still to be flown; only a contact that
+is news *and* in the way triggers a re-plan: the receding-horizon MILP from the vehicle's state a
+little ahead in time (it keeps flying while we plan), with every active contact enlarged by the
+safety margin. The new remaining mission is uploaded transactionally and the current item set to
+the first one ahead of the vehicle; until that upload is verified the old mission stays on the
+vehicle and stays the one we track. Latency is measured from the contact's arrival to the verified
+upload and logged with every re-plan.
+
+Everything that touches the world is injected (vehicle port, planner, converter, geodesy, clock),
+so this module is driven in unit tests by fakes and in the CLI by the real link.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any, Protocol
+
+from gcs.contacts import (
+    Contact,
+    ContactError,
+    ContactTracker,
+    ToLocal,
+    VehiclePose,
+    conflicts,
+    decode_adsb_vehicle,
+    decode_obstacle_distance_3d,
+    square,
+)
+from gcs.errors import GcsError
+from missions.items import MissionSet
+from planning.plan import Plan
+
+State = tuple[float, float, float, float]  # x, y, vx, vy in the local frame
+Polygon = tuple[tuple[float, float], ...]
+
+MISSION_STATE_COMPLETE = 5  # MAVLink MISSION_STATE enum
+KEPT = "the vehicle stays on its previous verified mission"
+
+
+class FlightError(GcsError):
+    """The flight could not go on (a verified mission is still on the vehicle unless said otherwise)."""
+
+
+class ReplanFailed(Exception):
+    """The planner found no usable plan; `reason` says why (e.g. which constraint family)."""
+
+    def __init__(self, status: str, reason: str):
+        super().__init__(reason)
+        self.status = status
+        self.reason = reason
+
+
+class VehiclePort(Protocol):
+    """What a flight needs from one vehicle; the real one wraps gcs.link and gcs.transfer."""
+
+    name: str
+
+    def upload(self, missions: MissionSet) -> float:
+        """Upload transactionally and verify; return seconds taken. Raise GcsError if unverified
+        (the session has then restored or kept the previous mission)."""
+        ...
+
+    def set_current(self, seq: int) -> None: ...
+
+    def recv(self, timeout: float) -> Any | None:
+        """Next message from the vehicle (pymavlink message) or None on timeout."""
+        ...
+
+
+# (start state, polygons to avoid) -> Plan, raising ReplanFailed; the plan's first sample is `start`.
+Replanner = Callable[[State, Sequence[Polygon]], Plan]
+# Plan -> (missions, mission seq -> plan sample index)
+Converter = Callable[[Plan], tuple[MissionSet, Mapping[int, int]]]
+# (plan, true polygons) -> None, or a sentence saying why the plan is unsafe
+SafetyCheck = Callable[[Plan, Sequence[Polygon]], str | None]
+
+
+class EventLog:
+    """JSON lines: one object per event, `t` in seconds since the flight log was opened."""
+
+    def __init__(self, path: str | Path | None, clock: Callable[[], float] = time.monotonic):
+        self._clock = clock
+        self._t0 = clock()
+        self._fh: IO[str] | None = open(path, "w", encoding="utf-8") if path else None  # noqa: SIM115
+        self.events: list[dict[str, Any]] = []
+
+    def write(self, type_: str, **fields: Any) -> dict[str, Any]:
+        ev = {"t": round(self._clock() - self._t0, 4), "type": type_, **fields}
+        self.events.append(ev)
+        if self._fh:
+            self._fh.write(json.dumps(ev) + "\n")
+            self._fh.flush()
+        return ev
+
+    def close(self) -> None:
+        if self._fh:
+            self._fh.close()
+            self._fh = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReplanSettings:
+    enabled: bool = True
+    contact_half_size: float = 50.0  # m, size of a point contact (thesis 3.9: 100-m squares)
+    margin: float = 10.0  # m added around each contact for planning (tracking error, wing span)
+    lead_s: float = 1.0  # vehicle seconds the re-plan starts ahead of the last fix, at first
+    max_lead_s: float = 12.0
+    retry_after_s: float = 1.0  # wall seconds before a failed re-plan is tried again
+
+
+@dataclass(kw_only=True)
+class ReplanRecord:
+    contact: Contact
+    vehicle_at: tuple[float, float]  # where the vehicle was when the contact arrived
+    status: str  # "verified" | "infeasible" | "unsafe" | "upload_failed" | ...
+    latency_s: float
+    plan_time_s: float
+    message: str = ""
+    plan: Plan | None = None
+
+
+@dataclass(kw_only=True)
+class LiveFlight:
+    """Follow one vehicle on a verified mission and re-plan on contacts that conflict with it."""
+
+    vehicle: VehiclePort
+    plan: Plan  # the plan behind the mission now verified on the vehicle
+    index_map: Mapping[int, int]  # its mission seq -> plan sample
+    missions: MissionSet
+    replanner: Replanner
+    converter: Converter
+    safety: SafetyCheck
+    tracker: ContactTracker
+    to_local: ToLocal
+    settings: ReplanSettings = field(default_factory=ReplanSettings)
+    log: EventLog = field(default_factory=lambda: EventLog(None))
+    clock: Callable[[], float] = time.monotonic
+    known_polygons: Sequence[Polygon] = ()  # a-priori obstacles, always avoided
+    uav_index: int = 0
+
+    pose: VehiclePose | None = None
+    velocity: tuple[float, float] = (0.0, 0.0)
+    current_seq: int = 0
+    reached: set[int] = field(default_factory=set)
+    complete: bool = False
+    track: list[tuple[float, float]] = field(default_factory=list)
+    replans: list[ReplanRecord] = field(default_factory=list)
+    contacts: list[tuple[Contact, tuple[float, float]]] = field(default_factory=list)
+    plans: list[Plan] = field(default_factory=list)  # every verified plan, in order
+    _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
+    _last_fix: tuple[float, float] | None = None  # (wall, vehicle time)
+    _lead_s: float | None = None
+    _unresolved: dict[str, float] = field(default_factory=dict)  # contact id -> time of failed re-plan
+
+    def __post_init__(self) -> None:
+        self.plans.append(self.plan)
+
+    # ---- telemetry ------------------------------------------------------------------------
+
+    def handle(self, msg: Any) -> ReplanRecord | None:
+        """Take one message from the vehicle; returns the re-plan it caused, if any."""
+        kind = msg.get_type()
+        now = self.clock()
+        if kind == "GLOBAL_POSITION_INT":
+            self._on_position(msg, now)
+        elif kind == "MISSION_CURRENT":
+            if msg.seq != self.current_seq:
+                self.current_seq = int(msg.seq)
+                self.log.write("progress", uav=self.vehicle.name, current=self.current_seq)
+            if getattr(msg, "mission_state", 0) == MISSION_STATE_COMPLETE:
+                self._finish("mission_state complete")
+        elif kind == "MISSION_ITEM_REACHED":
+            seq = int(msg.seq)
+            if seq not in self.reached:
+                self.reached.add(seq)
+                self.log.write("reached", uav=self.vehicle.name, seq=seq)
+            if self.index_map and seq >= max(self.index_map):
+                self._finish(f"reached item {seq}, the plan's last")
+        elif kind == "OBSTACLE_DISTANCE_3D":
+            try:
+                c = decode_obstacle_distance_3d(msg, now, self.pose)
+            except ContactError as exc:
+                self.log.write("contact_error", message=str(exc))
+                return None
+            return self.on_contact(c)
+        elif kind == "ADSB_VEHICLE":
+            return self.on_contact(decode_adsb_vehicle(msg, now, self.to_local))
+        elif kind == "HEARTBEAT":
+            pass
+        return None
+
+    def _on_position(self, msg: Any, now: float) -> None:
+        x, y = self.to_local(msg.lat / 1e7, msg.lon / 1e7)
+        vx, vy = msg.vx / 100.0, msg.vy / 100.0
+        if math.hypot(vx, vy) > 0.5:
+            heading = math.atan2(vy, vx)
+        else:
+            heading = self.pose.heading_rad if self.pose else 0.0
+        self.pose = VehiclePose(x=x, y=y, heading_rad=heading)
+        self.velocity = (vx, vy)
+        self.track.append((x, y))
+        vt = msg.time_boot_ms / 1000.0
+        if self._last_fix is not None:
+            dw, dv = now - self._last_fix[0], vt - self._last_fix[1]
+            if dw > 0.05 and dv > 0:
+                r = dv / dw
+                self._rate = r if self._rate is None else 0.8 * self._rate + 0.2 * r
+        if self._last_fix is None or now - self._last_fix[0] > 0.05:
+            self._last_fix = (now, vt)
+
+    def _finish(self, why: str) -> None:
+        if not self.complete:
+            self.complete = True
+            self.log.write("complete", uav=self.vehicle.name, why=why)
+
+    # ---- path and contacts ----------------------------------------------------------------
+
+    def remaining_path(self) -> list[tuple[float, float]]:
+        """Vehicle position, then the plan's samples from the current item's sample onward."""
+        samples = self.plan.uavs[self.uav_index].samples
+        mapped = sorted(s for s in self.index_map if s >= self.current_seq)
+        first = self.index_map[mapped[0]] if mapped else len(samples) - 1
+        # Start one sample back: the vehicle is still on the leg leading to the current item.
+        pts = [(s.x, s.y) for s in samples[max(first - 1, 0):]]
+        if self.pose is not None:
+            pts.insert(0, (self.pose.x, self.pose.y))
+        return pts
+
+    def _half(self, c: Contact) -> float:
+        return c.half_size if c.half_size is not None else self.settings.contact_half_size
+
+    def on_contact(self, c: Contact) -> ReplanRecord | None:
+        event = self.tracker.observe(c)
+        where = (self.pose.x, self.pose.y) if self.pose else (math.nan, math.nan)
+        retry = (event is None and c.id in self._unresolved
+                 and self.clock() - self._unresolved[c.id] >= self.settings.retry_after_s)
+        if event is None and not retry:
+            return None
+        if event == "new" and all(k.id != c.id for k, _ in self.contacts):
+            self.contacts.append((c, where))
+        in_way = conflicts(square(c.position, self._half(c)), self.remaining_path())
+        self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y], event=event or "retry",
+                       conflict=in_way, vehicle=list(where))
+        if not (in_way and self.settings.enabled) or self.complete:
+            self._unresolved.pop(c.id, None)
+            return None
+        rec = self._replan(c, where)
+        if rec.status == "verified":
+            self._unresolved.pop(c.id, None)
+        else:
+            # Still in the way of the mission the vehicle flies: try again on a later sighting.
+            self._unresolved[c.id] = self.clock()
+        return rec
+
+    def _lead(self) -> float:
+        """Vehicle seconds a re-plan is expected to take, so it starts where the vehicle will be."""
+        lead = self._lead_s if self._lead_s is not None else self.settings.lead_s * (self._rate or 1.0)
+        return min(lead, self.settings.max_lead_s)
+
+    def _start_state(self) -> State:
+        assert self.pose is not None
+        vx, vy = self.velocity
+        lead = self._lead()
+        return (self.pose.x + vx * lead, self.pose.y + vy * lead, vx, vy)
+
+    def _replan(self, c: Contact, where: tuple[float, float]) -> ReplanRecord:
+        t0 = c.t
+        if self.pose is None:
+            return self._record(c, where, "no_position", t0, 0.0, "no vehicle position yet; not re-planned")
+        active = self.tracker.active(self.clock())
+        avoid = [*self.known_polygons,
+                 *(square(k.position, self._half(k) + self.settings.margin) for k in active)]
+        truth = [*self.known_polygons, *(square(k.position, self._half(k)) for k in active)]
+        start = self._start_state()
+        p0 = self.clock()
+        try:
+            plan = self.replanner(start, avoid)
+        except ReplanFailed as exc:
+            return self._record(c, where, exc.status, t0, self.clock() - p0,
+                                f"re-plan failed ({exc.reason}); {KEPT}")
+        plan_time = self.clock() - p0
+        unsafe = self.safety(plan, truth)
+        if unsafe:
+            return self._record(c, where, "unsafe", t0, plan_time,
+                                f"re-plan is unsafe ({unsafe}); {KEPT}")
+        missions, index_map = self.converter(plan)
+        try:
+            upload_s = self.vehicle.upload(missions)
+        except GcsError as exc:
+            return self._record(c, where, "upload_failed", t0, plan_time,
+                                f"upload failed ({exc}); {KEPT}")
+        self.plan, self.index_map, self.missions = plan, index_map, missions
+        self.plans.append(plan)
+        seq = self._first_item_ahead()
+        try:
+            self.vehicle.set_current(seq)
+        except GcsError as exc:
+            return self._record(c, where, "set_current_failed", t0, plan_time,
+                                f"new mission verified but setting item {seq} failed ({exc})", plan)
+        self.current_seq = seq
+        rec = self._record(c, where, "verified", t0, plan_time,
+                           f"new mission verified ({upload_s:.2f} s upload), current item {seq}", plan)
+        # What this re-plan took, in vehicle seconds, is the best guess for the next one.
+        self._lead_s = 1.2 * rec.latency_s * (self._rate or 1.0)
+        return rec
+
+    def _record(self, c: Contact, where: tuple[float, float], status: str, t0: float, plan_time: float,
+                message: str, plan: Plan | None = None) -> ReplanRecord:
+        rec = ReplanRecord(contact=c, vehicle_at=where, status=status, latency_s=self.clock() - t0,
+                           plan_time_s=plan_time, message=message, plan=plan)
+        self.replans.append(rec)
+        self.log.write("replan", uav=self.vehicle.name, latency_s=round(rec.latency_s, 4),
+                       contact=[c.x, c.y], id=c.id, status=status, plan_time_s=round(plan_time, 4),
+                       message=message)
+        return rec
+
+    def _first_item_ahead(self) -> int:
+        """The mapped item at the end of the plan leg nearest the vehicle now."""
+        samples = self.plan.uavs[self.uav_index].samples
+        seqs = sorted(self.index_map)
+        if not seqs:
+            return 0
+        pts = [(samples[self.index_map[s]].x, samples[self.index_map[s]].y) for s in seqs]
+        assert self.pose is not None
+        p = (self.pose.x, self.pose.y)
+        best, best_d = 0, math.inf
+        for i in range(len(pts) - 1):
+            d = _point_segment_distance(p, pts[i], pts[i + 1])
+            if d < best_d - 1e-9:
+                best, best_d = i + 1, d
+        return seqs[best]
+
+
+def _point_segment_distance(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+    ax, ay = a
+    dx, dy = b[0] - ax, b[1] - ay
+    n = dx * dx + dy * dy
+    u = 0.0 if n == 0 else max(0.0, min(1.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / n))
+    return math.hypot(p[0] - ax - u * dx, p[1] - ay - u * dy)
+
+
+def follow(flight: LiveFlight, *, timeout_s: float, poll: Callable[[], Sequence[Contact]] | None = None,
+           status: Callable[[LiveFlight], None] | None = None, recv_timeout: float = 0.2) -> bool:
+    """Feed the vehicle's messages (and any external contacts) to `flight` until its plan is
+    flown or `timeout_s` of wall time passes; True when complete."""
+    deadline = flight.clock() + timeout_s
+    while not flight.complete and flight.clock() < deadline:
+        msg = flight.vehicle.recv(recv_timeout)
+        if msg is not None:
+            flight.handle(msg)
+        if poll is not None:
+            for c in poll():
+                flight.on_contact(c)
+        if status is not None:
+            status(flight)
+    return flight.complete

@@ -1,0 +1,235 @@
+"""LiveFlight driven by fakes: a manual clock, a fake vehicle port, a scripted planner."""
+
+import json
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from gcs.contacts import Contact, ContactTracker, Policy
+from gcs.errors import GcsError
+from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings, follow
+from missions.items import MissionSet, RawItem
+from planning.plan import Home, Plan, Sample, UavPath
+from planning.safety import check_plan
+
+HOME = Home(lat=60.0, lon=10.0, alt=0.0)
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def to_local(lat: float, lon: float) -> tuple[float, float]:
+    # A flat stand-in: 1e-5 degree = 1 m. Geodesy has its own tests.
+    return ((lat - 60.0) * 1e5, (lon - 10.0) * 1e5)
+
+
+def plan_through(points: list[tuple[float, float]], dt: float = 3.0) -> Plan:
+    samples = tuple(Sample(t=i * dt, x=x, y=y, vx=0.0, vy=5.0) for i, (x, y) in enumerate(points))
+    return Plan(status="optimal", objective=1.0, bound=1.0, mip_gap=0.0, solve_time_s=0.1, dt=dt,
+                home=HOME, altitude=100.0, uavs=(UavPath(name="uav1", samples=samples),), safe=True)
+
+
+def convert(plan: Plan):
+    samples = plan.uavs[0].samples
+    items = tuple(RawItem(seq=i + 1, frame=6, command=16, x=int((60 + s.x / 1e5) * 1e7),
+                          y=int((10 + s.y / 1e5) * 1e7), z=100.0) for i, s in enumerate(samples))
+    return MissionSet(mission=items), {i + 1: i for i in range(len(samples))}
+
+
+def safety(plan, polygons):
+    report = check_plan(plan, polygons)
+    return None if report.safe else report.summary()
+
+
+class FakeVehicle:
+    name = "uav1"
+
+    def __init__(self, clock: Clock, upload_s: float = 0.3, fail: bool = False):
+        self.clock, self.upload_s, self.fail = clock, upload_s, fail
+        self.uploads: list[MissionSet] = []
+        self.current: list[int] = []
+        self.inbox: list = []
+
+    def upload(self, missions: MissionSet) -> float:
+        self.clock.t += self.upload_s
+        if self.fail:
+            raise GcsError("verification failed after 5 retries; previous mission restored")
+        self.uploads.append(missions)
+        return self.upload_s
+
+    def set_current(self, seq: int) -> None:
+        self.current.append(seq)
+
+    def recv(self, timeout: float):
+        if self.inbox:
+            return self.inbox.pop(0)
+        self.clock.t += timeout
+        return None
+
+
+class Planner:
+    """Detours north of everything it is asked to avoid; or fails, as scripted."""
+
+    def __init__(self, clock: Clock, fail: ReplanFailed | None = None, through: bool = False):
+        self.clock, self.fail, self.through = clock, fail, through
+        self.calls: list[tuple] = []
+
+    def __call__(self, start, avoid):
+        self.calls.append((start, list(avoid)))
+        self.clock.t += 0.2
+        if self.fail:
+            raise self.fail
+        x0, y0 = start[0], start[1]
+        if self.through:
+            return plan_through([(x0, y0), (0.0, 300.0)])
+        north = max(max(p[0] for p in poly) for poly in avoid) + 10.0
+        return plan_through([(x0, y0), (north, y0 + 30), (north, 300.0), (0.0, 300.0)])
+
+
+def position(x: float, y: float, vx: float = 0.0, vy: float = 10.0, t_ms: int = 0):
+    return mav.MAVLink_global_position_int_message(
+        time_boot_ms=t_ms, lat=int((60 + x / 1e5) * 1e7), lon=int((10 + y / 1e5) * 1e7), alt=100000,
+        relative_alt=100000, vx=int(vx * 100), vy=int(vy * 100), vz=0, hdg=9000)
+
+
+def radar(x: float, y: float, oid: int = 1):
+    return mav.MAVLink_obstacle_distance_3d_message(
+        time_boot_ms=0, sensor_type=mav.MAV_DISTANCE_SENSOR_RADAR, frame=mav.MAV_FRAME_LOCAL_NED,
+        obstacle_id=oid, x=x, y=y, z=0.0, min_distance=0.0, max_distance=130.0)
+
+
+def make(policy=Policy.REMEMBER, fail_upload=False, planner_fail=None, through=False, log=None):
+    clock = Clock()
+    plan = plan_through([(0.0, y) for y in range(0, 301, 30)])
+    missions, index_map = convert(plan)
+    vehicle = FakeVehicle(clock, fail=fail_upload)
+    planner = Planner(clock, fail=planner_fail, through=through)
+    flight = LiveFlight(
+        vehicle=vehicle, plan=plan, index_map=index_map, missions=missions, replanner=planner,
+        converter=convert, safety=safety, tracker=ContactTracker(policy=policy), to_local=to_local,
+        settings=ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=1.0),
+        log=EventLog(log, clock), clock=clock,
+    )
+    return flight, vehicle, planner, clock
+
+
+def test_conflicting_contact_replans_uploads_and_sets_the_item_ahead(tmp_path):
+    flight, vehicle, planner, clock = make(log=tmp_path / "f.jsonl")
+    flight.handle(position(0.0, 70.0))
+    flight.handle(mav.MAVLink_mission_current_message(seq=4, total=11, mission_state=3, mission_mode=1))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec is not None and rec.status == "verified"
+    assert len(vehicle.uploads) == 1
+    # The planner started one lead second ahead of the fix and avoided the enlarged square.
+    start, avoid = planner.calls[0]
+    assert start == pytest.approx((0.0, 80.0, 0.0, 10.0))
+    assert avoid == [((-60.0, 140.0), (60.0, 140.0), (60.0, 260.0), (-60.0, 260.0))]
+    # New mission: start(0,80) -> (70,110) -> (70,300) -> goal; the vehicle at (0,70) is on leg 1.
+    assert vehicle.current == [2] and flight.current_seq == 2
+    assert flight.plan is rec.plan and len(flight.plans) == 2
+    assert rec.latency_s == pytest.approx(0.5)  # 0.2 s planning + 0.3 s upload on the fake clock
+    lines = [json.loads(x) for x in (tmp_path / "f.jsonl").read_text().splitlines()]
+    replans = [x for x in lines if x["type"] == "replan"]
+    assert replans == [dict(replans[0], latency_s=0.5, contact=[0.0, 200.0], status="verified")]
+    assert {"t", "type", "latency_s", "contact", "status"} <= set(replans[0])
+
+
+def test_contact_off_the_path_causes_no_replan():
+    flight, vehicle, planner, _ = make()
+    flight.handle(position(0.0, 10.0))
+    assert flight.handle(radar(150.0, 150.0)) is None
+    assert planner.calls == [] and vehicle.uploads == []
+    assert flight.log.events[-1]["conflict"] is False
+
+
+def test_remembered_contact_is_not_replanned_again_and_stays_avoided():
+    flight, vehicle, planner, _ = make(Policy.REMEMBER)
+    flight.handle(position(0.0, 70.0))
+    flight.handle(radar(-150.0, 150.0, oid=2))  # seen, harmless, remembered
+    assert flight.handle(radar(0.0, 200.0)).status == "verified"
+    assert len(planner.calls[0][1]) == 2  # both contacts avoided
+    assert flight.handle(radar(2.0, 203.0)) is None  # same obstacle, radar noise
+    assert len(vehicle.uploads) == 1
+
+
+def test_fresh_policy_forgets_and_only_replans_while_in_the_way():
+    flight, vehicle, planner, clock = make(Policy.FRESH)
+    flight.handle(position(0.0, 70.0))
+    flight.handle(radar(150.0, 150.0, oid=2))
+    clock.t += 10.0  # contact 2 is out of sight long enough to be forgotten
+    assert flight.handle(radar(0.0, 200.0)).status == "verified"
+    assert len(planner.calls[0][1]) == 1
+    # Seen again: news under this policy, but the new path clears it, so no second re-plan.
+    assert flight.handle(radar(0.0, 200.0)) is None
+    assert len(vehicle.uploads) == 1
+
+
+def test_infeasible_replan_keeps_the_previous_mission_says_so_and_retries_later():
+    failure = ReplanFailed("infeasible", "start inside an obstacle")
+    flight, vehicle, planner, clock = make(planner_fail=failure)
+    old = flight.plan
+    flight.handle(position(0.0, 70.0))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "infeasible"
+    assert "start inside an obstacle" in rec.message and "previous verified mission" in rec.message
+    assert flight.plan is old and vehicle.uploads == [] and vehicle.current == []
+    assert flight.handle(radar(0.0, 200.0)) is None  # too soon to try again
+    clock.t += 1.5
+    assert flight.handle(radar(0.0, 200.0)).status == "infeasible"
+    assert len(planner.calls) == 2
+
+
+def test_upload_failure_keeps_the_previous_mission():
+    flight, vehicle, _, _ = make(fail_upload=True)
+    old = (flight.plan, flight.index_map, flight.missions)
+    flight.handle(position(0.0, 70.0))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "upload_failed" and "previous verified mission" in rec.message
+    assert (flight.plan, flight.index_map, flight.missions) == old
+    assert vehicle.current == []
+    assert flight.log.events[-1]["status"] == "upload_failed"
+
+
+def test_unsafe_replan_is_never_uploaded():
+    flight, vehicle, _, _ = make(through=True)
+    flight.handle(position(0.0, 70.0))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "unsafe" and "enters obstacle" in rec.message
+    assert vehicle.uploads == []
+
+
+def test_lead_follows_the_simulator_speedup_from_boot_time():
+    flight, _, planner, clock = make()
+    flight.handle(position(0.0, 60.0, t_ms=0))
+    clock.t += 1.0
+    flight.handle(position(0.0, 70.0, t_ms=10_000))  # 10 vehicle seconds per wall second
+    flight.handle(radar(0.0, 200.0))
+    start = planner.calls[0][0]
+    assert start[1] == pytest.approx(70.0 + 10.0 * 10.0 * 0.2 + 10.0 * 10.0 * 0.8, rel=0.01)
+
+
+def test_follow_stops_when_the_plans_last_item_is_reached():
+    flight, vehicle, _, _ = make()
+    vehicle.inbox = [position(0.0, 290.0), mav.MAVLink_mission_item_reached_message(seq=11)]
+    assert follow(flight, timeout_s=5.0)
+    assert flight.complete and flight.log.events[-1]["type"] == "complete"
+
+
+def test_follow_gives_up_after_its_timeout():
+    flight, _, _, clock = make()
+    t0 = clock.t
+    assert not follow(flight, timeout_s=2.0)
+    assert clock.t - t0 == pytest.approx(2.0, abs=0.3)
+
+
+def test_external_contacts_are_polled_between_messages():
+    flight, vehicle, _, _ = make()
+    vehicle.inbox = [position(0.0, 70.0)]
+    sent = [[Contact(id="ext:1", x=0.0, y=200.0, t=0.0, source="ext")]]
+    follow(flight, timeout_s=0.5, poll=lambda: sent.pop() if sent else [])
+    assert [r.status for r in flight.replans] == ["verified"]
