@@ -1,0 +1,105 @@
+"""COMMAND_LONG with COMMAND_ACK: arm, disarm and mode changes, with retries and timeouts.
+
+The MAVLink command protocol: send, wait for the COMMAND_ACK of that command, re-send with an
+incremented `confirmation` when none comes, give up after a few tries. A refusal is reported with
+the autopilot's own reason when it sent one (ArduPilot explains a failed arm in a STATUSTEXT such
+as "PreArm: ..." just before its DENIED/FAILED ack). I/O goes through a gcs.link.Link.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol
+
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.errors import GcsError
+
+
+class CommandError(GcsError):
+    """The vehicle refused a command or never acknowledged it."""
+
+
+class CommandLink(Protocol):
+    vehicle: Any  # gcs.link.Vehicle: sysid, compid, autopilot, mav_type
+    clock: Callable[[], float]
+
+    def send(self, msg: Any) -> None: ...
+
+    def recv(self, timeout_s: float) -> Any | None: ...
+
+
+def result_name(result: int) -> str:
+    entry = mavlink.enums["MAV_RESULT"].get(result)
+    return entry.name if entry else f"result {result}"
+
+
+def command_long(link: CommandLink, command: int, params: tuple[float, ...] = (), *, what: str,
+                 timeout_s: float = 1.5, retries: int = 3,
+                 on_message: Callable[[Any], None] | None = None) -> None:
+    """Send one command and wait for its accepted ack; CommandError otherwise.
+
+    Messages that are not our ack are passed to `on_message`, so a caller following telemetry
+    loses nothing while it waits."""
+    if link.vehicle is None:
+        raise CommandError(f"Cannot {what}: no vehicle has been found on the link yet.")
+    p = tuple(float(x) for x in params) + (0.0,) * (7 - len(params))
+    reason = ""
+    for confirmation in range(retries + 1):
+        link.send(mavlink.MAVLink_command_long_message(
+            link.vehicle.sysid, link.vehicle.compid, command, confirmation, *p))
+        end = link.clock() + timeout_s
+        while (left := end - link.clock()) > 0:
+            msg = link.recv(left)
+            if msg is None:
+                continue
+            kind = msg.get_type()
+            if kind == "COMMAND_ACK" and msg.command == command:
+                if msg.result == mavlink.MAV_RESULT_ACCEPTED:
+                    return
+                if msg.result == mavlink.MAV_RESULT_IN_PROGRESS:
+                    end = link.clock() + timeout_s  # progress refreshes the timeout
+                    continue
+                why = f": {reason}" if reason else ""
+                raise CommandError(f"The vehicle refused to {what} ({result_name(msg.result)}){why}.")
+            if kind == "STATUSTEXT":
+                reason = str(msg.text).strip("\x00 ")
+            if on_message is not None:
+                on_message(msg)
+    raise CommandError(
+        f"The vehicle did not acknowledge the command to {what} within {timeout_s:.1f} s "
+        f"({retries + 1} tries)."
+    )
+
+
+def arm(link: CommandLink, *, force: bool = False, **kw: Any) -> None:
+    # 21196 is the documented "force" magic of MAV_CMD_COMPONENT_ARM_DISARM param2.
+    command_long(link, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1, 21196 if force else 0), what="arm", **kw)
+
+
+def disarm(link: CommandLink, **kw: Any) -> None:
+    command_long(link, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (0, 0), what="disarm", **kw)
+
+
+def mode_params(autopilot: str, mav_type: int, mode: str) -> tuple[float, float, float]:
+    """DO_SET_MODE params (base mode, custom mode, custom sub-mode) for a mode name."""
+    name = mode.upper()
+    if autopilot == "px4":
+        px4 = {"AUTO": "MISSION", "GUIDED": "OFFBOARD"}.get(name, name)
+        if px4 not in mavutil.px4_map:
+            raise CommandError(f"PX4 has no mode {mode!r} (known: {', '.join(sorted(mavutil.px4_map))}).")
+        _, main, sub = mavutil.px4_map[px4]
+        return (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub)
+    mapping = mavutil.mode_mapping_byname(mav_type) or mavutil.mode_mapping_byname(
+        mavlink.MAV_TYPE_FIXED_WING)
+    if name not in mapping:
+        raise CommandError(f"The autopilot has no mode {mode!r} (known: {', '.join(sorted(mapping))}).")
+    return (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mapping[name], 0)
+
+
+def set_mode(link: CommandLink, mode: str, **kw: Any) -> None:
+    if link.vehicle is None:
+        raise CommandError(f"Cannot switch to {mode}: no vehicle has been found on the link yet.")
+    params = mode_params(link.vehicle.autopilot, link.vehicle.mav_type, mode)
+    command_long(link, mavlink.MAV_CMD_DO_SET_MODE, params, what=f"switch to {mode.upper()}", **kw)

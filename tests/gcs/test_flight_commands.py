@@ -1,0 +1,85 @@
+"""Arm and mode commands against a scripted vehicle on a fake link with a manual clock."""
+
+from dataclasses import dataclass
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from gcs.commands_mav import CommandError, arm, mode_params, set_mode
+
+
+@dataclass
+class Target:
+    sysid: int = 1
+    compid: int = 1
+    autopilot: str = "ardupilot"
+    mav_type: int = mav.MAV_TYPE_FIXED_WING
+
+
+class FakeLink:
+    """Answers each COMMAND_LONG through `respond(msg, attempt)` -> list of replies."""
+
+    def __init__(self, respond):
+        self.vehicle = Target()
+        self.t = 0.0
+        self.sent: list = []
+        self.inbox: list = []
+        self.respond = respond
+
+    def clock(self) -> float:
+        return self.t
+
+    def send(self, msg) -> None:
+        self.sent.append(msg)
+        self.inbox += self.respond(msg, len(self.sent))
+
+    def recv(self, timeout_s: float):
+        if self.inbox:
+            return self.inbox.pop(0)
+        self.t += timeout_s
+        return None
+
+
+def ack(msg, result):
+    return mav.MAVLink_command_ack_message(command=msg.command, result=result)
+
+
+def test_arm_accepted_first_time():
+    link = FakeLink(lambda m, n: [ack(m, mav.MAV_RESULT_ACCEPTED)])
+    arm(link)
+    assert [(m.command, m.param1, m.target_system) for m in link.sent] == [
+        (mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 1)]
+
+
+def test_lost_acks_are_retried_with_rising_confirmation_and_other_messages_pass_through():
+    seen = []
+    heartbeat = mav.MAVLink_heartbeat_message(1, 3, 0, 0, 3, 3)
+    link = FakeLink(lambda m, n: [heartbeat] if n < 3 else [ack(m, mav.MAV_RESULT_ACCEPTED)])
+    set_mode(link, "auto", on_message=seen.append)
+    assert [m.confirmation for m in link.sent] == [0, 1, 2]
+    assert link.sent[0].param2 == 10.0  # ArduPlane AUTO
+    assert len(seen) == 2 and link.t == pytest.approx(3.0)
+
+
+def test_refusal_names_the_command_and_the_autopilots_reason():
+    text = mav.MAVLink_statustext_message(severity=3, text=b"PreArm: Throttle not down")
+    link = FakeLink(lambda m, n: [text, ack(m, mav.MAV_RESULT_DENIED)])
+    why = r"refused to arm \(MAV_RESULT_DENIED\): PreArm: Throttle not down"
+    with pytest.raises(CommandError, match=why):
+        arm(link)
+    assert len(link.sent) == 1  # a refusal is an answer; it is not retried
+
+
+def test_silence_gives_up_after_the_retries():
+    link = FakeLink(lambda m, n: [])
+    why = "did not acknowledge the command to arm within 1.5 s \\(4 tries\\)"
+    with pytest.raises(CommandError, match=why):
+        arm(link)
+    assert link.t == pytest.approx(6.0)
+
+
+def test_mode_params_for_both_autopilots_and_unknown_modes():
+    assert mode_params("ardupilot", mav.MAV_TYPE_FIXED_WING, "RTL") == (1, 11, 0)
+    assert mode_params("px4", mav.MAV_TYPE_FIXED_WING, "AUTO") == (1, 4, 4)
+    with pytest.raises(CommandError, match="no mode 'HOVERBOARD'"):
+        mode_params("ardupilot", mav.MAV_TYPE_FIXED_WING, "HOVERBOARD")
