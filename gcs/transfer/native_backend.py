@@ -1,0 +1,83 @@
+"""Our own transfer backend: the sans-IO operations driven by a Link's receive-with-timeout."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+from gcs.link import Link, LinkError
+from gcs.transfer.base import Operation, Progress, TransferConfig
+from gcs.transfer.clear import Clear
+from gcs.transfer.download import Download
+from gcs.transfer.results import TransferError
+from gcs.transfer.set_current import SetCurrent
+from gcs.transfer.upload import Upload
+from missions.items import RawItem
+
+# Download requests in flight on ArduPilot, which answers any seq at any time: enough to keep a
+# 57600-baud radio with 100 ms latency busy (about 23 items per round trip).
+ARDUPILOT_WINDOW = 32
+
+
+class NativeBackend:
+    name = "native"
+
+    def __init__(self, link: Link, config: TransferConfig | None = None, window: int | None = None) -> None:
+        if link.vehicle is None:
+            raise ValueError("the link has no vehicle yet; call wait_vehicle() first")
+        self.link = link
+        self.autopilot = link.vehicle.autopilot
+        self.config = config or TransferConfig()
+        if window is None:
+            window = ARDUPILOT_WINDOW if self.autopilot == "ardupilot" else 1
+        self._download_config = dataclasses.replace(self.config, window=window)
+
+    def upload(
+        self, items: Sequence[RawItem], mission_type: int = 0, progress: Progress | None = None
+    ) -> None:
+        self._run(Upload(items, **self._common(mission_type, progress)))
+
+    def download(self, mission_type: int = 0, progress: Progress | None = None) -> list[RawItem]:
+        op = Download(**self._common(mission_type, progress, self._download_config))
+        self._run(op)
+        return op.items
+
+    def clear(self, mission_type: int = 0) -> None:
+        self._run(Clear(**self._common(mission_type, None)))
+
+    def set_current(self, seq: int) -> None:
+        self._run(SetCurrent(seq, **self._common(0, None)))
+
+    def _common(
+        self, mission_type: int, progress: Progress | None, config: TransferConfig | None = None
+    ) -> dict:
+        return dict(
+            target=self.link.vehicle.target, mission_type=mission_type, send=self.link.send,
+            config=config or self.config, progress=progress,
+        )
+
+    def _run(self, op: Operation) -> None:
+        """Feed the operation every message and tick until it finishes; the wait is the link's select."""
+        clock = self.link.clock
+        op.start(clock())
+        try:
+            while not op.finished:
+                msg = self.link.recv(max(0.0, op.deadline - clock()))
+                if msg is not None:
+                    op.on_message(msg, clock())
+                op.on_tick(clock())
+        except LinkError as exc:
+            _cancel_quietly(op)
+            raise TransferError(f"{exc} The {op.name} did not finish.", kind="link") from exc
+        except BaseException:
+            _cancel_quietly(op)  # Ctrl-C: tell the vehicle so it does not wait for us
+            raise
+        if op.error is not None:
+            raise op.error
+
+
+def _cancel_quietly(op: Operation) -> None:
+    try:
+        op.cancel()
+    except LinkError:
+        pass  # the link is gone; the vehicle's own timeout ends its side

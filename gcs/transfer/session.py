@@ -1,0 +1,205 @@
+"""Transactional upload: back up what the vehicle holds, upload, verify by reading back, else restore.
+
+Nothing is called uploaded until a fresh download compares equal (gcs/transfer/compare.py). If the
+new mission cannot be verified after `attempts` tries, the backup goes back on and is itself
+verified, and the error says which of the two the vehicle now holds.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Protocol
+
+from gcs.errors import GcsError
+from gcs.transfer.compare import compare, describe
+from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
+from missions.formats import write_mission_file
+from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, MissionSet, RawItem
+
+PhaseProgress = Callable[[str, int, int], None]  # (phase, done, total)
+Say = Callable[[str], None]
+
+
+class Backend(Protocol):
+    name: str
+    autopilot: str
+
+    def upload(self, items: Sequence[RawItem], mission_type: int = 0,
+               progress: Callable[[int, int], None] | None = None) -> None: ...
+
+    def download(self, mission_type: int = 0,
+                 progress: Callable[[int, int], None] | None = None) -> list[RawItem]: ...
+
+    def clear(self, mission_type: int = 0) -> None: ...
+
+
+class UploadNotVerified(GcsError):
+    """The new mission is not verified on the vehicle; the message says what is there instead."""
+
+    def __init__(self, message: str, report: UploadReport) -> None:
+        super().__init__(message)
+        self.report = report
+
+
+@dataclass
+class UploadReport:
+    verified: bool = False
+    attempts: int = 0
+    backup_files: list[Path] = field(default_factory=list)
+    restored: bool = False
+    problems: list[str] = field(default_factory=list)
+    counts: dict[str, int] = field(default_factory=dict)
+
+
+def _by_type(mission_set: MissionSet) -> dict[int, tuple[RawItem, ...]]:
+    """The lists to transfer: the mission always (empty means "no mission"), fence/rally if given."""
+    out = {MISSION_TYPE_MISSION: mission_set.mission}
+    if mission_set.fence:
+        out[MISSION_TYPE_FENCE] = mission_set.fence
+    if mission_set.rally:
+        out[MISSION_TYPE_RALLY] = mission_set.rally
+    return out
+
+
+def _as_set(lists: dict[int, Sequence[RawItem]]) -> MissionSet:
+    return MissionSet(
+        mission=tuple(lists.get(MISSION_TYPE_MISSION, ())),
+        fence=tuple(lists.get(MISSION_TYPE_FENCE, ())),
+        rally=tuple(lists.get(MISSION_TYPE_RALLY, ())),
+    )
+
+
+def _with_type(items: Sequence[RawItem], mission_type: int) -> tuple[RawItem, ...]:
+    return tuple(item if item.mission_type == mission_type else replace(item, mission_type=mission_type)
+                 for item in items)
+
+
+class TransactionalUpload:
+    """One transactional upload of a MissionSet through any Backend."""
+
+    def __init__(
+        self,
+        backend: Backend,
+        *,
+        state_dir: Path,
+        attempts: int = 2,
+        restore_attempts: int = 3,
+        progress: PhaseProgress | None = None,
+        say: Say | None = None,
+        vehicle_name: str = "vehicle",
+    ) -> None:
+        if attempts < 1 or restore_attempts < 1:
+            raise ValueError("attempts and restore_attempts must be at least 1")
+        self.backend = backend
+        self.state_dir = Path(state_dir)
+        self.attempts = attempts
+        self.restore_attempts = restore_attempts
+        self._progress = progress
+        self._say = say or (lambda _text: None)
+        self.vehicle_name = vehicle_name
+
+    def run(self, mission_set: MissionSet) -> UploadReport:
+        """Upload and verify; UploadNotVerified (saying what is on the vehicle now) otherwise."""
+        wanted = {t: _with_type(items, t) for t, items in _by_type(mission_set).items()}
+        report = UploadReport()
+        backup = self._backup(wanted, report)
+        touched: list[int] = []
+        for mission_type, items in wanted.items():
+            touched.append(mission_type)
+            if not self._upload_verified(mission_type, items, report):
+                self._restore(backup, touched, report, failed=mission_type)
+        report.verified = True
+        report.counts = {MISSION_TYPE_NAME[t]: len(items) for t, items in wanted.items()}
+        return report
+
+    # -- steps ---------------------------------------------------------------------------------
+    def _backup(self, wanted: dict[int, Sequence[RawItem]], report: UploadReport) -> dict[int, list[RawItem]]:
+        backup: dict[int, list[RawItem]] = {}
+        for mission_type in wanted:
+            try:
+                backup[mission_type] = self._download(mission_type, "backup")
+            except TransferError as exc:
+                raise UploadNotVerified(
+                    f"Nothing was changed on the {self.vehicle_name}: its current "
+                    f"{MISSION_TYPE_NAME[mission_type]} could not be read for a backup ({exc})", report,
+                ) from exc
+        self.state_dir.mkdir(parents=True, exist_ok=True)
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        path = self.state_dir / f"backup-{stamp}-{time.monotonic_ns() % 1000000:06d}.waypoints"
+        report.backup_files = write_mission_file(path, _as_set(backup))
+        self._say(f"Backup of the {self.vehicle_name}'s mission saved to {report.backup_files[0]}.")
+        return backup
+
+    def _upload_verified(self, mission_type: int, items: Sequence[RawItem], report: UploadReport) -> bool:
+        name = MISSION_TYPE_NAME[mission_type]
+        for attempt in range(1, self.attempts + 1):
+            report.attempts += 1
+            try:
+                self.backend.upload(items, mission_type, self._phase(f"upload {name}"))
+                readback = self._download(mission_type, "verify")
+            except TransferError as exc:
+                if exc.kind == "invalid":
+                    raise UploadNotVerified(f"{exc} The {self.vehicle_name} still holds its previous "
+                                            f"{name}.", report) from exc
+                report.problems.append(f"attempt {attempt}: {exc}")
+                self._say(f"Upload attempt {attempt} of the {name} failed: {exc}")
+                continue
+            differences = compare(items, readback, autopilot=self.backend.autopilot)
+            if not differences:
+                return True
+            report.problems.append(f"attempt {attempt}: read back differs: {describe(differences)}")
+            self._say(f"Upload attempt {attempt} of the {name} read back different: {describe(differences)}.")
+        return False
+
+    def _restore(self, backup: dict[int, list[RawItem]], touched: list[int], report: UploadReport,
+                 failed: int) -> None:
+        why = report.problems[-1] if report.problems else "unknown failure"
+        failed_name = MISSION_TYPE_NAME[failed]
+        states = []
+        all_restored = True
+        for mission_type in touched:
+            name = MISSION_TYPE_NAME[mission_type]
+            if self._restore_one(mission_type, backup[mission_type]):
+                count = len(backup[mission_type])
+                states.append(f"its previous {name} ({count} items, restored and verified)")
+            else:
+                all_restored = False
+                states.append(f"an UNKNOWN {name} (restoring the backup failed too; do not fly it)")
+        report.restored = all_restored
+        backup_note = f" The backup is in {report.backup_files[0]}." if report.backup_files else ""
+        raise UploadNotVerified(
+            f"The new {failed_name} could not be uploaded and verified after {self.attempts} attempt(s) "
+            f"({why}). The {self.vehicle_name} now holds {' and '.join(states)}.{backup_note}",
+            report,
+        )
+
+    def _restore_one(self, mission_type: int, items: Sequence[RawItem]) -> bool:
+        name = MISSION_TYPE_NAME[mission_type]
+        for attempt in range(1, self.restore_attempts + 1):
+            try:
+                if items:
+                    self.backend.upload(items, mission_type, self._phase(f"restore {name}"))
+                else:
+                    self.backend.clear(mission_type)
+                readback = self._download(mission_type, "verify restore")
+            except TransferError as exc:
+                self._say(f"Restore attempt {attempt} of the {name} failed: {exc}")
+                continue
+            differences = compare(items, readback, autopilot=self.backend.autopilot)
+            if not differences:
+                return True
+            self._say(f"Restored {name} read back different: {describe(differences)}.")
+        return False
+
+    def _download(self, mission_type: int, phase: str) -> list[RawItem]:
+        name = MISSION_TYPE_NAME[mission_type]
+        return self.backend.download(mission_type, self._phase(f"{phase} {name}"))
+
+    def _phase(self, phase: str) -> Callable[[int, int], None] | None:
+        if self._progress is None:
+            return None
+        report = self._progress
+        return lambda done, total: report(phase, done, total)
