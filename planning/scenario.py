@@ -27,7 +27,7 @@ from planning.problem import (
 )
 
 # Tables other planners own; this loader passes them through untouched.
-FOREIGN_TABLES = ("search",)
+FOREIGN_TABLES = ("search", "radar")  # [radar]: the simulator's sensor and the flight's re-planning
 
 _HOME_KEYS = {"lat", "lon", "alt"}
 _VEHICLE_KEYS = {"mass", "v_max", "v_min", "f_max", "polygon_sides", "altitude"}
@@ -36,7 +36,8 @@ _PLANNER_KEYS = {
     "order", "corner_cutting", "separation", "takeoff_steps", "landing_steps", "horizon_factor",
 }
 _BOUNDS_KEYS = {"corners"}
-_UAV_KEYS = {"name", "start", "final", "goal", "goal_lat_lon", "base", "base_lat_lon"}
+# connect/sysid: which vehicle flies this UAV (read by gcs.flight, ignored by the planners)
+_UAV_KEYS = {"name", "start", "final", "goal", "goal_lat_lon", "base", "base_lat_lon", "connect", "sysid"}
 _WAYPOINT_KEYS = {"at", "lat_lon", "tolerance", "name"}
 _OBSTACLE_KEYS = {"at", "lat_lon", "half_size", "corners", "polygon", "known", "kind", "name"}
 _TOP_KEYS = {"home", "vehicle", "planner", "bounds", "uav", "waypoint", "obstacle", *FOREIGN_TABLES}
