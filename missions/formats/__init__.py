@@ -17,7 +17,7 @@ from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionSet, R
 
 __all__ = ["MissionFileError", "read_mission_file", "write_mission_file", "SUFFIXES"]
 
-SUFFIXES = (".waypoints",)  # .plan follows
+SUFFIXES = (".waypoints", ".plan")
 
 
 def read_mission_file(path: str | os.PathLike[str]) -> MissionSet:
@@ -26,6 +26,13 @@ def read_mission_file(path: str | os.PathLike[str]) -> MissionSet:
     suffix = path.suffix.lower()
     if suffix == ".waypoints":
         return _read_wpl_set(path)
+    if suffix == ".plan":
+        from missions.formats import qgc_plan
+
+        try:
+            return qgc_plan.parse(_read_text(path))
+        except MissionFileError as exc:
+            raise exc.with_source(str(path)) from None
     raise MissionFileError(f"unknown mission file type {suffix!r}; expected one of {', '.join(SUFFIXES)}",
                            field="suffix", source=str(path))
 
@@ -48,6 +55,10 @@ def write_mission_file(
         for kind, items in (("fence", mission_set.fence), ("rally", mission_set.rally)):
             if items:
                 written.append((_side_file(path, kind), wpl.dump(items)))
+    elif suffix == ".plan":
+        from missions.formats import qgc_plan
+
+        written = [(path, qgc_plan.dump(mission_set, **options))]  # type: ignore[arg-type]
     else:
         raise MissionFileError(f"unknown mission file type {suffix!r}; expected one of {', '.join(SUFFIXES)}",
                                field="suffix", source=str(path))

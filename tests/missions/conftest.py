@@ -2,6 +2,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from missions.items import RawItem
 
 
@@ -31,3 +33,34 @@ def sample_mission() -> list[RawItem]:
         RawItem(seq=5, frame=6, command=16, param1=1.0 / 3.0, x=1, y=-1, z=120.0),
         RawItem(seq=6, frame=2, command=20, autocontinue=0),
     ]
+
+
+def plan_mission() -> list[RawItem]:
+    """sample_mission() as a .plan carries it: home canonical, no `current` flags."""
+    items = [RawItem(**{**vars(i), "current": 0}) for i in sample_mission()]
+    return items
+
+
+@pytest.fixture(scope="session")
+def mavsdk_mission_raw():
+    """MAVSDK's mission_raw plugin bound to an in-process ArduPlane heartbeat (no socket, no server).
+
+    The autopilot type matters: MAVSDK's .plan importer inserts home at seq 0 only for ArduPilot.
+    """
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.mission_raw.mission_raw import MissionRaw
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    sdk.subscribe_raw_bytes_to_be_sent(lambda data: None)  # nobody listens on the raw link
+    sdk.add_any_connection("raw://")
+    packer = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    heartbeat = mav.MAVLink_heartbeat_message(mav.MAV_TYPE_FIXED_WING, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                              0, 0, mav.MAV_STATE_STANDBY, 3)
+    sdk.pass_received_raw_bytes(heartbeat.pack(packer))
+    system = sdk.first_autopilot(5.0)
+    assert system is not None, "MAVSDK did not accept the heartbeat"
+    plugin = MissionRaw(system)
+    yield plugin
+    plugin.destroy()
+    sdk.destroy()

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from pymavlink import mavutil, mavwp
 from pymavlink.dialects.v20 import ardupilotmega as mav20
@@ -131,3 +132,19 @@ def test_mission_planner_line_endings_and_old_home_command():
 def test_dump_refuses_out_of_sequence_items():
     with pytest.raises(ValueError, match="seq"):
         wpl.dump([RawItem(seq=1, frame=3, command=16)])
+
+
+def test_mavsdk_imports_our_waypoints_file_as_the_same_items(mavsdk_mission_raw):
+    items = sample_mission()
+    imported = mavsdk_mission_raw.import_mission_planner_mission_from_string(wpl.dump(items))
+    got = imported.mission_items
+    # MAVSDK 4.1, talking to ArduPilot, puts a home copied from the first line in front of the file's
+    # own home line (mission_import.cpp) and renumbers current; everything else must be ours.
+    assert len(got) == len(items) + 1
+    assert (got[0].x, got[0].y, got[0].command) == (items[0].x, items[0].y, 16)
+    for ours, theirs in zip(items, got[1:], strict=True):
+        assert (theirs.seq - 1, theirs.frame, theirs.command, theirs.autocontinue, theirs.x, theirs.y) == (
+            ours.seq, ours.frame, ours.command, ours.autocontinue, ours.x, ours.y)
+        for name in ("param1", "param2", "param3", "param4", "z"):
+            a, b = getattr(ours, name), getattr(theirs, name)
+            assert (math.isnan(a) and math.isnan(b)) or float(np.float32(a)) == b, name
