@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Protocol
 
+from gcs import commands_mav
 from gcs.contacts import (
     Contact,
     ContactError,
@@ -35,6 +36,9 @@ from gcs.contacts import (
     square,
 )
 from gcs.errors import GcsError
+from gcs.link import Link
+from gcs.transfer.native_backend import NativeBackend
+from gcs.transfer.session import TransactionalUpload
 from missions.items import MissionSet
 from planning.plan import Plan
 
@@ -362,3 +366,119 @@ def follow(flight: LiveFlight, *, timeout_s: float, poll: Callable[[], Sequence[
         if status is not None:
             status(flight)
     return flight.complete
+
+
+# ---- vehicles ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class UavTarget:
+    """Which vehicle flies the scenario's UAV number `index`."""
+
+    index: int
+    name: str
+    connect: str
+    sysid: int | None = None
+
+
+def uav_targets(tables: Mapping[str, Any], default_connect: str | None) -> list[UavTarget]:
+    """Read each [[uav]]'s `connect` and `sysid` (falling back to --connect); errors name the field."""
+    out = []
+    for i, t in enumerate(tables.get("uav", [])):
+        name = t.get("name", f"uav{i + 1}")
+        connect = t.get("connect", default_connect)
+        if connect is None:
+            raise FlightError(f"uav[{i}] ('{name}') has no vehicle to fly it: give --connect URL or "
+                              "connect = \"tcp:HOST:PORT\" in its [[uav]] table.")
+        if not isinstance(connect, str) or not connect:
+            raise FlightError(f"uav[{i}].connect must be a connection string such as \"tcp:127.0.0.1:5760\".")
+        sysid = t.get("sysid")
+        bad = isinstance(sysid, bool) or not isinstance(sysid, int) or not 1 <= sysid <= 255
+        if sysid is not None and bad:
+            raise FlightError(f"uav[{i}].sysid must be an integer 1..255, not {sysid!r}.")
+        out.append(UavTarget(index=i, name=name, connect=connect, sysid=sysid))
+    if not out:
+        raise FlightError("The scenario has no [[uav]] table.")
+    return out
+
+
+@dataclass(kw_only=True)
+class UploadOutcome:
+    target: UavTarget
+    ok: bool
+    seconds: float = 0.0
+    counts: dict[str, int] = field(default_factory=dict)
+    error: str = ""
+
+
+def upload_all(
+    targets: Sequence[UavTarget],
+    missions_for: Callable[[UavTarget], MissionSet],
+    open_vehicle: Callable[[UavTarget], VehiclePort],
+    *,
+    clock: Callable[[], float] = time.monotonic,
+) -> tuple[list[UploadOutcome], dict[str, VehiclePort]]:
+    """Open and upload every UAV's missions, going on past failures so each one is named.
+
+    Returns the outcomes and the open vehicles (the caller closes them); raises nothing itself:
+    `require_all` turns failures into one error."""
+    outcomes: list[UploadOutcome] = []
+    ports: dict[str, VehiclePort] = {}
+    for target in targets:
+        t0 = clock()
+        try:
+            port = open_vehicle(target)
+            ports[target.name] = port
+            missions = missions_for(target)
+            seconds = port.upload(missions)
+        except GcsError as exc:
+            outcomes.append(UploadOutcome(target=target, ok=False, seconds=clock() - t0, error=str(exc)))
+            continue
+        counts = {k: len(getattr(missions, k)) for k in ("mission", "fence", "rally")}
+        outcomes.append(UploadOutcome(target=target, ok=True, seconds=seconds, counts=counts))
+    return outcomes, ports
+
+
+def require_all(outcomes: Sequence[UploadOutcome]) -> None:
+    failed = [o for o in outcomes if not o.ok]
+    if not failed:
+        return
+    done = [o.target.name for o in outcomes if o.ok]
+    lines = "; ".join(f"{o.target.name} ({o.target.connect}): {o.error}" for o in failed)
+    rest = f" Uploaded and verified: {', '.join(done)}." if done else " No UAV was uploaded."
+    raise FlightError(f"{len(failed)} of {len(outcomes)} UAV upload(s) failed: {lines}.{rest}")
+
+
+class LinkVehicle:
+    """VehiclePort over a gcs.link.Link: transactional upload, set-current, arm and mode commands."""
+
+    def __init__(self, link: Link, *, name: str, state_dir: Path, say: Callable[[str], None] | None = None,
+                 backend: Any | None = None) -> None:
+        self.link = link
+        self.name = name
+        self.backend = backend or NativeBackend(link)
+        self.state_dir = Path(state_dir)
+        self.say = say
+        self.last_report: Any = None
+
+    def upload(self, missions: MissionSet) -> float:
+        t0 = self.link.clock()
+        session = TransactionalUpload(self.backend, state_dir=self.state_dir, say=self.say,
+                                      vehicle_name=self.name)
+        self.last_report = session.run(missions)
+        return self.link.clock() - t0
+
+    def set_current(self, seq: int) -> None:
+        self.backend.set_current(seq)
+
+    def recv(self, timeout: float) -> Any | None:
+        return self.link.recv(timeout)
+
+    def arm(self, on_message: Callable[[Any], None] | None = None) -> None:
+        commands_mav.arm(self.link, on_message=on_message)
+
+    def set_mode(self, mode: str, on_message: Callable[[Any], None] | None = None) -> None:
+        commands_mav.set_mode(self.link, mode, on_message=on_message)
+
+    def close(self) -> None:
+        self.link.close()

@@ -242,3 +242,47 @@ def open_link(
         link.close()
         raise
     return link
+
+
+class LinePort:
+    """UDP datagrams carrying text lines, e.g. an external radar's JSON contacts. Never blocks."""
+
+    def __init__(self, host: str, port: int) -> None:
+        import socket
+
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.bind((host, port))
+        except OSError as exc:
+            self._sock.close()
+            why = exc.strerror or exc
+            raise LinkError(f"Cannot listen for radar lines on udp {host}:{port}: {why}.") from exc
+        self._sock.setblocking(False)
+        self.address = self._sock.getsockname()
+
+    def poll(self) -> list[bytes]:
+        """Every non-empty line that has arrived since the last poll."""
+        lines: list[bytes] = []
+        while True:
+            try:
+                data = self._sock.recv(65536)
+            except (BlockingIOError, InterruptedError):
+                return lines
+            except OSError as exc:
+                raise LinkError(f"The radar port {self.address} failed: {exc.strerror or exc}.") from exc
+            lines += [line for line in data.splitlines() if line.strip()]
+
+    def fileno(self) -> int:
+        return self._sock.fileno()
+
+    def close(self) -> None:
+        self._sock.close()
+
+
+def open_line_port(url: str) -> LinePort:
+    """`udpin:HOST:PORT` -> a LinePort listening there (port 0 picks a free one)."""
+    kind, _, rest = url.partition(":")
+    host, _, port = rest.rpartition(":")
+    if kind != "udpin" or not host or not port.isdigit() or not 0 <= int(port) < 65536:
+        raise LinkError(f"The radar input {url!r} needs the form udpin:HOST:PORT.")
+    return LinePort(host, int(port))
