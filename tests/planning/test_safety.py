@@ -2,6 +2,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 
 from planning.geometry import as_polygon, corner_cutting_margin, enlarge, thesis_margin
 from planning.plan import Home, Plan, Sample, UavPath
@@ -126,15 +127,10 @@ def test_many_segments_vectorised():
     corners = rng.uniform(-500, 500, (50, 2))
     squares = [[(x, y), (x + 30, y), (x + 30, y + 30), (x, y + 30)] for x, y in corners]
     rep = check_plan(make_plan(xy), squares)
-    polys = [as_polygon(s) for s in squares]
-    from shapely.geometry import LineString
-
-    expected = {
-        (k, j)
-        for k in range(len(xy) - 1)
-        for j, p in enumerate(polys)
-        if LineString([xy[k], xy[k + 1]]).intersection(p).length > 1e-2
-    }
+    polys = np.array([as_polygon(s) for s in squares], dtype=object)
+    lines = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+    inside = shapely.length(shapely.intersection(lines[:, None], polys[None, :]))  # brute force
+    expected = {(int(k), int(j)) for k, j in zip(*np.nonzero(inside > 1e-2), strict=True)}
     found = {(v.k, v.obstacle) for v in rep.violations}
     assert len(expected) >= 20 and expected <= found
     assert all(v.depth > 0 for v in rep.violations)
