@@ -1,9 +1,164 @@
-"""Sub-commands of `gcs` (see gcs/cli.py); filled in by the feature that owns them."""
+"""`gcs upload`, `gcs download`, `gcs clear`: mission transfer with a progress bar on stderr.
+
+Exit status 0 only when what the command claims was verified on the vehicle.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from gcs.errors import GcsError
+from gcs.transfer.backends import BACKENDS, ConnectOptions, open_backend
+from gcs.transfer.base import TransferConfig
+from gcs.transfer.compare import compare
+from gcs.transfer.results import MISSION_TYPE_NAME
+from gcs.transfer.session import TransactionalUpload
+from missions.formats import MissionFileError, read_mission_file, write_mission_file
+from missions.items import MissionSet
+
+TYPES = {"mission": (0,), "fence": (1,), "rally": (2,), "all": (0, 1, 2)}
+
+
+def default_state_dir() -> Path:
+    base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.path.expanduser("~"), ".local", "state")
+    return Path(base) / "uav-gcs"
+
+
+class Bars:
+    """One tqdm bar per phase ("backup mission", "upload mission", ...), on stderr."""
+
+    def __init__(self, enabled: bool = True) -> None:
+        self.enabled = enabled
+        self._bar = None
+        self._phase = ""
+
+    def __call__(self, phase: str, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        from tqdm import tqdm
+
+        if phase != self._phase or self._bar is None:
+            self.close()
+            self._phase = phase
+            self._bar = tqdm(total=total, desc=phase, unit="item", file=sys.stderr, leave=True)
+        self._bar.total = total
+        self._bar.n = done
+        self._bar.refresh()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+def _connection_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--connect", required=True, metavar="URL",
+                   help="tcp:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT or a serial device[:BAUD]")
+    p.add_argument("--backend", choices=BACKENDS, default="native", help="transfer implementation")
+    p.add_argument("--signing-key", metavar="PASSPHRASE", help="MAVLink 2 signing passphrase (native only)")
+    p.add_argument("--sysid", type=int, default=255, help="our system id (default 255)")
+    p.add_argument("--compid", type=int, default=190, help="our component id (default 190)")
+    p.add_argument("--target-sysid", type=int, help="talk only to the vehicle with this system id")
+    p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for the vehicle's heartbeat")
+    p.add_argument("--timeout-ms", type=float, default=1500, help="wait for a reply to COUNT/LIST/CLEAR")
+    p.add_argument("--item-timeout-ms", type=float, default=250, help="wait before re-sending an item step")
+    p.add_argument("--retries", type=int, default=5, help="re-sends of one step before giving up")
+    p.add_argument("--window", type=int,
+                   help="download requests in flight (default: 32 on ArduPilot, else 1)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _options(args: argparse.Namespace) -> ConnectOptions:
+    try:
+        config = TransferConfig(timeout_s=args.timeout_ms / 1000, item_timeout_s=args.item_timeout_ms / 1000,
+                                retries=args.retries)
+    except ValueError as exc:
+        raise GcsError(f"Bad transfer settings: {exc}.") from exc
+    return ConnectOptions(
+        url=args.connect, backend=args.backend, signing_key=args.signing_key, source_system=args.sysid,
+        source_component=args.compid, target_system=args.target_sysid,
+        connect_timeout_s=args.connect_timeout, config=config, window=args.window,
+    )
+
+
+def cmd_upload(args: argparse.Namespace) -> int:
+    try:
+        mission_set = read_mission_file(args.file)
+    except (MissionFileError, OSError) as exc:
+        raise GcsError(f"Cannot read {args.file}: {exc}") from exc
+    bars = Bars(not args.no_progress)
+    started = time.monotonic()
+    try:
+        with open_backend(_options(args)) as backend:
+            session = TransactionalUpload(
+                backend, state_dir=Path(args.state_dir), attempts=args.attempts, progress=bars,
+                say=lambda text: print(text, file=sys.stderr),
+            )
+            report = session.run(mission_set)
+    finally:
+        bars.close()
+    counts = ", ".join(f"{n} {name} items" for name, n in report.counts.items())
+    print(f"Uploaded and verified {counts} in {time.monotonic() - started:.1f} s "
+          f"(backend {args.backend}); previous mission backed up in {report.backup_files[0]}.")
+    return 0
+
+
+def cmd_download(args: argparse.Namespace) -> int:
+    bars = Bars(not args.no_progress)
+    lists = {}
+    try:
+        with open_backend(_options(args)) as backend:
+            for mission_type in TYPES[args.type]:
+                name = MISSION_TYPE_NAME[mission_type]
+                lists[mission_type] = tuple(
+                    backend.download(mission_type, lambda d, t, n=name: bars(f"download {n}", d, t)))
+    finally:
+        bars.close()
+    mission_set = MissionSet(mission=lists.get(0, ()), fence=lists.get(1, ()), rally=lists.get(2, ()))
+    try:
+        written = write_mission_file(args.out, mission_set)
+    except (MissionFileError, OSError) as exc:
+        raise GcsError(f"Cannot write {args.out}: {exc}") from exc
+    counts = ", ".join(f"{len(items)} {MISSION_TYPE_NAME[t]} items" for t, items in lists.items())
+    print(f"Downloaded {counts} to {', '.join(str(p) for p in written)}.")
+    return 0
+
+
+def cmd_clear(args: argparse.Namespace) -> int:
+    with open_backend(_options(args)) as backend:
+        for mission_type in TYPES[args.type]:
+            name = MISSION_TYPE_NAME[mission_type]
+            backend.clear(mission_type)
+            left = backend.download(mission_type)
+            if compare([], left, autopilot=backend.autopilot):
+                raise GcsError(
+                    f"The vehicle acknowledged clearing its {name} but still holds {len(left)} items.")
+            print(f"Cleared the {name} (verified: the vehicle reports {len(left)} items"
+                  f"{', home only' if left else ''}).")
+    return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's sub-commands to the `gcs` parser."""
+    p = sub.add_parser("upload", help="upload a mission file transactionally (backup, verify, restore)")
+    p.add_argument("file", help="mission file (.waypoints; .fence/.rally side files are picked up)")
+    _connection_args(p)
+    p.add_argument("--attempts", type=int, default=2, help="upload attempts before restoring the backup")
+    p.add_argument("--state-dir", default=str(default_state_dir()), help="where backups are kept")
+    p.set_defaults(func=cmd_upload)
+
+    p = sub.add_parser("download", help="download the vehicle's mission to a file")
+    _connection_args(p)
+    p.add_argument("--out", required=True, help="file to write (.waypoints)")
+    p.add_argument("--type", choices=TYPES, default="mission", help="what to download")
+    p.set_defaults(func=cmd_download)
+
+    p = sub.add_parser("clear", help="clear the vehicle's mission and check it is gone")
+    _connection_args(p)
+    p.add_argument("--type", choices=TYPES, default="mission", help="what to clear")
+    p.set_defaults(func=cmd_clear)
