@@ -1,9 +1,121 @@
-"""Sub-commands of `gcs` (see gcs/cli.py); filled in by the feature that owns them."""
+"""`gcs sitl`: run the simulated autopilot until Ctrl-C (also `python -m sitl`)."""
 
 from __future__ import annotations
 
 import argparse
+import sys
+import threading
+
+from sitl.config import SitlConfig
+from sitl.sim import Sitl
+
+
+class _CliError(Exception):
+    pass
+
+
+def _home(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"--home must be LAT,LON,ALT (three numbers), not {text!r}")
+    try:
+        lat, lon, alt = (float(p) for p in parts)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--home must be LAT,LON,ALT (three numbers), not {text!r}") from exc
+    return lat, lon, alt
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--listen", default="tcpin:127.0.0.1:5760", help="tcpin:HOST:PORT or udpin:HOST:PORT")
+    p.add_argument("--sysid", type=int, default=1)
+    p.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
+    p.add_argument("--home", type=_home, default=None, help="LAT,LON,ALT (deg, deg, m AMSL)")
+    p.add_argument("--loss", type=float, default=0.0, help="probability a packet is lost, each way")
+    p.add_argument("--duplicate", type=float, default=0.0, help="probability a packet is duplicated")
+    p.add_argument("--reorder", type=float, default=0.0, help="probability a packet is delayed past others")
+    p.add_argument("--latency", type=float, default=0.0, metavar="MS", help="one-way latency in ms")
+    p.add_argument(
+        "--bandwidth",
+        type=float,
+        default=None,
+        metavar="BYTES_PER_S",
+        help="radio throughput each way (a SiK radio at 57600 baud: about 5700)",
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--write-mode", choices=("in-place", "atomic"), default="in-place")
+    p.add_argument("--signing-key", default=None, help="MAVLink 2 signing passphrase")
+    p.add_argument("--world", default=None, help="scenario TOML: home, obstacles and [radar]")
+    p.add_argument("--log", default=None, help="JSON lines file of true state and events")
+    p.add_argument("--speedup", type=float, default=1.0)
+    p.add_argument(
+        "--boot-no-space",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="seconds after boot during which MISSION_COUNT gets NO_SPACE",
+    )
+
+
+def config_from_args(args: argparse.Namespace) -> SitlConfig:
+    kwargs = dict(
+        listen=args.listen,
+        sysid=args.sysid,
+        autopilot=args.autopilot,
+        loss=args.loss,
+        duplicate=args.duplicate,
+        reorder=args.reorder,
+        latency_ms=args.latency,
+        bandwidth=args.bandwidth,
+        seed=args.seed,
+        write_mode=args.write_mode,
+        signing_key=args.signing_key,
+        world=args.world,
+        log=args.log,
+        speedup=args.speedup,
+        boot_no_space_s=args.boot_no_space,
+    )
+    if args.home is not None:
+        kwargs["home"] = args.home
+    try:
+        return SitlConfig(**kwargs)
+    except ValueError as exc:
+        raise _CliError(str(exc)) from exc
+
+
+def run(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
+    try:
+        config = config_from_args(args)
+        sim = Sitl(config)
+    except (_CliError, OSError, ValueError) as exc:
+        print(f"gcs sitl: {exc}", file=sys.stderr)
+        return 2
+    stop = stop or threading.Event()
+    with sim:
+        print(
+            f"sitl: {config.autopilot} sysid {config.sysid} listening on {config.listen.split(':', 1)[0]} "
+            f"{sim.transport.address[0]}:{sim.transport.address[1]} (connect with {sim.connect_url})",
+            flush=True,
+        )
+        try:
+            while not stop.wait(0.5):
+                pass
+        except KeyboardInterrupt:
+            print("sitl: stopped", flush=True)
+    return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's sub-commands to the `gcs` parser."""
+    p = sub.add_parser(
+        "sitl",
+        help="run the simulated autopilot (ArduPlane-like or PX4-like)",
+        description="Serve a simulated fixed-wing MAVLink autopilot until Ctrl-C.",
+    )
+    add_arguments(p)
+    p.set_defaults(func=run)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m sitl", description="Simulated MAVLink autopilot.")
+    add_arguments(parser)
+    return run(parser.parse_args(argv))

@@ -1,0 +1,42 @@
+"""Everything that configures one simulated vehicle (also what `gcs sitl` parses into)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, kw_only=True)
+class SitlConfig:
+    listen: str = "tcpin:127.0.0.1:5760"  # tcpin:HOST:PORT or udpin:HOST:PORT; port 0 picks a free one
+    sysid: int = 1
+    autopilot: str = "ardupilot"  # or "px4"
+    home: tuple[float, float, float] = (67.28, 14.40, 0.0)  # lat deg, lon deg, alt m AMSL
+    loss: float = 0.0
+    duplicate: float = 0.0
+    reorder: float = 0.0
+    latency_ms: float = 0.0
+    bandwidth: float | None = None  # bytes/s each way, None: unlimited
+    seed: int = 0
+    write_mode: str = "in-place"  # or "atomic"
+    signing_key: str | None = None  # passphrase; the secret is its SHA-256, as in MAVProxy
+    world: str | None = None  # scenario TOML: home, obstacles and [radar]
+    log: str | None = None  # JSON lines file of true state and events
+    speedup: float = 1.0
+    boot_no_space_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        scheme = self.listen.split(":", 1)[0]
+        if scheme not in ("tcpin", "udpin") or self.listen.count(":") != 2:
+            raise ValueError(f"listen must look like tcpin:HOST:PORT or udpin:HOST:PORT, not {self.listen!r}")
+        if self.autopilot not in ("ardupilot", "px4"):
+            raise ValueError(f"autopilot must be 'ardupilot' or 'px4', not {self.autopilot!r}")
+        if self.write_mode not in ("in-place", "atomic"):
+            raise ValueError(f"write_mode must be 'in-place' or 'atomic', not {self.write_mode!r}")
+        if not 1 <= self.sysid <= 255:
+            raise ValueError(f"sysid must be between 1 and 255, not {self.sysid}")
+        if self.speedup <= 0:
+            raise ValueError(f"speedup must be > 0, not {self.speedup}")
+        if len(self.home) != 3 or abs(self.home[0]) > 90 or abs(self.home[1]) > 180:
+            raise ValueError(
+                f"home must be (lat, lon, alt) with |lat| <= 90 and |lon| <= 180, not {self.home}"
+            )

@@ -1,0 +1,281 @@
+"""What an autopilot keeps of an uploaded mission item, and what it gives back on download.
+
+ArduPilot does not store MISSION_ITEM_INT verbatim: AP_Mission packs each command into 15 bytes
+(`mavlink_int_to_mission_cmd` / `mission_cmd_to_mavlink_int` in libraries/AP_Mission/AP_Mission.cpp),
+so params are truncated to the integer types they are kept in, params a command does not use are
+dropped, the altitude is kept in whole centimetres and the frame collapses to GLOBAL /
+GLOBAL_RELATIVE_ALT / GLOBAL_TERRAIN_ALT (the non-INT variants). Fence and rally items have their
+own stores (AC_PolyFence_loader, AP_Rally). A ground station verifying an upload must accept exactly
+these changes, so the simulator reproduces them rather than echoing items back.
+
+PX4 keeps items as sent (in its dataman), so `Px4Store` only checks frames.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import replace
+
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, RawItem
+
+ACCEPTED = mav.MAV_MISSION_ACCEPTED
+ERROR = mav.MAV_MISSION_ERROR
+UNSUPPORTED_FRAME = mav.MAV_MISSION_UNSUPPORTED_FRAME
+UNSUPPORTED = mav.MAV_MISSION_UNSUPPORTED
+INVALID_PARAM1 = mav.MAV_MISSION_INVALID_PARAM1
+INVALID_PARAM5_X = mav.MAV_MISSION_INVALID_PARAM5_X
+INVALID_PARAM6_Y = mav.MAV_MISSION_INVALID_PARAM6_Y
+INVALID_PARAM7 = mav.MAV_MISSION_INVALID_PARAM7
+
+FRAME_GLOBAL = 0
+FRAME_MISSION = 2
+FRAME_GLOBAL_RELATIVE_ALT = 3
+FRAME_GLOBAL_INT = 5
+FRAME_GLOBAL_RELATIVE_ALT_INT = 6
+FRAME_GLOBAL_TERRAIN_ALT = 10
+FRAME_GLOBAL_TERRAIN_ALT_INT = 11
+GLOBAL_FRAMES = (0, 3, 5, 6, 10, 11)
+
+CMD_NAV_WAYPOINT = 16
+CMD_NAV_LOITER_UNLIM = 17
+CMD_NAV_LOITER_TURNS = 18
+CMD_NAV_LOITER_TIME = 19
+CMD_NAV_RETURN_TO_LAUNCH = 20
+CMD_NAV_LAND = 21
+CMD_NAV_TAKEOFF = 22
+CMD_NAV_CONTINUE_AND_CHANGE_ALT = 30
+CMD_NAV_LOITER_TO_ALT = 31
+CMD_NAV_SPLINE_WAYPOINT = 82
+CMD_CONDITION_DELAY = 112
+CMD_CONDITION_DISTANCE = 114
+CMD_DO_SET_MODE = 176
+CMD_DO_JUMP = 177
+CMD_DO_CHANGE_SPEED = 178
+CMD_DO_SET_HOME = 179
+CMD_DO_SET_RELAY = 181
+CMD_DO_SET_SERVO = 183
+CMD_DO_LAND_START = 189
+CMD_DO_SET_ROI = 201
+CMD_DO_SET_CAM_TRIGG_DIST = 206
+CMD_DO_FENCE_ENABLE = 207
+CMD_FENCE_RETURN_POINT = 5000
+CMD_FENCE_POLYGON_VERTEX_INCLUSION = 5001
+CMD_FENCE_POLYGON_VERTEX_EXCLUSION = 5002
+CMD_FENCE_CIRCLE_INCLUSION = 5003
+CMD_FENCE_CIRCLE_EXCLUSION = 5004
+CMD_NAV_RALLY_POINT = 5100
+
+# Commands whose x/y/z are a location (AP_Mission::stored_in_location).
+_LOCATION_COMMANDS = frozenset(
+    {
+        CMD_NAV_WAYPOINT,
+        CMD_NAV_LOITER_UNLIM,
+        CMD_NAV_LOITER_TURNS,
+        CMD_NAV_LOITER_TIME,
+        CMD_NAV_LAND,
+        CMD_NAV_TAKEOFF,
+        CMD_NAV_CONTINUE_AND_CHANGE_ALT,
+        CMD_NAV_LOITER_TO_ALT,
+        CMD_NAV_SPLINE_WAYPOINT,
+        CMD_DO_SET_HOME,
+        CMD_DO_LAND_START,
+        CMD_DO_SET_ROI,
+    }
+)
+_NAN_PARAM4_OK = frozenset({CMD_NAV_WAYPOINT, CMD_NAV_LAND, CMD_NAV_TAKEOFF})
+LOCATION_ALT_MAX_M = 83000
+
+
+def f32(value: float) -> float:
+    """The value as it survives a float32 field."""
+    return struct.unpack("<f", struct.pack("<f", value))[0]
+
+
+def _c_uint(value: float, bits: int) -> int:
+    """C's float -> unsigned conversion as ArduPilot's ARM targets do it (truncate, saturate)."""
+    if math.isnan(value) or value <= 0:
+        return 0
+    return min(int(value), (1 << bits) - 1)
+
+
+def _c_int(value: float, bits: int) -> int:
+    if math.isnan(value):
+        return 0
+    limit = 1 << (bits - 1)
+    return max(-limit, min(int(value), limit - 1))
+
+
+def _ccw_sign(value: float) -> int:
+    return -1 if value < 0 else 1
+
+
+def _mission_params(item: RawItem) -> tuple[float, float, float, float] | None:
+    """Params as AP_Mission gives them back for ArduPlane, or None for an unknown command."""
+    p1, p2, p3, p4, c = item.param1, item.param2, item.param3, item.param4, item.command
+    if c == CMD_NAV_WAYPOINT:  # plane: acceptance and pass radius packed into one byte each
+        return 0.0, float(min(255, _c_uint(p2, 16))), float(min(255, _c_uint(p3, 16))), 0.0
+    if c == CMD_NAV_LOITER_UNLIM:
+        return 0.0, 0.0, float(_c_uint(abs(p3), 16) * _ccw_sign(p3)), 0.0
+    if c == CMD_NAV_LOITER_TURNS:
+        turns = _c_uint(p1, 16) & 0xFF
+        radius = _c_uint(abs(p3), 16) & 0xFF
+        return float(turns), 0.0, float(radius * _ccw_sign(p3)), float(p4 > 0)
+    if c == CMD_NAV_LOITER_TIME:
+        return float(_c_uint(p1, 16)), 0.0, float(_ccw_sign(p3)), float(p4 > 0)
+    if c == CMD_NAV_RETURN_TO_LAUNCH or c == CMD_DO_LAND_START:
+        return 0.0, 0.0, 0.0, 0.0
+    if c == CMD_NAV_LAND:
+        return float(_c_uint(p1, 16)), 0.0, 0.0, -1.0 if (not math.isnan(p4) and p4 < 0) else 1.0
+    if c in (
+        CMD_NAV_TAKEOFF,
+        CMD_NAV_CONTINUE_AND_CHANGE_ALT,
+        CMD_NAV_SPLINE_WAYPOINT,
+        CMD_DO_SET_MODE,
+        CMD_DO_SET_HOME,
+        CMD_DO_SET_ROI,
+        CMD_DO_FENCE_ENABLE,
+    ):
+        return float(_c_uint(p1, 16)), 0.0, 0.0, 0.0
+    if c == CMD_NAV_LOITER_TO_ALT:
+        return 0.0, float(_c_uint(abs(p2), 16) * _ccw_sign(p2)), 0.0, float(p4 > 0)
+    if c in (CMD_CONDITION_DELAY, CMD_CONDITION_DISTANCE, CMD_DO_SET_CAM_TRIGG_DIST):
+        return f32(p1), 0.0, 0.0, 0.0
+    if c == CMD_DO_JUMP:
+        return float(_c_uint(p1, 16)), float(_c_int(p2, 16)), 0.0, 0.0
+    if c == CMD_DO_CHANGE_SPEED:
+        return float(_c_uint(p1, 8)), f32(p2), f32(p3), 0.0
+    if c == CMD_DO_SET_RELAY:
+        return float(_c_uint(p1, 8)), float(_c_int(p2, 8)), 0.0, 0.0
+    if c == CMD_DO_SET_SERVO:
+        return float(_c_uint(p1, 8)), float(_c_uint(p2, 16)), 0.0, 0.0
+    return None
+
+
+def _check_params(item: RawItem) -> int:
+    for index, value in enumerate((item.param1, item.param2, item.param3, item.param4)):
+        nan_ok = index == 3 and item.command in _NAN_PARAM4_OK
+        if math.isinf(value) or (math.isnan(value) and not nan_ok):
+            return INVALID_PARAM1 + index
+    return ACCEPTED
+
+
+def _check_lat_lon(item: RawItem) -> int:
+    if abs(item.x) > 900_000_000:
+        return INVALID_PARAM5_X
+    if abs(item.y) > 1_800_000_000:
+        return INVALID_PARAM6_Y
+    return ACCEPTED
+
+
+class ArduPilotStore:
+    """Converts items to what ArduPlane stores, returning (result, item as it will be read back)."""
+
+    def convert(self, item: RawItem) -> tuple[int, RawItem | None]:
+        if item.mission_type == MISSION_TYPE_FENCE:
+            return self._fence(item)
+        if item.mission_type == MISSION_TYPE_RALLY:
+            return self._rally(item)
+        return self._mission(item)
+
+    def _mission(self, item: RawItem) -> tuple[int, RawItem | None]:
+        result = _check_params(item)
+        if result != ACCEPTED:
+            return result, None
+        params = _mission_params(item)
+        if params is None:
+            return UNSUPPORTED, None
+        stored = RawItem(
+            seq=item.seq,
+            frame=FRAME_GLOBAL,
+            command=item.command,
+            current=0,
+            autocontinue=1,
+            param1=params[0],
+            param2=params[1],
+            param3=params[2],
+            param4=params[3],
+            mission_type=MISSION_TYPE_MISSION,
+        )
+        if item.command not in _LOCATION_COMMANDS:
+            return ACCEPTED, stored
+        result = _check_lat_lon(item)
+        if result != ACCEPTED:
+            return result, None
+        if math.isnan(item.z) or abs(item.z) >= LOCATION_ALT_MAX_M:
+            return INVALID_PARAM7, None
+        if item.frame in (FRAME_MISSION, FRAME_GLOBAL, FRAME_GLOBAL_INT):
+            frame = FRAME_GLOBAL
+        elif item.frame in (FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT):
+            frame = FRAME_GLOBAL_RELATIVE_ALT
+        elif item.frame in (FRAME_GLOBAL_TERRAIN_ALT, FRAME_GLOBAL_TERRAIN_ALT_INT):
+            frame = FRAME_GLOBAL_TERRAIN_ALT
+        else:
+            return UNSUPPORTED_FRAME, None
+        alt_cm = int(f32(item.z) * 100.0)  # float -> int32 truncates, as in C
+        return ACCEPTED, replace(stored, frame=frame, x=item.x, y=item.y, z=f32(alt_cm / 100.0))
+
+    def _fence(self, item: RawItem) -> tuple[int, RawItem | None]:
+        if item.frame not in GLOBAL_FRAMES:
+            return UNSUPPORTED_FRAME, None
+        if item.command in (CMD_FENCE_POLYGON_VERTEX_INCLUSION, CMD_FENCE_POLYGON_VERTEX_EXCLUSION):
+            p1 = float(_c_uint(item.param1, 8))  # vertex_count is a uint8
+        elif item.command in (CMD_FENCE_CIRCLE_INCLUSION, CMD_FENCE_CIRCLE_EXCLUSION):
+            p1 = f32(item.param1)
+        elif item.command == CMD_FENCE_RETURN_POINT:
+            p1 = 0.0
+        else:
+            return UNSUPPORTED, None
+        return ACCEPTED, RawItem(
+            seq=item.seq,
+            frame=FRAME_GLOBAL,
+            command=item.command,
+            param1=p1,
+            x=item.x,
+            y=item.y,
+            z=0.0,
+            mission_type=MISSION_TYPE_FENCE,
+        )
+
+    def _rally(self, item: RawItem) -> tuple[int, RawItem | None]:
+        if item.command != CMD_NAV_RALLY_POINT:
+            return UNSUPPORTED, None
+        if item.frame not in (FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT):
+            return UNSUPPORTED_FRAME, None
+        result = _check_lat_lon(item)
+        if result != ACCEPTED:
+            return result, None
+        if not -32768 <= item.z <= 32767:
+            return INVALID_PARAM7, None
+        return ACCEPTED, RawItem(
+            seq=item.seq,
+            frame=FRAME_GLOBAL_RELATIVE_ALT,
+            command=CMD_NAV_RALLY_POINT,
+            x=item.x,
+            y=item.y,
+            z=float(int(item.z)),
+            mission_type=MISSION_TYPE_RALLY,
+        )
+
+
+class Px4Store:
+    """PX4 keeps what it was sent; it only refuses frames it cannot fly."""
+
+    def convert(self, item: RawItem) -> tuple[int, RawItem | None]:
+        if item.frame not in GLOBAL_FRAMES + (FRAME_MISSION,):
+            return UNSUPPORTED_FRAME, None
+        if item.frame != FRAME_MISSION:
+            result = _check_lat_lon(item)
+            if result != ACCEPTED:
+                return result, None
+        return ACCEPTED, replace(
+            item,
+            current=0,
+            param1=f32(item.param1),
+            param2=f32(item.param2),
+            param3=f32(item.param3),
+            param4=f32(item.param4),
+            z=f32(item.z),
+        )

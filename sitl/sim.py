@@ -1,0 +1,241 @@
+"""`Sitl`: one simulated vehicle served over real sockets from a background thread.
+
+Two clocks: the link clock is wall time (radio latency, transfer timeouts), simulated time runs
+`speedup` times faster (flight, telemetry rates, the log's "t"). One thread runs the loop; the
+public methods take the same lock, so tests can inspect the true state at any moment.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import replace
+from typing import Any
+
+from missions.items import MISSION_TYPE_MISSION, RawItem
+from sitl.autopilot import BROADCAST, Autopilot, Identity, home_item
+from sitl.config import SitlConfig
+from sitl.faults import Faults
+from sitl.log import JsonLog
+from sitl.mission_server import MissionServer, Peer
+from sitl.signing import secret_from_passphrase
+from sitl.transport import Connection, Transport
+from sitl.vehicle import MISSION_ACTIVE, Vehicle
+
+LOOP_PERIOD_S = 0.01
+STATE_LOG_PERIOD_S = 1.0  # simulated seconds
+
+
+class Sitl:
+    """Use as a context manager: listening on return from __enter__, stopped on exit."""
+
+    def __init__(self, config: SitlConfig) -> None:
+        self.config = config
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._faults = Faults(
+            loss=config.loss,
+            duplicate=config.duplicate,
+            reorder=config.reorder,
+            latency_ms=config.latency_ms,
+            bandwidth=config.bandwidth,
+        )
+        self._secret = secret_from_passphrase(config.signing_key) if config.signing_key else None
+        self._all_connections: list[Connection] = []
+        self._radar = None
+        if config.world:
+            from sitl.radar import Radar  # only worlds need the scenario parser
+
+            self._radar = Radar.from_file(config.world)
+        home = self._radar.home if self._radar and self._radar.home else config.home
+        self.home = home
+        self._log = JsonLog(config.log) if config.log else None
+        self._wall0 = time.monotonic()
+        self._sim_s = 0.0
+        self._last_wall = self._wall0
+        self._next_state_log = 0.0
+        self._link_down_until = float("-inf")
+        ardupilot = config.autopilot == "ardupilot"
+        self.missions = MissionServer(
+            autopilot=config.autopilot,
+            write_mode=config.write_mode,
+            home=lambda: home_item(home),
+            clock=time.monotonic,
+            boot_no_space_s=config.boot_no_space_s,
+            current_seq=lambda: self.vehicle.state.current_seq,
+            on_change=self._mission_changed,
+            mission_running=lambda: (
+                self.vehicle.state.mode == "AUTO" and self.vehicle.state.mission_state == MISSION_ACTIVE
+            ),
+        )
+        self.vehicle = Vehicle(
+            home=home,
+            mission=lambda: self.missions.items(MISSION_TYPE_MISSION, flag_current=False),
+            first_item=1 if ardupilot else 0,
+            end_in_rtl=ardupilot,
+        )
+        self.autopilot = Autopilot(
+            Identity(sysid=config.sysid, autopilot=config.autopilot),
+            self.vehicle,
+            self.missions,
+            reboot=self.reboot,
+        )
+        self.transport = Transport(config.listen, self._make_connection)
+
+    # ----- life cycle -----
+    def __enter__(self) -> Sitl:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def start(self) -> None:
+        self._event("boot", autopilot=self.config.autopilot, listen=self.connect_url)
+        self._thread = threading.Thread(target=self._run, name="sitl", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+        with self._lock:
+            self.transport.close()
+            if self._log:
+                self._log.close()
+
+    @property
+    def connect_url(self) -> str:
+        """What a client passes to pymavlink: tcp:HOST:PORT, or udpout:HOST:PORT for a udpin listener."""
+        return self.transport.connect_url
+
+    # ----- control and inspection -----
+    def mission(self, mission_type: int = MISSION_TYPE_MISSION) -> list[RawItem]:
+        """The stored list exactly as a download would return it (a copy)."""
+        with self._lock:
+            return self.missions.items(mission_type, flag_current=False)
+
+    def state(self) -> dict[str, Any]:
+        """The true vehicle state."""
+        with self._lock:
+            return self._state_record()
+
+    def drop_link(self, seconds: float) -> None:
+        """Nothing in or out on any connection for `seconds` (wall time); sockets stay open."""
+        with self._lock:
+            now = time.monotonic()
+            self._link_down_until = now + seconds
+            for conn in self.transport.connections.values():
+                conn.cut(now, seconds)
+            self._event("link_drop", seconds=seconds)
+
+    def reboot(self) -> None:
+        """Stored missions survive; transfers are lost and the NO_SPACE window starts again."""
+        with self._lock:
+            self.missions.reboot()
+            self._event("reboot")
+
+    def set_faults(self, **changes: float | None) -> None:
+        with self._lock:
+            self._faults = replace(self._faults, **changes)
+            for conn in self.transport.connections.values():
+                conn.set_faults(self._faults)
+            self._event("faults", **{k: v for k, v in changes.items()})
+
+    def rejected_packets(self) -> int:
+        """Packets refused by any connection's parser so far (bad CRC or signature)."""
+        with self._lock:
+            return sum(c.rejected for c in self._all_connections)
+
+    # ----- internals -----
+    def _make_connection(self, link: int, write: Any) -> Connection:
+        conn = Connection(link, write, self.config.sysid, 1, self._faults, self.config.seed, self._secret)
+        now = time.monotonic()
+        if now < self._link_down_until:
+            conn.cut(now, self._link_down_until - now)
+        self._all_connections.append(conn)
+        self._event("client_connected", link=link)
+        return conn
+
+    def _mission_changed(self, mission_type: int) -> None:
+        self.vehicle.mission_changed()
+        if not self.missions.receiving(mission_type):
+            self._event("mission_stored", mission_type=mission_type, count=self.missions.count(mission_type))
+
+    def _event(self, name: str, **data: Any) -> None:
+        if self._log:
+            self._log.write({"t": round(self._sim_s, 3), "type": "event", "event": name, **data})
+
+    def _state_record(self) -> dict[str, Any]:
+        s = self.vehicle.state
+        lat, lon, alt = self.vehicle.position()
+        return {
+            "t": round(self._sim_s, 3),
+            "type": "state",
+            "lat": lat,
+            "lon": lon,
+            "alt": round(alt, 3),
+            "x": round(s.x, 3),
+            "y": round(s.y, 3),
+            "mode": s.mode,
+            "armed": s.armed,
+            "seq": s.current_seq,
+            "mission_state": s.mission_state,
+            "airspeed": round(s.airspeed, 3),
+            "heading_deg": round(math.degrees(s.heading) % 360, 2),
+            "on_ground": s.on_ground,
+        }
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            with self._lock:
+                timeout = self._timeout()
+            self.transport.poll(timeout, time.monotonic())
+            with self._lock:
+                self._iterate(time.monotonic())
+
+    def _timeout(self) -> float:
+        now = time.monotonic()
+        due = [c.next_due() for c in self.transport.connections.values()]
+        due.append(self.missions.next_deadline())
+        soonest = min((t for t in due if t is not None), default=now + LOOP_PERIOD_S)
+        return max(0.0, min(LOOP_PERIOD_S, soonest - now))
+
+    def _iterate(self, now: float) -> None:
+        for link, conn in list(self.transport.connections.items()):
+            for msg in conn.messages(now):
+                peer = Peer(link, msg.get_srcSystem(), msg.get_srcComponent())
+                for send in self.autopilot.handle(msg, peer):
+                    self._send(send.link, send.msg, now)
+        for send in self.missions.tick():
+            self._send(send.link, send.msg, now)
+        dt_sim = (now - self._last_wall) * self.config.speedup
+        self._last_wall = now
+        self._sim_s += dt_sim
+        self.vehicle.step(dt_sim)
+        events = self.vehicle.drain_events()
+        for msg in self.autopilot.events_to_messages(events):
+            self._send(BROADCAST, msg, now)
+        for event in events:
+            self._event(event["event"], **{k: v for k, v in event.items() if k != "event"})
+        for msg in self.autopilot.telemetry(self._sim_s):
+            self._send(BROADCAST, msg, now)
+        if self._radar is not None:
+            for msg in self._radar.contacts(self._sim_s, self.vehicle, self._event):
+                self._send(BROADCAST, msg, now)
+        if self._log and self._sim_s >= self._next_state_log:
+            self._next_state_log = self._sim_s + STATE_LOG_PERIOD_S
+            self._log.write(self._state_record())
+        for conn in list(self.transport.connections.values()):
+            conn.flush(now)
+
+    def _send(self, link: int, msg: Any, now: float) -> None:
+        targets = (
+            self.transport.connections.values()
+            if link == BROADCAST
+            else [c for c in [self.transport.connections.get(link)] if c is not None]
+        )
+        for conn in targets:
+            conn.send(msg, now)

@@ -1,0 +1,90 @@
+"""The simulator over real loopback sockets with a plain pymavlink client."""
+
+from __future__ import annotations
+
+import pytest
+from pymavlink import mavutil
+
+from sitl import Sitl, SitlConfig
+from tests.sitl.client import LAT, LON, command, connect, download, mission, upload
+
+M = mavutil.mavlink
+
+
+def config(**kw) -> SitlConfig:
+    base = dict(listen="tcpin:127.0.0.1:0", boot_no_space_s=0.0)
+    base.update(kw)
+    return SitlConfig(**base)
+
+
+@pytest.mark.parametrize("listen", ["tcpin:127.0.0.1:0", "udpin:127.0.0.1:0"])
+def test_upload_then_download_round_trip(listen):
+    with Sitl(config(listen=listen)) as sim:
+        assert sim.connect_url.startswith("tcp:" if listen.startswith("tcp") else "udpout:")
+        conn = connect(sim.connect_url)
+        hb = conn.messages["HEARTBEAT"]
+        assert (hb.type, hb.autopilot, hb.get_srcComponent()) == (
+            M.MAV_TYPE_FIXED_WING,
+            M.MAV_AUTOPILOT_ARDUPILOTMEGA,
+            1,
+        )
+        assert upload(conn, mission(20)) == M.MAV_MISSION_ACCEPTED
+        got = download(conn)
+        assert len(got) == 20 and [g.x for g in got[1:]] == [LAT + 2000 * i for i in range(1, 20)]
+        assert {g.frame for g in got[1:]} == {M.MAV_FRAME_GLOBAL_RELATIVE_ALT}
+        assert [i.x for i in sim.mission()] == [g.x for g in got]
+        conn.close()
+
+
+def test_several_tcp_clients_at_once_and_one_after_another():
+    with Sitl(config()) as sim:
+        a, b = connect(sim.connect_url, sysid=255), connect(sim.connect_url, sysid=250)
+        assert upload(a, mission(5)) == M.MAV_MISSION_ACCEPTED
+        assert len(download(b)) == 5
+        a.close()
+        b.close()
+        c = connect(sim.connect_url)  # the server survived both leaving
+        assert len(download(c)) == 5
+        c.close()
+
+
+def test_second_gcs_denied_mid_upload_over_the_wire():
+    with Sitl(config()) as sim:
+        a, b = connect(sim.connect_url, sysid=255), connect(sim.connect_url, sysid=250)
+        a.mav.mission_count_send(1, 1, 5, 0)
+        assert a.recv_match(type="MISSION_REQUEST", blocking=True, timeout=3) is not None
+        b.mav.mission_count_send(1, 1, 5, 0)
+        ack = b.recv_match(
+            type="MISSION_ACK", blocking=True, timeout=3, condition="MISSION_ACK.target_system==250"
+        )
+        assert ack is not None and ack.type == M.MAV_MISSION_DENIED
+
+
+def test_commands_autopilot_version_home_and_unsupported():
+    with Sitl(config()) as sim:
+        conn = connect(sim.connect_url)
+        assert (
+            command(conn, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION).result
+            == M.MAV_RESULT_ACCEPTED
+        )
+        version = conn.recv_match(type="AUTOPILOT_VERSION", blocking=True, timeout=3)
+        assert version.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        assert version.capabilities & M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        assert (
+            command(conn, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HOME_POSITION).result
+            == M.MAV_RESULT_ACCEPTED
+        )
+        home = conn.recv_match(type="HOME_POSITION", blocking=True, timeout=3)
+        assert home.latitude == LAT and home.longitude == LON
+        assert command(conn, 31337).result == M.MAV_RESULT_UNSUPPORTED
+
+
+def test_no_space_in_boot_window_and_after_reboot():
+    with Sitl(config(boot_no_space_s=30.0)) as sim:
+        conn = connect(sim.connect_url)
+        assert upload(conn, mission(3)) == M.MAV_MISSION_NO_SPACE
+    with Sitl(config(boot_no_space_s=0.0)) as sim:
+        conn = connect(sim.connect_url)
+        assert upload(conn, mission(3)) == M.MAV_MISSION_ACCEPTED
+        sim.reboot()
+        assert len(sim.mission()) == 3
