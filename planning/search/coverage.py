@@ -1,0 +1,95 @@
+"""Coverage certificate: how much of the search area the camera actually saw along the flown path.
+
+`fraction` is exact up to shapely's buffer resolution: the union over UAVs of the camera range
+around the continuous flown path (straight between samples), intersected with the area. Overlap
+and timing need to know *when* each spot is seen, so they are measured on a grid of cell centres:
+a spot is seen twice when the camera leaves it and comes back later (or a second UAV sees it).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from shapely import contains_xy
+from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import unary_union
+
+from planning.plan import UavPath
+
+
+@dataclass(frozen=True, kw_only=True)
+class Coverage:
+    fraction: float  # seen area / area
+    overlap_fraction: float  # area seen on two or more separate passes / area
+    seen_area_m2: float
+    area_m2: float
+    first_seen_s: float | None  # time the camera first sees part of the area
+    last_seen_s: float | None  # time the last spot of the area is first seen
+
+    def to_dict(self) -> dict[str, float | None]:
+        return asdict(self)
+
+
+def _densified(path: UavPath, step: float) -> tuple[np.ndarray, np.ndarray]:
+    t = np.array([s.t for s in path.samples])
+    xy = np.array([(s.x, s.y) for s in path.samples])
+    if len(t) < 2:
+        return t, xy
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    n = np.maximum(1, np.ceil(seg / step)).astype(int)
+    out_t, out_xy = [t[:1]], [xy[:1]]
+    for i, k in enumerate(n):
+        f = np.arange(1, k + 1) / k
+        out_t.append(t[i] + (t[i + 1] - t[i]) * f)
+        out_xy.append(xy[i] + (xy[i + 1] - xy[i]) * f[:, None])
+    return np.concatenate(out_t), np.vstack(out_xy)
+
+
+def certify(paths: Sequence[UavPath], area: Polygon, r_cam: float, *, cells: int = 20000) -> Coverage:
+    """The certificate for the UAV paths flown over `area` with a camera of range r_cam."""
+    if r_cam <= 0:
+        raise ValueError("camera range must be > 0")
+    footprints = []
+    for p in paths:
+        pts = [(s.x, s.y) for s in p.samples]
+        geom = LineString(pts) if len(pts) > 1 else Point(pts[0])
+        footprints.append(geom.buffer(r_cam, quad_segs=32))
+    seen = unary_union(footprints).intersection(area) if footprints else Polygon()
+    area_m2 = float(area.area)
+
+    # Grid of spots inside the area, about `cells` of them.
+    x0, y0, x1, y1 = area.bounds
+    h = max(math.sqrt((x1 - x0) * (y1 - y0) / cells), r_cam / 50.0)
+    gx, gy = np.meshgrid(np.arange(x0 + h / 2, x1, h), np.arange(y0 + h / 2, y1, h))
+    gx, gy = gx.ravel(), gy.ravel()
+    inside = contains_xy(area, gx, gy)
+    gx, gy = gx[inside], gy[inside]
+    passes = np.zeros(len(gx), dtype=int)
+    first = np.full(len(gx), np.inf)
+    r2 = r_cam * r_cam
+    for p in paths:
+        t, xy = _densified(p, step=r_cam / 20.0)
+        # Chunked so the (spots x path points) matrix stays a few megabytes.
+        chunk = max(1, 2_000_000 // max(len(t), 1))
+        for i in range(0, len(gx), chunk):
+            d2 = (gx[i:i + chunk, None] - xy[None, :, 0]) ** 2 + (gy[i:i + chunk, None] - xy[None, :, 1]) ** 2
+            view = d2 <= r2
+            rises = view[:, 0].astype(int) + np.count_nonzero(view[:, 1:] & ~view[:, :-1], axis=1)
+            passes[i:i + chunk] += rises
+            any_view = view.any(axis=1)
+            idx = np.argmax(view, axis=1)
+            old = first[i:i + chunk]
+            first[i:i + chunk] = np.where(any_view, np.minimum(old, t[idx]), old)
+    seen_spots = np.isfinite(first)
+    n = max(len(gx), 1)
+    return Coverage(
+        fraction=float(seen.area / area_m2) if area_m2 > 0 else 0.0,
+        overlap_fraction=float(np.count_nonzero(passes >= 2) / n),
+        seen_area_m2=float(seen.area),
+        area_m2=area_m2,
+        first_seen_s=float(first[seen_spots].min()) if seen_spots.any() else None,
+        last_seen_s=float(first[seen_spots].max()) if seen_spots.any() else None,
+    )

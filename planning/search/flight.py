@@ -1,0 +1,159 @@
+"""Turn a geometric search path into timed samples a fixed-wing UAV can fly.
+
+The limits are the thesis's point-mass ones (ch. 3): speed <= v_max and a force <= f_max on a mass
+m, so lateral and along-track acceleration are each at most a = f_max/m. A turn of radius R can be
+flown at v = sqrt(a R) at most (the corrected 7.67-7.69; the printed 7.69 is not dimensionally
+consistent), so corners are rounded with the largest arc that fits between the neighbouring legs
+and flown at the speed that arc allows. Speeds then rise and fall with at most a along the track,
+from rest at take-off to rest at landing (the v_min = 0 phases of 6.21-6.23).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.plan import Sample
+
+
+@dataclass(frozen=True, kw_only=True)
+class Limits:
+    v_max: float  # m/s
+    v_min: float  # m/s, airborne minimum (stall margin)
+    accel: float  # m/s^2, f_max / m
+
+    def turn_radius(self, v: float | None = None) -> float:
+        """R = m v^2 / f_max at speed v (default v_max)."""
+        v = self.v_max if v is None else v
+        return v * v / self.accel
+
+    def speed_for_radius(self, radius: float) -> float:
+        return min(self.v_max, math.sqrt(self.accel * max(radius, 0.0)))
+
+
+@dataclass(frozen=True)
+class Track:
+    """A dense polyline with a speed ceiling at every point."""
+
+    xy: np.ndarray  # (n, 2)
+    v_limit: np.ndarray  # (n,)
+
+    def __add__(self, other: Track) -> Track:
+        if len(self.xy) and len(other.xy) and np.allclose(self.xy[-1], other.xy[0]):
+            return Track(
+                np.vstack([self.xy, other.xy[1:]]),
+                np.concatenate([self.v_limit[:-1], np.minimum(self.v_limit[-1:], other.v_limit[:1]),
+                                other.v_limit[1:]]),
+            )
+        return Track(np.vstack([self.xy, other.xy]), np.concatenate([self.v_limit, other.v_limit]))
+
+    @property
+    def length(self) -> float:
+        return float(np.sum(np.hypot(*np.diff(self.xy, axis=0).T))) if len(self.xy) > 1 else 0.0
+
+
+def densify(points: Sequence[tuple[float, float]], step: float) -> np.ndarray:
+    pts = np.asarray(points, dtype=float)
+    out = [pts[0]]
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        n = max(1, math.ceil(float(np.hypot(*(b - a))) / step))
+        out.extend(a + (b - a) * (k / n) for k in range(1, n + 1))
+    return np.asarray(out)
+
+
+def line(a: tuple[float, float], b: tuple[float, float], limits: Limits, step: float = 5.0) -> Track:
+    xy = densify([a, b], step)
+    return Track(xy, np.full(len(xy), limits.v_max))
+
+
+def rounded_polyline(points: Sequence[tuple[float, float]], limits: Limits, step: float = 5.0) -> Track:
+    """Legs joined by arcs of the largest radius (up to the v_max turn radius) that fits."""
+    pts = [np.asarray(p, dtype=float) for i, p in enumerate(points)
+           if i == 0 or math.dist(p, points[i - 1]) > 1e-6]
+    if len(pts) < 2:
+        xy = np.asarray(pts[:1] or [(0.0, 0.0)], dtype=float)
+        return Track(xy, np.full(len(xy), limits.v_max))
+    r_want = limits.turn_radius()
+    # Tangent points of each corner's arc, trimmed so neighbouring arcs never overlap.
+    corners = []
+    for i in range(1, len(pts) - 1):
+        d_in, d_out = pts[i] - pts[i - 1], pts[i + 1] - pts[i]
+        l_in, l_out = float(np.hypot(*d_in)), float(np.hypot(*d_out))
+        u_in, u_out = d_in / l_in, d_out / l_out
+        turn = math.atan2(u_in[0] * u_out[1] - u_in[1] * u_out[0], float(u_in @ u_out))
+        if abs(turn) < 1e-6:
+            corners.append(None)
+            continue
+        room_in = l_in / 2.0 if i > 1 else l_in
+        room_out = l_out / 2.0 if i < len(pts) - 2 else l_out
+        if abs(turn) > math.pi - 1e-3:  # a reversal: no arc fits between straight legs
+            corners.append(None)
+            continue
+        tan_len = min(r_want * math.tan(abs(turn) / 2.0), room_in, room_out)
+        radius = tan_len / math.tan(abs(turn) / 2.0)
+        corners.append((tan_len, radius, turn, u_in, u_out))
+    xy_parts: list[np.ndarray] = []
+    v_parts: list[np.ndarray] = []
+    cursor = pts[0]
+    for i in range(1, len(pts)):
+        c = corners[i - 1] if i < len(pts) - 1 else None
+        end = pts[i] if c is None else pts[i] - c[3] * c[0]
+        seg = densify([tuple(cursor), tuple(end)], step)
+        xy_parts.append(seg)
+        v_parts.append(np.full(len(seg), limits.v_max))
+        if c is None:
+            if i < len(pts) - 1:  # a sharp reversal: stop-and-turn point, speed floored to v_min
+                v_parts[-1][-1] = limits.v_min
+            cursor = end
+            continue
+        tan_len, radius, turn, u_in, u_out = c
+        normal = np.array([-u_in[1], u_in[0]]) * math.copysign(1.0, turn)
+        centre = end + normal * radius
+        a0 = math.atan2(*(end - centre)[::-1])
+        n = max(2, math.ceil(abs(turn) * radius / step))
+        angles = a0 + np.linspace(0.0, turn, n + 1)
+        arc = centre + radius * np.column_stack([np.cos(angles), np.sin(angles)])
+        xy_parts.append(arc)
+        v_parts.append(np.full(len(arc), limits.speed_for_radius(radius)))
+        cursor = arc[-1]
+    xy = np.vstack(xy_parts)
+    v = np.concatenate(v_parts)
+    keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])
+    return Track(xy[keep], v[keep])
+
+
+def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_end: float = 0.0,
+          t0: float = 0.0) -> list[Sample]:
+    """Fastest speed profile within the track's ceilings and a, sampled every dt seconds."""
+    xy, cap = track.xy, track.v_limit.astype(float).copy()
+    if len(xy) < 2:
+        return [Sample(t=t0, x=float(xy[0, 0]), y=float(xy[0, 1]), vx=0.0, vy=0.0)]
+    ds = np.hypot(*np.diff(xy, axis=0).T)
+    cap[0] = min(cap[0], v_start)
+    cap[-1] = min(cap[-1], v_end)
+    v = cap.copy()
+    a2 = 2.0 * limits.accel
+    for i in range(1, len(v)):
+        v[i] = min(v[i], math.sqrt(v[i - 1] ** 2 + a2 * ds[i - 1]))
+    for i in range(len(v) - 2, -1, -1):
+        v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + a2 * ds[i]))
+    seg_t = 2.0 * ds / np.maximum(v[:-1] + v[1:], 1e-9)
+    t = t0 + np.concatenate([[0.0], np.cumsum(seg_t)])
+    s = np.concatenate([[0.0], np.cumsum(ds)])
+    tq = np.arange(t0, t[-1], dt)
+    tq = np.append(tq, t[-1]) if t[-1] - tq[-1] > 1e-9 else tq
+    # Within a segment the acceleration is constant, so s(t) is quadratic; linear in t is enough
+    # at the few-metre track spacing used here.
+    sq = np.interp(tq, t, s)
+    vq = np.interp(sq, s, v)
+    x = np.interp(sq, s, xy[:, 0])
+    y = np.interp(sq, s, xy[:, 1])
+    heading = np.unwrap(np.arctan2(np.diff(xy[:, 1]), np.diff(xy[:, 0])))
+    hq = np.interp(sq, s[:-1] + ds / 2.0, heading)
+    return [
+        Sample(t=float(ti), x=float(xi), y=float(yi), vx=float(vi * math.cos(h)), vy=float(vi * math.sin(h)))
+        for ti, xi, yi, vi, h in zip(tq, x, y, vq, hq, strict=True)
+    ]

@@ -1,0 +1,117 @@
+"""Waypoints that let a camera of range r_cam see a whole area (thesis 6.6, eqs. 6.4-6.11).
+
+The first waypoint sits r_cam*sqrt(gamma/2) in from the lower-left corner (6.6-6.7, so that the
+corner is within r_cam*sqrt(gamma) of it, 6.4); further waypoints follow every 2*r_cam*gamma along
+the column (6.8) and the columns every 2*r_cam*gamma (6.9), alternately upwards and downwards (6.10,
+6.11), so visiting them in list order flies a zig-zag.
+
+Arbitrary (also non-convex) polygons use the same offsets and spacing: each column owns a strip of
+the area, and each connected piece of that strip gets its own run of waypoints, so a notch in the
+polygon splits a column instead of leaving part of it unseen. For a rectangle this is exactly the
+thesis's grid. Where a step of 2*r_cam*gamma would put the last row or column beyond the far edge,
+it is pulled back to the mirror of the first offset (steps that stay inside the area are kept
+exactly as 6.8-6.9 give them).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from shapely import affinity
+from shapely.geometry import MultiPolygon, Polygon, box
+
+
+def first_offset(r_cam: float, gamma: float) -> float:
+    """Distance of the first waypoint from x_min and from y_min (6.6, 6.7)."""
+    return r_cam * math.sqrt(gamma / 2.0)
+
+
+def spacing(r_cam: float, gamma: float) -> float:
+    """Distance between neighbouring waypoints and columns (6.8-6.10)."""
+    return 2.0 * r_cam * gamma
+
+
+def _positions(lo: float, hi: float, offset: float, step: float, even: bool = False) -> list[float]:
+    """1-D run from lo+offset in steps of `step` until hi is within `offset` of the last one.
+
+    `even` spreads the same number of positions evenly instead (no short last step)."""
+    if hi - lo <= 2.0 * offset:
+        return [(lo + hi) / 2.0]
+    if even:
+        n = math.ceil((hi - lo - 2.0 * offset) / step - 1e-9)
+        return [lo + offset + (hi - lo - 2.0 * offset) * k / n for k in range(n + 1)]
+    out = [lo + offset]
+    while out[-1] + offset < hi:
+        nxt = out[-1] + step
+        out.append(nxt if nxt <= hi else max(hi - offset, out[-1]))
+        if out[-1] == out[-2]:
+            out.pop()
+            break
+    return out
+
+
+def _pieces(geom) -> list[Polygon]:
+    if isinstance(geom, Polygon):
+        return [geom] if geom.area > 0 else []
+    if isinstance(geom, MultiPolygon):
+        return [g for g in geom.geoms if g.area > 0]
+    return [g for g in getattr(geom, "geoms", []) if isinstance(g, Polygon) and g.area > 0]
+
+
+def lanes(
+    area: Polygon,
+    r_cam: float,
+    gamma: float,
+    angle_deg: float = 0.0,
+    offsets: tuple[float, float] | None = None,
+    even: bool = False,
+) -> list[list[tuple[float, float]]]:
+    """Columns of waypoints in zig-zag order (each inner list one column piece).
+
+    `angle_deg` turns the grid: 0 gives the thesis's columns of constant x; otherwise the grid is
+    turned by that angle (used by the IAMSAR track patterns to follow the area's long or short
+    axis). `offsets` (across, along the columns) replace the thesis's r_cam*sqrt(gamma/2); `even`
+    spreads columns and rows evenly (same count, no short last step) instead of 6.8-6.9's fixed step.
+    """
+    if r_cam <= 0 or not 0 < gamma <= 1:
+        raise ValueError("camera range must be > 0 and gamma in (0, 1]")
+    centre = area.centroid
+    work = affinity.rotate(area, -angle_deg, origin=centre) if angle_deg else area
+    step = spacing(r_cam, gamma)
+    off_x, off = offsets if offsets is not None else (first_offset(r_cam, gamma),) * 2
+    x_min, y_min, x_max, y_max = work.bounds
+    xs = _positions(x_min, x_max, off_x, step, even)
+    out: list[list[tuple[float, float]]] = []
+    for k, x in enumerate(xs):
+        lo = x_min if k == 0 else (xs[k - 1] + x) / 2.0
+        hi = x_max if k == len(xs) - 1 else (x + xs[k + 1]) / 2.0
+        strip = work.intersection(box(lo, y_min - 1.0, hi, y_max + 1.0))
+        pieces = sorted(_pieces(strip), key=lambda p: p.bounds[1])
+        upward = k % 2 == 0  # 6.11: odd columns (1st, 3rd, ...) go up, even ones come down
+        if not upward:
+            pieces.reverse()
+        for piece in pieces:
+            _, py0, _, py1 = piece.bounds
+            ys = _positions(py0, py1, off, step, even)
+            if not upward:
+                ys.reverse()
+            out.append([(x, y) for y in ys])
+    if angle_deg:
+        a = math.radians(angle_deg)
+        ca, sa = math.cos(a), math.sin(a)
+        cx, cy = centre.x, centre.y
+        out = [
+            [(cx + ca * (x - cx) - sa * (y - cy), cy + sa * (x - cx) + ca * (y - cy)) for x, y in lane]
+            for lane in out
+        ]
+    return out
+
+
+def waypoints(area: Polygon, r_cam: float, gamma: float) -> list[tuple[float, float]]:
+    """The thesis's wp_set: all waypoints in zig-zag visiting order."""
+    return [p for lane in lanes(area, r_cam, gamma) for p in lane]
+
+
+def path_length(points: Sequence[tuple[float, float]]) -> float:
+    return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))

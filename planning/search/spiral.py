@@ -1,0 +1,198 @@
+"""The Archimedes search spiral of thesis ch. 7, flown from the outside in.
+
+Shape (7.3): r(theta) = rho - (a + b*theta), theta >= 0, so the radius shrinks as theta grows. The
+camera sizes it (7.39-7.40): successive laps are 2*r_cam apart, b = r_cam/pi, a = r_cam. For a
+target drifting at up to v_t (7.45-7.47) the laps overlap by beta = v_t * t_lap (t_lap: the first,
+longest lap), i.e. lap spacing 2*r_cam - beta and a^ = a - beta; found by fixed-point iteration
+since t_lap depends on the spacing.
+
+Two corrections to the printed chapter, both checked by the coverage certificate and tests:
+  * Rim: if the first lap starts at R - r_cam (R the search radius) the lap after it is already
+    2*r_cam further in, leaving a crescent of the rim unseen (average width r_cam). The first lap
+    therefore starts at r_start = R - r_cam + spacing (= R + r_cam when beta = 0), i.e.
+    rho = r_start + a^ = R + 2*r_cam - 2*beta.
+  * Centre: ending at r = a (7.20) leaves a lens near the centre unseen, so the spiral runs to the
+    centre, the r >= 0 bound of 7.4: theta_max = (rho - a^)/b^.
+The arc length from r down to the centre is (b/2){A sqrt(1+A^2) + ln(A + sqrt(1+A^2))}, A = r/b:
+this is 7.34 read as the length *remaining* at theta (7.33's constant is not zero; dx = -dtheta).
+
+Orientation (replacing the quadrant tables after 7.17): the start point is placed so that the
+straight line from the base meets the spiral tangentially there, solved directly with atan2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.search.flight import Limits, Track
+
+
+class SpiralError(ValueError):
+    pass
+
+
+@dataclass(frozen=True, kw_only=True)
+class Spiral:
+    centre: tuple[float, float]
+    rho: float  # m, 7.3
+    a: float  # m, a^ of 7.46 (= r_cam for a still target)
+    b: float  # m/rad, b^ (= r_cam/pi for a still target)
+    psi: float  # rad, rotation of the spiral frame {s} in {n}
+    theta_max: float  # rad, where r reaches the centre
+    beta: float  # m, lap overlap for a moving target
+    entry_tangent: bool  # False when the base lies inside the first lap (no tangent entry exists)
+
+    @property
+    def r_start(self) -> float:
+        return self.rho - self.a
+
+    def radius(self, theta: np.ndarray | float) -> np.ndarray | float:
+        return self.rho - (self.a + self.b * np.asarray(theta))
+
+    def point(self, theta: np.ndarray | float) -> np.ndarray:
+        th = np.asarray(theta, dtype=float)
+        r = self.radius(th)
+        ang = self.psi + th
+        return np.stack([self.centre[0] + r * np.cos(ang), self.centre[1] + r * np.sin(ang)], axis=-1)
+
+    def tangent(self, theta: float) -> np.ndarray:
+        """Unit flight direction at theta (7.53-7.55, rotated by psi)."""
+        r = float(self.radius(theta))
+        ang = self.psi + theta
+        d = np.array([-self.b * math.cos(ang) - r * math.sin(ang),
+                      -self.b * math.sin(ang) + r * math.cos(ang)])
+        return d / float(np.hypot(*d))
+
+    def curvature(self, theta: np.ndarray | float) -> np.ndarray:
+        """Exact curvature of r = c - b*theta: (r^2 + 2b^2)/(r^2 + b^2)^1.5 (7.5 uses 1/r)."""
+        r = np.asarray(self.radius(theta), dtype=float)
+        return (r * r + 2 * self.b ** 2) / (r * r + self.b ** 2) ** 1.5
+
+    def remaining_length(self, theta: float) -> float:
+        """Closed-form arc length from theta to the centre (7.34)."""
+        A = float(self.radius(theta)) / self.b
+        return self.b / 2.0 * (A * math.sqrt(1 + A * A) + math.asinh(A))
+
+    @property
+    def length(self) -> float:
+        return self.remaining_length(0.0)
+
+    def track(self, limits: Limits, step: float = 3.0) -> Track:
+        """Dense points with the curvature speed limit v <= sqrt(a_max / kappa) (7.67-7.69)."""
+        thetas = [0.0]
+        while thetas[-1] < self.theta_max:
+            r = float(self.radius(thetas[-1]))
+            thetas.append(min(self.theta_max, thetas[-1] + step / math.hypot(r, self.b)))
+        th = np.asarray(thetas)
+        v = np.minimum(limits.v_max, np.sqrt(limits.accel / self.curvature(th)))
+        return Track(self.point(th), v)
+
+    def waypoints(self, tolerance: float) -> list[tuple[float, float]]:
+        """Points whose chords stay within `tolerance` of the spiral (sagitta c^2 kappa / 8)."""
+        thetas = [0.0]
+        while thetas[-1] < self.theta_max:
+            th = thetas[-1]
+            r = float(self.radius(th))
+            # The curvature grows inwards, so size the chord by the curvature at its inner end.
+            kappa = float(self.curvature(min(self.theta_max, th + 0.5)))
+            chord = math.sqrt(8.0 * tolerance / kappa)
+            thetas.append(min(self.theta_max, th + chord / math.hypot(r, self.b)))
+        return [tuple(map(float, p)) for p in self.point(np.asarray(thetas))]
+
+
+def lap_overlap(target_speed: float, r_cam: float, radius: float, v_lap: float) -> float:
+    """beta of 7.45-7.47: how far the target moves during the first (longest) lap."""
+    if target_speed <= 0:
+        return 0.0
+    beta = 0.0
+    for _ in range(50):
+        spacing = 2 * r_cam - beta
+        r_start = radius - r_cam + spacing
+        lap = 2 * math.pi * (r_start - spacing / 2)  # mean radius of the first lap
+        new = target_speed * lap / v_lap
+        if new >= 2 * r_cam:
+            raise SpiralError(
+                f"target speed {target_speed:g} m/s moves {new:.0f} m during one lap, more than the "
+                f"camera swath {2 * r_cam:.0f} m; the spiral cannot keep it inside"
+            )
+        if abs(new - beta) < 1e-6:
+            break
+        beta = new
+    return beta
+
+
+def design(
+    centre: tuple[float, float],
+    radius: float,
+    r_cam: float,
+    base: tuple[float, float],
+    *,
+    target_speed: float = 0.0,
+    v_lap: float = 20.0,
+) -> Spiral:
+    if r_cam <= 0 or radius <= 0:
+        raise SpiralError("camera range and search radius must both be > 0")
+    beta = lap_overlap(target_speed, r_cam, radius, v_lap)
+    spacing = 2 * r_cam - beta
+    a = r_cam - beta  # 7.46
+    b = spacing / (2 * math.pi)  # 7.39 with the overlap taken off the lap spacing (cf. 7.47)
+    r_start = max(radius - r_cam + spacing, spacing / 2)
+    rho = r_start + a
+    theta_max = r_start / b  # r(theta_max) = 0, the 7.4 bound
+    # Tangent entry: base = P - lam * t with P = (r0, 0) and t = (-b, r0)/L in the spiral frame.
+    dx, dy = base[0] - centre[0], base[1] - centre[1]
+    d = math.hypot(dx, dy)
+    if d > r_start:
+        L = math.hypot(b, r_start)
+        k = r_start * b / L
+        lam = -k + math.sqrt(k * k + d * d - r_start * r_start)
+        phi_local = math.atan2(-lam * r_start / L, r_start + lam * b / L)
+        psi = math.atan2(dy, dx) - phi_local
+        tangent = True
+    else:
+        psi = math.atan2(dy, dx) if d > 0 else 0.0
+        tangent = False
+    return Spiral(centre=centre, rho=rho, a=a, b=b, psi=psi, theta_max=theta_max, beta=beta,
+                  entry_tangent=tangent)
+
+
+def los_return(
+    start: tuple[float, float],
+    heading: float,
+    goal: tuple[float, float],
+    limits: Limits,
+    *,
+    lookahead: float | None = None,
+    step: float = 5.0,
+) -> Track:
+    """Lookahead line-of-sight steering (7.61-7.66) from the spiral's end back to the base.
+
+    The UAV leaves the spiral along its tangent, so it is not pointing home; the course command
+    chi_d = alpha + atan(-e / Delta) brings it onto the straight line to the base, turning no
+    faster than a / v allows.
+    """
+    x1, y1 = start
+    alpha = math.atan2(goal[1] - y1, goal[0] - x1)  # 7.66
+    delta = lookahead if lookahead is not None else max(limits.turn_radius(), 2 * step)
+    v = limits.v_max
+    max_turn = limits.accel / v * (step / v)  # course change per step at the lateral limit
+    x, y, chi = x1, y1, heading
+    pts = [(x, y)]
+    total = math.dist(start, goal)
+    for _ in range(int(4 * (total + 10 * delta) / step) + 10):
+        along = (x - x1) * math.cos(alpha) + (y - y1) * math.sin(alpha)
+        e = -(x - x1) * math.sin(alpha) + (y - y1) * math.cos(alpha)  # 7.64
+        # Close to the base and on the line: the rest is the straight landing approach.
+        if along >= total - delta and abs(e) < step:
+            break
+        chi_d = alpha + math.atan2(-e, delta)  # 7.61-7.63
+        err = (chi_d - chi + math.pi) % (2 * math.pi) - math.pi
+        chi += max(-max_turn, min(max_turn, err))
+        x, y = x + step * math.cos(chi), y + step * math.sin(chi)
+        pts.append((x, y))
+    pts.append(goal)
+    xy = np.asarray(pts)
+    return Track(xy, np.full(len(xy), limits.v_max))

@@ -1,0 +1,95 @@
+"""A fast heuristic tour: share an ordered list of stops among UAVs and polish each share.
+
+The stops (the zig-zag waypoints, or the dense points of a pattern) are cut into one contiguous
+run per UAV. The cut points are found by bisection on the makespan (a UAV takes stops while its
+out-and-back time stays within it), trying every assignment of runs to UAVs. Straight-line times
+at v_max are used for the split; the caller flies the result with the real turn limits. Each
+share is then improved with 2-opt when its order is free.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+Point = tuple[float, float]
+Ends = tuple[Point, Point]  # (start, base) of one UAV
+
+
+def _run_length(base_out: Point, stops: Sequence[Point], base_back: Point) -> float:
+    if not stops:
+        return 0.0
+    d = math.dist(base_out, stops[0]) + math.dist(stops[-1], base_back)
+    return d + sum(math.dist(a, b) for a, b in zip(stops, stops[1:], strict=False))
+
+
+def _greedy(stops: Sequence[Point], ends: Sequence[Ends], limit: float) -> list[int] | None:
+    """Cut indices when each UAV in turn takes as many stops as fit in `limit` metres."""
+    cuts, i = [], 0
+    for k, (start, base) in enumerate(ends):
+        j = i
+        if k == len(ends) - 1:
+            j = len(stops)
+        else:
+            while j < len(stops) and _run_length(start, stops[i:j + 1], base) <= limit:
+                j += 1
+        if _run_length(start, stops[i:j], base) > limit + 1e-6:
+            return None
+        cuts.append(j)
+        i = j
+    return cuts if cuts[-1] == len(stops) else None
+
+
+def split(stops: Sequence[Point], ends: Sequence[Ends]) -> list[tuple[int, int]]:
+    """Per UAV (in the order of `ends`), the [start, end) range of stops it flies."""
+    n_uav = len(ends)
+    if n_uav == 1:
+        return [(0, len(stops))]
+    best: tuple[float, list[tuple[int, int]]] | None = None
+    for perm in itertools.permutations(range(n_uav)):
+        order = [ends[p] for p in perm]
+        lo, hi = 0.0, max(_run_length(a, stops, b) for a, b in ends)
+        cuts = _greedy(stops, order, hi)
+        if cuts is None:
+            continue
+        for _ in range(40):
+            mid = (lo + hi) / 2.0
+            c = _greedy(stops, order, mid)
+            if c is None:
+                lo = mid
+            else:
+                hi, cuts = mid, c
+        if best is None or hi < best[0]:
+            ranges, start = [None] * n_uav, 0
+            for p, end in zip(perm, cuts, strict=True):
+                ranges[p] = (start, end)
+                start = end
+            best = (hi, ranges)  # type: ignore[assignment]
+    assert best is not None
+    return best[1]
+
+
+def two_opt(base: Point, stops: list[Point], back: Point, *, max_rounds: int = 50) -> list[Point]:
+    """Reverse sub-runs while that shortens base -> stops -> back."""
+    route = [base, *stops, back]
+    n = len(route)
+    for _ in range(max_rounds):
+        improved = False
+        for i in range(1, n - 2):
+            for j in range(i + 1, n - 1):
+                a, b, c, d = route[i - 1], route[i], route[j], route[j + 1]
+                if math.dist(a, c) + math.dist(b, d) < math.dist(a, b) + math.dist(c, d) - 1e-9:
+                    route[i:j + 1] = reversed(route[i:j + 1])
+                    improved = True
+        if not improved:
+            break
+    return route[1:-1]
+
+
+def tour(stops: Sequence[Point], ends: Sequence[Ends], *, free_order: bool = True) -> list[list[Point]]:
+    """The stops each UAV visits, in order (start and base not included)."""
+    shares = [list(stops[a:b]) for a, b in split(stops, ends)]
+    if free_order:
+        shares = [two_opt(a, s, b) if len(s) > 2 else s for (a, b), s in zip(ends, shares, strict=True)]
+    return shares
