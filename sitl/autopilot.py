@@ -249,7 +249,7 @@ class Autopilot:
 
     def _message_by_id(self, msg_id: int) -> Any | None:
         builders = {
-            mav.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
+            mav.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat,
             mav.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
             mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._global_position,
             mav.MAVLINK_MSG_ID_ATTITUDE: self._attitude,
@@ -261,7 +261,7 @@ class Autopilot:
         builder = builders.get(msg_id)
         return builder() if builder else None
 
-    def _heartbeat(self) -> Any:
+    def heartbeat(self) -> Any:
         s = self.vehicle.state
         base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if s.armed:

@@ -23,6 +23,8 @@ class SitlConfig:
     log: str | None = None  # JSON lines file of true state and events
     speedup: float = 1.0
     boot_no_space_s: float = 1.0
+    # Drive uploads with MISSION_REQUEST (True) or MISSION_REQUEST_INT (False); None: as the autopilot does.
+    legacy_requests: bool | None = None
 
     def __post_init__(self) -> None:
         scheme = self.listen.split(":", 1)[0]

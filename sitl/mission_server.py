@@ -120,12 +120,15 @@ class MissionServer:
         on_change: Callable[[int], None] = lambda mission_type: None,
         mission_running: Callable[[], bool] = lambda: False,
         timing: ProtocolTiming | None = None,
+        legacy_requests: bool | None = None,
     ) -> None:
         if autopilot not in ("ardupilot", "px4"):
             raise ValueError(f"autopilot must be 'ardupilot' or 'px4', not {autopilot!r}")
         if write_mode not in ("in-place", "atomic"):
             raise ValueError(f"write_mode must be 'in-place' or 'atomic', not {write_mode!r}")
         self.ardupilot = autopilot == "ardupilot"
+        # Which request an upload is driven by; None: the autopilot's own (legacy for ArduPilot).
+        self.legacy_requests = self.ardupilot if legacy_requests is None else legacy_requests
         self.write_mode = write_mode
         self.timing = timing or (ARDUPILOT_TIMING if self.ardupilot else PX4_TIMING)
         self._store = ArduPilotStore() if self.ardupilot else Px4Store()
@@ -361,9 +364,8 @@ class MissionServer:
     # ----- messages -----
     def _request(self, upload: _Upload, mission_type: int, now: float) -> Send:
         upload.last_request = now
-        cls = (
-            mav.MAVLink_mission_request_message if self.ardupilot else mav.MAVLink_mission_request_int_message
-        )
+        legacy, modern = mav.MAVLink_mission_request_message, mav.MAVLink_mission_request_int_message
+        cls = legacy if self.legacy_requests else modern
         return Send(
             upload.peer.link, cls(upload.peer.sysid, upload.peer.compid, upload.next_seq, mission_type)
         )

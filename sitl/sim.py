@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -33,6 +34,8 @@ class Sitl:
     def __init__(self, config: SitlConfig) -> None:
         self.config = config
         self._lock = threading.RLock()
+        self._events: list[dict[str, Any]] = []
+        self._events_changed = threading.Condition()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._faults = Faults(
@@ -63,6 +66,7 @@ class Sitl:
             write_mode=config.write_mode,
             home=lambda: home_item(home),
             clock=time.monotonic,
+            legacy_requests=config.legacy_requests,
             boot_no_space_s=config.boot_no_space_s,
             current_seq=lambda: self.vehicle.state.current_seq,
             on_change=self._mission_changed,
@@ -156,6 +160,8 @@ class Sitl:
         if now < self._link_down_until:
             conn.cut(now, self._link_down_until - now)
         self._all_connections.append(conn)
+        # A first HEARTBEAT right away spares every client up to a second of waiting for discovery.
+        conn.send(self.autopilot.heartbeat(), now)
         self._event("client_connected", link=link)
         return conn
 
@@ -165,8 +171,32 @@ class Sitl:
             self._event("mission_stored", mission_type=mission_type, count=self.missions.count(mission_type))
 
     def _event(self, name: str, **data: Any) -> None:
+        record = {"t": round(self._sim_s, 3), "type": "event", "event": name, **data}
         if self._log:
-            self._log.write({"t": round(self._sim_s, 3), "type": "event", "event": name, **data})
+            self._log.write(record)
+        with self._events_changed:
+            self._events.append(record)
+            self._events_changed.notify_all()
+
+    def events(self, name: str | None = None) -> list[dict[str, Any]]:
+        """Every event so far (as written to the log), optionally only those called `name`."""
+        with self._events_changed:
+            return [e for e in self._events if name is None or e["event"] == name]
+
+    def wait_event(
+        self, name: str, timeout: float, where: Callable[[dict], bool] = lambda e: True, after: int = 0
+    ) -> dict[str, Any] | None:
+        """Block until an event `name` (matching `where`, at index >= after) happens; None on timeout."""
+        deadline = time.monotonic() + timeout
+        with self._events_changed:
+            while True:
+                for record in self._events[after:]:
+                    if record["event"] == name and where(record):
+                        return record
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return None
+                self._events_changed.wait(remaining)
 
     def _state_record(self) -> dict[str, Any]:
         s = self.vehicle.state
@@ -207,6 +237,8 @@ class Sitl:
         for link, conn in list(self.transport.connections.items()):
             for msg in conn.messages(now):
                 peer = Peer(link, msg.get_srcSystem(), msg.get_srcComponent())
+                if msg.get_type() == "MISSION_ACK":  # what a client said about our requests, for the log
+                    self._event("gcs_mission_ack", link=link, result=msg.type, mission_type=msg.mission_type)
                 for send in self.autopilot.handle(msg, peer):
                     self._send(send.link, send.msg, now)
         for send in self.missions.tick():
