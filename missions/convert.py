@@ -1,0 +1,396 @@
+"""Plan -> mission items an autopilot flies, with the map back from mission seq to plan sample.
+
+One UAV path becomes: [home (ArduPilot seq 0)], NAV_TAKEOFF, NAV_WAYPOINT per kept sample (with
+DO_CHANGE_SPEED where the planned speed changes, NAV_LOITER_* where asked), then RTL, NAV_LAND or
+nothing. Thinning drops samples that lie on a straight enough stretch, but only where the shortcut
+is checked with shapely to keep clear of every true obstacle and to stay within a set distance of
+the planned path. Geometry stays in local metres until the last step; missions.geodesy is the
+only place metres become degrees.
+
+Values are rounded the way ArduPilot stores them (acceptance radius, loiter radius, turns and
+takeoff pitch in whole units), so what the vehicle reports back after an upload is what we sent.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from shapely import prepared
+from shapely.geometry import LineString, Point, Polygon
+
+from missions.commands import (
+    MAV_CMD_DO_CHANGE_SPEED,
+    MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+    MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    MAV_CMD_NAV_FENCE_RETURN_POINT,
+    MAV_CMD_NAV_LAND,
+    MAV_CMD_NAV_LOITER_TIME,
+    MAV_CMD_NAV_LOITER_TURNS,
+    MAV_CMD_NAV_LOITER_UNLIM,
+    MAV_CMD_NAV_RALLY_POINT,
+    MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    MAV_CMD_NAV_TAKEOFF,
+    MAV_CMD_NAV_WAYPOINT,
+    MAV_FRAME_GLOBAL,
+    MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    MAV_FRAME_MISSION,
+)
+from missions.geodesy import LocalFrame
+from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionItem, MissionSet, RawItem
+from planning.plan import Home, Plan, PlannedObstacle, UavPath
+
+XY = tuple[float, float]
+AUTOPILOTS = ("ardupilot", "px4")
+ENDS = ("auto", "rtl", "land", "loiter", "none")
+LOITER_KINDS = ("turns", "time", "unlimited")
+
+
+class ConversionError(ValueError):
+    """The plan cannot become a mission; the message names the option or plan part at fault."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Loiter:
+    """A loiter at a visited waypoint: `turns` circles, `time_s` seconds, or until told otherwise."""
+
+    kind: str = "turns"
+    turns: int = 1
+    time_s: float = 30.0
+    radius_m: int = 60  # positive clockwise, negative counter-clockwise; whole metres as ArduPilot keeps
+
+    def __post_init__(self) -> None:
+        if self.kind not in LOITER_KINDS:
+            raise ConversionError(f"loiter.kind must be one of {', '.join(LOITER_KINDS)}, not {self.kind!r}")
+        if self.kind == "turns" and not (isinstance(self.turns, int) and 1 <= self.turns <= 255):
+            raise ConversionError("loiter.turns must be a whole number 1..255")
+        if self.kind == "time" and not (math.isfinite(self.time_s) and self.time_s > 0):
+            raise ConversionError("loiter.time_s must be a positive number of seconds")
+        if not (isinstance(self.radius_m, int) and 1 <= abs(self.radius_m) <= 255):
+            raise ConversionError("loiter.radius_m must be a whole number of metres, 1..255 in size")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConvertOptions:
+    autopilot: str = "ardupilot"  # "ardupilot": seq 0 is home; "px4": it is not
+    terrain: bool = False  # MAV_FRAME_GLOBAL_TERRAIN_ALT_INT instead of GLOBAL_RELATIVE_ALT_INT
+    altitude_m: float | None = None  # above home (or terrain); None: the plan's altitude
+    takeoff: bool = True
+    takeoff_pitch_deg: int = 15  # ArduPlane: minimum climb pitch
+    takeoff_altitude_m: float | None = None  # None: the mission altitude
+    end: str = "auto"  # "auto": land when the path reaches a base, else RTL
+    waypoint_tolerance_m: float = 5.0  # planner's Δ: a visited waypoint is accepted within this
+    min_acceptance_m: int = 2
+    speed_change_m_s: float = 1.0  # a DO_CHANGE_SPEED when the planned speed moves this far
+    min_speed_m_s: float = 5.0  # below this the plan is taking off or landing: no speed command
+    speed_type: int = 0  # DO_CHANGE_SPEED param1: 0 airspeed (ArduPlane's cruise target), 1 ground
+    loiter_at_visits: Loiter | None = None
+    thin: bool = True
+    max_deviation_m: float = 5.0  # thinned path within this of the plan, both ways
+    clearance_m: float = 2.0  # a shortcut must keep this far from every true obstacle
+    max_thin_span: int = 200  # samples one shortcut may replace (bounds the work per shortcut)
+
+    def __post_init__(self) -> None:
+        if self.autopilot not in AUTOPILOTS:
+            raise ConversionError(f"autopilot must be one of {', '.join(AUTOPILOTS)}, not {self.autopilot!r}")
+        if self.end not in ENDS:
+            raise ConversionError(f"end must be one of {', '.join(ENDS)}, not {self.end!r}")
+        for name in ("waypoint_tolerance_m", "speed_change_m_s", "min_speed_m_s", "max_deviation_m",
+                     "clearance_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ConversionError(f"{name} must be a number >= 0, not {value}")
+        for name in ("altitude_m", "takeoff_altitude_m"):
+            value = getattr(self, name)
+            if value is not None and not math.isfinite(value):
+                raise ConversionError(f"{name} must be a finite number")
+        if self.speed_type not in (0, 1):
+            raise ConversionError("speed_type must be 0 (airspeed) or 1 (ground speed)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConvertedMission:
+    """A UAV's mission as raw items, and where each item sits on the plan."""
+
+    uav: str
+    items: tuple[RawItem, ...]
+    sample_of_seq: tuple[int | None, ...]  # plan sample each item flies to (None: home)
+    kept_samples: tuple[int, ...]  # samples that got a NAV item, in order
+    frame: LocalFrame = field(repr=False)
+
+    @property
+    def mission_items(self) -> tuple[MissionItem, ...]:
+        return tuple(MissionItem.from_raw(i) for i in self.items)
+
+    def sample_for(self, seq: int) -> int | None:
+        """Plan sample the vehicle is heading for when it reports MISSION_CURRENT = seq."""
+        if not 0 <= seq < len(self.sample_of_seq):
+            return None
+        return self.sample_of_seq[seq]
+
+    def seq_for(self, sample: int) -> int | None:
+        """First mission seq whose target is at or after plan sample `sample` (to resume there)."""
+        for seq, k in enumerate(self.sample_of_seq):
+            if k is not None and k >= sample and self.items[seq].command != MAV_CMD_DO_CHANGE_SPEED:
+                return seq
+        return None
+
+    def mission_set(self, fence_and_rally: MissionSet | None = None) -> MissionSet:
+        extra = fence_and_rally or MissionSet()
+        return MissionSet(mission=self.items, fence=extra.fence, rally=extra.rally)
+
+
+def plan_to_missions(plan: Plan, *, uav: str | None = None,
+                     options: ConvertOptions | None = None) -> ConvertedMission:
+    """The mission for one UAV of `plan` (the only one, or the one named)."""
+    options = options or ConvertOptions()
+    path = _pick(plan, uav)
+    if len(path.samples) < 2:
+        raise ConversionError(f"UAV {path.name!r} has {len(path.samples)} plan samples; a mission needs 2"
+                              f" or more (plan status {plan.status!r})")
+    frame = LocalFrame(plan.home.lat, plan.home.lon, plan.home.alt)
+    altitude = plan.altitude if options.altitude_m is None else options.altitude_m
+    nav_frame = MAV_FRAME_GLOBAL_TERRAIN_ALT_INT if options.terrain else MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    last = len(path.samples) - 1
+    xy = np.array([(s.x, s.y) for s in path.samples], dtype=float)
+    speed = np.array([math.hypot(s.vx, s.vy) for s in path.samples])
+    visits = {v.index for v in path.visits if 0 < v.index <= last}
+
+    commanded, speed_points = _speed_commands(speed, options)
+    must_keep = {last} | visits | speed_points
+    kept = (_thin(xy, must_keep, [o.polygon for o in plan.obstacles], options) if options.thin
+            else list(range(1, last + 1)))
+    end = options.end
+    if end == "auto":
+        end = "land" if path.arrival_index is not None else "rtl"
+
+    lat, lon = frame.to_geodetic(xy[:, 0], xy[:, 1])
+    items: list[MissionItem] = []
+    samples: list[int | None] = []
+
+    def add(item: MissionItem, sample: int | None) -> None:
+        items.append(item)
+        samples.append(sample)
+
+    def where(k: int) -> dict[str, float]:
+        return {"lat_deg": _deg7(lat[k]), "lon_deg": _deg7(lon[k])}
+
+    if options.autopilot == "ardupilot":
+        add(MissionItem(command=MAV_CMD_NAV_WAYPOINT, frame=MAV_FRAME_GLOBAL, lat_deg=_deg7(plan.home.lat),
+                        lon_deg=_deg7(plan.home.lon), alt_m=plan.home.alt, hold_time_s=0.0,
+                        acceptance_radius_m=0.0, pass_radius_m=0.0, yaw_deg=0.0), None)
+    if options.takeoff:
+        takeoff_alt = altitude if options.takeoff_altitude_m is None else options.takeoff_altitude_m
+        add(MissionItem(command=MAV_CMD_NAV_TAKEOFF, frame=nav_frame, alt_m=takeoff_alt, takeoff_flags=0,
+                        pitch_deg=float(options.takeoff_pitch_deg), yaw_deg=0.0, **where(0)), 0)
+    last_speed: float | None = None
+    for k in kept:
+        if commanded[k] is not None and commanded[k] != last_speed:
+            last_speed = commanded[k]
+            add(MissionItem(command=MAV_CMD_DO_CHANGE_SPEED, frame=MAV_FRAME_MISSION, throttle_pct=-1.0,
+                            speed_type=options.speed_type, speed_m_s=last_speed), k)
+        if k == last and end == "land":
+            nav = MissionItem(command=MAV_CMD_NAV_LAND, frame=nav_frame, alt_m=0.0, abort_alt_m=0.0,
+                              land_mode=0, yaw_deg=0.0, **where(k))
+        elif k == last and end == "loiter":
+            radius = (options.loiter_at_visits or Loiter()).radius_m
+            nav = MissionItem(command=MAV_CMD_NAV_LOITER_UNLIM, frame=nav_frame, alt_m=altitude, yaw_deg=0.0,
+                              loiter_radius_m=float(radius), **where(k))
+        elif k in visits and options.loiter_at_visits is not None:
+            nav = _loiter(options.loiter_at_visits, nav_frame, altitude, where(k))
+        else:
+            nav = MissionItem(command=MAV_CMD_NAV_WAYPOINT, frame=nav_frame, alt_m=altitude, hold_time_s=0.0,
+                              acceptance_radius_m=_acceptance(speed[k], plan.dt, k in visits, options),
+                              pass_radius_m=0.0, yaw_deg=0.0, **where(k))
+        add(nav, k)
+    if end == "rtl":
+        add(MissionItem(command=MAV_CMD_NAV_RETURN_TO_LAUNCH, frame=MAV_FRAME_MISSION), last)
+    raws = tuple(item.to_raw(seq) for seq, item in enumerate(items))
+    return ConvertedMission(uav=path.name, items=raws, sample_of_seq=tuple(samples), kept_samples=tuple(kept),
+                            frame=frame)
+
+
+def plan_to_all_missions(plan: Plan, *, options: ConvertOptions | None = None) -> dict[str, ConvertedMission]:
+    return {u.name: plan_to_missions(plan, uav=u.name, options=options) for u in plan.uavs}
+
+
+# --- geofence and rally --------------------------------------------------------------------------
+
+def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFrame,
+                    area: Sequence[XY] | None = None, bases: Sequence[XY] = (),
+                    rally_altitude_m: float = 100.0, return_point: bool = True) -> MissionSet:
+    """Geofence and rally points that make the autopilot enforce what the planner avoided.
+
+    `obstacles`: a Plan (its true obstacle polygons and, unless `bases` is given, the positions
+    where its paths arrive), or polygons / planning.problem.Obstacle / PlannedObstacle in local
+    metres (Obstacles with known=False are skipped: only radar reveals them). Each becomes an
+    exclusion polygon; `area` (the operating or search area) an inclusion polygon; every base a
+    rally point and the first one the fence's breach return point. The true polygons are used,
+    not the planner's enlarged ones: a plan may cut into its margin between samples, never into
+    the obstacle, so the vehicle never breaches a fence by flying the plan.
+    """
+    frame = home if isinstance(home, LocalFrame) else LocalFrame(home.lat, home.lon, home.alt)
+    polygons: list[tuple[XY, ...]] = []
+    if isinstance(obstacles, Plan):
+        polygons = [o.polygon for o in obstacles.obstacles]
+        if not bases:
+            bases = [(u.samples[u.arrival_index].x, u.samples[u.arrival_index].y) for u in obstacles.uavs
+                     if u.arrival_index is not None and u.arrival_index < len(u.samples)]
+    else:
+        for o in obstacles:
+            if isinstance(o, PlannedObstacle):
+                polygons.append(o.polygon)
+            elif hasattr(o, "polygon"):
+                if getattr(o, "known", True):
+                    polygons.append(o.polygon)  # type: ignore[attr-defined]
+            else:
+                polygons.append(tuple(o))  # type: ignore[arg-type]
+    fence: list[RawItem] = []
+
+    def polygon_items(corners: Sequence[XY], command: int, what: str) -> None:
+        ring = _ring(corners, what)
+        lat, lon = frame.to_geodetic([p[0] for p in ring], [p[1] for p in ring])
+        for a, b in zip(lat, lon, strict=True):
+            fence.append(RawItem(seq=len(fence), frame=MAV_FRAME_GLOBAL, command=command, autocontinue=0,
+                                 param1=float(len(ring)), x=_int7(a), y=_int7(b),
+                                 mission_type=MISSION_TYPE_FENCE))
+
+    if area is not None:
+        inclusion = Polygon(_ring(area, "area"))
+        for i, b in enumerate(bases):
+            if not inclusion.covers(Point(b)):
+                raise ConversionError(f"base {i} at {tuple(b)} lies outside the inclusion area; the vehicle "
+                                      "would breach its own fence going home")
+        polygon_items(area, MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, "area")
+    for i, corners in enumerate(polygons):
+        polygon_items(corners, MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION, f"obstacle {i}")
+    if return_point and bases and fence:
+        a, b = frame.point_to_geodetic(*bases[0])
+        fence.append(RawItem(seq=len(fence), frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_FENCE_RETURN_POINT,
+                             autocontinue=0, x=_int7(a), y=_int7(b), z=0.0, mission_type=MISSION_TYPE_FENCE))
+    rally = []
+    for k, base in enumerate(bases):
+        a, b = frame.point_to_geodetic(*base)
+        rally.append(RawItem(seq=k, frame=MAV_FRAME_GLOBAL_RELATIVE_ALT, command=MAV_CMD_NAV_RALLY_POINT,
+                             autocontinue=0, x=_int7(a), y=_int7(b), z=float(rally_altitude_m),
+                             mission_type=MISSION_TYPE_RALLY))
+    return MissionSet(fence=tuple(fence), rally=tuple(rally))
+
+
+# --- the pieces ----------------------------------------------------------------------------------
+
+def _pick(plan: Plan, uav: str | None) -> UavPath:
+    names = [u.name for u in plan.uavs]
+    if not plan.uavs:
+        raise ConversionError(f"the plan has no paths (status {plan.status!r})")
+    if uav is None:
+        if len(plan.uavs) > 1:
+            raise ConversionError(f"the plan has {len(names)} UAVs ({', '.join(names)}); name one")
+        return plan.uavs[0]
+    for u in plan.uavs:
+        if u.name == uav:
+            return u
+    raise ConversionError(f"the plan has no UAV {uav!r}; it has {', '.join(names)}")
+
+
+def _speed_commands(speed: np.ndarray, options: ConvertOptions) -> tuple[list[float | None], set[int]]:
+    """Speed to command on the leg to each sample (None: leave as is), and where it changes."""
+    commanded: list[float | None] = [None] * len(speed)
+    changes: set[int] = set()
+    current: float | None = None
+    for k in range(1, len(speed)):
+        v = float(speed[k])
+        if v < options.min_speed_m_s:
+            commanded[k] = current
+            continue
+        if current is None or abs(v - current) > options.speed_change_m_s:
+            current = round(v, 1)
+            changes.add(k)
+        commanded[k] = current
+    return commanded, changes
+
+
+def _thin(xy: np.ndarray, must_keep: set[int], obstacles: Sequence[Sequence[XY]],
+          options: ConvertOptions) -> list[int]:
+    """Samples 1..last to give NAV items: a sample is dropped only if the shortcut past it is safe."""
+    last = len(xy) - 1
+    guards = [prepared.prep(Polygon(o).buffer(options.clearance_m)) for o in obstacles if len(o) >= 3]
+    kept = []
+    i = 0
+    while i < last:
+        j = i + 1  # the plan's own segment is always allowed
+        while (j < last and j not in must_keep and j - i < options.max_thin_span
+               and _shortcut_ok(xy, i, j + 1, guards, options.max_deviation_m)):
+            j += 1
+        kept.append(j)
+        i = j
+    return kept
+
+
+def _shortcut_ok(xy: np.ndarray, i: int, j: int, guards: Sequence[object], max_dev: float) -> bool:
+    """Segment xy[i] -> xy[j] replaces the planned samples in between: clear and close enough?"""
+    chord = LineString([xy[i], xy[j]])
+    if chord.length == 0.0:
+        return False
+    if any(g.intersects(chord) for g in guards):  # type: ignore[attr-defined]
+        return False
+    # Plan -> chord: distance to a segment is convex, so the samples bound it exactly.
+    a, b = xy[i], xy[j]
+    d = b - a
+    t = ((xy[i + 1:j] - a) @ d) / (d @ d)
+    foot = a + np.clip(t, 0.0, 1.0)[:, None] * d
+    if np.any(np.hypot(*(foot - xy[i + 1:j]).T) > max_dev):
+        return False
+    # Chord -> plan: if the samples progress monotonically along the chord, every chord point lies
+    # between the feet of two consecutive samples, and the planned segment joining them crosses its
+    # normal no farther away than the farther sample: the bound above holds both ways.
+    if np.all(np.diff(np.concatenate(([0.0], t, [1.0]))) >= 0.0):
+        return True
+    # Otherwise sample the chord: distance is 1-Lipschitz along it, so points `step` apart bound it.
+    step = max(max_dev / 10, 0.05)
+    n = int(math.ceil(chord.length / step)) + 1
+    points = shapely.points(a + np.linspace(0.0, 1.0, n)[:, None] * d)
+    worst = float(np.max(shapely.distance(LineString(xy[i:j + 1]), points)))
+    return worst + step / 2 <= max_dev
+
+
+def _acceptance(v: float, dt: float, visited: bool, options: ConvertOptions) -> float:
+    """Half a step's travel: never two samples inside at once; at a planned waypoint at most Δ."""
+    radius = v * dt / 2
+    if visited:
+        radius = min(radius, options.waypoint_tolerance_m)
+    return float(min(255, max(options.min_acceptance_m, int(math.floor(radius)))))
+
+
+def _loiter(spec: Loiter, frame: int, altitude: float, where: dict[str, float]) -> MissionItem:
+    common = {"frame": frame, "alt_m": altitude, "loiter_radius_m": float(spec.radius_m), **where}
+    if spec.kind == "turns":
+        return MissionItem(command=MAV_CMD_NAV_LOITER_TURNS, turns=float(spec.turns), heading_required=0,
+                           xtrack_exit=0.0, **common)
+    if spec.kind == "time":
+        return MissionItem(command=MAV_CMD_NAV_LOITER_TIME, hold_time_s=float(spec.time_s),
+                           heading_required=0, xtrack_exit=0.0, **common)
+    return MissionItem(command=MAV_CMD_NAV_LOITER_UNLIM, yaw_deg=0.0, **common)
+
+
+def _ring(corners: Sequence[XY], what: str) -> list[XY]:
+    pts = [(float(p[0]), float(p[1])) for p in corners]
+    if len(pts) >= 2 and pts[0] == pts[-1]:
+        pts = pts[:-1]
+    shape = Polygon(pts) if len(pts) >= 3 else None
+    if shape is None or not shape.is_valid or shape.area <= 0:
+        raise ConversionError(f"{what}: a fence polygon needs 3 or more corners and must not cross itself")
+    return pts
+
+
+def _int7(deg: float) -> int:
+    return round(float(deg) * 1e7)
+
+
+def _deg7(deg: float) -> float:
+    return _int7(deg) / 1e7

@@ -1,0 +1,232 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, Point, Polygon
+
+from missions.commands import (
+    MAV_CMD_DO_CHANGE_SPEED,
+    MAV_CMD_NAV_LAND,
+    MAV_CMD_NAV_LOITER_TURNS,
+    MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    MAV_CMD_NAV_TAKEOFF,
+    MAV_CMD_NAV_WAYPOINT,
+)
+from missions.convert import (
+    ConversionError,
+    ConvertOptions,
+    Loiter,
+    fence_and_rally,
+    plan_to_all_missions,
+    plan_to_missions,
+)
+from missions.formats import qgc_plan, wpl
+from missions.geodesy import LocalFrame
+from missions.items import MissionItem, raw_items_equal
+from tests.missions.plans import HOME, arc, path_along, plan_of, square
+
+FRAME = LocalFrame(HOME.lat, HOME.lon, HOME.alt)
+LOCATED = {MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LAND, MAV_CMD_NAV_LOITER_TURNS}
+
+# A detour around a square obstacle: the straight line start -> goal would cross it.
+DETOUR = plan_of(path_along([(0, 0), (200, 130), (400, 0), (900, 0)]), obstacles=[square(200, 0, 60)])
+
+
+def _local(items, start=0):
+    """Positions of the located items, back in local metres (through the degrees on the wire)."""
+    pts = [(i.lat_deg, i.lon_deg) for i in items[start:] if i.command in LOCATED]
+    n, e = FRAME.to_local([p[0] for p in pts], [p[1] for p in pts])
+    return np.column_stack([n, e])
+
+
+def test_items_lie_on_the_plan_and_map_back_to_their_samples():
+    m = plan_to_missions(DETOUR)
+    plan_xy = np.array([(s.x, s.y) for s in DETOUR.uavs[0].samples])
+    planned = LineString(plan_xy)
+    for seq, item in enumerate(m.items):
+        k = m.sample_of_seq[seq]
+        if item.command not in LOCATED or seq == 0:
+            continue
+        n, e = FRAME.point_to_local(item.lat_deg, item.lon_deg)
+        assert np.hypot(n - plan_xy[k, 0], e - plan_xy[k, 1]) < 0.05  # exactly its sample (1e-7 deg)
+        assert planned.distance(Point(n, e)) < 0.5
+    assert m.sample_for(len(m.items) - 1) == len(plan_xy) - 1
+    assert m.sample_for(99999) is None
+
+
+def test_ardupilot_layout_home_takeoff_waypoints_rtl():
+    m = plan_to_missions(DETOUR)
+    commands = [i.command for i in m.items]
+    assert commands[0] == MAV_CMD_NAV_WAYPOINT and m.items[0].frame == 0  # home, AMSL
+    assert (m.items[0].x, m.items[0].y, m.items[0].z) == (634305000, 103951000, 40.0)
+    assert commands[1] == MAV_CMD_NAV_TAKEOFF and m.items[1].param1 == 15.0 and m.items[1].z == 100.0
+    assert commands[2] == MAV_CMD_DO_CHANGE_SPEED and m.items[2].param2 == 17.0
+    assert commands[-1] == MAV_CMD_NAV_RETURN_TO_LAUNCH
+    assert {i.frame for i in m.items[1:] if i.command in LOCATED} == {6}
+    assert [i.seq for i in m.items] == list(range(len(m.items)))
+    assert m.sample_of_seq[0] is None and m.sample_of_seq[1] == 0
+
+
+def test_px4_terrain_and_land_at_base():
+    path = path_along([(0, 0), (300, 0), (300, 300)], arrival=True)
+    m = plan_to_missions(plan_of(path), options=ConvertOptions(autopilot="px4", terrain=True))
+    assert m.items[0].command == MAV_CMD_NAV_TAKEOFF  # no home item for PX4
+    assert m.items[-1].command == MAV_CMD_NAV_LAND and m.items[-1].z == 0.0
+    assert {i.frame for i in m.items if i.command in LOCATED} == {11}
+
+
+def test_thinning_drops_straight_samples_but_keeps_the_detour_clear_of_the_obstacle():
+    full = plan_to_missions(DETOUR, options=ConvertOptions(thin=False))
+    thin = plan_to_missions(DETOUR)
+    assert len(thin.items) < len(full.items) / 2
+    xy = _local(thin.items, start=1)
+    flown = LineString(xy)
+    obstacle = Polygon(DETOUR.obstacles[0].polygon)
+    assert flown.distance(obstacle) >= 2.0  # the configured clearance, checked on what the vehicle gets
+    # ...and the thinned path stays within the deviation of the plan, both ways (densified check).
+    planned = LineString([(s.x, s.y) for s in DETOUR.uavs[0].samples])
+    assert shapely.hausdorff_distance(flown, planned, densify=0.01) <= 5.0 + 0.05
+
+
+def test_thinning_without_obstacle_check_would_cut_through():
+    # Same geometry with a huge allowed deviation: only the obstacle check keeps the corner.
+    options = ConvertOptions(max_deviation_m=1000.0)
+    m = plan_to_missions(DETOUR, options=options)
+    xy = _local(m.items, start=1)
+    assert LineString(xy).distance(Polygon(DETOUR.obstacles[0].polygon)) >= 2.0
+    no_obstacles = plan_of(DETOUR.uavs[0])
+    cut = _local(plan_to_missions(no_obstacles, options=options).items, start=1)
+    assert LineString(cut).intersects(Polygon(DETOUR.obstacles[0].polygon))  # the check is what saved it
+
+
+# Samples 51 m apart on a 400 m circle: dropping one makes a 3.25 m sagitta.
+@pytest.mark.parametrize(("max_dev", "fewer"), [(0.5, False), (3.0, False), (3.5, True), (20.0, True)])
+def test_thinned_curves_stay_within_the_deviation(max_dev, fewer):
+    plan = plan_of(path_along(arc(400.0, 0.0, 270.0, 200)))
+    m = plan_to_missions(plan, options=ConvertOptions(max_deviation_m=max_dev))
+    flown = LineString(_local(m.items, start=1))
+    planned = LineString([(s.x, s.y) for s in plan.uavs[0].samples])
+    assert shapely.hausdorff_distance(flown, planned, densify=0.01) <= max_dev + 0.05
+    assert (len(m.kept_samples) < len(plan.uavs[0].samples) - 1) == fewer
+
+
+def test_many_obstacles_every_thinned_leg_is_clear():
+    rng = np.random.default_rng(7)
+    corners = [(0.0, 0.0)] + [(150.0 * k, float(rng.uniform(-120, 120))) for k in range(1, 12)]
+    planned = LineString(corners)
+    obstacles = []
+    for cx in np.arange(75, 1650, 150):
+        for cy in (-200, -100, 0, 100, 200):
+            o = Polygon(square(cx, cy, 25))
+            if o.distance(planned) > 3.0:
+                obstacles.append(square(cx, cy, 25))
+    plan = plan_of(path_along(corners), obstacles=obstacles)
+    m = plan_to_missions(plan, options=ConvertOptions(max_deviation_m=60.0))
+    flown = LineString(_local(m.items, start=1))
+    for o in obstacles:
+        assert flown.distance(Polygon(o)) >= 2.0
+    assert len(m.kept_samples) < len(plan.uavs[0].samples) - 1
+
+
+def test_speed_changes_become_do_change_speed_and_acceptance_follows_speed():
+    path = path_along([(0, 0), (2000, 0)], speed=[8.0] * 10 + [20.0] * 100)
+    plan = plan_of(path)
+    m = plan_to_missions(plan, options=ConvertOptions(speed_change_m_s=2.0))
+    speeds = [(i.seq, i.param2) for i in m.items if i.command == MAV_CMD_DO_CHANGE_SPEED]
+    assert [v for _, v in speeds] == [8.0, 20.0]
+    waypoints = [MissionItem.from_raw(i) for i in m.items if i.command == MAV_CMD_NAV_WAYPOINT][1:]
+    radii = [w.acceptance_radius_m for w in waypoints]
+    assert radii[0] == 12.0 and radii[-1] == 30.0  # v * dt / 2, whole metres
+    seq_20 = speeds[1][0]
+    k = m.sample_of_seq[seq_20]
+    assert abs(np.hypot(path.samples[k].vx, path.samples[k].vy) - 20.0) < 1e-9
+
+
+def test_visits_are_kept_with_radius_at_most_delta_or_loitered():
+    path = path_along([(0, 0), (600, 0), (600, 600)], visits=[7, 20])
+    plan = plan_of(path)
+    m = plan_to_missions(plan, options=ConvertOptions(waypoint_tolerance_m=4.0))
+    assert {7, 20} <= set(m.kept_samples)
+    seq = m.sample_of_seq.index(7)
+    assert m.items[seq].command == MAV_CMD_NAV_WAYPOINT and m.items[seq].param2 == 4.0
+    loitered = plan_to_missions(plan, options=ConvertOptions(loiter_at_visits=Loiter(turns=2, radius_m=-50)))
+    loiters = [i for i in loitered.items if i.command == MAV_CMD_NAV_LOITER_TURNS]
+    assert [(i.param1, i.param3) for i in loiters] == [(2.0, -50.0), (2.0, -50.0)]
+    assert [loitered.sample_of_seq[i.seq] for i in loiters] == [7, 20]
+
+
+def test_seq_for_resumes_at_the_next_nav_item():
+    m = plan_to_missions(DETOUR)
+    k = m.kept_samples[2]
+    seq = m.seq_for(k)
+    assert m.sample_of_seq[seq] == k and m.items[seq].command == MAV_CMD_NAV_WAYPOINT
+
+
+def test_converted_missions_round_trip_exactly_through_both_file_formats():
+    m = plan_to_missions(DETOUR, options=ConvertOptions(loiter_at_visits=Loiter()))
+    extra = fence_and_rally(DETOUR, home=HOME, area=[(-100, -300), (1000, -300), (1000, 300), (-100, 300)],
+                            bases=[(0.0, 0.0)])
+    ms = m.mission_set(extra)
+    assert raw_items_equal(wpl.parse(wpl.dump(ms.mission)), ms.mission)
+    back = qgc_plan.parse(qgc_plan.dump(ms))
+    for part in ("mission", "fence", "rally"):
+        assert raw_items_equal(getattr(back, part), getattr(ms, part)), part
+
+
+def test_fence_and_rally_from_a_plan():
+    area = [(-100, -300), (1000, -300), (1000, 300), (-100, 300)]
+    ms = fence_and_rally(DETOUR, home=HOME, area=area, bases=[(0.0, 0.0), (900.0, 0.0)], rally_altitude_m=80)
+    commands = [i.command for i in ms.fence]
+    assert commands == [5001] * 4 + [5002] * 4 + [5000]
+    assert all(i.param1 == 4 for i in ms.fence[:8]) and {i.mission_type for i in ms.fence} == {1}
+    n, e = FRAME.to_local([i.lat_deg for i in ms.fence[4:8]], [i.lon_deg for i in ms.fence[4:8]])
+    assert np.max(np.abs(np.column_stack([n, e]) - np.array(DETOUR.obstacles[0].polygon))) < 0.02
+    assert [(i.command, i.z, i.frame, i.mission_type) for i in ms.rally] == [(5100, 80.0, 3, 2)] * 2
+    assert ms.mission == ()
+
+
+def test_fence_skips_obstacles_only_radar_knows_and_refuses_a_base_outside_the_area():
+    from planning.problem import Obstacle
+
+    hidden = Obstacle.square((500.0, 0.0), 20.0, known=False)
+    known = Obstacle.square((200.0, 0.0), 20.0)
+    ms = fence_and_rally([known, hidden], home=HOME)
+    assert len(ms.fence) == 4 and ms.rally == ()
+    with pytest.raises(ConversionError, match="outside the inclusion area"):
+        fence_and_rally([known], home=HOME, area=square(0, 0, 50), bases=[(500.0, 0.0)])
+    with pytest.raises(ConversionError, match="cross itself"):
+        fence_and_rally([((0, 0), (10, 10), (10, 0), (0, 10))], home=HOME)
+
+
+def test_mavsdk_reads_a_converted_plan_with_its_fence(mavsdk_mission_raw):
+    m = plan_to_missions(DETOUR)
+    ms = m.mission_set(fence_and_rally(DETOUR, home=HOME, bases=[(0.0, 0.0)]))
+    imported = mavsdk_mission_raw.import_qgroundcontrol_mission_from_string(qgc_plan.dump(ms))
+    assert [(i.command, i.x, i.y) for i in imported.mission_items[1:]] == [
+        (i.command, i.x, i.y) for i in ms.mission[1:]]
+    # MAVSDK's importer drops the breach return point; the polygons must match.
+    assert [(i.command, i.x, i.y, i.param1) for i in imported.geofence_items] == [
+        (i.command, i.x, i.y, i.param1) for i in ms.fence if i.command != 5000]
+    assert [(i.x, i.y, i.z) for i in imported.rally_items] == [(i.x, i.y, i.z) for i in ms.rally]
+
+
+def test_choosing_the_uav_and_bad_plans():
+    two = plan_of(path_along([(0, 0), (300, 0)], name="a"), path_along([(0, 50), (300, 50)], name="b"))
+    with pytest.raises(ConversionError, match="2 UAVs"):
+        plan_to_missions(two)
+    with pytest.raises(ConversionError, match="no UAV 'c'"):
+        plan_to_missions(two, uav="c")
+    assert set(plan_to_all_missions(two)) == {"a", "b"}
+    assert plan_to_missions(two, uav="b").uav == "b"
+    with pytest.raises(ConversionError, match="no paths"):
+        plan_to_missions(plan_of())
+    with pytest.raises(ConversionError, match="end must be"):
+        ConvertOptions(end="crash")
+
+
+def test_thinning_cost_stays_small_on_a_long_plan():
+    plan = plan_of(path_along(arc(3000.0, 0.0, 300.0, 400), dt=1.0))
+    m = plan_to_missions(plan)
+    assert len(plan.uavs[0].samples) > 900 and len(m.kept_samples) < len(plan.uavs[0].samples) / 3
+    assert shapely.get_num_points(LineString(_local(m.items, start=1))) == len(m.kept_samples) + 1
