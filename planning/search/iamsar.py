@@ -50,10 +50,15 @@ def expanding_square(datum: Point, area: Polygon, r_cam: float, gamma: float, he
         dx, dy = dirs[leg % 4]
         x, y = pts[-1]
         pts.append((x + dx * length, y + dy * length))
-        nx, ny = pts[-1]
-        reach = [max(reach[0], nx), max(reach[1], -ny), max(reach[2], -nx), max(reach[3], ny)]
-        # Stop once a full ring has been flown with every side far enough out.
-        if leg % 4 == 3 and all(r >= n for r, n in zip(reach, need, strict=True)):
+        # The side this leg lies on (a track, not just a corner) is now seen out to there.
+        if dx:  # along x at constant y
+            side = 3 if y > 0 else 1
+            reach[side] = max(reach[side], abs(y))
+        else:  # along y at constant x
+            side = 0 if x > 0 else 2
+            reach[side] = max(reach[side], abs(x))
+        # Stop once every side has a track far enough out.
+        if all(r >= n for r, n in zip(reach, need, strict=True)):
             break
         leg += 1
         if leg > 4000:

@@ -1,0 +1,35 @@
+from pathlib import Path
+
+import pytest
+
+from planning.scenario import ScenarioError
+from planning.search.plan_search import plan_search
+from planning.search.spec import load_search_scenario, load_search_scenario_file
+
+SCENARIOS = sorted((Path(__file__).parents[3] / "scenarios").glob("search_*.toml"))
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_every_search_scenario_plans_with_a_certificate(path):
+    problem, spec = load_search_scenario_file(path)
+    plan = plan_search(problem, spec)  # no MILP solver given: the heuristic / pattern planner
+    cov = plan.extra["coverage"]
+    assert cov["area_m2"] > 0
+    assert cov["fraction"] >= (0.85 if spec.pattern == "sector" else 0.95)
+    for u, p in zip(problem.uavs, plan.uavs, strict=True):
+        assert (round(p.samples[-1].x, 6), round(p.samples[-1].y, 6)) == u.base
+
+
+def test_search_errors_name_field_and_line():
+    text = (SCENARIOS[0]).read_text().replace("camera_range = 100.0", "camera_range = -1.0", 1)
+    assert "camera_range = -1.0" in text
+    line = next(i for i, ln in enumerate(text.splitlines(), 1) if ln.startswith("camera_range"))
+    with pytest.raises(ScenarioError, match=rf"x.toml:{line}: search.camera_range: must be > 0 m"):
+        load_search_scenario(text, "x.toml")
+
+
+def test_missing_search_table_is_reported():
+    text = SCENARIOS[0].read_text()
+    text = text[: text.index("[search]")] + text[text.index("[[uav]]"):]
+    with pytest.raises(ScenarioError, match="missing \\[search\\] table"):
+        load_search_scenario(text, "x.toml")
