@@ -1,0 +1,123 @@
+"""Which constraint family makes a problem infeasible: geometric checks first, then relax in turn.
+
+Relaxing a family means freeing its rows (bounds -inf..inf) and asking HiGHS for any feasible
+point; the first family whose removal makes the model feasible is named. A longer horizon is tried
+first, since "horizon too short" is the commonest cause and the cheapest to fix.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+
+from shapely.geometry import Point, box
+
+from planning.milp.builder import INF, ModelBuilder
+from planning.milp.model import Model, build
+from planning.milp.run import run
+
+
+def geometric_reason(m: Model) -> tuple[str, str] | None:
+    pr = m.problem
+    for u in pr.uavs:
+        pt = Point(u.start[:2])
+        for piece in m.pieces:
+            if piece.polygon.contains(pt):
+                extra = " grown by the corner-cutting margin" if pr.planner.corner_cutting == "margin" else ""
+                j = piece.obstacle
+                why = f"start inside obstacle: uav '{u.name}' starts inside obstacle[{j}]{extra}"
+                return f"obstacle[{j}]", why
+        if pr.bounds is not None and u.target is not None and not pr.bounds.contains(u.target):
+            why = f"final state unreachable: the target of uav '{u.name}' lies outside the area bounds"
+            return f"target[{u.name}]", why
+    for c, w in enumerate(pr.waypoints):
+        tol = pr.tolerance(w)
+        region = box(w.at[0] - tol, w.at[1] - tol, w.at[0] + tol, w.at[1] + tol)
+        for piece in m.pieces:
+            if piece.polygon.contains(region):
+                return (f"waypoint[{c}]", f"waypoint unreachable: waypoint[{c}] at {w.at} lies inside "
+                        f"obstacle[{piece.obstacle}] (as planned)")
+    for u in pr.uavs:
+        if u.target is None:
+            continue
+        tol = pr.planner.waypoint_tolerance
+        region = box(u.target[0] - tol, u.target[1] - tol, u.target[0] + tol, u.target[1] + tol)
+        for piece in m.pieces:
+            if piece.polygon.contains(region):
+                return (f"target[{u.name}]", f"final state unreachable: the target of uav '{u.name}' lies "
+                        f"inside obstacle[{piece.obstacle}]")
+    return None
+
+
+def relaxed(b: ModelBuilder, families: list[str]) -> ModelBuilder:
+    out = copy.copy(b)
+    out.row_lo = list(b.row_lo)
+    out.row_hi = list(b.row_hi)
+    for f in families:
+        for r in b.row_family.get(f, []):
+            out.row_lo[r] = -INF
+            out.row_hi[r] = INF
+    return out
+
+
+def _sentence(m: Model, family: str) -> str:
+    pr = m.problem
+    if family.startswith("waypoint["):
+        c = int(family[9:-1])
+        return (f"waypoint unreachable: waypoint[{c}] at {pr.waypoints[c].at} cannot be visited together "
+                "with the other constraints")
+    if family.startswith("target["):
+        name = family[7:-1]
+        return f"final state unreachable: uav '{name}' cannot reach its goal/final state/base in time"
+    if family.startswith("obstacle["):
+        return f"obstacle blocks the way: {family} leaves no feasible route"
+    return {
+        "order": "fixed waypoint order infeasible: the waypoints cannot be visited in the given order",
+        "min_speed": f"min speed {pr.vehicle.v_min} m/s cannot be held (needs a tighter turn or a stop)",
+        "separation": f"UAV separation {pr.planner.separation} m cannot be kept",
+        "speed": f"speed limit {pr.vehicle.v_max} m/s too low",
+        "force": f"force limit {pr.vehicle.f_max} N too low (turn radius too large)",
+    }.get(family, family)
+
+
+def diagnose(m: Model, *, time_limit: float) -> tuple[str, str]:
+    """(family, sentence) for an infeasible model."""
+    geo = geometric_reason(m)
+    if geo:
+        return geo
+    deadline = time.monotonic() + time_limit
+
+    def left() -> float:
+        return max(0.5, min(10.0, deadline - time.monotonic()))
+
+    longer = build(m.problem, m.n_steps * 2, m.formulation)
+    blocked_longer = {f for f, _ in longer.blocked}
+    blocked_here = [f for f, _ in m.blocked]
+    if blocked_here and not blocked_longer:
+        r = run(longer.b, time_limit=left(), mip_gap=1.0, feasibility_only=True)
+        if r.status in ("optimal", "feasible"):
+            return "horizon", _horizon_sentence(m, blocked_here)
+    if blocked_here and blocked_longer:
+        fam = blocked_here[0]
+        return fam, _sentence(m, fam)
+    if time.monotonic() < deadline and not blocked_longer:
+        r = run(longer.b, time_limit=left(), mip_gap=1.0, feasibility_only=True)
+        if r.status in ("optimal", "feasible"):
+            return "horizon", _horizon_sentence(m, [])
+    families = [f for f in m.b.row_family if f not in ("dynamics", "fuel", "cost")]
+    rank = ["target", "waypoint", "order", "min_speed", "separation", "obstacle", "speed", "force"]
+    order = sorted(families, key=lambda f: rank.index(f.split("[")[0]) if f.split("[")[0] in rank else 99)
+    for fam in order:
+        if time.monotonic() >= deadline:
+            break
+        r = run(relaxed(m.b, [fam]), time_limit=left(), mip_gap=1.0, feasibility_only=True)
+        if r.status in ("optimal", "feasible"):
+            return fam, _sentence(m, fam)
+    return "combination", ("no single constraint family explains it: several together make the problem "
+                           "infeasible")
+
+
+def _horizon_sentence(m: Model, blocked: list[str]) -> str:
+    t = m.n_steps * m.dt
+    what = f" ({', '.join(blocked)} out of reach)" if blocked else ""
+    return f"horizon too short: no plan fits in {m.n_steps} steps ({t:.0f} s){what}; give a longer horizon"

@@ -1,0 +1,105 @@
+"""The MILP of one problem at one horizon: variable layout and the order families are added in."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planning.milp.builder import ModelBuilder
+from planning.milp.geometry import Piece, pieces
+from planning.milp.options import Formulation
+from planning.milp.reach import UavReach, axis_range, uav_reach
+from planning.problem import Problem
+
+THESIS_BIG_M = 1000.0
+
+
+@dataclass
+class Model:
+    problem: Problem
+    n_steps: int
+    formulation: Formulation
+    b: ModelBuilder = field(default_factory=ModelBuilder)
+    state: list[np.ndarray] = field(default_factory=list)  # per UAV (N+1, 4) cols x, y, vx, vy
+    force: list[np.ndarray] = field(default_factory=list)  # per UAV (N, 2) cols fx, fy
+    fuel: list[np.ndarray] = field(default_factory=list)  # per UAV (N, 2) cols |fx|, |fy| slacks
+    reach: list[UavReach] = field(default_factory=list)
+    # arrival binaries per UAV {step: col}; cumulative "arrived by step k" columns {step: col}
+    arrival: list[dict[int, int]] = field(default_factory=list)
+    arrived: list[dict[int, int]] = field(default_factory=list)
+    stays: list[bool] = field(default_factory=list)  # True: base, position kept after arrival
+    visits: list[list[tuple[int, int, int]]] = field(default_factory=list)  # per waypoint (uav, step, col)
+    pieces: list[Piece] = field(default_factory=list)
+    arrival_time: list[tuple[list[int], list[float]]] = field(default_factory=list)  # per UAV (cols, coefs)
+    # (uav, steps, [((normal, offset), col)]) for each obstacle disjunction with binaries
+    side_binaries: list = field(default_factory=list)
+    # (uav, step) -> binaries choosing the min-speed direction
+    speed_binaries: dict[tuple[int, int], list[int]] = field(default_factory=dict)
+    # Found while building: a family whose every option was pruned away (model is infeasible).
+    blocked: list[tuple[str, str]] = field(default_factory=list)
+
+    @property
+    def dt(self) -> float:
+        return self.problem.planner.dt
+
+    @property
+    def uses_arrival(self) -> bool:
+        return any(self.arrival)
+
+    def arrival_kind(self, p: int) -> str | None:
+        """'arrival' (binaries choose the step), 'end' (at the last step) or None (no target)."""
+        u = self.problem.uavs[p]
+        if u.base is not None:
+            return "arrival"
+        if u.goal is None and u.final is None:
+            return None
+        return "end" if self.problem.planner.cost == "fuel" else "arrival"
+
+    def arrived_col(self, p: int, k: int) -> int | None:
+        """Column equal to 1 once UAV p has arrived at or before step k (None: cannot have)."""
+        cols = self.arrived[p] if p < len(self.arrived) else {}
+        if not cols:
+            return None
+        if k in cols:
+            return cols[k]
+        first = min(cols)
+        return None if k < first else cols[max(cols)]
+
+    def big_m_axis(self, p: int, k: int, axis: int, ref: float, sign: int) -> float:
+        """Smallest M with sign*(q_k - ref) <= M for every reachable q_k (q = x or y)."""
+        if not self.formulation.tight_big_m:
+            return self.thesis_big_m
+        x0, y0, x1, y1 = axis_range(self.reach[p].forward[k])
+        lo, hi = (x0, x1) if axis == 0 else (y0, y1)
+        return max(0.0, (hi - ref) if sign > 0 else (ref - lo))
+
+    @property
+    def thesis_big_m(self) -> float:
+        r = self.problem
+        pts = [u.start[:2] for u in r.uavs] + [w.at for w in r.waypoints]
+        span = max(max(abs(c) for c in p) for p in pts) if pts else 0.0
+        return max(THESIS_BIG_M, 4 * span)
+
+
+def build(problem: Problem, n_steps: int, formulation: Formulation) -> Model:
+    from planning.milp import avoidance, motion, targets
+
+    m = Model(problem=problem, n_steps=n_steps, formulation=formulation)
+    m.pieces = pieces(problem)
+    for p, u in enumerate(problem.uavs):
+        m.reach.append(uav_reach(problem, u, n_steps, target_at_end=m.arrival_kind(p) is not None))
+    motion.add_states(m)
+    targets.add_targets(m)  # before min speed and avoidance: they are relaxed after arrival
+    motion.add_motion_limits(m)
+    motion.add_min_speed(m)
+    targets.add_waypoints(m)
+    avoidance.add_obstacles(m)
+    avoidance.add_separation(m)
+    targets.add_cost(m)
+    return m
+
+
+def horizon_steps(problem: Problem, seconds: float) -> int:
+    return max(1, int(math.ceil(seconds / problem.planner.dt - 1e-9)))

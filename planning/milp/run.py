@@ -1,0 +1,112 @@
+"""One HiGHS run of a built model: options, MIP start, progress callback, outcome."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import highspy
+import numpy as np
+
+from planning.milp.builder import ModelBuilder
+
+
+@dataclass(frozen=True)
+class SolveProgress:
+    """What a long solve reports: best plan so far (incumbent), proven bound and their gap."""
+
+    elapsed_s: float
+    incumbent: float | None
+    bound: float | None
+    gap: float | None
+    event: str  # "incumbent" | "progress"
+
+
+@dataclass
+class RunResult:
+    status: str  # "optimal" | "feasible" | "infeasible" | "no_solution" | "error"
+    x: np.ndarray | None
+    objective: float | None
+    bound: float | None
+    gap: float | None
+    time_s: float
+    first_feasible_s: float | None
+    model_status: str
+
+
+def _num(v: float) -> float | None:
+    return None if v is None or not math.isfinite(v) or abs(v) >= 1e30 else float(v)
+
+
+def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.ndarray | None = None,
+        progress: Callable[[SolveProgress], None] | None = None, feasibility_only: bool = False,
+        threads: int | None = None) -> RunResult:
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("time_limit", float(time_limit))
+    h.setOptionValue("mip_rel_gap", float(mip_gap))
+    h.setOptionValue("random_seed", 1)
+    if threads:
+        h.setOptionValue("threads", int(threads))
+    if feasibility_only:
+        h.setOptionValue("mip_max_improving_sols", 1)
+    builder.to_highs(h)
+    if feasibility_only:
+        n = builder.n_cols
+        h.changeColsCost(n, np.arange(n, dtype=np.int32), np.zeros(n))
+    t0 = time.monotonic()
+    first: list[float] = []
+    last_report = [0.0]
+
+    def on_incumbent(e: highspy.cb.HighsCallbackEvent) -> None:
+        out = e.data_out
+        if not first:
+            first.append(time.monotonic() - t0)
+        if progress:
+            progress(SolveProgress(time.monotonic() - t0, _num(out.objective_function_value),
+                                   _num(out.mip_dual_bound), _num(out.mip_gap), "incumbent"))
+
+    def on_tick(e: highspy.cb.HighsCallbackEvent) -> None:
+        now = time.monotonic() - t0
+        if now - last_report[0] < 0.5:
+            return
+        last_report[0] = now
+        out = e.data_out
+        progress(SolveProgress(now, _num(out.mip_primal_bound), _num(out.mip_dual_bound), _num(out.mip_gap),
+                               "progress"))
+
+    h.cbMipImprovingSolution.subscribe(on_incumbent)
+    if progress:
+        h.cbMipInterrupt.subscribe(on_tick)
+    if start is not None:
+        sol = highspy.HighsSolution()
+        sol.col_value = list(map(float, start))
+        sol.value_valid = True
+        h.setSolution(sol)
+    h.run()
+    elapsed = time.monotonic() - t0
+    ms = h.getModelStatus()
+    info = h.getInfo()
+    has_sol = info.primal_solution_status == 2  # kSolutionStatusFeasible
+    x = np.array(h.getSolution().col_value) if has_sol else None
+    obj = _num(info.objective_function_value) if has_sol else None
+    bound = _num(info.mip_dual_bound)
+    gap = _num(info.mip_gap) if has_sol else None
+    if ms == highspy.HighsModelStatus.kOptimal:
+        status = "optimal"
+        gap = gap if gap is not None else 0.0
+    elif ms == highspy.HighsModelStatus.kInfeasible:
+        status = "infeasible"
+    elif has_sol:
+        status = "feasible"
+    elif ms in (highspy.HighsModelStatus.kTimeLimit, highspy.HighsModelStatus.kInterrupt,
+                highspy.HighsModelStatus.kSolutionLimit):
+        status = "no_solution"
+    else:
+        status = "error"
+    if has_sol and not first:
+        first.append(elapsed)
+    return RunResult(status=status, x=x, objective=obj, bound=bound, gap=gap, time_s=elapsed,
+                     first_feasible_s=first[0] if first else None, model_status=h.modelStatusToString(ms))

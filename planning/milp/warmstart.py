@@ -1,0 +1,167 @@
+"""A first feasible plan fast: the visibility route, time-parameterised, turned into a MIP start.
+
+The route (start -> waypoints in the best order -> target, around the obstacles) fixes most
+binaries: each segment's free obstacle side, each waypoint's visit to a few steps around its
+route time, the arrival step, the min-speed direction. What is left is an LP (or a tiny MIP)
+that HiGHS solves in well under a second; its solution is feasible for the full model and is
+passed with setSolution. If the fixings are too tight, they are loosened in stages.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from planning.milp.builder import ModelBuilder
+from planning.milp.model import Model
+from planning.milp.motion import directions
+from planning.milp.run import run
+
+Vec = tuple[float, float]
+
+
+def _route(m: Model, a: Vec, b: Vec) -> list[Vec]:
+    from planning.visibility import NoPathError, shortest_path
+
+    polys = [o.polygon for o in m.problem.known_obstacles]
+    bounds = m.problem.bounds
+    bb = None if bounds is None else (bounds.x_min, bounds.y_min, bounds.x_max, bounds.y_max)
+    clearance = 0.25 * m.problem.vehicle.v_max * m.dt  # room for the LP to round the corners
+    for margin in (clearance, 0.5 * clearance, 0.0):
+        try:
+            return shortest_path(a, b, polys, margin=margin, bounds=bb)
+        except (NoPathError, ValueError):
+            continue
+    return [a, b]
+
+
+def _length(route: list[Vec]) -> float:
+    return sum(math.dist(route[i], route[i + 1]) for i in range(len(route) - 1))
+
+
+def _assign(m: Model) -> list[list[int]]:
+    """Waypoints per UAV: nearest start for several UAVs, then the best order of each UAV's share."""
+    pr = m.problem
+    n_w = len(pr.waypoints)
+    if len(pr.uavs) == 1 or pr.planner.order == "fixed":
+        share = [list(range(n_w))] + [[] for _ in pr.uavs[1:]]
+    else:
+        share = [[] for _ in pr.uavs]
+        for c, w in enumerate(pr.waypoints):
+            loads = [sum(math.dist(pr.waypoints[i].at, w.at) for i in s) for s in share]
+            p = min(range(len(pr.uavs)), key=lambda q: math.dist(pr.uavs[q].start[:2], w.at) + 0.5 * loads[q])
+            share[p].append(c)
+    out = []
+    for p, s in enumerate(share):
+        if pr.planner.order == "fixed" or len(s) > 6:
+            out.append(s)
+            continue
+        u = pr.uavs[p]
+        best, best_len = s, math.inf
+        for perm in itertools.permutations(s):
+            pts = [u.start[:2]] + [pr.waypoints[c].at for c in perm] + ([u.target] if u.target else [])
+            d = sum(math.dist(pts[i], pts[i + 1]) for i in range(len(pts) - 1))
+            if d < best_len:
+                best, best_len = list(perm), d
+        out.append(best)
+    return out
+
+
+def _timed(m: Model, p: int, order: list[int]) -> tuple[np.ndarray, dict[int, int], int | None]:
+    """Reference positions at every step, visit step per waypoint, arrival step."""
+    pr, n, dt = m.problem, m.n_steps, m.dt
+    u = pr.uavs[p]
+    stops = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
+    legs = [_route(m, stops[i], stops[i + 1]) for i in range(len(stops) - 1)]
+    pts: list[Vec] = [stops[0]]
+    marks = []  # arc length at each stop
+    s_acc = 0.0
+    for leg in legs:
+        s_acc += _length(leg)
+        marks.append(s_acc)
+        pts += leg[1:]
+    total = max(s_acc, 1e-6)
+    kind = m.arrival_kind(p)
+    if kind == "arrival" and pr.planner.cost != "fuel":
+        v = pr.vehicle
+        t_end = total / (0.8 * v.v_max) + v.v_max / (v.f_max / v.mass) * 0.8
+        k_end = min(n, max(1, math.ceil(t_end / dt)))
+    elif kind == "arrival":
+        k_end = n - max(2, pr.planner.landing_steps)
+    else:
+        k_end = n
+    cum = np.concatenate([[0.0], np.cumsum([math.dist(pts[i], pts[i + 1]) for i in range(len(pts) - 1)])])
+    arr = np.array(pts)
+    ref = np.zeros((n + 1, 2))
+    for k in range(n + 1):
+        s = total * min(1.0, k / k_end)
+        ref[k, 0] = np.interp(s, cum, arr[:, 0])
+        ref[k, 1] = np.interp(s, cum, arr[:, 1])
+    visit = {c: max(1, min(n, round(marks[i] / total * k_end))) for i, c in enumerate(order)}
+    return ref, visit, (k_end if kind == "arrival" else None)
+
+
+def _fix(b: ModelBuilder, col: int, value: float) -> None:
+    b.lb[col] = value
+    b.ub[col] = value
+
+
+def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: bool, fix_sides: bool):
+    b = ModelBuilder.__new__(ModelBuilder)
+    b.__dict__.update(m.b.__dict__)
+    b.lb = list(m.b.lb)
+    b.ub = list(m.b.ub)
+    for c, cand in enumerate(m.visits):
+        for p, k, col in cand:
+            target = visits[p].get(c)
+            if target is None or abs(k - target) > window:
+                b.ub[col] = 0.0
+    for p, a in enumerate(m.arrival):
+        if arrivals[p] is None:
+            continue
+        for k, col in a.items():
+            if abs(k - arrivals[p]) > window:
+                b.ub[col] = 0.0
+    if fix_sides:
+        for p, steps, options in m.side_binaries:
+            pts = refs[p][steps]
+            scores = [float(np.min(pts @ normal) - off) for (normal, off), _ in options]
+            best = int(np.argmax(scores))
+            for i, (_, col) in enumerate(options):
+                _fix(b, col, 1.0 if i == best else 0.0)
+    if fix_speed:
+        sides = m.problem.vehicle.polygon_sides
+        d = directions(sides)
+        for (p, k), cols in m.speed_binaries.items():
+            ref = refs[p]
+            v = ref[min(k + 1, m.n_steps)] - ref[max(k - 1, 0)]
+            code = int(np.argmax(d @ v))
+            if m.formulation.min_speed_encoding == "direction":
+                for i, col in enumerate(cols):
+                    b.lb[col] = 1.0 if i == code else 0.0
+                    b.ub[col] = b.lb[col]
+            else:
+                for j, col in enumerate(cols):
+                    _fix(b, col, float((code >> j) & 1))
+    return b
+
+
+def mip_start(m: Model, *, time_limit: float = 3.0) -> np.ndarray | None:
+    """A full solution vector feasible for `m`, or None if the staged fixings all fail."""
+    orders = _assign(m)
+    timed = [_timed(m, p, orders[p]) for p in range(len(m.problem.uavs))]
+    refs = [t[0] for t in timed]
+    visits = [t[1] for t in timed]
+    arrivals = [t[2] for t in timed]
+    stages = [
+        dict(window=2, fix_speed=True, fix_sides=True),
+        dict(window=4, fix_speed=False, fix_sides=True),
+        dict(window=8, fix_speed=False, fix_sides=False),
+    ]
+    for st in stages:
+        r = run(_restricted(m, refs, visits, arrivals, **st), time_limit=time_limit, mip_gap=0.05)
+        if r.x is not None:
+            return r.x
+    return None
