@@ -79,3 +79,49 @@ def command(conn, cmd: int, *params: float, timeout: float = 3.0):
     )
     assert ack is not None, f"no COMMAND_ACK for {cmd}"
     return ack
+
+
+def upload_retrying(conn, items: list[RawItem], resend_s: float = 0.15, timeout: float = 20.0) -> int:
+    """Like upload(), but re-sends the count or last item when the vehicle goes quiet (a lossy link)."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    last = None
+    conn.mav.mission_count_send(conn.target_system, conn.target_component, len(items), 0)
+    while time.monotonic() < deadline:
+        msg = conn.recv_match(
+            type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"], blocking=True, timeout=resend_s
+        )
+        if msg is None:
+            if last is None:
+                conn.mav.mission_count_send(conn.target_system, conn.target_component, len(items), 0)
+            else:
+                send_item(conn, last)
+            continue
+        if msg.get_type() == "MISSION_ACK":
+            if msg.type == 13:  # INVALID_SEQUENCE: a duplicate arrived; the transfer goes on
+                continue
+            return msg.type
+        last = items[msg.seq]
+        send_item(conn, last)
+    raise AssertionError("upload did not finish")
+
+
+def send_item(conn, it: RawItem) -> None:
+    conn.mav.mission_item_int_send(
+        conn.target_system,
+        conn.target_component,
+        it.seq,
+        it.frame,
+        it.command,
+        0,
+        1,
+        it.param1,
+        it.param2,
+        it.param3,
+        it.param4,
+        it.x,
+        it.y,
+        it.z,
+        it.mission_type,
+    )
