@@ -49,6 +49,7 @@ XY = tuple[float, float]
 AUTOPILOTS = ("ardupilot", "px4")
 ENDS = ("auto", "rtl", "land", "loiter", "none")
 LOITER_KINDS = ("turns", "time", "unlimited")
+LANDED_SPEED_M_S = 0.5  # a plan sample this slow at the end of a path is on the ground
 
 
 class ConversionError(ValueError):
@@ -83,7 +84,7 @@ class ConvertOptions:
     takeoff: bool = True
     takeoff_pitch_deg: int = 15  # ArduPlane: minimum climb pitch
     takeoff_altitude_m: float | None = None  # None: the mission altitude
-    end: str = "auto"  # "auto": land when the path reaches a base, else RTL
+    end: str = "auto"  # "auto": land where the path ends at rest (a base), else RTL
     waypoint_tolerance_m: float = 5.0  # planner's Δ: a visited waypoint is accepted within this
     min_acceptance_m: int = 2
     speed_change_m_s: float = 1.0  # a DO_CHANGE_SPEED when the planned speed moves this far
@@ -167,7 +168,7 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
             else list(range(1, last + 1)))
     end = options.end
     if end == "auto":
-        end = "land" if path.arrival_index is not None else "rtl"
+        end = "land" if ends_at_rest(path) else "rtl"
 
     lat, lon = frame.to_geodetic(xy[:, 0], xy[:, 1])
     items: list[MissionItem] = []
@@ -219,6 +220,14 @@ def plan_to_all_missions(plan: Plan, *, options: ConvertOptions | None = None) -
     return {u.name: plan_to_missions(plan, uav=u.name, options=options) for u in plan.uavs}
 
 
+def ends_at_rest(path: UavPath) -> bool:
+    """The path ends landed at a base: it arrives and stops (a goal or final state keeps flying)."""
+    if path.arrival_index is None or not path.samples:
+        return False
+    last = path.samples[-1]
+    return math.hypot(last.vx, last.vy) < LANDED_SPEED_M_S
+
+
 # --- geofence and rally --------------------------------------------------------------------------
 
 def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFrame,
@@ -226,8 +235,8 @@ def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFra
                     rally_altitude_m: float = 100.0, return_point: bool = True) -> MissionSet:
     """Geofence and rally points that make the autopilot enforce what the planner avoided.
 
-    `obstacles`: a Plan (its true obstacle polygons and, unless `bases` is given, the positions
-    where its paths arrive), or polygons / planning.problem.Obstacle / PlannedObstacle in local
+    `obstacles`: a Plan (its true obstacle polygons and, unless `bases` is given, the places where
+    its paths end at rest), or polygons / planning.problem.Obstacle / PlannedObstacle in local
     metres (Obstacles with known=False are skipped: only radar reveals them). Each becomes an
     exclusion polygon; `area` (the operating or search area) an inclusion polygon; every base a
     rally point and the first one the fence's breach return point. The true polygons are used,
@@ -239,8 +248,7 @@ def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFra
     if isinstance(obstacles, Plan):
         polygons = [o.polygon for o in obstacles.obstacles]
         if not bases:
-            bases = [(u.samples[u.arrival_index].x, u.samples[u.arrival_index].y) for u in obstacles.uavs
-                     if u.arrival_index is not None and u.arrival_index < len(u.samples)]
+            bases = [(u.samples[-1].x, u.samples[-1].y) for u in obstacles.uavs if ends_at_rest(u)]
     else:
         for o in obstacles:
             if isinstance(o, PlannedObstacle):
@@ -262,6 +270,12 @@ def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFra
 
     if area is not None:
         inclusion = Polygon(_ring(area, "area"))
+        if isinstance(obstacles, Plan):
+            for u in obstacles.uavs:
+                track = LineString([(s.x, s.y) for s in u.samples]) if len(u.samples) > 1 else None
+                if track is not None and not inclusion.buffer(1e-6).covers(track):
+                    raise ConversionError(f"UAV {u.name!r}'s planned path leaves the inclusion area; the "
+                                          "vehicle would breach its fence flying the plan")
         for i, b in enumerate(bases):
             if not inclusion.covers(Point(b)):
                 raise ConversionError(f"base {i} at {tuple(b)} lies outside the inclusion area; the vehicle "

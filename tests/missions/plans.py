@@ -16,7 +16,10 @@ HOME = Home(lat=63.4305, lon=10.3951, alt=40.0)  # Trondheim
 def path_along(corners: Sequence[tuple[float, float]], *, speed: float | Sequence[float] = 17.0,
                dt: float = 3.0, name: str = "uav1", visits: Sequence[int] = (),
                arrival: bool = False) -> UavPath:
-    """Samples every speed*dt metres along a polyline, with velocity along the track."""
+    """Samples every speed*dt metres along a polyline, with velocity along the track.
+
+    arrival=True: the path ends landed at a base (arrival_index set, last sample at rest).
+    """
     line = LineString(corners)
     s, k, samples = 0.0, 0, []
     while True:
@@ -31,6 +34,9 @@ def path_along(corners: Sequence[tuple[float, float]], *, speed: float | Sequenc
             break
         s += v * dt
         k += 1
+    if arrival:  # landed at a base: the last sample is at rest
+        last = samples[-1]
+        samples[-1] = Sample(t=last.t, x=last.x, y=last.y, vx=0.0, vy=0.0)
     return UavPath(name=name, samples=tuple(samples), visits=tuple(Visit(waypoint=i, index=idx)
                                                                      for i, idx in enumerate(visits)),
                    arrival_index=len(samples) - 1 if arrival else None)

@@ -230,3 +230,19 @@ def test_thinning_cost_stays_small_on_a_long_plan():
     m = plan_to_missions(plan)
     assert len(plan.uavs[0].samples) > 900 and len(m.kept_samples) < len(plan.uavs[0].samples) / 3
     assert shapely.get_num_points(LineString(_local(m.items, start=1))) == len(m.kept_samples) + 1
+
+
+def test_an_inclusion_fence_the_plan_itself_would_breach_is_refused():
+    with pytest.raises(ConversionError, match="leaves the inclusion area"):
+        fence_and_rally(DETOUR, home=HOME, area=[(-100, -300), (500, -300), (500, 300), (-100, 300)])
+
+
+def test_a_path_that_reaches_a_goal_in_flight_is_not_landed_there():
+    flying = path_along([(0, 0), (300, 0)])
+    flying = type(flying)(name=flying.name, samples=flying.samples, arrival_index=len(flying.samples) - 1)
+    plan = plan_of(flying)
+    assert plan_to_missions(plan).items[-1].command == MAV_CMD_NAV_RETURN_TO_LAUNCH
+    assert fence_and_rally(plan, home=HOME).rally == ()  # a goal is no rally point
+    landed = plan_of(path_along([(0, 0), (300, 0)], arrival=True))
+    assert plan_to_missions(landed).items[-1].command == MAV_CMD_NAV_LAND
+    assert len(fence_and_rally(landed, home=HOME).rally) == 1
