@@ -21,7 +21,9 @@ from dataclasses import dataclass
 from missions.items import MISSION_TYPE_MISSION, RawItem
 
 MAV_CMD_NAV_WAYPOINT = 16
-ARDUPILOT_FRAME_READBACK = {5: 0, 6: 3, 11: 10}
+# MISSION (2) -> GLOBAL (0): AP_Mission keeps no frame for commands without a position.
+ARDUPILOT_FRAME_READBACK = {2: 0, 5: 0, 6: 3, 11: 10}
+MAV_CMD_NAV_LAND = 21
 
 
 @dataclass(frozen=True)
@@ -76,6 +78,10 @@ def _item_differences(a: RawItem, b: RawItem, ardupilot: bool) -> list[Differenc
             continue
         whole_metres = ardupilot and a.command == MAV_CMD_NAV_WAYPOINT and field in ("param2", "param3")
         if whole_metres and not math.isnan(sent) and got == round(got) and abs(got - sent) < 1.0:
+            continue
+        # NAV_LAND param4 is kept only as a direction flag (loiter_ccw) and read back as -1 or 1.
+        if ardupilot and a.command == MAV_CMD_NAV_LAND and field == "param4" and not math.isnan(sent) \
+                and got == (-1.0 if sent < 0 else 1.0):
             continue
         out.append(Difference(a.seq, field, sent, got))
     return out
