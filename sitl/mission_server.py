@@ -229,13 +229,14 @@ class MissionServer:
             staged = list(self._stored[mission_type][: msg.count])
         else:
             del self._stored[mission_type][msg.count :]
-            self._on_change(mission_type)
         upload = _Upload(
             peer=peer, count=msg.count, next_seq=0, staged=staged, last_receive=now, last_request=now
         )
         if msg.count == 0:
             return self._complete(upload, mission_type)
         self._uploads[mission_type] = upload
+        if staged is None:
+            self._on_change(mission_type)  # the truncation is already on the vehicle
         return [self._request(upload, mission_type, now)]
 
     def _on_item(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:

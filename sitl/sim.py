@@ -47,11 +47,12 @@ class Sitl:
         )
         self._secret = secret_from_passphrase(config.signing_key) if config.signing_key else None
         self._all_connections: list[Connection] = []
+        self._inside: set[int] = set()
         self._radar = None
         if config.world:
             from sitl.radar import Radar  # only worlds need the scenario parser
 
-            self._radar = Radar.from_file(config.world)
+            self._radar = Radar.from_file(config.world, seed=config.seed)
         home = self._radar.home if self._radar and self._radar.home else config.home
         self.home = home
         self._log = JsonLog(config.log) if config.log else None
@@ -245,8 +246,7 @@ class Sitl:
             self._send(send.link, send.msg, now)
         dt_sim = (now - self._last_wall) * self.config.speedup
         self._last_wall = now
-        self._sim_s += dt_sim
-        self.vehicle.step(dt_sim)
+        self._advance(self._sim_s + dt_sim)
         events = self.vehicle.drain_events()
         for msg in self.autopilot.events_to_messages(events):
             self._send(BROADCAST, msg, now)
@@ -257,11 +257,25 @@ class Sitl:
         if self._radar is not None:
             for msg in self._radar.contacts(self._sim_s, self.vehicle, self._event):
                 self._send(BROADCAST, msg, now)
-        if self._log and self._sim_s >= self._next_state_log:
-            self._next_state_log = self._sim_s + STATE_LOG_PERIOD_S
-            self._log.write(self._state_record())
+            inside = self._radar.inside(self.vehicle.state.x, self.vehicle.state.y)
+            for index in set(inside) - self._inside:  # the truth a flight test checks against
+                self._event(
+                    "inside_obstacle", obstacle_id=index, x=self.vehicle.state.x, y=self.vehicle.state.y
+                )
+            self._inside = set(inside)
         for conn in list(self.transport.connections.values()):
             conn.flush(now)
+
+    def _advance(self, target_s: float) -> None:
+        """Step the vehicle to simulated time target_s, logging the state on every log tick on the way
+        (so the log keeps its rate even when the loop is late at a high speed-up)."""
+        while self._sim_s < target_s:
+            end = min(target_s, self._next_state_log) if self._log else target_s
+            self.vehicle.step(end - self._sim_s)
+            self._sim_s = end
+            if self._log and self._sim_s >= self._next_state_log:
+                self._next_state_log += STATE_LOG_PERIOD_S
+                self._log.write(self._state_record())
 
     def _send(self, link: int, msg: Any, now: float) -> None:
         targets = (

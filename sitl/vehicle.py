@@ -204,11 +204,13 @@ class Vehicle:
         return True
 
     def mission_changed(self) -> None:
-        """The stored mission was written: the current target stays (ArduPilot caches it)."""
+        """The stored mission was written. Like AP_Mission, the nav command being flown is cached and
+        stays the target until reached; only then is the (new) stored list read again."""
         has_items = self._mission_len() > self.first_item
+        if self.state.mission_state == MISSION_ACTIVE and self._target is not None:
+            return
         if not has_items:
             self.state.mission_state = MISSION_NO_MISSION
-            self._target = None
         elif self.state.mission_state == MISSION_NO_MISSION:
             self.state.mission_state = MISSION_NOT_STARTED
 

@@ -55,6 +55,58 @@ def test_small_mission_flown_to_completion_with_telemetry_and_log(tmp_path):
     events = [r["event"] for r in records if r["type"] == "event"]
     assert {"mission_stored", "arm", "mode", "takeoff", "item_reached", "landed"} <= set(events)
     gaps = [b["t"] - a["t"] for a, b in zip(states, states[1:], strict=False)]
-    assert states and max(gaps) <= 1.5  # >= 1 Hz of simulated time
+    assert states and max(gaps) <= 1.0 + 1e-6  # >= 1 Hz of simulated time
     assert max(s["alt"] for s in states) > HOME[2] + 50
     assert all({"t", "lat", "lon", "alt", "mode", "armed"} <= set(s) for s in states)
+
+
+WORLD = """
+[home]
+lat = 67.28
+lon = 14.40
+alt = 20.0
+
+[[uav]]
+start = [0.0, 0.0, 0.0, 20.0]
+goal = [0.0, 300.0]
+
+[[obstacle]]
+at = [0.0, 200.0]
+half_size = 25.0
+known = false
+
+[[obstacle]]
+at = [150.0, 150.0]
+half_size = 25.0
+
+[radar]
+range = 130.0
+rate_hz = 1.0
+"""
+
+
+def test_world_radar_reports_contacts_and_the_log_shows_a_flight_through_an_obstacle(tmp_path):
+    path = tmp_path / "world.toml"
+    path.write_text(WORLD)
+    items = [item(0, 0, 0, 0), item(1, 0, 400, 30)]  # straight east, through obstacle 0
+    cfg = SitlConfig(listen="tcpin:127.0.0.1:0", boot_no_space_s=0.0, speedup=40.0, world=str(path))
+    with Sitl(cfg) as sim:
+        conn = connect(sim.connect_url)
+        home = conn.recv_match(type="HOME_POSITION", blocking=True, timeout=3)
+        assert home.altitude == 20000  # home comes from the world file
+        assert upload(conn, items) == M.MAV_MISSION_ACCEPTED
+        command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        command(conn, M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 10)
+        contact = conn.recv_match(type="OBSTACLE_DISTANCE_3D", blocking=True, timeout=10)
+        assert (
+            contact is not None and contact.obstacle_id in (0, 1) and contact.frame == M.MAV_FRAME_LOCAL_NED
+        )
+        ids = {contact.obstacle_id}
+        while len(ids) < 2:
+            msg = conn.recv_match(type="OBSTACLE_DISTANCE_3D", blocking=True, timeout=10)
+            assert msg is not None
+            ids.add(msg.obstacle_id)
+        entered = sim.wait_event("inside_obstacle", timeout=10)
+        assert entered is not None and entered["obstacle_id"] == 0
+        first = sim.events("contact")[0]
+        assert math.hypot(first["vehicle_x"] - 0.0, first["vehicle_y"] - 175.0) >= 130 - 25  # seen from range

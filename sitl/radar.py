@@ -1,0 +1,192 @@
+"""A simulated radar: obstacles of the world file within range of the true vehicle, as MAVLink.
+
+The world is a scenario TOML read with planning/scenario.py (the same parser the planner uses, so
+one file describes both what the planner knows and what is really there): its [home], every
+[[obstacle]] whatever its `known` flag, and a [radar] table:
+
+    [radar]
+    range = 130.0      # metres, from the vehicle to the nearest point of the obstacle
+    rate_hz = 1.0      # sweeps per simulated second
+    noise_m = 0.0      # standard deviation of the reported position, per axis
+    miss_rate = 0.0    # probability that an obstacle in range is not reported in a sweep
+
+Each sweep sends one OBSTACLE_DISTANCE_3D (ardupilotmega) per detected obstacle, encoded as:
+
+    sensor_type  = MAV_DISTANCE_SENSOR_RADAR
+    frame        = MAV_FRAME_LOCAL_NED
+    obstacle_id  = the obstacle's index in the world file (0-based, order of [[obstacle]] tables)
+    x, y         = the obstacle's centre (centroid of its polygon), metres north and east of home,
+                   plus the sweep's position noise
+    z            = 0.0 (ground level at home; obstacles are columns from the ground up)
+    min_distance = the obstacle's half extent: half the longer side of its north/east bounding box,
+                   so a square of that half size centred at (x, y) covers it
+    max_distance = the radar's range
+    time_boot_ms = simulated time of the sweep
+
+A receiver rebuilds the contact as the square centre (x, y), half size min_distance.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mav
+from shapely.geometry import Point, Polygon
+
+from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
+
+_RADAR_KEYS = {"range", "rate_hz", "noise_m", "miss_rate"}
+
+
+class WorldError(ValueError):
+    """The world file is wrong; the message names the file and field."""
+
+
+@dataclass(frozen=True)
+class RadarSettings:
+    range_m: float = 130.0
+    rate_hz: float = 1.0
+    noise_m: float = 0.0
+    miss_rate: float = 0.0
+
+
+@dataclass(frozen=True)
+class WorldObstacle:
+    index: int
+    polygon: Polygon
+    centre: tuple[float, float]
+    half_extent: float
+
+
+def _settings(source: str, table: dict[str, Any]) -> RadarSettings:
+    unknown = set(table) - _RADAR_KEYS
+    if unknown:
+        raise WorldError(
+            f"{source}: [radar] has unknown key {sorted(unknown)[0]!r} "
+            f"(expected {', '.join(sorted(_RADAR_KEYS))})"
+        )
+    values = {}
+    for key, attr, lo, hi in (
+        ("range", "range_m", 0.0, math.inf),
+        ("rate_hz", "rate_hz", 0.0, math.inf),
+        ("noise_m", "noise_m", 0.0, math.inf),
+        ("miss_rate", "miss_rate", 0.0, 1.0),
+    ):
+        if key not in table:
+            continue
+        v = table[key]
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, int | float)
+            or not lo <= v <= hi
+            or (key in ("range", "rate_hz") and v <= 0)
+        ):
+            raise WorldError(f"{source}: [radar] {key} must be a number in [{lo}, {hi}], not {v!r}")
+        values[attr] = float(v)
+    return RadarSettings(**values)
+
+
+class Radar:
+    """Sweeps the world at `rate_hz` simulated time and reports what is in range."""
+
+    def __init__(
+        self,
+        obstacles: list[WorldObstacle],
+        settings: RadarSettings,
+        home: tuple[float, float, float] | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.obstacles = obstacles
+        self.settings = settings
+        self.home = home
+        self._rng = random.Random(f"{seed}:radar")
+        self._next_sweep = 0.0
+
+    @classmethod
+    def from_file(cls, path: str | Path, seed: int = 0) -> Radar:
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise WorldError(f"{p}: cannot read the world file: {exc.strerror}") from exc
+        try:
+            tables = load_scenario_tables(text, str(p))
+            problem = problem_from_tables(tables, text=text, source=str(p))
+        except ScenarioError as exc:
+            raise WorldError(str(exc)) from exc
+        radar_table = tables.get("radar", {})
+        if not isinstance(radar_table, dict):
+            raise WorldError(f"{p}: [radar] must be a table")
+        obstacles = []
+        for i, ob in enumerate(problem.obstacles):
+            shape = Polygon(ob.polygon)
+            min_x, min_y, max_x, max_y = shape.bounds
+            obstacles.append(
+                WorldObstacle(
+                    index=i,
+                    polygon=shape,
+                    centre=(shape.centroid.x, shape.centroid.y),
+                    half_extent=max(max_x - min_x, max_y - min_y) / 2.0,
+                )
+            )
+        home = (problem.home.lat, problem.home.lon, problem.home.alt)
+        return cls(obstacles, _settings(str(p), radar_table), home=home, seed=seed)
+
+    def inside(self, x: float, y: float) -> list[int]:
+        """Indices of the obstacles containing the point (for checking flights against the truth)."""
+        return [o.index for o in self.obstacles if o.polygon.covers(Point(x, y))]
+
+    def sweep(self, x: float, y: float) -> list[tuple[WorldObstacle, float, tuple[float, float]]]:
+        """(obstacle, distance, reported centre) for each obstacle detected from (x, y) now."""
+        s = self.settings
+        found = []
+        here = Point(x, y)
+        for ob in self.obstacles:
+            distance = ob.polygon.distance(here)
+            if distance > s.range_m:
+                continue
+            # Draw noise and miss for every obstacle in range so the streams stay reproducible.
+            miss = self._rng.random() < s.miss_rate
+            nx, ny = self._rng.gauss(0.0, s.noise_m), self._rng.gauss(0.0, s.noise_m)
+            if not miss:
+                found.append((ob, distance, (ob.centre[0] + nx, ob.centre[1] + ny)))
+        return found
+
+    def contacts(self, sim_s: float, vehicle: Any, event: Callable[..., None]) -> list[Any]:
+        """OBSTACLE_DISTANCE_3D messages due at simulated time sim_s (at most one sweep per call)."""
+        if sim_s < self._next_sweep:
+            return []
+        period = 1.0 / self.settings.rate_hz
+        self._next_sweep = max(self._next_sweep + period, sim_s)
+        state = vehicle.state
+        out = []
+        for ob, distance, (cx, cy) in self.sweep(state.x, state.y):
+            event(
+                "contact",
+                obstacle_id=ob.index,
+                x=round(cx, 2),
+                y=round(cy, 2),
+                half_size=ob.half_extent,
+                distance=round(distance, 2),
+                vehicle_x=round(state.x, 2),
+                vehicle_y=round(state.y, 2),
+            )
+            out.append(
+                mav.MAVLink_obstacle_distance_3d_message(
+                    int(sim_s * 1000) & 0xFFFFFFFF,
+                    mav.MAV_DISTANCE_SENSOR_RADAR,
+                    mav.MAV_FRAME_LOCAL_NED,
+                    ob.index,
+                    cx,
+                    cy,
+                    0.0,
+                    ob.half_extent,
+                    self.settings.range_m,
+                )
+            )
+        return out
