@@ -231,7 +231,7 @@ def ends_at_rest(path: UavPath) -> bool:
 # --- geofence and rally --------------------------------------------------------------------------
 
 def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFrame,
-                    area: Sequence[XY] | None = None, bases: Sequence[XY] = (),
+                    area: Sequence[XY] | None = None, bases: Sequence[XY] | None = None,
                     rally_altitude_m: float = 100.0, return_point: bool = True) -> MissionSet:
     """Geofence and rally points that make the autopilot enforce what the planner avoided.
 
@@ -247,7 +247,7 @@ def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFra
     polygons: list[tuple[XY, ...]] = []
     if isinstance(obstacles, Plan):
         polygons = [o.polygon for o in obstacles.obstacles]
-        if not bases:
+        if bases is None:
             bases = [(u.samples[-1].x, u.samples[-1].y) for u in obstacles.uavs if ends_at_rest(u)]
     else:
         for o in obstacles:
@@ -258,6 +258,7 @@ def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFra
                     polygons.append(o.polygon)  # type: ignore[attr-defined]
             else:
                 polygons.append(tuple(o))  # type: ignore[arg-type]
+    bases = list(bases or ())
     fence: list[RawItem] = []
 
     def polygon_items(corners: Sequence[XY], command: int, what: str) -> None:

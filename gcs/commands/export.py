@@ -1,9 +1,190 @@
-"""Sub-commands of `gcs` (see gcs/cli.py); filled in by the feature that owns them."""
+"""`gcs export SCENARIO.toml|plan.json --format plan|waypoints|geojson|kml --out FILE [--uav NAME]`.
+
+A scenario is planned first (and refused unless the plan is feasible and safe); a saved plan.json
+is converted as it is. `.plan` and `.waypoints` hold one vehicle's mission with its geofence and
+rally points (WPL writes them to NAME.fence.waypoints / NAME.rally.waypoints beside the mission);
+GeoJSON and KML draw every UAV's path and mission, the obstacles, areas, fence and rally points.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gcs.errors import GcsError
+from missions.convert import (
+    AUTOPILOTS,
+    ENDS,
+    ConversionError,
+    ConvertedMission,
+    ConvertOptions,
+    Loiter,
+    fence_and_rally,
+    plan_to_missions,
+)
+from missions.formats import geojson, kml, write_mission_file, write_text_atomic
+from missions.items import MissionSet
+from planning.plan import Plan
+
+Area = list[tuple[float, float]] | None
+FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".geojson", "kml": ".kml"}
+_SUFFIX_FORMAT = {suffix: fmt for fmt, suffix in FORMATS.items()}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's sub-commands to the `gcs` parser."""
+    p = sub.add_parser("export", help="write a plan as a QGC .plan, .waypoints, GeoJSON or KML file",
+                       description=__doc__.split("\n\n", 1)[1] if __doc__ else None)
+    p.add_argument("source", type=Path, help="scenario TOML (planned first) or plan.json")
+    p.add_argument("--format", choices=sorted(FORMATS), help="file format (default: from the --out suffix)")
+    p.add_argument("--out", type=Path, required=True, help="file to write")
+    p.add_argument("--uav", help="which UAV's mission (needed for .plan/.waypoints when a plan has several)")
+    p.add_argument("--autopilot", choices=AUTOPILOTS, default="ardupilot",
+                   help="ardupilot: home at seq 0 (default); px4: no home item")
+    p.add_argument("--terrain", action="store_true",
+                   help="altitudes above terrain (frame 11) instead of above home")
+    p.add_argument("--altitude", type=float, metavar="M",
+                   help="mission altitude above home (default: the plan's)")
+    p.add_argument("--end", choices=ENDS, default="auto",
+                   help="after the last sample: auto (land at a base, else RTL), rtl, land, loiter, none")
+    p.add_argument("--loiter-turns", type=int, metavar="N", help="loiter N turns at each visited waypoint")
+    p.add_argument("--no-thin", action="store_true", help="one waypoint per plan sample")
+    p.add_argument("--max-deviation", type=float, default=5.0, metavar="M",
+                   help="thinned path stays within M metres of the plan (default 5)")
+    p.add_argument("--clearance", type=float, default=2.0, metavar="M",
+                   help="thinned shortcuts keep M metres from every obstacle (default 2)")
+    p.add_argument("--no-fence", action="store_true", help="no geofence and rally points")
+    p.add_argument("--time-limit", type=float, metavar="S", help="solver time limit when planning a scenario")
+    p.add_argument("--allow-unsafe", action="store_true",
+                   help="export a plan that is not marked safe (for inspection only, never to fly)")
+    p.set_defaults(func=run_export)
+
+
+def run_export(args: argparse.Namespace) -> int:
+    fmt = args.format or _SUFFIX_FORMAT.get(args.out.suffix.lower())
+    if fmt is None:
+        raise GcsError(f"cannot tell the format from {args.out.name}; give --format "
+                       f"({', '.join(sorted(FORMATS))}).")
+    if fmt in ("plan", "waypoints") and args.out.suffix.lower() != FORMATS[fmt]:
+        raise GcsError(f"a {fmt} file must be named *{FORMATS[fmt]} (other tools go by the suffix), "
+                       f"not {args.out.name}.")
+    source = _load(args)
+    plan, area = source.plan, source.area
+    _check_plan(plan, args.allow_unsafe)
+    try:
+        options = ConvertOptions(
+            autopilot=args.autopilot, terrain=args.terrain, altitude_m=args.altitude, end=args.end,
+            waypoint_tolerance_m=source.tolerance_m, thin=not args.no_thin,
+            max_deviation_m=args.max_deviation, clearance_m=args.clearance,
+            loiter_at_visits=Loiter(turns=args.loiter_turns) if args.loiter_turns else None)
+        names = [u.name for u in plan.uavs] if args.uav is None else [args.uav]
+        if fmt in ("plan", "waypoints") and len(names) > 1:
+            raise GcsError(f"the plan has {len(names)} UAVs ({', '.join(names)}); a {FORMATS[fmt]} file "
+                           "holds one vehicle's mission, so choose one with --uav.")
+        converted = {name: plan_to_missions(plan, uav=name, options=options) for name in names}
+        extra = MissionSet() if args.no_fence else fence_and_rally(
+            plan, home=plan.home, area=area, bases=source.bases,
+            rally_altitude_m=options.altitude_m or plan.altitude)
+    except ConversionError as exc:
+        raise GcsError(f"the plan cannot become a mission: {exc}.") from exc
+    written = _write(fmt, args.out, plan, converted, extra, area, args.autopilot)
+    for name, m in converted.items():
+        print(f"{name}: {len(m.items)} mission items from {len(plan.uavs[_index(plan, name)].samples)} plan "
+              f"samples ({len(m.kept_samples)} waypoints kept), {len(extra.fence)} fence and "
+              f"{len(extra.rally)} rally items", file=sys.stderr)
+    print(" ".join(str(p) for p in written))
+    return 0
+
+
+@dataclass(frozen=True)
+class _Source:
+    plan: Plan
+    area: Area  # operating bounds, the inclusion fence, if known
+    tolerance_m: float  # the planner's waypoint tolerance Δ
+    bases: tuple[tuple[float, float], ...] | None  # None: where paths end at rest
+
+
+def _load(args: argparse.Namespace) -> _Source:
+    source: Path = args.source
+    try:
+        text = source.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise GcsError(f"cannot read {source}: {exc.strerror}.") from exc
+    if source.suffix.lower() == ".toml":
+        return _plan_scenario(source, args.time_limit)
+    try:
+        plan = Plan.from_json(text)
+    except (ValueError, KeyError, TypeError) as exc:
+        raise GcsError(f"{source} is not a plan.json ({type(exc).__name__}: {exc}).") from exc
+    bounds = plan.extra.get("bounds")
+    area = _rectangle(bounds) if isinstance(bounds, dict) else None
+    return _Source(plan, area, float(plan.extra.get("waypoint_tolerance", 5.0)), None)
+
+
+def _plan_scenario(path: Path, time_limit: float | None) -> _Source:
+    from planning.milp import solve
+    from planning.problem import ProblemError
+    from planning.scenario import ScenarioError, load_scenario_file
+
+    try:
+        problem = load_scenario_file(path)
+    except ScenarioError as exc:
+        raise GcsError(f"{exc}.") from exc
+    print(f"planning {path.name} ...", file=sys.stderr)
+    try:
+        plan = solve(problem, time_limit=time_limit)
+    except ProblemError as exc:
+        raise GcsError(f"the scenario cannot be planned: {exc}.") from exc
+    b = problem.bounds
+    area = None if b is None else _rectangle({"x_min": b.x_min, "y_min": b.y_min, "x_max": b.x_max,
+                                              "y_max": b.y_max})
+    bases = tuple(u.base for u in problem.uavs if u.base is not None)
+    return _Source(plan, area, problem.planner.waypoint_tolerance, bases)
+
+
+def _check_plan(plan: Plan, allow_unsafe: bool) -> None:
+    if plan.status not in ("optimal", "feasible"):
+        reason = plan.extra.get("infeasible_reason")
+        raise GcsError(f"the plan has no path to fly (status {plan.status}"
+                       f"{': ' + str(reason) if reason else ''}).")
+    if not plan.safe and not allow_unsafe:
+        raise GcsError(f"the plan is not marked safe ({plan.extra.get('safety', 'never checked')}); "
+                       "it must not be flown. Re-plan, or pass --allow-unsafe to look at it anyway.")
+
+
+def _write(fmt: str, out: Path, plan: Plan, converted: dict[str, ConvertedMission], extra: MissionSet,
+           area: list[tuple[float, float]] | None, autopilot: str) -> list[Path]:
+    search_area = plan.extra.get("search_area")
+    view: dict[str, Any] = {
+        "home": plan.home, "plan": plan,
+        "missions": {name: m.mission_set(extra) for name, m in converted.items()},
+        "sample_maps": {name: m.sample_of_seq for name, m in converted.items()},
+        "search_area": [tuple(p) for p in search_area] if search_area else area,
+    }
+    try:
+        if fmt in ("plan", "waypoints"):
+            (m,) = converted.values()
+            options: dict[str, Any] = {}
+            if fmt == "plan":
+                options = {"firmware_type": 3 if autopilot == "ardupilot" else 12,
+                           "home": (plan.home.lat, plan.home.lon, plan.home.alt)}
+            return write_mission_file(out, m.mission_set(extra), **options)
+        text = geojson.dump(**view) if fmt == "geojson" else kml.dump(**view)
+        write_text_atomic(out, text)
+        return [out]
+    except OSError as exc:
+        raise GcsError(f"cannot write {out}: {exc.strerror}.") from exc
+    except ValueError as exc:
+        raise GcsError(f"the mission cannot be written as {fmt}: {exc}.") from exc
+
+
+def _rectangle(b: dict[str, Any]) -> list[tuple[float, float]]:
+    return [(b["x_min"], b["y_min"]), (b["x_max"], b["y_min"]), (b["x_max"], b["y_max"]),
+            (b["x_min"], b["y_max"])]
+
+
+def _index(plan: Plan, name: str) -> int:
+    return [u.name for u in plan.uavs].index(name)

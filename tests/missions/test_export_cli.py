@@ -1,0 +1,118 @@
+from __future__ import annotations
+
+import dataclasses
+import json
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from gcs.cli import main
+from missions.convert import ConvertOptions, fence_and_rally, plan_to_missions
+from missions.formats import read_mission_file
+from missions.items import raw_items_equal
+from tests.missions.plans import path_along, plan_of, square
+
+PLAN = plan_of(path_along([(0, 0), (200, 130), (400, 0), (600, 0)], arrival=True),
+               obstacles=[square(200, 0, 60)])
+
+
+@pytest.fixture()
+def plan_json(tmp_path):
+    path = tmp_path / "plan.json"
+    path.write_text(PLAN.to_json())
+    return path
+
+
+def test_export_plan_writes_what_the_converter_gives(plan_json, tmp_path, capsys):
+    out = tmp_path / "m.plan"
+    assert main(["export", str(plan_json), "--format", "plan", "--out", str(out)]) == 0
+    back = read_mission_file(out)
+    expected = plan_to_missions(PLAN).mission_set(fence_and_rally(PLAN, home=PLAN.home))
+    for part in ("mission", "fence", "rally"):
+        assert raw_items_equal(getattr(back, part), getattr(expected, part)), part
+    assert len(back.fence) == 5 and len(back.rally) == 1  # obstacle polygon + return point; the base
+    assert "waypoints kept" in capsys.readouterr().err
+
+
+def test_export_waypoints_with_side_files_and_options(plan_json, tmp_path, capsys):
+    out = tmp_path / "m.waypoints"
+    assert main(["export", str(plan_json), "--out", str(out), "--no-thin", "--autopilot", "px4",
+                 "--end", "rtl"]) == 0
+    printed = capsys.readouterr().out.split()
+    assert [p.rsplit("/", 1)[1] for p in printed] == ["m.waypoints", "m.fence.waypoints", "m.rally.waypoints"]
+    back = read_mission_file(out)
+    expected = plan_to_missions(PLAN, options=ConvertOptions(thin=False, autopilot="px4", end="rtl"))
+    assert raw_items_equal(back.mission, expected.items)
+    assert len(back.fence) == 5 and len(back.rally) == 1
+
+
+def test_export_geojson_and_kml(plan_json, tmp_path):
+    assert main(["export", str(plan_json), "--format", "geojson", "--out", str(tmp_path / "m.geojson")]) == 0
+    doc = json.loads((tmp_path / "m.geojson").read_text())
+    kinds = {f["properties"]["kind"] for f in doc["features"]}
+    assert {"path", "route", "mission_item", "obstacle", "fence_exclusion", "rally"} <= kinds
+    assert main(["export", str(plan_json), "--out", str(tmp_path / "m.kml"), "--no-fence"]) == 0
+    root = ET.parse(tmp_path / "m.kml").getroot()
+    assert root.tag.endswith("kml") and "Geofence" not in (tmp_path / "m.kml").read_text()
+
+
+def test_several_uavs_need_a_choice_for_one_vehicle_files(tmp_path, capsys):
+    two = plan_of(path_along([(0, 0), (300, 0)], name="a"), path_along([(0, 50), (300, 50)], name="b"))
+    source = tmp_path / "two.json"
+    source.write_text(two.to_json())
+    assert main(["export", str(source), "--out", str(tmp_path / "x.plan")]) == 1
+    assert "2 UAVs (a, b)" in capsys.readouterr().err
+    assert not (tmp_path / "x.plan").exists()
+    assert main(["export", str(source), "--out", str(tmp_path / "x.plan"), "--uav", "b"]) == 0
+    assert main(["export", str(source), "--out", str(tmp_path / "x.geojson")]) == 0
+    uavs = {f["properties"].get("uav") for f in json.loads((tmp_path / "x.geojson").read_text())["features"]}
+    assert {"a", "b"} <= uavs
+
+
+@pytest.mark.parametrize(("change", "args", "message"), [
+    ({"safe": False}, [], "not marked safe"),
+    ({"status": "infeasible", "uavs": ()}, [], "no path to fly"),
+    ({}, ["--format", "plan"], "must be named *.plan"),
+    ({}, ["--uav", "nobody"], "no UAV 'nobody'"),
+])
+def test_refusals_are_sentences_and_write_nothing(tmp_path, capsys, change, args, message):
+    source = tmp_path / "p.json"
+    source.write_text(dataclasses.replace(PLAN, **change).to_json())
+    out = tmp_path / "out.waypoints"
+    assert main(["export", str(source), "--out", str(out), *args]) == 1
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_an_unsafe_plan_can_be_looked_at_but_only_when_asked(tmp_path):
+    source = tmp_path / "p.json"
+    source.write_text(dataclasses.replace(PLAN, safe=False).to_json())
+    assert main(["export", str(source), "--out", str(tmp_path / "look.kml"), "--allow-unsafe"]) == 0
+
+
+def test_export_from_a_scenario_plans_first(tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text("""
+[home]
+lat = 63.43
+lon = 10.39
+alt = 20.0
+
+[planner]
+dt = 3.0
+horizon = 45.0
+time_limit = 20.0
+
+[[uav]]
+name = "uav1"
+start = [0.0, 0.0, 10.0, 0.0]
+goal = [400.0, 0.0]
+
+[[obstacle]]
+at = [200.0, 0.0]
+half_size = 40.0
+""")
+    out = tmp_path / "s.plan"
+    assert main(["export", str(scenario), "--out", str(out)]) == 0
+    ms = read_mission_file(out)
+    assert ms.mission[1].command == 22 and len(ms.fence) == 4 and ms.rally == ()  # a goal is not a base
