@@ -87,7 +87,7 @@ class ConvertOptions:
     end: str = "auto"  # "auto": land where the path ends at rest (a base), else RTL
     waypoint_tolerance_m: float = 5.0  # planner's Δ: a visited waypoint is accepted within this
     min_acceptance_m: int = 2
-    speed_change_m_s: float = 1.0  # a DO_CHANGE_SPEED when the planned speed moves this far
+    speed_change_m_s: float = 2.0  # a DO_CHANGE_SPEED when the planned speed moves this far
     min_speed_m_s: float = 5.0  # below this the plan is taking off or landing: no speed command
     speed_type: int = 0  # DO_CHANGE_SPEED param1: 0 airspeed (ArduPlane's cruise target), 1 ground
     loiter_at_visits: Loiter | None = None

@@ -114,7 +114,7 @@ def _load(args: argparse.Namespace) -> _Source:
     except OSError as exc:
         raise GcsError(f"cannot read {source}: {exc.strerror}.") from exc
     if source.suffix.lower() == ".toml":
-        return _plan_scenario(source, args.time_limit)
+        return _plan_scenario(source, text, args.time_limit)
     try:
         plan = Plan.from_json(text)
     except (ValueError, KeyError, TypeError) as exc:
@@ -124,15 +124,21 @@ def _load(args: argparse.Namespace) -> _Source:
     return _Source(plan, area, float(plan.extra.get("waypoint_tolerance", 5.0)), None)
 
 
-def _plan_scenario(path: Path, time_limit: float | None) -> _Source:
+def _plan_scenario(path: Path, text: str, time_limit: float | None) -> _Source:
     from planning.milp import solve
     from planning.problem import ProblemError
-    from planning.scenario import ScenarioError, load_scenario_file
+    from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
 
     try:
-        problem = load_scenario_file(path)
+        tables = load_scenario_tables(text, str(path))
+        problem = problem_from_tables(tables, text=text, source=str(path))
     except ScenarioError as exc:
         raise GcsError(f"{exc}.") from exc
+    if "search" in tables:
+        # The [search] table picks the search planner, which `gcs plan` runs; planning it here as a
+        # plain MILP would silently drop the search pattern.
+        raise GcsError(f"{path.name} is a search scenario: plan it with `gcs plan {path} --out plan.json`, "
+                       "then export plan.json.")
     print(f"planning {path.name} ...", file=sys.stderr)
     try:
         plan = solve(problem, time_limit=time_limit)

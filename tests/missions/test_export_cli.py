@@ -116,3 +116,23 @@ half_size = 40.0
     assert main(["export", str(scenario), "--out", str(out)]) == 0
     ms = read_mission_file(out)
     assert ms.mission[1].command == 22 and len(ms.fence) == 4 and ms.rally == ()  # a goal is not a base
+
+
+def test_a_search_scenario_is_sent_to_gcs_plan_not_planned_as_a_bare_milp(tmp_path, capsys):
+    scenario = tmp_path / "search.toml"
+    scenario.write_text("""
+[home]
+lat = 63.43
+lon = 10.39
+
+[[uav]]
+name = "uav1"
+start = [0.0, 0.0, 10.0, 0.0]
+
+[search]
+pattern = "lawnmower"
+area = [100.0, 100.0, 500.0, 400.0]
+camera_range = 100.0
+""")
+    assert main(["export", str(scenario), "--out", str(tmp_path / "s.plan")]) == 1
+    assert "search scenario" in capsys.readouterr().err
