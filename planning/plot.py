@@ -70,13 +70,27 @@ def plan_figure(
     v_max: float | None = None,
     v_min: float | None = None,
     title: str | None = None,
+    problem: Any = None,
 ) -> Figure:
     """The figure: map on top (axes 0), |f| and |v| below (axes 1 and 2).
 
-    waypoints: (x, y) or (x, y, tolerance) each; search_area: corners, or (x_min, y_min, x_max,
-    y_max); flown: one path, or one per UAV name; contacts: Contact or (x, y); replans: plans or
-    paths; unknown_obstacles: true obstacles the planner was not told about (radar only).
+    waypoints: (x, y) or (x, y, tolerance) each; search_area: corners, (x_min, y_min, x_max,
+    y_max) or a shapely polygon; flown: one path, or one per UAV name; contacts: Contact or
+    (x, y); replans: plans or paths; unknown_obstacles: true obstacles the planner was not told
+    about (radar only). `problem` (a planning.problem.Problem, read by attribute only) fills in
+    whatever of waypoints, limits, unknown obstacles and area bounds is not given.
     """
+    bounds = None
+    if problem is not None:
+        if not waypoints:
+            waypoints = [(*w.at, problem.tolerance(w)) for w in problem.waypoints]
+        veh = problem.vehicle
+        f_max = veh.f_max if f_max is None else f_max
+        v_max = veh.v_max if v_max is None else v_max
+        v_min = veh.v_min if v_min is None else v_min
+        if not unknown_obstacles:
+            unknown_obstacles = [o.polygon for o in problem.obstacles if not o.known]
+        bounds = problem.bounds
     fig = Figure(figsize=(10.0, 11.0), layout="constrained")
     FigureCanvasAgg(fig)
     grid = fig.add_gridspec(2, 2, height_ratios=[3.0, 1.0])
@@ -84,6 +98,10 @@ def plan_figure(
     ax_f = fig.add_subplot(grid[1, 0])
     ax_v = fig.add_subplot(grid[1, 1])
 
+    if bounds is not None:
+        ax.add_patch(PolygonPatch(_ring(shapely.box(bounds.x_min, bounds.y_min, bounds.x_max,
+                                                    bounds.y_max).exterior.coords),
+                                  closed=True, fill=False, ec="#999999", lw=1.0, label="area bounds"))
     _draw_area_and_camera(ax, plan, search_area, camera_range)
     _draw_obstacles(ax, plan, unknown_obstacles)
     _draw_waypoints(ax, waypoints, waypoint_tolerance)
@@ -142,13 +160,16 @@ def _ring(corners) -> np.ndarray:
 
 def _draw_area_and_camera(ax, plan: Plan, area, camera_range) -> None:
     poly = None
-    if area is not None:
+    if isinstance(area, shapely.Polygon):
+        poly = area
+    elif area is not None:
         a = list(area)
         if len(a) == 4 and all(isinstance(v, int | float) for v in a):
             x0, y0, x1, y1 = map(float, a)
             poly = shapely.box(x0, y0, x1, y1)
         else:
             poly = shapely.Polygon(a)
+    if poly is not None:
         ax.add_patch(PolygonPatch(_ring(poly.exterior.coords), closed=True, fill=False, ec="black",
                                   lw=1.5, ls="-.", label="search area"))
     if camera_range is None or camera_range <= 0:

@@ -113,3 +113,25 @@ def test_degenerate_plans_still_render(tmp_path):
 def test_unwritable_path_raises(tmp_path):
     with pytest.raises(OSError):
         render_plan(make_plan([[(0.0, 0.0), (10.0, 0.0)]]), tmp_path / "missing-dir" / "p.png")
+
+
+def test_problem_fills_in_waypoints_limits_unknown_obstacles_and_bounds():
+    from planning.problem import Bounds, Obstacle, Problem, Uav, Vehicle, Waypoint
+
+    problem = Problem(
+        home=Home(lat=67.28, lon=14.4, alt=0.0),
+        vehicle=Vehicle(v_max=18.0, v_min=4.0, f_max=2.0),
+        uavs=(Uav(name="uav1", start=(0.0, 0.0, 4.0, 4.0)),),
+        waypoints=(Waypoint(at=(300.0, 50.0), tolerance=12.0), Waypoint(at=(100.0, 80.0))),
+        obstacles=(Obstacle.square((200.0, 0.0), 20.0, known=False),),
+        bounds=Bounds(x_min=-50.0, y_min=-100.0, x_max=400.0, y_max=200.0),
+    )
+    fig = plan_figure(make_plan([[(k * 20.0, 0.0) for k in range(16)]]), problem=problem)
+    ax = fig.axes[0]
+    labels = {t.get_text() for t in ax.get_legend().get_texts()}
+    assert {"waypoint", "waypoint tolerance", "obstacle unknown to planner", "area bounds"} <= labels
+    radii = sorted(p.get_radius() for p in ax.patches if p.get_label() == "waypoint tolerance")
+    assert radii == [5.0, 12.0]  # the planner's default tolerance, and the waypoint's own
+    limits = {ln.get_label(): ln.get_ydata()[0] for ln in (*fig.axes[1].lines, *fig.axes[2].lines)
+              if ln.get_label() != "uav1"}
+    assert limits == {"f_max": 2.0, "v_max": 18.0, "v_min": 4.0}
