@@ -59,8 +59,9 @@ class ProtocolTiming:
     max_items: int
 
 
-ARDUPILOT_TIMING = ProtocolTiming(request_resend_s=1.0, upload_timeout_s=8.0, max_items=724)
-PX4_TIMING = ProtocolTiming(request_resend_s=0.25, upload_timeout_s=5.0, max_items=2000)
+# A MISSION_COUNT above max_items gets NO_SPACE; the real limit depends on the board's storage.
+ARDUPILOT_TIMING = ProtocolTiming(request_resend_s=1.0, upload_timeout_s=8.0, max_items=5000)
+PX4_TIMING = ProtocolTiming(request_resend_s=0.25, upload_timeout_s=5.0, max_items=5000)
 
 
 @dataclass
@@ -152,6 +153,11 @@ class MissionServer:
     def items(self, mission_type: int = MISSION_TYPE_MISSION, flag_current: bool = True) -> list[RawItem]:
         """The stored list as a download would return it (seq 0 of an ArduPilot mission is home)."""
         return [self._read(mission_type, seq, flag_current) for seq in range(len(self._stored[mission_type]))]
+
+    def stored(self, mission_type: int = MISSION_TYPE_MISSION) -> list[RawItem]:
+        """The live stored list, not a copy, for the vehicle to fly from (ArduPilot's slot 0 is not home
+        here: the vehicle never flies it). Read-only by contract; `items()` is the download view."""
+        return self._stored[mission_type]
 
     def count(self, mission_type: int = MISSION_TYPE_MISSION) -> int:
         return len(self._stored[mission_type])

@@ -77,7 +77,7 @@ class Sitl:
         )
         self.vehicle = Vehicle(
             home=home,
-            mission=lambda: self.missions.items(MISSION_TYPE_MISSION, flag_current=False),
+            mission=lambda: self.missions.stored(MISSION_TYPE_MISSION),
             first_item=1 if ardupilot else 0,
             end_in_rtl=ardupilot,
         )

@@ -111,3 +111,18 @@ def test_px4_mode_over_the_wire():
         assert upload(conn, items) == M.MAV_MISSION_ACCEPTED
         got = download(conn)
         assert got[0].x == items[0].x and got[1].frame == M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+
+
+def test_bandwidth_limit_paces_a_download_like_a_radio():
+    with Sitl(config(bandwidth=3000.0)) as sim:
+        conn = connect(sim.connect_url)
+        assert upload(conn, mission(25)) == M.MAV_MISSION_ACCEPTED
+        start = time.monotonic()
+        conn.mav.mission_request_list_send(1, 1, 0)
+        assert conn.recv_match(type="MISSION_COUNT", blocking=True, timeout=3).count == 25
+        for seq in range(25):  # pipelined: all requests at once, the radio queues the answers
+            conn.mav.mission_request_int_send(1, 1, seq, 0)
+        got = [conn.recv_match(type="MISSION_ITEM_INT", blocking=True, timeout=5) for _ in range(25)]
+        elapsed = time.monotonic() - start
+        assert all(g is not None for g in got)
+        assert elapsed >= 25 * 50 / 3000.0  # each MISSION_ITEM_INT is ~50 bytes on the air

@@ -1,0 +1,93 @@
+"""`gcs sitl` / `python -m sitl` argument handling, and the simulator's independence from gcs/."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+
+import pytest
+
+from gcs.cli import build_parser
+from sitl.cli import config_from_args, run
+
+
+def parse(*argv: str):
+    return build_parser().parse_args(["sitl", *argv])
+
+
+def test_every_option_reaches_the_config():
+    args = parse(
+        "--listen",
+        "udpin:127.0.0.1:0",
+        "--sysid",
+        "7",
+        "--autopilot",
+        "px4",
+        "--home",
+        "60,10,5",
+        "--loss",
+        "0.1",
+        "--duplicate",
+        "0.02",
+        "--reorder",
+        "0.03",
+        "--latency",
+        "100",
+        "--bandwidth",
+        "5700",
+        "--seed",
+        "4",
+        "--write-mode",
+        "atomic",
+        "--signing-key",
+        "k",
+        "--speedup",
+        "5",
+    )
+    cfg = config_from_args(args)
+    assert (cfg.listen, cfg.sysid, cfg.autopilot, cfg.home) == (
+        "udpin:127.0.0.1:0",
+        7,
+        "px4",
+        (60.0, 10.0, 5.0),
+    )
+    assert (cfg.loss, cfg.duplicate, cfg.reorder, cfg.latency_ms, cfg.bandwidth) == (
+        0.1,
+        0.02,
+        0.03,
+        100.0,
+        5700.0,
+    )
+    assert (cfg.seed, cfg.write_mode, cfg.signing_key, cfg.speedup) == (4, "atomic", "k", 5.0)
+
+
+def test_bad_home_is_a_clear_argparse_error(capsys):
+    with pytest.raises(SystemExit):
+        parse("--home", "60,10")
+    assert "--home must be LAT,LON,ALT" in capsys.readouterr().err
+
+
+def test_bad_value_is_reported_without_traceback(capsys):
+    assert run(parse("--loss", "1.5")) == 2
+    assert "loss must be a probability" in capsys.readouterr().err
+
+
+def test_run_prints_where_it_listens_and_stops_cleanly(capsys):
+    stop = threading.Event()
+    stop.set()  # returns after the first wait: the server came up, printed and shut down
+    assert run(parse("--listen", "tcpin:127.0.0.1:0"), stop=stop) == 0
+    out = capsys.readouterr().out
+    assert (
+        out.startswith("sitl: ardupilot sysid 1 listening on tcpin 127.0.0.1:") and "connect with tcp:" in out
+    )
+
+
+def test_simulator_imports_nothing_from_gcs():
+    code = (
+        "import sys, sitl, sitl.cli, sitl.radar; "
+        "bad = [m for m in sys.modules if m == 'gcs' or m.startswith('gcs.')]; "
+        "print(bad); sys.exit(bool(bad))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stdout + done.stderr
