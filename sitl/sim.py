@@ -149,6 +149,20 @@ class Sitl:
                 conn.set_faults(self._faults)
             self._event("faults", **{k: v for k, v in changes.items()})
 
+    def link_stats(self) -> list[dict[str, int]]:
+        """Per connection ever made: packets sent into and lost by each direction's faulty pipe."""
+        with self._lock:
+            return [
+                {
+                    "link": c.link_id,
+                    "in_sent": c.inbound.sent,
+                    "in_lost": c.inbound.lost,
+                    "out_sent": c.outbound.sent,
+                    "out_lost": c.outbound.lost,
+                }
+                for c in self._all_connections
+            ]
+
     def rejected_packets(self) -> int:
         """Packets refused by any connection's parser so far (bad CRC or signature)."""
         with self._lock:
@@ -223,9 +237,11 @@ class Sitl:
         while not self._stop.is_set():
             with self._lock:
                 timeout = self._timeout()
-            self.transport.poll(timeout, time.monotonic())
+            ready = self.transport.wait(timeout)  # the only step outside the lock
             with self._lock:
-                self._iterate(time.monotonic())
+                now = time.monotonic()
+                self.transport.handle(ready, now)
+                self._iterate(now)
 
     def _timeout(self) -> float:
         now = time.monotonic()

@@ -117,14 +117,18 @@ class Transport:
         host, port = self.address
         return f"tcp:{host}:{port}" if self.scheme == "tcpin" else f"udpout:{host}:{port}"
 
-    def poll(self, timeout: float, now: float) -> None:
-        for key, events in self._selector.select(timeout):
+    def wait(self, timeout: float) -> list[tuple[Any, int]]:
+        """Block until a socket is ready (or timeout); returns what `handle` should process."""
+        return self._selector.select(timeout)
+
+    def handle(self, ready: list[tuple[Any, int]], now: float) -> None:
+        for key, events in ready:
             kind, link = key.data
             if kind == "server":
                 self._on_server_readable(now)
-            elif events & selectors.EVENT_READ:
+            elif link in self.connections and events & selectors.EVENT_READ:
                 self._on_tcp_readable(link, now)
-            if kind == "tcp" and events & selectors.EVENT_WRITE:
+            if kind == "tcp" and link in self.connections and events & selectors.EVENT_WRITE:
                 self._drain_tcp(link)
 
     def _new_link(self, write: Callable[[bytes], None]) -> Connection:

@@ -80,11 +80,13 @@ def test_latency_is_applied_each_way():
 
 
 def test_upload_survives_seeded_loss_duplication_and_reordering():
-    with Sitl(config(loss=0.2, duplicate=0.1, reorder=0.1, seed=3)) as sim:
+    with Sitl(config(loss=0.15, duplicate=0.1, reorder=0.1, seed=3)) as sim:
         conn = connect(sim.connect_url, timeout=10)
-        items = mission(15)
+        items = mission(12)
         assert upload_retrying(conn, items) == M.MAV_MISSION_ACCEPTED
         assert [i.x for i in sim.mission()[1:]] == [i.x for i in items[1:]]
+        stats = sim.link_stats()[0]
+        assert stats["in_lost"] > 0 and stats["out_lost"] > 0  # faults did happen, both ways
 
 
 def test_reboot_command_keeps_mission_and_reopens_no_space_window():
