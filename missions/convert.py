@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import shapely
@@ -164,8 +165,10 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
 
     commanded, speed_points = _speed_commands(speed, options)
     must_keep = {last} | visits | speed_points
-    kept = (_thin(xy, must_keep, [o.polygon for o in plan.obstacles], options) if options.thin
-            else list(range(1, last + 1)))
+    guards = _guards([o.polygon for o in plan.obstacles], options.clearance_m)
+    kept = _thin(xy, must_keep, guards, options) if options.thin else list(range(1, last + 1))
+    previous = dict(zip(kept, [0, *kept[:-1]], strict=True))
+    following = dict(zip(kept, [*kept[1:], None], strict=True))
     end = options.end
     if end == "auto":
         end = "land" if ends_at_rest(path) else "rtl"
@@ -206,7 +209,9 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
             nav = _loiter(options.loiter_at_visits, nav_frame, altitude, where(k))
         else:
             nav = MissionItem(command=MAV_CMD_NAV_WAYPOINT, frame=nav_frame, alt_m=altitude, hold_time_s=0.0,
-                              acceptance_radius_m=_acceptance(speed[k], plan.dt, k in visits, options),
+                              acceptance_radius_m=_acceptance(
+                                  xy, previous[k], k, following[k], speed[k], plan.dt, k in visits, guards,
+                                  options),
                               pass_radius_m=0.0, yaw_deg=0.0, **where(k))
         add(nav, k)
     if end == "rtl":
@@ -330,11 +335,14 @@ def _speed_commands(speed: np.ndarray, options: ConvertOptions) -> tuple[list[fl
     return commanded, changes
 
 
-def _thin(xy: np.ndarray, must_keep: set[int], obstacles: Sequence[Sequence[XY]],
-          options: ConvertOptions) -> list[int]:
+def _guards(obstacles: Sequence[Sequence[XY]], clearance_m: float) -> list[Any]:
+    """True obstacles grown by the clearance, prepared for many intersection tests."""
+    return [prepared.prep(Polygon(o).buffer(clearance_m)) for o in obstacles if len(o) >= 3]
+
+
+def _thin(xy: np.ndarray, must_keep: set[int], guards: Sequence[Any], options: ConvertOptions) -> list[int]:
     """Samples 1..last to give NAV items: a sample is dropped only if the shortcut past it is safe."""
     last = len(xy) - 1
-    guards = [prepared.prep(Polygon(o).buffer(options.clearance_m)) for o in obstacles if len(o) >= 3]
     kept = []
     i = 0
     while i < last:
@@ -374,12 +382,35 @@ def _shortcut_ok(xy: np.ndarray, i: int, j: int, guards: Sequence[object], max_d
     return worst + step / 2 <= max_dev
 
 
-def _acceptance(v: float, dt: float, visited: bool, options: ConvertOptions) -> float:
-    """Half a step's travel: never two samples inside at once; at a planned waypoint at most Δ."""
+def _acceptance(xy: np.ndarray, prev: int, k: int, nxt: int | None, v: float, dt: float, visited: bool,
+                guards: Sequence[Any], options: ConvertOptions) -> float:
+    """Acceptance radius at sample k, in whole metres as ArduPilot stores it.
+
+    Half a step's travel, so that two consecutive samples are never inside at once; at a planned
+    waypoint no more than the planner's Δ. The vehicle turns for the next leg once inside, cutting
+    the corner across the triangle (r back along the incoming leg, the waypoint, r along the
+    outgoing one); the radius is halved until that triangle clears every obstacle too.
+    """
     radius = v * dt / 2
     if visited:
         radius = min(radius, options.waypoint_tolerance_m)
-    return float(min(255, max(options.min_acceptance_m, int(math.floor(radius)))))
+    r = min(255, max(options.min_acceptance_m, int(math.floor(radius))))
+    while r > options.min_acceptance_m and nxt is not None and guards:
+        if not any(g.intersects(_corner(xy[prev], xy[k], xy[nxt], r)) for g in guards):
+            break
+        r = max(options.min_acceptance_m, r // 2)
+    return float(r)
+
+
+def _corner(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: float) -> Polygon | LineString:
+    into, out = b - a, c - b
+    la, lc = float(np.hypot(*into)), float(np.hypot(*out))
+    if la == 0.0 or lc == 0.0:
+        return LineString([b, b + (1e-9, 0.0)])
+    p = b - into / la * min(r, la)
+    q = b + out / lc * min(r, lc)
+    tri = Polygon([p, b, q])
+    return tri if tri.area > 0 else LineString([p, q])
 
 
 def _loiter(spec: Loiter, frame: int, altitude: float, where: dict[str, float]) -> MissionItem:

@@ -9,6 +9,7 @@ GeoJSON and KML draw every UAV's path and mission, the obstacles, areas, fence a
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -176,7 +177,8 @@ def _write(fmt: str, out: Path, plan: Plan, converted: dict[str, ConvertedMissio
             options: dict[str, Any] = {}
             if fmt == "plan":
                 options = {"firmware_type": 3 if autopilot == "ardupilot" else 12,
-                           "home": (plan.home.lat, plan.home.lon, plan.home.alt)}
+                           "home": (plan.home.lat, plan.home.lon, plan.home.alt),
+                           "cruise_speed_m_s": _cruise_speed(plan)}
             return write_mission_file(out, m.mission_set(extra), **options)
         text = geojson.dump(**view) if fmt == "geojson" else kml.dump(**view)
         write_text_atomic(out, text)
@@ -185,6 +187,13 @@ def _write(fmt: str, out: Path, plan: Plan, converted: dict[str, ConvertedMissio
         raise GcsError(f"cannot write {out}: {exc.strerror}.") from exc
     except ValueError as exc:
         raise GcsError(f"the mission cannot be written as {fmt}: {exc}.") from exc
+
+
+def _cruise_speed(plan: Plan) -> float | None:
+    """Median airborne planned speed: what QGC shows as the plan's cruise speed."""
+    speeds = sorted(math.hypot(s.vx, s.vy) for u in plan.uavs for s in u.samples)
+    airborne = [v for v in speeds if v >= 1.0]
+    return round(airborne[len(airborne) // 2], 1) if airborne else None
 
 
 def _rectangle(b: dict[str, Any]) -> list[tuple[float, float]]:

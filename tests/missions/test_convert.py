@@ -246,3 +246,19 @@ def test_a_path_that_reaches_a_goal_in_flight_is_not_landed_there():
     landed = plan_of(path_along([(0, 0), (300, 0)], arrival=True))
     assert plan_to_missions(landed).items[-1].command == MAV_CMD_NAV_LAND
     assert len(fence_and_rally(landed, home=HOME).rally) == 1
+
+
+def test_acceptance_radius_shrinks_where_cutting_the_corner_would_graze_an_obstacle():
+    path = path_along([(0, 0), (90, 0), (90, 90)], speed=10.0)  # samples 30 m apart, corner at (90, 0)
+    corner = next(k for k, s in enumerate(path.samples) if (round(s.x), round(s.y)) == (90, 0))
+
+    def radius(obstacles):
+        m = plan_to_missions(plan_of(path, obstacles=obstacles), options=ConvertOptions(thin=False))
+        return m.items[m.sample_of_seq.index(corner)].param2
+
+    assert radius([]) == 15.0  # v * dt / 2
+    tight = square(80, 10, 4)  # 6 m inside both legs: the path clears it, a 15 m corner cut would not
+    r = radius([tight])
+    assert r == 7.0
+    cut = Polygon([(90 - r, 0), (90, 0), (90, r)])
+    assert cut.distance(Polygon(tight)) >= 2.0
