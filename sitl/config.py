@@ -25,6 +25,9 @@ class SitlConfig:
     boot_no_space_s: float = 1.0
     # Drive uploads with MISSION_REQUEST (True) or MISSION_REQUEST_INT (False); None: as the autopilot does.
     legacy_requests: bool | None = None
+    # The vehicle's own upload timers; None: the autopilot's (ArduPilot 1 s / 8 s, PX4 0.25 s / 5 s).
+    mission_resend_s: float | None = None
+    mission_timeout_s: float | None = None
 
     def __post_init__(self) -> None:
         scheme = self.listen.split(":", 1)[0]

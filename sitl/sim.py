@@ -19,13 +19,24 @@ from sitl.autopilot import BROADCAST, Autopilot, Identity, home_item
 from sitl.config import SitlConfig
 from sitl.faults import Faults
 from sitl.log import JsonLog
-from sitl.mission_server import MissionServer, Peer
+from sitl.mission_server import ARDUPILOT_TIMING, PX4_TIMING, MissionServer, Peer, ProtocolTiming
 from sitl.signing import secret_from_passphrase
 from sitl.transport import Connection, Transport
 from sitl.vehicle import MISSION_ACTIVE, Vehicle
 
 LOOP_PERIOD_S = 0.01
 STATE_LOG_PERIOD_S = 1.0  # simulated seconds
+
+
+def _timing(config: SitlConfig) -> ProtocolTiming | None:
+    if config.mission_resend_s is None and config.mission_timeout_s is None:
+        return None
+    base = ARDUPILOT_TIMING if config.autopilot == "ardupilot" else PX4_TIMING
+    return replace(
+        base,
+        request_resend_s=config.mission_resend_s or base.request_resend_s,
+        upload_timeout_s=config.mission_timeout_s or base.upload_timeout_s,
+    )
 
 
 class Sitl:
@@ -68,6 +79,7 @@ class Sitl:
             home=lambda: home_item(home),
             clock=time.monotonic,
             legacy_requests=config.legacy_requests,
+            timing=_timing(config),
             boot_no_space_s=config.boot_no_space_s,
             current_seq=lambda: self.vehicle.state.current_seq,
             on_change=self._mission_changed,
@@ -226,7 +238,7 @@ class Sitl:
             "y": round(s.y, 3),
             "mode": s.mode,
             "armed": s.armed,
-            "seq": s.current_seq,
+            "current_seq": s.current_seq,
             "mission_state": s.mission_state,
             "airspeed": round(s.airspeed, 3),
             "heading_deg": round(math.degrees(s.heading) % 360, 2),

@@ -91,3 +91,14 @@ def test_simulator_imports_nothing_from_gcs():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_config_can_shorten_the_vehicles_upload_timers():
+    from sitl import Sitl, SitlConfig
+
+    sim = Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", mission_resend_s=0.2))
+    try:
+        assert (sim.missions.timing.request_resend_s, sim.missions.timing.upload_timeout_s) == (0.2, 8.0)
+        assert sim.state()["current_seq"] == 1
+    finally:
+        sim.stop()
