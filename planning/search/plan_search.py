@@ -8,6 +8,7 @@ its plan is kept only if plan time + flight time beats the heuristic's. Plan.ext
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -87,6 +88,7 @@ def _turn_check(spec: SearchSpec, limits: Limits, lane_spacing: float) -> tuple[
 def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, int],
                 limits: Limits) -> list[UavPath]:
     paths = []
+    claimed: set[Point] = set()  # a lane shared by two UAVs: its joint waypoint counts for the first
     for u, (start, base), share in zip(problem.uavs, _ends(problem), shares, strict=True):
         if not share:
             trk = _transit(start, base, problem, limits)
@@ -96,7 +98,9 @@ def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, 
         else:
             trk = rounded_polyline([start, *share, base], limits)
         samples = timed(trk, limits, SAMPLE_DT)
-        paths.append(_path(u.name, samples, share, [index[p] for p in share]))
+        mine = [p for p in share if p not in claimed]
+        claimed.update(mine)
+        paths.append(_path(u.name, samples, mine, [index[p] for p in mine]))
     return paths
 
 
@@ -108,20 +112,34 @@ def _seen_fraction(paths: Sequence[UavPath], spec: SearchSpec) -> float:
 
 def _heuristic_lawnmower(problem: Problem, spec: SearchSpec, wps: list[Point],
                          limits: Limits) -> list[UavPath]:
-    """Zig-zag shares; with a free order also the 2-opt shortening, kept only if it sees as much.
+    """The fastest of a few tours that see (within 0.1 %) as much as the best of them.
 
-    Waypoints 2*r_cam*gamma apart only guarantee coverage when flown lane by lane (for gamma > 0.71
-    a grid cell's centre is beyond r_cam of all four corners), so a reordered tour must prove it."""
+    Candidates: shares cut only between lanes; shares cut anywhere, where a UAV starting
+    mid-lane first flies to the previous UAV's last waypoint so the lane stays whole; and, with a
+    free order, both shortened by 2-opt. Waypoints 2*r_cam*gamma apart only guarantee coverage
+    when flown lane by lane (for gamma > 0.71 a grid cell's centre is beyond r_cam of all four
+    corners), so a reordered tour must prove itself with the seen fraction."""
     ends = _ends(problem)
     index = {p: i for i, p in enumerate(wps)}
-    zigzag = _fly_shares(problem, tour.tour(wps, ends, free_order=False), index, limits)
-    if spec.order != "free":
-        return zigzag
-    shorter = _fly_shares(problem, tour.tour(wps, ends, free_order=True), index, limits)
-    if _flight_time(shorter) < _flight_time(zigzag) and \
-            _seen_fraction(shorter, spec) >= _seen_fraction(zigzag, spec) - 1e-4:
-        return shorter
-    return zigzag
+    lane_starts = set(itertools.accumulate([0] + [len(run) for run in
+                                                  lawnmower.lanes(spec.area, spec.camera_range, spec.gamma)]))
+    candidates = []
+    for cuts in (sorted(lane_starts), None):
+        ranges = tour.split(wps, ends, cuts, lanes_from=lane_starts)
+        shares = []
+        for a, b in ranges:
+            share = list(wps[a:b])
+            if share and a not in lane_starts:
+                share.insert(0, wps[a - 1])  # finish the lane the previous UAV left
+            shares.append(share)
+        candidates.append(shares)
+        if spec.order == "free":
+            candidates.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
+                               for (s, b), sh in zip(ends, shares, strict=True)])
+    flown = [_fly_shares(problem, c, index, limits) for c in candidates]
+    seen = [_seen_fraction(f, spec) for f in flown]
+    good = [k for k in range(len(flown)) if seen[k] >= max(seen) - 1e-3]
+    return flown[min(good, key=lambda k: _flight_time(flown[k]))]
 
 
 def _airborne(path: UavPath) -> tuple[float, float]:
@@ -173,7 +191,13 @@ def separate(paths: list[UavPath], separation: float) -> tuple[list[UavPath], li
 
 
 def _flight_time(paths: Sequence[UavPath]) -> float:
-    return max((p.samples[-1].t - p.samples[0].t for p in paths if p.samples), default=0.0)
+    """Until the last UAV is home (its arrival sample; MILP paths idle at the base after it)."""
+    out = 0.0
+    for p in paths:
+        if p.samples:
+            k = p.arrival_index if p.arrival_index is not None else len(p.samples) - 1
+            out = max(out, p.samples[k].t - p.samples[0].t)
+    return out
 
 
 def _lower_bound(problem: Problem, wps: Sequence[Point], limits: Limits) -> float:
@@ -183,22 +207,62 @@ def _lower_bound(problem: Problem, wps: Sequence[Point], limits: Limits) -> floa
     return far / limits.v_max
 
 
-def _milp_problem(problem: Problem, spec: SearchSpec, wps: Sequence[Point], horizon: float) -> Problem:
-    uavs = tuple(Uav(name=u.name, start=u.start, base=u.target or (u.start[0], u.start[1]))
-                 for u in problem.uavs)
-    planner: PlannerSettings = replace(problem.planner, cost="time", order=spec.order, horizon=horizon,
-                                       waypoint_tolerance=problem.planner.waypoint_tolerance)
+def _milp_problem(problem: Problem, spec: SearchSpec, uavs: Sequence[Uav], wps: Sequence[Point],
+                  horizon: float) -> Problem:
+    uavs = tuple(Uav(name=u.name, start=u.start, base=u.target or (u.start[0], u.start[1])) for u in uavs)
+    planner: PlannerSettings = replace(problem.planner, cost="time", order=spec.order, horizon=horizon)
     return replace(problem, uavs=uavs, waypoints=tuple(Waypoint(at=p) for p in wps), planner=planner)
 
 
-def horizon_for(problem: Problem, wps: Sequence[Point], limits: Limits, heuristic_flight: float) -> float:
-    """Horizon T (6.25): Γ * s_path / v_max for the longest per-UAV share of the zig-zag route,
-    but never below Γ times a flight the heuristic has shown to be flyable with these turns."""
+def horizon_for(problem: Problem, routes: Sequence[Sequence[Point]], limits: Limits,
+                heuristic_flight: float) -> float:
+    """Horizon T of 6.25, T = Γ s_path / v_max, with s_path the longest UAV route (start, its
+    waypoints, base) of the heuristic tour, and never shorter than the heuristic's own flight,
+    which already pays for slowing down in the lane turns."""
+    s_path = max(lawnmower.path_length(r) for r in routes)
+    return max(problem.planner.horizon_factor * s_path / limits.v_max, heuristic_flight)
+
+
+def _merge(plans: Sequence[Plan], ids: Sequence[Sequence[int]]) -> Plan:
+    """One plan from per-UAV MILPs; waypoint indices mapped back to the full list."""
+    order = ("optimal", "feasible", "no_solution", "infeasible")
+    worst = max((p.status for p in plans), key=lambda st: order.index(st) if st in order else len(order))
+    uavs = []
+    for p, share in zip(plans, ids, strict=True):
+        for u in p.uavs:
+            uavs.append(replace(u, visits=tuple(replace(v, waypoint=share[v.waypoint]) for v in u.visits)))
+    ok = all(p.objective is not None for p in plans)
+    reasons = [p.extra.get("infeasible_reason") for p in plans if p.extra.get("infeasible_reason")]
+    return replace(plans[0], status=worst, uavs=tuple(uavs),
+                   objective=max(p.objective for p in plans) if ok else None,
+                   bound=None, mip_gap=max((p.mip_gap or 0.0) for p in plans) if ok else None,
+                   solve_time_s=sum(p.solve_time_s for p in plans),
+                   extra={**plans[0].extra, "infeasible_reason": reasons[0] if reasons else None,
+                          "per_uav": [p.extra for p in plans]})
+
+
+def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequence[UavPath],
+                limits: Limits, solver: Solver, limit: float,
+                progress: Callable[..., Any] | None) -> tuple[Plan, float]:
+    """The centralised MILP of ch. 6 over all UAVs; with a fixed order and several UAVs (6.10.5)
+    each UAV gets its contiguous part of the list (as the heuristic split it) and its own MILP."""
     ends = _ends(problem)
-    shares = tour.tour(wps, ends, free_order=False)
-    s_path = max(lawnmower.path_length([s, *sh, b]) for (s, b), sh in zip(ends, shares, strict=True))
-    gamma = problem.planner.horizon_factor
-    return gamma * max(s_path / limits.v_max, heuristic_flight)
+    shares = [[wps[v.waypoint] for v in sorted(p.visits, key=lambda v: v.index)] for p in heur]
+    routes = [[s, *sh, b] for (s, b), sh in zip(ends, shares, strict=True)]
+    horizon = horizon_for(problem, routes, limits, _flight_time(heur))
+    if spec.order == "fixed" and len(problem.uavs) > 1:
+        index = {p: i for i, p in enumerate(wps)}
+        plans, ids = [], []
+        for u, share in zip(problem.uavs, shares, strict=True):
+            if not share:
+                continue
+            t_each = limit * len(share) / len(wps)
+            plans.append(solver(_milp_problem(problem, spec, [u], share, horizon), time_limit=t_each,
+                                progress=progress))
+            ids.append([index[p] for p in share])
+        return _merge(plans, ids), horizon
+    return solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=limit,
+                  progress=progress), horizon
 
 
 def _lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: Solver | None,
@@ -210,6 +274,7 @@ def _lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: Solve
     if reason:
         raise SearchPlanError(reason)
     heur = _heuristic_lawnmower(problem, spec, wps, limits)
+    assert [p for run in lawnmower.lanes(spec.area, spec.camera_range, spec.gamma) for p in run] == wps
     heur_time = clock() - t0
     heur_flight = _flight_time(heur)
     info: dict[str, Any] = {"notes": notes,
@@ -226,28 +291,33 @@ def _lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: Solve
         if limit < 1.0:
             info["notes"].append(f"MILP skipped: it could save at most {max(budget, 0):.1f} s of flight")
             return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
-    horizon = horizon_for(problem, wps, limits, heur_flight)
-    sub = _milp_problem(problem, spec, wps, horizon)
     t1 = clock()
-    plan = solver(sub, time_limit=limit, progress=progress)
+    plan, horizon = _solve_milp(problem, spec, wps, heur, limits, solver, limit, progress)
     milp_time = clock() - t1
     info["milp"] = {"status": plan.status, "plan_time_s": milp_time, "horizon_s": horizon,
                     "time_limit_s": limit}
     if plan.status in ("optimal", "feasible") and plan.uavs:
         milp_flight = _flight_time(plan.uavs)
-        info["milp"]["flight_time_s"] = milp_flight
-        if spec.planner == "milp" or milp_time + milp_flight < heur_time + heur_flight:
+        info["milp"].update(flight_time_s=milp_flight, mip_gap=plan.mip_gap)
+        gap = closest_approach(plan.uavs)
+        if gap < problem.planner.separation:
+            info["notes"].append(f"MILP plan discarded: UAVs come within {gap:.0f} m "
+                                 f"(separation {problem.planner.separation:g} m)")
+        elif spec.planner == "milp" or milp_time + milp_flight < heur_time + heur_flight:
             used = {**info, "planner_used": "milp", "plan_time_s": heur_time + milp_time}
             return list(plan.uavs), used, plan
-        info["notes"].append(
-            f"MILP plan kept the heuristic: {milp_time:.1f} s planning + {milp_flight:.0f} s flight is not "
-            f"less than {heur_time:.1f} s + {heur_flight:.0f} s")
+        else:
+            info["notes"].append(
+                f"MILP plan kept the heuristic: {milp_time:.1f} s planning + {milp_flight:.0f} s flight "
+                f"is not less than {heur_time:.1f} s + {heur_flight:.0f} s")
     else:
         if spec.planner == "milp":
-            why = plan.extra.get("reason") or plan.status
+            why = plan.extra.get("infeasible_reason") or plan.status
             hint = f"; {notes[0]}" if notes else ""
             raise SearchPlanError(f"the lawnmower MILP found no plan ({why}){hint}")
-        info["notes"].append(f"MILP gave no plan within {limit:.1f} s ({plan.status}); heuristic tour used")
+        why = plan.extra.get("infeasible_reason")
+        info["notes"].append(f"MILP gave no plan within {limit:.1f} s ({plan.status}"
+                             + (f": {why}" if why else "") + "); heuristic tour used")
     return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time + milp_time}, None
 
 

@@ -17,45 +17,71 @@ Point = tuple[float, float]
 Ends = tuple[Point, Point]  # (start, base) of one UAV
 
 
-def _run_length(base_out: Point, stops: Sequence[Point], base_back: Point) -> float:
-    if not stops:
-        return 0.0
-    d = math.dist(base_out, stops[0]) + math.dist(stops[-1], base_back)
-    return d + sum(math.dist(a, b) for a, b in zip(stops, stops[1:], strict=False))
+class _Runs:
+    """Out-and-back lengths of contiguous runs of stops in O(1) (prefix sums of the legs)."""
+
+    def __init__(self, stops: Sequence[Point], whole: set[int] | None = None):
+        self.stops = stops
+        self.whole = whole  # run starts that need no lead-in; others begin at the previous stop
+        self.cum = [0.0]
+        for a, b in zip(stops, stops[1:], strict=False):
+            self.cum.append(self.cum[-1] + math.dist(a, b))
+
+    def length(self, start: Point, i: int, j: int, base: Point) -> float:
+        """start -> stops[i:j] -> base (0 for an empty run: the UAV stays home)."""
+        if j <= i:
+            return 0.0
+        if self.whole is not None and i > 0 and i not in self.whole:
+            i -= 1
+        s = self.stops
+        return math.dist(start, s[i]) + self.cum[j - 1] - self.cum[i] + math.dist(s[j - 1], base)
 
 
-def _greedy(stops: Sequence[Point], ends: Sequence[Ends], limit: float) -> list[int] | None:
-    """Cut indices when each UAV in turn takes as many stops as fit in `limit` metres."""
+def _greedy(runs: _Runs, ends: Sequence[Ends], limit: float, allowed: Sequence[int]) -> list[int] | None:
+    """Cut indices when each UAV in turn takes as many stops as fit in `limit` metres, cutting
+    only at `allowed` indices (sorted, ending with len(stops))."""
+    n = len(runs.stops)
     cuts, i = [], 0
     for k, (start, base) in enumerate(ends):
         j = i
         if k == len(ends) - 1:
-            j = len(stops)
+            j = n
         else:
-            while j < len(stops) and _run_length(start, stops[i:j + 1], base) <= limit:
-                j += 1
-        if _run_length(start, stops[i:j], base) > limit + 1e-6:
+            for c in allowed:
+                if c <= i:
+                    continue
+                if runs.length(start, i, c, base) > limit:
+                    break
+                j = c
+        if runs.length(start, i, j, base) > limit + 1e-6:
             return None
         cuts.append(j)
         i = j
-    return cuts if cuts[-1] == len(stops) else None
+    return cuts if cuts[-1] == n else None
 
 
-def split(stops: Sequence[Point], ends: Sequence[Ends]) -> list[tuple[int, int]]:
-    """Per UAV (in the order of `ends`), the [start, end) range of stops it flies."""
+def split(stops: Sequence[Point], ends: Sequence[Ends], cuts_at: Sequence[int] | None = None,
+          lanes_from: set[int] | None = None) -> list[tuple[int, int]]:
+    """Per UAV (in the order of `ends`), the [start, end) range of stops it flies; runs are cut
+    only at the indices `cuts_at` when given (e.g. lane boundaries, so no lane is split). With
+    `lanes_from` (the lane starts), a run starting mid-lane is costed from the previous stop, as
+    the UAV flying it first finishes the lane the previous UAV left."""
     n_uav = len(ends)
     if n_uav == 1:
         return [(0, len(stops))]
+    allowed = sorted({c for c in (cuts_at if cuts_at is not None else range(len(stops) + 1))
+                      if 0 < c <= len(stops)} | {len(stops)})
+    runs = _Runs(stops, lanes_from)
     best: tuple[float, list[tuple[int, int]]] | None = None
     for perm in itertools.permutations(range(n_uav)):
         order = [ends[p] for p in perm]
-        lo, hi = 0.0, max(_run_length(a, stops, b) for a, b in ends)
-        cuts = _greedy(stops, order, hi)
+        lo, hi = 0.0, max(runs.length(a, 0, len(stops), b) for a, b in ends)
+        cuts = _greedy(runs, order, hi, allowed)
         if cuts is None:
             continue
         for _ in range(40):
             mid = (lo + hi) / 2.0
-            c = _greedy(stops, order, mid)
+            c = _greedy(runs, order, mid, allowed)
             if c is None:
                 lo = mid
             else:
@@ -87,9 +113,10 @@ def two_opt(base: Point, stops: list[Point], back: Point, *, max_rounds: int = 5
     return route[1:-1]
 
 
-def tour(stops: Sequence[Point], ends: Sequence[Ends], *, free_order: bool = True) -> list[list[Point]]:
+def tour(stops: Sequence[Point], ends: Sequence[Ends], *, free_order: bool = True,
+         cuts_at: Sequence[int] | None = None) -> list[list[Point]]:
     """The stops each UAV visits, in order (start and base not included)."""
-    shares = [list(stops[a:b]) for a, b in split(stops, ends)]
+    shares = [list(stops[a:b]) for a, b in split(stops, ends, cuts_at)]
     if free_order:
         shares = [two_opt(a, s, b) if len(s) > 2 else s for (a, b), s in zip(ends, shares, strict=True)]
     return shares
