@@ -20,7 +20,6 @@ from typing import Any
 
 import numpy as np
 import shapely
-from shapely import prepared
 from shapely.geometry import LineString, Point, Polygon
 
 from missions.commands import (
@@ -335,12 +334,25 @@ def _speed_commands(speed: np.ndarray, options: ConvertOptions) -> tuple[list[fl
     return commanded, changes
 
 
-def _guards(obstacles: Sequence[Sequence[XY]], clearance_m: float) -> list[Any]:
-    """True obstacles grown by the clearance, prepared for many intersection tests."""
-    return [prepared.prep(Polygon(o).buffer(clearance_m)) for o in obstacles if len(o) >= 3]
+class _Guards:
+    """True obstacles grown by the clearance, in a spatial index for many intersection tests."""
+
+    def __init__(self, obstacles: Sequence[Sequence[XY]], clearance_m: float) -> None:
+        self.shapes = [Polygon(o).buffer(clearance_m) for o in obstacles if len(o) >= 3]
+        self.tree = shapely.STRtree(self.shapes) if self.shapes else None
+
+    def __bool__(self) -> bool:
+        return self.tree is not None
+
+    def hit(self, geom: Any) -> bool:
+        return self.tree is not None and len(self.tree.query(geom, predicate="intersects")) > 0
 
 
-def _thin(xy: np.ndarray, must_keep: set[int], guards: Sequence[Any], options: ConvertOptions) -> list[int]:
+def _guards(obstacles: Sequence[Sequence[XY]], clearance_m: float) -> _Guards:
+    return _Guards(obstacles, clearance_m)
+
+
+def _thin(xy: np.ndarray, must_keep: set[int], guards: _Guards, options: ConvertOptions) -> list[int]:
     """Samples 1..last to give NAV items: a sample is dropped only if the shortcut past it is safe."""
     last = len(xy) - 1
     kept = []
@@ -355,12 +367,12 @@ def _thin(xy: np.ndarray, must_keep: set[int], guards: Sequence[Any], options: C
     return kept
 
 
-def _shortcut_ok(xy: np.ndarray, i: int, j: int, guards: Sequence[object], max_dev: float) -> bool:
+def _shortcut_ok(xy: np.ndarray, i: int, j: int, guards: _Guards, max_dev: float) -> bool:
     """Segment xy[i] -> xy[j] replaces the planned samples in between: clear and close enough?"""
     chord = LineString([xy[i], xy[j]])
     if chord.length == 0.0:
         return False
-    if any(g.intersects(chord) for g in guards):  # type: ignore[attr-defined]
+    if guards.hit(chord):
         return False
     # Plan -> chord: distance to a segment is convex, so the samples bound it exactly.
     a, b = xy[i], xy[j]
@@ -383,7 +395,7 @@ def _shortcut_ok(xy: np.ndarray, i: int, j: int, guards: Sequence[object], max_d
 
 
 def _acceptance(xy: np.ndarray, prev: int, k: int, nxt: int | None, v: float, dt: float, visited: bool,
-                guards: Sequence[Any], options: ConvertOptions) -> float:
+                guards: _Guards, options: ConvertOptions) -> float:
     """Acceptance radius at sample k, in whole metres as ArduPilot stores it.
 
     Half a step's travel, so that two consecutive samples are never inside at once; at a planned
@@ -396,7 +408,7 @@ def _acceptance(xy: np.ndarray, prev: int, k: int, nxt: int | None, v: float, dt
         radius = min(radius, options.waypoint_tolerance_m)
     r = min(255, max(options.min_acceptance_m, int(math.floor(radius))))
     while r > options.min_acceptance_m and nxt is not None and guards:
-        if not any(g.intersects(_corner(xy[prev], xy[k], xy[nxt], r)) for g in guards):
+        if not guards.hit(_corner(xy[prev], xy[k], xy[nxt], r)):
             break
         r = max(options.min_acceptance_m, r // 2)
     return float(r)
