@@ -189,6 +189,7 @@ class MissionServer:
             "MISSION_REQUEST_INT": self._on_request,
             "MISSION_REQUEST": self._on_request,
             "MISSION_CLEAR_ALL": self._on_clear_all,
+            "MISSION_WRITE_PARTIAL_LIST": self._on_partial_list,
         }.get(kind)
         if handler is None:
             return []
@@ -243,6 +244,28 @@ class MissionServer:
         self._uploads[mission_type] = upload
         if staged is None:
             self._on_change(mission_type)  # the truncation is already on the vehicle
+        return [self._request(upload, mission_type, now)]
+
+    def _on_partial_list(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:
+        """Rewrite items start..end of the stored list in place (MissionItemProtocol's partial update)."""
+        stored = self._stored[mission_type]
+        start, end = msg.start_index, msg.end_index
+        if start < 0 or start > len(stored) or end > len(stored) or end < start:
+            return [self._ack(peer, mission_type, mav.MAV_MISSION_ERROR)]
+        upload = self._uploads[mission_type]
+        if upload is not None and (upload.peer.sysid, upload.peer.compid) != (peer.sysid, peer.compid):
+            return [self._ack(peer, mission_type, mav.MAV_MISSION_DENIED)]
+        now = self._clock()
+        atomic = self.write_mode == "atomic" or (self.ardupilot and mission_type == MISSION_TYPE_FENCE)
+        upload = _Upload(
+            peer=peer,
+            count=end + 1,
+            next_seq=start,
+            staged=list(stored) if atomic else None,
+            last_receive=now,
+            last_request=now,
+        )
+        self._uploads[mission_type] = upload
         return [self._request(upload, mission_type, now)]
 
     def _on_item(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:

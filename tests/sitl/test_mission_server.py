@@ -218,3 +218,15 @@ def test_px4_requests_int_keeps_seq0_and_frames():
     stored = srv.items()
     assert stored[0].x == LAT + 5 and stored[0].frame == 6 and stored[0].param1 == 2.5
     assert srv.timing.request_resend_s == 0.25
+
+
+def test_partial_write_replaces_a_range_in_place():
+    srv, _ = server()
+    upload(srv, mission(5, z=100.0))
+    sent = srv.handle(mav.MAVLink_mission_write_partial_list_message(1, 1, 2, 3, 0), GCS)
+    assert types(sent) == ["MISSION_REQUEST"] and sent[0].msg.seq == 2
+    srv.handle(item_int(2, x=LAT + 2000, z=222.0), GCS)
+    assert ack_of(srv.handle(item_int(3, x=LAT + 3000, z=333.0), GCS)) == mav.MAV_MISSION_ACCEPTED
+    assert [i.z for i in srv.items()[1:]] == [100.0, 222.0, 333.0, 100.0]
+    bad = mav.MAVLink_mission_write_partial_list_message(1, 1, 3, 9, 0)
+    assert ack_of(srv.handle(bad, GCS)) == mav.MAV_MISSION_ERROR

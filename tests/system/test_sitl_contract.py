@@ -88,3 +88,16 @@ def test_no_space_in_boot_window_and_after_reboot():
         assert upload(conn, mission(3)) == M.MAV_MISSION_ACCEPTED
         sim.reboot()
         assert len(sim.mission()) == 3
+
+
+def test_client_that_left_mid_upload_can_reconnect_and_start_over():
+    with Sitl(config()) as sim:
+        first = connect(sim.connect_url)
+        first.mav.mission_count_send(1, 1, 6, 0)
+        assert first.recv_match(type="MISSION_REQUEST", blocking=True, timeout=3) is not None
+        first.close()  # gone mid-upload; the vehicle still waits for it (8 s, like ArduPilot)
+        again = connect(sim.connect_url)  # same sysid/compid: allowed to restart at once
+        assert upload(again, mission(4)) == M.MAV_MISSION_ACCEPTED
+        assert len(sim.mission()) == 4
+        stranger = connect(sim.connect_url, sysid=200)
+        assert upload(stranger, mission(3)) == M.MAV_MISSION_ACCEPTED  # nothing in progress any more
