@@ -19,8 +19,9 @@ import numpy as np
 from shapely.geometry import LineString
 from shapely.ops import unary_union
 
-from planning.plan import Plan, Sample, UavPath, Visit
+from planning.plan import Plan, PlannedObstacle, Sample, UavPath, Visit
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
+from planning.safety import check_plan
 from planning.search import iamsar, lawnmower, spiral, tour
 from planning.search.coverage import certify
 from planning.search.flight import Limits, Track, line, rounded_polyline, timed
@@ -427,7 +428,9 @@ def plan_search(
     extra.setdefault("notes", [])
     if milp_plan is not None:
         return replace(milp_plan, extra={**milp_plan.extra, **extra})
-    return Plan(
+    obstacles = tuple(PlannedObstacle(polygon=o.polygon, planned_polygon=o.polygon)
+                      for o in problem.obstacles)
+    plan = Plan(
         status="feasible",
         objective=flight,
         bound=None,
@@ -437,5 +440,15 @@ def plan_search(
         home=problem.home,
         altitude=problem.vehicle.altitude,
         uavs=tuple(paths),
+        obstacles=obstacles,
         extra=extra,
     )
+    # Same continuous-time check as MILP plans get (against every obstacle, radar-only ones too);
+    # separation is judged airborne only, since UAVs sharing a base sit on it together.
+    report = check_plan(plan, [o.polygon for o in problem.obstacles])
+    gap = closest_approach(paths)
+    sep_ok = gap >= problem.planner.separation
+    summary = report.summary() + ("" if len(paths) < 2 else
+                                  f"; closest airborne approach {gap:.0f} m (separation "
+                                  f"{problem.planner.separation:g} m)")
+    return replace(plan, safe=report.safe and sep_ok, extra={**extra, "safety": summary})

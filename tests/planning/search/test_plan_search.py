@@ -43,3 +43,79 @@ def test_slow_turns_are_explained_or_refused():
     assert any("turn radius 747 m at 20 m/s exceeds lane spacing 285 m" in n for n in plan.extra["notes"])
     with pytest.raises(SearchPlanError, match="below the minimum airspeed"):
         plan_search(make_problem((0.0, 0.0), f_max=0.2), spec)
+
+
+def test_transit_goes_around_obstacles_and_plan_is_checked_safe():
+    from dataclasses import replace
+
+    from planning.problem import Obstacle
+
+    prob = make_problem((0.0, 0.0))
+    wall = Obstacle(polygon=((300.0, -200.0), (340.0, -200.0), (340.0, 700.0), (300.0, 700.0)))
+    prob = replace(prob, obstacles=(wall,))
+    spec = parse_search({"pattern": "spiral", "center": [900.0, 300.0], "radius": 200.0,
+                         "camera_range": 80.0})
+    plan = plan_search(prob, spec)
+    assert plan.safe, plan.extra["safety"]
+    from shapely.geometry import LineString
+
+    flown = LineString([(s.x, s.y) for s in plan.uavs[0].samples])
+    assert not flown.intersects(wall.shape)
+
+
+class _Clock:
+    """Injected clock: each solver call advances it by the solve time the fake claims."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def _fake_solver(clock: _Clock, solve_s: float, slow: float, status: str = "optimal"):
+    """Stands in for planning.milp.solve: flies the heuristic's own route `slow` times slower."""
+    from dataclasses import replace as rep
+
+    calls = []
+
+    def solve(problem, *, time_limit, progress):
+        calls.append((problem, time_limit))
+        clock.now += min(solve_s, time_limit)
+        inner = plan_search(problem, parse_search({**THESIS, "planner": "heuristic"}))
+        if status != "optimal" or solve_s > time_limit:
+            return rep(inner, status="no_solution" if status == "optimal" else status, uavs=(),
+                       extra={"infeasible_reason": "waypoint visits: the horizon is too short"})
+        uavs = tuple(rep(u, samples=tuple(rep(s, t=s.t * slow) for s in u.samples)) for u in inner.uavs)
+        return rep(inner, status="optimal", uavs=uavs, extra={})
+
+    solve.calls = calls
+    return solve
+
+
+def test_auto_keeps_milp_only_when_total_time_is_lower(one_uav):
+    clock = _Clock()
+    fast = _fake_solver(clock, solve_s=2.0, slow=0.9)  # 10 % shorter flight for 2 s of planning
+    plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=fast, clock=clock)
+    assert plan.extra["planner_used"] == "milp"
+    sub, limit = fast.calls[0]
+    assert sub.planner.cost == "time" and sub.planner.horizon > 0 and len(sub.waypoints) == 8
+    assert all(u.base == (0.0, 0.0) for u in sub.uavs)
+    # The MILP was allowed no more time than the flight it could possibly save.
+    assert limit <= plan.extra["heuristic"]["flight_time_s"]
+
+    clock = _Clock()
+    slow = _fake_solver(clock, solve_s=30.0, slow=0.95)  # saves ~6 s of flight for 30 s planning
+    plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=slow, clock=clock)
+    assert plan.extra["planner_used"] == "heuristic"
+    assert any("kept the heuristic" in n or "no plan" in n for n in plan.extra["notes"])
+
+
+def test_milp_failure_is_explained(one_uav):
+    clock = _Clock()
+    failing = _fake_solver(clock, solve_s=1.0, slow=1.0, status="infeasible")
+    with pytest.raises(SearchPlanError, match="horizon is too short"):
+        plan_search(one_uav, parse_search({**THESIS, "planner": "milp"}), solver=failing, clock=clock)
+    plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=failing, clock=clock)
+    assert plan.extra["planner_used"] == "heuristic"
+    assert any("horizon is too short" in n for n in plan.extra["notes"])
