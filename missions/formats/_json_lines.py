@@ -1,4 +1,4 @@
-"""json.loads that remembers on which line every object starts, for errors that name a line."""
+"""json.loads that remembers on which line every object and array starts, for errors naming a line."""
 
 from __future__ import annotations
 
@@ -11,6 +11,12 @@ from typing import Any
 
 class LinedDict(dict):
     """A JSON object and the 1-based line of its opening brace."""
+
+    line: int | None = None
+
+
+class LinedList(list):
+    """A JSON array and the 1-based line of its opening bracket."""
 
     line: int | None = None
 
@@ -30,6 +36,14 @@ def loads_with_lines(text: str) -> Any:
         lined.line = bisect.bisect_left(newlines, end - 1) + 1
         return lined, after
 
+    def parse_array(s_and_end, scan_once, *rest):
+        _, end = s_and_end
+        values, after = json.decoder.JSONArray(s_and_end, scan_once)
+        lined = LinedList(values)
+        lined.line = bisect.bisect_left(newlines, end - 1) + 1
+        return lined, after
+
     decoder.parse_object = parse_object  # type: ignore[assignment]
+    decoder.parse_array = parse_array  # type: ignore[assignment]
     decoder.scan_once = json.scanner.py_make_scanner(decoder)  # the C scanner ignores parse_object
     return decoder.decode(text)

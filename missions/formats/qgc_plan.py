@@ -40,7 +40,7 @@ from missions.commands import (
     MAV_FRAME_GLOBAL_RELATIVE_ALT,
     xy_scale,
 )
-from missions.formats._json_lines import BadConstant, LinedDict, loads_with_lines
+from missions.formats._json_lines import BadConstant, LinedDict, LinedList, loads_with_lines
 from missions.formats.errors import MissionFileError
 from missions.items import (
     MISSION_TYPE_FENCE,
@@ -90,8 +90,8 @@ def parse_document(text: str) -> QgcPlan:
     hover = mission.get("hoverSpeed", float, default=None)
     home = None
     if "plannedHomePosition" in mission.data:
-        lat, lon, alt = mission.numbers("plannedHomePosition", 3)
-        _check_lat_lon(mission, "plannedHomePosition", lat, lon)
+        (lat, lon, alt), at = mission.numbers_at("plannedHomePosition", 3)
+        _check_lat_lon(at, "plannedHomePosition", lat, lon)
         home = (lat, lon, alt)
 
     items: list[RawItem] = []
@@ -122,8 +122,8 @@ def parse_document(text: str) -> QgcPlan:
         if points.get("version", int) != 2:
             raise points.error("version", "only rallyPoints version 2 is known")
         for k in range(len(points.list("points"))):
-            lat, lon, alt = points.numbers("points", 3, index=k)
-            _check_lat_lon(points, f"points[{k}]", lat, lon)
+            (lat, lon, alt), at = points.numbers_at("points", 3, index=k)
+            _check_lat_lon(at, f"points[{k}]", lat, lon)
             rally.append(RawItem(seq=k, frame=MAV_FRAME_GLOBAL_RELATIVE_ALT, command=MAV_CMD_NAV_RALLY_POINT,
                                  autocontinue=0, x=_int7(lat), y=_int7(lon), z=alt,
                                  mission_type=MISSION_TYPE_RALLY))
@@ -220,19 +220,26 @@ class _Obj:
         return self.get(key, list)
 
     def numbers(self, key: str, count: int, index: int | None = None) -> list[float]:
+        return self.numbers_at(key, count, index)[0]
+
+    def numbers_at(self, key: str, count: int, index: int | None = None) -> tuple[list[float], _Obj]:
+        """The numbers of an array, and a place for errors about them (the array's own line)."""
         values = self.list(key)
         name = key
         if index is not None:
             values, name = values[index], f"{key}[{index}]"
             if not isinstance(values, list):
                 raise self.error(name, f"expected a list of {count} numbers, found {_kind(values)}")
+        at = _Obj({}, self.path, parent=self)
+        if isinstance(values, LinedList) and values.line is not None:
+            at.line = values.line  # errors inside the array name the array's own line
         if len(values) != count:
-            raise self.error(name, f"expected {count} numbers, found {len(values)}")
-        out = [self.value(v, float, f"{name}[{k}]") for k, v in enumerate(values)]
+            raise at.error(name, f"expected {count} numbers, found {len(values)}")
+        out = [at.value(v, float, f"{name}[{k}]") for k, v in enumerate(values)]
         for k, v in enumerate(out):
             if not math.isfinite(v):
-                raise self.error(f"{name}[{k}]", "not a finite number")
-        return out
+                raise at.error(f"{name}[{k}]", "not a finite number")
+        return out, at
 
 
 _KIND_NAMES = {int: "an integer", float: "a number", str: "a string", bool: "true or false",
@@ -303,15 +310,15 @@ def _fence(geofence: _Obj) -> list[RawItem]:
         command = (MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION if inclusion
                    else MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
         for j in range(len(vertices)):
-            lat, lon = polygon.numbers("polygon", 2, index=j)
-            _check_lat_lon(polygon, f"polygon[{j}]", lat, lon)
+            (lat, lon), at = polygon.numbers_at("polygon", 2, index=j)
+            _check_lat_lon(at, f"polygon[{j}]", lat, lon)
             add(command, lat, lon, param1=float(len(vertices)))
     for k, entry in enumerate(geofence.get("circles", list, default=[])):
         circle_entry = _Obj(entry, f"{geofence.field('circles')}[{k}]", parent=geofence)
         inclusion = circle_entry.get("inclusion", bool)
         circle = circle_entry.obj("circle")
-        lat, lon = circle.numbers("center", 2)
-        _check_lat_lon(circle, "center", lat, lon)
+        (lat, lon), at = circle.numbers_at("center", 2)
+        _check_lat_lon(at, "center", lat, lon)
         radius = circle.get("radius", float)
         if not (math.isfinite(radius) and radius > 0):
             raise circle.error("radius", f"{radius} is not a positive radius")
@@ -321,8 +328,8 @@ def _fence(geofence: _Obj) -> list[RawItem]:
         point = geofence.list("breachReturn")
         if len(point) not in (2, 3):
             raise geofence.error("breachReturn", f"expected [lat, lon, alt], found {len(point)} numbers")
-        values = geofence.numbers("breachReturn", len(point))
-        _check_lat_lon(geofence, "breachReturn", values[0], values[1])
+        values, at = geofence.numbers_at("breachReturn", len(point))
+        _check_lat_lon(at, "breachReturn", values[0], values[1])
         add(MAV_CMD_NAV_FENCE_RETURN_POINT, values[0], values[1], z=values[2] if len(values) == 3 else 0.0)
     return items
 

@@ -152,8 +152,8 @@ def _bad(path_value: list, replace: object | None = None, *, delete: bool = Fals
     (_bad(["mission", "items", 0, "params"], [1, 2, 3]), "mission.items[0].params", 15),
     (_bad(["mission", "items", 0, "autoContinue"], 1), "mission.items[0].autoContinue", 15),
     (_bad(["mission", "items", 0, "command"], delete=True), "mission.items[0].command", 15),
-    (_bad(["mission", "plannedHomePosition"], [47.3, 8.5]), "mission.plannedHomePosition", 9),
-    (_bad(["rallyPoints", "points", 0], [47.39, 200.0, 30]), "rallyPoints.points[0]", 59),
+    (_bad(["mission", "plannedHomePosition"], [47.3, 8.5]), "mission.plannedHomePosition", 51),
+    (_bad(["rallyPoints", "points", 0], [47.39, 200.0, 30]), "rallyPoints.points[0]", 61),
     (_bad(["geoFence", "polygons"], [{"inclusion": True, "polygon": [[1, 2], [3, 4]], "version": 1}]),
      "geoFence.polygons[0].polygon", 6),
     ('{"fileType": "Plan",\n "version": 1,\n "mission": {"version": 2,\n "firmwareType": NaN}}',
@@ -184,3 +184,21 @@ def test_px4_missions_have_no_home_item():
     px4 = tuple(RawItem(**{**vars(i), "seq": i.seq - 1}) for i in ms.mission[1:])
     text = qgc_plan.dump(MissionSet(mission=px4), firmware_type=12, home=(67.28, 14.4, 5.0))
     assert raw_items_equal(qgc_plan.parse(text).mission, px4)
+
+
+def test_survey_complex_items_are_read_as_their_simple_items():
+    doc = json.loads(QGC_WRITTEN)
+    survey = {"type": "ComplexItem", "complexItemType": "survey", "version": 5,
+              "TransectStyleComplexItem": {"Items": [
+                  {"type": "SimpleItem", "autoContinue": True, "command": 16, "doJumpId": 3, "frame": 3,
+                   "params": [0, 0, 0, None, 47.4, 8.55, 60]},
+                  {"type": "SimpleItem", "autoContinue": True, "command": 16, "doJumpId": 4, "frame": 3,
+                   "params": [0, 0, 0, None, 47.41, 8.55, 60]}]}}
+    doc["mission"]["items"].append(survey)
+    ms = qgc_plan.parse(json.dumps(doc))
+    assert [i.seq for i in ms.mission] == [0, 1, 2, 3, 4]
+    assert [(i.command, i.x) for i in ms.mission[3:]] == [(16, 474000000), (16, 474100000)]
+    doc["mission"]["items"][-1]["TransectStyleComplexItem"]["Items"][1]["command"] = 7777
+    with pytest.raises(MissionFileError) as info:
+        qgc_plan.parse(json.dumps(doc, indent=1))
+    assert info.value.field == "mission.items[2].TransectStyleComplexItem.Items[1].command"
