@@ -29,6 +29,8 @@ CMD_RTL, CMD_LAND, CMD_TAKEOFF, CMD_LOITER_TO_ALT = 20, 21, 22, 31
 CMD_DO_JUMP, CMD_DO_CHANGE_SPEED = 177, 178
 NAV_LAST = 95  # MAV_CMD_NAV_LAST: ids up to this are navigation commands
 RELATIVE_FRAMES = (3, 6, 10, 11)
+LAND_SLOPE = 0.1  # about 6 degrees
+LAND_FLARE_M = 30.0
 MODES = {"MANUAL": 0, "AUTO": 10, "RTL": 11, "LOITER": 12, "GUIDED": 15}
 
 MISSION_NO_MISSION, MISSION_NOT_STARTED, MISSION_ACTIVE, MISSION_PAUSED, MISSION_COMPLETE = 1, 2, 3, 4, 5
@@ -331,6 +333,9 @@ class Vehicle:
                 return self._circle(_Loiter(t.x, t.y, t.alt, t.radius, t.ccw)), t.alt, self._speed
             if t.command == CMD_TAKEOFF:
                 return s.heading, t.alt, self._speed
+            if t.command == CMD_LAND:  # a glide slope to the touchdown point, never climbing for it
+                slope = t.alt + max(0.0, math.hypot(t.x - s.x, t.y - s.y) - LAND_FLARE_M) * LAND_SLOPE
+                return self._track(t), min(max(s.alt, t.alt), slope), self._speed
             return self._track(t), t.alt, self._speed
         if s.mode in ("LOITER", "RTL") and self._loiter is not None:
             lo = self._loiter

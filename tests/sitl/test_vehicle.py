@@ -172,3 +172,19 @@ def test_state_converts_to_wgs84_at_home():
     assert (lat, lon, alt) == pytest.approx(HOME)
     north, east = v.global_to_local(*v.local_to_global(100.0, -50.0, 0.0)[:2])
     assert (north, east) == pytest.approx((100.0, -50.0), abs=1e-6)
+
+
+def test_landing_follows_a_glide_slope():
+    v, _ = make(square)
+    v.arm()
+    v.set_mode("AUTO")
+    heights = []
+    for _ in range(8000):
+        v.step(0.05)
+        if v.state.current_seq == 5 and not v.state.on_ground:
+            heights.append((math.hypot(v.state.x, v.state.y), v.state.alt - HOME[2]))
+        if v.state.on_ground and heights:
+            break
+    assert v.state.on_ground
+    far = [h for d, h in heights if d > 200]
+    assert far and min(far) > 10  # still well above the ground 200 m out
