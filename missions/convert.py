@@ -85,6 +85,7 @@ class ConvertOptions:
     takeoff_pitch_deg: int = 15  # ArduPlane: minimum climb pitch
     takeoff_altitude_m: float | None = None  # None: the mission altitude
     end: str = "auto"  # "auto": land where the path ends at rest (a base), else RTL
+    glide_slope_deg: float = 5.0  # landing: waypoints near the end descend along this slope (0: off)
     waypoint_tolerance_m: float = 5.0  # planner's Δ: a visited waypoint is accepted within this
     min_acceptance_m: int = 2
     speed_change_m_s: float = 2.0  # a DO_CHANGE_SPEED when the planned speed moves this far
@@ -102,7 +103,7 @@ class ConvertOptions:
         if self.end not in ENDS:
             raise ConversionError(f"end must be one of {', '.join(ENDS)}, not {self.end!r}")
         for name in ("waypoint_tolerance_m", "speed_change_m_s", "min_speed_m_s", "max_deviation_m",
-                     "clearance_m"):
+                     "clearance_m", "glide_slope_deg"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ConversionError(f"{name} must be a number >= 0, not {value}")
@@ -110,6 +111,8 @@ class ConvertOptions:
             value = getattr(self, name)
             if value is not None and not math.isfinite(value):
                 raise ConversionError(f"{name} must be a finite number")
+        if self.glide_slope_deg >= 45.0:
+            raise ConversionError("glide_slope_deg must be below 45 degrees")
         if self.speed_type not in (0, 1):
             raise ConversionError("speed_type must be 0 (airspeed) or 1 (ground speed)")
 
@@ -172,6 +175,12 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
     if end == "auto":
         end = "land" if ends_at_rest(path) else "rtl"
 
+    height = np.full(len(xy), float(altitude))
+    if end == "land" and options.glide_slope_deg > 0:
+        # Fly the last stretch down a glide slope so the landing does not start as a dive from
+        # mission altitude; distances are along the planned path to the touchdown sample.
+        to_go = np.concatenate((np.cumsum(np.hypot(*np.diff(xy[::-1], axis=0).T))[::-1], [0.0]))
+        height = np.round(np.minimum(height, to_go * math.tan(math.radians(options.glide_slope_deg))), 1)
     lat, lon = frame.to_geodetic(xy[:, 0], xy[:, 1])
     items: list[MissionItem] = []
     samples: list[int | None] = []
@@ -205,9 +214,10 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
             nav = MissionItem(command=MAV_CMD_NAV_LOITER_UNLIM, frame=nav_frame, alt_m=altitude, yaw_deg=0.0,
                               loiter_radius_m=float(radius), **where(k))
         elif k in visits and options.loiter_at_visits is not None:
-            nav = _loiter(options.loiter_at_visits, nav_frame, altitude, where(k))
+            nav = _loiter(options.loiter_at_visits, nav_frame, float(height[k]), where(k))
         else:
-            nav = MissionItem(command=MAV_CMD_NAV_WAYPOINT, frame=nav_frame, alt_m=altitude, hold_time_s=0.0,
+            nav = MissionItem(command=MAV_CMD_NAV_WAYPOINT, frame=nav_frame, alt_m=float(height[k]),
+                              hold_time_s=0.0,
                               acceptance_radius_m=_acceptance(
                                   xy, previous[k], k, following[k], speed[k], plan.dt, k in visits, guards,
                                   options),

@@ -262,3 +262,18 @@ def test_acceptance_radius_shrinks_where_cutting_the_corner_would_graze_an_obsta
     assert r == 7.0
     cut = Polygon([(90 - r, 0), (90, 0), (90, r)])
     assert cut.distance(Polygon(tight)) >= 2.0
+
+
+@pytest.mark.parametrize("thin", [True, False])
+def test_landing_descends_along_the_glide_slope_not_as_a_dive(thin):
+    path = path_along([(0, 0), (1500, 0), (1500, -700)], arrival=True)
+    m = plan_to_missions(plan_of(path), options=ConvertOptions(thin=thin, glide_slope_deg=5.0))
+    nav = [i for i in m.items[2:] if i.command in (MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LAND)]
+    assert nav[-1].command == MAV_CMD_NAV_LAND and nav[-1].z == 0.0
+    xy = _local(nav)
+    slope = np.tan(np.radians(5.0))
+    for k in range(len(nav) - 1):
+        assert nav[k].z - nav[k + 1].z <= np.hypot(*(xy[k + 1] - xy[k])) * slope + 0.1
+    assert max(i.z for i in nav) == 100.0
+    if not thin:
+        assert sum(0 < i.z < 100 for i in nav) >= 10  # a gradual approach, sample by sample
