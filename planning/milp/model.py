@@ -84,7 +84,7 @@ class Model:
 
 
 def build(problem: Problem, n_steps: int, formulation: Formulation) -> Model:
-    from planning.milp import avoidance, motion, targets
+    from planning.milp import avoidance, cuts, motion, targets
 
     m = Model(problem=problem, n_steps=n_steps, formulation=formulation)
     m.pieces = pieces(problem)
@@ -98,6 +98,8 @@ def build(problem: Problem, n_steps: int, formulation: Formulation) -> Model:
     avoidance.add_obstacles(m)
     avoidance.add_separation(m)
     targets.add_cost(m)
+    if formulation.cuts:
+        cuts.add_cuts(m)
     return m
 
 

@@ -76,10 +76,11 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         extra.update(infeasible_family=family, infeasible_reason=sentence)
     plan = make_plan(m, status=r.status, x=r.x, objective=r.objective, bound=r.bound, gap=r.gap,
                      solve_time_s=round(time.monotonic() - t0, 4), extra=extra)
-    return _verified(problem, m, plan)
+    return verify(problem, plan)
 
 
-def _verified(problem: Problem, m: Model, plan: Plan) -> Plan:
+def verify(problem: Problem, plan: Plan) -> Plan:
+    """Add fuel, arrival times and the independent continuous-time safety check to a plan."""
     if not plan.uavs:
         return plan
     extra = dict(plan.extra)

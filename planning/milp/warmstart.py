@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from planning.milp.builder import ModelBuilder
+from planning.milp.geometry import planned_polygon
 from planning.milp.model import Model
 from planning.milp.motion import directions
 from planning.milp.run import run
@@ -25,7 +26,7 @@ Vec = tuple[float, float]
 def _route(m: Model, a: Vec, b: Vec) -> list[Vec]:
     from planning.visibility import NoPathError, shortest_path
 
-    polys = [o.polygon for o in m.problem.known_obstacles]
+    polys = [tuple(planned_polygon(m.problem, o).exterior.coords)[:-1] for o in m.problem.known_obstacles]
     bounds = m.problem.bounds
     bb = None if bounds is None else (bounds.x_min, bounds.y_min, bounds.x_max, bounds.y_max)
     clearance = 0.25 * m.problem.vehicle.v_max * m.dt  # room for the LP to round the corners
@@ -69,24 +70,50 @@ def _assign(m: Model) -> list[list[int]]:
     return out
 
 
-def _timed(m: Model, p: int, order: list[int]) -> tuple[np.ndarray, dict[int, int], int | None]:
-    """Reference positions at every step, visit step per waypoint, arrival step."""
+Reference = tuple[np.ndarray, dict[int, int], int | None]
+
+
+def _timed(m: Model, p: int, order: list[int], cruise: float) -> Reference:
+    """Reference positions at every step (flown through the vehicle model), visit steps, arrival."""
+    from planning.trajectory import warm_start_trajectory
+
+    pr, n = m.problem, m.n_steps
+    u, veh = pr.uavs[p], pr.vehicle
+    stops = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
+    path: list[Vec] = [stops[0]]
+    hits = []
+    for i in range(len(stops) - 1):
+        path += _route(m, stops[i], stops[i + 1])[1:]
+        hits.append(len(path) - 1)
+    if len(path) == 1:
+        path.append(path[0])
+    tol = min([pr.planner.waypoint_tolerance] + [pr.tolerance(pr.waypoints[c]) for c in order])
+    ws = warm_start_trajectory(
+        path, start_velocity=u.start[2:], v_max=veh.v_max, v_min=veh.v_min, f_max=veh.f_max, mass=veh.mass,
+        dt=m.dt, steps=n, cruise_speed=cruise, corner_tolerance=max(1.0, tol), hit_vertices=hits[:-1],
+        polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol))
+    ref = np.stack([ws.x, ws.y], axis=1)
+    visit = {c: max(1, min(n, ws.hit_indices[i])) for i, c in enumerate(order)}
+    arrival = ws.arrival_index if m.arrival_kind(p) == "arrival" else None
+    if m.arrival_kind(p) == "arrival" and arrival is None:
+        arrival = n
+    return ref, visit, arrival
+
+
+def _uniform(m: Model, p: int, order: list[int], cruise: float) -> Reference:
+    """Reference spread evenly along the route (fuel: over the horizon; time: at `cruise`)."""
     pr, n, dt = m.problem, m.n_steps, m.dt
     u = pr.uavs[p]
     stops = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
-    legs = [_route(m, stops[i], stops[i + 1]) for i in range(len(stops) - 1)]
     pts: list[Vec] = [stops[0]]
-    marks = []  # arc length at each stop
-    s_acc = 0.0
-    for leg in legs:
-        s_acc += _length(leg)
-        marks.append(s_acc)
-        pts += leg[1:]
-    total = max(s_acc, 1e-6)
+    marks = []
+    for i in range(len(stops) - 1):
+        pts += _route(m, stops[i], stops[i + 1])[1:]
+        marks.append(_length(pts))
+    total = max(_length(pts), 1e-6)
     kind = m.arrival_kind(p)
     if kind == "arrival" and pr.planner.cost != "fuel":
-        v = pr.vehicle
-        t_end = total / (0.8 * v.v_max) + v.v_max / (v.f_max / v.mass) * 0.8
+        t_end = total / cruise + cruise / (pr.vehicle.f_max / pr.vehicle.mass)
         k_end = min(n, max(1, math.ceil(t_end / dt)))
     elif kind == "arrival":
         k_end = n - max(2, pr.planner.landing_steps)
@@ -94,13 +121,19 @@ def _timed(m: Model, p: int, order: list[int]) -> tuple[np.ndarray, dict[int, in
         k_end = n
     cum = np.concatenate([[0.0], np.cumsum([math.dist(pts[i], pts[i + 1]) for i in range(len(pts) - 1)])])
     arr = np.array(pts)
-    ref = np.zeros((n + 1, 2))
-    for k in range(n + 1):
-        s = total * min(1.0, k / k_end)
-        ref[k, 0] = np.interp(s, cum, arr[:, 0])
-        ref[k, 1] = np.interp(s, cum, arr[:, 1])
+    s = total * np.minimum(1.0, np.arange(n + 1) / k_end)
+    ref = np.stack([np.interp(s, cum, arr[:, 0]), np.interp(s, cum, arr[:, 1])], axis=1)
     visit = {c: max(1, min(n, round(marks[i] / total * k_end))) for i, c in enumerate(order)}
     return ref, visit, (k_end if kind == "arrival" else None)
+
+
+def _cruise_speeds(m: Model) -> list[float]:
+    """Slow enough to be cheap and to turn, fast enough to finish in the horizon."""
+    veh = m.problem.vehicle
+    lo = max(veh.v_min / math.cos(math.pi / veh.polygon_sides) * 1.05, 1.0)
+    if m.problem.planner.cost == "fuel":
+        return [max(lo, f * veh.v_max) for f in (0.35, 0.5, 0.75)]
+    return [max(lo, f * veh.v_max) for f in (0.75, 0.5, 1.0)]
 
 
 def _fix(b: ModelBuilder, col: int, value: float) -> None:
@@ -148,20 +181,21 @@ def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: boo
     return b
 
 
-def mip_start(m: Model, *, time_limit: float = 3.0) -> np.ndarray | None:
+def mip_start(m: Model, *, time_limit: float = 1.0) -> np.ndarray | None:
     """A full solution vector feasible for `m`, or None if the staged fixings all fail."""
     orders = _assign(m)
-    timed = [_timed(m, p, orders[p]) for p in range(len(m.problem.uavs))]
-    refs = [t[0] for t in timed]
-    visits = [t[1] for t in timed]
-    arrivals = [t[2] for t in timed]
     stages = [
-        dict(window=2, fix_speed=True, fix_sides=True),
-        dict(window=4, fix_speed=False, fix_sides=True),
-        dict(window=8, fix_speed=False, fix_sides=False),
+        dict(window=1, fix_speed=True, fix_sides=True),
+        dict(window=3, fix_speed=False, fix_sides=True),
+        dict(window=4, fix_speed=False, fix_sides=False),
     ]
-    for st in stages:
-        r = run(_restricted(m, refs, visits, arrivals, **st), time_limit=time_limit, mip_gap=0.05)
-        if r.x is not None:
-            return r.x
+    for make, cruise in [(f, c) for c in _cruise_speeds(m) for f in (_timed, _uniform)]:
+        timed = [make(m, p, orders[p], cruise) for p in range(len(m.problem.uavs))]
+        refs = [t[0] for t in timed]
+        visits = [t[1] for t in timed]
+        arrivals = [t[2] for t in timed]
+        for st in stages:
+            r = run(_restricted(m, refs, visits, arrivals, **st), time_limit=time_limit, mip_gap=0.05)
+            if r.x is not None:
+                return r.x
     return None

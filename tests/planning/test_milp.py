@@ -50,8 +50,8 @@ def assert_clear(pr: Problem, plan) -> None:
     for u in plan.uavs:
         line = LineString([(q.x, q.y) for q in u.samples])
         for o in pr.known_obstacles:
-            poly = Polygon(o.polygon)
-            assert line.intersection(poly).length < 1e-3
+            inside = Polygon(o.polygon).buffer(-1e-3)  # running along an edge is allowed
+            assert line.intersection(inside).length < 1e-6
 
 
 def test_waypoint_and_obstacle_plan_obeys_dynamics_limits_and_is_clear():

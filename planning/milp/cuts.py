@@ -1,0 +1,116 @@
+"""Valid inequalities that lift the LP bound where big-M leaves it flat.
+
+In the LP relaxation a waypoint's visit binaries spread over all steps and the visit costs nothing,
+so the bound of a min-fuel tour never leaves the cost of the final state alone. Two cuts tie the
+cost to the visits:
+
+* fuel: for waypoint c visited at step k, the fuel is at least V_c(k), the least fuel of the
+  obstacle-free LP "start -> waypoint c at step k -> target" (dynamics and force limits only).
+  Since exactly one visit binary is 1: fuel >= sum_k b_ck * V_c(k).
+* time: arrival >= sum_k b_ck * (k + steps from waypoint c to the target at top speed).
+"""
+
+from __future__ import annotations
+
+import math
+
+import highspy
+import numpy as np
+
+from planning.milp.builder import ModelBuilder
+from planning.milp.model import Model
+from planning.milp.motion import directions
+
+
+def _visit_fuel(m: Model, p: int, at: tuple[float, float], tol: float, steps: list[int]) -> dict[int, float]:
+    """V(k) for the given steps: least fuel to pass within tol of `at` at step k, then meet the target."""
+    pr, n = m.problem, m.n_steps
+    veh, dt = pr.vehicle, pr.planner.dt
+    u = pr.uavs[p]
+    b = ModelBuilder()
+    vmax, fmax = veh.v_max_outer, veh.f_max / math.cos(math.pi / veh.polygon_sides)
+    s = np.zeros((n + 1, 4), dtype=np.int64)
+    for k in range(n + 1):
+        for i in range(4):
+            if k == 0:
+                s[k, i] = b.var(u.start[i], u.start[i])
+            else:
+                s[k, i] = b.var(-math.inf if i < 2 else -vmax, math.inf if i < 2 else vmax)
+    d = directions(veh.polygon_sides)
+    c1, c2 = dt * dt / (2 * veh.mass), dt / veh.mass
+    for k in range(n):
+        f = [b.var(-fmax, fmax), b.var(-fmax, fmax)]
+        for a in range(2):
+            w = b.var(0.0, fmax, 1.0)
+            b.ge([w, f[a]], [1.0, -1.0], 0.0, "fuel")
+            b.ge([w, f[a]], [1.0, 1.0], 0.0, "fuel")
+            b.eq([int(s[k + 1, a]), int(s[k, a]), int(s[k, 2 + a]), f[a]], [1.0, -1.0, -dt, -c1], 0.0, "dyn")
+            b.eq([int(s[k + 1, 2 + a]), int(s[k, 2 + a]), f[a]], [1.0, -1.0, -c2], 0.0, "dyn")
+        for dx, dy in d:
+            b.le(f, [dx, dy], veh.f_max, "force")
+    if m.arrival_kind(p) == "end":
+        if u.final is not None:
+            for i in range(4):
+                b.lb[int(s[n, i])] = b.ub[int(s[n, i])] = u.final[i]
+        else:
+            for i in range(2):
+                b.lb[int(s[n, i])], b.ub[int(s[n, i])] = u.goal[i] - tol, u.goal[i] + tol
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    b.to_highs(h)
+    out = {}
+    for k in steps:
+        xs, ys = int(s[k, 0]), int(s[k, 1])
+        keep = [(b.lb[j], b.ub[j]) for j in (xs, ys)]
+        h.changeColsBounds(2, np.array([xs, ys], dtype=np.int32), np.array([at[0] - tol, at[1] - tol]),
+                           np.array([at[0] + tol, at[1] + tol]))
+        h.run()
+        if h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
+            out[k] = float(h.getInfo().objective_function_value)
+        else:
+            out[k] = math.inf  # the visit is impossible at this step: the binary could be fixed to 0
+        h.changeColsBounds(2, np.array([xs, ys], dtype=np.int32), np.array([keep[0][0], keep[1][0]]),
+                           np.array([keep[0][1], keep[1][1]]))
+    return out
+
+
+def add_cuts(m: Model) -> None:
+    pr = m.problem
+    fuel_term = pr.planner.cost in ("fuel", "mixed")
+    w_fuel = 1.0 if pr.planner.cost == "fuel" else pr.planner.fuel_weight
+    if fuel_term and w_fuel > 0:
+        fuel_cols = [int(c) for w in m.fuel for c in w.ravel()]
+        for c, cand in enumerate(m.visits):
+            if not cand:
+                continue
+            w = pr.waypoints[c]
+            idx, val = list(fuel_cols), [1.0] * len(fuel_cols)
+            for p in range(len(pr.uavs)):
+                steps = [k for q, k, _ in cand if q == p]
+                if not steps:
+                    continue
+                v = _visit_fuel(m, p, w.at, pr.tolerance(w), steps)
+                for q, k, col in cand:
+                    if q != p:
+                        continue
+                    if math.isinf(v[k]):
+                        m.b.ub[col] = 0.0
+                        continue
+                    idx.append(col)
+                    val.append(-v[k])
+            m.b.ge(idx, val, 0.0, "cuts")
+    step_len = pr.vehicle.v_max_outer * pr.planner.dt
+    for p, u in enumerate(pr.uavs):
+        if not m.arrival[p] or u.target is None:
+            continue
+        a = m.arrival[p]
+        for c, cand in enumerate(m.visits):
+            w = pr.waypoints[c]
+            slack = (pr.tolerance(w) + pr.planner.waypoint_tolerance) * 2**0.5
+            gap = max(0.0, math.dist(w.at, u.target) - slack)
+            s = math.ceil(gap / step_len - 1e-9)
+            mine = [(k, col) for q, k, col in cand if q == p]
+            if not mine:
+                continue
+            m.b.ge(list(a.values()) + [col for _, col in mine],
+                   [float(k) for k in a] + [-float(k + s) for k, _ in mine], 0.0, "cuts")
