@@ -102,3 +102,25 @@ def test_config_can_shorten_the_vehicles_upload_timers():
         assert sim.state()["current_seq"] == 1
     finally:
         sim.stop()
+
+
+def test_python_m_sitl_runs_until_ctrl_c():
+    import os
+    import signal
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sitl", "--listen", "tcpin:127.0.0.1:0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = proc.stdout.readline()  # blocks until the server is up
+        assert "listening on tcpin 127.0.0.1:" in line
+        os.kill(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "stopped" in out

@@ -47,15 +47,19 @@ def items(n: int) -> list:
 def connect(sim: Sitl) -> tuple[Mavsdk, object]:
     host, port = sim.transport.address
     sdk = Mavsdk(Configuration.create_manual(245, 190, True))
-    sdk.add_any_connection_with_handle(f"tcpout://{host}:{port}")
+    scheme = "tcpout" if sim.config.listen.startswith("tcp") else "udpout"
+    sdk.add_any_connection_with_handle(f"{scheme}://{host}:{port}")
     system = sdk.first_autopilot(5.0)
     assert system is not None, "MAVSDK did not discover the simulated vehicle"
     return sdk, system
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
-def test_mavsdk_discovers_uploads_and_downloads(autopilot):
-    with Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", boot_no_space_s=0.0, autopilot=autopilot)) as sim:
+@pytest.mark.parametrize(
+    ("autopilot", "listen"),
+    [("ardupilot", "tcpin:127.0.0.1:0"), ("px4", "tcpin:127.0.0.1:0"), ("ardupilot", "udpin:127.0.0.1:0")],
+)
+def test_mavsdk_discovers_uploads_and_downloads(autopilot, listen):
+    with Sitl(SitlConfig(listen=listen, boot_no_space_s=0.0, autopilot=autopilot)) as sim:
         sdk, system = connect(sim)
         try:
             assert system.get_system_id() == 1
