@@ -4,8 +4,9 @@ One UAV path becomes: [home (ArduPilot seq 0)], NAV_TAKEOFF, NAV_WAYPOINT per ke
 DO_CHANGE_SPEED where the planned speed changes, NAV_LOITER_* where asked), then RTL, NAV_LAND or
 nothing. Thinning drops samples that lie on a straight enough stretch, but only where the shortcut
 is checked with shapely to keep clear of every true obstacle and to stay within a set distance of
-the planned path. Geometry stays in local metres until the last step; missions.geodesy is the
-only place metres become degrees.
+the planned path; acceptance radii are cut down until the corner they let the vehicle cut is clear
+too, and a landing approach descends along a glide slope. Geometry stays in local metres until
+the last step; missions.geodesy is the only place metres become degrees.
 
 Values are rounded the way ArduPilot stores them (acceptance radius, loiter radius, turns and
 takeoff pitch in whole units), so what the vehicle reports back after an upload is what we sent.
