@@ -144,9 +144,8 @@ class Autopilot:
         p = (msg.param1, msg.param2, msg.param3, msg.param4)
         extra: list[Any] = []
         if c == mav.MAV_CMD_COMPONENT_ARM_DISARM:
-            ok = self.vehicle.arm() if p[0] >= 0.5 else (self.vehicle.disarm() or p[1] == 21196)
-            if p[0] < 0.5 and p[1] == 21196:  # forced disarm
-                self.vehicle.state.armed = False
+            forced = int(p[1]) == 21196  # MAV_CMD_COMPONENT_ARM_DISARM's magic "force" value
+            ok = self.vehicle.arm() if p[0] >= 0.5 else self.vehicle.disarm(force=forced)
             result = mav.MAV_RESULT_ACCEPTED if ok else mav.MAV_RESULT_FAILED
         elif c == mav.MAV_CMD_DO_SET_MODE:
             if not int(p[0]) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:

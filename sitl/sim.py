@@ -48,6 +48,7 @@ class Sitl:
         self._events: list[dict[str, Any]] = []
         self._events_changed = threading.Condition()
         self._stop = threading.Event()
+        self._stopped = False
         self._thread: threading.Thread | None = None
         self._faults = Faults(
             loss=config.loss,
@@ -115,6 +116,9 @@ class Sitl:
         self._thread.start()
 
     def stop(self) -> None:
+        if self._stopped:
+            return
+        self._stopped = True
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5)

@@ -146,12 +146,12 @@ class Vehicle:
             self._event("arm", armed=True)
         return True
 
-    def disarm(self) -> bool:
-        if self.state.armed and not self.state.on_ground:
+    def disarm(self, force: bool = False) -> bool:
+        if self.state.armed and not self.state.on_ground and not force:
             return False  # refuse to disarm in flight, as ArduPlane does without force
         if self.state.armed:
             self.state.armed = False
-            self._event("arm", armed=False)
+            self._event("arm", armed=False, forced=force)
         return True
 
     def set_mode(self, mode: str) -> bool:

@@ -152,3 +152,15 @@ def test_px4_modes_and_heartbeat(mode):
     assert result(ap, long(mav.MAV_CMD_DO_SET_MODE, 1, main, sub)) == mav.MAV_RESULT_ACCEPTED
     hb = ap.heartbeat()
     assert hb.autopilot == mav.MAV_AUTOPILOT_PX4 and hb.custom_mode == custom
+
+
+def test_forced_disarm_in_flight_is_accepted():
+    ap = autopilot()
+    load_mission(ap)
+    result(ap, long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1))
+    result(ap, long(mav.MAV_CMD_DO_SET_MODE, 1, 10))
+    ap.vehicle.step(30.0)
+    assert not ap.vehicle.state.on_ground
+    assert result(ap, long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196)) == mav.MAV_RESULT_ACCEPTED
+    assert ap.vehicle.state.armed is False
+    assert {"event": "arm", "armed": False, "forced": True} in ap.vehicle.drain_events()
