@@ -1,0 +1,29 @@
+"""The lawnmower through the real MILP (planning.milp.solve), kept to a few seconds."""
+
+import math
+
+from planning.milp import solve
+from planning.search.plan_search import closest_approach, plan_search
+from planning.search.spec import parse_search
+from tests.planning.search.conftest import make_problem
+
+
+def test_two_uav_milp_visits_every_waypoint_returns_home_and_keeps_apart():
+    prob = make_problem((0.0, 0.0), (400.0, 0.0))
+    spec = parse_search({"area": [0.0, 100.0, 400.0, 250.0], "camera_range": 150.0, "planner": "milp"})
+    plan = plan_search(prob, spec, solver=solve, time_limit=30.0)
+    assert plan.status in ("optimal", "feasible") and plan.extra["planner_used"] == "milp"
+    n = len(plan.extra["search_waypoints"])
+    assert sorted(v.waypoint for u in plan.uavs for v in u.visits) == list(range(n))
+    tol = prob.planner.waypoint_tolerance
+    for u, p in zip(prob.uavs, plan.uavs, strict=True):
+        home = p.samples[p.arrival_index]
+        assert math.dist((home.x, home.y), u.base) <= tol * math.sqrt(2) + 1e-6
+        # ... and stays there (6.20).
+        assert all(math.dist((s.x, s.y), (home.x, home.y)) <= 2 * tol for s in p.samples[p.arrival_index:])
+    assert closest_approach(plan.uavs) >= prob.planner.separation
+    assert plan.safe
+    # The horizon came from the tour length (6.25), not from the scenario.
+    assert prob.planner.horizon is None
+    assert plan.extra["milp"]["horizon_s"] > plan.extra["flight_time_s"] * 0.9
+    assert plan.extra["coverage"]["fraction"] >= 0.99
