@@ -101,3 +101,21 @@ def test_kml_is_kml_22_with_an_explicit_altitude_mode_on_every_geometry(terrain)
     placemarks = root.findall(".//k:Placemark", ns)
     assert sum(p.find("k:name", ns).text.startswith("uav1 #") for p in placemarks) == sum(
         1 for i in ms.mission if i.x or i.y)
+
+
+def test_independent_readers_accept_our_geojson_and_kml():
+    import fastkml  # test extras (pyproject): readers nobody here wrote
+    import geojson as geojson_lib
+
+    m, ms, doc, text = _exports()
+    parsed = geojson_lib.loads(json.dumps(doc))
+    assert parsed.is_valid, parsed.errors()
+    kml_doc = next(iter(fastkml.kml.KML.from_string(text.encode()).features))
+    folders = {f.name: list(f.features) for f in kml_doc.features}
+    items = folders["Mission items"]
+    assert len(items) == sum(1 for i in ms.mission if i.x or i.y)
+    first = items[0].geometry  # home, as the reader understands it
+    home = ms.mission[0]
+    assert (round(first.x * 1e7), round(first.y * 1e7), first.z) == (home.y, home.x, HOME.alt)
+    modes = {f.name: {p.kml_geometry.altitude_mode.value for p in f.features} for f in kml_doc.features}
+    assert modes["Obstacles"] == {"clampToGround"} and modes["Planned paths"] == {"absolute"}
