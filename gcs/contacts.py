@@ -63,7 +63,12 @@ class VehiclePose:
 
 def decode_obstacle_distance_3d(msg: object, t: float, pose: VehiclePose | None) -> Contact:
     """OBSTACLE_DISTANCE_3D -> Contact. LOCAL_NED is relative to home (our local origin),
-    LOCAL_OFFSET_NED and BODY_FRD relative to the vehicle (BODY_FRD also rotated by its heading)."""
+    LOCAL_OFFSET_NED and BODY_FRD relative to the vehicle (BODY_FRD also rotated by its heading).
+
+    The message has no size field; a radar that knows the obstacle's extent puts its half size in
+    `min_distance` (our simulator does, see sitl/radar.py). It becomes the contact's half_size, which
+    the flight never lets shrink below its configured contact size (a real sensor's minimum range is
+    a few metres at most)."""
     frame = int(msg.frame)
     x, y = float(msg.x), float(msg.y)
     if not (math.isfinite(x) and math.isfinite(y)):
@@ -82,7 +87,9 @@ def decode_obstacle_distance_3d(msg: object, t: float, pose: VehiclePose | None)
         x, y = pose.x + x, pose.y + y
     else:
         raise ContactError(f"OBSTACLE_DISTANCE_3D frame {frame} is not supported (use 1, 7 or 12).")
-    return Contact(id=f"radar:{int(msg.obstacle_id)}", x=x, y=y, t=t, source="radar")
+    size = float(msg.min_distance)
+    half = size if math.isfinite(size) and size > 0 else None
+    return Contact(id=f"radar:{int(msg.obstacle_id)}", x=x, y=y, t=t, source="radar", half_size=half)
 
 
 def decode_adsb_vehicle(msg: object, t: float, to_local: ToLocal) -> Contact:

@@ -114,8 +114,8 @@ class EventLog:
 class ReplanSettings:
     enabled: bool = True
     contact_half_size: float = 50.0  # m, size of a point contact (thesis 3.9: 100-m squares)
-    margin: float = 10.0  # m added around each contact for planning (tracking error, wing span)
-    lead_s: float = 1.0  # vehicle seconds the re-plan starts ahead of the last fix, at first
+    margin: float = 5.0  # m added around each contact for planning (tracking error, wing span)
+    lead_s: float = 0.3  # wall seconds a first re-plan is expected to take (later: as measured)
     max_lead_s: float = 12.0
     retry_after_s: float = 1.0  # wall seconds before a failed re-plan is tried again
 
@@ -159,6 +159,8 @@ class LiveFlight:
     replans: list[ReplanRecord] = field(default_factory=list)
     contacts: list[tuple[Contact, tuple[float, float]]] = field(default_factory=list)
     plans: list[Plan] = field(default_factory=list)  # every verified plan, in order
+    vehicle_time_s: float | None = None  # the vehicle's clock (time_boot_ms) at the last fix
+    complete_vehicle_time_s: float | None = None
     _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
     _last_fix: tuple[float, float] | None = None  # (wall, vehicle time)
     _lead_s: float | None = None
@@ -181,6 +183,10 @@ class LiveFlight:
                 self.log.write("progress", uav=self.vehicle.name, current=self.current_seq)
             if getattr(msg, "mission_state", 0) == MISSION_STATE_COMPLETE:
                 self._finish("mission_state complete")
+            elif self.index_map and self.current_seq > max(self.index_map):
+                # Past the plan's last item (e.g. on the closing RTL): the plan is flown, even if
+                # the MISSION_ITEM_REACHED for that item was lost on the link.
+                self._finish(f"current item {self.current_seq} is past the plan's last")
         elif kind == "MISSION_ITEM_REACHED":
             seq = int(msg.seq)
             if seq not in self.reached:
@@ -212,6 +218,7 @@ class LiveFlight:
         self.velocity = (vx, vy)
         self.track.append((x, y))
         vt = msg.time_boot_ms / 1000.0
+        self.vehicle_time_s = vt
         if self._last_fix is not None:
             dw, dv = now - self._last_fix[0], vt - self._last_fix[1]
             if dw > 0.05 and dv > 0:
@@ -223,7 +230,8 @@ class LiveFlight:
     def _finish(self, why: str) -> None:
         if not self.complete:
             self.complete = True
-            self.log.write("complete", uav=self.vehicle.name, why=why)
+            self.complete_vehicle_time_s = self.vehicle_time_s
+            self.log.write("complete", uav=self.vehicle.name, why=why, vehicle_time_s=self.vehicle_time_s)
 
     # ---- path and contacts ----------------------------------------------------------------
 
@@ -239,7 +247,7 @@ class LiveFlight:
         return pts
 
     def _half(self, c: Contact) -> float:
-        return c.half_size if c.half_size is not None else self.settings.contact_half_size
+        return max(c.half_size or 0.0, self.settings.contact_half_size)
 
     def on_contact(self, c: Contact) -> ReplanRecord | None:
         event = self.tracker.observe(c)

@@ -1,9 +1,162 @@
-"""Sub-commands of `gcs` (see gcs/cli.py); filled in by the feature that owns them."""
+"""`gcs plan-and-upload`, `gcs fly` and `gcs demo`: what the operator runs to fly a plan.
+
+Thin: parse, call gcs.pipeline / gcs.demo, print. Exit status 0 only when everything claimed was
+verified on the vehicle (and, for fly, the plan was flown to its end).
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+
+from gcs.contacts import Policy
+from gcs.errors import GcsError
+from gcs.flight import EventLog, ReplanSettings
+from gcs.pipeline import FlyOptions, StatusLine, UploadRun, fly, plan_and_upload
+from gcs.transfer.base import TransferConfig
+
+
+def _default_state_dir() -> Path:
+    from gcs.commands.transfer import default_state_dir
+
+    return default_state_dir()
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario TOML (each [[uav]] may name its own connect and sysid)")
+    p.add_argument("--connect", metavar="URL",
+                   help="vehicle for UAVs without their own connect: tcp:HOST:PORT, udpin:HOST:PORT, ...")
+    p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for each vehicle's heartbeat")
+    p.add_argument("--signing-key", metavar="PASSPHRASE", help="MAVLink 2 signing passphrase")
+    p.add_argument("--time-limit", type=float, metavar="S", help="solver time for the a-priori plan")
+    p.add_argument("--takeoff-alt", type=float, metavar="M", help="NAV_TAKEOFF altitude (default: mission's)")
+    p.add_argument("--state-dir", default=None, help="where mission backups are kept")
+    p.add_argument("--out", metavar="plan.json", help="also write the plan")
+    p.add_argument("--timeout-ms", type=float, default=1500, help="transfer: wait for COUNT/LIST/ACK replies")
+    p.add_argument("--item-timeout-ms", type=float, default=250, help="transfer: wait to re-send an item")
+    p.add_argument("--retries", type=int, default=5, help="transfer: re-sends of one step before giving up")
+
+
+def _transfer(args: argparse.Namespace) -> TransferConfig:
+    try:
+        return TransferConfig(timeout_s=args.timeout_ms / 1000, item_timeout_s=args.item_timeout_ms / 1000,
+                              retries=args.retries)
+    except ValueError as exc:
+        raise GcsError(f"Bad transfer settings: {exc}.") from None
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr)
+
+
+def _print_upload(run: UploadRun) -> None:
+    p = run.plan
+    gap = "" if p.mip_gap is None else f", gap {100 * p.mip_gap:.1f} %"
+    print(f"Plan: {p.status}{gap}, objective {p.objective:.3f}, solved in {p.solve_time_s:.2f} s, safe.")
+    for o in run.outcomes:
+        c = o.counts
+        print(f"{o.target.name} ({o.target.connect}): uploaded and verified {c.get('mission', 0)} mission, "
+              f"{c.get('fence', 0)} fence and {c.get('rally', 0)} rally items in {o.seconds:.2f} s.")
+
+
+def cmd_plan_and_upload(args: argparse.Namespace) -> int:
+    run = plan_and_upload(args.scenario, connect=args.connect, timeout_s=args.connect_timeout,
+                          state_dir=Path(args.state_dir) if args.state_dir else _default_state_dir(),
+                          time_limit=args.time_limit, signing_key=args.signing_key, say=_say,
+                          takeoff_alt=args.takeoff_alt, transfer=_transfer(args))
+    try:
+        _print_upload(run)
+        if args.out:
+            Path(args.out).write_text(run.plan.to_json(), encoding="utf-8")
+            print(f"Plan written to {args.out}.")
+    finally:
+        run.close()
+    return 0
+
+
+def _fly_options(args: argparse.Namespace) -> FlyOptions:
+    for name in ("contact_size", "margin", "move_threshold", "replan_time_limit"):
+        if getattr(args, name) is not None and getattr(args, name) < 0:
+            raise GcsError(f"--{name.replace('_', '-')} must not be negative.")
+    return FlyOptions(
+        replan=args.replan, arm=args.arm, policy=Policy(args.policy),
+        settings=ReplanSettings(contact_half_size=args.contact_size, margin=args.margin),
+        move_threshold_m=args.move_threshold, replan_time_limit=args.replan_time_limit,
+        radar_udp=args.radar_udp, timeout_s=args.timeout,
+    )
+
+
+def cmd_fly(args: argparse.Namespace) -> int:
+    log = EventLog(args.log)
+    status = StatusLine()
+    try:
+        result = fly(args.scenario, connect=args.connect, options=_fly_options(args), log=log,
+                     timeout_s=args.connect_timeout,
+                     state_dir=Path(args.state_dir) if args.state_dir else _default_state_dir(),
+                     time_limit=args.time_limit, signing_key=args.signing_key, status=status, say=_say,
+                     takeoff_alt=args.takeoff_alt, transfer=_transfer(args))
+    finally:
+        status.done()
+        log.close()
+    _print_upload(result.run)
+    f = result.flight
+    for r in f.replans:
+        print(f"Re-plan for {r.contact.id} at ({r.contact.x:.0f}, {r.contact.y:.0f}): {r.status}, "
+              f"latency {r.latency_s:.2f} s. {r.message}")
+    if args.out:
+        Path(args.out).write_text(f.plan.to_json(), encoding="utf-8")
+    if not result.complete:
+        raise GcsError(f"The flight did not reach the end of its plan within the timeout "
+                       f"(last item {f.current_seq}); the vehicle holds its last verified mission.")
+    ok = sum(r.status == "verified" for r in f.replans)
+    print(f"Flight complete in {result.wall_s:.1f} s: {len(f.contacts)} contacts, {ok} of {len(f.replans)} "
+          "re-plans verified on the vehicle.")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from gcs.demo import run_demo, summary
+
+    if args.speedup <= 0:
+        raise GcsError("--speedup must be positive.")
+    status = StatusLine()
+    try:
+        result = run_demo(out_dir=Path(args.out_dir) if args.out_dir else None, speedup=args.speedup,
+                          options=FlyOptions(policy=Policy(args.policy)), status=status)
+    finally:
+        status.done()
+    print(summary(result))
+    return 0 if result.flight.complete and result.min_clearance_m > 0 else 1
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's sub-commands to the `gcs` parser."""
+    p = sub.add_parser("plan-and-upload", help="plan, check and upload mission, fence and rally")
+    _common(p)
+    p.set_defaults(func=cmd_plan_and_upload)
+
+    p = sub.add_parser("fly", help="plan-and-upload, arm, fly in AUTO and re-plan on radar contacts")
+    _common(p)
+    p.add_argument("--replan", action="store_true", help="re-plan when a contact conflicts with the path")
+    p.add_argument("--arm", action="store_true", help="arm and switch to AUTO after the upload")
+    p.add_argument("--log", metavar="FILE", help="JSON lines: plan, uploads, modes, progress, re-plans")
+    p.add_argument("--policy", choices=[x.value for x in Policy], default="remember",
+                   help="remember contacts for the whole flight, or treat each sighting as fresh")
+    p.add_argument("--contact-size", type=float, default=50.0, metavar="M",
+                   help="half size of the square assumed around a point contact (thesis: 50)")
+    p.add_argument("--margin", type=float, default=5.0, metavar="M", help="safety margin added to contacts")
+    p.add_argument("--move-threshold", type=float, default=20.0, metavar="M",
+                   help="a remembered contact that moves this far counts as new")
+    p.add_argument("--replan-time-limit", type=float, default=0.5, metavar="S",
+                   help="solver time per re-plan")
+    p.add_argument("--radar-udp", metavar="udpin:HOST:PORT", help="also take JSON-line contacts from here")
+    p.add_argument("--timeout", type=float, metavar="S", help="give up on the flight after this long")
+    p.set_defaults(func=cmd_fly)
+
+    p = sub.add_parser("demo", help="fly the thesis's radar re-planning case (fig. 4.10) in the simulator")
+    p.add_argument("--speedup", type=float, default=4.0, help="simulated seconds per wall second")
+    p.add_argument("--out-dir", help="where logs and the PNG go (default: a new temporary folder)")
+    p.add_argument("--policy", choices=[x.value for x in Policy], default="remember")
+    p.set_defaults(func=cmd_demo)

@@ -17,10 +17,10 @@ from gcs.contacts import (
 )
 
 
-def obstacle_msg(frame: int, x: float, y: float, oid: int = 7):
+def obstacle_msg(frame: int, x: float, y: float, oid: int = 7, half: float = 0.0):
     return mav.MAVLink_obstacle_distance_3d_message(
         time_boot_ms=1000, sensor_type=mav.MAV_DISTANCE_SENSOR_RADAR, frame=frame, obstacle_id=oid,
-        x=x, y=y, z=0.0, min_distance=1.0, max_distance=130.0,
+        x=x, y=y, z=0.0, min_distance=half, max_distance=130.0,
     )
 
 
@@ -30,7 +30,12 @@ def fake_to_local(lat: float, lon: float) -> tuple[float, float]:
 
 def test_local_ned_contact_is_taken_as_is():
     c = decode_obstacle_distance_3d(obstacle_msg(mav.MAV_FRAME_LOCAL_NED, 10.0, 200.0), 5.0, None)
-    assert (c.id, c.x, c.y, c.t, c.source) == ("radar:7", 10.0, 200.0, 5.0, "radar")
+    assert (c.id, c.x, c.y, c.t, c.source, c.half_size) == ("radar:7", 10.0, 200.0, 5.0, "radar", None)
+
+
+def test_min_distance_carries_the_obstacles_half_size():
+    c = decode_obstacle_distance_3d(obstacle_msg(mav.MAV_FRAME_LOCAL_NED, 0.0, 0.0, half=50.0), 0.0, None)
+    assert c.half_size == 50.0
 
 
 def test_offset_and_body_frames_are_relative_to_the_vehicle():

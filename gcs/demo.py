@@ -1,0 +1,143 @@
+"""`gcs demo`: the thesis's figure 4.10 case flown end to end against the simulated autopilot.
+
+The simulator runs in-process on a free loopback port with the bundled scenario as its world (so
+its radar sees the obstacles the planner is not told about); the ground station plans, uploads,
+arms, flies it at a speed-up and re-plans on each radar contact in the way. The result is a
+summary and a PNG like figure 4.11: planned, re-planned and flown paths, obstacles, and where
+each contact was made.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from shapely.geometry import Point, Polygon
+
+from gcs.flight import EventLog, LiveFlight
+from gcs.pipeline import FlightResult, FlyOptions, fly, load
+from gcs.transfer.base import TransferConfig
+from planning.plot import Contact as PlotContact
+from planning.plot import render_plan
+from sitl import Sitl, SitlConfig
+
+DEMO_SCENARIO = "demo_fig4_10.toml"
+DEMO_SPEEDUP = 4.0
+DEMO_TAKEOFF_ALT_M = 10.0
+
+
+@dataclass(kw_only=True)
+class DemoResult:
+    flight: FlightResult
+    out_dir: Path
+    png: Path
+    flight_log: Path
+    sitl_log: Path
+    true_track: list[tuple[float, float]]  # from the simulator's log, until the goal was reached
+    min_clearance_m: float  # of the true track from every true obstacle (negative: inside one)
+    goal_miss_m: float  # closest the true track came to the goal
+
+
+def bundled_scenario() -> Path:
+    return Path(str(resources.files("gcs.data").joinpath(DEMO_SCENARIO)))
+
+
+def true_track(sitl_log: Path, until_s: float | None = None) -> list[tuple[float, float]]:
+    """The simulator's true positions (local metres) from its JSON-lines log."""
+    track = []
+    for line in sitl_log.read_text(encoding="utf-8").splitlines():
+        rec = json.loads(line)
+        if rec.get("type") == "state" and "x" in rec and (until_s is None or rec["t"] <= until_s):
+            track.append((float(rec["x"]), float(rec["y"])))
+    return track
+
+
+def clearance(track: list[tuple[float, float]], polygons: list[tuple[tuple[float, float], ...]]) -> float:
+    """Smallest signed distance of the track (as a polyline) to the polygons; negative inside."""
+    from shapely.geometry import LineString
+
+    if not track or not polygons:
+        return math.inf
+    line = LineString(track) if len(track) > 1 else Point(track[0])
+    worst = math.inf
+    for poly in polygons:
+        p = Polygon(poly)
+        if line.intersects(p):
+            depth = max(p.exterior.distance(Point(q)) for q in track if p.contains(Point(q))) \
+                if any(p.contains(Point(q)) for q in track) else 0.0
+            worst = min(worst, -depth)
+        else:
+            worst = min(worst, line.distance(p))
+    return worst
+
+
+def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scenario: Path | None = None,
+             options: FlyOptions | None = None, loss: float = 0.0, seed: int = 1,
+             status: Any = None, transfer: TransferConfig | None = None) -> DemoResult:
+    scenario = scenario or bundled_scenario()
+    out = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix="gcs-demo-"))
+    out.mkdir(parents=True, exist_ok=True)
+    sitl_log, flight_log = out / "sitl.jsonl", out / "flight.jsonl"
+    sc = load(scenario)
+    config = SitlConfig(listen="tcpin:127.0.0.1:0", world=str(scenario), log=str(sitl_log), speedup=speedup,
+                        loss=loss, seed=seed, boot_no_space_s=0.0)
+    log = EventLog(flight_log)
+    try:
+        with Sitl(config) as sim:
+            result = fly(scenario, connect=sim.connect_url, options=options or FlyOptions(), log=log,
+                         timeout_s=10.0, state_dir=out / "backups", status=status,
+                         takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer)
+    finally:
+        log.close()
+    f = result.flight
+    # After its last planned item the vehicle does what the mission's end says (RTL), which no
+    # plan covers: judge the flight up to the goal (plus one state record).
+    until = None if f.complete_vehicle_time_s is None else f.complete_vehicle_time_s + 1.0
+    track = true_track(sitl_log, until)
+    truth = [o.polygon for o in sc.problem.obstacles]
+    goal = sc.problem.uavs[0].target or (0.0, 0.0)
+    miss = min((math.dist(p, goal) for p in track), default=math.inf)
+    png = out / "demo.png"
+    _plot(result, sc.problem, track, png)
+    return DemoResult(flight=result, out_dir=out, png=png, flight_log=flight_log, sitl_log=sitl_log,
+                      true_track=track, min_clearance_m=clearance(track, truth), goal_miss_m=miss)
+
+
+def _plot(result: FlightResult, problem: Any, track: list[tuple[float, float]], png: Path) -> None:
+    f: LiveFlight = result.flight
+    first = f.plans[0]
+    contacts = [PlotContact(at=where, obstacle=c.position, label=c.id) for c, where in f.contacts]
+    render_plan(first, png, flown=track, contacts=contacts, replans=f.plans[1:],
+                unknown_obstacles=[o.polygon for o in problem.obstacles if not o.known],
+                waypoints=[w.at for w in problem.waypoints], v_max=problem.vehicle.v_max,
+                v_min=problem.vehicle.v_min, f_max=problem.vehicle.f_max,
+                title="Radar re-planning (thesis fig. 4.10/4.11): planned, re-planned and flown")
+
+
+def summary(d: DemoResult) -> str:
+    f = d.flight.flight
+    done = "goal reached" if d.flight.complete else "NOT complete"
+    inside = "clear" if d.min_clearance_m > 0 else "INSIDE AN OBSTACLE"
+    lines = [
+        f"Flew the thesis figure 4.10 case in the simulator ({done}, {d.flight.wall_s:.1f} s wall).",
+        f"A-priori plan: {f.plans[0].status}, solved in {f.plans[0].solve_time_s:.2f} s.",
+        f"Radar contacts: {len(f.contacts)}; re-plans: {len(f.replans)} "
+        f"({sum(r.status == 'verified' for r in f.replans)} verified on the vehicle).",
+    ]
+    for r in f.replans:
+        lines.append(f"  contact {r.contact.id} at ({r.contact.x:.0f}, {r.contact.y:.0f}) seen from "
+                     f"({r.vehicle_at[0]:.0f}, {r.vehicle_at[1]:.0f}): {r.status}, "
+                     f"latency {r.latency_s:.2f} s "
+                     f"(planning {r.plan_time_s:.2f} s)")
+    lines += [
+        f"True track: closest approach to any obstacle {d.min_clearance_m:.1f} m "
+        f"({inside}); goal missed by {d.goal_miss_m:.1f} m.",
+        f"Logs: {d.flight_log} (flight), {d.sitl_log} (simulator truth).",
+        f"Picture: {d.png}",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,332 @@
+"""Scenario -> Plan -> MissionSet -> vehicles -> flight: the work behind plan-and-upload, fly and demo.
+
+Each step is a function of the previous step's value; the planners stay pure (no clocks, no I/O)
+and everything that talks to a vehicle goes through gcs.flight's LinkVehicle over gcs.link.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gcs.contacts import ContactError, ContactTracker, Policy, decode_json_line
+from gcs.errors import GcsError
+from gcs.flight import (
+    EventLog,
+    FlightError,
+    LinkVehicle,
+    LiveFlight,
+    Polygon,
+    ReplanFailed,
+    ReplanSettings,
+    State,
+    UavTarget,
+    UploadOutcome,
+    follow,
+    require_all,
+    uav_targets,
+    upload_all,
+)
+from gcs.link import LinePort, open_line_port, open_link
+from gcs.transfer.base import TransferConfig
+from gcs.transfer.native_backend import NativeBackend
+from missions.convert import ConversionError, ConvertOptions, fence_and_rally, plan_to_missions
+from missions.geodesy import LocalFrame
+from missions.items import MissionSet
+from planning.milp import solve
+from planning.plan import Plan
+from planning.problem import Obstacle, Problem, ProblemError
+from planning.safety import check_plan
+from planning.scenario import ScenarioError, load_scenario, load_scenario_tables
+
+NAV_COMMANDS = {16, 17, 18, 19, 21, 22, 31}  # waypoint, loiters, land, takeoff, loiter-to-alt
+MAV_CMD_NAV_WAYPOINT = 16
+USABLE = ("optimal", "feasible")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    path: Path
+    problem: Problem
+    tables: dict[str, Any]
+
+
+def load(path: str | Path) -> Scenario:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FlightError(f"Cannot read the scenario {p}: {exc.strerror or exc}.") from None
+    try:
+        problem = load_scenario(text, str(p))
+        return Scenario(path=p, problem=problem, tables=load_scenario_tables(text, str(p)))
+    except (ScenarioError, ProblemError) as exc:
+        raise FlightError(str(exc)) from None
+
+
+def plan_problem(problem: Problem, *, time_limit: float | None = None,
+                 progress: Callable[[Any], None] | None = None) -> Plan:
+    """The a-priori plan, refused unless it has a usable status and passes the safety check."""
+    plan = solve(problem, time_limit=time_limit, progress=progress)
+    if plan.status not in USABLE or not plan.uavs:
+        why = plan.extra.get("infeasible_reason") or f"the solver ended with status {plan.status}"
+        raise FlightError(f"No plan to fly: {why}.")
+    if not plan.safe:
+        why = plan.extra.get("safety")
+        raise FlightError(f"The plan failed its safety check, so nothing was uploaded: {why}")
+    return plan
+
+
+def convert(plan: Plan, uav: str, *, autopilot: str, tolerance: float, takeoff: bool = True,
+            takeoff_alt: float | None = None, end: str = "auto",
+            fence: bool = True) -> tuple[MissionSet, dict[int, int]]:
+    """Missions for one UAV, with the map from NAV item seq to plan sample."""
+    try:
+        cm = plan_to_missions(plan, uav=uav, options=ConvertOptions(
+            autopilot=autopilot if autopilot in ("ardupilot", "px4") else "ardupilot",
+            takeoff=takeoff, takeoff_altitude_m=takeoff_alt, end=end, waypoint_tolerance_m=tolerance))
+        extra = fence_and_rally(plan, home=plan.home) if fence else MissionSet()
+    except ConversionError as exc:
+        raise FlightError(f"The plan cannot become a mission for {uav}: {exc}.") from None
+    index_map = {seq: k for seq, k in enumerate(cm.sample_of_seq)
+                 if k is not None and cm.items[seq].command in NAV_COMMANDS}
+    items = list(cm.items)
+    last = max(index_map, default=None)
+    if last is not None and items[last].command == MAV_CMD_NAV_WAYPOINT:
+        # The plan's end is its goal: accept it within the planner's tolerance Δ, not within half a
+        # step's travel, so "reached" on the vehicle means what it means in the plan.
+        items[last] = dataclasses.replace(items[last], param2=float(max(1, math.floor(tolerance))))
+    return MissionSet(mission=tuple(items), fence=extra.fence, rally=extra.rally), index_map
+
+
+def plan_safety(plan: Plan, polygons: Sequence[Polygon]) -> str | None:
+    report = check_plan(plan, list(polygons))
+    return None if report.safe else report.summary()
+
+
+class MilpReplanner:
+    """Re-plan one UAV from a given state around extra polygons, as thesis 4.2 does: the same MILP,
+    the vehicle's state as the new start, and the detected obstacles added."""
+
+    def __init__(self, problem: Problem, uav_index: int, *, time_limit: float = 5.0) -> None:
+        self.problem = problem
+        self.uav_index = uav_index
+        self.time_limit = time_limit
+
+    def __call__(self, start: State, avoid: Sequence[Polygon]) -> Plan:
+        x, y, vx, vy = start
+        v = self.problem.vehicle
+        # The autopilot may fly faster than the planner's model allows (its own cruise speed);
+        # the MILP's speed polygon must contain the start, so scale into it.
+        inner = v.v_max * math.cos(math.pi / v.polygon_sides) * 0.98
+        speed = math.hypot(vx, vy)
+        if speed > inner:
+            vx, vy = vx * inner / speed, vy * inner / speed
+        uav = dataclasses.replace(self.problem.uavs[self.uav_index], start=(x, y, vx, vy))
+        obstacles = (*self.problem.known_obstacles,
+                     *(Obstacle(polygon=tuple(p), name=f"contact {i}") for i, p in enumerate(avoid)))
+        planner = dataclasses.replace(self.problem.planner, time_limit=self.time_limit, takeoff_steps=0)
+        sub = dataclasses.replace(self.problem, uavs=(uav,), obstacles=obstacles, planner=planner)
+        inside = sub.obstacle_containing((x, y))
+        if inside is not None:
+            raise ReplanFailed("infeasible", f"the vehicle at ({x:.0f}, {y:.0f}) is already inside the "
+                               f"safety region of {obstacles[inside].name or 'an obstacle'}")
+        plan = solve(sub, time_limit=self.time_limit)
+        if plan.status not in USABLE or not plan.uavs:
+            why = plan.extra.get("infeasible_reason") or f"solver status {plan.status}"
+            raise ReplanFailed(plan.status, why)
+        return plan
+
+
+def open_vehicle(target: UavTarget, *, timeout_s: float, state_dir: Path, signing_key: str | None = None,
+                 say: Callable[[str], None] | None = None,
+                 transfer: TransferConfig | None = None) -> LinkVehicle:
+    link = open_link(target.connect, timeout_s=timeout_s, sysid=target.sysid, signing_key=signing_key)
+    return LinkVehicle(link, name=target.name, state_dir=state_dir, say=say,
+                       backend=NativeBackend(link, transfer) if transfer else None)
+
+
+@dataclass(kw_only=True)
+class UploadRun:
+    scenario: Scenario
+    plan: Plan
+    outcomes: list[UploadOutcome]
+    ports: dict[str, LinkVehicle]
+    converted: dict[str, tuple[MissionSet, dict[int, int]]] = field(default_factory=dict)
+
+    def close(self) -> None:
+        for port in self.ports.values():
+            port.close()
+
+
+def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, state_dir: Path,
+                    time_limit: float | None = None, signing_key: str | None = None,
+                    progress: Callable[[Any], None] | None = None, say: Callable[[str], None] | None = None,
+                    plan: Plan | None = None, takeoff_alt: float | None = None,
+                    transfer: TransferConfig | None = None) -> UploadRun:
+    """Plan (unless given), check, convert and upload to every UAV's vehicle; FlightError naming
+    each UAV that failed. The caller closes the returned run's vehicles."""
+    scenario = load(path)
+    targets = uav_targets(scenario.tables, connect)
+    plan = plan or plan_problem(scenario.problem, time_limit=time_limit, progress=progress)
+    converted: dict[str, tuple[MissionSet, dict[int, int]]] = {}
+
+    def missions_for(target: UavTarget) -> MissionSet:
+        port = ports_seen[target.name]
+        autopilot = port.link.vehicle.autopilot if port.link.vehicle else "ardupilot"
+        converted[target.name] = convert(plan, plan.uavs[target.index].name, autopilot=autopilot,
+                                         tolerance=scenario.problem.planner.waypoint_tolerance,
+                                         takeoff_alt=takeoff_alt)
+        return converted[target.name][0]
+
+    ports_seen: dict[str, LinkVehicle] = {}
+
+    def opener(target: UavTarget) -> LinkVehicle:
+        port = open_vehicle(target, timeout_s=timeout_s, state_dir=state_dir, signing_key=signing_key,
+                            say=say, transfer=transfer)
+        ports_seen[target.name] = port
+        return port
+
+    outcomes, _ = upload_all(targets, missions_for, opener)
+    run = UploadRun(scenario=scenario, plan=plan, outcomes=outcomes, ports=ports_seen, converted=converted)
+    try:
+        require_all(outcomes)
+    except FlightError:
+        run.close()
+        raise
+    return run
+
+
+@dataclass(kw_only=True)
+class FlyOptions:
+    replan: bool = True
+    arm: bool = True
+    policy: Policy = Policy.REMEMBER
+    settings: ReplanSettings = field(default_factory=ReplanSettings)
+    move_threshold_m: float = 20.0
+    replan_time_limit: float = 0.5
+    radar_udp: str | None = None  # udpin:HOST:PORT for external JSON-line contacts
+    timeout_s: float | None = None  # wall seconds for the whole flight; None: from the plan
+
+
+@dataclass(kw_only=True)
+class FlightResult:
+    run: UploadRun
+    flight: LiveFlight
+    complete: bool
+    wall_s: float
+
+
+class StatusLine:
+    """One self-overwriting line on stderr: item, position, speed, re-plans."""
+
+    def __init__(self, enabled: bool = True, stream: Any = sys.stderr) -> None:
+        self.enabled = enabled and stream.isatty()
+        self.stream = stream
+        self._last = 0.0
+
+    def __call__(self, f: LiveFlight) -> None:
+        now = time.monotonic()
+        if not self.enabled or now - self._last < 0.25 or f.pose is None:
+            return
+        self._last = now
+        v = math.hypot(*f.velocity)
+        ok = sum(r.status == "verified" for r in f.replans)
+        self.stream.write(f"\r{f.vehicle.name}: item {f.current_seq}  at ({f.pose.x:7.1f}, {f.pose.y:7.1f}) "
+                          f"m  {v:4.1f} m/s  contacts {len(f.contacts)}  re-plans {ok}/{len(f.replans)}   ")
+        self.stream.flush()
+
+    def done(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+
+
+def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: EventLog, timeout_s: float,
+        state_dir: Path, time_limit: float | None = None, signing_key: str | None = None,
+        status: Callable[[LiveFlight], None] | None = None, say: Callable[[str], None] | None = None,
+        plan: Plan | None = None, takeoff_alt: float | None = None,
+        transfer: TransferConfig | None = None) -> FlightResult:
+    """Plan and upload, arm and AUTO, then follow the flight and re-plan on conflicting contacts."""
+    t0 = time.monotonic()
+    run = plan_and_upload(path, connect=connect, timeout_s=timeout_s, state_dir=state_dir,
+                          time_limit=time_limit, signing_key=signing_key, say=say, plan=plan,
+                          takeoff_alt=takeoff_alt, transfer=transfer)
+    radar: LinePort | None = None
+    try:
+        p = run.plan
+        log.write("plan", status=p.status, objective=p.objective, mip_gap=p.mip_gap,
+                  solve_time_s=p.solve_time_s, safe=p.safe)
+        for o in run.outcomes:
+            log.write("upload", uav=o.target.name, ok=o.ok, seconds=round(o.seconds, 4), counts=o.counts,
+                      error=o.error)
+        if len(run.ports) != 1:
+            raise FlightError(f"gcs fly follows one UAV at a time; this scenario has {len(run.ports)} "
+                              "(plan-and-upload handles several).")
+        (name, vehicle), = run.ports.items()
+        uav_index = next(i for i, u in enumerate(p.uavs) if u.name == name)
+        missions, index_map = run.converted[name]
+        problem = run.scenario.problem
+        frame = LocalFrame(p.home.lat, p.home.lon, p.home.alt)
+        autopilot = vehicle.link.vehicle.autopilot if vehicle.link.vehicle else "ardupilot"
+
+        def converter(new: Plan) -> tuple[MissionSet, dict[int, int]]:
+            ms, imap = convert(new, new.uavs[0].name, autopilot=autopilot,
+                               tolerance=problem.planner.waypoint_tolerance, takeoff=False, fence=False)
+            # Only the mission changes in flight; fence and rally stay as verified at the start.
+            return MissionSet(mission=ms.mission), imap
+
+        flight = LiveFlight(
+            vehicle=vehicle, plan=p, index_map=index_map, missions=missions,
+            replanner=MilpReplanner(problem, uav_index, time_limit=options.replan_time_limit),
+            converter=converter, safety=plan_safety,
+            tracker=ContactTracker(policy=options.policy, move_threshold_m=options.move_threshold_m),
+            to_local=frame.point_to_local,
+            settings=dataclasses.replace(options.settings, enabled=options.replan), log=log,
+            known_polygons=[o.polygon for o in problem.known_obstacles], uav_index=uav_index,
+        )
+        poll = None
+        if options.radar_udp:
+            radar = open_line_port(options.radar_udp)
+            log.write("radar_port", address=list(radar.address))
+            poll = _line_poller(radar, flight, frame)
+        if options.arm:
+            vehicle.arm(on_message=flight.handle)
+            log.write("arm", uav=name)
+            vehicle.set_mode("AUTO", on_message=flight.handle)
+            log.write("mode", uav=name, mode="AUTO")
+        flight_timeout = options.timeout_s or _default_timeout(p)
+        complete = follow(flight, timeout_s=flight_timeout, poll=poll, status=status)
+        log.write("end", uav=name, complete=complete, replans=len(flight.replans),
+                  verified=sum(r.status == "verified" for r in flight.replans))
+        return FlightResult(run=run, flight=flight, complete=complete, wall_s=time.monotonic() - t0)
+    finally:
+        if radar is not None:
+            radar.close()
+        run.close()
+
+
+def _default_timeout(plan: Plan) -> float:
+    duration = max((u.samples[-1].t for u in plan.uavs if u.samples), default=60.0)
+    return 3.0 * duration + 60.0
+
+
+def _line_poller(port: LinePort, flight: LiveFlight, frame: LocalFrame) -> Callable[[], list]:
+    def poll() -> list:
+        out = []
+        for line in port.poll():
+            try:
+                out.append(decode_json_line(line, flight.clock(), frame.point_to_local))
+            except ContactError as exc:
+                flight.log.write("contact_error", message=str(exc))
+        return out
+    return poll
+
+
+__all__ = ["FlyOptions", "FlightResult", "GcsError", "MilpReplanner", "Scenario", "StatusLine", "UploadRun",
+           "convert", "fly", "load", "plan_and_upload", "plan_problem", "plan_safety"]

@@ -1,0 +1,155 @@
+"""`gcs plan-and-upload` and `gcs fly` against the simulated autopilot over real loopback TCP."""
+
+import socket
+import time
+from pathlib import Path
+
+import pytest
+
+from gcs.cli import main
+from gcs.pipeline import convert, load, plan_problem
+from gcs.transfer.compare import compare
+from sitl import Sitl, SitlConfig
+
+HOME = (63.4186, 10.4020, 50.0)
+
+
+def scenario(tmp_path: Path, uavs: str, obstacles: str = "", extra: str = "") -> Path:
+    p = tmp_path / "s.toml"
+    p.write_text(f"""
+[home]
+lat = {HOME[0]}
+lon = {HOME[1]}
+alt = {HOME[2]}
+[vehicle]
+v_min = 12.0
+f_max = 16.8
+altitude = 40.0
+[planner]
+dt = 3.0
+time_limit = 10.0
+{uavs}
+{obstacles}
+{extra}
+""", encoding="utf-8")
+    return p
+
+
+def sim(**kw) -> Sitl:
+    return Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", home=HOME, boot_no_space_s=0.0, **kw))
+
+
+def test_plan_and_upload_verifies_the_mission_on_the_vehicle(tmp_path, capsys):
+    path = scenario(tmp_path, '[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]',
+                    '[[obstacle]]\nat = [0.0, 150.0]\nhalf_size = 30.0')
+    with sim() as s:
+        code = main(["plan-and-upload", str(path), "--connect", s.connect_url, "--state-dir", str(tmp_path),
+                     "--out", str(tmp_path / "plan.json")])
+        stored = s.mission()
+        fence = s.mission(1)
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "uploaded and verified" in out and "Plan: optimal" in out
+    # What the vehicle holds is what the plan converts to, and the known obstacle became a fence.
+    plan = plan_problem(load(path).problem)
+    missions, _ = convert(plan, "uav1", autopilot="ardupilot", tolerance=5.0)
+    assert compare(missions.mission, stored, autopilot="ardupilot") == []
+    assert len(fence) == len(missions.fence) == 4
+    assert (tmp_path / "plan.json").exists()
+
+
+def test_two_uavs_upload_to_two_vehicles_each_named(tmp_path, capsys):
+    with sim(sysid=1) as a, sim(sysid=2) as b:
+        path = scenario(tmp_path, f"""
+[[uav]]
+name = "north"
+start = [100.0, 0.0, 0.0, 0.0]
+goal = [100.0, 250.0]
+connect = "{a.connect_url}"
+sysid = 1
+[[uav]]
+name = "south"
+start = [-100.0, 0.0, 0.0, 0.0]
+goal = [-100.0, 250.0]
+connect = "{b.connect_url}"
+sysid = 2
+""")
+        code = main(["plan-and-upload", str(path), "--state-dir", str(tmp_path)])
+        ma, mb = a.mission(), b.mission()
+    out = capsys.readouterr().out
+    assert code == 0
+    assert f"north ({a.connect_url}): uploaded and verified" in out
+    assert f"south ({b.connect_url}): uploaded and verified" in out
+    plan = plan_problem(load(path).problem)
+    for name, stored in (("north", ma), ("south", mb)):
+        missions, _ = convert(plan, name, autopilot="ardupilot", tolerance=5.0)
+        assert compare(missions.mission, stored, autopilot="ardupilot") == []
+    assert ma != mb
+
+
+def closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_one_unreachable_vehicle_fails_loudly_naming_it_and_the_other_is_still_uploaded(tmp_path, capsys):
+    dead = f"tcp:127.0.0.1:{closed_port()}"
+    with sim() as a:
+        path = scenario(tmp_path, f"""
+[[uav]]
+name = "up"
+start = [100.0, 0.0, 0.0, 0.0]
+goal = [100.0, 250.0]
+connect = "{a.connect_url}"
+[[uav]]
+name = "down"
+start = [-100.0, 0.0, 0.0, 0.0]
+goal = [-100.0, 250.0]
+connect = "{dead}"
+""")
+        t0 = time.monotonic()
+        code = main(["plan-and-upload", str(path), "--state-dir", str(tmp_path), "--connect-timeout", "1.5"])
+        elapsed = time.monotonic() - t0
+        held = a.mission()
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "Traceback" not in err
+    assert f"down ({dead}):" in err and "Uploaded and verified: up." in err
+    assert len(held) > 2  # the reachable vehicle got its mission
+    assert elapsed < 15.0
+
+
+def test_unknown_scenario_key_names_file_line_and_field(tmp_path, capsys):
+    path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]\nspeeed = 3")
+    assert main(["plan-and-upload", str(path), "--connect", "tcp:127.0.0.1:1"]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert f"{path}:" in err and "uav[0].speeed: unknown key" in err
+
+
+def test_missing_connect_is_a_clear_error(tmp_path, capsys):
+    path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]")
+    assert main(["plan-and-upload", str(path)]) == 1
+    assert "has no vehicle to fly it: give --connect" in capsys.readouterr().err
+
+
+def test_vehicle_refusing_to_arm_stops_the_flight_with_its_reason(tmp_path, capsys):
+    path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]")
+    with sim() as s:
+        s.vehicle.arm = lambda: False  # the simulated autopilot's pre-arm checks fail
+        code = main(["fly", str(path), "--connect", s.connect_url, "--arm", "--state-dir", str(tmp_path),
+                     "--log", str(tmp_path / "f.jsonl")])
+        armed = s.state()["armed"]
+        held = s.mission()
+    err = capsys.readouterr().err
+    assert code == 1 and not armed
+    assert "refused to arm (MAV_RESULT_FAILED)" in err and "Traceback" not in err
+    assert len(held) > 2  # the verified mission stays on the vehicle
+
+
+@pytest.mark.parametrize("flag", ["--margin", "--contact-size"])
+def test_negative_sizes_are_refused(tmp_path, capsys, flag):
+    path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]")
+    assert main(["fly", str(path), "--connect", "tcp:127.0.0.1:1", flag, "-1"]) == 1
+    assert f"{flag} must not be negative" in capsys.readouterr().err
