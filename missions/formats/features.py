@@ -61,7 +61,7 @@ def collect(*, home: Home, plan: Plan | None = None, missions: Mapping[str, Miss
             lat, lon = frame.to_geodetic([s.x for s in u.samples], [s.y for s in u.samples])
             alt = home.alt + plan.altitude
             out.append(Feature(kind="path", name=f"{u.name} planned path", geometry="LineString",
-                               coordinates=[(float(b), float(a), alt) for a, b in zip(lat, lon, strict=True)],
+                               coordinates=[(_deg(b), _deg(a), alt) for a, b in zip(lat, lon, strict=True)],
                                properties={"uav": u.name, "dt_s": plan.dt, "samples": len(u.samples),
                                            "status": plan.status}))
         for i, o in enumerate(plan.obstacles):
@@ -91,8 +91,13 @@ def ccw_ring(lonlat: Sequence[tuple[float, float]]) -> list[tuple[float, float]]
 
 def _local_polygon(frame: LocalFrame, corners: Sequence[Sequence[float]], *, kind: str, name: str) -> Feature:
     lat, lon = frame.to_geodetic([p[0] for p in corners], [p[1] for p in corners])
-    ring = ccw_ring([(float(b), float(a)) for a, b in zip(lat, lon, strict=True)])
+    ring = ccw_ring([(_deg(b), _deg(a)) for a, b in zip(lat, lon, strict=True)])
     return Feature(kind=kind, name=name, geometry="Polygon", coordinates=[ring], alt_mode="ground")
+
+
+def _deg(value: float) -> float:
+    """Degrees to 1e-7 (1 cm), MISSION_ITEM_INT's resolution: more digits only inflate the file."""
+    return round(float(value), 7)
 
 
 def _alt_mode(frame: int) -> str:

@@ -5,7 +5,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from shapely.geometry import Polygon, shape
+from shapely.geometry import shape
 
 from missions.convert import ConvertOptions, fence_and_rally, plan_to_missions
 from missions.formats import geojson, kml
@@ -49,7 +49,7 @@ def test_geojson_has_every_feature_kind_with_lon_lat_order_and_ccw_rings():
     assert 10.0 < lon < 11.0 and 63.0 < lat < 64.0 and alt == HOME.alt + PLAN.altitude
     n, e = FRAME.point_to_local(lat, lon)
     s = PLAN.uavs[0].samples[5]
-    assert np.hypot(n - s.x, e - s.y) < 1e-6
+    assert np.hypot(n - s.x, e - s.y) < 0.01  # written at 1e-7 degrees, MISSION_ITEM_INT's resolution
 
 
 def test_geojson_mission_items_are_the_items_on_the_wire():
@@ -67,8 +67,10 @@ def test_geojson_mission_items_are_the_items_on_the_wire():
     obstacle = next(f for f in doc["features"] if f["properties"]["kind"] == "obstacle")
     ring = obstacle["geometry"]["coordinates"][0][:-1]
     n, e = FRAME.to_local([p[1] for p in ring], [p[0] for p in ring])
-    back = Polygon(np.column_stack([n, e]))
-    assert back.symmetric_difference(Polygon(PLAN.obstacles[0].polygon)).area < 1.0
+    back = np.column_stack([n, e])
+    true = np.array(PLAN.obstacles[0].polygon)
+    # same corners (the ring may start elsewhere and run the other way: it is CCW in lon/lat)
+    assert all(np.min(np.hypot(*(true - p).T)) < 0.01 for p in back) and len(back) == len(true)
 
 
 def test_terrain_items_carry_no_absolute_altitude():
