@@ -5,6 +5,7 @@ from __future__ import annotations
 from gcs.errors import GcsError
 
 MISSION_ACCEPTED = 0
+MISSION_ERROR = 1
 MISSION_NO_SPACE = 4
 MISSION_INVALID_SEQUENCE = 13
 MISSION_DENIED = 14
@@ -45,7 +46,9 @@ class TransferError(GcsError):
 
     def __init__(self, message: str, *, kind: str, result: int | None = None) -> None:
         super().__init__(message)
-        self.kind = kind  # "rejected", "timeout", "cancelled", "invalid", "protocol", "link"
+        # "rejected", "timeout", "cancelled", "invalid", "link", or "unconfirmed" (all items went
+        # out but the vehicle's final ACK did not come: a read-back decides)
+        self.kind = kind
         self.result = result
 
 

@@ -139,13 +139,18 @@ class TransactionalUpload:
             report.attempts += 1
             try:
                 self.backend.upload(items, mission_type, self._phase(f"upload {name}"))
-                readback = self._download(mission_type, "verify")
             except TransferError as exc:
                 if exc.kind == "invalid":
                     raise UploadNotVerified(f"{exc} The {self.vehicle_name} still holds its previous "
                                             f"{name}.", report) from exc
-                report.problems.append(f"attempt {attempt}: {exc}")
-                self._say(f"Upload attempt {attempt} of the {name} failed: {exc}")
+                if exc.kind != "unconfirmed":
+                    self._attempt_failed(report, attempt, name, exc)
+                    continue
+                self._say(f"{exc} Reading it back.")
+            try:
+                readback = self._download(mission_type, "verify")
+            except TransferError as exc:
+                self._attempt_failed(report, attempt, name, exc)
                 continue
             differences = compare(items, readback, autopilot=self.backend.autopilot)
             if not differences:
@@ -153,6 +158,10 @@ class TransactionalUpload:
             report.problems.append(f"attempt {attempt}: read back differs: {describe(differences)}")
             self._say(f"Upload attempt {attempt} of the {name} read back different: {describe(differences)}.")
         return False
+
+    def _attempt_failed(self, report: UploadReport, attempt: int, name: str, exc: TransferError) -> None:
+        report.problems.append(f"attempt {attempt}: {exc}")
+        self._say(f"Upload attempt {attempt} of the {name} failed: {exc}")
 
     def _restore(self, backup: dict[int, list[RawItem]], touched: list[int], report: UploadReport,
                  failed: int) -> None:
@@ -184,9 +193,14 @@ class TransactionalUpload:
                     self.backend.upload(items, mission_type, self._phase(f"restore {name}"))
                 else:
                     self.backend.clear(mission_type)
+            except TransferError as exc:
+                self._say(f"Restore attempt {attempt} of the {name}: {exc}")
+                if exc.kind != "unconfirmed":
+                    continue
+            try:
                 readback = self._download(mission_type, "verify restore")
             except TransferError as exc:
-                self._say(f"Restore attempt {attempt} of the {name} failed: {exc}")
+                self._say(f"Restore attempt {attempt} of the {name} could not be read back: {exc}")
                 continue
             differences = compare(items, readback, autopilot=self.backend.autopilot)
             if not differences:

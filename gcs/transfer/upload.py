@@ -2,7 +2,8 @@
 
 The vehicle drives the transfer. We answer MISSION_REQUEST and MISSION_REQUEST_INT alike (ArduPilot
 still sends the former), any seq in range and as often as asked, since a lost item shows up as a
-repeated request. When the vehicle goes quiet we re-send what it last asked for.
+repeated request. When the vehicle goes quiet we re-send what it last asked for, and the item after
+it in case it was the vehicle's request that got lost.
 """
 
 from __future__ import annotations
@@ -15,14 +16,20 @@ from gcs.transfer import wire
 from gcs.transfer.base import Operation
 from gcs.transfer.results import (
     MISSION_ACCEPTED,
+    MISSION_ERROR,
     MISSION_INVALID_SEQUENCE,
     MISSION_NO_SPACE,
     MISSION_OPERATION_CANCELLED,
+    RESULT_NAME,
     TransferError,
     rejected,
 )
 from gcs.transfer.validate import validate_items
 from missions.items import RawItem
+
+MAX_PUSH_AHEAD = 8  # items sent beyond the requested one when the vehicle goes quiet
+# Answers to a re-sent last item that mean "I am no longer receiving": the first ACK was lost.
+NOT_RECEIVING = (MISSION_ERROR, MISSION_OPERATION_CANCELLED)
 
 
 class Step(enum.Enum):
@@ -44,6 +51,8 @@ class Upload(Operation):
         self._count_sent_at = 0.0
         self._count_resent = False
         self._resend_s = self.config.item_timeout_s
+        self._silent_rounds = 0
+        self._resent_after_last = False
 
     def _start(self, now: float) -> None:
         try:
@@ -79,6 +88,7 @@ class Upload(Operation):
         self._emit(wire.item_message(self.items[seq], self.target))
         if seq > self._highest:
             self._highest = seq
+            self._silent_rounds = 0
             self._made_progress()
             self._report(seq, len(self.items))
         self._wait(now, self._resend_s)
@@ -92,6 +102,9 @@ class Upload(Operation):
                 self._finish()
             # otherwise a stale ACK from an earlier exchange; the transfer is not over
             return
+        if self._resent_after_last and result in NOT_RECEIVING:
+            self._finish(self._unconfirmed(f"it answered MAV_MISSION_{RESULT_NAME[result]}"))
+            return
         if result == MISSION_INVALID_SEQUENCE and self.step == Step.SEND_ITEMS:
             return  # we answered a request that was already superseded; the vehicle re-requests
         if result == MISSION_NO_SPACE and self.step != Step.SEND_ITEMS and self._booting(now):
@@ -102,6 +115,19 @@ class Upload(Operation):
         self.step = Step.DONE
         at = self._highest if self._highest >= 0 else None
         self._finish(rejected("upload", self.mission_type, result, at))
+
+    def _unconfirmed(self, why: str) -> TransferError:
+        return TransferError(
+            f"The vehicle asked for every item but its final ACK never arrived ({why} to the re-sent "
+            "last item); only reading the mission back can tell whether it was stored.",
+            kind="unconfirmed",
+        )
+
+    def _fail_timeout(self, now: float) -> None:
+        if self._resent_after_last:
+            self._finish(self._unconfirmed("it went quiet"))
+        else:
+            super()._fail_timeout(now)
 
     def _booting(self, now: float) -> bool:
         return self.started_at is not None and now - self.started_at < self.config.no_space_grace_s
@@ -114,7 +140,17 @@ class Upload(Operation):
             self._count_resent = True
             self._send_count(now)
         else:
-            self._emit(wire.item_message(self.items[self._last_requested], self.target))
+            # Silence means our item or the vehicle's next request was lost. Sending the item it
+            # asked for and the next ones covers both in one round trip: the vehicle takes items
+            # whose seq it expects, in order, and answers INVALID_SEQUENCE to the rest. The run
+            # grows while the silence lasts, since every lost request costs the vehicle's own
+            # (often 1 s) re-request timer otherwise.
+            self._silent_rounds += 1
+            last = min(len(self.items), self._last_requested + 1 + min(self._silent_rounds, MAX_PUSH_AHEAD))
+            # From now on the vehicle may have everything even if it never asked for the last item.
+            self._resent_after_last |= last == len(self.items)
+            for seq in range(self._last_requested, last):
+                self._emit(wire.item_message(self.items[seq], self.target))
             self._wait(now, self._resend_s)
 
     def _on_cancel(self) -> None:

@@ -150,3 +150,18 @@ def test_fence_failure_restores_mission_and_fence(tmp_path):
         TransactionalUpload(vehicle, state_dir=tmp_path).run(MissionSet(mission=tuple(items(3)), fence=fence))
     assert vehicle.store[0] == items(2) and vehicle.store[1] == []
     assert "previous mission (2 items" in str(caught.value) and "previous fence (0 items" in str(caught.value)
+
+
+def test_unconfirmed_upload_is_decided_by_the_read_back(tmp_path):
+    vehicle = FakeVehicle(old=OLD)
+    real_upload = vehicle.upload
+
+    def lost_final_ack(new, mission_type=0, progress=None):
+        real_upload(new, mission_type, progress)
+        raise TransferError("final ACK never arrived", kind="unconfirmed")
+
+    vehicle.upload = lost_final_ack
+    said = []
+    report = TransactionalUpload(vehicle, state_dir=tmp_path, say=said.append).run(NEW)
+    assert report.verified and report.attempts == 1
+    assert any("Reading it back" in line for line in said)

@@ -107,19 +107,68 @@ def test_silent_vehicle_gets_count_resent_then_gives_up_after_5_retries():
     assert h.now - 100.0 == pytest.approx(9.0)
 
 
-def test_item_phase_resends_last_requested_item_and_progress_resets_retries():
-    h = Harness(Upload, items=items(3))
+def test_item_phase_pushes_a_growing_run_of_items_and_progress_resets_retries():
+    h = Harness(Upload, items=items(12))
     h.take()
     h.feed(request(0))
-    for _ in range(5):
-        sent = h.advance(0.25)
-        assert [m.seq for m in sent] == [0]
-    h.feed(request(1))  # progress: a fresh set of retries
-    for _ in range(5):
-        assert [m.seq for m in h.advance(0.25)] == [1]
+    runs = [[m.seq for m in h.advance(0.25)] for _ in range(5)]
+    # the asked-for item and the next ones, in case it was the vehicle's request that got lost
+    assert runs == [[0, 1], [0, 1, 2], [0, 1, 2, 3], [0, 1, 2, 3, 4], [0, 1, 2, 3, 4, 5]]
+    h.feed(request(10))  # progress: a fresh set of retries and a short run again
+    assert [m.seq for m in h.take()] == []
+    assert [m.seq for m in h.advance(0.25)] == [10, 11]
+    for _ in range(4):
+        assert [m.seq for m in h.advance(0.25)] == [10, 11]  # nothing beyond the last item
     assert not h.op.finished
     h.advance(0.25)
-    assert h.op.error is not None and h.op.error.kind == "timeout"
+    # the last item went out, so the vehicle may hold it all: not a plain timeout
+    assert h.op.error is not None and h.op.error.kind == "unconfirmed"
+
+
+def test_push_ahead_is_capped():
+    h = Harness(Upload, items=items(30))
+    h.feed(request(0))
+    for _ in range(5):
+        h.advance(0.25)
+    h.feed(request(1))
+    h.feed(request(1))
+    runs = [len(h.advance(0.25)) for _ in range(5)]
+    assert max(runs) <= 9
+
+
+def test_lost_final_ack_then_error_is_unconfirmed_not_failed():
+    h = Harness(Upload, items=items(2))
+    h.feed(request(0))
+    h.feed(request(1))
+    assert [m.seq for m in h.advance(0.25)] == [1]  # the final ACK did not come: re-send the last item
+    h.feed(ack(1))  # "not receiving": it already completed
+    assert h.op.error.kind == "unconfirmed" and "reading the mission back" in str(h.op.error)
+
+
+def test_lost_final_ack_then_silence_is_unconfirmed():
+    h = Harness(Upload, items=items(2))
+    h.feed(request(0))
+    h.feed(request(1))
+    for _ in range(6):
+        h.advance(0.25)
+    assert h.op.error.kind == "unconfirmed"
+
+
+def test_error_after_pushing_the_last_item_unrequested_is_unconfirmed():
+    h = Harness(Upload, items=items(3))
+    h.feed(request(0))
+    h.advance(0.25)  # pushes 0, 1
+    h.advance(0.25)  # pushes 0, 1, 2: the vehicle may now complete without asking for 2
+    h.feed(ack(1))
+    assert h.op.error.kind == "unconfirmed"
+
+
+def test_error_on_first_delivery_of_last_item_is_a_rejection():
+    h = Harness(Upload, items=items(2))
+    h.feed(request(0))
+    h.feed(request(1))
+    h.feed(ack(1))
+    assert h.op.error.kind == "rejected"
 
 
 def test_resend_interval_grows_with_measured_round_trip():
@@ -127,7 +176,7 @@ def test_resend_interval_grows_with_measured_round_trip():
     h.advance(0.4)  # COUNT -> first request took 0.4 s on a slow radio
     h.feed(request(0))
     assert h.advance(0.5) == []  # 2 x RTT = 0.8 s before re-sending
-    assert [m.seq for m in h.advance(0.31)] == [0]
+    assert [m.seq for m in h.advance(0.31)] == [0, 1]  # (2 items)
 
 
 def test_cancel_tells_vehicle_and_finishes_once():
