@@ -85,7 +85,7 @@ class ConvertOptions:
     takeoff: bool = True
     takeoff_pitch_deg: int = 15  # ArduPlane: minimum climb pitch
     takeoff_altitude_m: float | None = None  # None: the mission altitude
-    end: str = "auto"  # "auto": land where the path ends at rest (a base), else RTL
+    end: str = "auto"  # "auto": land where the path ends at rest (a base), else RTL (loiter if blocked)
     glide_slope_deg: float = 5.0  # landing: waypoints near the end descend along this slope (0: off)
     waypoint_tolerance_m: float = 5.0  # planner's Δ: a visited waypoint is accepted within this
     min_acceptance_m: int = 2
@@ -172,9 +172,21 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
     kept = _thin(xy, must_keep, guards, options) if options.thin else list(range(1, last + 1))
     previous = dict(zip(kept, [0, *kept[:-1]], strict=True))
     following = dict(zip(kept, [*kept[1:], None], strict=True))
+    # ArduPlane flies RTL straight home (it does not route around fences), so a return that would
+    # cross an obstacle is refused when asked for and avoided (loiter at the end) when chosen.
+    home_blocked = guards.hit(LineString([xy[last], (0.0, 0.0)])) if np.any(xy[last] != 0.0) else False
     end = options.end
     if end == "auto":
-        end = "land" if ends_at_rest(path) else "rtl"
+        end = "land" if ends_at_rest(path) else ("loiter" if home_blocked else "rtl")
+    if end == "rtl" and home_blocked:
+        raise ConversionError(f"RTL from the end of {path.name!r}'s path flies straight home through an "
+                              "obstacle; end with land, loiter or none, or plan the way back")
+    loiter_radius = abs((options.loiter_at_visits or Loiter()).radius_m)
+    loiters = sorted(visits) if options.loiter_at_visits is not None else []
+    for k in loiters + ([last] if end == "loiter" else []):
+        if guards.hit(Point(xy[k]).buffer(loiter_radius)):
+            raise ConversionError(f"a {loiter_radius} m loiter at plan sample {k} of {path.name!r} would "
+                                  "enter an obstacle; use a smaller loiter radius")
 
     height = np.full(len(xy), float(altitude))
     if end == "land" and options.glide_slope_deg > 0:

@@ -9,6 +9,7 @@ from missions.commands import (
     MAV_CMD_DO_CHANGE_SPEED,
     MAV_CMD_NAV_LAND,
     MAV_CMD_NAV_LOITER_TURNS,
+    MAV_CMD_NAV_LOITER_UNLIM,
     MAV_CMD_NAV_RETURN_TO_LAUNCH,
     MAV_CMD_NAV_TAKEOFF,
     MAV_CMD_NAV_WAYPOINT,
@@ -27,7 +28,8 @@ from missions.items import MissionItem, raw_items_equal
 from tests.missions.plans import HOME, arc, path_along, plan_of, square
 
 FRAME = LocalFrame(HOME.lat, HOME.lon, HOME.alt)
-LOCATED = {MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LAND, MAV_CMD_NAV_LOITER_TURNS}
+LOCATED = {MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LAND, MAV_CMD_NAV_LOITER_TURNS,
+           MAV_CMD_NAV_LOITER_UNLIM}
 
 # A detour around a square obstacle: the straight line start -> goal would cross it.
 DETOUR = plan_of(path_along([(0, 0), (200, 130), (400, 0), (900, 0)]), obstacles=[square(200, 0, 60)])
@@ -56,7 +58,9 @@ def test_items_lie_on_the_plan_and_map_back_to_their_samples():
 
 
 def test_ardupilot_layout_home_takeoff_waypoints_rtl():
-    m = plan_to_missions(DETOUR)
+    # Out around the obstacle and back towards home: the straight RTL at the end is clear.
+    m = plan_to_missions(plan_of(path_along([(0, 0), (200, 130), (400, 0), (400, 200), (100, 200)]),
+                                 obstacles=[square(200, 0, 60)]))
     commands = [i.command for i in m.items]
     assert commands[0] == MAV_CMD_NAV_WAYPOINT and m.items[0].frame == 0  # home, AMSL
     assert (m.items[0].x, m.items[0].y, m.items[0].z) == (634305000, 103951000, 40.0)
@@ -122,7 +126,7 @@ def test_many_obstacles_every_thinned_leg_is_clear():
             if o.distance(planned) > 3.0:
                 obstacles.append(square(cx, cy, 25))
     plan = plan_of(path_along(corners), obstacles=obstacles)
-    m = plan_to_missions(plan, options=ConvertOptions(max_deviation_m=60.0))
+    m = plan_to_missions(plan, options=ConvertOptions(max_deviation_m=60.0, end="none"))
     flown = LineString(_local(m.items, start=1))
     for o in obstacles:
         assert flown.distance(Polygon(o)) >= 2.0
@@ -277,3 +281,22 @@ def test_landing_descends_along_the_glide_slope_not_as_a_dive(thin):
     assert max(i.z for i in nav) == 100.0
     if not thin:
         assert sum(0 < i.z < 100 for i in nav) >= 10  # a gradual approach, sample by sample
+
+
+def test_rtl_through_an_obstacle_is_refused_and_auto_loiters_instead():
+    # DETOUR ends at (900, 0): straight home would cross the obstacle at (200, 0).
+    auto = plan_to_missions(DETOUR)
+    assert auto.items[-1].command == MAV_CMD_NAV_LOITER_UNLIM
+    with pytest.raises(ConversionError, match="RTL .* through an obstacle"):
+        plan_to_missions(DETOUR, options=ConvertOptions(end="rtl"))
+    none = plan_to_missions(DETOUR, options=ConvertOptions(end="none"))
+    assert none.items[-1].command == MAV_CMD_NAV_WAYPOINT
+
+
+def test_a_loiter_circle_that_would_enter_an_obstacle_is_refused():
+    path = path_along([(0, 0), (300, 0), (300, 300)], visits=[6])  # visit at (300, 6)
+    near = plan_of(path, obstacles=[square(360, 0, 10)])  # 50 m from the visit
+    with pytest.raises(ConversionError, match="60 m loiter at plan sample 6"):
+        plan_to_missions(near, options=ConvertOptions(loiter_at_visits=Loiter(radius_m=60)))
+    ok = plan_to_missions(near, options=ConvertOptions(loiter_at_visits=Loiter(radius_m=30)))
+    assert MAV_CMD_NAV_LOITER_TURNS in [i.command for i in ok.items]

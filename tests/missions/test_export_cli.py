@@ -37,11 +37,11 @@ def test_export_plan_writes_what_the_converter_gives(plan_json, tmp_path, capsys
 def test_export_waypoints_with_side_files_and_options(plan_json, tmp_path, capsys):
     out = tmp_path / "m.waypoints"
     assert main(["export", str(plan_json), "--out", str(out), "--no-thin", "--autopilot", "px4",
-                 "--end", "rtl"]) == 0
+                 "--end", "loiter"]) == 0
     printed = capsys.readouterr().out.split()
     assert [p.rsplit("/", 1)[1] for p in printed] == ["m.waypoints", "m.fence.waypoints", "m.rally.waypoints"]
     back = read_mission_file(out)
-    expected = plan_to_missions(PLAN, options=ConvertOptions(thin=False, autopilot="px4", end="rtl"))
+    expected = plan_to_missions(PLAN, options=ConvertOptions(thin=False, autopilot="px4", end="loiter"))
     assert raw_items_equal(back.mission, expected.items)
     assert len(back.fence) == 5 and len(back.rally) == 1
 
