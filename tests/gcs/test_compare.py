@@ -1,55 +1,71 @@
 import math
 from dataclasses import replace
 
+import pytest
+
+from gcs.transfer.ardupilot_storage import readback
 from gcs.transfer.compare import compare, describe
 from missions.items import RawItem
 
-WP = RawItem(seq=1, frame=6, command=16, param2=2.4, param3=7.6, x=473977420, y=85455940, z=50.1)
+WP = RawItem(seq=1, frame=6, command=16, param1=3.0, param2=2.4, param3=7.6, param4=math.nan,
+             x=473977420, y=85455940, z=50.127)
 HOME = RawItem(seq=0, frame=0, command=16, x=1, y=2, z=3)
+# What ArduPlane gives back for WP: frame 6 -> 3, radii truncated to whole metres, hold time and yaw
+# not kept, altitude in whole centimetres.
+WP_READ = replace(WP, frame=3, param1=0.0, param2=2.0, param3=7.0, param4=0.0, z=50.12)
 
 
-def test_identical_is_verified_everywhere():
-    for autopilot in ("ardupilot", "px4"):
-        assert compare([HOME, WP], [HOME, WP], autopilot=autopilot) == []
+def test_identical_is_verified_on_px4():
+    assert compare([HOME, WP], [HOME, WP], autopilot="px4") == []
 
 
-def test_ardupilot_changes_are_accepted():
+def test_what_ardupilot_does_is_accepted():
     vehicle_home = replace(HOME, x=999, y=888, z=488.0)
-    readback = replace(WP, frame=3, param2=2.0, param3=8.0)
-    assert compare([HOME, WP], [vehicle_home, readback], autopilot="ardupilot") == []
+    assert compare([HOME, WP], [vehicle_home, WP_READ], autopilot="ardupilot") == []
+    assert compare([], [vehicle_home], autopilot="ardupilot") == []  # empty mission keeps home
 
 
 def test_ardupilot_changes_are_not_accepted_from_px4():
-    readback = replace(WP, frame=3, param2=2.0)
-    diffs = compare([HOME, WP], [HOME, readback], autopilot="px4")
-    assert {d.field for d in diffs} == {"frame", "param2"}
+    diffs = compare([HOME, WP], [HOME, WP_READ], autopilot="px4")
+    assert {d.field for d in diffs} == {"frame", "param1", "param2", "param3", "param4", "z"}
     assert compare([HOME, WP], [replace(HOME, x=5), WP], autopilot="px4")[0].field == "x"
 
 
-def test_anything_else_is_a_difference():
-    cases = {
-        "x": replace(WP, x=WP.x + 1),
-        "z": replace(WP, z=50.2),
-        "command": replace(WP, command=17),
-        "frame": replace(WP, frame=10),
-        "param2": replace(WP, param2=4.0),  # rounding, but not of 2.4
-        "param1": replace(WP, param1=1.0),
-    }
-    for field, bad in cases.items():
-        diffs = compare([HOME, WP], [HOME, bad], autopilot="ardupilot")
-        assert [d.field for d in diffs] == [field], field
-    loiter = replace(WP, command=17)
-    diffs = compare([HOME, loiter], [HOME, replace(loiter, param2=2.0)], autopilot="ardupilot")
-    assert diffs[0].field == "param2"
+@pytest.mark.parametrize("field, bad", [
+    ("x", replace(WP_READ, x=WP.x + 1)),
+    ("z", replace(WP_READ, z=50.13)),  # rounded up, but ArduPilot truncates centimetres
+    ("command", replace(WP_READ, command=17)),
+    ("frame", replace(WP_READ, frame=10)),
+    ("param2", replace(WP_READ, param2=3.0)),  # a whole metre, but not what 2.4 becomes
+    ("param1", replace(WP_READ, param1=3.0)),  # plane does not keep a waypoint hold time
+    ("autocontinue", replace(WP_READ, autocontinue=0)),
+])
+def test_anything_else_is_a_difference(field, bad):
+    diffs = compare([HOME, WP], [HOME, bad], autopilot="ardupilot")
+    assert [d.field for d in diffs] == [field]
+
+
+def test_ardupilot_storage_per_command():
+    speed = RawItem(seq=2, frame=2, command=178, param1=1.7, param2=18.5, param3=-1.0, x=5, y=6, z=7.0)
+    assert readback(speed) == replace(speed, frame=0, param1=1.0, param3=-1.0, x=0, y=0, z=0.0)
+    jump = RawItem(seq=3, frame=2, command=177, param1=1.0, param2=-1.0)
+    assert readback(jump) == replace(jump, frame=0)
+    loiter = RawItem(seq=4, frame=3, command=17, param3=-60.5, x=1, y=2, z=100.0)
+    assert readback(loiter).param3 == -60.0
+    fence = RawItem(seq=0, frame=5, command=5001, param1=4.0, x=1, y=2, z=12.0, mission_type=1)
+    assert readback(fence) == replace(fence, frame=0, z=0.0)
+    rally = RawItem(seq=0, frame=6, command=5100, x=1, y=2, z=80.9, mission_type=2)
+    assert readback(rally) == replace(rally, frame=3, z=80.0)
+    unknown = RawItem(seq=5, frame=3, command=31000, param1=1.5)
+    assert readback(unknown) == unknown
 
 
 def test_float32_rounding_and_nan():
     a = replace(WP, param4=0.1)
     b = replace(WP, param4=0.10000000149011612)  # float32(0.1)
     assert compare([HOME, a], [HOME, b], autopilot="px4") == []
-    nan = replace(WP, param4=math.nan)
-    assert compare([HOME, nan], [HOME, nan], autopilot="px4") == []
-    assert compare([HOME, nan], [HOME, replace(WP, param4=0.0)], autopilot="px4")[0].field == "param4"
+    assert compare([HOME, WP], [HOME, WP], autopilot="px4") == []  # NaN == NaN for unset params
+    assert compare([HOME, WP], [HOME, replace(WP, param4=0.0)], autopilot="px4")[0].field == "param4"
 
 
 def test_count_and_description():

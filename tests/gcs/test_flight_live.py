@@ -233,3 +233,16 @@ def test_external_contacts_are_polled_between_messages():
     sent = [[Contact(id="ext:1", x=0.0, y=200.0, t=0.0, source="ext")]]
     follow(flight, timeout_s=0.5, poll=lambda: sent.pop() if sent else [])
     assert [r.status for r in flight.replans] == ["verified"]
+
+
+def test_a_plan_that_cannot_become_a_mission_is_not_uploaded():
+    flight, vehicle, _, _ = make()
+
+    def refuse(plan):
+        raise GcsError("The plan cannot become a mission for uav1: a loiter would enter an obstacle.")
+
+    flight.converter = refuse
+    flight.handle(position(0.0, 70.0))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "convert_failed" and "previous verified mission" in rec.message
+    assert vehicle.uploads == []
