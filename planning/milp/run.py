@@ -42,7 +42,8 @@ def _num(v: float) -> float | None:
 
 def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.ndarray | None = None,
         progress: Callable[[SolveProgress], None] | None = None, feasibility_only: bool = False,
-        threads: int | None = None) -> RunResult:
+        threads: int | None = None, clock_offset: float = 0.0) -> RunResult:
+    """Solve; times in progress reports and first_feasible_s are offset by `clock_offset` seconds."""
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("time_limit", float(time_limit))
@@ -56,7 +57,7 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
     if feasibility_only:
         n = builder.n_cols
         h.changeColsCost(n, np.arange(n, dtype=np.int32), np.zeros(n))
-    t0 = time.monotonic()
+    t0 = time.monotonic() - clock_offset
     first: list[float] = []
     last_report = [0.0]
 
@@ -86,7 +87,7 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
         sol.value_valid = True
         h.setSolution(sol)
     h.run()
-    elapsed = time.monotonic() - t0
+    elapsed = time.monotonic() - t0 - clock_offset
     ms = h.getModelStatus()
     info = h.getInfo()
     has_sol = info.primal_solution_status == 2  # kSolutionStatusFeasible
@@ -107,6 +108,6 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
     else:
         status = "error"
     if has_sol and not first:
-        first.append(elapsed)
+        first.append(elapsed + clock_offset)
     return RunResult(status=status, x=x, objective=obj, bound=bound, gap=gap, time_s=elapsed,
                      first_feasible_s=first[0] if first else None, model_status=h.modelStatusToString(ms))

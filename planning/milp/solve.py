@@ -44,6 +44,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     for attempt in range(tries):
         m = build(problem, n, f)
         build_s = time.monotonic() - t0
+        start = None
         if m.blocked and auto and attempt < tries - 1:
             n = int(n * 1.4) + 1
             continue
@@ -53,7 +54,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
             start = _warm(m) if f.warm_start else None
             remaining = max(0.5, limit - (time.monotonic() - t0))
             r = run(m.b, time_limit=remaining, mip_gap=problem.planner.mip_gap, start=start,
-                    progress=progress)
+                    progress=progress, clock_offset=time.monotonic() - t0)
         if r.status == "infeasible" and auto and attempt < tries - 1:
             n = int(n * 1.4) + 1
             continue
@@ -69,6 +70,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         "cost": problem.planner.cost,
         "model_status": r.model_status,
         "build_time_s": round(build_s, 4),
+        "warm_start_found": start is not None,
         "first_feasible_s": r.first_feasible_s,
     }
     if r.status == "infeasible":

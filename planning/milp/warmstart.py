@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 
 import numpy as np
 
@@ -42,8 +43,9 @@ def _length(route: list[Vec]) -> float:
     return sum(math.dist(route[i], route[i + 1]) for i in range(len(route) - 1))
 
 
-def _assign(m: Model) -> list[list[int]]:
-    """Waypoints per UAV: nearest start for several UAVs, then the best order of each UAV's share."""
+def _assign(m: Model) -> list[list[list[int]]]:
+    """Candidate waypoint orders per UAV (best first): nearest start shares them out for several
+    UAVs, then each share's orders by straight-line tour length (the two best are tried)."""
     pr = m.problem
     n_w = len(pr.waypoints)
     if len(pr.uavs) == 1 or pr.planner.order == "fixed":
@@ -57,16 +59,15 @@ def _assign(m: Model) -> list[list[int]]:
     out = []
     for p, s in enumerate(share):
         if pr.planner.order == "fixed" or len(s) > 6:
-            out.append(s)
+            out.append([s])
             continue
         u = pr.uavs[p]
-        best, best_len = s, math.inf
-        for perm in itertools.permutations(s):
+
+        def length(perm: tuple[int, ...], u=u) -> float:
             pts = [u.start[:2]] + [pr.waypoints[c].at for c in perm] + ([u.target] if u.target else [])
-            d = sum(math.dist(pts[i], pts[i + 1]) for i in range(len(pts) - 1))
-            if d < best_len:
-                best, best_len = list(perm), d
-        out.append(best)
+            return sum(math.dist(pts[i], pts[i + 1]) for i in range(len(pts) - 1))
+
+        out.append([list(q) for q in sorted(itertools.permutations(s), key=length)[:2]])
     return out
 
 
@@ -132,8 +133,8 @@ def _cruise_speeds(m: Model) -> list[float]:
     veh = m.problem.vehicle
     lo = max(veh.v_min / math.cos(math.pi / veh.polygon_sides) * 1.05, 1.0)
     if m.problem.planner.cost == "fuel":
-        return [max(lo, f * veh.v_max) for f in (0.35, 0.5, 0.75)]
-    return [max(lo, f * veh.v_max) for f in (0.75, 0.5, 1.0)]
+        return sorted({max(lo, f * veh.v_max) for f in (0.35, 0.5, 0.25)})
+    return sorted({max(lo, f * veh.v_max) for f in (0.5, 0.3, 0.75)}, reverse=True)
 
 
 def _fix(b: ModelBuilder, col: int, value: float) -> None:
@@ -141,7 +142,8 @@ def _fix(b: ModelBuilder, col: int, value: float) -> None:
     b.ub[col] = value
 
 
-def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: bool, fix_sides: bool):
+def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: bool, fix_sides: bool,
+                clear: float = -np.inf):
     b = ModelBuilder.__new__(ModelBuilder)
     b.__dict__.update(m.b.__dict__)
     b.lb = list(m.b.lb)
@@ -162,6 +164,8 @@ def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: boo
             pts = refs[p][steps]
             scores = [float(np.min(pts @ normal) - off) for (normal, off), _ in options]
             best = int(np.argmax(scores))
+            if scores[best] < clear:
+                continue  # the reference is near this obstacle here: leave the side to the solver
             for i, (_, col) in enumerate(options):
                 _fix(b, col, 1.0 if i == best else 0.0)
     if fix_speed:
@@ -181,15 +185,63 @@ def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: boo
     return b
 
 
-def mip_start(m: Model, *, time_limit: float = 1.0) -> np.ndarray | None:
+def _binary_steps(m: Model) -> dict[int, int]:
+    """The step each binary decides about (for relax-and-fix over time)."""
+    step: dict[int, int] = {}
+    for cand in m.visits:
+        for _, k, col in cand:
+            step[col] = k
+    for a in m.arrival:
+        for k, col in a.items():
+            step[col] = k
+    for _, ends, options in m.side_binaries:
+        for _, col in options:
+            step[col] = max(ends)
+    for (_, k), cols in m.speed_binaries.items():
+        for col in cols:
+            step[col] = k
+    return step
+
+
+def relax_and_fix(m: Model, *, window: int = 10, stage_time: float = 2.0) -> np.ndarray | None:
+    """Integer binaries in one time window at a time, later ones relaxed, earlier ones fixed."""
+    step = _binary_steps(m)
+    n = m.n_steps
+    fixed: dict[int, float] = {}
+    x = None
+    for lo in range(0, n + 1, window):
+        hi = lo + window
+        b = ModelBuilder.__new__(ModelBuilder)
+        b.__dict__.update(m.b.__dict__)
+        b.lb = list(m.b.lb)
+        b.ub = list(m.b.ub)
+        for col, v in fixed.items():
+            b.lb[col] = b.ub[col] = v
+        b.integer = [c for c in m.b.integer if c in fixed or step.get(c, n) < hi]
+        r = run(b, time_limit=stage_time, mip_gap=0.2)
+        if r.x is None:
+            return None
+        x = r.x
+        for c in m.b.integer:
+            if step.get(c, n) < hi and c not in fixed:
+                fixed[c] = float(round(x[c]))
+    return x
+
+
+def mip_start(m: Model, *, time_limit: float = 1.0, budget: float = 6.0) -> np.ndarray | None:
     """A full solution vector feasible for `m`, or None if the staged fixings all fail."""
-    orders = _assign(m)
+    deadline = time.monotonic() + budget
+    options = _assign(m)
+    variants = [[opts[min(i, len(opts) - 1)] for opts in options] for i in range(max(map(len, options)))]
     stages = [
         dict(window=1, fix_speed=True, fix_sides=True),
         dict(window=3, fix_speed=False, fix_sides=True),
-        dict(window=4, fix_speed=False, fix_sides=False),
+        dict(window=5, fix_speed=False, fix_sides=True, clear=m.problem.vehicle.v_max * m.dt),
     ]
-    for make, cruise in [(f, c) for c in _cruise_speeds(m) for f in (_timed, _uniform)]:
+    for orders, make, cruise in [(o, f, c) for c in _cruise_speeds(m) for o in variants
+                                 for f in (_timed, _uniform)]:
+        if time.monotonic() > deadline:
+            return None
         timed = [make(m, p, orders[p], cruise) for p in range(len(m.problem.uavs))]
         refs = [t[0] for t in timed]
         visits = [t[1] for t in timed]
@@ -198,4 +250,6 @@ def mip_start(m: Model, *, time_limit: float = 1.0) -> np.ndarray | None:
             r = run(_restricted(m, refs, visits, arrivals, **st), time_limit=time_limit, mip_gap=0.05)
             if r.x is not None:
                 return r.x
-    return None
+    if time.monotonic() > deadline:
+        return None
+    return relax_and_fix(m, stage_time=min(2.0, (deadline - time.monotonic()) / 5))
