@@ -164,8 +164,10 @@ def _obstacle_violations(
 def _deepest(a: np.ndarray, b: np.ndarray, poly) -> tuple[float, float]:
     """Largest distance to the obstacle boundary of a point of segment a-b inside it, and where
     (fraction along a-b). Each piece of the segment inside the obstacle is sampled densely, then
-    refined by golden section around its best sample (the distance is 1-Lipschitz, so the dense
-    pass alone is already within half a sample spacing)."""
+    again around the best sample, four times over. The distance is 1-Lipschitz along the segment,
+    so the result is a lower bound on the true depth, short by at most 1/128 of the piece's length
+    in general and by about 2e-5 of it where the depth has a single peak (always so in a convex
+    obstacle)."""
     boundary = poly.boundary
     ab = b - a
     ll = float(ab @ ab)
@@ -177,35 +179,15 @@ def _deepest(a: np.ndarray, b: np.ndarray, poly) -> tuple[float, float]:
         if piece.geom_type != "LineString" or piece.length == 0.0:
             continue  # a single shared point has no depth
         coords = np.asarray(piece.coords)
-        fu, fw = sorted(float((c - a) @ ab) / ll for c in (coords[0], coords[-1]))
-        s = np.linspace(fu, fw, 65)
-        d = shapely.distance(shapely.points(a[None, :] + s[:, None] * ab[None, :]), boundary)
-        i = int(np.argmax(d))
-        cand = _refine(a, b, poly, boundary, s[max(i - 1, 0)], s[min(i + 1, len(s) - 1)])
-        if cand[0] > best[0]:
-            best = cand
+        lo, hi = sorted(float((c - a) @ ab) / ll for c in (coords[0], coords[-1]))
+        for n in (65, 17, 17, 17):
+            f = np.linspace(lo, hi, n)
+            d = shapely.distance(shapely.points(a[None, :] + f[:, None] * ab[None, :]), boundary)
+            i = int(np.argmax(d))
+            if d[i] > best[0]:
+                best = (float(d[i]), float(f[i]))
+            lo, hi = f[max(i - 1, 0)], f[min(i + 1, n - 1)]
     return best
-
-
-def _refine(a, b, poly, boundary, lo: float, hi: float) -> tuple[float, float]:
-    def depth(f: float) -> float:
-        p = ShapelyPoint(a + f * (b - a))
-        return float(shapely.distance(p, boundary)) if poly.contains_properly(p) else 0.0
-
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-    f1, f2 = depth(x1), depth(x2)
-    for _ in range(40):
-        if f1 >= f2:
-            hi, x2, f2 = x2, x1, f1
-            x1 = hi - g * (hi - lo)
-            f1 = depth(x1)
-        else:
-            lo, x1, f1 = x1, x2, f2
-            x2 = lo + g * (hi - lo)
-            f2 = depth(x2)
-    best = x1 if f1 >= f2 else x2
-    return max(f1, f2), float(best)
 
 
 def _separation_violations(

@@ -64,9 +64,23 @@ class _ConvexSet:
         self.pmin = proj.min(axis=2)
         self.pmax = proj.max(axis=2)
         self.tree = STRtree(list(polys))
+        mid = np.array([(p.bounds[0] + p.bounds[2], p.bounds[1] + p.bounds[3]) for p in polys]) / 2
+        self.centre = mid
+        radius = np.hypot(*(self.v - mid[:, None, :]).transpose(2, 0, 1)).max(axis=1) * (1 + 1e-9) + 1e-9
+        self.radius2 = radius * radius
 
     def enters(self, a: np.ndarray, b: np.ndarray, geoms: np.ndarray) -> np.ndarray:
         seg, obs = self.tree.query(geoms)  # bounding boxes only; the test below is exact enough
+        # cheap first cut: a segment that stays out of a polygon's enclosing disc (with room for
+        # rounding) cannot enter it; most box candidates of long segments go here
+        ax, ay = a[:, 0][seg], a[:, 1][seg]
+        dx, dy = b[:, 0][seg] - ax, b[:, 1][seg] - ay
+        cx, cy = self.centre[:, 0][obs] - ax, self.centre[:, 1][obs] - ay
+        dd = dx * dx + dy * dy
+        t = np.clip((cx * dx + cy * dy) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        ex, ey = t * dx - cx, t * dy - cy
+        near = ex * ex + ey * ey < self.radius2[obs]
+        seg, obs = seg[near], obs[near]
         out = np.zeros(len(a), dtype=bool)
         for lo in range(0, len(seg), 50_000):  # bounded memory
             s, o = seg[lo : lo + 50_000], obs[lo : lo + 50_000]
@@ -96,13 +110,17 @@ def _is_convex(poly: Polygon) -> bool:
 @dataclass(frozen=True, eq=False)
 class VisibilityGraph:
     nodes: np.ndarray  # (N, 2) free-space corners of the grown obstacles
+    before: np.ndarray  # (N, 2) the corner before each node on its ring ...
+    after: np.ndarray  # (N, 2) ... and the one after
     obstacles: tuple[Polygon, ...]  # merged grown obstacles (clipped to the bounds)
     grown: tuple[Polygon, ...]  # each input polygon grown by the margin, in input order
     area: Polygon | None  # the bounds, if any
     margin: float
-    convex: _ConvexSet | None  # the convex ones among `obstacles`, tested with numpy
+    convex: _ConvexSet | None  # the convex ones among `grown`, tested with numpy
     other: tuple[Polygon, ...]  # the rest, tested with shapely predicates
     other_tree: STRtree | None
+    seams: tuple = ()  # edges where two obstacles abut: inside the merged obstacle
+    seam_tree: STRtree | None = None
 
     def blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """For segments a[i]-b[i]: True where the segment enters an obstacle's interior."""
@@ -110,7 +128,7 @@ class VisibilityGraph:
         b = np.atleast_2d(np.asarray(b, dtype=float))
         a, b = (np.ascontiguousarray(x) for x in np.broadcast_arrays(a, b))
         out = np.zeros(len(a), dtype=bool)
-        if len(a) == 0 or not self.obstacles:
+        if len(a) == 0 or not self.grown:
             return out
         same = np.all(a == b, axis=1)
         geoms = np.empty(len(a), dtype=object)
@@ -126,6 +144,11 @@ class VisibilityGraph:
                 polys = np.asarray(self.other, dtype=object)
                 enters = ~shapely.touches(geoms[seg], polys[obs])
                 out[seg[enters]] = True
+        if self.seam_tree is not None:
+            seg, sm = self.seam_tree.query(geoms, predicate="intersects")
+            if len(seg):
+                along = shapely.length(shapely.intersection(geoms[seg], np.asarray(self.seams)[sm])) > 0
+                out[seg[along]] = True
         return out
 
     def visible_from(self, p: Sequence[float]) -> np.ndarray:
@@ -162,40 +185,86 @@ def build_graph(
     if area is not None:
         merged = merged.intersection(area)
     parts = tuple(g for g in shapely.get_parts(merged) if g.geom_type == "Polygon" and g.area > 0)
-    nodes = [c for g in parts for c in _convex_corners(g)]
-    arr = np.array(nodes, dtype=float).reshape(-1, 2)
+    corners = [_corner_arrays(g) for g in parts]
+    arr, before, after = (np.vstack([c[k] for c in corners]).reshape(-1, 2) if corners else np.zeros((0, 2))
+                          for k in range(3))
     if area is not None and len(arr):
         inside = shapely.contains_xy(area, arr[:, 0], arr[:, 1])  # corners on the bounds are useless
-        arr = arr[inside]
-    convex = [g for g in parts if _is_convex(g)]
-    other = tuple(g for g in parts if not _is_convex(g))
+        arr, before, after = arr[inside], before[inside], after[inside]
+    # Blocking is tested against each grown polygon, not the merged shapes: convex ones (the
+    # usual case) go to the numpy test. A segment can enter the merged interior without entering
+    # any single polygon only along a seam, where two polygons abut edge to edge; seams are
+    # tested separately.
+    convex = [g for g in grown if _is_convex(g)]
+    other = tuple(g for g in grown if not _is_convex(g))
+    seams = _seams(grown)
     return VisibilityGraph(
-        nodes=arr, obstacles=parts, grown=grown, area=area, margin=margin,
+        nodes=arr, before=before, after=after, obstacles=parts, grown=grown, area=area, margin=margin,
         convex=_ConvexSet(convex) if convex else None,
         other=other, other_tree=STRtree(list(other)) if other else None,
+        seams=seams, seam_tree=STRtree(list(seams)) if seams else None,
     )
+
+
+def _seams(polys: Sequence[Polygon]) -> tuple:
+    """Boundary stretches shared by two polygons whose interiors do not overlap."""
+    if len(polys) < 2:
+        return ()
+    tree = STRtree(list(polys))
+    a, b = tree.query(list(polys), predicate="touches")
+    keep = a < b
+    out = []
+    for i, j in zip(a[keep], b[keep], strict=True):
+        shared = shapely.intersection(polys[i].boundary, polys[j].boundary)
+        out += [g for g in shapely.get_parts(shapely.line_merge(shapely.union_all(
+            [g for g in shapely.get_parts(shared) if g.geom_type == "LineString" and g.length > 0]
+        ))) if g.geom_type == "LineString" and g.length > 0] if not shared.is_empty else []
+    return tuple(out)
 
 
 def _convex_corners(poly: Polygon) -> list[Point]:
     """Corners where the obstacle is convex, i.e. reflex corners of free space (on every ring)."""
+    return [(float(x), float(y)) for x, y in _corner_arrays(poly)[0]]
+
+
+def _corner_arrays(poly: Polygon) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Convex corners with the corner before and after each on its ring."""
     poly = shapely.geometry.polygon.orient(poly, 1.0)  # exterior ccw, holes cw: obstacle on the left
-    out = []
+    out: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     for ring in (poly.exterior, *poly.interiors):
         c = np.asarray(ring.coords)[:-1]
-        e_in = c - np.roll(c, 1, axis=0)
-        e_out = np.roll(c, -1, axis=0) - c
-        cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-        out += [(float(x), float(y)) for (x, y), z in zip(c, cross, strict=True) if z > 0]
-    return out
+        before, after = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
+        e_in, e_out = c - before, after - c
+        convex = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0] > 0
+        out.append((c[convex], before[convex], after[convex]))
+    return tuple(np.vstack([o[k] for o in out]).reshape(-1, 2) for k in range(3))  # type: ignore[return-value]
 
 
-def _adjacency(points: np.ndarray, graph: VisibilityGraph) -> np.ndarray:
-    """Dense matrix of segment lengths between mutually visible points, inf elsewhere."""
+def _tangent(a: np.ndarray, b: np.ndarray, before: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """Whether the line a-b only touches the obstacle at corner b (both ring neighbours of b on
+    one side): a shortest route turns at a corner only along such lines, so the others need no
+    visibility test (the reduced visibility graph)."""
+    d = b - a
+    s1 = d[:, 0] * (before[:, 1] - b[:, 1]) - d[:, 1] * (before[:, 0] - b[:, 0])
+    s2 = d[:, 0] * (after[:, 1] - b[:, 1]) - d[:, 1] * (after[:, 0] - b[:, 0])
+    return ~(((s1 > 0) & (s2 < 0)) | ((s1 < 0) & (s2 > 0)))
+
+
+def _adjacency(points: np.ndarray, graph: VisibilityGraph, node_of: np.ndarray) -> np.ndarray:
+    """Dense matrix of segment lengths between mutually visible points, inf elsewhere.
+    node_of[p] is point p's index in graph.nodes (-1 for start/goal); edges into a node are kept
+    only if tangent there."""
     n = len(points)
     w = np.full((n, n), np.inf)
     if n < 2:
         return w
     i, j = np.triu_indices(n, k=1)
+    keep = np.ones(len(i), dtype=bool)
+    for end, other in ((i, j), (j, i)):
+        at = node_of[end] >= 0
+        k = node_of[end[at]]
+        keep[at] &= _tangent(points[other[at]], points[end[at]], graph.before[k], graph.after[k])
+    i, j = i[keep], j[keep]
     ok = ~graph.blocked(points[i], points[j])
     d = np.hypot(*(points[i[ok]] - points[j[ok]]).T)
     w[i[ok], j[ok]] = d
@@ -242,7 +311,8 @@ def shortest_path(
     if not graph.blocked(np.array([s]), np.array([g]))[0]:
         return [s, g]
     pts = np.vstack([np.array([s, g]), graph.nodes])
-    dist, prev = _dijkstra(_adjacency(pts, graph), 0)
+    node_of = np.concatenate([[-1, -1], np.arange(len(graph.nodes))])
+    dist, prev = _dijkstra(_adjacency(pts, graph, node_of), 0)
     if not np.isfinite(dist[1]):
         raise NoPathError(f"no obstacle-free route from {s} to {g}: the obstacles close it off")
     route = [1]
@@ -253,12 +323,19 @@ def shortest_path(
 
 @dataclass(frozen=True, eq=False)
 class CostToGo:
-    """Shortest-route distance to `goal`; `nodes[-1]` is the goal itself."""
+    """Shortest-route distance to `goal`; `nodes[-1]` is the goal itself.
+
+    cost[k] is the shortest route to the goal that goes on from node k along a line tangent to
+    its obstacle -- i.e. the rest of any route that turns at k, which is every shortest route
+    through k. Routes *starting* at k may leave it in other directions, so cost[k] can be larger
+    than cost_at(nodes[k]); the terminal cost min_k |p - node_k| + cost[k] over the nodes p sees
+    is exact either way, because the first corner of a shortest route from p is turned at.
+    """
 
     graph: VisibilityGraph
     goal: Point
     nodes: np.ndarray  # (N + 1, 2)
-    cost: np.ndarray  # (N + 1,) route length to the goal from each node, inf if cut off
+    cost: np.ndarray  # (N + 1,) as above; inf if cut off from the goal
     next_node: np.ndarray  # (N + 1,) next node on the route, -1 at the goal and where cut off
 
     def __call__(self, p: Sequence[float]) -> float:
@@ -305,7 +382,8 @@ def cost_to_go(
     graph.check_free(g, "goal")
     pts = np.vstack([graph.nodes, np.array([g])])
     gi = len(pts) - 1
-    dist, prev = _dijkstra(_adjacency(pts, graph), gi)
+    node_of = np.concatenate([np.arange(len(graph.nodes)), [-1]])
+    dist, prev = _dijkstra(_adjacency(pts, graph, node_of), gi)
     nxt = np.where(np.isfinite(dist), prev, -1)
     nxt[gi] = -1
     return CostToGo(graph=graph, goal=g, nodes=pts, cost=dist, next_node=nxt)

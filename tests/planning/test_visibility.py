@@ -147,10 +147,18 @@ def test_cost_to_go_matches_shortest_paths():
         route = shortest_path(start, goal, obstacles, margin=5.0)
         assert ctg(start) == pytest.approx(length(route))
         assert np.allclose(ctg.route_from(start), route)
-    # every node's cost is its own shortest route
+    # from every node: cost_at is the node's own shortest route; the stored cost (routes that turn
+    # there) is never shorter, and equal for the nodes on the routes above
+    starts = [(0.0, 0.0), (300.0, 100.0), (-200.0, 150.0)]
+    on_routes = {tuple(p) for s in starts for p in ctg.route_from(s)[1:-1]}
     for k in range(len(ctg.nodes) - 1):
         n = tuple(ctg.nodes[k])
-        assert ctg.cost[k] == pytest.approx(length(shortest_path(n, goal, obstacles, margin=5.0)))
+        own = length(shortest_path(n, goal, obstacles, margin=5.0))
+        assert ctg(n) == pytest.approx(own)
+        assert ctg.cost[k] >= own - 1e-9
+        if n in on_routes:
+            assert ctg.cost[k] == pytest.approx(own)
+    assert on_routes
     assert ctg.aim_node((0.0, 310.0)) == len(ctg.nodes) - 1  # sees the goal
     assert math.isinf(ctg((150.0, 150.0)))  # inside an obstacle: no visible node
 
@@ -172,7 +180,8 @@ def test_vectorised_blocking_test_agrees_with_shapely_predicates():
     polys = [p for p in polys if Polygon(p).is_valid and Polygon(p).area > 1]
     g = build_graph(polys)
     assert g.convex is not None
-    corners = np.array([c for p in g.obstacles for c in p.exterior.coords[:-1]])
+    corners = g.nodes  # (corners where overlapping polygons cross are rounded: not nodes, not tested)
+    assert len(corners) > 50
     a = np.vstack([rng.uniform(-50, 1050, (1500, 2)), corners[rng.integers(0, len(corners), 1500)]])
     b = np.vstack([rng.uniform(-50, 1050, (1500, 2)), corners[rng.integers(0, len(corners), 1500)]])
     got = g.blocked(a, b)
