@@ -35,10 +35,21 @@ PATTERNS = ["search_spiral.toml", "search_expanding_square.toml", "search_sector
             "search_parallel_track.toml", "search_creeping_line.toml"]
 
 
+WARM_START_FAILURES: list[str] = []
+
+
 def _solver():
+    """planning.milp.solve; if its route warm start raises, solve once more without it (and say so)."""
     from planning.milp import solve
 
-    return solve
+    def run(problem, **kw):
+        try:
+            return solve(problem, **kw)
+        except (KeyError, IndexError) as exc:
+            WARM_START_FAILURES.append(f"{len(problem.waypoints)} waypoints: {type(exc).__name__} {exc}")
+            return solve(problem, warm_start=False, **kw)
+
+    return run
 
 
 def _run(path: Path, planner: str, time_limit: float) -> dict:
@@ -104,6 +115,8 @@ def main() -> int:
     if one and two:
         print(f"goal: two UAVs {100 * (1 - two / one):.0f} % sooner than one (r_cam 178, >= 40 %): "
               f"{'met' if two <= 0.6 * one else 'NOT met'}")
+    for w in WARM_START_FAILURES:
+        print(f"MILP warm start raised ({w}); that case was solved without a warm start")
     for k, r in results.items():
         if r.get("notes"):
             print(f"{k}: {' | '.join(r['notes'])}")

@@ -126,8 +126,9 @@ def rounded_polyline(points: Sequence[tuple[float, float]], limits: Limits, step
 
 
 def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_end: float = 0.0,
-          t0: float = 0.0) -> list[Sample]:
-    """Fastest speed profile within the track's ceilings and a, sampled every dt seconds."""
+          t0: float = 0.0, mass: float = 1.0) -> list[Sample]:
+    """Fastest speed profile within the track's ceilings and a, sampled every dt seconds (forces
+    for a point of `mass` kg)."""
     xy, cap = track.xy, track.v_limit.astype(float).copy()
     if len(xy) < 2:
         return [Sample(t=t0, x=float(xy[0, 0]), y=float(xy[0, 1]), vx=0.0, vy=0.0)]
@@ -153,7 +154,12 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
     y = np.interp(sq, s, xy[:, 1])
     heading = np.unwrap(np.arctan2(np.diff(xy[:, 1]), np.diff(xy[:, 0])))
     hq = np.interp(sq, s[:-1] + ds / 2.0, heading)
+    vx, vy = vq * np.cos(hq), vq * np.sin(hq)
+    # The force that takes each sample's velocity to the next one's (zero-order hold, as the MILP's).
+    dtq = np.maximum(np.diff(tq), 1e-9)
+    fx = np.append(mass * np.diff(vx) / dtq, 0.0)
+    fy = np.append(mass * np.diff(vy) / dtq, 0.0)
     return [
-        Sample(t=float(ti), x=float(xi), y=float(yi), vx=float(vi * math.cos(h)), vy=float(vi * math.sin(h)))
-        for ti, xi, yi, vi, h in zip(tq, x, y, vq, hq, strict=True)
+        Sample(t=float(ti), x=float(xi), y=float(yi), vx=float(a), vy=float(b), fx=float(c), fy=float(d))
+        for ti, xi, yi, a, b, c, d in zip(tq, x, y, vx, vy, fx, fy, strict=True)
     ]

@@ -49,17 +49,18 @@ def _ends(problem: Problem) -> list[tuple[Point, Point]]:
     return out
 
 
-def _transit(a: Point, b: Point, problem: Problem, limits: Limits) -> Track:
-    """Line of sight, or the shortest way around known obstacles when they block it."""
+def _route(a: Point, b: Point, problem: Problem, limits: Limits) -> list[Point]:
+    """Corner points from a to b: line of sight, or the shortest way around known obstacles."""
     polys = [o.polygon for o in problem.known_obstacles]
     if not polys or math.dist(a, b) < 1e-6:
-        return line(a, b, limits)
-    try:
-        from planning.visibility import shortest_path
-    except ImportError as exc:  # pragma: no cover - depends on the geometry module being present
-        raise SearchPlanError("obstacles need planning.visibility for transits, which is missing") from exc
-    route = shortest_path(a, b, polys, margin=max(limits.turn_radius() * 0.1, 10.0))
-    return rounded_polyline(route, limits)
+        return [a, b]
+    from planning.visibility import shortest_path
+
+    return shortest_path(a, b, polys, margin=max(limits.turn_radius() * 0.1, 10.0))
+
+
+def _transit(a: Point, b: Point, problem: Problem, limits: Limits) -> Track:
+    return rounded_polyline(_route(a, b, problem, limits), limits)
 
 
 def _path(name: str, samples: list[Sample], visit_points: Sequence[Point],
@@ -98,7 +99,7 @@ def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, 
                    + _transit(share[-1], base, problem, limits))
         else:
             trk = rounded_polyline([start, *share, base], limits)
-        samples = timed(trk, limits, SAMPLE_DT)
+        samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass)
         mine = [p for p in share if p not in claimed]
         claimed.update(mine)
         paths.append(_path(u.name, samples, mine, [index[p] for p in mine]))
@@ -218,10 +219,11 @@ def _milp_problem(problem: Problem, spec: SearchSpec, uavs: Sequence[Uav], wps: 
 def horizon_for(problem: Problem, routes: Sequence[Sequence[Point]], limits: Limits,
                 heuristic_flight: float) -> float:
     """Horizon T of 6.25, T = Γ s_path / v_max, with s_path the longest UAV route (start, its
-    waypoints, base) of the heuristic tour, and never shorter than the heuristic's own flight,
-    which already pays for slowing down in the lane turns."""
+    waypoints, base) of the heuristic tour, and with Γ also over the heuristic's own flight time,
+    which already pays for take-off, landing and slowing down in the lane turns (the MILP must
+    in addition put a sample on each waypoint, so it needs the margin)."""
     s_path = max(lawnmower.path_length(r) for r in routes)
-    return max(problem.planner.horizon_factor * s_path / limits.v_max, heuristic_flight)
+    return problem.planner.horizon_factor * max(s_path / limits.v_max, heuristic_flight)
 
 
 def _merge(plans: Sequence[Plan], ids: Sequence[Sequence[int]]) -> Plan:
@@ -262,8 +264,14 @@ def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequ
                                 progress=progress))
             ids.append([index[p] for p in share])
         return _merge(plans, ids), horizon
-    return solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=limit,
-                  progress=progress), horizon
+    plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=limit,
+                  progress=progress)
+    left = limit - plan.solve_time_s
+    if plan.status == "infeasible" and left > 1.0:  # proven too short: one longer try (6.26's margin)
+        horizon *= problem.planner.horizon_factor
+        plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=left,
+                      progress=progress)
+    return plan, horizon
 
 
 def _lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: Solver | None,
@@ -364,7 +372,7 @@ def _fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
     paths = []
     for u, (start, base), (a, b) in zip(problem.uavs, ends, ranges, strict=True):
         if b <= a:
-            samples = timed(line(start, base, limits), limits, SAMPLE_DT)
+            samples = timed(line(start, base, limits), limits, SAMPLE_DT, mass=problem.vehicle.mass)
             paths.append(UavPath(name=u.name, samples=tuple(samples), arrival_index=len(samples) - 1))
             continue
         lo, hi = idx[a], idx[b - 1] + (stride if b < len(idx) else 0)
@@ -376,8 +384,15 @@ def _fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
         else:
             d = piece.xy[-1] - piece.xy[-2] if len(piece.xy) > 1 else np.array([1.0, 0.0])
             back = spiral.los_return(p1, math.atan2(d[1], d[0]), base, limits)
-        full = _transit(start, p0, problem, limits) + piece + back
-        samples = timed(full, limits, SAMPLE_DT)
+        d0 = piece.xy[1] - piece.xy[0] if len(piece.xy) > 1 else np.array([1.0, 0.0])
+        h0 = math.atan2(d0[1], d0[0])
+        # Arrive on the pattern's heading: the last leg is steered in by line of sight.
+        route = _route(start, p0, problem, limits)
+        inbound = spiral.los_entry(route[-2], p0, h0, limits)
+        if len(route) > 2:
+            inbound = rounded_polyline(route[:-1], limits) + inbound
+        full = inbound + piece + back
+        samples = timed(full, limits, SAMPLE_DT, mass=problem.vehicle.mass)
         paths.append(UavPath(name=u.name, samples=tuple(samples), arrival_index=len(samples) - 1))
     return paths
 

@@ -182,17 +182,39 @@ def los_return(
     x, y, chi = x1, y1, heading
     pts = [(x, y)]
     total = math.dist(start, goal)
-    for _ in range(int(4 * (total + 10 * delta) / step) + 10):
+    pursuit, turned = False, 0.0
+    for _ in range(int(4 * (total + 10 * delta) / step) + 200):
+        if math.dist((x, y), goal) <= step:
+            break
         along = (x - x1) * math.cos(alpha) + (y - y1) * math.sin(alpha)
         e = -(x - x1) * math.sin(alpha) + (y - y1) * math.cos(alpha)  # 7.64
-        # Close to the base and on the line: the rest is the straight landing approach.
-        if along >= total - delta and abs(e) < step:
-            break
-        chi_d = alpha + math.atan2(-e, delta)  # 7.61-7.63
+        pursuit = pursuit or along >= total - delta
+        if pursuit:  # the last lookahead distance: head for the base itself
+            chi_d = math.atan2(goal[1] - y, goal[0] - x)
+        else:
+            chi_d = alpha + math.atan2(-e, delta)  # 7.61-7.63
         err = (chi_d - chi + math.pi) % (2 * math.pi) - math.pi
-        chi += max(-max_turn, min(max_turn, err))
+        if pursuit and abs(err) < math.radians(1.0):
+            break  # pointing at the base: the rest is the straight landing approach
+        turn = max(-max_turn, min(max_turn, err))
+        chi += turn
+        turned += abs(turn) if pursuit else 0.0
+        if turned > 2 * math.pi:  # circling a base inside the turn circle: fly out and come back
+            for _ in range(int(2 * limits.turn_radius() / step) + 1):
+                x, y = x + step * math.cos(chi), y + step * math.sin(chi)
+                pts.append((x, y))
+            turned = 0.0
         x, y = x + step * math.cos(chi), y + step * math.sin(chi)
         pts.append((x, y))
     pts.append(goal)
     xy = np.asarray(pts)
     return Track(xy, np.full(len(xy), limits.v_max))
+
+
+def los_entry(start: tuple[float, float], goal: tuple[float, float], heading: float, limits: Limits,
+              **kw: float) -> Track:
+    """From `start` to `goal`, arriving on `heading`: the LOS return flown backwards in time
+    (leave `goal` against `heading`, steer onto the line to `start`, then reverse the path)."""
+    back = los_return(goal, heading + math.pi, start, limits, **kw)
+    xy = back.xy[::-1].copy()
+    return Track(xy, back.v_limit[::-1].copy())

@@ -1,3 +1,4 @@
+import math
 from pathlib import Path
 
 import pytest
@@ -16,8 +17,13 @@ def test_every_search_scenario_plans_with_a_certificate(path):
     cov = plan.extra["coverage"]
     assert cov["area_m2"] > 0
     assert cov["fraction"] >= (0.85 if spec.pattern == "sector" else 0.95)
+    veh = problem.vehicle
     for u, p in zip(problem.uavs, plan.uavs, strict=True):
         assert (round(p.samples[-1].x, 6), round(p.samples[-1].y, 6)) == u.base
+        assert p.samples[0].t == 0.0 or p.samples[0].t > 0  # held UAVs start later, never earlier
+        # Flyable: speed within v_max; force (turn plus speed change, each <= f_max) well bounded.
+        assert max(math.hypot(s.vx, s.vy) for s in p.samples) <= veh.v_max + 1e-6
+        assert max(math.hypot(s.fx, s.fy) for s in p.samples) <= 1.25 * veh.f_max
 
 
 def test_search_errors_name_field_and_line():
