@@ -27,6 +27,7 @@ check them, as a MIP solver does when given the result as a start.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -53,8 +54,8 @@ class WarmStart:
     fy: np.ndarray
     speed_ok_from: int  # first index from which v_lo <= |v| <= v_max holds for good
     arrival_index: int | None  # first sample within arrival_tolerance of the route's end
-    hit_indices: tuple[int, ...]  # per hit vertex: the sample closest to it (in route order)
-    hit_errors: tuple[float, ...]  # ... and its distance, m
+    hit_indices: tuple[int, ...]  # per given hit vertex (in the order given), then the end: the
+    hit_errors: tuple[float, ...]  # sample that visits it, and its distance from it, m
     max_deviation: float  # largest distance from the given route of a sample up to the arrival, m
     corner_cuts: tuple[float, ...]  # per inner route corner: how far the rounded route passes inside it
 
@@ -80,7 +81,8 @@ def warm_start_trajectory(
     arrival_tolerance: float | None = None,
 ) -> WarmStart:
     """Fly `path` from path[0] with `start_velocity` for `steps` steps of `dt`; see the module doc
-    for what is guaranteed. The route's end is always a hit vertex."""
+    for what is guaranteed. `hit_vertices` index into `path` as given (repeated points allowed);
+    the route's end is always a hit vertex, reported last."""
     for name, val in (("v_max", v_max), ("f_max", f_max), ("mass", mass), ("dt", dt)):
         if not (val > 0 and math.isfinite(val)):
             raise ValueError(f"{name} must be a positive number, got {val}")
@@ -88,7 +90,12 @@ def warm_start_trajectory(
         raise ValueError(f"steps must be a non-negative integer, got {steps}")
     if corner_tolerance <= 0:
         raise ValueError(f"corner_tolerance must be positive, got {corner_tolerance}")
-    pts = _clean(path)
+    pts, where = _clean(path)
+    given = []
+    for h in hit_vertices:
+        if isinstance(h, bool) or not isinstance(h, int | np.integer) or not 0 <= h < len(where):
+            raise ValueError(f"hit_vertices: {h!r} is not an index into the path (0..{len(where) - 1})")
+        given.append(where[int(h)])
     v_lo = v_min / math.cos(math.pi / polygon_sides) if polygon_sides else v_min
     v_hi = v_max * (1 - _SHRINK)
     v_lo = v_lo * (1 + _SHRINK) if v_lo > 0 else 0.0
@@ -100,7 +107,7 @@ def warm_start_trajectory(
     du = acc * dt * (1 - _SHRINK)
     arrive_tol = corner_tolerance if arrival_tolerance is None else arrival_tolerance
 
-    hits = sorted({h for h in hit_vertices if 0 < h < len(pts) - 1} | {len(pts) - 1}) if len(pts) > 1 else []
+    hits = sorted({h for h in given if 0 < h < len(pts) - 1} | {len(pts) - 1}) if len(pts) > 1 else []
     ref = _Reference(pts, cruise, v_lo, acc, corner_tolerance, set(hits), arrive_tol)
 
     p = np.array(pts[0], dtype=float)
@@ -129,20 +136,30 @@ def warm_start_trajectory(
     ff = np.array(fs).reshape(-1, 2)
     cuts = tuple(ref.cuts.get(i, 0.0) for i in range(1, len(pts) - 1))
     s_hits = [ref.s_hit[h] for h in hits]
-    return _result(x, vv, ff, pts, hits, s_hits, np.array(prog), v_max * dt, v_lo, v_max, arrive_tol, cuts)
+    ws = _result(x, vv, ff, pts, hits, s_hits, np.array(prog), v_max * dt, v_lo, v_max, arrive_tol, cuts)
+    # report in the caller's terms: one entry per given hit vertex, in the order given, then the end
+    found = {0: (0, float(np.hypot(*(x[0] - np.array(pts[0])))))}
+    found.update({h: (k, e) for h, k, e in zip(hits, ws.hit_indices, ws.hit_errors, strict=True)})
+    last = len(pts) - 1
+    order = [*given, last]
+    return dataclasses.replace(ws, hit_indices=tuple(found[h][0] for h in order),
+                               hit_errors=tuple(found[h][1] for h in order))
 
 
-def _clean(path: Sequence[Point]) -> list[Point]:
+def _clean(path: Sequence[Point]) -> tuple[list[Point], list[int]]:
+    """The path without repeated consecutive points, and where each given point went."""
     pts: list[Point] = []
+    where: list[int] = []
     for i, q in enumerate(path):
         if len(q) != 2 or not all(math.isfinite(float(c)) for c in q):
             raise ValueError(f"path point {i} is not a finite (x, y) pair")
         q = (float(q[0]), float(q[1]))
         if not pts or q != pts[-1]:
             pts.append(q)
+        where.append(len(pts) - 1)
     if not pts:
         raise ValueError("path needs at least one point")
-    return pts
+    return pts, where
 
 
 class _Reference:
@@ -164,6 +181,12 @@ class _Reference:
             turn = math.atan2(u1[0] * u2[1] - u1[1] * u2[0], float(u1 @ u2))
             th = abs(turn)
             if th < 1e-9:
+                if i in hits:  # a visited vertex on a straight line: no arc, but still a hit
+                    self.cuts[i] = 0.0
+                    dense.append(_line(last, b))
+                    cap.append(np.full(len(dense[-1]), cruise))
+                    corner_at[i] = sum(len(d) for d in dense) - 1
+                    last = b
                 continue
             leg_in = np.hypot(*(b - a)) * (1.0 if i == 1 else 0.5)
             leg_out = np.hypot(*(c - b)) * (1.0 if i == n - 2 else 0.5)

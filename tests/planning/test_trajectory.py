@@ -76,6 +76,19 @@ def test_hit_vertices_are_visited_within_tolerance():
     assert ws.arrival_index == ws.hit_indices[-1] > 0  # not the start, though it is the same point
 
 
+def test_hit_vertices_on_a_straight_line_and_repeated_points():
+    # a waypoint in the middle of a straight leg, the start repeated, the waypoint repeated
+    path = [(0.0, 0.0), (0.0, 0.0), (200.0, 0.0), (200.0, 0.0), (400.0, 0.0)]
+    ws = fly(path, start_velocity=(6.0, 0.0), hit_vertices=[3, 2, 0], cruise_speed=10.0)
+    assert_model_limits(ws)
+    assert len(ws.hit_indices) == 4  # three given, then the end
+    assert ws.hit_indices[0] == ws.hit_indices[1] > 0 and ws.hit_indices[2] == 0
+    assert ws.hit_errors[0] <= 5.0 and ws.hit_errors[3] <= 5.0
+    assert ws.hit_indices[3] == ws.arrival_index > ws.hit_indices[0]
+    with pytest.raises(ValueError, match="hit_vertices: 5"):
+        fly(path, hit_vertices=[5])
+
+
 def test_route_around_grown_obstacles_keeps_clear_of_the_planned_ones():
     # the documented use: route with the planner's margin plus the corner tolerance
     squares = [
