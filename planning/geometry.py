@@ -24,11 +24,11 @@ def as_polygon(corners: Corners, *, name: str = "polygon") -> Polygon:
     if not all(len(p) == 2 and math.isfinite(p[0]) and math.isfinite(p[1]) for p in pts):
         raise ValueError(f"{name} has a corner that is not a finite (x, y) pair")
     poly = Polygon(pts)
+    if poly.area <= 0.0:
+        raise ValueError(f"{name} has zero area (its corners lie on one line)")
     if not poly.is_valid:
         reason = shapely.is_valid_reason(poly)
         raise ValueError(f"{name} is not a simple polygon ({reason})")
-    if poly.area <= 0.0:
-        raise ValueError(f"{name} has zero area")
     return poly
 
 
