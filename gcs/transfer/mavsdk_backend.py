@@ -91,6 +91,8 @@ class MavsdkBackend:
     def upload(self, items: Sequence[RawItem], mission_type: int = 0,
                progress: Callable[[int, int], None] | None = None) -> None:
         converted = [self._to_mavsdk(item) for item in items]
+        if converted and not any(item.current for item in items):
+            converted[0].current = 1  # MAVSDK insists on exactly one current item (CURRENT_INVALID)
         total = len(converted)
         if mission_type == 0:
             self._upload_with_progress(converted, total, progress)

@@ -58,7 +58,7 @@ def test_lost_acks_are_retried_with_rising_confirmation_and_other_messages_pass_
     set_mode(link, "auto", on_message=seen.append)
     assert [m.confirmation for m in link.sent] == [0, 1, 2]
     assert link.sent[0].param2 == 10.0  # ArduPlane AUTO
-    assert len(seen) == 2 and link.t == pytest.approx(3.0)
+    assert len(seen) == 2 and link.t == pytest.approx(2.0)
 
 
 def test_refusal_names_the_command_and_the_autopilots_reason():
@@ -72,10 +72,10 @@ def test_refusal_names_the_command_and_the_autopilots_reason():
 
 def test_silence_gives_up_after_the_retries():
     link = FakeLink(lambda m, n: [])
-    why = "did not acknowledge the command to arm within 1.5 s \\(4 tries\\)"
+    why = "did not acknowledge the command to arm within 1.0 s \\(6 tries\\)"
     with pytest.raises(CommandError, match=why):
         arm(link)
-    assert link.t == pytest.approx(6.0)
+    assert link.t == pytest.approx(6.0)  # 6 tries of 1 s
 
 
 def test_mode_params_for_both_autopilots_and_unknown_modes():

@@ -1,0 +1,28 @@
+"""Missions that look like what the planner produces: home, takeoff, waypoints with radii, speed changes."""
+
+from __future__ import annotations
+
+from missions.items import RawItem
+
+
+def survey_mission(n: int, lat: float = 67.28, lon: float = 14.40) -> tuple[RawItem, ...]:
+    """n items (n >= 3): home, takeoff, waypoints (frame 6, fractional radii and altitudes), an
+    occasional DO_CHANGE_SPEED, and RTL last."""
+    if n < 3:
+        raise ValueError("a survey mission needs at least 3 items")
+    lat7, lon7 = round(lat * 1e7), round(lon * 1e7)
+    out = [
+        RawItem(seq=0, frame=0, command=16, current=1, x=lat7, y=lon7, z=0.0),
+        RawItem(seq=1, frame=3, command=22, param1=15.0, x=lat7, y=lon7, z=40.0),
+    ]
+    for seq in range(2, n - 1):
+        if seq % 50 == 0:
+            out.append(RawItem(seq=seq, frame=2, command=178, param1=0.0, param2=18.5, param3=-1.0))
+            continue
+        out.append(RawItem(
+            seq=seq, frame=6, command=16, param2=2.4 + (seq % 7) * 0.3, param3=0.0,
+            x=lat7 + (seq // 20) * 900, y=lon7 + (seq % 20) * 2100 * (1 if (seq // 20) % 2 else -1),
+            z=80.0 + (seq % 13) * 0.337,
+        ))
+    out.append(RawItem(seq=n - 1, frame=2, command=20))
+    return tuple(out)
