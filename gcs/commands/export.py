@@ -1,9 +1,10 @@
 """`gcs export SCENARIO.toml|plan.json --format plan|waypoints|geojson|kml --out FILE [--uav NAME]`.
 
 A scenario is planned first (and refused unless the plan is feasible and safe); a saved plan.json
-is converted as it is. `.plan` and `.waypoints` hold one vehicle's mission with its geofence and
-rally points (WPL writes them to NAME.fence.waypoints / NAME.rally.waypoints beside the mission);
-GeoJSON and KML draw every UAV's path and mission, the obstacles, areas, fence and rally points.
+is converted as it is; a .plan or .waypoints mission file is rewritten in another format.
+`.plan` and `.waypoints` hold one vehicle's mission with its geofence and rally points (WPL writes
+them to NAME.fence.waypoints / NAME.rally.waypoints beside the mission); GeoJSON and KML draw every
+UAV's path and mission, the obstacles, areas, fence and rally points.
 """
 
 from __future__ import annotations
@@ -26,9 +27,18 @@ from missions.convert import (
     fence_and_rally,
     plan_to_missions,
 )
-from missions.formats import geojson, kml, write_mission_file, write_text_atomic
+from missions.formats import (
+    SUFFIXES,
+    MissionFileError,
+    geojson,
+    kml,
+    qgc_plan,
+    read_mission_file,
+    write_mission_file,
+    write_text_atomic,
+)
 from missions.items import MissionSet
-from planning.plan import Plan
+from planning.plan import Home, Plan
 
 Area = list[tuple[float, float]] | None
 FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".geojson", "kml": ".kml"}
@@ -39,7 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's sub-commands to the `gcs` parser."""
     p = sub.add_parser("export", help="write a plan as a QGC .plan, .waypoints, GeoJSON or KML file",
                        description=__doc__.split("\n\n", 1)[1] if __doc__ else None)
-    p.add_argument("source", type=Path, help="scenario TOML (planned first) or plan.json")
+    p.add_argument("source", type=Path,
+                   help="scenario TOML (planned first), plan.json, or a .plan/.waypoints mission file")
     p.add_argument("--format", choices=sorted(FORMATS), help="file format (default: from the --out suffix)")
     p.add_argument("--out", type=Path, required=True, help="file to write")
     p.add_argument("--uav", help="which UAV's mission (needed for .plan/.waypoints when a plan has several)")
@@ -72,6 +83,8 @@ def run_export(args: argparse.Namespace) -> int:
     if fmt in ("plan", "waypoints") and args.out.suffix.lower() != FORMATS[fmt]:
         raise GcsError(f"a {fmt} file must be named *{FORMATS[fmt]} (other tools go by the suffix), "
                        f"not {args.out.name}.")
+    if args.source.suffix.lower() in SUFFIXES:
+        return _convert_file(args.source, args.out, fmt)
     source = _load(args)
     plan, area = source.plan, source.area
     _check_plan(plan, args.allow_unsafe)
@@ -98,6 +111,39 @@ def run_export(args: argparse.Namespace) -> int:
               f"{len(extra.rally)} rally items", file=sys.stderr)
     print(" ".join(str(p) for p in written))
     return 0
+
+
+def _convert_file(source: Path, out: Path, fmt: str) -> int:
+    """An existing mission file in another format (e.g. .waypoints -> .plan, or onto a map)."""
+    try:
+        ms = read_mission_file(source)
+        home = _home_of(source, ms)
+        if fmt in ("plan", "waypoints"):
+            options = {"home": (home.lat, home.lon, home.alt)} if fmt == "plan" else {}
+            written = write_mission_file(out, ms, **options)
+        else:
+            view = {"home": home, "missions": {source.stem: ms}}
+            write_text_atomic(out, geojson.dump(**view) if fmt == "geojson" else kml.dump(**view))
+            written = [out]
+    except MissionFileError as exc:
+        raise GcsError(f"{exc}.") from exc
+    except OSError as exc:
+        raise GcsError(f"cannot read or write a mission file: {exc.strerror} ({exc.filename}).") from exc
+    except ValueError as exc:
+        raise GcsError(f"{source.name} cannot be written as {fmt}: {exc}.") from exc
+    print(" ".join(str(p) for p in written))
+    return 0
+
+
+def _home_of(source: Path, ms: MissionSet) -> Home:
+    if source.suffix.lower() == ".plan":
+        doc = qgc_plan.parse_document(source.read_text(encoding="utf-8"))
+        if doc.home is not None:
+            return Home(lat=doc.home[0], lon=doc.home[1], alt=doc.home[2])
+    if not ms.mission:
+        raise GcsError(f"{source.name} has no mission items to take a home position from.")
+    first = ms.mission[0]  # ArduPilot's home line
+    return Home(lat=first.lat_deg, lon=first.lon_deg, alt=first.z)
 
 
 @dataclass(frozen=True)

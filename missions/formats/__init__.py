@@ -17,7 +17,7 @@ from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionSet, R
 
 __all__ = ["MissionFileError", "read_mission_file", "write_mission_file", "SUFFIXES"]
 
-SUFFIXES = (".waypoints", ".plan")
+SUFFIXES = (".waypoints", ".plan")  # mission files, by the suffix other tools know them by
 
 
 def read_mission_file(path: str | os.PathLike[str]) -> MissionSet:

@@ -136,3 +136,24 @@ camera_range = 100.0
 """)
     assert main(["export", str(scenario), "--out", str(tmp_path / "s.plan")]) == 1
     assert "search scenario" in capsys.readouterr().err
+
+
+def test_mission_files_convert_between_formats_exactly(plan_json, tmp_path):
+    first = tmp_path / "m.waypoints"
+    assert main(["export", str(plan_json), "--out", str(first)]) == 0
+    original = read_mission_file(first)
+    assert main(["export", str(first), "--out", str(tmp_path / "m.plan")]) == 0
+    assert main(["export", str(tmp_path / "m.plan"), "--out", str(tmp_path / "again.waypoints")]) == 0
+    again = read_mission_file(tmp_path / "again.waypoints")
+    for part in ("mission", "fence", "rally"):
+        assert raw_items_equal(getattr(again, part), getattr(original, part)), part
+    assert main(["export", str(tmp_path / "m.plan"), "--out", str(tmp_path / "m.kml")]) == 0
+    assert "altitudeMode" in (tmp_path / "m.kml").read_text()
+
+
+def test_a_broken_mission_file_names_line_and_field(tmp_path, capsys):
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t95.0\t10.0\t0\t1\n")
+    assert main(["export", str(bad), "--out", str(tmp_path / "x.plan")]) == 1
+    assert "bad.waypoints, line 2, field LAT" in capsys.readouterr().err
+    assert not (tmp_path / "x.plan").exists()
