@@ -118,8 +118,13 @@ def _convert_file(source: Path, out: Path, fmt: str) -> int:
     try:
         ms = read_mission_file(source)
         home = _home_of(source, ms)
+        firmware = 3  # a .waypoints file is ArduPilot's, home on line 0
+        if source.suffix.lower() == ".plan":
+            firmware = qgc_plan.parse_document(source.read_text(encoding="utf-8")).firmware_type
         if fmt in ("plan", "waypoints"):
-            options = {"home": (home.lat, home.lon, home.alt)} if fmt == "plan" else {}
+            options: dict[str, Any] = {}
+            if fmt == "plan":
+                options = {"home": (home.lat, home.lon, home.alt), "firmware_type": firmware}
             written = write_mission_file(out, ms, **options)
         else:
             view = {"home": home, "missions": {source.stem: ms}}
