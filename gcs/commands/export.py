@@ -218,7 +218,9 @@ def _write(fmt: str, out: Path, plan: Plan, converted: dict[str, ConvertedMissio
     search_area = plan.extra.get("search_area")
     view: dict[str, Any] = {
         "home": plan.home, "plan": plan,
-        "missions": {name: m.mission_set(extra) for name, m in converted.items()},
+        # fence and rally are the plan's, not one UAV's: drawn once, with the first mission
+        "missions": {name: m.mission_set(extra if k == 0 else None) for k, (name, m) in
+                     enumerate(converted.items())},
         "sample_maps": {name: m.sample_of_seq for name, m in converted.items()},
         "search_area": [tuple(p) for p in search_area] if search_area else area,
     }
