@@ -184,9 +184,10 @@ def _draw_area_and_camera(ax, plan: Plan, area, camera_range) -> None:
                                       alpha=0.35, label="camera footprint", zorder=0))
     n = sum(len(p) for p in paths)
     if n <= _MAX_CAMERA_CIRCLES:
+        alpha = float(np.clip(25.0 / max(n, 1), 0.15, 0.5))  # many circles: fainter, or they blot
         for p in paths:
             for x, y in p:
-                ax.add_patch(Circle((y, x), camera_range, fill=False, ec="#3182bd", lw=0.4, alpha=0.5,
+                ax.add_patch(Circle((y, x), camera_range, fill=False, ec="#3182bd", lw=0.4, alpha=alpha,
                                     label="camera range at samples"))
 
 
