@@ -161,12 +161,12 @@ class _Source:
 
 def _load(args: argparse.Namespace) -> _Source:
     source: Path = args.source
+    if source.suffix.lower() == ".toml":
+        return _plan_scenario(source, args.time_limit)
     try:
         text = source.read_text(encoding="utf-8")
     except OSError as exc:
         raise GcsError(f"cannot read {source}: {exc.strerror}.") from exc
-    if source.suffix.lower() == ".toml":
-        return _plan_scenario(source, text, args.time_limit)
     try:
         plan = Plan.from_json(text)
     except (ValueError, KeyError, TypeError) as exc:
@@ -176,26 +176,18 @@ def _load(args: argparse.Namespace) -> _Source:
     return _Source(plan, area, float(plan.extra.get("waypoint_tolerance", 5.0)), None)
 
 
-def _plan_scenario(path: Path, text: str, time_limit: float | None) -> _Source:
-    from planning.milp import solve
-    from planning.problem import ProblemError
-    from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
+def _plan_scenario(path: Path, time_limit: float | None) -> _Source:
+    """Plan the scenario as `gcs plan` would (same loader, same choice of planner)."""
+    from gcs.commands.plan import load, plan_for
 
-    try:
-        tables = load_scenario_tables(text, str(path))
-        problem = problem_from_tables(tables, text=text, source=str(path))
-    except ScenarioError as exc:
-        raise GcsError(f"{exc}.") from exc
+    tables, problem = load(path)
     if "search" in tables:
-        # The [search] table picks the search planner, which `gcs plan` runs; planning it here as a
-        # plain MILP would silently drop the search pattern.
+        # Until `gcs plan`'s planner choice covers [search], planning it here would run a plain
+        # MILP and silently drop the search pattern.
         raise GcsError(f"{path.name} is a search scenario: plan it with `gcs plan {path} --out plan.json`, "
                        "then export plan.json.")
     print(f"planning {path.name} ...", file=sys.stderr)
-    try:
-        plan = solve(problem, time_limit=time_limit)
-    except ProblemError as exc:
-        raise GcsError(f"the scenario cannot be planned: {exc}.") from exc
+    plan = plan_for(tables, problem, time_limit=time_limit, progress=None)
     b = problem.bounds
     area = None if b is None else _rectangle({"x_min": b.x_min, "y_min": b.y_min, "x_max": b.x_max,
                                               "y_max": b.y_max})
