@@ -122,3 +122,17 @@ def readback(item: RawItem) -> RawItem:
         return replace(stored, frame=0, x=0, y=0, z=0.0)
     z = f32(int(f32(item.z) * 100.0) / 100.0) if not math.isnan(item.z) else item.z
     return replace(stored, frame=FRAME_READBACK.get(item.frame, item.frame), z=z)
+
+
+def for_restore(item: RawItem) -> RawItem:
+    """An item that ArduPlane stores exactly as `item` reads (for putting a backup back).
+
+    ArduPlane truncates altitude * 100 (in float32) to whole centimetres, so its own read-back of
+    80.67 m (float32 80.669998...) would be stored as 80.66 m when sent again; half a centimetre
+    away from zero lands the truncation on the intended centimetre.
+    """
+    if item.mission_type != 0 or item.command not in LOCATION_COMMANDS or math.isnan(item.z):
+        return item
+    centimetres = round(item.z * 100.0)
+    nudge = 0.5 if centimetres >= 0 else -0.5
+    return replace(item, z=(centimetres + nudge) / 100.0)

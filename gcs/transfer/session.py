@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Protocol
 
 from gcs.errors import GcsError
+from gcs.transfer.ardupilot_storage import for_restore
 from gcs.transfer.compare import compare, describe
 from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
 from missions.formats import write_mission_file
@@ -187,6 +188,8 @@ class TransactionalUpload:
 
     def _restore_one(self, mission_type: int, items: Sequence[RawItem]) -> bool:
         name = MISSION_TYPE_NAME[mission_type]
+        if self.backend.autopilot == "ardupilot":
+            items = [for_restore(item) for item in items]  # so it stores what it gave us, to the cm
         for attempt in range(1, self.restore_attempts + 1):
             try:
                 if items:

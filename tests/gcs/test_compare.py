@@ -71,3 +71,15 @@ def test_float32_rounding_and_nan():
 def test_count_and_description():
     diffs = compare([HOME, WP], [HOME], autopilot="ardupilot")
     assert describe(diffs) == "the item count: sent 2, read back 1"
+
+
+def test_restore_nudge_makes_ardupilot_store_its_own_readback_exactly():
+    from gcs.transfer.ardupilot_storage import for_restore
+
+    for z in (80.67, 80.66999816894531, -12.35, 0.0, 123.45):
+        stored_once = readback(replace(WP, z=z))
+        again = readback(for_restore(stored_once))
+        assert again.z == stored_once.z, z
+    first = readback(replace(WP, z=80.674))  # stored as 80.67 (float32 80.669998...)
+    assert readback(first).z != first.z  # sent again as read, it would become 80.66: the drift
+    assert readback(for_restore(first)).z == first.z

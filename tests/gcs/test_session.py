@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import pytest
 
+from gcs.transfer.ardupilot_storage import readback
 from gcs.transfer.results import TransferError
 from gcs.transfer.session import TransactionalUpload, UploadNotVerified
 from missions.formats import read_mission_file
@@ -31,9 +32,9 @@ class FakeVehicle:
         if self.fail_uploads:
             self.fail_uploads -= 1
             half = len(new) // 2
-            stored[:half] = new[:half]
+            stored[:half] = [readback(item) for item in new[:half]]
             raise TransferError("The vehicle stopped answering during upload.", kind="timeout")
-        stored[:] = list(new)
+        stored[:] = [readback(item) for item in new] if self.autopilot == "ardupilot" else list(new)
         if self.autopilot == "ardupilot" and mission_type == 0:
             stored[:1] = [self.home]
         if progress:
