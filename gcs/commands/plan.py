@@ -45,6 +45,10 @@ def load(path: Path) -> tuple[dict[str, Any], Problem]:
         raise GcsError(f"cannot read the scenario file {path}: {exc.strerror}.") from exc
     try:
         tables = load_scenario_tables(text, str(path))
+        if "search" in tables:  # check [search] here too, so its errors carry the file line
+            from planning.search.spec import load_search_scenario
+
+            load_search_scenario(text, str(path))
         return tables, problem_from_tables(tables, text=text, source=str(path))
     except ScenarioError as exc:
         raise GcsError(f"{exc}.") from exc
@@ -53,6 +57,8 @@ def load(path: Path) -> tuple[dict[str, Any], Problem]:
 def plan_for(tables: dict[str, Any], problem: Problem, *, time_limit: float | None, progress) -> Plan:
     """The planner for this scenario (tables such as [search] choose other planners)."""
     try:
+        if "search" in tables:
+            return _search_plan(tables, problem, time_limit=time_limit, progress=progress)
         return solve(problem, time_limit=time_limit, progress=progress)
     except ProblemError as exc:
         raise GcsError(f"the scenario cannot be planned: {exc}.") from exc
@@ -82,10 +88,32 @@ def verdict(plan: Plan) -> int:
     return 0
 
 
+def _search_plan(tables: dict[str, Any], problem: Problem, *, time_limit: float | None, progress) -> Plan:
+    """Search missions (planning/search): pattern or lawnmower MILP, with a coverage certificate."""
+    from planning.search.plan_search import SearchPlanError, plan_search
+    from planning.search.spec import SearchSpecError, parse_search
+
+    try:
+        plan = plan_search(problem, parse_search(tables["search"]), solver=solve, time_limit=time_limit,
+                           progress=progress)
+    except (SearchSpecError, SearchPlanError) as exc:
+        raise GcsError(f"the search cannot be planned: {exc}.") from exc
+    e, c = plan.extra, plan.extra["coverage"]
+    print(f"\nsearch {e['pattern']} by {e['planner_used']}: plan {e['plan_time_s']:.1f} s + flight "
+          f"{e['flight_time_s']:.0f} s, coverage {100 * c['fraction']:.2f} %, overlap "
+          f"{100 * c['overlap_fraction']:.1f} %" + "".join(f"\n  {n}" for n in e.get("notes", ())),
+          file=sys.stderr)
+    return plan
+
+
 def _plot(plan: Plan, problem: Problem, path: Path) -> None:
     from planning.plot import render_plan
 
-    render_plan(plan, path, problem=problem)
+    layers = {}
+    if "search_area" in plan.extra:  # search plans: the area, camera circles and pattern points
+        layers = {"search_area": plan.extra["search_area"], "camera_range": plan.extra["camera_range"],
+                  "waypoints": plan.extra["search_waypoints"]}
+    render_plan(plan, path, problem=problem, **layers)
 
 
 class _Line:

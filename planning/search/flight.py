@@ -1,11 +1,11 @@
 """Turn a geometric search path into timed samples a fixed-wing UAV can fly.
 
 The limits are the thesis's point-mass ones (ch. 3): speed <= v_max and a force <= f_max on a mass
-m, so lateral and along-track acceleration are each at most a = f_max/m. A turn of radius R can be
-flown at v = sqrt(a R) at most (the corrected 7.67-7.69; the printed 7.69 is not dimensionally
-consistent), so corners are rounded with the largest arc that fits between the neighbouring legs
-and flown at the speed that arc allows. Speeds then rise and fall with at most a along the track,
-from rest at take-off to rest at landing (the v_min = 0 phases of 6.21-6.23).
+m, shared between turning (0.8 f_max) and changing speed (0.6 f_max). A turn of radius R can be
+flown at v = sqrt(0.8 a R) at most, a = f_max/m (the corrected 7.67-7.69; the printed 7.69 is not
+dimensionally consistent), so corners are rounded with the largest arc that fits between the
+neighbouring legs and flown at the speed that arc allows. Speeds then rise and fall with at most
+0.6 a along the track, from rest at take-off to rest at landing (the v_min = 0 phases of 6.21-6.23).
 """
 
 from __future__ import annotations
@@ -18,6 +18,11 @@ import numpy as np
 
 from planning.plan import Sample
 
+# The force budget f_max is shared: turning may use 0.8 of it and speeding up or slowing down
+# 0.6, so that both at once stay within f_max (0.8^2 + 0.6^2 = 1), as the MILP's force polygon.
+LATERAL_SHARE = 0.8
+ALONG_SHARE = 0.6
+
 
 @dataclass(frozen=True, kw_only=True)
 class Limits:
@@ -25,13 +30,21 @@ class Limits:
     v_min: float  # m/s, airborne minimum (stall margin)
     accel: float  # m/s^2, f_max / m
 
+    @property
+    def lateral(self) -> float:
+        return LATERAL_SHARE * self.accel
+
+    @property
+    def along(self) -> float:
+        return ALONG_SHARE * self.accel
+
     def turn_radius(self, v: float | None = None) -> float:
-        """R = m v^2 / f_max at speed v (default v_max)."""
+        """Tightest turn at speed v (default v_max): R = m v^2 / (share of f_max)."""
         v = self.v_max if v is None else v
-        return v * v / self.accel
+        return v * v / self.lateral
 
     def speed_for_radius(self, radius: float) -> float:
-        return min(self.v_max, math.sqrt(self.accel * max(radius, 0.0)))
+        return min(self.v_max, math.sqrt(self.lateral * max(radius, 0.0)))
 
 
 @dataclass(frozen=True)
@@ -136,7 +149,7 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
     cap[0] = min(cap[0], v_start)
     cap[-1] = min(cap[-1], v_end)
     v = cap.copy()
-    a2 = 2.0 * limits.accel
+    a2 = 2.0 * limits.along
     for i in range(1, len(v)):
         v[i] = min(v[i], math.sqrt(v[i - 1] ** 2 + a2 * ds[i - 1]))
     for i in range(len(v) - 2, -1, -1):

@@ -76,8 +76,8 @@ def _path(name: str, samples: list[Sample], visit_points: Sequence[Point],
 
 def _turn_check(spec: SearchSpec, limits: Limits, lane_spacing: float) -> tuple[list[str], str | None]:
     """Notes on lane turns, and a reason if they cannot be flown above v_min."""
-    radius = limits.turn_radius()
-    if radius <= lane_spacing / 2:
+    radius = limits.v_max ** 2 / limits.accel  # R = m v^2 / f_max, the whole force turning
+    if limits.turn_radius() <= lane_spacing / 2:
         return [], None
     v_turn = limits.speed_for_radius(lane_spacing / 2)
     note = (f"turn radius {radius:.0f} m at {limits.v_max:g} m/s exceeds lane spacing {lane_spacing:.0f} m "
@@ -410,6 +410,19 @@ def plan_search(
 
     `solver` is the MILP (`planning.milp.solve`); without it the lawnmower uses the heuristic tour.
     """
+    try:
+        return _plan_search(problem, spec, solver=solver, time_limit=time_limit, progress=progress,
+                            clock=clock)
+    except spiral.SpiralError as exc:
+        raise SearchPlanError(str(exc)) from exc
+    except ValueError as exc:
+        if type(exc).__name__ == "NoPathError":  # planning.visibility: obstacles close the way
+            raise SearchPlanError(str(exc)) from exc
+        raise
+
+
+def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, time_limit: float | None,
+                 progress: Callable[..., Any] | None, clock: Callable[[], float]) -> Plan:
     limits = limits_of(problem)
     t0 = clock()
     milp_plan: Plan | None = None

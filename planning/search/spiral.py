@@ -81,13 +81,13 @@ class Spiral:
         return self.remaining_length(0.0)
 
     def track(self, limits: Limits, step: float = 3.0) -> Track:
-        """Dense points with the curvature speed limit v <= sqrt(a_max / kappa) (7.67-7.69)."""
+        """Dense points with the curvature speed limit v <= sqrt(a_lat / kappa) (7.67-7.69)."""
         thetas = [0.0]
         while thetas[-1] < self.theta_max:
             r = float(self.radius(thetas[-1]))
             thetas.append(min(self.theta_max, thetas[-1] + step / math.hypot(r, self.b)))
         th = np.asarray(thetas)
-        v = np.minimum(limits.v_max, np.sqrt(limits.accel / self.curvature(th)))
+        v = np.minimum(limits.v_max, np.sqrt(limits.lateral / self.curvature(th)))
         return Track(self.point(th), v)
 
     def waypoints(self, tolerance: float) -> list[tuple[float, float]]:
@@ -178,7 +178,7 @@ def los_return(
     alpha = math.atan2(goal[1] - y1, goal[0] - x1)  # 7.66
     delta = lookahead if lookahead is not None else max(limits.turn_radius(), 2 * step)
     v = limits.v_max
-    max_turn = limits.accel / v * (step / v)  # course change per step at the lateral limit
+    max_turn = limits.lateral / v * (step / v)  # course change per step at the lateral limit
     x, y, chi = x1, y1, heading
     pts = [(x, y)]
     total = math.dist(start, goal)

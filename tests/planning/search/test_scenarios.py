@@ -23,7 +23,7 @@ def test_every_search_scenario_plans_with_a_certificate(path):
         assert p.samples[0].t == 0.0 or p.samples[0].t > 0  # held UAVs start later, never earlier
         # Flyable: speed within v_max; force (turn plus speed change, each <= f_max) well bounded.
         assert max(math.hypot(s.vx, s.vy) for s in p.samples) <= veh.v_max + 1e-6
-        assert max(math.hypot(s.fx, s.fy) for s in p.samples) <= 1.25 * veh.f_max
+        assert max(math.hypot(s.fx, s.fy) for s in p.samples) <= 1.05 * veh.f_max
 
 
 def test_search_errors_name_field_and_line():

@@ -47,7 +47,7 @@ def test_speed_respects_curvature():
     assert np.all(trk.v_limit <= LIM.v_max + 1e-9)
     # Centripetal acceleration v^2 kappa never exceeds f_max / m (corrected 7.69).
     kappa = sp.curvature(np.clip(th, 0, sp.theta_max))
-    assert trk.v_limit[-1] ** 2 * float(kappa[-1]) <= LIM.accel * 1.0001
+    assert trk.v_limit[-1] ** 2 * float(kappa[-1]) <= LIM.lateral * 1.0001
 
 
 def test_moving_target_overlaps_laps():
