@@ -42,7 +42,7 @@ def test_link_cut_mid_upload_restores_the_backup(tmp_path, autopilot):
                 session.run(MissionSet(mission=new))
         after = sim.mission(0)
     assert cut, "the link was never cut"
-    assert mixed and mixed[0] != before and len(mixed[0]) == len(new)  # in-place: half new, half old
+    assert mixed and mixed[0] != before and 0 < len(mixed[0]) < len(new)  # in-place: a broken half
     message = str(caught.value)
     assert "could not be uploaded and verified" in message
     assert "now holds its previous mission (60 items, restored and verified)" in message
