@@ -105,8 +105,9 @@ def plan_figure(
     _draw_area_and_camera(ax, plan, search_area, camera_range)
     _draw_obstacles(ax, plan, unknown_obstacles)
     _draw_waypoints(ax, waypoints, waypoint_tolerance)
+    drawn = {tuple(o.planned_polygon) for o in plan.obstacles}
     for r in replans:
-        _draw_replan(ax, r)
+        _draw_replan(ax, r, drawn)
     for i, u in enumerate(plan.uavs):
         _draw_path(ax, u, _COLOURS[i % len(_COLOURS)])
     _draw_flown(ax, flown)
@@ -232,8 +233,16 @@ def _draw_path(ax, u: UavPath, colour: str) -> None:
                         fontsize=8, color=colour, zorder=7)
 
 
-def _draw_replan(ax, r) -> None:
+def _draw_replan(ax, r, drawn: set) -> None:
+    """A re-planned path, and (once each) the obstacles it avoided that the first plan did not know."""
     paths = [_xy(u) for u in r.uavs] if isinstance(r, Plan) else [np.asarray(r, dtype=float).reshape(-1, 2)]
+    for o in r.obstacles if isinstance(r, Plan) else ():
+        key = tuple(o.planned_polygon)
+        if key not in drawn:
+            drawn.add(key)
+            outline = _ring(o.planned_polygon)
+            ax.add_patch(PolygonPatch(outline, closed=True, fill=False, ec="#d62728", ls="--",
+                                      lw=1.0, label="obstacle as re-planned (with margin)", zorder=2))
     for p in paths:
         if len(p):
             ax.plot(p[:, 1], p[:, 0], ":", color="#636363", lw=1.2, label="re-planned path", zorder=3)

@@ -135,3 +135,16 @@ def test_problem_fills_in_waypoints_limits_unknown_obstacles_and_bounds():
     limits = {ln.get_label(): ln.get_ydata()[0] for ln in (*fig.axes[1].lines, *fig.axes[2].lines)
               if ln.get_label() != "uav1"}
     assert limits == {"f_max": 2.0, "v_max": 18.0, "v_min": 4.0}
+
+
+def test_replans_show_the_obstacles_they_avoided_once():
+    first = make_plan([[(k * 20.0, 0.0) for k in range(10)]])
+    contact = PlannedObstacle(polygon=((90.0, -10.0), (110.0, -10.0), (110.0, 10.0), (90.0, 10.0)),
+                              planned_polygon=((80.0, -20.0), (120.0, -20.0), (120.0, 20.0), (80.0, 20.0)))
+    again = make_plan([[(60.0 + k * 10, 30.0) for k in range(6)]], obstacles=[contact])
+    fig = plan_figure(first, replans=[again, again, [(0.0, 0.0), (50.0, 50.0)]])
+    ax = fig.axes[0]
+    dashed = [p for p in ax.patches if p.get_label() == "obstacle as re-planned (with margin)"]
+    assert len(dashed) == 1
+    assert sorted(map(tuple, dashed[0].get_xy()[:-1])) == sorted((y, x) for x, y in contact.planned_polygon)
+    assert len([ln for ln in ax.lines if ln.get_label() == "re-planned path"]) == 3
