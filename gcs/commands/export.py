@@ -181,18 +181,29 @@ def _plan_scenario(path: Path, time_limit: float | None) -> _Source:
     from gcs.commands.plan import load, plan_for
 
     tables, problem = load(path)
-    if "search" in tables:
-        # Until `gcs plan`'s planner choice covers [search], planning it here would run a plain
-        # MILP and silently drop the search pattern.
-        raise GcsError(f"{path.name} is a search scenario: plan it with `gcs plan {path} --out plan.json`, "
-                       "then export plan.json.")
     print(f"planning {path.name} ...", file=sys.stderr)
-    plan = plan_for(tables, problem, time_limit=time_limit, progress=None)
+    if "search" in tables:
+        plan = _plan_search(path, time_limit)
+    else:
+        plan = plan_for(tables, problem, time_limit=time_limit, progress=None)
     b = problem.bounds
     area = None if b is None else _rectangle({"x_min": b.x_min, "y_min": b.y_min, "x_max": b.x_max,
                                               "y_max": b.y_max})
     bases = tuple(u.base for u in problem.uavs if u.base is not None)
     return _Source(plan, area, problem.planner.waypoint_tolerance, bases)
+
+
+def _plan_search(path: Path, time_limit: float | None) -> Plan:
+    """A [search] scenario: the search planner (pattern or lawnmower MILP), never a bare MILP."""
+    from planning.milp import solve
+    from planning.search.plan_search import plan_search
+    from planning.search.spec import load_search_scenario
+
+    try:
+        problem, spec = load_search_scenario(path.read_text(encoding="utf-8"), str(path))
+        return plan_search(problem, spec, solver=solve, time_limit=time_limit)
+    except ValueError as exc:  # ScenarioError, SearchSpecError, SearchPlanError, ProblemError
+        raise GcsError(f"the search scenario cannot be planned: {exc}.") from exc
 
 
 def _check_plan(plan: Plan, allow_unsafe: bool) -> None:

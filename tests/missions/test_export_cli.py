@@ -118,24 +118,36 @@ half_size = 40.0
     assert ms.mission[1].command == 22 and len(ms.fence) == 4 and ms.rally == ()  # a goal is not a base
 
 
-def test_a_search_scenario_is_sent_to_gcs_plan_not_planned_as_a_bare_milp(tmp_path, capsys):
-    scenario = tmp_path / "search.toml"
+def test_a_search_scenario_is_planned_by_the_search_planner(tmp_path):
+    scenario = tmp_path / "spiral.toml"
     scenario.write_text("""
 [home]
 lat = 63.43
 lon = 10.39
 
-[[uav]]
-name = "uav1"
-start = [0.0, 0.0, 10.0, 0.0]
+[vehicle]
+f_max = 15.0
 
 [search]
-pattern = "lawnmower"
-area = [100.0, 100.0, 500.0, 400.0]
-camera_range = 100.0
+pattern = "spiral"
+center = [900.0, 600.0]
+radius = 400.0
+camera_half_angle_deg = 45.0
+altitude = 100.0
+
+[[uav]]
+name = "uav1"
+start = [0.0, 0.0, 0.0, 0.0]
+base = [0.0, 0.0]
 """)
-    assert main(["export", str(scenario), "--out", str(tmp_path / "s.plan")]) == 1
-    assert "search scenario" in capsys.readouterr().err
+    out = tmp_path / "spiral.geojson"
+    assert main(["export", str(scenario), "--out", str(out)]) == 0
+    features = json.loads(out.read_text())["features"]
+    assert any(f["properties"]["kind"] == "area" for f in features)  # the search area the planner reported
+    items = [f for f in features if f["properties"]["kind"] == "mission_item"]
+    assert len(items) > 20 and items[-1]["properties"]["command"] == 21  # the spiral, then land at base
+    rally = [f for f in features if f["properties"]["kind"] == "rally"]
+    assert len(rally) == 1
 
 
 def test_mission_files_convert_between_formats_exactly(plan_json, tmp_path):
