@@ -90,17 +90,18 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
         print(f"gcs sitl: {exc}", file=sys.stderr)
         return 2
     stop = stop or threading.Event()
-    with sim:
-        print(
-            f"sitl: {config.autopilot} sysid {config.sysid} listening on {config.listen.split(':', 1)[0]} "
-            f"{sim.transport.address[0]}:{sim.transport.address[1]} (connect with {sim.connect_url})",
-            flush=True,
-        )
-        try:
+    try:  # Ctrl-C may come at any moment, even while the banner is printed
+        with sim:
+            scheme = config.listen.split(":", 1)[0]
+            print(
+                f"sitl: {config.autopilot} sysid {config.sysid} listening on {scheme} "
+                f"{sim.transport.address[0]}:{sim.transport.address[1]} (connect with {sim.connect_url})",
+                flush=True,
+            )
             while not stop.wait(0.5):
                 pass
-        except KeyboardInterrupt:
-            print("sitl: stopped", flush=True)
+    except KeyboardInterrupt:
+        print("sitl: stopped", flush=True)
     return 0
 
 
