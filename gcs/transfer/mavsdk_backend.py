@@ -36,6 +36,17 @@ RESULT_TEXT = {
 }
 
 
+MAVSDK_WARNINGS: list[str] = []  # MAVSDK's own warnings and errors, newest last (its log is global)
+
+
+def _quiet_log(level: Any, message: str, _file: str | None, _line: int) -> bool:
+    """Keep MAVSDK's chatter off stdout; remember what went wrong for our error messages."""
+    if int(level) >= 2:
+        MAVSDK_WARNINGS.append(message)
+        del MAVSDK_WARNINGS[:-50]
+    return True
+
+
 def mavsdk_url(url: str) -> str:
     """Our MAVProxy-style connection string -> MAVSDK's URL form."""
     device, options = parse_url(url)
@@ -61,7 +72,9 @@ class MavsdkBackend:
     ) -> None:
         if signing_key is not None:
             raise LinkError("MAVSDK cannot sign MAVLink messages; use --backend native with --signing-key.")
-        from mavsdk import Configuration, Mavsdk
+        from mavsdk import Configuration, Mavsdk, log_subscribe
+
+        log_subscribe(_quiet_log)
         from mavsdk.plugins.mission_raw import MissionItem, MissionPlan, MissionRaw, MissionRawResult
 
         self._Item, self._Plan, self._Result = MissionItem, MissionPlan, MissionRawResult
