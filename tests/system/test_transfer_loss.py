@@ -47,6 +47,19 @@ def test_upload_under_loss_reads_back_identical(tmp_path, autopilot, n, loss):
     assert report.backup_files[0].exists()
 
 
+# MAVSDK where it copes (see tests/system/test_transfer_mavsdk.py for why no more loss than this)
+MAVSDK_CASES = [("ardupilot", 20, 0.05), ("px4", 20, 0.05)]
+
+
+@pytest.mark.parametrize("autopilot, n, loss", MAVSDK_CASES,
+                         ids=[f"mavsdk-{a}-{n}" for a, n, _ in MAVSDK_CASES])
+def test_mavsdk_upload_under_light_loss_reads_back_identical(tmp_path, autopilot, n, loss):
+    mission, report, stored, again = upload_over_loss(tmp_path, autopilot, n, loss, backend="mavsdk")
+    assert report.verified
+    assert compare(mission, stored, autopilot=autopilot) == []
+    assert compare(stored, again, autopilot="px4") == []
+
+
 def test_no_space_while_booting_is_waited_out(tmp_path):
     mission = survey_mission(20)
     with Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", boot_no_space_s=1.0)) as sim:
