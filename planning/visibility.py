@@ -2,10 +2,13 @@
 
 The obstacles (optionally grown by a margin, with mitred corners) are merged, and the graph's
 nodes are the corners of the merged shapes that point into free space: a shortest path among
-polygons bends only there. Two nodes see each other when the straight segment between them does
-not enter the interior of any obstacle -- running along an edge or through a corner is allowed,
-and decided by shapely's exact predicates, not by sampling. Dijkstra on that graph gives exact
-Euclidean shortest paths among the (grown) polygons.
+polygons bends only there, and only along lines tangent to the obstacle at that corner, so other
+edges are never tested (the reduced visibility graph). Two points see each other when the
+straight segment between them does not enter the interior of any obstacle -- running along an
+edge or through a corner is allowed. That is decided without sampling: a vectorised
+separating-axis test for convex obstacles, shapely's predicates for the others and for seams
+where obstacles abut. Dijkstra on that graph gives exact Euclidean shortest paths among the
+(grown) polygons.
 
 `cost_to_go` is the terminal cost of Bellingham/Kuwata receding-horizon planning: the length of
 the shortest route to the goal from every node, and from any point the minimum over the nodes it
