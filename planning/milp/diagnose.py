@@ -90,21 +90,19 @@ def diagnose(m: Model, *, time_limit: float) -> tuple[str, str]:
     def left() -> float:
         return max(0.5, min(10.0, deadline - time.monotonic()))
 
-    longer = build(m.problem, m.n_steps * 2, m.formulation)
-    blocked_longer = {f for f, _ in longer.blocked}
     blocked_here = [f for f, _ in m.blocked]
-    if blocked_here and not blocked_longer:
+    for factor in (2, 4):
+        if time.monotonic() >= deadline:
+            break
+        longer = build(m.problem, m.n_steps * factor, m.formulation, with_cuts=False)
+        if longer.blocked:
+            continue
         r = run(longer.b, time_limit=left(), mip_gap=1.0, feasibility_only=True)
         if r.status in ("optimal", "feasible"):
             return "horizon", _horizon_sentence(m, blocked_here)
-    if blocked_here and blocked_longer:
-        fam = blocked_here[0]
-        return fam, _sentence(m, fam)
-    if time.monotonic() < deadline and not blocked_longer:
-        r = run(longer.b, time_limit=left(), mip_gap=1.0, feasibility_only=True)
-        if r.status in ("optimal", "feasible"):
-            return "horizon", _horizon_sentence(m, [])
-    families = [f for f in m.b.row_family if f not in ("dynamics", "fuel", "cost")]
+    if blocked_here:
+        return blocked_here[0], _sentence(m, blocked_here[0])
+    families = [f for f in m.b.row_family if f not in ("dynamics", "fuel", "cost", "cuts")]
     rank = ["target", "waypoint", "order", "min_speed", "separation", "obstacle", "speed", "force"]
     order = sorted(families, key=lambda f: rank.index(f.split("[")[0]) if f.split("[")[0] in rank else 99)
     for fam in order:

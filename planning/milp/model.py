@@ -83,7 +83,8 @@ class Model:
         return max(THESIS_BIG_M, 4 * span)
 
 
-def build(problem: Problem, n_steps: int, formulation: Formulation) -> Model:
+def build(problem: Problem, n_steps: int, formulation: Formulation, *, with_cuts: bool = True) -> Model:
+    """The whole model; with_cuts=False leaves the cuts to a later `add_cuts` (after a warm start)."""
     from planning.milp import avoidance, cuts, motion, targets
 
     m = Model(problem=problem, n_steps=n_steps, formulation=formulation)
@@ -98,7 +99,7 @@ def build(problem: Problem, n_steps: int, formulation: Formulation) -> Model:
     avoidance.add_obstacles(m)
     avoidance.add_separation(m)
     targets.add_cost(m)
-    if formulation.cuts:
+    if formulation.cuts and with_cuts:
         cuts.add_cuts(m)
     return m
 

@@ -131,8 +131,10 @@ def add_min_speed(m: Model) -> None:
                 continue
             z = [m.b.binary("min_speed") for _ in range(n_bits)]
             m.speed_binaries[(p, k)] = z
-            for code in range(2**n_bits):
-                dx, dy = d[code % sides]
+            if sides < 2**n_bits:  # codes >= M would repeat directions: symmetric copies, cut them off
+                m.b.le(z, [float(2**j) for j in range(n_bits)], float(sides - 1), "min_speed")
+            for code in range(sides):
+                dx, dy = d[code]
                 bits = [(code >> j) & 1 for j in range(n_bits)]
                 signs = [-big if bit else big for bit in bits]
                 m.b.ge([vx, vy, *z, *r_idx], [dx, dy, *signs, *r_val], v_min - big * sum(bits), "min_speed")

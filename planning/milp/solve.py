@@ -6,6 +6,9 @@ import dataclasses
 import time
 from collections.abc import Callable
 
+import numpy as np
+
+from planning.milp.cuts import add_cuts
 from planning.milp.diagnose import diagnose
 from planning.milp.extract import fuel_used, make_plan
 from planning.milp.horizon import auto_horizon_s
@@ -42,9 +45,10 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         n = horizon_steps(problem, problem.planner.horizon or auto_horizon_s(problem))
     tries = 3 if auto else 1
     for attempt in range(tries):
-        m = build(problem, n, f)
+        m = build(problem, n, f, with_cuts=False)
         build_s = time.monotonic() - t0
         start = None
+        warm_s = 0.0
         if m.blocked and auto and attempt < tries - 1:
             n = int(n * 1.4) + 1
             continue
@@ -52,6 +56,11 @@ def solve(problem: Problem, *, time_limit: float | None = None,
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:
             start = _warm(m) if f.warm_start else None
+            warm_s = time.monotonic() - t0
+            if start is not None and progress:
+                progress(SolveProgress(warm_s, float(np.dot(m.b.cost, start)), None, None, "incumbent"))
+            if f.cuts:
+                add_cuts(m)  # after the warm start, whose LPs do not need them
             remaining = max(0.5, limit - (time.monotonic() - t0))
             r = run(m.b, time_limit=remaining, mip_gap=problem.planner.mip_gap, start=start,
                     progress=progress, clock_offset=time.monotonic() - t0)
@@ -71,7 +80,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         "model_status": r.model_status,
         "build_time_s": round(build_s, 4),
         "warm_start_found": start is not None,
-        "first_feasible_s": r.first_feasible_s,
+        "first_feasible_s": warm_s if start is not None else r.first_feasible_s,
     }
     if r.status == "infeasible":
         family, sentence = diagnose(m, time_limit=max(5.0, min(30.0, limit)))
