@@ -28,12 +28,18 @@ class TransferConfig:
     retries: int = 5  # re-sends of one step before giving up; progress resets the count
     no_space_grace_s: float = 5.0  # NO_SPACE this soon after start means "still booting": retry
     window: int = 1  # download requests in flight (pipelining; only ArduPilot answers out of order)
+    # Upload: items sent beyond the requested one when the vehicle goes quiet (0: only the requested
+    # one). ArduPilot takes any item whose seq it expects next and answers INVALID_SEQUENCE to the
+    # rest; other autopilots are not known to tolerate unrequested items.
+    push_ahead: int = 0
 
     def __post_init__(self) -> None:
         if self.timeout_s <= 0 or self.item_timeout_s <= 0:
             raise ValueError("transfer timeouts must be positive")
         if self.retries < 0:
             raise ValueError("retries must be zero or more")
+        if self.push_ahead < 0:
+            raise ValueError("push_ahead must be zero or more")
         if self.window < 1:
             raise ValueError("the download window must be at least one request")
 

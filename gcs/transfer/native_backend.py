@@ -17,6 +17,7 @@ from missions.items import RawItem
 # Download requests in flight on ArduPilot, which answers any seq at any time: enough to keep a
 # 57600-baud radio with 100 ms latency busy (about 23 items per round trip).
 ARDUPILOT_WINDOW = 32
+ARDUPILOT_PUSH_AHEAD = 8  # items pushed past a lost request (ArduPilot only; see TransferConfig)
 
 
 class NativeBackend:
@@ -28,8 +29,11 @@ class NativeBackend:
         self.link = link
         self.autopilot = link.vehicle.autopilot
         self.config = config or TransferConfig()
+        ardupilot = self.autopilot == "ardupilot"
         if window is None:
-            window = ARDUPILOT_WINDOW if self.autopilot == "ardupilot" else 1
+            window = ARDUPILOT_WINDOW if ardupilot else 1
+        if ardupilot and self.config.push_ahead == 0:
+            self.config = dataclasses.replace(self.config, push_ahead=ARDUPILOT_PUSH_AHEAD)
         self._download_config = dataclasses.replace(self.config, window=window)
 
     def upload(

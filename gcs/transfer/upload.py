@@ -27,7 +27,6 @@ from gcs.transfer.results import (
 from gcs.transfer.validate import validate_items
 from missions.items import RawItem
 
-MAX_PUSH_AHEAD = 8  # items sent beyond the requested one when the vehicle goes quiet
 # Answers to a re-sent last item that mean "I am no longer receiving": the first ACK was lost.
 NOT_RECEIVING = (MISSION_ERROR, MISSION_OPERATION_CANCELLED)
 
@@ -141,12 +140,13 @@ class Upload(Operation):
             self._send_count(now)
         else:
             # Silence means our item or the vehicle's next request was lost. Sending the item it
-            # asked for and the next ones covers both in one round trip: the vehicle takes items
-            # whose seq it expects, in order, and answers INVALID_SEQUENCE to the rest. The run
-            # grows while the silence lasts, since every lost request costs the vehicle's own
-            # (often 1 s) re-request timer otherwise.
+            # asked for and (with push_ahead) the next ones covers both in one round trip: ArduPilot
+            # takes items whose seq it expects, in order, and answers INVALID_SEQUENCE to the rest.
+            # The run grows while the silence lasts, since every lost request otherwise costs the
+            # vehicle's own (1 s on ArduPilot) re-request timer.
             self._silent_rounds += 1
-            last = min(len(self.items), self._last_requested + 1 + min(self._silent_rounds, MAX_PUSH_AHEAD))
+            ahead = min(self._silent_rounds, self.config.push_ahead)
+            last = min(len(self.items), self._last_requested + 1 + ahead)
             # From now on the vehicle may have everything even if it never asked for the last item.
             self._resent_after_last |= last == len(self.items)
             for seq in range(self._last_requested, last):

@@ -52,10 +52,12 @@ class FakeVehicle:
     def __init__(self, clock: Clock, upload_s: float = 0.3, fail: bool = False):
         self.clock, self.upload_s, self.fail = clock, upload_s, fail
         self.uploads: list[MissionSet] = []
+        self.backups: list[MissionSet | None] = []
         self.current: list[int] = []
         self.inbox: list = []
 
-    def upload(self, missions: MissionSet) -> float:
+    def upload(self, missions: MissionSet, backup: MissionSet | None = None) -> float:
+        self.backups.append(backup)
         self.clock.t += self.upload_s
         if self.fail:
             raise GcsError("verification failed after 5 retries; previous mission restored")
@@ -125,6 +127,7 @@ def test_conflicting_contact_replans_uploads_and_sets_the_item_ahead(tmp_path):
     rec = flight.handle(radar(0.0, 200.0))
     assert rec is not None and rec.status == "verified"
     assert len(vehicle.uploads) == 1
+    assert vehicle.backups == [convert(plan_through([(0.0, y) for y in range(0, 301, 30)]))[0]]
     # The planner started one lead second ahead of the fix and avoided the enlarged square.
     start, avoid = planner.calls[0]
     assert start == pytest.approx((0.0, 80.0, 0.0, 10.0))
@@ -246,3 +249,19 @@ def test_a_plan_that_cannot_become_a_mission_is_not_uploaded():
     rec = flight.handle(radar(0.0, 200.0))
     assert rec.status == "convert_failed" and "previous verified mission" in rec.message
     assert vehicle.uploads == []
+
+
+def test_an_upload_whose_restore_also_failed_claims_nothing_about_the_vehicle():
+    from gcs.transfer.session import UploadNotVerified, UploadReport
+
+    flight, vehicle, _, _ = make()
+
+    def broken(missions, backup=None):
+        raise UploadNotVerified("The uav1 now holds an UNKNOWN mission.",
+                                UploadReport(attempts=2, restored=False))
+
+    vehicle.upload = broken
+    flight.handle(position(0.0, 70.0))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "upload_failed_unknown"
+    assert "previous verified mission" not in rec.message and "UNKNOWN" in rec.message

@@ -36,7 +36,7 @@ class Port:
     def __init__(self, name: str, fail: str | None):
         self.name, self.fail = name, fail
 
-    def upload(self, missions):
+    def upload(self, missions, backup=None):
         if self.fail:
             raise GcsError(self.fail)
         return 0.5

@@ -107,8 +107,11 @@ def test_silent_vehicle_gets_count_resent_then_gives_up_after_5_retries():
     assert h.now - 100.0 == pytest.approx(9.0)
 
 
+PUSH = TransferConfig(push_ahead=8)
+
+
 def test_item_phase_pushes_a_growing_run_of_items_and_progress_resets_retries():
-    h = Harness(Upload, items=items(12))
+    h = Harness(Upload, items=items(12), config=PUSH)
     h.take()
     h.feed(request(0))
     runs = [[m.seq for m in h.advance(0.25)] for _ in range(5)]
@@ -125,8 +128,14 @@ def test_item_phase_pushes_a_growing_run_of_items_and_progress_resets_retries():
     assert h.op.error is not None and h.op.error.kind == "unconfirmed"
 
 
+def test_without_push_ahead_only_the_requested_item_is_re_sent():
+    h = Harness(Upload, items=items(12))
+    h.feed(request(3))
+    assert [[m.seq for m in h.advance(0.25)] for _ in range(3)] == [[3], [3], [3]]
+
+
 def test_push_ahead_is_capped():
-    h = Harness(Upload, items=items(30))
+    h = Harness(Upload, items=items(30), config=PUSH)
     h.feed(request(0))
     for _ in range(5):
         h.advance(0.25)
@@ -155,7 +164,7 @@ def test_lost_final_ack_then_silence_is_unconfirmed():
 
 
 def test_error_after_pushing_the_last_item_unrequested_is_unconfirmed():
-    h = Harness(Upload, items=items(3))
+    h = Harness(Upload, items=items(3), config=PUSH)
     h.feed(request(0))
     h.advance(0.25)  # pushes 0, 1
     h.advance(0.25)  # pushes 0, 1, 2: the vehicle may now complete without asking for 2
@@ -176,7 +185,7 @@ def test_resend_interval_grows_with_measured_round_trip():
     h.advance(0.4)  # COUNT -> first request took 0.4 s on a slow radio
     h.feed(request(0))
     assert h.advance(0.5) == []  # 2 x RTT = 0.8 s before re-sending
-    assert [m.seq for m in h.advance(0.31)] == [0, 1]  # (2 items)
+    assert [m.seq for m in h.advance(0.31)] == [0]
 
 
 def test_cancel_tells_vehicle_and_finishes_once():
