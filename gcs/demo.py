@@ -57,6 +57,19 @@ def true_track(sitl_log: Path, until_s: float | None = None) -> list[tuple[float
     return track
 
 
+def goal_time(sitl_log: Path, seq: int, near_s: float | None) -> float | None:
+    """Simulated time the vehicle itself logged reaching item `seq` (or completing its mission),
+    first such event from one second before the ground station's last fix on."""
+    lo = -math.inf if near_s is None else near_s - 1.0
+    for line in sitl_log.read_text(encoding="utf-8").splitlines():
+        rec = json.loads(line)
+        if rec.get("type") == "event" and rec["t"] >= lo and (
+                (rec.get("event") == "item_reached" and rec.get("seq") == seq)
+                or rec.get("event") == "mission_complete"):
+            return float(rec["t"])
+    return None if near_s is None else near_s
+
+
 def clearance(track: list[tuple[float, float]], polygons: list[tuple[tuple[float, float], ...]]) -> float:
     """Smallest signed distance of the track (as a polyline) to the polygons; negative inside."""
     from shapely.geometry import LineString
@@ -97,7 +110,7 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
     f = result.flight
     # After its last planned item the vehicle does what the mission's end says (RTL), which no
     # plan covers: judge the flight up to the goal (plus one state record).
-    until = None if f.complete_vehicle_time_s is None else f.complete_vehicle_time_s + 1.0
+    until = goal_time(sitl_log, max(f.index_map), f.complete_vehicle_time_s) if f.complete else None
     track = true_track(sitl_log, until)
     truth = [o.polygon for o in sc.problem.obstacles]
     goal = sc.problem.uavs[0].target or (0.0, 0.0)

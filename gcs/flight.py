@@ -67,9 +67,10 @@ class VehiclePort(Protocol):
 
     name: str
 
-    def upload(self, missions: MissionSet) -> float:
+    def upload(self, missions: MissionSet, backup: MissionSet | None = None) -> float:
         """Upload transactionally and verify; return seconds taken. Raise GcsError if unverified
-        (the session has then restored or kept the previous mission)."""
+        (the session has then restored or kept the previous mission). `backup`: what the vehicle is
+        known to hold (verified by us), so it need not be read back first."""
         ...
 
     def set_current(self, seq: int) -> None: ...
@@ -303,12 +304,20 @@ class LiveFlight:
         if unsafe:
             return self._record(c, where, "unsafe", t0, plan_time,
                                 f"re-plan is unsafe ({unsafe}); {KEPT}")
-        missions, index_map = self.converter(plan)
         try:
-            upload_s = self.vehicle.upload(missions)
+            missions, index_map = self.converter(plan)
         except GcsError as exc:
-            return self._record(c, where, "upload_failed", t0, plan_time,
-                                f"upload failed ({exc}); {KEPT}")
+            return self._record(c, where, "convert_failed", t0, plan_time, f"{exc}; {KEPT}")
+        try:
+            upload_s = self.vehicle.upload(missions, backup=self.missions)
+        except GcsError as exc:
+            report = getattr(exc, "report", None)
+            if report is not None and report.attempts > 0 and not report.restored:
+                # The session could not put the previous mission back: say so, claim nothing.
+                return self._record(c, where, "upload_failed_unknown", t0, plan_time,
+                                    f"upload failed and the vehicle's mission is not known to be either the "
+                                    f"old or the new one ({exc})")
+            return self._record(c, where, "upload_failed", t0, plan_time, f"upload failed ({exc}); {KEPT}")
         self.plan, self.index_map, self.missions = plan, index_map, missions
         self.plans.append(plan)
         seq = self._first_item_ahead()
@@ -469,10 +478,12 @@ class LinkVehicle:
         self.say = say
         self.last_report: Any = None
 
-    def upload(self, missions: MissionSet) -> float:
+    def upload(self, missions: MissionSet, backup: MissionSet | None = None) -> float:
         t0 = self.link.clock()
-        session = TransactionalUpload(self.backend, state_dir=self.state_dir, say=self.say,
-                                      vehicle_name=self.name)
+        cls = TransactionalUpload if backup is None else _KnownBackupUpload
+        session = cls(self.backend, state_dir=self.state_dir, say=self.say, vehicle_name=self.name)
+        if backup is not None:
+            session.known = backup
         self.last_report = session.run(missions)
         return self.link.clock() - t0
 
@@ -490,3 +501,18 @@ class LinkVehicle:
 
     def close(self) -> None:
         self.link.close()
+
+
+class _KnownBackupUpload(TransactionalUpload):
+    """A transactional upload whose backup is the mission we verified on this vehicle ourselves.
+
+    In flight every re-plan's latency counts (thesis 4.2: the vehicle keeps flying while we plan);
+    reading back a mission we verified seconds ago would add a whole download. Upload, verify and
+    restore-on-failure are unchanged."""
+
+    known: MissionSet = MissionSet()
+
+    def _download(self, mission_type: int, phase: str) -> list:
+        if phase == "backup":
+            return list((self.known.mission, self.known.fence, self.known.rally)[mission_type])
+        return super()._download(mission_type, phase)

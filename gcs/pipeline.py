@@ -276,8 +276,11 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         autopilot = vehicle.link.vehicle.autopilot if vehicle.link.vehicle else "ardupilot"
 
         def converter(new: Plan) -> tuple[MissionSet, dict[int, int]]:
+            # No closing item: a straight RTL or a loiter at the goal may cross what the radar found;
+            # at the end the autopilot does its own default (ArduPlane: RTL, PX4: hold).
             ms, imap = convert(new, new.uavs[0].name, autopilot=autopilot,
-                               tolerance=problem.planner.waypoint_tolerance, takeoff=False, fence=False)
+                               tolerance=problem.planner.waypoint_tolerance, takeoff=False, fence=False,
+                               end="none")
             # Only the mission changes in flight; fence and rally stay as verified at the start.
             return MissionSet(mission=ms.mission), imap
 
