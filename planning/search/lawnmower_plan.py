@@ -1,0 +1,233 @@
+"""The lawnmower of ch. 6: heuristic tour of the waypoints, and the MILP when it pays.
+
+Computation time counts against the search (thesis 6.8): the MILP is only worth running while it
+can still save flight time, so under planner = "auto" it is given at most the time it could save
+(heuristic flight time minus a lower bound on any flight time) and its plan is kept only if plan
+time + flight time beats the heuristic's. The result says which planner was used and why.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from typing import Any
+
+from shapely.geometry import LineString
+from shapely.ops import unary_union
+
+from planning.plan import Plan, UavPath
+from planning.problem import PlannerSettings, Problem, Uav, Waypoint
+from planning.search import lawnmower, tour
+from planning.search.flight import Limits, rounded_polyline, timed
+from planning.search.routing import (
+    SAMPLE_DT,
+    Point,
+    SearchPlanError,
+    ends,
+    flight_time,
+    path_with_visits,
+    transit,
+)
+from planning.search.separation import closest_approach
+from planning.search.spec import SearchSpec
+
+Solver = Callable[..., Plan]
+
+
+def _turn_check(spec: SearchSpec, limits: Limits, lane_spacing: float) -> tuple[list[str], str | None]:
+    """Notes on lane turns, and a reason if they cannot be flown above v_min."""
+    radius = limits.v_max ** 2 / limits.accel  # R = m v^2 / f_max, the whole force turning
+    if limits.turn_radius() <= lane_spacing / 2:
+        return [], None
+    v_turn = limits.speed_for_radius(lane_spacing / 2)
+    note = (f"turn radius {radius:.0f} m at {limits.v_max:g} m/s exceeds lane spacing {lane_spacing:.0f} m "
+            f"(a lane turn needs radius {lane_spacing / 2:.0f} m): lane turns are flown at {v_turn:.1f} m/s")
+    if v_turn < limits.v_min:
+        return [note], note + f", below the minimum airspeed {limits.v_min:g} m/s"
+    return [note], None
+
+
+def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, int],
+                limits: Limits) -> list[UavPath]:
+    paths = []
+    claimed: set[Point] = set()  # a lane shared by two UAVs: its joint waypoint counts for the first
+    for u, (start, base), share in zip(problem.uavs, ends(problem), shares, strict=True):
+        if not share:
+            trk = transit(start, base, problem, limits)
+        elif problem.known_obstacles:
+            trk = (transit(start, share[0], problem, limits) + rounded_polyline(share, limits)
+                   + transit(share[-1], base, problem, limits))
+        else:
+            trk = rounded_polyline([start, *share, base], limits)
+        samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass)
+        mine = [p for p in share if p not in claimed]
+        claimed.update(mine)
+        paths.append(path_with_visits(u.name, samples, mine, [index[p] for p in mine]))
+    return paths
+
+
+def _seen_fraction(paths: Sequence[UavPath], spec: SearchSpec) -> float:
+    lines = [LineString([(s.x, s.y) for s in p.samples]) for p in paths if len(p.samples) > 1]
+    seen = unary_union([ln.buffer(spec.camera_range, quad_segs=8) for ln in lines])
+    return float(seen.intersection(spec.area).area / spec.area.area)
+
+
+def _heuristic_tour(problem: Problem, spec: SearchSpec, wps: list[Point],
+                         limits: Limits) -> list[UavPath]:
+    """The fastest of a few tours that see (within 0.1 %) as much as the best of them.
+
+    Candidates: shares cut only between lanes; shares cut anywhere, where a UAV starting
+    mid-lane first flies to the previous UAV's last waypoint so the lane stays whole; and, with a
+    free order, both shortened by 2-opt. Waypoints 2*r_cam*gamma apart only guarantee coverage
+    when flown lane by lane (for gamma > 0.71 a grid cell's centre is beyond r_cam of all four
+    corners), so a reordered tour must prove itself with the seen fraction."""
+    uav_ends = ends(problem)
+    index = {p: i for i, p in enumerate(wps)}
+    lane_starts = set(itertools.accumulate([0] + [len(run) for run in
+                                                  lawnmower.lanes(spec.area, spec.camera_range, spec.gamma)]))
+    candidates = []
+    for cuts in (sorted(lane_starts), None):
+        ranges = tour.split(wps, uav_ends, cuts, lanes_from=lane_starts)
+        shares = []
+        for a, b in ranges:
+            share = list(wps[a:b])
+            if share and a not in lane_starts:
+                share.insert(0, wps[a - 1])  # finish the lane the previous UAV left
+            shares.append(share)
+        candidates.append(shares)
+        if spec.order == "free":
+            candidates.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
+                               for (s, b), sh in zip(uav_ends, shares, strict=True)])
+    flown = [_fly_shares(problem, c, index, limits) for c in candidates]
+    seen = [_seen_fraction(f, spec) for f in flown]
+    good = [k for k in range(len(flown)) if seen[k] >= max(seen) - 1e-3]
+    return flown[min(good, key=lambda k: flight_time(flown[k]))]
+
+
+def _lower_bound(problem: Problem, wps: Sequence[Point], limits: Limits) -> float:
+    """No plan can be faster than the farthest waypoint's out-and-back at v_max (a loose floor)."""
+    uav_ends = ends(problem)
+    far = max(min(math.dist(s, p) + math.dist(p, b) for s, b in uav_ends) for p in wps)
+    return far / limits.v_max
+
+
+def _milp_problem(problem: Problem, spec: SearchSpec, uavs: Sequence[Uav], wps: Sequence[Point],
+                  horizon: float) -> Problem:
+    uavs = tuple(Uav(name=u.name, start=u.start, base=u.target or (u.start[0], u.start[1])) for u in uavs)
+    planner: PlannerSettings = replace(problem.planner, cost="time", order=spec.order, horizon=horizon)
+    return replace(problem, uavs=uavs, waypoints=tuple(Waypoint(at=p) for p in wps), planner=planner)
+
+
+def horizon_for(problem: Problem, routes: Sequence[Sequence[Point]], limits: Limits,
+                heuristic_flight: float) -> float:
+    """Horizon T of 6.25, T = Γ s_path / v_max, with s_path the longest UAV route (start, its
+    waypoints, base) of the heuristic tour, and with Γ also over the heuristic's own flight time,
+    which already pays for take-off, landing and slowing down in the lane turns (the MILP must
+    in addition put a sample on each waypoint, so it needs the margin)."""
+    s_path = max(lawnmower.path_length(r) for r in routes)
+    return problem.planner.horizon_factor * max(s_path / limits.v_max, heuristic_flight)
+
+
+def _merge(plans: Sequence[Plan], ids: Sequence[Sequence[int]]) -> Plan:
+    """One plan from per-UAV MILPs; waypoint indices mapped back to the full list."""
+    order = ("optimal", "feasible", "no_solution", "infeasible")
+    worst = max((p.status for p in plans), key=lambda st: order.index(st) if st in order else len(order))
+    uavs = []
+    for p, share in zip(plans, ids, strict=True):
+        for u in p.uavs:
+            uavs.append(replace(u, visits=tuple(replace(v, waypoint=share[v.waypoint]) for v in u.visits)))
+    ok = all(p.objective is not None for p in plans)
+    reasons = [p.extra.get("infeasible_reason") for p in plans if p.extra.get("infeasible_reason")]
+    return replace(plans[0], status=worst, uavs=tuple(uavs),
+                   objective=max(p.objective for p in plans) if ok else None,
+                   bound=None, mip_gap=max((p.mip_gap or 0.0) for p in plans) if ok else None,
+                   solve_time_s=sum(p.solve_time_s for p in plans),
+                   extra={**plans[0].extra, "infeasible_reason": reasons[0] if reasons else None,
+                          "per_uav": [p.extra for p in plans]})
+
+
+def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequence[UavPath],
+                limits: Limits, solver: Solver, limit: float,
+                progress: Callable[..., Any] | None) -> tuple[Plan, float]:
+    """The centralised MILP of ch. 6 over all UAVs; with a fixed order and several UAVs (6.10.5)
+    each UAV gets its contiguous part of the list (as the heuristic split it) and its own MILP."""
+    uav_ends = ends(problem)
+    shares = [[wps[v.waypoint] for v in sorted(p.visits, key=lambda v: v.index)] for p in heur]
+    routes = [[s, *sh, b] for (s, b), sh in zip(uav_ends, shares, strict=True)]
+    horizon = horizon_for(problem, routes, limits, flight_time(heur))
+    if spec.order == "fixed" and len(problem.uavs) > 1:
+        index = {p: i for i, p in enumerate(wps)}
+        plans, ids = [], []
+        for u, share in zip(problem.uavs, shares, strict=True):
+            if not share:
+                continue
+            t_each = limit * len(share) / len(wps)
+            plans.append(solver(_milp_problem(problem, spec, [u], share, horizon), time_limit=t_each,
+                                progress=progress))
+            ids.append([index[p] for p in share])
+        return _merge(plans, ids), horizon
+    plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=limit,
+                  progress=progress)
+    left = limit - plan.solve_time_s
+    if plan.status == "infeasible" and left > 1.0:  # proven too short: one longer try (6.26's margin)
+        horizon *= problem.planner.horizon_factor
+        plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=left,
+                      progress=progress)
+    return plan, horizon
+
+
+def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: Solver | None,
+               clock: Callable[[], float], progress: Callable[..., Any] | None,
+               time_limit: float | None) -> tuple[list[UavPath], dict[str, Any], Plan | None]:
+    t0 = clock()
+    wps = lawnmower.waypoints(spec.area, spec.camera_range, spec.gamma)
+    notes, reason = _turn_check(spec, limits, lawnmower.spacing(spec.camera_range, spec.gamma))
+    if reason:
+        raise SearchPlanError(reason)
+    heur = _heuristic_tour(problem, spec, wps, limits)
+    heur_time = clock() - t0
+    heur_flight = flight_time(heur)
+    info: dict[str, Any] = {"notes": notes,
+                            "heuristic": {"plan_time_s": heur_time, "flight_time_s": heur_flight}}
+    want_milp = spec.planner == "milp" or (spec.planner == "auto" and solver is not None)
+    if not want_milp:
+        return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
+    if solver is None:
+        raise SearchPlanError("planner = 'milp' was asked for but the MILP solver is not available")
+    budget = heur_flight - _lower_bound(problem, wps, limits)
+    limit = time_limit if time_limit is not None else problem.planner.time_limit
+    if spec.planner == "auto":
+        limit = min(limit, budget)
+        if limit < 1.0:
+            info["notes"].append(f"MILP skipped: it could save at most {max(budget, 0):.1f} s of flight")
+            return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
+    t1 = clock()
+    plan, horizon = _solve_milp(problem, spec, wps, heur, limits, solver, limit, progress)
+    milp_time = clock() - t1
+    info["milp"] = {"status": plan.status, "plan_time_s": milp_time, "horizon_s": horizon,
+                    "time_limit_s": limit}
+    if plan.status in ("optimal", "feasible") and plan.uavs:
+        milp_flight = flight_time(plan.uavs)
+        info["milp"].update(flight_time_s=milp_flight, mip_gap=plan.mip_gap)
+        gap = closest_approach(plan.uavs)
+        if gap < problem.planner.separation:
+            info["notes"].append(f"MILP plan discarded: UAVs come within {gap:.0f} m "
+                                 f"(separation {problem.planner.separation:g} m)")
+        elif spec.planner == "milp" or milp_time + milp_flight < heur_time + heur_flight:
+            used = {**info, "planner_used": "milp", "plan_time_s": heur_time + milp_time}
+            return list(plan.uavs), used, plan
+        else:
+            info["notes"].append(
+                f"MILP plan kept the heuristic: {milp_time:.1f} s planning + {milp_flight:.0f} s flight "
+                f"is not less than {heur_time:.1f} s + {heur_flight:.0f} s")
+    else:
+        if spec.planner == "milp":
+            why = plan.extra.get("infeasible_reason") or plan.status
+            hint = f"; {notes[0]}" if notes else ""
+            raise SearchPlanError(f"the lawnmower MILP found no plan ({why}){hint}")
+        why = plan.extra.get("infeasible_reason")
+        info["notes"].append(f"MILP gave no plan within {limit:.1f} s ({plan.status}"
+                             + (f": {why}" if why else "") + "); heuristic tour used")
+    return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time + milp_time}, None

@@ -1,0 +1,82 @@
+"""Datum and track patterns (spiral, IAMSAR) shared among UAVs and flown with transits."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from planning.plan import UavPath
+from planning.problem import Problem
+from planning.search import iamsar, spiral, tour
+from planning.search.flight import Limits, Track, line, rounded_polyline, timed
+from planning.search.routing import SAMPLE_DT, ends, route, transit
+from planning.search.spec import SearchSpec
+
+
+def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[Track, dict[str, Any]]:
+    r, g = spec.camera_range, spec.gamma
+    base = ends(problem)[0][0]
+    centre = spec.center
+    if spec.pattern == "spiral":
+        assert centre is not None and spec.radius is not None
+        sp = spiral.design(centre, spec.radius, r, base, target_speed=spec.target_speed, v_lap=limits.v_max)
+        trk = sp.track(limits)
+        sampled = trk.length
+        info = {"spiral": {"rho": sp.rho, "a": sp.a, "b": sp.b, "psi_rad": sp.psi,
+                           "theta_max_rad": sp.theta_max, "beta_m": sp.beta,
+                           "length_closed_form_m": sp.length, "length_sampled_m": sampled,
+                           "entry_tangent": sp.entry_tangent}}
+        if not sp.entry_tangent:
+            info["notes"] = ["the base lies inside the spiral's first lap: no straight tangent entry exists"]
+        info["search_waypoints"] = [list(p) for p in sp.waypoints(spec.tolerance)]
+        return trk, info
+    heading = math.radians(spec.heading_deg) if spec.heading_deg is not None else None
+    if spec.pattern in ("expanding_square", "sector"):
+        assert centre is not None and spec.radius is not None
+        h = heading if heading is not None else math.atan2(centre[1] - base[1], centre[0] - base[0])
+        if spec.pattern == "expanding_square":
+            pts = iamsar.expanding_square(centre, spec.area, r, g, h)
+        else:
+            pts = iamsar.sector(centre, spec.radius, h)
+    else:
+        pts = iamsar.parallel_tracks(spec.area, r, g, along_major=spec.pattern == "parallel_track")
+    return rounded_polyline(pts, limits), {"search_waypoints": [list(p) for p in pts]}
+
+
+def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
+    """Share the pattern among the UAVs by arc length and fly transit in, share, transit home."""
+    uav_ends = ends(problem)
+    stride = max(1, len(trk.xy) // 400)
+    idx = list(range(0, len(trk.xy), stride))
+    if idx[-1] != len(trk.xy) - 1:
+        idx.append(len(trk.xy) - 1)
+    stops = [tuple(map(float, trk.xy[i])) for i in idx]
+    ranges = tour.split(stops, uav_ends) if len(uav_ends) > 1 else [(0, len(stops))]
+    paths = []
+    for u, (start, base), (a, b) in zip(problem.uavs, uav_ends, ranges, strict=True):
+        if b <= a:
+            samples = timed(line(start, base, limits), limits, SAMPLE_DT, mass=problem.vehicle.mass)
+            paths.append(UavPath(name=u.name, samples=tuple(samples), arrival_index=len(samples) - 1))
+            continue
+        lo, hi = idx[a], idx[b - 1] + (stride if b < len(idx) else 0)
+        hi = min(hi, len(trk.xy) - 1)
+        piece = Track(trk.xy[lo:hi + 1], trk.v_limit[lo:hi + 1])
+        p0, p1 = tuple(map(float, piece.xy[0])), tuple(map(float, piece.xy[-1]))
+        if problem.known_obstacles:
+            back = transit(p1, base, problem, limits)
+        else:
+            d = piece.xy[-1] - piece.xy[-2] if len(piece.xy) > 1 else np.array([1.0, 0.0])
+            back = spiral.los_return(p1, math.atan2(d[1], d[0]), base, limits)
+        d0 = piece.xy[1] - piece.xy[0] if len(piece.xy) > 1 else np.array([1.0, 0.0])
+        h0 = math.atan2(d0[1], d0[0])
+        # Arrive on the pattern's heading: the last leg is steered in by line of sight.
+        corners = route(start, p0, problem, limits)
+        inbound = spiral.los_entry(corners[-2], p0, h0, limits)
+        if len(corners) > 2:
+            inbound = rounded_polyline(corners[:-1], limits) + inbound
+        full = inbound + piece + back
+        samples = timed(full, limits, SAMPLE_DT, mass=problem.vehicle.mass)
+        paths.append(UavPath(name=u.name, samples=tuple(samples), arrival_index=len(samples) - 1))
+    return paths
