@@ -31,6 +31,8 @@ def test_sector_search_is_three_closed_triangles():
         ({"pattern": "expanding_square", "center": [425.0, 300.0], "radius": 300.0, "camera_range": 100.0},
          0.95),
         ({"pattern": "parallel_track", "area": [0.0, 50.0, 850.0, 550.0], "camera_range": 100.0}, 0.99),
+        ({"pattern": "spiral", "center": [425.0, 300.0], "radius": 300.0, "camera_range": 100.0}, 0.99),
+        ({"pattern": "sector", "center": [425.0, 300.0], "radius": 250.0, "camera_range": 120.0}, 0.95),
         ({"pattern": "creeping_line", "area": [0.0, 50.0, 850.0, 550.0], "camera_range": 100.0}, 0.99),
     ],
 )
