@@ -176,3 +176,59 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
         Sample(t=float(ti), x=float(xi), y=float(yi), vx=float(a), vy=float(b), fx=float(c), fy=float(d))
         for ti, xi, yi, a, b, c, d in zip(tq, x, y, vx, vy, fx, fy, strict=True)
     ]
+
+
+def flyover_polyline(points: Sequence[tuple[float, float]], limits: Limits, step: float = 5.0) -> Track:
+    """Through every point: fly to it, then turn until heading for the next one, then straight.
+
+    Unlike `rounded_polyline` (which cuts corners), each interior point is passed exactly, as a
+    waypoint visit needs. The turn radius is the v_max one, tightened (and the speed lowered) only
+    where the next point would otherwise lie inside the turning circle (R <= d / (2 sin theta))."""
+    pts = [np.asarray(p, dtype=float) for i, p in enumerate(points)
+           if i == 0 or math.dist(p, points[i - 1]) > 1e-6]
+    if len(pts) < 2:
+        xy = np.asarray(pts[:1] or [(0.0, 0.0)], dtype=float)
+        return Track(xy, np.full(len(xy), limits.v_max))
+    xy_parts = [pts[0][None, :]]
+    v_parts = [np.array([limits.v_max])]
+    here = pts[0]
+    heading = (pts[1] - pts[0]) / float(np.hypot(*(pts[1] - pts[0])))
+    for i in range(1, len(pts)):
+        target = pts[i]
+        to = target - here
+        d = float(np.hypot(*to))
+        if d < 1e-9:
+            continue
+        cross = heading[0] * to[1] - heading[1] * to[0]
+        theta = math.atan2(cross, float(heading @ to))
+        if abs(theta) > 1e-4:
+            sign = math.copysign(1.0, theta)
+            radius = limits.turn_radius()
+            if abs(math.sin(theta)) > 1e-9 and abs(theta) <= math.pi / 2:
+                radius = min(radius, 0.9 * d / (2 * abs(math.sin(theta))))
+            elif abs(theta) > math.pi / 2:
+                radius = min(radius, 0.45 * d)  # behind: a tight turn back, slowly
+            normal = np.array([-heading[1], heading[0]]) * sign
+            centre = here + normal * radius
+            a0 = math.atan2(*(here - centre)[::-1])
+            dalpha = min(step / radius, 0.1)
+            arc, h = [], heading
+            for k in range(1, int(2 * math.pi / dalpha) + 2):
+                ang = a0 + sign * k * dalpha
+                p = centre + radius * np.array([math.cos(ang), math.sin(ang)])
+                h = np.array([-math.sin(ang), math.cos(ang)]) * sign
+                arc.append(p)
+                rest = target - p
+                if h[0] * rest[1] - h[1] * rest[0] <= 0 if sign > 0 else h[0] * rest[1] - h[1] * rest[0] >= 0:
+                    break  # now heading at (or just past) the target
+            xy_parts.append(np.asarray(arc))
+            v_parts.append(np.full(len(arc), limits.speed_for_radius(radius)))
+            here = arc[-1]
+        seg = densify([tuple(here), tuple(target)], step)[1:]
+        xy_parts.append(seg)
+        v_parts.append(np.full(len(seg), limits.v_max))
+        heading = (target - here) / max(float(np.hypot(*(target - here))), 1e-9)
+        here = target
+    xy, v = np.vstack(xy_parts), np.concatenate(v_parts)
+    keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])
+    return Track(xy[keep], v[keep])

@@ -15,12 +15,13 @@ from dataclasses import replace
 from typing import Any
 
 from shapely.geometry import LineString
+from shapely.geometry import Point as ShapelyPoint
 from shapely.ops import unary_union
 
-from planning.plan import Plan, UavPath
+from planning.plan import Plan, Sample, UavPath
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
 from planning.search import lawnmower, tour
-from planning.search.flight import Limits, rounded_polyline, timed
+from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline, timed
 from planning.search.routing import (
     SAMPLE_DT,
     Point,
@@ -50,21 +51,23 @@ def _turn_check(spec: SearchSpec, limits: Limits, lane_spacing: float) -> tuple[
 
 
 def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, int],
-                limits: Limits) -> list[UavPath]:
+                limits: Limits, corners: Callable[..., Track]) -> list[UavPath]:
     paths = []
     claimed: set[Point] = set()  # a lane shared by two UAVs: its joint waypoint counts for the first
     for u, (start, base), share in zip(problem.uavs, ends(problem), shares, strict=True):
         if not share:
             trk = transit(start, base, problem, limits)
         elif problem.known_obstacles:
-            trk = (transit(start, share[0], problem, limits) + rounded_polyline(share, limits)
+            trk = (transit(start, share[0], problem, limits) + corners(share, limits)
                    + transit(share[-1], base, problem, limits))
         else:
-            trk = rounded_polyline([start, *share, base], limits)
+            trk = corners([start, *share, base], limits)
         samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass)
         mine = [p for p in share if p not in claimed]
         claimed.update(mine)
-        paths.append(path_with_visits(u.name, samples, mine, [index[p] for p in mine]))
+        # Samples are SAMPLE_DT apart, so a passed waypoint is up to half a step from the nearest.
+        reach = problem.planner.waypoint_tolerance + limits.v_max * SAMPLE_DT / 2
+        paths.append(path_with_visits(u.name, samples, mine, [index[p] for p in mine], reach))
     return paths
 
 
@@ -75,19 +78,21 @@ def _seen_fraction(paths: Sequence[UavPath], spec: SearchSpec) -> float:
 
 
 def _heuristic_tour(problem: Problem, spec: SearchSpec, wps: list[Point],
-                         limits: Limits) -> list[UavPath]:
-    """The fastest of a few tours that see (within 0.1 %) as much as the best of them.
+                    limits: Limits) -> tuple[list[UavPath], list[list[Point]], dict[str, Any]]:
+    """The fastest of a few tours that sees at least `spec.coverage_goal` of the area (else the
+    one that sees most), and how it was chosen.
 
-    Candidates: shares cut only between lanes; shares cut anywhere, where a UAV starting
-    mid-lane first flies to the previous UAV's last waypoint so the lane stays whole; and, with a
-    free order, both shortened by 2-opt. Waypoints 2*r_cam*gamma apart only guarantee coverage
-    when flown lane by lane (for gamma > 0.71 a grid cell's centre is beyond r_cam of all four
-    corners), so a reordered tour must prove itself with the seen fraction."""
+    Candidates: shares cut only between lanes, or anywhere (a UAV starting mid-lane first flies
+    to the previous UAV's last waypoint so the lane stays whole); with a free order also both
+    shortened by 2-opt; each flown fly-over (through every waypoint, then turning) and fly-by
+    (corners cut by the turn arc). Waypoints 2*r_cam*gamma apart only guarantee coverage when
+    flown lane by lane (for gamma > 0.71 a grid cell's centre is beyond r_cam of all four
+    corners), so every candidate must prove itself with the seen fraction."""
     uav_ends = ends(problem)
     index = {p: i for i, p in enumerate(wps)}
     lane_starts = set(itertools.accumulate([0] + [len(run) for run in
                                                   lawnmower.lanes(spec.area, spec.camera_range, spec.gamma)]))
-    candidates = []
+    orders = []
     for cuts in (sorted(lane_starts), None):
         ranges = tour.split(wps, uav_ends, cuts, lanes_from=lane_starts)
         shares = []
@@ -96,14 +101,26 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, wps: list[Point],
             if share and a not in lane_starts:
                 share.insert(0, wps[a - 1])  # finish the lane the previous UAV left
             shares.append(share)
-        candidates.append(shares)
+        orders.append(shares)
         if spec.order == "free":
-            candidates.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
-                               for (s, b), sh in zip(uav_ends, shares, strict=True)])
-    flown = [_fly_shares(problem, c, index, limits) for c in candidates]
+            orders.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
+                           for (s, b), sh in zip(uav_ends, shares, strict=True)])
+    styles = {"fly-over": flyover_polyline, "fly-by": rounded_polyline}
+    flown, labels, used = [], [], []
+    for order in orders:
+        for name, corners in styles.items():
+            flown.append(_fly_shares(problem, order, index, limits, corners))
+            labels.append(name)
+            used.append(order)
     seen = [_seen_fraction(f, spec) for f in flown]
-    good = [k for k in range(len(flown)) if seen[k] >= max(seen) - 1e-3]
-    return flown[min(good, key=lambda k: flight_time(flown[k]))]
+    good = [k for k in range(len(flown)) if seen[k] >= spec.coverage_goal] or \
+        [max(range(len(flown)), key=lambda k: seen[k])]
+    best = min(good, key=lambda k: flight_time(flown[k]))
+    track = unary_union([LineString([(s.x, s.y) for s in u.samples]) for u in flown[best]])
+    miss = max(track.distance(ShapelyPoint(p)) for p in wps)
+    return flown[best], used[best], {"corners": labels[best], "waypoint_miss_max_m": miss,
+                         "waypoints_visited": sum(len(u.visits) for u in flown[best]),
+                         "candidates": len(flown)}
 
 
 def _lower_bound(problem: Problem, wps: Sequence[Point], limits: Limits) -> float:
@@ -149,12 +166,12 @@ def _merge(plans: Sequence[Plan], ids: Sequence[Sequence[int]]) -> Plan:
 
 
 def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequence[UavPath],
+                shares: list[list[Point]],
                 limits: Limits, solver: Solver, limit: float,
                 progress: Callable[..., Any] | None) -> tuple[Plan, float]:
     """The centralised MILP of ch. 6 over all UAVs; with a fixed order and several UAVs (6.10.5)
     each UAV gets its contiguous part of the list (as the heuristic split it) and its own MILP."""
     uav_ends = ends(problem)
-    shares = [[wps[v.waypoint] for v in sorted(p.visits, key=lambda v: v.index)] for p in heur]
     routes = [[s, *sh, b] for (s, b), sh in zip(uav_ends, shares, strict=True)]
     horizon = horizon_for(problem, routes, limits, flight_time(heur))
     if spec.order == "fixed" and len(problem.uavs) > 1:
@@ -167,7 +184,12 @@ def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequ
             plans.append(solver(_milp_problem(problem, spec, [u], share, horizon), time_limit=t_each,
                                 progress=progress))
             ids.append([index[p] for p in share])
-        return _merge(plans, ids), horizon
+        merged = _merge(plans, ids)
+        named = {u.name for u in merged.uavs}
+        idle = tuple(UavPath(name=u.name, arrival_index=0,
+                             samples=(Sample(t=0.0, x=u.start[0], y=u.start[1], vx=0.0, vy=0.0),))
+                     for u in problem.uavs if u.name not in named)
+        return replace(merged, uavs=merged.uavs + idle), horizon  # idle: no share, stays on its base
     plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=limit,
                   progress=progress)
     left = limit - plan.solve_time_s
@@ -186,11 +208,11 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
     notes, reason = _turn_check(spec, limits, lawnmower.spacing(spec.camera_range, spec.gamma))
     if reason:
         raise SearchPlanError(reason)
-    heur = _heuristic_tour(problem, spec, wps, limits)
+    heur, shares, how = _heuristic_tour(problem, spec, wps, limits)
     heur_time = clock() - t0
     heur_flight = flight_time(heur)
     info: dict[str, Any] = {"notes": notes,
-                            "heuristic": {"plan_time_s": heur_time, "flight_time_s": heur_flight}}
+                            "heuristic": {"plan_time_s": heur_time, "flight_time_s": heur_flight, **how}}
     want_milp = spec.planner == "milp" or (spec.planner == "auto" and solver is not None)
     if not want_milp:
         return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
@@ -204,7 +226,7 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
             info["notes"].append(f"MILP skipped: it could save at most {max(budget, 0):.1f} s of flight")
             return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
     t1 = clock()
-    plan, horizon = _solve_milp(problem, spec, wps, heur, limits, solver, limit, progress)
+    plan, horizon = _solve_milp(problem, spec, wps, heur, shares, limits, solver, limit, progress)
     milp_time = clock() - t1
     info["milp"] = {"status": plan.status, "plan_time_s": milp_time, "horizon_s": horizon,
                     "time_limit_s": limit}

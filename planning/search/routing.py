@@ -46,12 +46,15 @@ def transit(a: Point, b: Point, problem: Problem, limits: Limits) -> Track:
 
 
 def path_with_visits(name: str, samples: list[Sample], visit_points: Sequence[Point],
-          waypoint_ids: Sequence[int]) -> UavPath:
+                     waypoint_ids: Sequence[int], max_miss: float) -> UavPath:
+    """The path, with a Visit at the nearest sample of each waypoint it passes within max_miss."""
     xy = np.array([(s.x, s.y) for s in samples])
     visits = []
     for wid, p in zip(waypoint_ids, visit_points, strict=True):
-        k = int(np.argmin(np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])))
-        visits.append(Visit(waypoint=wid, index=k))
+        d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
+        k = int(np.argmin(d))
+        if d[k] <= max_miss:
+            visits.append(Visit(waypoint=wid, index=k))
     visits.sort(key=lambda v: v.index)
     return UavPath(name=name, samples=tuple(samples), visits=tuple(visits), arrival_index=len(samples) - 1)
 

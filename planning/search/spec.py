@@ -24,7 +24,7 @@ DATUM_PATTERNS = ("spiral", "expanding_square", "sector")
 PLANNERS = ("auto", "milp", "heuristic")
 KNOWN_FIELDS = {
     "pattern", "area", "polygon", "camera_range", "camera_half_angle_deg", "altitude", "gamma",
-    "order", "center", "radius", "target_speed", "planner", "tolerance", "heading_deg",
+    "order", "center", "radius", "target_speed", "planner", "tolerance", "heading_deg", "coverage_goal",
 }
 
 
@@ -49,6 +49,7 @@ class SearchSpec:
     planner: str = "auto"  # lawnmower: "auto" weighs MILP plan time against flight time saved
     tolerance: float = 5.0  # m, how far the flown chords may stray from a curved pattern
     heading_deg: float | None = None  # first-leg heading for IAMSAR patterns (default: from base)
+    coverage_goal: float = 0.995  # the heuristic tour takes the fastest candidate seeing this much
 
 
 def _number(table: dict[str, Any], name: str, default: float | None = None) -> float | None:
@@ -159,6 +160,10 @@ def parse_search(table: dict[str, Any]) -> SearchSpec:
     if tolerance <= 0.0:
         raise SearchSpecError("tolerance", f"must be > 0 m, got {tolerance:g}")
     heading = _number(table, "heading_deg")
+    goal = _number(table, "coverage_goal", 0.995)
+    assert goal is not None
+    if not 0.0 < goal <= 1.0:
+        raise SearchSpecError("coverage_goal", f"must be in (0, 1], got {goal:g}")
     center = _point(table, "center")
     radius = _number(table, "radius")
     if radius is not None and radius <= 0.0:
@@ -198,6 +203,7 @@ def parse_search(table: dict[str, Any]) -> SearchSpec:
         planner=planner,
         tolerance=tolerance,
         heading_deg=heading,
+        coverage_goal=goal,
     )
 
 

@@ -11,11 +11,14 @@ THESIS = {"area": [0.0, 50.0, 850.0, 550.0], "camera_range": 178.0, "planner": "
 
 
 def test_two_uav_heuristic_lawnmower_visits_all_and_returns(two_uavs):
-    spec = parse_search(THESIS)
+    # Asking for full coverage picks a fly-over tour, which passes every waypoint.
+    spec = parse_search({**THESIS, "coverage_goal": 0.9999})
     plan = plan_search(two_uavs, spec)
+    assert plan.extra["heuristic"]["corners"] == "fly-over"
     n = len(plan.extra["search_waypoints"])
     visited = sorted(v.waypoint for u in plan.uavs for v in u.visits)
     assert visited == list(range(n))
+    assert plan.extra["heuristic"]["waypoint_miss_max_m"] < 1.0
     for u, p in zip(two_uavs.uavs, plan.uavs, strict=True):
         assert math.dist((p.samples[-1].x, p.samples[-1].y), u.base) < 1e-6
         assert math.hypot(p.samples[-1].vx, p.samples[-1].vy) < 1e-6  # landed
@@ -28,6 +31,16 @@ def test_two_uav_heuristic_lawnmower_visits_all_and_returns(two_uavs):
     # The certificate travels in plan.json.
     again = Plan.from_json(plan.to_json())
     assert again.extra["coverage"] == cov and again.extra["pattern"] == "lawnmower"
+
+
+def test_fly_by_tour_is_faster_and_says_how_far_it_passes_waypoints(two_uavs):
+    fast = plan_search(two_uavs, parse_search(THESIS))  # coverage_goal 99.5 %
+    full = plan_search(two_uavs, parse_search({**THESIS, "coverage_goal": 0.9999}))
+    assert fast.extra["coverage"]["fraction"] >= 0.995
+    assert fast.extra["flight_time_s"] <= full.extra["flight_time_s"]
+    h = fast.extra["heuristic"]
+    if h["corners"] == "fly-by":
+        assert h["waypoint_miss_max_m"] > 0 and h["waypoints_visited"] <= len(fast.extra["search_waypoints"])
 
 
 def test_two_uavs_finish_sooner(one_uav, two_uavs):
