@@ -195,6 +195,7 @@ class PlannerSettings:
     order: str = "free"  # waypoint visiting order: "free" | "fixed" (6.24)
     corner_cutting: str = "inter_sample"  # "inter_sample" (shared free side) | "margin" (3.66)
     separation: float = 20.0  # m between UAVs, per axis (6.1)
+    clearance: float = 0.0  # m kept from every obstacle on top of any margin: wingspan, tracking error
     takeoff_steps: int = 3  # steps at v_min = 0 after a start below v_min (6.21)
     landing_steps: int = 3  # steps at v_min = 0 before landing at a base or slow final state (6.23)
     horizon_factor: float = 1.3  # Γ in (6.25)
@@ -220,6 +221,8 @@ class PlannerSettings:
             raise ProblemError("planner.corner_cutting", f"must be one of {', '.join(CORNER_CUTTING)}")
         if _finite("planner.separation", self.separation) < 0:
             raise ProblemError("planner.separation", "must be >= 0")
+        if _finite("planner.clearance", self.clearance) < 0:
+            raise ProblemError("planner.clearance", "must be >= 0")
         for f in ("takeoff_steps", "landing_steps"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:

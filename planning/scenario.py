@@ -33,7 +33,7 @@ _HOME_KEYS = {"lat", "lon", "alt"}
 _VEHICLE_KEYS = {"mass", "v_max", "v_min", "f_max", "polygon_sides", "altitude"}
 _PLANNER_KEYS = {
     "dt", "horizon", "cost", "fuel_weight", "time_weight", "waypoint_tolerance", "time_limit", "mip_gap",
-    "order", "corner_cutting", "separation", "takeoff_steps", "landing_steps", "horizon_factor",
+    "order", "corner_cutting", "separation", "clearance", "takeoff_steps", "landing_steps", "horizon_factor",
 }
 _BOUNDS_KEYS = {"corners"}
 # connect/sysid: which vehicle flies this UAV (read by gcs.flight, ignored by the planners)

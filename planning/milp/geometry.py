@@ -56,9 +56,14 @@ def _half_planes(poly: Polygon) -> tuple[np.ndarray, np.ndarray]:
     return np.array(normals), np.array(offsets)
 
 
+def _margin(problem: Problem) -> float:
+    corner = safety_margin(problem) if problem.planner.corner_cutting == "margin" else 0.0
+    return corner + problem.planner.clearance
+
+
 def pieces(problem: Problem, obstacles: tuple[Obstacle, ...] | None = None) -> list[Piece]:
     obstacles = problem.obstacles if obstacles is None else obstacles
-    margin = safety_margin(problem) if problem.planner.corner_cutting == "margin" else 0.0
+    margin = _margin(problem)
     out = []
     for j, o in enumerate(obstacles):
         if not o.known:
@@ -73,7 +78,7 @@ def pieces(problem: Problem, obstacles: tuple[Obstacle, ...] | None = None) -> l
 
 def planned_polygon(problem: Problem, obstacle: Obstacle) -> Polygon:
     """The region the planner keeps out of for one obstacle (union of its pieces)."""
-    margin = safety_margin(problem) if problem.planner.corner_cutting == "margin" else 0.0
+    margin = _margin(problem)
     if margin <= 0:
         return obstacle.shape
     return obstacle.shape.buffer(margin, join_style="mitre", mitre_limit=10.0)

@@ -11,14 +11,15 @@ class Formulation:
     tight_big_m: bool = True  # big-M per row from reachable sets; False: the thesis's M = 1000
     min_speed_encoding: str = "log"  # "log": ceil(log2 M) binaries per step; "direction": M (thesis)
     warm_start: bool = True  # MIP start from a time-parameterised visibility route
+    improve: bool = True  # window-by-window re-optimisation of the warm start (planning/milp/improve.py)
     cuts: bool = True  # visit-fuel and visit-time cuts (planning/milp/cuts.py)
 
     @classmethod
     def thesis(cls) -> Formulation:
         """The plain formulation of thesis ch. 3: no pruning, global big-M, one binary per direction."""
         return cls(prune=False, tight_big_m=False, min_speed_encoding="direction", warm_start=False,
-                   cuts=False)
+                   cuts=False, improve=False)
 
     def describe(self) -> str:
-        on = [k for k in ("prune", "tight_big_m", "warm_start", "cuts") if getattr(self, k)]
+        on = [k for k in ("prune", "tight_big_m", "warm_start", "improve", "cuts") if getattr(self, k)]
         return "+".join(on + [f"minspeed={self.min_speed_encoding}"])

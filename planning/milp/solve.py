@@ -12,6 +12,7 @@ from planning.milp.cuts import add_cuts
 from planning.milp.diagnose import diagnose
 from planning.milp.extract import fuel_used, make_plan
 from planning.milp.horizon import auto_horizon_s
+from planning.milp.improve import improve
 from planning.milp.model import Model, build, horizon_steps
 from planning.milp.options import Formulation
 from planning.milp.run import RunResult, SolveProgress, run
@@ -61,6 +62,12 @@ def solve(problem: Problem, *, time_limit: float | None = None,
                 progress(SolveProgress(warm_s, float(np.dot(m.b.cost, start)), None, None, "incumbent"))
             if f.cuts:
                 add_cuts(m)  # after the warm start, whose LPs do not need them
+            if start is not None and f.improve:
+                budget = 0.4 * max(0.0, limit - (time.monotonic() - t0))
+                start = improve(m, start, budget=budget)
+                if progress:
+                    progress(SolveProgress(time.monotonic() - t0, float(np.dot(m.b.cost, start)), None, None,
+                                           "incumbent"))
             remaining = max(0.5, limit - (time.monotonic() - t0))
             r = run(m.b, time_limit=remaining, mip_gap=problem.planner.mip_gap, start=start,
                     progress=progress, clock_offset=time.monotonic() - t0)

@@ -176,3 +176,14 @@ def test_unreachable_final_speed_is_traced_to_the_force_limit_or_target():
     plan = solve(problem(uavs=uav, vehicle=Vehicle(v_min=0.0, f_max=0.5), planner={"horizon": 12.0}))
     assert plan.status == "infeasible"
     assert plan.extra["infeasible_family"] in ("horizon", "target[u]", "force")
+
+
+def test_clearance_keeps_the_whole_path_that_far_from_obstacles():
+    obst = (Obstacle.square((150.0, 0.0), 15.0),)
+    uav = (Uav(name="u", start=(0.0, 0.0, 20.0, 0.0), goal=(300.0, 0.0)),)
+    pr = problem(uavs=uav, obstacles=obst, vehicle=Vehicle(v_min=0.0, f_max=8.0),
+                 planner={"horizon": 21.0, "clearance": 10.0})
+    plan = solve(pr)
+    assert plan.status in ("optimal", "feasible") and plan.safe
+    line = LineString([(q.x, q.y) for q in plan.uavs[0].samples])
+    assert line.distance(Polygon(obst[0].polygon)) >= 10.0 - 1e-4

@@ -1,0 +1,48 @@
+"""Large-neighbourhood search on the incumbent: re-optimise one time window at a time.
+
+HiGHS rarely improves a big-M trajectory incumbent by itself (its bound stays near the root), so
+before the full search the plan is polished: all binaries outside a window of steps are fixed to
+the incumbent, the window's binaries are free, and the small MIP is solved with the incumbent as
+its start. Windows slide along the horizon; passes repeat while they pay off.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from planning.milp.builder import ModelBuilder
+from planning.milp.model import Model
+from planning.milp.run import run
+from planning.milp.warmstart import _binary_steps
+
+
+def improve(m: Model, x: np.ndarray, *, budget: float, window: int = 14, stride: int = 7,
+            sub_time: float = 1.5) -> np.ndarray:
+    deadline = time.monotonic() + budget
+    step = _binary_steps(m)
+    cost = np.array(m.b.cost)
+    best, best_obj = x, float(cost @ x)
+    n = m.n_steps
+    improved = True
+    while improved and time.monotonic() < deadline:
+        improved = False
+        for lo in range(0, max(1, n - window + stride), stride):
+            left = deadline - time.monotonic()
+            if left <= 0.2:
+                break
+            b = ModelBuilder.__new__(ModelBuilder)
+            b.__dict__.update(m.b.__dict__)
+            b.lb = list(m.b.lb)
+            b.ub = list(m.b.ub)
+            for c in m.b.integer:
+                k = step.get(c, -1)
+                if not lo <= k < lo + window:
+                    b.lb[c] = b.ub[c] = float(round(best[c]))
+            r = run(b, time_limit=min(sub_time, left), mip_gap=1e-4, start=best)
+            better = r.objective is not None and r.objective < best_obj - 1e-6 * max(1.0, best_obj)
+            if r.x is not None and better:
+                best, best_obj = r.x, r.objective
+                improved = True
+    return best
