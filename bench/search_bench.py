@@ -77,6 +77,29 @@ def _row(label: str, how: str, r: dict, ref: str = "") -> str:
             f"{r['total']:.0f} | {100 * r['cov']:.2f} | {100 * r['ovl']:.1f} | {ref} |")
 
 
+def _printed_spiral(path: Path) -> str:
+    from planning.plan import UavPath
+    from planning.search import spiral
+    from planning.search.coverage import certify
+    from planning.search.flight import timed
+    from planning.search.plan_search import limits_of
+
+    problem, spec = load_search_scenario_file(path)
+    r, big_r = spec.camera_range, spec.radius
+    ours = spiral.design(spec.center, big_r, r, problem.uavs[0].start[:2])
+    b = r / 3.141592653589793
+    printed = replace(ours, rho=big_r, a=r, b=b, theta_max=(big_r - 2 * r) / b)
+    lim = limits_of(problem)
+    out = []
+    for label, sp in (("as printed (7.3, 7.20)", printed), ("corrected (rim and centre)", ours)):
+        samples = timed(sp.track(lim), lim, 1.0, v_start=lim.v_max, v_end=lim.v_max)
+        c = certify([UavPath(name="u", samples=tuple(samples))], spec.area, r)
+        closed = sp.remaining_length(0.0) - sp.remaining_length(sp.theta_max)  # 7.34 at both ends
+        out.append(f"spiral {label}: length {closed:.0f} m (sampled {sp.track(lim).length:.0f} m), "
+                   f"coverage {100 * c.fraction:.2f} %")
+    return "\n".join(out)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--time-limit", type=float, default=60.0, help="MILP time limit per case, s")
@@ -99,6 +122,9 @@ def main() -> int:
     for name in PATTERNS:
         r = _run(sc / name, "heuristic", args.time_limit)
         print(_row(name.removeprefix("search_").removesuffix(".toml"), "pattern", r), flush=True)
+
+    # The spiral exactly as printed (rho = R, r from R - a down to a, 7.3 and 7.20) against ours.
+    print("\n" + _printed_spiral(sc / "search_spiral.toml"))
 
     # The ch. 3 vehicle (1.5 N): the turn radius sentence.
     problem, spec = load_search_scenario_file(sc / "search_thesis_case1.toml")
