@@ -12,8 +12,20 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
+from gcs.transfer.results import (
+    MISSION_ERROR,
+    MISSION_INVALID_SEQUENCE,
+    MISSION_OPERATION_CANCELLED,
+    MISSION_TYPE_NAME,
+    RESULT_NAME,
+    TransferError,
+)
 from gcs.transfer.wire import Target
+
+# ACK results that are as likely a late answer to an earlier exchange (an item re-sent after the
+# vehicle finished, a previous attempt's last words) as an answer to this one: noted, not fatal;
+# if the vehicle then goes quiet the timeout error names them.
+POSSIBLY_STALE = frozenset({MISSION_ERROR, MISSION_INVALID_SEQUENCE, MISSION_OPERATION_CANCELLED})
 
 Send = Callable[[Any], None]
 Progress = Callable[[int, int], None]
@@ -71,6 +83,7 @@ class Operation:
         self.started_at: float | None = None
         self._retries_left = self.config.retries
         self._last_reported: tuple[int, int] | None = None
+        self.odd_ack: int | None = None  # the last POSSIBLY_STALE result seen
 
     # -- driven by the caller ------------------------------------------------------------------
     def start(self, now: float) -> None:
@@ -118,9 +131,12 @@ class Operation:
 
     def _fail_timeout(self, now: float) -> None:
         waited = now - (self.started_at if self.started_at is not None else now)
+        last = ""
+        if self.odd_ack is not None:
+            last = f"; its last answer was MAV_MISSION_{RESULT_NAME[self.odd_ack]}"
         self._finish(TransferError(
             f"The vehicle stopped answering during {self.name} of the {self._type_name} "
-            f"({self.config.retries} re-sends without an answer, {waited:.1f} s in).",
+            f"({self.config.retries} re-sends without an answer, {waited:.1f} s in{last}).",
             kind="timeout",
         ))
 

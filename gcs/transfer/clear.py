@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from gcs.transfer import wire
-from gcs.transfer.base import Operation
+from gcs.transfer.base import POSSIBLY_STALE, Operation
 from gcs.transfer.results import MISSION_ACCEPTED, rejected
 
 
@@ -21,6 +21,8 @@ class Clear(Operation):
             return
         if msg.type == MISSION_ACCEPTED:
             self._finish()
+        elif msg.type in POSSIBLY_STALE:
+            self.odd_ack = msg.type
         else:
             self._finish(rejected("clearing", self.mission_type, msg.type))
 

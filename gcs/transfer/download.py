@@ -13,7 +13,7 @@ import itertools
 from typing import Any
 
 from gcs.transfer import wire
-from gcs.transfer.base import Operation
+from gcs.transfer.base import POSSIBLY_STALE, Operation
 from gcs.transfer.results import MISSION_ACCEPTED, MISSION_OPERATION_CANCELLED, TransferError, rejected
 from missions.items import RawItem
 
@@ -58,6 +58,8 @@ class Download(Operation):
             self._on_count(msg.count, now)
         elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.step == Step.REQUEST_ITEMS:
             self._on_item(msg, now)
+        elif kind == "MISSION_ACK" and msg.type in POSSIBLY_STALE:
+            self.odd_ack = msg.type
         elif kind == "MISSION_ACK" and msg.type != MISSION_ACCEPTED:
             self.step = Step.DONE
             self._finish(rejected("download", self.mission_type, msg.type))

@@ -192,10 +192,9 @@ class TransactionalUpload:
             items = [for_restore(item) for item in items]  # so it stores what it gave us, to the cm
         for attempt in range(1, self.restore_attempts + 1):
             try:
-                if items:
-                    self.backend.upload(items, mission_type, self._phase(f"restore {name}"))
-                else:
-                    self.backend.clear(mission_type)
+                # An empty backup goes back as an empty upload rather than CLEAR_ALL: a new COUNT
+                # from us also ends an upload the vehicle may still think is in progress.
+                self.backend.upload(items, mission_type, self._phase(f"restore {name}"))
             except TransferError as exc:
                 self._say(f"Restore attempt {attempt} of the {name}: {exc}")
                 if exc.kind != "unconfirmed":

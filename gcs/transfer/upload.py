@@ -13,11 +13,10 @@ from collections.abc import Sequence
 from typing import Any
 
 from gcs.transfer import wire
-from gcs.transfer.base import Operation
+from gcs.transfer.base import POSSIBLY_STALE, Operation
 from gcs.transfer.results import (
     MISSION_ACCEPTED,
     MISSION_ERROR,
-    MISSION_INVALID_SEQUENCE,
     MISSION_NO_SPACE,
     MISSION_OPERATION_CANCELLED,
     RESULT_NAME,
@@ -27,7 +26,7 @@ from gcs.transfer.results import (
 from gcs.transfer.validate import validate_items
 from missions.items import RawItem
 
-# Answers to a re-sent last item that mean "I am no longer receiving": the first ACK was lost.
+# Answers, once the last item went out, that may mean "I am no longer receiving": the ACK was lost.
 NOT_RECEIVING = (MISSION_ERROR, MISSION_OPERATION_CANCELLED)
 
 
@@ -51,7 +50,7 @@ class Upload(Operation):
         self._count_resent = False
         self._resend_s = self.config.item_timeout_s
         self._silent_rounds = 0
-        self._resent_after_last = False
+        self._sent_last = False
 
     def _start(self, now: float) -> None:
         try:
@@ -76,15 +75,18 @@ class Upload(Operation):
             self._on_ack(msg.type, now)
 
     def _on_request(self, seq: int, now: float) -> None:
+        if not 0 <= seq < len(self.items):
+            return  # nonsense or stale (e.g. from a longer earlier attempt); the vehicle re-requests
         if self.step in (Step.SEND_COUNT, Step.NO_SPACE_WAIT):
             if not self._count_resent:
                 # Round trip of COUNT -> first request, measured only when COUNT went once (Karn).
                 self._resend_s = max(self.config.item_timeout_s, 2.0 * (now - self._count_sent_at))
             self.step = Step.SEND_ITEMS
-        if not 0 <= seq < len(self.items):
-            return  # nonsense request; the vehicle will time out or re-request
         self._last_requested = seq
         self._emit(wire.item_message(self.items[seq], self.target))
+        # From now on the vehicle may hold everything, and a late answer to a stale request can
+        # be "not receiving" (ERROR) although the ACCEPTED that ended the transfer got lost.
+        self._sent_last |= seq == len(self.items) - 1
         if seq > self._highest:
             self._highest = seq
             self._silent_rounds = 0
@@ -95,17 +97,19 @@ class Upload(Operation):
     def _on_ack(self, result: int, now: float) -> None:
         total = len(self.items)
         if result == MISSION_ACCEPTED:
-            if self._highest == total - 1 and (self.step == Step.SEND_ITEMS or total == 0):
+            # Only once the last item went out (pushed items may complete the upload without the
+            # vehicle's requests reaching us); before that it is a stale ACK of something else.
+            if self._sent_last or (total == 0 and self.step == Step.SEND_COUNT):
                 self.step = Step.DONE
                 self._report(total, total)
                 self._finish()
-            # otherwise a stale ACK from an earlier exchange; the transfer is not over
             return
-        if self._resent_after_last and result in NOT_RECEIVING:
+        if self._sent_last and result in NOT_RECEIVING:
             self._finish(self._unconfirmed(f"it answered MAV_MISSION_{RESULT_NAME[result]}"))
             return
-        if result == MISSION_INVALID_SEQUENCE and self.step == Step.SEND_ITEMS:
-            return  # we answered a request that was already superseded; the vehicle re-requests
+        if result in POSSIBLY_STALE:
+            self.odd_ack = result
+            return
         if result == MISSION_NO_SPACE and self.step != Step.SEND_ITEMS and self._booting(now):
             self.step = Step.NO_SPACE_WAIT
             self._count_resent = True
@@ -115,15 +119,22 @@ class Upload(Operation):
         at = self._highest if self._highest >= 0 else None
         self._finish(rejected("upload", self.mission_type, result, at))
 
+    def _finish(self, error: TransferError | None = None) -> None:
+        if error is not None and error.kind == "timeout" and not self.finished:
+            # Tell the vehicle to stop waiting for items: ArduPilot refuses downloads and clears
+            # (DENIED) while it thinks an upload is still coming.
+            self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))
+        super()._finish(error)
+
     def _unconfirmed(self, why: str) -> TransferError:
         return TransferError(
-            f"The vehicle asked for every item but its final ACK never arrived ({why} to the re-sent "
-            "last item); only reading the mission back can tell whether it was stored.",
+            f"Every item went out but the vehicle's final ACK never arrived ({why} after the last "
+            "item); only reading the mission back can tell whether it was stored.",
             kind="unconfirmed",
         )
 
     def _fail_timeout(self, now: float) -> None:
-        if self._resent_after_last:
+        if self._sent_last:
             self._finish(self._unconfirmed("it went quiet"))
         else:
             super()._fail_timeout(now)
@@ -147,8 +158,7 @@ class Upload(Operation):
             self._silent_rounds += 1
             ahead = min(self._silent_rounds, self.config.push_ahead)
             last = min(len(self.items), self._last_requested + 1 + ahead)
-            # From now on the vehicle may have everything even if it never asked for the last item.
-            self._resent_after_last |= last == len(self.items)
+            self._sent_last |= last == len(self.items)
             for seq in range(self._last_requested, last):
                 self._emit(wire.item_message(self.items[seq], self.target))
             self._wait(now, self._resend_s)

@@ -66,3 +66,11 @@ def item_msg(item: RawItem) -> Any:
 
 def types(msgs: list[Any]) -> list[str]:
     return [m.get_type() for m in msgs]
+
+
+def run_out(h: Harness, step: float = 0.25, limit: int = 100) -> None:
+    """Advance the fake clock until the operation gives up."""
+    for _ in range(limit):
+        if h.op.finished:
+            return
+        h.advance(step)

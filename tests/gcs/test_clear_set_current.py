@@ -1,10 +1,11 @@
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from gcs.transfer.base import POSSIBLY_STALE
 from gcs.transfer.clear import Clear
 from gcs.transfer.results import RESULT_NAME
 from gcs.transfer.set_current import SetCurrent
-from tests.gcs.fakes import Harness, ack, types
+from tests.gcs.fakes import Harness, ack, run_out, types
 
 
 def test_clear_acknowledged():
@@ -21,7 +22,12 @@ def test_clear_acknowledged():
 def test_clear_rejected(result):
     h = Harness(Clear)
     h.feed(ack(result))
-    assert h.op.error.result == result
+    if result in POSSIBLY_STALE:
+        run_out(h, 1.5)
+        assert h.op.error.kind == "timeout"
+    else:
+        assert h.op.error.result == result
+    assert RESULT_NAME[result] in str(h.op.error)
 
 
 def test_clear_retries_then_times_out():

@@ -1,9 +1,9 @@
 import pytest
 
-from gcs.transfer.base import TransferConfig
+from gcs.transfer.base import POSSIBLY_STALE, TransferConfig
 from gcs.transfer.download import Download, Step
 from gcs.transfer.results import RESULT_NAME
-from tests.gcs.fakes import Harness, ack, count, item_msg, items, types
+from tests.gcs.fakes import Harness, ack, count, item_msg, items, run_out, types
 
 MISSION = items(5)
 
@@ -84,7 +84,13 @@ def test_vehicle_error_ack_ends_download(result):
     h = Harness(Download)
     h.feed(count(3))
     h.feed(ack(result))
-    assert h.op.error.result == result and RESULT_NAME[result] in str(h.op.error)
+    if result in POSSIBLY_STALE:
+        assert not h.op.finished
+        run_out(h)
+        assert h.op.error.kind == "timeout"
+    else:
+        assert h.op.error.result == result
+    assert RESULT_NAME[result] in str(h.op.error)
 
 
 def test_cancel_sends_cancelled_ack():

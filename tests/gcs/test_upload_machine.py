@@ -1,10 +1,10 @@
 import pytest
 
-from gcs.transfer.base import TransferConfig
+from gcs.transfer.base import POSSIBLY_STALE, TransferConfig
 from gcs.transfer.results import RESULT_NAME
 from gcs.transfer.upload import Step, Upload
 from missions.items import RawItem
-from tests.gcs.fakes import Harness, ack, items, request, types
+from tests.gcs.fakes import Harness, ack, items, request, run_out, types
 
 
 def test_lossless_upload_answers_legacy_and_int_requests_with_item_int():
@@ -56,21 +56,29 @@ def test_invalid_sequence_ack_mid_transfer_is_not_fatal():
     assert h.op.ok
 
 
-@pytest.mark.parametrize("result", [r for r in RESULT_NAME if r not in (0, 13)])
+@pytest.mark.parametrize("result", [r for r in RESULT_NAME if r != 0])
 def test_every_mission_result_ends_in_a_named_error(result):
-    h = Harness(Upload, items=items(2), config=TransferConfig(no_space_grace_s=0.0))
+    h = Harness(Upload, items=items(3), config=TransferConfig(no_space_grace_s=0.0))
     h.feed(request(0))
     h.feed(ack(result))
-    assert h.op.finished and h.op.error is not None
-    assert h.op.error.result == result
+    if result in POSSIBLY_STALE:
+        # could be a late answer to an earlier exchange: noted, and named if the vehicle goes quiet
+        assert not h.op.finished
+        run_out(h)
+        assert h.op.error.kind == "timeout"
+    else:
+        assert h.op.finished and h.op.error.result == result
+        assert str(h.op.error).startswith("The vehicle ")
     assert f"MAV_MISSION_{RESULT_NAME[result]}" in str(h.op.error)
-    assert str(h.op.error).startswith("The vehicle ")
 
 
-def test_invalid_sequence_before_any_request_is_an_error():
+def test_stale_error_then_progress_completes():
     h = Harness(Upload, items=items(2))
-    h.feed(ack(13))
-    assert h.op.error is not None and "INVALID_SEQUENCE" in str(h.op.error)
+    h.feed(ack(1))  # a previous attempt's last words
+    h.feed(request(0))
+    h.feed(request(1))
+    h.feed(ack(0))
+    assert h.op.ok
 
 
 def test_no_space_while_booting_is_retried_then_succeeds():
@@ -101,8 +109,9 @@ def test_silent_vehicle_gets_count_resent_then_gives_up_after_5_retries():
         resent += h.advance(0.01)
     assert types(resent) == ["MISSION_COUNT"] * 5
     assert not h.op.finished
-    h.advance(1.5)
+    gave_up = h.advance(1.5)
     assert h.op.finished and h.op.error.kind == "timeout"
+    assert types(gave_up) == ["MISSION_ACK"] and gave_up[0].type == 15  # the vehicle is told
     assert "stopped answering" in str(h.op.error)
     assert h.now - 100.0 == pytest.approx(9.0)
 
@@ -172,12 +181,21 @@ def test_error_after_pushing_the_last_item_unrequested_is_unconfirmed():
     assert h.op.error.kind == "unconfirmed"
 
 
-def test_error_on_first_delivery_of_last_item_is_a_rejection():
+def test_error_after_the_last_item_went_out_is_unconfirmed():
     h = Harness(Upload, items=items(2))
     h.feed(request(0))
     h.feed(request(1))
-    h.feed(ack(1))
-    assert h.op.error.kind == "rejected"
+    h.feed(request(0))  # a stale re-request, answered after the vehicle completed
+    h.feed(ack(1))  # ... so its ERROR may just mean "not receiving"
+    assert h.op.error.kind == "unconfirmed"
+
+
+def test_error_before_the_last_item_went_out_is_a_rejection():
+    h = Harness(Upload, items=items(3))
+    h.feed(request(0))
+    h.feed(request(1))
+    h.feed(ack(5))
+    assert h.op.error.kind == "rejected" and "(after item 1)" in str(h.op.error)
 
 
 def test_resend_interval_grows_with_measured_round_trip():
@@ -227,5 +245,15 @@ def test_validation_before_sending(bad, field):
 def test_empty_upload_finishes_on_ack():
     h = Harness(Upload, items=[])
     assert h.take()[0].count == 0
+    h.feed(ack(0))
+    assert h.op.ok
+
+
+def test_stale_request_during_an_empty_upload_is_ignored():
+    h = Harness(Upload, items=[])
+    h.take()
+    assert h.feed(request(3)) == []
+    assert h.op.step == Step.SEND_COUNT
+    assert types(h.advance(1.5)) == ["MISSION_COUNT"]
     h.feed(ack(0))
     assert h.op.ok
