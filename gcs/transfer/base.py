@@ -44,12 +44,17 @@ class TransferConfig:
     # one). ArduPilot takes any item whose seq it expects next and answers INVALID_SEQUENCE to the
     # rest; other autopilots are not known to tolerate unrequested items.
     push_ahead: int = 0
+    # Upload: items kept in flight ahead of the vehicle's requests (1: answer requests only, as the
+    # protocol describes). Same tolerance needed as for push_ahead.
+    upload_window: int = 1
 
     def __post_init__(self) -> None:
         if self.timeout_s <= 0 or self.item_timeout_s <= 0:
             raise ValueError("transfer timeouts must be positive")
         if self.retries < 0:
             raise ValueError("retries must be zero or more")
+        if self.upload_window < 1:
+            raise ValueError("the upload window must be at least one item")
         if self.push_ahead < 0:
             raise ValueError("push_ahead must be zero or more")
         if self.window < 1:

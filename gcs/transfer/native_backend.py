@@ -18,6 +18,7 @@ from missions.items import RawItem
 # 57600-baud radio with 100 ms latency busy (about 23 items per round trip).
 ARDUPILOT_WINDOW = 32
 ARDUPILOT_PUSH_AHEAD = 8  # items pushed past a lost request (ArduPilot only; see TransferConfig)
+ARDUPILOT_UPLOAD_WINDOW = 16  # items in flight ahead of requests (ArduPilot only; see TransferConfig)
 
 
 class NativeBackend:
@@ -34,6 +35,8 @@ class NativeBackend:
             window = ARDUPILOT_WINDOW if ardupilot else 1
         if ardupilot and self.config.push_ahead == 0:
             self.config = dataclasses.replace(self.config, push_ahead=ARDUPILOT_PUSH_AHEAD)
+        if ardupilot and self.config.upload_window == 1:
+            self.config = dataclasses.replace(self.config, upload_window=ARDUPILOT_UPLOAD_WINDOW)
         self._download_config = dataclasses.replace(self.config, window=window)
 
     def upload(

@@ -2,8 +2,11 @@
 
 The vehicle drives the transfer. We answer MISSION_REQUEST and MISSION_REQUEST_INT alike (ArduPilot
 still sends the former), any seq in range and as often as asked, since a lost item shows up as a
-repeated request. When the vehicle goes quiet we re-send what it last asked for, and the item after
-it in case it was the vehicle's request that got lost.
+repeated request. When the vehicle goes quiet we re-send what it last asked for (and, with
+`push_ahead`, the items after it, in case it was the vehicle's request that got lost). With
+`upload_window` > 1 each new request also sends the items after it up to the window, so a long
+radio link carries items back to back instead of one per round trip; ArduPilot takes every item
+whose seq it expects next, whether it has asked for it yet or not.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from gcs.transfer.base import POSSIBLY_STALE, Operation
 from gcs.transfer.results import (
     MISSION_ACCEPTED,
     MISSION_ERROR,
+    MISSION_INVALID_SEQUENCE,
     MISSION_NO_SPACE,
     MISSION_OPERATION_CANCELLED,
     RESULT_NAME,
@@ -51,6 +55,8 @@ class Upload(Operation):
         self._resend_s = self.config.item_timeout_s
         self._silent_rounds = 0
         self._sent_last = False
+        self._sent_at: dict[int, float] = {}
+        self._pushed_to = -1  # highest seq sent ahead of its request (upload_window > 1)
 
     def _start(self, now: float) -> None:
         try:
@@ -83,16 +89,26 @@ class Upload(Operation):
                 self._resend_s = max(self.config.item_timeout_s, 2.0 * (now - self._count_sent_at))
             self.step = Step.SEND_ITEMS
         self._last_requested = seq
-        self._emit(wire.item_message(self.items[seq], self.target))
-        # From now on the vehicle may hold everything, and a late answer to a stale request can
-        # be "not receiving" (ERROR) although the ACCEPTED that ended the transfer got lost.
-        self._sent_last |= seq == len(self.items) - 1
-        if seq > self._highest:
+        fresh = seq > self._highest
+        if not (fresh and now - self._sent_at.get(seq, -1e18) < self._resend_s):
+            self._send_item(seq, now)  # unless we pushed it moments ago and it is still on its way
+        window_end = min(len(self.items), seq + self.config.upload_window)
+        for ahead in range(max(self._pushed_to + 1, seq + 1), window_end):
+            self._send_item(ahead, now)
+            self._pushed_to = ahead
+        if fresh:
             self._highest = seq
             self._silent_rounds = 0
             self._made_progress()
             self._report(seq, len(self.items))
         self._wait(now, self._resend_s)
+
+    def _send_item(self, seq: int, now: float) -> None:
+        self._emit(wire.item_message(self.items[seq], self.target))
+        self._sent_at[seq] = now
+        # From now on the vehicle may hold everything, and a late answer to a stale request can
+        # be "not receiving" (ERROR) although the ACCEPTED that ended the transfer got lost.
+        self._sent_last |= seq == len(self.items) - 1
 
     def _on_ack(self, result: int, now: float) -> None:
         total = len(self.items)
@@ -106,6 +122,8 @@ class Upload(Operation):
             return
         if self._sent_last and result in NOT_RECEIVING:
             self._finish(self._unconfirmed(f"it answered MAV_MISSION_{RESULT_NAME[result]}"))
+            return
+        if result == MISSION_INVALID_SEQUENCE and self._resend_on_invalid_sequence(now):
             return
         if result in POSSIBLY_STALE:
             self.odd_ack = result
@@ -125,6 +143,17 @@ class Upload(Operation):
             # (DENIED) while it thinks an upload is still coming.
             self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))
         super()._finish(error)
+
+    def _resend_on_invalid_sequence(self, now: float) -> bool:
+        """Pipelining: items arriving past a lost one draw INVALID_SEQUENCE; the vehicle still
+        wants the one it last asked for, so send that again at once (at most every quarter of
+        the re-send interval, since one loss draws one such ACK per item behind it)."""
+        seq = self._last_requested
+        if self.config.upload_window <= 1 or self.step != Step.SEND_ITEMS or seq < 0:
+            return False
+        if now - self._sent_at.get(seq, -1e18) > self._resend_s / 4:
+            self._send_item(seq, now)
+        return True
 
     def _unconfirmed(self, why: str) -> TransferError:
         return TransferError(
@@ -158,9 +187,8 @@ class Upload(Operation):
             self._silent_rounds += 1
             ahead = min(self._silent_rounds, self.config.push_ahead)
             last = min(len(self.items), self._last_requested + 1 + ahead)
-            self._sent_last |= last == len(self.items)
             for seq in range(self._last_requested, last):
-                self._emit(wire.item_message(self.items[seq], self.target))
+                self._send_item(seq, now)
             self._wait(now, self._resend_s)
 
     def _on_cancel(self) -> None:

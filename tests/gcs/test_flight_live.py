@@ -206,14 +206,31 @@ def test_unsafe_replan_is_never_uploaded():
     assert vehicle.uploads == []
 
 
-def test_lead_follows_the_simulator_speedup_from_boot_time():
+def test_lead_follows_the_simulator_speedup_from_boot_time_and_is_capped():
     flight, _, planner, clock = make()
+    flight.settings = ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=0.3, max_lead_s=4.0)
     flight.handle(position(0.0, 60.0, t_ms=0))
     clock.t += 1.0
     flight.handle(position(0.0, 70.0, t_ms=10_000))  # 10 vehicle seconds per wall second
     flight.handle(radar(0.0, 200.0))
-    start = planner.calls[0][0]
-    assert start[1] == pytest.approx(70.0 + 10.0 * 10.0 * 0.2 + 10.0 * 10.0 * 0.8, rel=0.01)
+    # 0.3 wall s expected = 3 vehicle s at 10 m/s along the path it flies.
+    assert planner.calls[0][0] == pytest.approx((0.0, 100.0, 0.0, 10.0), abs=0.2)
+    # That re-plan took 0.5 wall s = 5 vehicle s: the next one is capped at 4.
+    flight.handle(radar(-150.0, 140.0, oid=2))
+    flight.handle(position(70.0, 110.0, vx=0.0, vy=10.0, t_ms=11_000))
+    flight.handle(radar(70.0, 200.0, oid=3))
+    assert planner.calls[-1][0][1] == pytest.approx(150.0, abs=0.5)
+
+
+def test_the_predicted_start_follows_a_turning_path():
+    flight, _, planner, _ = make()
+    flight.plan = plan_through([(0.0, 0.0), (0.0, 60.0), (60.0, 60.0), (60.0, 300.0)])
+    flight.index_map = {1: 0, 2: 1, 3: 2, 4: 3}
+    flight.handle(position(0.0, 55.0, vx=0.0, vy=10.0))
+    flight.settings = ReplanSettings(contact_half_size=20.0, margin=5.0, lead_s=2.0)
+    flight.handle(radar(60.0, 150.0))
+    # 20 m along: 5 m to the corner at (0, 60), then 15 m north.
+    assert planner.calls[0][0] == pytest.approx((15.0, 60.0, 10.0, 0.0), abs=1e-6)
 
 
 def test_follow_stops_when_the_plans_last_item_is_reached():
@@ -265,3 +282,16 @@ def test_an_upload_whose_restore_also_failed_claims_nothing_about_the_vehicle():
     rec = flight.handle(radar(0.0, 200.0))
     assert rec.status == "upload_failed_unknown"
     assert "previous verified mission" not in rec.message and "UNKNOWN" in rec.message
+
+
+def test_a_plan_ending_in_a_loiter_is_complete_once_the_vehicle_circles_there():
+    flight, _, _, _ = make()
+    last = flight.missions.mission[-1]
+    flight.missions = MissionSet(mission=(*flight.missions.mission[:-1],
+                                          RawItem(seq=last.seq, frame=6, command=17, param3=60.0,
+                                                  x=last.x, y=last.y, z=100.0)))
+    flight.handle(mav.MAVLink_mission_current_message(seq=11, total=12, mission_state=3, mission_mode=1))
+    flight.handle(position(0.0, 150.0))
+    assert not flight.complete  # on the last leg, far from the loiter
+    flight.handle(position(60.0, 300.0))
+    assert flight.complete and "loitering" in flight.log.events[-1]["why"]

@@ -257,3 +257,35 @@ def test_stale_request_during_an_empty_upload_is_ignored():
     assert types(h.advance(1.5)) == ["MISSION_COUNT"]
     h.feed(ack(0))
     assert h.op.ok
+
+
+def test_upload_window_keeps_items_in_flight_ahead_of_requests():
+    h = Harness(Upload, items=items(6), config=TransferConfig(upload_window=3))
+    h.take()
+    assert [m.seq for m in h.feed(request(0))] == [0, 1, 2]
+    assert [m.seq for m in h.feed(request(1))] == [3]  # 1 is already on its way
+    assert [m.seq for m in h.feed(request(2))] == [4]
+    assert [m.seq for m in h.feed(request(2))] == [2]  # asked again: it was lost, send it again
+    h.advance(0.3)  # long after: a request for a pushed item means the push was lost
+    assert [m.seq for m in h.feed(request(3))] == [3, 5]
+    h.feed(request(4))
+    h.feed(request(5))
+    h.feed(ack(0))
+    assert h.op.ok and h.progress[-1] == (6, 6)
+
+
+def test_pipelined_upload_completes_even_without_seeing_every_request():
+    h = Harness(Upload, items=items(3), config=TransferConfig(upload_window=3))
+    h.feed(request(0))  # pushes 1 and 2; their requests get lost, the vehicle completes anyway
+    h.feed(ack(0))
+    assert h.op.ok
+
+
+def test_pipelined_loss_is_repaired_on_the_first_invalid_sequence():
+    h = Harness(Upload, items=items(6), config=TransferConfig(upload_window=4))
+    h.feed(request(0))  # 0..3 go out; say 1 is lost
+    h.now += 0.1
+    assert [m.seq for m in h.feed(request(1))] == [4]  # 1 was pushed moments ago
+    h.now += 0.1
+    assert [m.seq for m in h.feed(ack(13))] == [1]  # 2 arrived without 1: send 1 now
+    assert h.feed(ack(13)) == []  # 3 arrived too: 1 is already on its way again
