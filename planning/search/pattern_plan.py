@@ -6,11 +6,12 @@ import math
 from typing import Any
 
 import numpy as np
+from shapely.geometry import LineString
 
 from planning.plan import UavPath
 from planning.problem import Problem
 from planning.search import iamsar, spiral, tour
-from planning.search.flight import Limits, Track, line, rounded_polyline, timed
+from planning.search.flight import Limits, Track, flyover_polyline, line, rounded_polyline, timed
 from planning.search.routing import SAMPLE_DT, ends, route, transit
 from planning.search.spec import SearchSpec
 
@@ -42,7 +43,19 @@ def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[T
             pts = iamsar.sector(centre, spec.radius, h)
     else:
         pts = iamsar.parallel_tracks(spec.area, r, g, along_major=spec.pattern == "parallel_track")
-    return rounded_polyline(pts, limits), {"search_waypoints": [list(p) for p in pts]}
+    # Turn points flown fly-by (corners cut by the turn arc) or fly-over (through each, turning
+    # after): the faster of the two that sees coverage_goal of the area on its own, else the one
+    # that sees more.
+    tracks = {"fly-by": rounded_polyline(pts, limits), "fly-over": flyover_polyline(pts, limits)}
+    seen = {k: _seen(t, spec) for k, t in tracks.items()}
+    good = [k for k in tracks if seen[k] >= spec.coverage_goal] or [max(seen, key=seen.get)]
+    pick = min(good, key=lambda k: tracks[k].length)
+    return tracks[pick], {"search_waypoints": [list(p) for p in pts], "corners": pick}
+
+
+def _seen(trk: Track, spec: SearchSpec) -> float:
+    foot = LineString(trk.xy).buffer(spec.camera_range, quad_segs=8)
+    return float(foot.intersection(spec.area).area / spec.area.area)
 
 
 def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
