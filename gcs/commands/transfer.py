@@ -146,7 +146,7 @@ def cmd_clear(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's sub-commands to the `gcs` parser."""
     p = sub.add_parser("upload", help="upload a mission file transactionally (backup, verify, restore)")
-    p.add_argument("file", help="mission file (.waypoints; .fence/.rally side files are picked up)")
+    p.add_argument("file", help="mission file: .waypoints (with .fence/.rally side files) or QGC .plan")
     _connection_args(p)
     p.add_argument("--attempts", type=int, default=2, help="upload attempts before restoring the backup")
     p.add_argument("--state-dir", default=str(default_state_dir()), help="where backups are kept")
@@ -154,7 +154,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("download", help="download the vehicle's mission to a file")
     _connection_args(p)
-    p.add_argument("--out", required=True, help="file to write (.waypoints)")
+    p.add_argument("--out", required=True, help="file to write (.waypoints or .plan)")
     p.add_argument("--type", choices=TYPES, default="mission", help="what to download")
     p.set_defaults(func=cmd_download)
 
