@@ -32,6 +32,7 @@ CASES = [  # name, file, thesis solve time (Gurobi, s)
     ("field-s3", "random_field_s3.toml", None),
 ]
 LEVER_CASES = ("fig4.1", "field-s1")
+OURS = Formulation(improve=True)  # what `gcs plan` uses
 
 
 @dataclasses.dataclass
@@ -107,7 +108,7 @@ def main(argv: list[str]) -> int:
     print(HEADER)
     summary = []
     for name, fname, thesis_s in chosen:
-        ours = measure(SCEN / fname, Formulation(), args.time_limit)
+        ours = measure(SCEN / fname, OURS, args.time_limit)
         print(row(name, "ours", ours), flush=True)
         plain = measure(SCEN / fname, Formulation.thesis(), args.time_limit)
         print(row(name, "plain-thesis", plain), flush=True)
@@ -120,12 +121,13 @@ def main(argv: list[str]) -> int:
               f"{_f(ours.opt_s, '{:.1f} s'):>9} {_f(plain.first_s, '{:.2f} s'):>11} "
               f"{_f(plain.opt_s, '{:.1f} s'):>9}  {ratio}")
     levers = {
-        "all levers": Formulation(),
-        "-prune": Formulation(prune=False),
-        "-tight_big_m": Formulation(tight_big_m=False),
-        "-log_minspeed": Formulation(min_speed_encoding="direction"),
-        "-warm_start": Formulation(warm_start=False),
-        "-cuts": Formulation(cuts=False),
+        "all levers": OURS,
+        "-improve": dataclasses.replace(OURS, improve=False),
+        "-prune": dataclasses.replace(OURS, prune=False),
+        "-tight_big_m": dataclasses.replace(OURS, tight_big_m=False),
+        "-log_minspeed": dataclasses.replace(OURS, min_speed_encoding="direction"),
+        "-warm_start": dataclasses.replace(OURS, warm_start=False, improve=False),
+        "-cuts": dataclasses.replace(OURS, cuts=False),
     }
     print()
     print(f"levers, one switched off at a time ({args.lever_time:.0f} s each)")

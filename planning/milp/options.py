@@ -11,14 +11,17 @@ class Formulation:
     tight_big_m: bool = True  # big-M per row from reachable sets; False: the thesis's M = 1000
     min_speed_encoding: str = "log"  # "log": ceil(log2 M) binaries per step; "direction": M (thesis)
     warm_start: bool = True  # MIP start from a time-parameterised visibility route
-    improve: bool = True  # window-by-window re-optimisation of the warm start (planning/milp/improve.py)
+    # Window-by-window re-optimisation of the warm start (planning/milp/improve.py). Off by default:
+    # it spends 40 % of the time limit before the full search, which live re-plans cannot afford;
+    # `gcs plan` (offline, quality first) turns it on.
+    improve: bool = False
     cuts: bool = True  # visit-fuel and visit-time cuts (planning/milp/cuts.py)
 
     @classmethod
     def thesis(cls) -> Formulation:
         """The plain formulation of thesis ch. 3: no pruning, global big-M, one binary per direction."""
         return cls(prune=False, tight_big_m=False, min_speed_encoding="direction", warm_start=False,
-                   cuts=False, improve=False)
+                   cuts=False)
 
     def describe(self) -> str:
         on = [k for k in ("prune", "tight_big_m", "warm_start", "improve", "cuts") if getattr(self, k)]
