@@ -16,6 +16,7 @@ from planning.milp.improve import improve
 from planning.milp.model import Model, build, horizon_steps
 from planning.milp.options import Formulation
 from planning.milp.run import RunResult, SolveProgress, run
+from planning.milp.warmstart import mip_start
 from planning.plan import Plan
 from planning.problem import Problem, ProblemError
 from planning.safety import check_plan
@@ -56,10 +57,15 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         if m.blocked:
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:
-            start = _warm(m) if f.warm_start else None
-            warm_s = time.monotonic() - t0
-            if start is not None and progress:
-                progress(SolveProgress(warm_s, float(np.dot(m.b.cost, start)), None, None, "incumbent"))
+            found: list[float] = []
+
+            def on_found(x: np.ndarray, found: list[float] = found, m: Model = m) -> None:
+                found.append(time.monotonic() - t0)
+                if progress:
+                    progress(SolveProgress(found[0], float(np.dot(m.b.cost, x)), None, None, "incumbent"))
+
+            start = mip_start(m, on_found=on_found) if f.warm_start else None
+            warm_s = found[0] if found else 0.0
             if f.cuts:
                 add_cuts(m)  # after the warm start, whose LPs do not need them
             if start is not None and f.improve:
@@ -110,8 +116,3 @@ def verify(problem: Problem, plan: Plan) -> Plan:
     extra["safety"] = report.summary()
     return dataclasses.replace(plan, safe=report.safe, extra=extra)
 
-
-def _warm(m: Model):
-    from planning.milp.warmstart import mip_start
-
-    return mip_start(m)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -228,9 +229,15 @@ def relax_and_fix(m: Model, *, window: int = 10, stage_time: float = 2.0) -> np.
     return x
 
 
-def mip_start(m: Model, *, time_limit: float = 1.0, budget: float = 6.0) -> np.ndarray | None:
-    """A full solution vector feasible for `m`, or None if the staged fixings all fail."""
+def mip_start(m: Model, *, time_limit: float = 1.0, budget: float = 6.0, polish: float = 1.5,
+              on_found: Callable[[np.ndarray], None] | None = None) -> np.ndarray | None:
+    """A full solution vector feasible for `m`, or None if the staged fixings all fail.
+
+    After the first feasible start (reported through `on_found`), the other references are tried
+    for `polish` more seconds and the cheapest start is returned.
+    """
     deadline = time.monotonic() + budget
+    cost = np.array(m.b.cost)
     options = _assign(m)
     variants = [[opts[min(i, len(opts) - 1)] for opts in options] for i in range(max(map(len, options)))]
     stages = [
@@ -238,18 +245,29 @@ def mip_start(m: Model, *, time_limit: float = 1.0, budget: float = 6.0) -> np.n
         dict(window=3, fix_speed=False, fix_sides=True),
         dict(window=5, fix_speed=False, fix_sides=True, clear=m.problem.vehicle.v_max * m.dt),
     ]
+    best = None
     for orders, make, cruise in [(o, f, c) for c in _cruise_speeds(m) for o in variants
                                  for f in (_timed, _uniform)]:
         if time.monotonic() > deadline:
-            return None
+            break
         timed = [make(m, p, orders[p], cruise) for p in range(len(m.problem.uavs))]
         refs = [t[0] for t in timed]
         visits = [t[1] for t in timed]
         arrivals = [t[2] for t in timed]
         for st in stages:
             r = run(_restricted(m, refs, visits, arrivals, **st), time_limit=time_limit, mip_gap=0.05)
-            if r.x is not None:
-                return r.x
-    if time.monotonic() > deadline:
-        return None
-    return relax_and_fix(m, stage_time=min(2.0, (deadline - time.monotonic()) / 5))
+            if r.x is None:
+                continue
+            if best is None:
+                deadline = min(deadline, time.monotonic() + polish)
+                if on_found:
+                    on_found(r.x)
+            if best is None or cost @ r.x < cost @ best:
+                best = r.x
+            break
+    if best is not None or time.monotonic() > deadline:
+        return best
+    x = relax_and_fix(m, stage_time=min(2.0, (deadline - time.monotonic()) / 5))
+    if x is not None and on_found:
+        on_found(x)
+    return x

@@ -187,3 +187,19 @@ def test_clearance_keeps_the_whole_path_that_far_from_obstacles():
     assert plan.status in ("optimal", "feasible") and plan.safe
     line = LineString([(q.x, q.y) for q in plan.uavs[0].samples])
     assert line.distance(Polygon(obst[0].polygon)) >= 10.0 - 1e-4
+
+
+def test_horizon_is_sized_from_the_route_when_not_given():
+    wps = (Waypoint(at=(200.0, 100.0)),)
+    uav = (Uav(name="u", start=(0.0, 0.0, 0.0, 0.0), base=(0.0, 0.0)),)
+    pr = problem(uavs=uav, waypoints=wps, vehicle=Vehicle(v_min=0.0, f_max=10.0),
+                 planner={"horizon": None, "cost": "time"})
+    plan = solve(pr)
+    assert plan.status in ("optimal", "feasible")
+    n = plan.extra["horizon_steps"]
+    route = 2 * math.hypot(200.0, 100.0)
+    assert route / 20.0 / 3.0 < n < 3 * route / 20.0 / 3.0 + 10  # about the route at top speed, with margin
+    (u,) = plan.uavs
+    assert [v.waypoint for v in u.visits] == [0]
+    end = u.samples[u.arrival_index]
+    assert abs(end.x) <= 5.0 + 1e-6 and abs(end.y) <= 5.0 + 1e-6
