@@ -36,7 +36,7 @@ def result_name(result: int) -> str:
 
 
 def command_long(link: CommandLink, command: int, params: tuple[float, ...] = (), *, what: str,
-                 timeout_s: float = 1.0, retries: int = 5,
+                 timeout_s: float = 1.0, retries: int = 8,
                  on_message: Callable[[Any], None] | None = None) -> None:
     """Send one command and wait for its accepted ack; CommandError otherwise.
 

@@ -27,7 +27,7 @@ from planning.plot import render_plan
 from sitl import Sitl, SitlConfig
 
 DEMO_SCENARIO = "demo_fig4_10.toml"
-DEMO_SPEEDUP = 4.0
+DEMO_SPEEDUP = 3.0
 DEMO_TAKEOFF_ALT_M = 10.0
 
 
@@ -57,17 +57,18 @@ def true_track(sitl_log: Path, until_s: float | None = None) -> list[tuple[float
     return track
 
 
-def goal_time(sitl_log: Path, seq: int, near_s: float | None) -> float | None:
-    """Simulated time the vehicle itself logged reaching item `seq` (or completing its mission),
-    first such event from one second before the ground station's last fix on."""
-    lo = -math.inf if near_s is None else near_s - 1.0
-    for line in sitl_log.read_text(encoding="utf-8").splitlines():
-        rec = json.loads(line)
-        if rec.get("type") == "event" and rec["t"] >= lo and (
-                (rec.get("event") == "item_reached" and rec.get("seq") == seq)
-                or rec.get("event") == "mission_complete"):
-            return float(rec["t"])
-    return None if near_s is None else near_s
+def goal_time(sitl_log: Path, seq: int) -> float | None:
+    """Simulated time the vehicle itself logged reaching item `seq` of the mission it was last
+    given (or completing that mission); None if it never did."""
+    records = [json.loads(line) for line in sitl_log.read_text(encoding="utf-8").splitlines()]
+    events = [r for r in records if r.get("type") == "event"]
+    stored = [i for i, r in enumerate(events)
+              if r.get("event") == "mission_stored" and r.get("mission_type") == 0]
+    start = stored[-1] if stored else 0
+    for r in events[start:]:
+        if (r.get("event") == "item_reached" and r.get("seq") == seq) or r.get("event") == "mission_complete":
+            return float(r["t"])
+    return None
 
 
 def clearance(track: list[tuple[float, float]], polygons: list[tuple[tuple[float, float], ...]]) -> float:
@@ -110,7 +111,7 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
     f = result.flight
     # After its last planned item the vehicle does what the mission's end says (RTL), which no
     # plan covers: judge the flight up to the goal (plus one state record).
-    until = goal_time(sitl_log, max(f.index_map), f.complete_vehicle_time_s) if f.complete else None
+    until = goal_time(sitl_log, max(f.index_map)) if f.complete else None
     track = true_track(sitl_log, until)
     truth = [o.polygon for o in sc.problem.obstacles]
     goal = sc.problem.uavs[0].target or (0.0, 0.0)

@@ -47,6 +47,7 @@ Polygon = tuple[tuple[float, float], ...]
 
 MISSION_STATE_COMPLETE = 5  # MAVLink MISSION_STATE enum
 KEPT = "the vehicle stays on its previous verified mission"
+LOITER_COMMANDS = (17, 18, 19, 31)  # MAV_CMD_NAV_LOITER_UNLIM, _TURNS, _TIME, _TO_ALT
 
 
 class FlightError(GcsError):
@@ -117,7 +118,7 @@ class ReplanSettings:
     contact_half_size: float = 50.0  # m, size of a point contact (thesis 3.9: 100-m squares)
     margin: float = 5.0  # m added around each contact for planning (tracking error, wing span)
     lead_s: float = 0.3  # wall seconds a first re-plan is expected to take (later: as measured)
-    max_lead_s: float = 12.0
+    max_lead_s: float = 4.0  # vehicle seconds; beyond this a prediction is a guess
     retry_after_s: float = 1.0  # wall seconds before a failed re-plan is tried again
 
 
@@ -178,6 +179,7 @@ class LiveFlight:
         now = self.clock()
         if kind == "GLOBAL_POSITION_INT":
             self._on_position(msg, now)
+            self._check_loiter_end()
         elif kind == "MISSION_CURRENT":
             if msg.seq != self.current_seq:
                 self.current_seq = int(msg.seq)
@@ -228,6 +230,20 @@ class LiveFlight:
         if self._last_fix is None or now - self._last_fix[0] > 0.05:
             self._last_fix = (now, vt)
 
+    def _check_loiter_end(self) -> None:
+        """A plan ending in a loiter is flown once the vehicle circles there (a loiter without end
+        is never reported reached)."""
+        if not self.index_map or self.pose is None or self.current_seq != max(self.index_map):
+            return
+        item = next((i for i in self.missions.mission if i.seq == self.current_seq), None)
+        if item is None or item.command not in LOITER_COMMANDS:
+            return
+        k = self.index_map[self.current_seq]
+        s = self.plan.uavs[self.uav_index].samples[k]
+        radius = abs(item.param2 if item.command == 31 else item.param3) or 60.0
+        if math.dist((self.pose.x, self.pose.y), (s.x, s.y)) <= 1.5 * radius + 10.0:
+            self._finish(f"loitering at item {self.current_seq}, the plan's last")
+
     def _finish(self, why: str) -> None:
         if not self.complete:
             self.complete = True
@@ -253,6 +269,7 @@ class LiveFlight:
     def on_contact(self, c: Contact) -> ReplanRecord | None:
         event = self.tracker.observe(c)
         where = (self.pose.x, self.pose.y) if self.pose else (math.nan, math.nan)
+        seen_from = list(where) if self.pose else None  # JSON has no NaN
         retry = (event is None and c.id in self._unresolved
                  and self.clock() - self._unresolved[c.id] >= self.settings.retry_after_s)
         if event is None and not retry:
@@ -261,7 +278,7 @@ class LiveFlight:
             self.contacts.append((c, where))
         in_way = conflicts(square(c.position, self._half(c)), self.remaining_path())
         self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y], event=event or "retry",
-                       conflict=in_way, vehicle=list(where))
+                       conflict=in_way, vehicle=seen_from)
         if not (in_way and self.settings.enabled) or self.complete:
             self._unresolved.pop(c.id, None)
             return None
@@ -279,8 +296,24 @@ class LiveFlight:
         return min(lead, self.settings.max_lead_s)
 
     def _start_state(self) -> State:
+        """Where the vehicle will be after the expected latency: that far along the path it flies now
+        (its mission's remaining samples), at its present speed."""
         assert self.pose is not None
-        vx, vy = self.velocity
+        speed = math.hypot(*self.velocity)
+        samples = self.plan.uavs[self.uav_index].samples
+        seq = self._first_item_ahead()
+        k = self.index_map.get(seq, len(samples) - 1)
+        pts = [(self.pose.x, self.pose.y), *((q.x, q.y) for q in samples[k:])]
+        left = speed * self._lead()
+        for a, b in zip(pts, pts[1:], strict=False):
+            seg = math.dist(a, b)
+            if seg <= 1e-9:
+                continue
+            ux, uy = (b[0] - a[0]) / seg, (b[1] - a[1]) / seg
+            if left <= seg:
+                return (a[0] + ux * left, a[1] + uy * left, ux * speed, uy * speed)
+            left -= seg
+        vx, vy = self.velocity  # past the end of the plan: straight on
         lead = self._lead()
         return (self.pose.x + vx * lead, self.pose.y + vy * lead, vx, vy)
 
@@ -330,7 +363,7 @@ class LiveFlight:
         rec = self._record(c, where, "verified", t0, plan_time,
                            f"new mission verified ({upload_s:.2f} s upload), current item {seq}", plan)
         # What this re-plan took, in vehicle seconds, is the best guess for the next one.
-        self._lead_s = 1.2 * rec.latency_s * (self._rate or 1.0)
+        self._lead_s = rec.latency_s * (self._rate or 1.0)
         return rec
 
     def _record(self, c: Contact, where: tuple[float, float], status: str, t0: float, plan_time: float,

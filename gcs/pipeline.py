@@ -96,12 +96,12 @@ def convert(plan: Plan, uav: str, *, autopilot: str, tolerance: float, takeoff: 
         raise FlightError(f"The plan cannot become a mission for {uav}: {exc}.") from None
     index_map = {seq: k for seq, k in enumerate(cm.sample_of_seq)
                  if k is not None and cm.items[seq].command in NAV_COMMANDS}
-    items = list(cm.items)
-    last = max(index_map, default=None)
-    if last is not None and items[last].command == MAV_CMD_NAV_WAYPOINT:
-        # The plan's end is its goal: accept it within the planner's tolerance Δ, not within half a
-        # step's travel, so "reached" on the vehicle means what it means in the plan.
-        items[last] = dataclasses.replace(items[last], param2=float(max(1, math.floor(tolerance))))
+    # Accept every waypoint within the planner's tolerance Δ rather than half a step's travel: a
+    # fixed-wing that switches legs early turns inside the corner, towards the obstacle the plan
+    # bends around; one that switches late swings outside it. And the goal is then reached where
+    # the plan reaches it.
+    items = [dataclasses.replace(i, param2=min(i.param2, float(max(1, math.floor(tolerance)))))
+             if i.command == MAV_CMD_NAV_WAYPOINT and i.seq in index_map else i for i in cm.items]
     return MissionSet(mission=tuple(items), fence=extra.fence, rally=extra.rally), index_map
 
 
@@ -210,7 +210,7 @@ class FlyOptions:
     policy: Policy = Policy.REMEMBER
     settings: ReplanSettings = field(default_factory=ReplanSettings)
     move_threshold_m: float = 20.0
-    replan_time_limit: float = 0.5
+    replan_time_limit: float = 0.3
     radar_udp: str | None = None  # udpin:HOST:PORT for external JSON-line contacts
     timeout_s: float | None = None  # wall seconds for the whole flight; None: from the plan
 

@@ -149,14 +149,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--margin", type=float, default=5.0, metavar="M", help="safety margin added to contacts")
     p.add_argument("--move-threshold", type=float, default=20.0, metavar="M",
                    help="a remembered contact that moves this far counts as new")
-    p.add_argument("--replan-time-limit", type=float, default=0.5, metavar="S",
+    p.add_argument("--replan-time-limit", type=float, default=0.3, metavar="S",
                    help="solver time per re-plan")
     p.add_argument("--radar-udp", metavar="udpin:HOST:PORT", help="also take JSON-line contacts from here")
     p.add_argument("--timeout", type=float, metavar="S", help="give up on the flight after this long")
     p.set_defaults(func=cmd_fly)
 
     p = sub.add_parser("demo", help="fly the thesis's radar re-planning case (fig. 4.10) in the simulator")
-    p.add_argument("--speedup", type=float, default=4.0, help="simulated seconds per wall second")
+    p.add_argument("--speedup", type=float, default=3.0, help="simulated seconds per wall second")
     p.add_argument("--out-dir", help="where logs and the PNG go (default: a new temporary folder)")
     p.add_argument("--policy", choices=[x.value for x in Policy], default="remember")
     p.set_defaults(func=cmd_demo)

@@ -72,10 +72,10 @@ def test_refusal_names_the_command_and_the_autopilots_reason():
 
 def test_silence_gives_up_after_the_retries():
     link = FakeLink(lambda m, n: [])
-    why = "did not acknowledge the command to arm within 1.0 s \\(6 tries\\)"
+    why = "did not acknowledge the command to arm within 1.0 s \\(9 tries\\)"
     with pytest.raises(CommandError, match=why):
         arm(link)
-    assert link.t == pytest.approx(6.0)  # 6 tries of 1 s
+    assert link.t == pytest.approx(9.0)  # 9 tries of 1 s
 
 
 def test_mode_params_for_both_autopilots_and_unknown_modes():

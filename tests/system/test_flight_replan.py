@@ -39,20 +39,19 @@ def check_demo(d, goal_within: float = 25.0) -> list[dict]:
 
 
 def test_demo_flies_around_every_obstacle_and_reaches_the_goal(tmp_path):
-    d = run_demo(out_dir=tmp_path, speedup=4.0)
+    d = run_demo(out_dir=tmp_path, speedup=3.0)
     replans = check_demo(d)
     # The straight a-priori path runs through obstacles 0 and 2; the radar finds both in time.
     assert {tuple(e["contact"]) for e in replans if e["status"] == "verified"} >= {(0.0, 200.0)}
     assert d.png.stat().st_size > 20_000
     # The picture's flown path is the simulator's truth, not the ground station's telemetry.
     f = d.flight.flight
-    assert d.true_track == true_track(d.sitl_log, goal_time(d.sitl_log, max(f.index_map),
-                                                            f.complete_vehicle_time_s))
+    assert d.true_track == true_track(d.sitl_log, goal_time(d.sitl_log, max(f.index_map)))
 
 
 def test_demo_with_20_percent_link_loss(tmp_path):
     quick = TransferConfig(timeout_s=0.3, item_timeout_s=0.1, retries=15)
-    d = run_demo(out_dir=tmp_path, speedup=2.0, loss=0.2, seed=7, transfer=quick)
+    d = run_demo(out_dir=tmp_path, speedup=1.5, loss=0.2, seed=7, transfer=quick)
     check_demo(d)
     faults = [e for e in events(d.sitl_log) if e.get("event") == "boot"]
     assert faults  # the simulator ran with its configured loss (see SitlConfig)
@@ -142,7 +141,7 @@ def test_an_upload_the_vehicle_refuses_keeps_the_old_mission_then_recovers(tmp_p
     refusals = []
 
     def refuse_first_two_counts(sim):
-        """The simulated autopilot answers MAV_MISSION_ERROR to both attempts of the first in-flight
+        """The simulated autopilot answers MAV_MISSION_DENIED to both attempts of the first in-flight
         upload (before touching its stored mission), then behaves again."""
         real = sim.missions._on_count
         uploads = []
@@ -151,7 +150,7 @@ def test_an_upload_the_vehicle_refuses_keeps_the_old_mission_then_recovers(tmp_p
             uploads.append(msg.count)
             if len(uploads) in (2, 3):  # upload 1 is the a-priori mission; 2 and 3: the first re-plan
                 refusals.append(sim.mission())
-                return [sim.missions._ack(peer, mission_type, mav.MAV_MISSION_ERROR)]
+                return [sim.missions._ack(peer, mission_type, mav.MAV_MISSION_DENIED)]
             return real(msg, peer, mission_type)
 
         sim.missions._on_count = on_count
@@ -159,7 +158,7 @@ def test_an_upload_the_vehicle_refuses_keeps_the_old_mission_then_recovers(tmp_p
     result, log, sitl_log = fly_world(tmp_path, path, speedup=3.0, on_sim=refuse_first_two_counts)
     replans = [e for e in log if e["type"] == "replan"]
     assert replans[0]["status"] == "upload_failed"
-    assert "MAV_MISSION_ERROR" in replans[0]["message"]
+    assert "MAV_MISSION_DENIED" in replans[0]["message"]
     assert "stays on its previous verified mission" in replans[0]["message"]
     original = result.run.converted["uav1"][0].mission
     assert len(refusals) == 2 and all(compare(original, m, autopilot="ardupilot") == [] for m in refusals)
@@ -168,5 +167,5 @@ def test_an_upload_the_vehicle_refuses_keeps_the_old_mission_then_recovers(tmp_p
     assert result.complete
     world_obstacles = [o.polygon for o in load(path).problem.obstacles]
     f = result.flight
-    track = true_track(sitl_log, goal_time(sitl_log, max(f.index_map), f.complete_vehicle_time_s))
+    track = true_track(sitl_log, goal_time(sitl_log, max(f.index_map)))
     assert clearance(track, world_obstacles) > 0.0
