@@ -145,14 +145,17 @@ class Upload(Operation):
         super()._finish(error)
 
     def _resend_on_invalid_sequence(self, now: float) -> bool:
-        """Pipelining: items arriving past a lost one draw INVALID_SEQUENCE; the vehicle still
-        wants the one it last asked for, so send that again at once (at most every quarter of
-        the re-send interval, since one loss draws one such ACK per item behind it)."""
+        """Pipelining: items arriving past a lost one draw INVALID_SEQUENCE. The vehicle still
+        wants the one it last asked for, and it threw away everything behind it, so send that
+        one and the window after it again at once. One loss draws one such ACK per item behind
+        it; within half the re-send interval (about a round trip) they are taken as the same."""
         seq = self._last_requested
         if self.config.upload_window <= 1 or self.step != Step.SEND_ITEMS or seq < 0:
             return False
-        if now - self._sent_at.get(seq, -1e18) > self._resend_s / 4:
-            self._send_item(seq, now)
+        if now - self._sent_at.get(seq, -1e18) > self._resend_s / 2:
+            for again in range(seq, min(len(self.items), seq + self.config.upload_window)):
+                self._send_item(again, now)
+                self._pushed_to = max(self._pushed_to, again)
         return True
 
     def _unconfirmed(self, why: str) -> TransferError:

@@ -286,6 +286,7 @@ def test_pipelined_loss_is_repaired_on_the_first_invalid_sequence():
     h.feed(request(0))  # 0..3 go out; say 1 is lost
     h.now += 0.1
     assert [m.seq for m in h.feed(request(1))] == [4]  # 1 was pushed moments ago
-    h.now += 0.1
-    assert [m.seq for m in h.feed(ack(13))] == [1]  # 2 arrived without 1: send 1 now
-    assert h.feed(ack(13)) == []  # 3 arrived too: 1 is already on its way again
+    h.now += 0.2
+    # 2 arrived without 1 and was thrown away: send 1 and the window behind it again now
+    assert [m.seq for m in h.feed(ack(13))] == [1, 2, 3, 4]
+    assert h.feed(ack(13)) == []  # 3 arrived too: the same loss, already repaired
