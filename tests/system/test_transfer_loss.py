@@ -31,7 +31,8 @@ def upload_over_loss(tmp_path, autopilot, n, loss, seed=7, backend="native"):
     with Sitl(cfg) as sim:
         options = ConnectOptions(url=sim.connect_url, backend=backend, config=LOOPBACK, connect_timeout_s=10)
         with open_backend(options) as transfer:
-            report = TransactionalUpload(transfer, state_dir=tmp_path, attempts=3).run(MissionSet(mission=mission))
+            session = TransactionalUpload(transfer, state_dir=tmp_path, attempts=3)
+            report = session.run(MissionSet(mission=mission))
             again = transfer.download(0) if n <= 300 else None  # the session read it back already
         stored = sim.mission(0)
     return mission, report, stored, again
