@@ -66,9 +66,9 @@ def decode_obstacle_distance_3d(msg: object, t: float, pose: VehiclePose | None)
     LOCAL_OFFSET_NED and BODY_FRD relative to the vehicle (BODY_FRD also rotated by its heading).
 
     The message has no size field; a radar that knows the obstacle's extent puts its half size in
-    `min_distance` (our simulator does, see sitl/radar.py). It becomes the contact's half_size, which
-    the flight never lets shrink below its configured contact size (a real sensor's minimum range is
-    a few metres at most)."""
+    `min_distance` (our simulator does, see sitl/radar.py), and that becomes the contact's half_size.
+    A sensor that reports its own minimum range there must send 0 instead, or it will be taken as
+    the obstacle's size; with 0 the flight uses its configured contact size."""
     frame = int(msg.frame)
     x, y = float(msg.x), float(msg.y)
     if not (math.isfinite(x) and math.isfinite(y)):

@@ -115,7 +115,7 @@ class EventLog:
 @dataclass(frozen=True, kw_only=True)
 class ReplanSettings:
     enabled: bool = True
-    contact_half_size: float = 50.0  # m, size of a point contact (thesis 3.9: 100-m squares)
+    contact_half_size: float = 50.0  # m, for a contact without a size (thesis 3.9: 100-m squares)
     margin: float = 5.0  # m added around each contact for planning (tracking error, wing span)
     lead_s: float = 0.3  # wall seconds a first re-plan is expected to take (later: as measured)
     max_lead_s: float = 4.0  # vehicle seconds; beyond this a prediction is a guess
@@ -264,7 +264,8 @@ class LiveFlight:
         return pts
 
     def _half(self, c: Contact) -> float:
-        return max(c.half_size or 0.0, self.settings.contact_half_size)
+        """The contact's own size when its sensor reports one, else the configured default."""
+        return c.half_size if c.half_size is not None else self.settings.contact_half_size
 
     def on_contact(self, c: Contact) -> ReplanRecord | None:
         event = self.tracker.observe(c)

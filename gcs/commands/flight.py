@@ -145,7 +145,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--policy", choices=[x.value for x in Policy], default="remember",
                    help="remember contacts for the whole flight, or treat each sighting as fresh")
     p.add_argument("--contact-size", type=float, default=50.0, metavar="M",
-                   help="half size of the square assumed around a point contact (thesis: 50)")
+                   help="half size assumed for a contact that reports no size (thesis: 50)")
     p.add_argument("--margin", type=float, default=5.0, metavar="M", help="safety margin added to contacts")
     p.add_argument("--move-threshold", type=float, default=20.0, metavar="M",
                    help="a remembered contact that moves this far counts as new")

@@ -295,3 +295,13 @@ def test_a_plan_ending_in_a_loiter_is_complete_once_the_vehicle_circles_there():
     assert not flight.complete  # on the last leg, far from the loiter
     flight.handle(position(60.0, 300.0))
     assert flight.complete and "loitering" in flight.log.events[-1]["why"]
+
+
+def test_a_contact_with_a_reported_size_is_planned_at_that_size():
+    flight, _, planner, _ = make()
+    flight.handle(position(0.0, 70.0))
+    sized = mav.MAVLink_obstacle_distance_3d_message(
+        time_boot_ms=0, sensor_type=mav.MAV_DISTANCE_SENSOR_RADAR, frame=mav.MAV_FRAME_LOCAL_NED,
+        obstacle_id=4, x=0.0, y=200.0, z=0.0, min_distance=30.0, max_distance=130.0)
+    assert flight.handle(sized).status == "verified"
+    assert planner.calls[0][1] == [((-40.0, 160.0), (40.0, 160.0), (40.0, 240.0), (-40.0, 240.0))]
