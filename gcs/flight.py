@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Protocol
 
+from pymavlink import mavutil
+
 from gcs import commands_mav
 from gcs.contacts import (
     Contact,
@@ -161,6 +163,7 @@ class LiveFlight:
     replans: list[ReplanRecord] = field(default_factory=list)
     contacts: list[tuple[Contact, tuple[float, float]]] = field(default_factory=list)
     plans: list[Plan] = field(default_factory=list)  # every verified plan, in order
+    mode: str | None = None  # as the vehicle's HEARTBEAT says
     vehicle_time_s: float | None = None  # the vehicle's clock (time_boot_ms) at the last fix
     complete_vehicle_time_s: float | None = None
     _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
@@ -207,7 +210,10 @@ class LiveFlight:
         elif kind == "ADSB_VEHICLE":
             return self.on_contact(decode_adsb_vehicle(msg, now, self.to_local))
         elif kind == "HEARTBEAT":
-            pass
+            mode = mavutil.mode_string_v10(msg)
+            if mode != self.mode:
+                self.mode = mode
+                self.log.write("mode", uav=self.vehicle.name, mode=mode, source="vehicle")
         return None
 
     def _on_position(self, msg: Any, now: float) -> None:

@@ -305,3 +305,14 @@ def test_a_contact_with_a_reported_size_is_planned_at_that_size():
         obstacle_id=4, x=0.0, y=200.0, z=0.0, min_distance=30.0, max_distance=130.0)
     assert flight.handle(sized).status == "verified"
     assert planner.calls[0][1] == [((-40.0, 160.0), (40.0, 160.0), (40.0, 240.0), (-40.0, 240.0))]
+
+
+def test_mode_changes_the_vehicle_reports_are_logged_once_each():
+    flight, _, _, _ = make()
+    plane, ardupilot = mav.MAV_TYPE_FIXED_WING, mav.MAV_AUTOPILOT_ARDUPILOTMEGA
+    auto = mav.MAVLink_heartbeat_message(plane, ardupilot, 1, 10, 4, 3)
+    rtl = mav.MAVLink_heartbeat_message(plane, ardupilot, 1, 11, 4, 3)
+    for msg in (auto, auto, rtl):
+        flight.handle(msg)
+    assert [(e["mode"], e["source"]) for e in flight.log.events if e["type"] == "mode"] == [
+        ("AUTO", "vehicle"), ("RTL", "vehicle")]
