@@ -1,7 +1,19 @@
 """TOML scenario file -> Problem, with errors that name the table, index, field and line.
 
-The raw tables stay reachable (`load_scenario_tables`, `problem_from_tables`) so that planners with
-their own tables (e.g. [search]) can reuse this parsing and validate only what they add.
+Tables and keys (x north, y east of home, metres; defaults in planning/problem.py):
+  [home] lat, lon, alt            [vehicle] mass, v_max, v_min, f_max, polygon_sides, altitude
+  [planner] dt, horizon (omit: sized from the route), cost ("fuel" | "time" | "mixed"),
+            fuel_weight, time_weight, waypoint_tolerance, time_limit, mip_gap, order ("free" |
+            "fixed"), corner_cutting ("inter_sample" | "margin"), separation, clearance,
+            takeoff_steps, landing_steps, horizon_factor
+  [bounds] corners = [x_min, y_min, x_max, y_max]
+  [[uav]] name, start = [x, y, vx, vy], and at most one of final = [x, y, vx, vy],
+          goal = [x, y] (or goal_lat_lon), base = [x, y] (or base_lat_lon: return and stay)
+  [[waypoint]] at = [x, y] or lat_lon = [lat, lon], tolerance, name
+  [[obstacle]] at/lat_lon + half_size | corners = [x_min, y_min, x_max, y_max] | polygon =
+               [[x, y], ...]; known (default true), kind ("obstacle" | "no_fly"), name
+Unknown keys are rejected. The raw tables stay reachable (`load_scenario_tables`,
+`problem_from_tables`) so planners with their own tables ([search]) reuse this parsing.
 """
 
 from __future__ import annotations
