@@ -341,8 +341,9 @@ def _feasible(v: np.ndarray, w_des: np.ndarray, du: float, v_lo: float, v_hi: fl
 
     cands = [w_des]
     off = w_des - v
-    if np.hypot(*off) > 0:
-        cands.append(v + off * (du / np.hypot(*off)))
+    n_off = float(np.hypot(*off))
+    if n_off > 1e-9 * max(du, 1e-300):  # a vanishing offset has no direction worth scaling
+        cands.append(v + off * (du / n_off))
     nd = np.hypot(*w_des)
     for r in (v_lo * (1 + 1e-9), v_hi * (1 - 1e-9)):  # a hair inside the ring
         if r > 0:

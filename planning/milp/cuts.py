@@ -20,6 +20,7 @@ import numpy as np
 from planning.milp.builder import ModelBuilder
 from planning.milp.model import Model
 from planning.milp.motion import directions
+from planning.milp.run import QuietHighs
 
 
 def _visit_fuel(m: Model, p: int, at: tuple[float, float], tol: float, steps: list[int]) -> dict[int, float]:
@@ -55,8 +56,7 @@ def _visit_fuel(m: Model, p: int, at: tuple[float, float], tol: float, steps: li
         else:
             for i in range(2):
                 b.lb[int(s[n, i])], b.ub[int(s[n, i])] = u.goal[i] - tol, u.goal[i] + tol
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = QuietHighs()
     b.to_highs(h)
     out = {}
     for k in steps:

@@ -40,12 +40,22 @@ def _num(v: float) -> float | None:
     return None if v is None or not math.isfinite(v) or abs(v) >= 1e30 else float(v)
 
 
+class QuietHighs(highspy.Highs):
+    """A Highs that never writes to stdout. highspy 1.16 prints its banner from enableCallbacks(),
+    which Highs.__init__ calls before any option can be set; silencing it there keeps stdout
+    clean for `gcs ... > file` and for the CLI's own live line."""
+
+    def enableCallbacks(self) -> None:  # noqa: N802 (highspy's name)
+        self.setOptionValue("output_flag", False)
+        self.setOptionValue("log_to_console", False)
+        super().enableCallbacks()
+
+
 def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.ndarray | None = None,
         progress: Callable[[SolveProgress], None] | None = None, feasibility_only: bool = False,
         threads: int | None = None, clock_offset: float = 0.0) -> RunResult:
     """Solve; times in progress reports and first_feasible_s are offset by `clock_offset` seconds."""
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = QuietHighs()
     h.setOptionValue("time_limit", float(time_limit))
     h.setOptionValue("mip_rel_gap", float(mip_gap))
     h.setOptionValue("random_seed", 1)

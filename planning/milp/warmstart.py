@@ -246,24 +246,35 @@ def mip_start(m: Model, *, time_limit: float = 1.0, budget: float = 6.0, polish:
         dict(window=5, fix_speed=False, fix_sides=True, clear=m.problem.vehicle.v_max * m.dt),
     ]
     best = None
-    for orders, make, cruise in [(o, f, c) for c in _cruise_speeds(m) for o in variants
-                                 for f in (_timed, _uniform)]:
-        if time.monotonic() > deadline:
-            break
-        timed = [make(m, p, orders[p], cruise) for p in range(len(m.problem.uavs))]
-        refs = [t[0] for t in timed]
-        visits = [t[1] for t in timed]
-        arrivals = [t[2] for t in timed]
-        for st in stages:
+    # Every reference through the tightest fixings first: those restricted models are LPs or tiny
+    # MIPs that answer in milliseconds, while a looser stage that finds nothing burns its whole
+    # time limit (a tight scenario used to spend the budget on the first cruise speed's stages).
+    refs_all = [(o, f, c) for c in _cruise_speeds(m) for o in variants for f in (_timed, _uniform)]
+    made: dict[int, tuple] = {}
+    done: set[int] = set()
+    for st in stages:
+        for i, (orders, make, cruise) in enumerate(refs_all):
+            if time.monotonic() > deadline:
+                break
+            if i in done:
+                continue
+            if i not in made:
+                made[i] = tuple(make(m, p, orders[p], cruise) for p in range(len(m.problem.uavs)))
+            timed = made[i]
+            refs = [t[0] for t in timed]
+            visits = [t[1] for t in timed]
+            arrivals = [t[2] for t in timed]
             r = run(_restricted(m, refs, visits, arrivals, **st), time_limit=time_limit, mip_gap=0.05)
             if r.x is None:
                 continue
+            done.add(i)
             if best is None:
                 deadline = min(deadline, time.monotonic() + polish)
                 if on_found:
                     on_found(r.x)
             if best is None or cost @ r.x < cost @ best:
                 best = r.x
+        if best is not None:
             break
     if best is not None or time.monotonic() > deadline:
         return best
