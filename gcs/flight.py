@@ -259,12 +259,12 @@ class LiveFlight:
     # ---- path and contacts ----------------------------------------------------------------
 
     def remaining_path(self) -> list[tuple[float, float]]:
-        """Vehicle position, then the plan's samples from the current item's sample onward."""
+        """What the vehicle will fly: from where it is straight to its current item, then the plan's
+        samples from there on (the thinned items lie on them)."""
         samples = self.plan.uavs[self.uav_index].samples
         mapped = sorted(s for s in self.index_map if s >= self.current_seq)
         first = self.index_map[mapped[0]] if mapped else len(samples) - 1
-        # Start one sample back: the vehicle is still on the leg leading to the current item.
-        pts = [(s.x, s.y) for s in samples[max(first - 1, 0):]]
+        pts = [(s.x, s.y) for s in samples[first:]]
         if self.pose is not None:
             pts.insert(0, (self.pose.x, self.pose.y))
         return pts
@@ -283,7 +283,10 @@ class LiveFlight:
             return None
         if event == "new" and all(k.id != c.id for k, _ in self.contacts):
             self.contacts.append((c, where))
-        in_way = conflicts(square(c.position, self._half(c)), self.remaining_path())
+        # In the way: the path comes within half the safety margin of the obstacle. A re-planned
+        # path keeps the whole margin, so it does not count as in the way of the same contact.
+        in_way = conflicts(square(c.position, self._half(c) + self.settings.margin / 2),
+                           self.remaining_path())
         self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y], event=event or "retry",
                        conflict=in_way, vehicle=seen_from)
         if not (in_way and self.settings.enabled) or self.complete:
@@ -296,6 +299,15 @@ class LiveFlight:
             # Still in the way of the mission the vehicle flies: try again on a later sighting.
             self._unresolved[c.id] = self.clock()
         return rec
+
+    def _avoid_square(self, k: Contact, start: State) -> Polygon:
+        """The contact enlarged by the margin, unless the vehicle will already be inside that margin:
+        then only as much of it as leaves the start outside (never less than the obstacle itself,
+        so a start inside the true obstacle still fails)."""
+        half = self._half(k)
+        gap = max(abs(start[0] - k.x), abs(start[1] - k.y)) - half  # Chebyshev: squares
+        margin = self.settings.margin if gap > self.settings.margin else max(0.0, gap - 1.0)
+        return square(k.position, half + margin)
 
     def _lead(self) -> float:
         """Vehicle seconds a re-plan is expected to take, so it starts where the vehicle will be."""
@@ -329,10 +341,9 @@ class LiveFlight:
         if self.pose is None:
             return self._record(c, where, "no_position", t0, 0.0, "no vehicle position yet; not re-planned")
         active = self.tracker.active(self.clock())
-        avoid = [*self.known_polygons,
-                 *(square(k.position, self._half(k) + self.settings.margin) for k in active)]
-        truth = [*self.known_polygons, *(square(k.position, self._half(k)) for k in active)]
         start = self._start_state()
+        avoid = [*self.known_polygons, *(self._avoid_square(k, start) for k in active)]
+        truth = [*self.known_polygons, *(square(k.position, self._half(k)) for k in active)]
         p0 = self.clock()
         try:
             plan = self.replanner(start, avoid)

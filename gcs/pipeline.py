@@ -131,13 +131,20 @@ class MilpReplanner:
         uav = dataclasses.replace(self.problem.uavs[self.uav_index], start=(x, y, vx, vy))
         obstacles = (*self.problem.known_obstacles,
                      *(Obstacle(polygon=tuple(p), name=f"contact {i}") for i, p in enumerate(avoid)))
-        planner = dataclasses.replace(self.problem.planner, time_limit=self.time_limit, takeoff_steps=0)
+        # Airborne the vehicle holds its minimum speed from the first step; still on the ground
+        # (a contact before take-off) it gets the scenario's take-off phase.
+        airborne = speed >= v.v_min
+        planner = dataclasses.replace(self.problem.planner, time_limit=self.time_limit,
+                                      takeoff_steps=0 if airborne else self.problem.planner.takeoff_steps)
         sub = dataclasses.replace(self.problem, uavs=(uav,), obstacles=obstacles, planner=planner)
         inside = sub.obstacle_containing((x, y))
         if inside is not None:
             raise ReplanFailed("infeasible", f"the vehicle at ({x:.0f}, {y:.0f}) is already inside the "
                                f"safety region of {obstacles[inside].name or 'an obstacle'}")
         plan = solve(sub, time_limit=self.time_limit)
+        if plan.status == "no_solution":
+            # Nothing found in the short budget: one longer try now beats a retry a second later.
+            plan = solve(sub, time_limit=4 * self.time_limit)
         if plan.status not in USABLE or not plan.uavs:
             why = plan.extra.get("infeasible_reason") or f"solver status {plan.status}"
             raise ReplanFailed(plan.status, why)

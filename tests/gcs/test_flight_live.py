@@ -5,7 +5,7 @@ import json
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from gcs.contacts import Contact, ContactTracker, Policy
+from gcs.contacts import Contact, ContactTracker, Policy, square
 from gcs.errors import GcsError
 from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings, follow
 from missions.items import MissionSet, RawItem
@@ -316,3 +316,12 @@ def test_mode_changes_the_vehicle_reports_are_logged_once_each():
         flight.handle(msg)
     assert [(e["mode"], e["source"]) for e in flight.log.events if e["type"] == "mode"] == [
         ("AUTO", "vehicle"), ("RTL", "vehicle")]
+
+
+def test_a_start_inside_the_margin_shrinks_that_margin_but_never_the_obstacle():
+    flight, _, planner, _ = make()
+    flight.handle(position(0.0, 144.0))  # 6 m from the square's edge at y = 150 (margin 10)
+    flight.settings = ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=0.0)
+    flight.handle(radar(0.0, 200.0))
+    got = [c for p in planner.calls[0][1][0] for c in p]
+    assert got == pytest.approx([c for p in square((0.0, 200.0), 55.0) for c in p])  # 1 m of 6 left

@@ -10,6 +10,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 import gcs.pipeline as pipeline
+from gcs.contacts import Policy
 from gcs.demo import clearance, goal_time, run_demo, true_track
 from gcs.flight import EventLog
 from gcs.pipeline import FlyOptions, fly, load
@@ -169,3 +170,13 @@ def test_an_upload_the_vehicle_refuses_keeps_the_old_mission_then_recovers(tmp_p
     f = result.flight
     track = true_track(sitl_log, goal_time(sitl_log, max(f.index_map)))
     assert clearance(track, world_obstacles) > 0.0
+
+
+def test_fresh_policy_flies_the_demo_too(tmp_path):
+    # Thesis 4.2 design 2: contacts are forgotten when out of sight and every sighting is news;
+    # only sightings in the way of the path still to fly lead to a re-plan.
+    d = run_demo(out_dir=tmp_path, speedup=3.0, options=FlyOptions(policy=Policy.FRESH))
+    check_demo(d)
+    contacts = [e for e in events(d.flight_log) if e["type"] == "contact"]
+    assert len(contacts) > len({e["id"] for e in contacts})  # the same obstacle seen again and again
+    assert len(d.flight.flight.replans) < len(contacts)  # ... without a re-plan each time
