@@ -19,7 +19,9 @@ from planning.milp.warmstart import _binary_steps
 
 
 def improve(m: Model, x: np.ndarray, *, budget: float, window: int = 14, stride: int = 7,
-            sub_time: float = 1.5) -> np.ndarray:
+            sub_time: float = 1.5, min_pass_gain: float = 0.005) -> np.ndarray:
+    """Another pass only while the last one gained at least `min_pass_gain` (relative): later passes
+    mostly spend their windows' time limits for nothing, time the full search can use better."""
     deadline = time.monotonic() + budget
     step = _binary_steps(m)
     cost = np.array(m.b.cost)
@@ -28,6 +30,7 @@ def improve(m: Model, x: np.ndarray, *, budget: float, window: int = 14, stride:
     improved = True
     while improved and time.monotonic() < deadline:
         improved = False
+        pass_start = best_obj
         for lo in range(0, max(1, n - window + stride), stride):
             left = deadline - time.monotonic()
             if left <= 0.2:
@@ -44,5 +47,5 @@ def improve(m: Model, x: np.ndarray, *, budget: float, window: int = 14, stride:
             better = r.objective is not None and r.objective < best_obj - 1e-6 * max(1.0, best_obj)
             if r.x is not None and better:
                 best, best_obj = r.x, r.objective
-                improved = True
+        improved = best_obj < pass_start - min_pass_gain * max(abs(pass_start), 1e-9)
     return best
