@@ -34,6 +34,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--takeoff-alt", type=float, metavar="M", help="NAV_TAKEOFF altitude (default: mission's)")
     p.add_argument("--state-dir", default=None, help="where mission backups are kept")
     p.add_argument("--out", metavar="plan.json", help="also write the plan")
+    p.add_argument("--plot", metavar="plan.png", help="also draw the uploaded plan as a PNG")
     p.add_argument("--timeout-ms", type=float, default=1500, help="transfer: wait for COUNT/LIST/ACK replies")
     p.add_argument("--item-timeout-ms", type=float, default=250, help="transfer: wait to re-send an item")
     p.add_argument("--retries", type=int, default=5, help="transfer: re-sends of one step before giving up")
@@ -71,6 +72,11 @@ def cmd_plan_and_upload(args: argparse.Namespace) -> int:
         if args.out:
             Path(args.out).write_text(run.plan.to_json(), encoding="utf-8")
             print(f"Plan written to {args.out}.")
+        if args.plot:
+            from planning.plot import render_plan  # matplotlib is slow to import; only when asked
+
+            render_plan(run.plan, args.plot, problem=run.scenario.problem)
+            print(f"Picture written to {args.plot}.")
     finally:
         run.close()
     return 0
@@ -107,6 +113,11 @@ def cmd_fly(args: argparse.Namespace) -> int:
               f"latency {r.latency_s:.2f} s. {r.message}")
     if args.out:
         Path(args.out).write_text(f.plan.to_json(), encoding="utf-8")
+    if args.plot:
+        from planning.plot import render_plan
+
+        render_plan(f.plan, args.plot, problem=result.run.scenario.problem)
+        print(f"Picture of the last verified plan written to {args.plot}.")
     if not result.complete:
         raise GcsError(f"The flight did not reach the end of its plan within the timeout "
                        f"(last item {f.current_seq}); the vehicle holds its last verified mission.")

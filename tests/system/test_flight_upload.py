@@ -44,7 +44,7 @@ def test_plan_and_upload_verifies_the_mission_on_the_vehicle(tmp_path, capsys):
                     '[[obstacle]]\nat = [0.0, 150.0]\nhalf_size = 30.0')
     with sim() as s:
         code = main(["plan-and-upload", str(path), "--connect", s.connect_url, "--state-dir", str(tmp_path),
-                     "--out", str(tmp_path / "plan.json")])
+                     "--out", str(tmp_path / "plan.json"), "--plot", str(tmp_path / "plan.png")])
         stored = s.mission()
         fence = s.mission(1)
     out = capsys.readouterr().out
@@ -56,6 +56,7 @@ def test_plan_and_upload_verifies_the_mission_on_the_vehicle(tmp_path, capsys):
     assert compare(missions.mission, stored, autopilot="ardupilot") == []
     assert len(fence) == len(missions.fence) == 4
     assert (tmp_path / "plan.json").exists()
+    assert (tmp_path / "plan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_two_uavs_upload_to_two_vehicles_each_named(tmp_path, capsys):
