@@ -70,6 +70,9 @@ def _connection_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--retries", type=int, default=5, help="re-sends of one step before giving up")
     p.add_argument("--window", type=int,
                    help="download requests in flight (default: 32 on ArduPilot, else 1)")
+    p.add_argument("--strict-protocol", action="store_true",
+                   help="answer the vehicle's requests only and ask for one item at a time, as the mission "
+                        "protocol describes (default on ArduPilot: items are pipelined, which it accepts)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -83,6 +86,7 @@ def _options(args: argparse.Namespace) -> ConnectOptions:
         url=args.connect, backend=args.backend, signing_key=args.signing_key, source_system=args.sysid,
         source_component=args.compid, target_system=args.target_sysid,
         connect_timeout_s=args.connect_timeout, config=config, window=args.window,
+        strict=args.strict_protocol,
     )
 
 

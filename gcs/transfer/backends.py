@@ -24,6 +24,7 @@ class ConnectOptions:
     connect_timeout_s: float = 10.0
     config: TransferConfig = TransferConfig()
     window: int | None = None
+    strict: bool = False  # no pipelining beyond what the mission protocol describes
 
 
 @contextmanager
@@ -47,4 +48,4 @@ def open_backend(options: ConnectOptions) -> Iterator[NativeBackend]:
         sysid=options.target_system,
     )
     with link:
-        yield NativeBackend(link, options.config, window=options.window)
+        yield NativeBackend(link, options.config, window=options.window, strict=options.strict)

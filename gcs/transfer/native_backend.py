@@ -24,13 +24,18 @@ ARDUPILOT_UPLOAD_WINDOW = 16  # items in flight ahead of requests (ArduPilot onl
 class NativeBackend:
     name = "native"
 
-    def __init__(self, link: Link, config: TransferConfig | None = None, window: int | None = None) -> None:
+    def __init__(
+        self, link: Link, config: TransferConfig | None = None, window: int | None = None, *,
+        strict: bool = False,
+    ) -> None:
+        """`strict`: only answer the vehicle's requests and ask for one item at a time, as the mission
+        protocol describes, even on ArduPilot (for links or firmware where pipelining misbehaves)."""
         if link.vehicle is None:
             raise ValueError("the link has no vehicle yet; call wait_vehicle() first")
         self.link = link
         self.autopilot = link.vehicle.autopilot
         self.config = config or TransferConfig()
-        ardupilot = self.autopilot == "ardupilot"
+        ardupilot = self.autopilot == "ardupilot" and not strict
         if window is None:
             window = ARDUPILOT_WINDOW if ardupilot else 1
         if ardupilot and self.config.push_ahead == 0:

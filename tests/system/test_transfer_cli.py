@@ -65,3 +65,12 @@ def test_nobody_there_fails_within_the_connect_timeout(tmp_path, capsys):
         sock.close()
     assert "No vehicle heartbeat on udpout:127.0.0.1" in capsys.readouterr().err
     assert not (tmp_path / "x.waypoints").exists()
+
+
+def test_strict_protocol_upload_is_verified_on_ardupilot(sim, tmp_path, capsys):
+    path = tmp_path / "survey.waypoints"
+    write_mission_file(path, MissionSet(mission=survey_mission(30)))
+    assert main(["upload", str(path), "--connect", sim.connect_url, "--strict-protocol",
+                 "--state-dir", str(tmp_path / "state"), "--no-progress"]) == 0
+    assert "Uploaded and verified 30 mission items" in capsys.readouterr().out
+    assert compare(survey_mission(30), sim.mission(0), autopilot="ardupilot") == []
