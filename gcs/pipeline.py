@@ -43,7 +43,7 @@ from planning.milp import solve
 from planning.plan import Plan
 from planning.problem import Obstacle, Problem, ProblemError
 from planning.safety import check_plan
-from planning.scenario import ScenarioError, load_scenario, load_scenario_tables
+from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
 
 NAV_COMMANDS = {16, 17, 18, 19, 21, 22, 31}  # waypoint, loiters, land, takeoff, loiter-to-alt
 MAV_CMD_NAV_WAYPOINT = 16
@@ -64,8 +64,8 @@ def load(path: str | Path) -> Scenario:
     except OSError as exc:
         raise FlightError(f"Cannot read the scenario {p}: {exc.strerror or exc}.") from None
     try:
-        problem = load_scenario(text, str(p))
-        return Scenario(path=p, problem=problem, tables=load_scenario_tables(text, str(p)))
+        tables = load_scenario_tables(text, str(p))
+        return Scenario(path=p, problem=problem_from_tables(tables, text=text, source=str(p)), tables=tables)
     except (ScenarioError, ProblemError) as exc:
         raise FlightError(str(exc)) from None
 
