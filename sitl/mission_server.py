@@ -343,42 +343,15 @@ class MissionServer:
             )
             return out + [self._ack(peer, mission_type, code)]
         item = self._read(mission_type, seq)
-        if msg.get_type() == "MISSION_REQUEST":
-            reply = mav.MAVLink_mission_item_message(
-                peer.sysid,
-                peer.compid,
-                seq,
-                item.frame,
-                item.command,
-                item.current,
-                item.autocontinue,
-                item.param1,
-                item.param2,
-                item.param3,
-                item.param4,
-                item.x * 1e-7,
-                item.y * 1e-7,
-                item.z,
-                mission_type,
-            )
-        else:
-            reply = mav.MAVLink_mission_item_int_message(
-                peer.sysid,
-                peer.compid,
-                seq,
-                item.frame,
-                item.command,
-                item.current,
-                item.autocontinue,
-                item.param1,
-                item.param2,
-                item.param3,
-                item.param4,
-                item.x,
-                item.y,
-                item.z,
-                mission_type,
-            )
+        # A legacy MISSION_REQUEST is answered with the float MISSION_ITEM, as ArduPilot does.
+        legacy = msg.get_type() == "MISSION_REQUEST"
+        message = mav.MAVLink_mission_item_message if legacy else mav.MAVLink_mission_item_int_message
+        scale = 1e-7 if legacy else 1
+        reply = message(
+            peer.sysid, peer.compid, seq, item.frame, item.command, item.current, item.autocontinue,
+            item.param1, item.param2, item.param3, item.param4,
+            item.x * scale, item.y * scale, item.z, mission_type,
+        )
         return [Send(peer.link, reply)]
 
     def _on_clear_all(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:

@@ -38,24 +38,7 @@ def upload(conn, items: list[RawItem], mission_type: int = 0, timeout: float = 3
         assert msg is not None, "vehicle stopped asking for items"
         if msg.get_type() == "MISSION_ACK":
             return msg.type
-        it = items[msg.seq]
-        conn.mav.mission_item_int_send(
-            conn.target_system,
-            conn.target_component,
-            it.seq,
-            it.frame,
-            it.command,
-            0,
-            1,
-            it.param1,
-            it.param2,
-            it.param3,
-            it.param4,
-            it.x,
-            it.y,
-            it.z,
-            mission_type,
-        )
+        send_item(conn, items[msg.seq], mission_type)
 
 
 def download(conn, mission_type: int = 0, timeout: float = 3.0) -> list:
@@ -107,7 +90,7 @@ def upload_retrying(conn, items: list[RawItem], resend_s: float = 0.15, timeout:
     raise AssertionError("upload did not finish")
 
 
-def send_item(conn, it: RawItem) -> None:
+def send_item(conn, it: RawItem, mission_type: int | None = None) -> None:
     conn.mav.mission_item_int_send(
         conn.target_system,
         conn.target_component,
@@ -123,5 +106,5 @@ def send_item(conn, it: RawItem) -> None:
         it.x,
         it.y,
         it.z,
-        it.mission_type,
+        it.mission_type if mission_type is None else mission_type,
     )
