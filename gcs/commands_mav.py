@@ -18,7 +18,11 @@ from gcs.errors import GcsError
 
 
 class CommandError(GcsError):
-    """The vehicle refused a command or never acknowledged it."""
+    """The vehicle refused a command (`result`: its MAV_RESULT) or never acknowledged it (None)."""
+
+    def __init__(self, message: str, result: int | None = None) -> None:
+        super().__init__(message)
+        self.result = result
 
 
 class CommandLink(Protocol):
@@ -62,7 +66,8 @@ def command_long(link: CommandLink, command: int, params: tuple[float, ...] = ()
                     end = link.clock() + timeout_s  # progress refreshes the timeout
                     continue
                 why = f": {reason}" if reason else ""
-                raise CommandError(f"The vehicle refused to {what} ({result_name(msg.result)}){why}.")
+                raise CommandError(f"The vehicle refused to {what} ({result_name(msg.result)}){why}.",
+                                   result=msg.result)
             if kind == "STATUSTEXT":
                 reason = str(msg.text).strip("\x00 ")
             if on_message is not None:
@@ -73,9 +78,43 @@ def command_long(link: CommandLink, command: int, params: tuple[float, ...] = ()
     )
 
 
-def arm(link: CommandLink, *, force: bool = False, **kw: Any) -> None:
+# Refusals that mean "not yet": a real autopilot fails its pre-arm checks for tens of seconds after
+# boot (GPS fix, EKF settling), and says why in a STATUSTEXT each time.
+NOT_READY = (mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED)
+
+
+def arm(link: CommandLink, *, force: bool = False, wait_s: float = 0.0, retry_s: float = 2.0,
+        on_message: Callable[[Any], None] | None = None,
+        on_retry: Callable[[str], None] | None = None, **kw: Any) -> None:
+    """Arm; with wait_s > 0 a refusal is retried every retry_s until wait_s has passed, since a
+    vehicle that just booted is refused until its pre-arm checks pass. `on_retry` gets each
+    refusal as a sentence, for a status line."""
     # 21196 is the documented "force" magic of MAV_CMD_COMPONENT_ARM_DISARM param2.
-    command_long(link, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1, 21196 if force else 0), what="arm", **kw)
+    params = (1, 21196 if force else 0)
+    give_up_at = link.clock() + wait_s
+    while True:
+        try:
+            command_long(link, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, params, what="arm",
+                         on_message=on_message, **kw)
+            return
+        except CommandError as exc:
+            if exc.result not in NOT_READY or link.clock() + retry_s > give_up_at:
+                if wait_s > 0 and exc.result in NOT_READY:
+                    raise CommandError(f"{str(exc).rstrip('.')}, still after waiting {wait_s:.0f} s for the "
+                                       "vehicle to become ready.", result=exc.result) from None
+                raise
+            if on_retry is not None:
+                on_retry(str(exc))
+        _pass_time(link, retry_s, on_message)
+
+
+def _pass_time(link: CommandLink, seconds: float, on_message: Callable[[Any], None] | None) -> None:
+    """Keep reading (and handing on) what the vehicle sends for `seconds`."""
+    end = link.clock() + seconds
+    while (left := end - link.clock()) > 0:
+        msg = link.recv(left)
+        if msg is not None and on_message is not None:
+            on_message(msg)
 
 
 def disarm(link: CommandLink, **kw: Any) -> None:

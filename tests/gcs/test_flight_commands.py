@@ -83,3 +83,31 @@ def test_mode_params_for_both_autopilots_and_unknown_modes():
     assert mode_params("px4", mav.MAV_TYPE_FIXED_WING, "AUTO") == (1, 4, 4)
     with pytest.raises(CommandError, match="no mode 'HOVERBOARD'"):
         mode_params("ardupilot", mav.MAV_TYPE_FIXED_WING, "HOVERBOARD")
+
+
+def test_arm_waits_out_pre_arm_checks_then_arms():
+    """A vehicle that just booted refuses until its checks pass; within wait_s that is retried."""
+    text = mav.MAVLink_statustext_message(severity=3, text=b"PreArm: GPS 1: Bad fix")
+    link = FakeLink(lambda m, n: [text, ack(m, mav.MAV_RESULT_FAILED)] if n < 4
+                    else [ack(m, mav.MAV_RESULT_ACCEPTED)])
+    refusals: list[str] = []
+    arm(link, wait_s=30.0, retry_s=2.0, on_retry=refusals.append)
+    assert len(link.sent) == 4 and link.t == pytest.approx(6.0)  # three refusals, 2 s apart
+    assert refusals[0] == "The vehicle refused to arm (MAV_RESULT_FAILED): PreArm: GPS 1: Bad fix."
+
+
+def test_arm_wait_ends_with_the_last_reason():
+    text = mav.MAVLink_statustext_message(severity=3, text=b"PreArm: Throttle not down")
+    link = FakeLink(lambda m, n: [text, ack(m, mav.MAV_RESULT_DENIED)])
+    why = (r"refused to arm \(MAV_RESULT_DENIED\): PreArm: Throttle not down, still after waiting 10 s "
+           "for the vehicle to become ready")
+    with pytest.raises(CommandError, match=why):
+        arm(link, wait_s=10.0, retry_s=2.0)
+    assert len(link.sent) == 6 and link.t == pytest.approx(10.0)  # at 0, 2, ... 10 s
+
+
+def test_arm_never_retries_an_unsupported_command():
+    link = FakeLink(lambda m, n: [ack(m, mav.MAV_RESULT_UNSUPPORTED)])
+    with pytest.raises(CommandError, match="MAV_RESULT_UNSUPPORTED"):
+        arm(link, wait_s=30.0)
+    assert len(link.sent) == 1
