@@ -2,6 +2,6 @@
 
 from planning.milp.options import Formulation
 from planning.milp.run import SolveProgress
-from planning.milp.solve import solve
+from planning.milp.solve import explain, solve
 
-__all__ = ["Formulation", "SolveProgress", "solve"]
+__all__ = ["Formulation", "SolveProgress", "explain", "solve"]

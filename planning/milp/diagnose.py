@@ -8,10 +8,10 @@ first, since "horizon too short" is the commonest cause and the cheapest to fix.
 from __future__ import annotations
 
 import copy
-import time
 
 from shapely.geometry import Point, box
 
+from planning.milp.budget import Budget
 from planning.milp.builder import INF, ModelBuilder
 from planning.milp.model import Model, build
 from planning.milp.run import run
@@ -80,24 +80,37 @@ def _sentence(m: Model, family: str) -> str:
     }.get(family, family)
 
 
-def diagnose(m: Model, *, time_limit: float) -> tuple[str, str]:
-    """(family, sentence) for an infeasible model."""
+UNEXPLAINED = "unexplained"
+
+
+def quick_reason(m: Model) -> tuple[str, str] | None:
+    """A reason found without solving: geometry, or a target that reachability rules out."""
+    geo = geometric_reason(m)
+    if geo or not m.blocked:
+        return geo
+    blocked = [f for f, _ in m.blocked]
+    if not build(m.problem, m.n_steps * 4, m.formulation, with_cuts=False).blocked:
+        return "horizon", _horizon_sentence(m, blocked)  # what is out of reach comes into reach
+    return blocked[0], _sentence(m, blocked[0])
+
+
+def diagnose(m: Model, budget: Budget) -> tuple[str, str]:
+    """(family, sentence) for an infeasible model; family "unexplained" if the budget ran out first."""
     geo = geometric_reason(m)
     if geo:
         return geo
-    deadline = time.monotonic() + time_limit
 
     def left() -> float:
-        return max(0.5, min(10.0, deadline - time.monotonic()))
+        return budget.slice(10.0)
 
     blocked_here = [f for f, _ in m.blocked]
     for factor in (2, 4):
-        if time.monotonic() >= deadline:
+        if budget.expired():
             break
         longer = build(m.problem, m.n_steps * factor, m.formulation, with_cuts=False)
         if longer.blocked:
             continue
-        r = run(longer.b, time_limit=left(), mip_gap=1.0, feasibility_only=True)
+        r = run(longer.b, time_limit=left(), mip_gap=1.0, feasibility_only=True, clock=budget.clock)
         if r.status in ("optimal", "feasible"):
             return "horizon", _horizon_sentence(m, blocked_here)
     if blocked_here:
@@ -105,12 +118,20 @@ def diagnose(m: Model, *, time_limit: float) -> tuple[str, str]:
     families = [f for f in m.b.row_family if f not in ("dynamics", "fuel", "cost", "cuts")]
     rank = ["target", "waypoint", "order", "min_speed", "separation", "obstacle", "speed", "force"]
     order = sorted(families, key=lambda f: rank.index(f.split("[")[0]) if f.split("[")[0] in rank else 99)
+    undecided = False
     for fam in order:
-        if time.monotonic() >= deadline:
+        if budget.expired():
+            undecided = True
             break
-        r = run(relaxed(m.b, [fam]), time_limit=left(), mip_gap=1.0, feasibility_only=True)
+        r = run(relaxed(m.b, [fam]), time_limit=left(), mip_gap=1.0, feasibility_only=True,
+                clock=budget.clock)
         if r.status in ("optimal", "feasible"):
             return fam, _sentence(m, fam)
+        undecided |= r.status != "infeasible"
+    if undecided:
+        return UNEXPLAINED, (f"proven infeasible, but the time limit ran out before the constraint family "
+                             f"that makes it so was found (a horizon of {m.n_steps * m.dt:.0f} s); "
+                             "diagnose it with a longer time limit")
     return "combination", ("no single constraint family explains it: several together make the problem "
                            "infeasible")
 

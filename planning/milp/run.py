@@ -51,10 +51,16 @@ class QuietHighs(highspy.Highs):
         super().enableCallbacks()
 
 
+MIN_RUN_S = 0.01  # below this a HiGHS run cannot even read the model: not started
+
+
 def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.ndarray | None = None,
         progress: Callable[[SolveProgress], None] | None = None, feasibility_only: bool = False,
-        threads: int | None = None, clock_offset: float = 0.0) -> RunResult:
+        threads: int | None = None, clock_offset: float = 0.0,
+        clock: Callable[[], float] = time.monotonic) -> RunResult:
     """Solve; times in progress reports and first_feasible_s are offset by `clock_offset` seconds."""
+    if time_limit < MIN_RUN_S:
+        return RunResult("no_solution", None, None, None, None, 0.0, None, "not started: no time left")
     h = QuietHighs()
     h.setOptionValue("time_limit", float(time_limit))
     h.setOptionValue("mip_rel_gap", float(mip_gap))
@@ -67,20 +73,20 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
     if feasibility_only:
         n = builder.n_cols
         h.changeColsCost(n, np.arange(n, dtype=np.int32), np.zeros(n))
-    t0 = time.monotonic() - clock_offset
+    t0 = clock() - clock_offset
     first: list[float] = []
     last_report = [0.0]
 
     def on_incumbent(e: highspy.cb.HighsCallbackEvent) -> None:
         out = e.data_out
         if not first:
-            first.append(time.monotonic() - t0)
+            first.append(clock() - t0)
         if progress:
-            progress(SolveProgress(time.monotonic() - t0, _num(out.objective_function_value),
+            progress(SolveProgress(clock() - t0, _num(out.objective_function_value),
                                    _num(out.mip_dual_bound), _num(out.mip_gap), "incumbent"))
 
     def on_tick(e: highspy.cb.HighsCallbackEvent) -> None:
-        now = time.monotonic() - t0
+        now = clock() - t0
         if now - last_report[0] < 0.5:
             return
         last_report[0] = now
@@ -97,7 +103,7 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
         sol.value_valid = True
         h.setSolution(sol)
     h.run()
-    elapsed = time.monotonic() - t0 - clock_offset
+    elapsed = clock() - t0 - clock_offset
     ms = h.getModelStatus()
     info = h.getInfo()
     has_sol = info.primal_solution_status == 2  # kSolutionStatusFeasible

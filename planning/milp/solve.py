@@ -8,8 +8,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from planning.milp.budget import Budget
 from planning.milp.cuts import add_cuts
-from planning.milp.diagnose import diagnose
+from planning.milp.diagnose import UNEXPLAINED, diagnose, quick_reason
 from planning.milp.extract import fuel_used, make_plan
 from planning.milp.horizon import auto_horizon_s
 from planning.milp.improve import improve
@@ -30,25 +31,41 @@ def _check(problem: Problem) -> None:
                                    "base for every UAV (the time to minimise is the arrival)")
 
 
+# Shares of the budget: the warm start's LPs answer in milliseconds when the route's fixings fit, so
+# half the budget is only spent when they do not; the improvement pass takes part of what is left,
+# and at least the rest goes to the full search that proves the bound (and may improve on both).
+WARM_SHARE = 0.5
+WARM_CAP_S = 6.0
+IMPROVE_SHARE = 0.4
+
+
 def solve(problem: Problem, *, time_limit: float | None = None,
           progress: Callable[[SolveProgress], None] | None = None, warm_start: bool = True,
-          formulation: Formulation | None = None, horizon_steps_override: int | None = None) -> Plan:
-    """Optimal plan for `problem` (status optimal / feasible with gap / infeasible / no_solution)."""
+          formulation: Formulation | None = None, horizon_steps_override: int | None = None,
+          explain: bool = True, clock: Callable[[], float] = time.monotonic) -> Plan:
+    """Optimal plan for `problem` (status optimal / feasible with gap / infeasible / no_solution).
+
+    Every HiGHS run (warm start, improvement, search, and the diagnosis of an infeasible model)
+    takes its time from one budget of `time_limit` seconds, so the call returns within about that
+    plus the model build. explain=False leaves the diagnosis of an infeasible plan to `explain()`.
+    """
     _check(problem)
     f = formulation or Formulation()
     if not warm_start and f.warm_start:
         f = dataclasses.replace(f, warm_start=False)
     limit = problem.planner.time_limit if time_limit is None else time_limit
-    t0 = time.monotonic()
+    budget = Budget(limit, clock)
     auto = problem.planner.horizon is None and horizon_steps_override is None
     if horizon_steps_override is not None:
         n = horizon_steps_override
     else:
         n = horizon_steps(problem, problem.planner.horizon or auto_horizon_s(problem))
     tries = 3 if auto else 1
+    build_s = 0.0
     for attempt in range(tries):
+        t_build = clock()
         m = build(problem, n, f, with_cuts=False)
-        build_s = time.monotonic() - t0
+        build_s += clock() - t_build
         start = None
         warm_s = 0.0
         if m.blocked and auto and attempt < tries - 1:
@@ -57,26 +74,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         if m.blocked:
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:
-            found: list[float] = []
-
-            def on_found(x: np.ndarray, found: list[float] = found, m: Model = m) -> None:
-                found.append(time.monotonic() - t0)
-                if progress:
-                    progress(SolveProgress(found[0], float(np.dot(m.b.cost, x)), None, None, "incumbent"))
-
-            start = mip_start(m, on_found=on_found) if f.warm_start else None
-            warm_s = found[0] if found else 0.0
-            if f.cuts:
-                add_cuts(m)  # after the warm start, whose LPs do not need them
-            if start is not None and f.improve:
-                budget = 0.4 * max(0.0, limit - (time.monotonic() - t0))
-                start = improve(m, start, budget=budget)
-                if progress:
-                    progress(SolveProgress(time.monotonic() - t0, float(np.dot(m.b.cost, start)), None, None,
-                                           "incumbent"))
-            remaining = max(0.5, limit - (time.monotonic() - t0))
-            r = run(m.b, time_limit=remaining, mip_gap=problem.planner.mip_gap, start=start,
-                    progress=progress, clock_offset=time.monotonic() - t0)
+            r, start, warm_s = _search(m, f, budget, problem.planner.mip_gap, progress)
         if r.status == "infeasible" and auto and attempt < tries - 1:
             n = int(n * 1.4) + 1
             continue
@@ -94,13 +92,58 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         "build_time_s": round(build_s, 4),
         "warm_start_found": start is not None,
         "first_feasible_s": warm_s if start is not None else r.first_feasible_s,
+        "time_limit_s": limit,
     }
     if r.status == "infeasible":
-        family, sentence = diagnose(m, time_limit=max(5.0, min(30.0, limit)))
+        quick = quick_reason(m)
+        if quick is None and not explain:
+            quick = (UNEXPLAINED, "proven infeasible; which constraint family makes it so was not looked for "
+                     "(planning.milp.explain finds it)")
+        family, sentence = quick or diagnose(m, budget)
         extra.update(infeasible_family=family, infeasible_reason=sentence)
     plan = make_plan(m, status=r.status, x=r.x, objective=r.objective, bound=r.bound, gap=r.gap,
-                     solve_time_s=round(time.monotonic() - t0, 4), extra=extra)
+                     solve_time_s=round(budget.elapsed(), 4), extra=extra)
     return verify(problem, plan)
+
+
+def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
+            progress: Callable[[SolveProgress], None] | None) -> tuple[RunResult, np.ndarray | None, float]:
+    """Warm start, improvement and the full search of one built model, all within `budget`."""
+    clock = budget.clock
+    found: list[float] = []
+
+    def on_found(x: np.ndarray) -> None:
+        found.append(budget.elapsed())
+        if progress:
+            progress(SolveProgress(found[0], float(np.dot(m.b.cost, x)), None, None, "incumbent"))
+
+    start = None
+    if f.warm_start:
+        start = mip_start(m, budget.sub(budget.slice(WARM_CAP_S, WARM_SHARE)), on_found=on_found)
+    warm_s = found[0] if found else 0.0
+    if f.cuts:
+        add_cuts(m)  # after the warm start, whose LPs do not need them
+    if start is not None and f.improve:
+        start = improve(m, start, budget.sub(budget.slice(share=IMPROVE_SHARE)))
+        if progress:
+            progress(SolveProgress(budget.elapsed(), float(np.dot(m.b.cost, start)), None, None, "incumbent"))
+    r = run(m.b, time_limit=budget.slice(), mip_gap=mip_gap, start=start, progress=progress,
+            clock_offset=budget.elapsed(), clock=clock)
+    if r.x is None and start is not None:
+        # the search had no time left to read the start back: the start is the plan, bound unknown
+        obj = float(np.dot(m.b.cost, start))
+        r = RunResult("feasible", start, obj, None, None, r.time_s, None, r.model_status)
+    return r, start, warm_s
+
+
+def explain(problem: Problem, *, time_limit: float = 30.0, formulation: Formulation | None = None,
+            horizon_steps_override: int | None = None,
+            clock: Callable[[], float] = time.monotonic) -> tuple[str, str]:
+    """(family, sentence): which constraint family makes `problem` infeasible, found within time_limit."""
+    f = formulation or Formulation()
+    n = horizon_steps_override or horizon_steps(problem, problem.planner.horizon or auto_horizon_s(problem))
+    m = build(problem, n, f, with_cuts=False)
+    return diagnose(m, Budget(time_limit, clock))
 
 
 def verify(problem: Problem, plan: Plan) -> Plan:

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 from collections.abc import Callable
 
 import numpy as np
 
+from planning.milp.budget import Budget
 from planning.milp.builder import ModelBuilder
 from planning.milp.geometry import planned_polygon
 from planning.milp.model import Model
@@ -204,13 +204,15 @@ def _binary_steps(m: Model) -> dict[int, int]:
     return step
 
 
-def relax_and_fix(m: Model, *, window: int = 10, stage_time: float = 2.0) -> np.ndarray | None:
+def relax_and_fix(m: Model, budget: Budget, *, window: int = 10,
+                  stage_time: float = 2.0) -> np.ndarray | None:
     """Integer binaries in one time window at a time, later ones relaxed, earlier ones fixed."""
     step = _binary_steps(m)
     n = m.n_steps
     fixed: dict[int, float] = {}
     x = None
-    for lo in range(0, n + 1, window):
+    stages = len(range(0, n + 1, window))
+    for i, lo in enumerate(range(0, n + 1, window)):
         hi = lo + window
         b = ModelBuilder.__new__(ModelBuilder)
         b.__dict__.update(m.b.__dict__)
@@ -219,7 +221,7 @@ def relax_and_fix(m: Model, *, window: int = 10, stage_time: float = 2.0) -> np.
         for col, v in fixed.items():
             b.lb[col] = b.ub[col] = v
         b.integer = [c for c in m.b.integer if c in fixed or step.get(c, n) < hi]
-        r = run(b, time_limit=stage_time, mip_gap=0.2)
+        r = run(b, time_limit=budget.slice(stage_time, 1.0 / (stages - i)), mip_gap=0.2, clock=budget.clock)
         if r.x is None:
             return None
         x = r.x
@@ -229,14 +231,13 @@ def relax_and_fix(m: Model, *, window: int = 10, stage_time: float = 2.0) -> np.
     return x
 
 
-def mip_start(m: Model, *, time_limit: float = 1.0, budget: float = 6.0, polish: float = 1.5,
+def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: float = 1.5,
               on_found: Callable[[np.ndarray], None] | None = None) -> np.ndarray | None:
-    """A full solution vector feasible for `m`, or None if the staged fixings all fail.
+    """A full solution vector feasible for `m`, or None if the staged fixings all fail in `budget`.
 
     After the first feasible start (reported through `on_found`), the other references are tried
-    for `polish` more seconds and the cheapest start is returned.
+    for `polish` more seconds (within the budget) and the cheapest start is returned.
     """
-    deadline = time.monotonic() + budget
     cost = np.array(m.b.cost)
     options = _assign(m)
     variants = [[opts[min(i, len(opts) - 1)] for opts in options] for i in range(max(map(len, options)))]
@@ -254,7 +255,7 @@ def mip_start(m: Model, *, time_limit: float = 1.0, budget: float = 6.0, polish:
     done: set[int] = set()
     for st in stages:
         for i, (orders, make, cruise) in enumerate(refs_all):
-            if time.monotonic() > deadline:
+            if budget.expired():
                 break
             if i in done:
                 continue
@@ -264,21 +265,22 @@ def mip_start(m: Model, *, time_limit: float = 1.0, budget: float = 6.0, polish:
             refs = [t[0] for t in timed]
             visits = [t[1] for t in timed]
             arrivals = [t[2] for t in timed]
-            r = run(_restricted(m, refs, visits, arrivals, **st), time_limit=time_limit, mip_gap=0.05)
+            r = run(_restricted(m, refs, visits, arrivals, **st), time_limit=budget.slice(time_limit),
+                    mip_gap=0.05, clock=budget.clock)
             if r.x is None:
                 continue
             done.add(i)
             if best is None:
-                deadline = min(deadline, time.monotonic() + polish)
+                budget = budget.sub(polish)
                 if on_found:
                     on_found(r.x)
             if best is None or cost @ r.x < cost @ best:
                 best = r.x
         if best is not None:
             break
-    if best is not None or time.monotonic() > deadline:
+    if best is not None or budget.expired():
         return best
-    x = relax_and_fix(m, stage_time=min(2.0, (deadline - time.monotonic()) / 5))
+    x = relax_and_fix(m, budget)
     if x is not None and on_found:
         on_found(x)
     return x
