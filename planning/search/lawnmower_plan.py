@@ -29,6 +29,7 @@ from planning.search.routing import (
     ends,
     flight_time,
     path_with_visits,
+    route,
     transit,
 )
 from planning.search.separation import closest_approach
@@ -50,6 +51,45 @@ def _turn_check(spec: SearchSpec, limits: Limits, lane_spacing: float) -> tuple[
     return [note], None
 
 
+def free_lanes(problem: Problem, lanes: list[list[Point]],
+               limits: Limits) -> tuple[list[list[Point]], list[Point]]:
+    """The lanes without the waypoints a UAV cannot fly over (inside a known obstacle grown by the
+    routing margin), and those left out; a lane an obstacle cuts in two becomes two lanes."""
+    obstacles = [o.shape.buffer(route_margin(limits)) for o in problem.known_obstacles]
+    if not obstacles:
+        return lanes, []
+    blocked = unary_union(obstacles)
+    kept: list[list[Point]] = []
+    dropped: list[Point] = []
+    for lane in lanes:
+        run: list[Point] = []
+        for p in lane:
+            if blocked.contains(ShapelyPoint(p)):
+                dropped.append(p)
+                if run:
+                    kept.append(run)
+                run = []
+            else:
+                run.append(p)
+        if run:
+            kept.append(run)
+    return kept, dropped
+
+
+def route_margin(limits: Limits) -> float:
+    return max(limits.turn_radius() * 0.1, 10.0)  # as planning.search.routing.route keeps
+
+
+def _routed(stops: list[Point], problem: Problem, limits: Limits) -> list[Point]:
+    """The stops joined by legs that go around known obstacles (corner points added)."""
+    if not problem.known_obstacles:
+        return stops
+    out = [stops[0]]
+    for a, b in zip(stops, stops[1:], strict=False):
+        out.extend(route(a, b, problem, limits)[1:])
+    return out
+
+
 def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, int],
                 limits: Limits, corners: Callable[..., Track]) -> list[UavPath]:
     paths = []
@@ -57,11 +97,10 @@ def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, 
     for u, (start, base), share in zip(problem.uavs, ends(problem), shares, strict=True):
         if not share:
             trk = transit(start, base, problem, limits)
-        elif problem.known_obstacles:
-            trk = (transit(start, share[0], problem, limits) + corners(share, limits)
-                   + transit(share[-1], base, problem, limits))
         else:
-            trk = corners([start, *share, base], limits)
+            # One polyline from start to base, so every corner (also where a transit meets the
+            # lanes) gets its turn arc instead of a jump in heading.
+            trk = corners(_routed([start, *share, base], problem, limits), limits)
         samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass)
         mine = [p for p in share if p not in claimed]
         claimed.update(mine)
@@ -77,7 +116,16 @@ def _seen_fraction(paths: Sequence[UavPath], spec: SearchSpec) -> float:
     return float(seen.intersection(spec.area).area / spec.area.area)
 
 
-def _heuristic_tour(problem: Problem, spec: SearchSpec, wps: list[Point],
+def _clear_of_obstacles(paths: Sequence[UavPath], problem: Problem) -> bool:
+    shapes = [o.shape for o in problem.obstacles]
+    if not shapes:
+        return True
+    blocked = unary_union(shapes)
+    return not any(len(p.samples) > 1 and LineString([(s.x, s.y) for s in p.samples]).intersects(blocked)
+                   for p in paths)
+
+
+def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]],
                     limits: Limits) -> tuple[list[UavPath], list[list[Point]], dict[str, Any]]:
     """The fastest of a few tours that sees at least `spec.coverage_goal` of the area (else the
     one that sees most), and how it was chosen.
@@ -89,9 +137,9 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, wps: list[Point],
     flown lane by lane (for gamma > 0.71 a grid cell's centre is beyond r_cam of all four
     corners), so every candidate must prove itself with the seen fraction."""
     uav_ends = ends(problem)
+    wps = [p for lane in lanes for p in lane]
     index = {p: i for i, p in enumerate(wps)}
-    lane_starts = set(itertools.accumulate([0] + [len(run) for run in
-                                                  lawnmower.lanes(spec.area, spec.camera_range, spec.gamma)]))
+    lane_starts = set(itertools.accumulate([0] + [len(run) for run in lanes]))
     orders = []
     for cuts in (sorted(lane_starts), None):
         ranges = tour.split(wps, uav_ends, cuts, lanes_from=lane_starts)
@@ -112,9 +160,10 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, wps: list[Point],
             flown.append(_fly_shares(problem, order, index, limits, corners))
             labels.append(name)
             used.append(order)
-    seen = [_seen_fraction(f, spec) for f in flown]
-    good = [k for k in range(len(flown)) if seen[k] >= spec.coverage_goal] or \
-        [max(range(len(flown)), key=lambda k: seen[k])]
+    # Fly-by arcs can cut into an obstacle next to a routed corner: such candidates go last.
+    safe = [k for k in range(len(flown)) if _clear_of_obstacles(flown[k], problem)] or list(range(len(flown)))
+    seen = {k: _seen_fraction(flown[k], spec) for k in safe}
+    good = [k for k in safe if seen[k] >= spec.coverage_goal] or [max(safe, key=lambda k: seen[k])]
     best = min(good, key=lambda k: flight_time(flown[k]))
     track = unary_union([LineString([(s.x, s.y) for s in u.samples]) for u in flown[best]])
     miss = max(track.distance(ShapelyPoint(p)) for p in wps)
@@ -204,14 +253,21 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
                clock: Callable[[], float], progress: Callable[..., Any] | None,
                time_limit: float | None) -> tuple[list[UavPath], dict[str, Any], Plan | None]:
     t0 = clock()
-    wps = lawnmower.waypoints(spec.area, spec.camera_range, spec.gamma)
+    lanes, dropped = free_lanes(problem, lawnmower.lanes(spec.area, spec.camera_range, spec.gamma), limits)
+    wps = [p for lane in lanes for p in lane]
     notes, reason = _turn_check(spec, limits, lawnmower.spacing(spec.camera_range, spec.gamma))
     if reason:
         raise SearchPlanError(reason)
-    heur, shares, how = _heuristic_tour(problem, spec, wps, limits)
+    if not wps:
+        raise SearchPlanError("every search waypoint lies inside a known obstacle")
+    if dropped:
+        notes.append(f"{len(dropped)} search waypoint(s) inside known obstacles left out; the tour goes "
+                     "around the obstacles and the coverage figure shows what the camera still saw")
+    heur, shares, how = _heuristic_tour(problem, spec, lanes, limits)
     heur_time = clock() - t0
     heur_flight = flight_time(heur)
-    info: dict[str, Any] = {"notes": notes,
+    info: dict[str, Any] = {"notes": notes, "search_waypoints": [list(p) for p in wps],
+                            "search_waypoints_dropped": [list(p) for p in dropped],
                             "heuristic": {"plan_time_s": heur_time, "flight_time_s": heur_flight, **how}}
     want_milp = spec.planner == "milp" or (spec.planner == "auto" and solver is not None)
     if not want_milp:

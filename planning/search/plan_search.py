@@ -15,7 +15,7 @@ from typing import Any
 from planning.plan import Plan, PlannedObstacle
 from planning.problem import Problem
 from planning.safety import check_plan
-from planning.search import lawnmower, spiral
+from planning.search import spiral
 from planning.search.coverage import certify
 from planning.search.lawnmower_plan import Solver, plan_lawnmower
 from planning.search.pattern_plan import fly_pattern, pattern_track
@@ -54,8 +54,6 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
     milp_plan: Plan | None = None
     if spec.pattern == "lawnmower":
         paths, info, milp_plan = plan_lawnmower(problem, spec, limits, solver, clock, progress, time_limit)
-        wps = lawnmower.waypoints(spec.area, spec.camera_range, spec.gamma)
-        info["search_waypoints"] = [list(p) for p in wps]
     else:
         trk, info = pattern_track(problem, spec, limits)
         paths = fly_pattern(problem, trk, limits)
