@@ -151,21 +151,24 @@ class Policy(Enum):
 
 
 class ContactTracker:
-    """Which contacts are news, and which the planner must avoid now."""
+    """Which contacts are news, and which the planner must avoid now.
+
+    Times are whatever clock the caller passes as `at` and `now` -- the flight passes the vehicle's
+    (time_boot_ms), so FRESH forgets after `forget_after_s` seconds of flight, not of wall time, and
+    a simulator's speed-up changes nothing. Without `at` the contact's receive time `t` is used."""
 
     def __init__(self, *, policy: Policy, move_threshold_m: float = 20.0, forget_after_s: float = 3.0):
         self.policy = policy
         self.move_threshold_m = move_threshold_m
         self.forget_after_s = forget_after_s
         self._known: dict[str, Contact] = {}
+        self._seen: dict[str, float] = {}
 
-    def observe(self, c: Contact) -> str | None:
-        """Record a sighting; return "new", "moved" or None when it tells nothing new."""
+    def observe(self, c: Contact, at: float | None = None) -> str | None:
+        """Record a sighting at time `at`; return "new", "moved" or None when it tells nothing new."""
         old = self._known.get(c.id)
-        if self.policy is Policy.FRESH:
-            self._known[c.id] = c
-            return "new"
-        if old is None:
+        self._seen[c.id] = c.t if at is None else at
+        if self.policy is Policy.FRESH or old is None:
             self._known[c.id] = c
             return "new"
         if math.dist(old.position, c.position) > self.move_threshold_m:
@@ -177,9 +180,12 @@ class ContactTracker:
         return None
 
     def active(self, now: float) -> list[Contact]:
-        """The contacts the planner must avoid at time `now`."""
+        """The contacts the planner must avoid at time `now` (same clock as `at`)."""
         if self.policy is Policy.FRESH:
-            self._known = {k: c for k, c in self._known.items() if now - c.t <= self.forget_after_s}
+            gone = [k for k, seen in self._seen.items() if now - seen > self.forget_after_s]
+            for k in gone:
+                self._known.pop(k, None)
+                self._seen.pop(k, None)
         return list(self._known.values())
 
 

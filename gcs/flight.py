@@ -38,6 +38,7 @@ from gcs.contacts import (
     square,
 )
 from gcs.errors import GcsError
+from gcs.fallback import Hold, choose_hold, predict_on_circle, time_to_entry
 from gcs.link import Link
 from gcs.transfer.native_backend import NativeBackend
 from gcs.transfer.session import TransactionalUpload
@@ -49,6 +50,8 @@ Polygon = tuple[tuple[float, float], ...]
 
 MISSION_STATE_COMPLETE = 5  # MAVLink MISSION_STATE enum
 KEPT = "the vehicle stays on its previous verified mission"
+G = 9.81
+UPLOAD_FAILURES = ("upload_failed", "upload_failed_unknown")
 LOITER_COMMANDS = (17, 18, 19, 31)  # MAV_CMD_NAV_LOITER_UNLIM, _TURNS, _TIME, _TO_ALT
 
 
@@ -78,17 +81,37 @@ class VehiclePort(Protocol):
 
     def set_current(self, seq: int) -> None: ...
 
+    def hold(self, hold: Hold, lat: float, lon: float, alt: float, radius: float) -> None:
+        """Make the vehicle hold now without a mission upload: loiter at (lat, lon) in GUIDED
+        (MAV_CMD_DO_REPOSITION) or RTL, as `hold.kind` says. GcsError if it refuses."""
+        ...
+
+    def set_mode(self, mode: str) -> None: ...
+
     def recv(self, timeout: float) -> Any | None:
         """Next message from the vehicle (pymavlink message) or None on timeout."""
         ...
 
 
-# (start state, polygons to avoid) -> Plan, raising ReplanFailed; the plan's first sample is `start`.
-Replanner = Callable[[State, Sequence[Polygon]], Plan]
+# (start state, polygons to avoid, wall-time limit s) -> Plan, raising ReplanFailed; the plan's first
+# sample is `start`.
+Replanner = Callable[[State, Sequence[Polygon], float], Plan]
 # Plan -> (missions, mission seq -> plan sample index)
 Converter = Callable[[Plan], tuple[MissionSet, Mapping[int, int]]]
 # (plan, true polygons) -> None, or a sentence saying why the plan is unsafe
 SafetyCheck = Callable[[Plan, Sequence[Polygon]], str | None]
+# (local x, y) -> (lat, lon)
+ToGlobal = Callable[[float, float], tuple[float, float]]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Rung:
+    """One step of the re-plan ladder: a planner, the margin it plans with, its time cap (wall s)."""
+
+    name: str
+    planner: Replanner
+    margin: float | None = None  # None: the settings' margin
+    time_cap_s: float = 0.4
 
 
 class EventLog:
@@ -121,7 +144,13 @@ class ReplanSettings:
     margin: float = 5.0  # m added around each contact for planning (tracking error, wing span)
     lead_s: float = 0.3  # wall seconds a first re-plan is expected to take (later: as measured)
     max_lead_s: float = 4.0  # vehicle seconds; beyond this a prediction is a guess
-    retry_after_s: float = 1.0  # wall seconds before a failed re-plan is tried again
+    retry_after_s: float = 2.0  # vehicle seconds before a failed re-plan (or a hold) is tried again
+    budget_s: float = 0.8  # wall seconds the whole ladder may plan for one contact (latency goal 1 s)
+    reserve_s: float = 1.5  # vehicle seconds before entering a contact by which a hold must be flown
+    loiter_radius: float = 60.0  # m, the autopilot's loiter radius (ArduPlane WP_LOITER_RAD)
+    max_bank_deg: float = 45.0  # the autopilot's bank limit (ArduPlane ROLL_LIMIT_DEG): hold turns
+    loiter_ccw: bool = False  # the autopilot can be told to loiter counter-clockwise
+    max_resumes: int = 8  # failed re-plans from a hold before the flight is left holding
 
 
 @dataclass(kw_only=True)
@@ -133,6 +162,8 @@ class ReplanRecord:
     plan_time_s: float
     message: str = ""
     plan: Plan | None = None
+    rung: str = "milp"  # which step of the ladder
+    resume: bool = False  # a re-plan from a hold (latency counted from the attempt, not the contact)
 
 
 @dataclass(kw_only=True)
@@ -144,12 +175,15 @@ class LiveFlight:
     index_map: Mapping[int, int]  # its mission seq -> plan sample
     missions: MissionSet
     replanner: Replanner
+    fallbacks: Sequence[Rung] = ()  # tried in order when the replanner's plan is not verified
     converter: Converter
     safety: SafetyCheck
     tracker: ContactTracker
     to_local: ToLocal
+    to_global: ToGlobal | None = None  # needed for a hold at a point
     settings: ReplanSettings = field(default_factory=ReplanSettings)
     log: EventLog = field(default_factory=lambda: EventLog(None))
+    say: Callable[[str], None] = field(default=lambda _text: None)  # one sentence for the operator
     clock: Callable[[], float] = time.monotonic
     known_polygons: Sequence[Polygon] = ()  # a-priori obstacles, always avoided
     uav_index: int = 0
@@ -169,7 +203,12 @@ class LiveFlight:
     _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
     _last_fix: tuple[float, float] | None = None  # (wall, vehicle time)
     _lead_s: float | None = None
-    _unresolved: dict[str, float] = field(default_factory=dict)  # contact id -> time of failed re-plan
+    _unresolved: dict[str, float] = field(default_factory=dict)  # contact id -> vehicle time of failure
+    holding: Hold | None = None  # the hold commanded because no re-plan was verified in time
+    hold_contact: Contact | None = None
+    stuck: str | None = None  # why the flight was left holding (no more re-plans are tried)
+    _hold_tries: int = 0
+    _hold_last: float = -math.inf  # vehicle time of the last re-plan from the hold
 
     def __post_init__(self) -> None:
         self.plans.append(self.plan)
@@ -183,6 +222,8 @@ class LiveFlight:
         if kind == "GLOBAL_POSITION_INT":
             self._on_position(msg, now)
             self._check_loiter_end()
+            if self.holding is not None and self.stuck is None:
+                return self._resume()
         elif kind == "MISSION_CURRENT":
             if msg.seq != self.current_seq:
                 self.current_seq = int(msg.seq)
@@ -250,7 +291,16 @@ class LiveFlight:
         if math.dist((self.pose.x, self.pose.y), (s.x, s.y)) <= 1.5 * radius + 10.0:
             self._finish(f"loitering at item {self.current_seq}, the plan's last")
 
+    def vehicle_now(self) -> float:
+        """The vehicle's clock now: its last fix's time_boot_ms, run on at the measured rate. Every
+        policy that depends on time uses it, so a simulator's speed-up changes nothing."""
+        if self.vehicle_time_s is None or self._last_fix is None:
+            return self.clock()
+        return self.vehicle_time_s + (self.clock() - self._last_fix[0]) * (self._rate or 1.0)
+
     def _finish(self, why: str) -> None:
+        if self.holding is not None:
+            return  # the mission is paused while the vehicle holds; its items say nothing
         if not self.complete:
             self.complete = True
             self.complete_vehicle_time_s = self.vehicle_time_s
@@ -274,39 +324,60 @@ class LiveFlight:
         return c.half_size if c.half_size is not None else self.settings.contact_half_size
 
     def on_contact(self, c: Contact) -> ReplanRecord | None:
-        event = self.tracker.observe(c)
+        event = self.tracker.observe(c, at=self.vehicle_now())
         where = (self.pose.x, self.pose.y) if self.pose else (math.nan, math.nan)
         seen_from = list(where) if self.pose else None  # JSON has no NaN
         retry = (event is None and c.id in self._unresolved
-                 and self.clock() - self._unresolved[c.id] >= self.settings.retry_after_s)
+                 and self.vehicle_now() - self._unresolved[c.id] >= self.settings.retry_after_s)
         if event is None and not retry:
             return None
         if event == "new" and all(k.id != c.id for k, _ in self.contacts):
             self.contacts.append((c, where))
         # In the way: the path comes within half the safety margin of the obstacle. A re-planned
         # path keeps the whole margin, so it does not count as in the way of the same contact.
-        in_way = conflicts(square(c.position, self._half(c) + self.settings.margin / 2),
-                           self.remaining_path())
+        if self.holding is not None:
+            # Holding: the contact is remembered for the re-plan from the hold; it only matters now
+            # if it is in the way of the hold itself.
+            in_way = conflicts(square(c.position, self._half(c) + self.settings.margin / 2),
+                               self._hold_ring())
+            self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y],
+                           event=event or "retry", conflict=in_way, vehicle=seen_from, holding=True)
+            if in_way and self.stuck is None:
+                self._hold(c, "a new contact is in the way of the hold")
+            return None
+        in_way = conflicts(self._way_region(c), self.remaining_path())
         self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y], event=event or "retry",
                        conflict=in_way, vehicle=seen_from)
         if not (in_way and self.settings.enabled) or self.complete:
             self._unresolved.pop(c.id, None)
             return None
         rec = self._replan(c, where)
-        if rec.status == "verified":
+        if rec.status == "verified" or self.holding is not None:
             self._unresolved.pop(c.id, None)
         else:
             # Still in the way of the mission the vehicle flies: try again on a later sighting.
-            self._unresolved[c.id] = self.clock()
+            self._unresolved[c.id] = self.vehicle_now()
         return rec
 
-    def _avoid_square(self, k: Contact, start: State) -> Polygon:
+    def _way_region(self, c: Contact) -> Polygon:
+        """In the way: the path comes within half the safety margin of the obstacle. A re-planned
+        path keeps the whole margin, so it does not count as in the way of the same contact."""
+        return square(c.position, self._half(c) + self.settings.margin / 2)
+
+    def _hold_ring(self) -> list[tuple[float, float]]:
+        assert self.holding is not None
+        cx, cy = self.holding.centre
+        r = self.settings.loiter_radius
+        return [(cx + r * math.cos(a / 16 * math.pi), cy + r * math.sin(a / 16 * math.pi)) for a in range(33)]
+
+    def _avoid_square(self, k: Contact, start: State, margin: float | None = None) -> Polygon:
         """The contact enlarged by the margin, unless the vehicle will already be inside that margin:
         then only as much of it as leaves the start outside (never less than the obstacle itself,
         so a start inside the true obstacle still fails)."""
+        want = self.settings.margin if margin is None else margin
         half = self._half(k)
         gap = max(abs(start[0] - k.x), abs(start[1] - k.y)) - half  # Chebyshev: squares
-        margin = self.settings.margin if gap > self.settings.margin else max(0.0, gap - 1.0)
+        margin = want if gap > want else max(0.0, gap - 1.0)
         return square(k.position, half + margin)
 
     def _lead(self) -> float:
@@ -314,16 +385,19 @@ class LiveFlight:
         lead = self._lead_s if self._lead_s is not None else self.settings.lead_s * (self._rate or 1.0)
         return min(lead, self.settings.max_lead_s)
 
-    def _start_state(self) -> State:
-        """Where the vehicle will be after the expected latency: that far along the path it flies now
-        (its mission's remaining samples), at its present speed."""
+    def _start_state(self, lead: float | None = None) -> State:
+        """Where the vehicle will be after the expected latency (vehicle seconds): that far along the
+        path it flies now (its mission's remaining samples, or its hold circle), at its present speed."""
         assert self.pose is not None
+        lead = self._lead() if lead is None else lead
+        if self.holding is not None:
+            return predict_on_circle((self.pose.x, self.pose.y), self.velocity, self.holding.centre, lead)
         speed = math.hypot(*self.velocity)
         samples = self.plan.uavs[self.uav_index].samples
         seq = self._first_item_ahead()
         k = self.index_map.get(seq, len(samples) - 1)
         pts = [(self.pose.x, self.pose.y), *((q.x, q.y) for q in samples[k:])]
-        left = speed * self._lead()
+        left = speed * lead
         for a, b in zip(pts, pts[1:], strict=False):
             seg = math.dist(a, b)
             if seg <= 1e-9:
@@ -333,65 +407,183 @@ class LiveFlight:
                 return (a[0] + ux * left, a[1] + uy * left, ux * speed, uy * speed)
             left -= seg
         vx, vy = self.velocity  # past the end of the plan: straight on
-        lead = self._lead()
         return (self.pose.x + vx * lead, self.pose.y + vy * lead, vx, vy)
 
-    def _replan(self, c: Contact, where: tuple[float, float]) -> ReplanRecord:
-        t0 = c.t
+    def _time_to_conflict(self, active: Sequence[Contact]) -> float:
+        """Vehicle seconds until the path now flown enters any active contact's in-the-way region."""
+        speed = max(math.hypot(*self.velocity), 1.0)
+        path = self.remaining_path()
+        return min((time_to_entry(path, self._way_region(k), speed) for k in active), default=math.inf)
+
+    def _replan(self, c: Contact, where: tuple[float, float], *, resume: bool = False) -> ReplanRecord:
+        """The ladder: the MILP re-plan, then each fallback rung while there is time, each plan
+        checked, uploaded and verified like the first; if none is verified before the vehicle would
+        reach the contact, hold (`_hold`). Every step is logged with its reason."""
+        t0 = self.clock() if resume else c.t
         if self.pose is None:
             return self._record(c, where, "no_position", t0, 0.0, "no vehicle position yet; not re-planned")
-        active = self.tracker.active(self.clock())
+        active = self.tracker.active(self.vehicle_now())
         start = self._start_state()
-        avoid = [*self.known_polygons, *(self._avoid_square(k, start) for k in active)]
         truth = [*self.known_polygons, *(square(k.position, self._half(k)) for k in active)]
+        rate = self._rate or 1.0
+        if resume:
+            deadline = self.clock() + self.settings.budget_s
+        else:
+            ttc = self._time_to_conflict(active)
+            # Plan while the vehicle can still be turned away in time; never past the budget.
+            deadline = min(c.t + self.settings.budget_s,
+                           self.clock() + max(0.0, (ttc - self.settings.reserve_s) / rate - 0.05))
+        cap = getattr(self.replanner, "time_limit", 0.5 * self.settings.budget_s)
+        first = Rung(name="milp", planner=self.replanner, time_cap_s=min(cap, self.settings.budget_s))
+        rungs = [first, *self.fallbacks]
+        rec: ReplanRecord | None = None
+        for i, rung in enumerate(rungs):
+            left = deadline - self.clock()
+            if i > 0 and left <= 0.02:
+                self.log.write("fallback", uav=self.vehicle.name, id=c.id, rung=rung.name, status="skipped",
+                               reason=f"no time left before the vehicle reaches the contact ({left:.2f} s)")
+                continue
+            avoid = [*self.known_polygons, *(self._avoid_square(k, start, rung.margin) for k in active)]
+            rec = self._try(rung, c, where, t0, start, avoid, truth, min(rung.time_cap_s, max(left, 0.05)),
+                            resume)
+            if rec.status == "verified":
+                return rec
+            if i + 1 < len(rungs):
+                self.log.write("fallback", uav=self.vehicle.name, id=c.id, rung=rung.name, status=rec.status,
+                               reason=rec.message)
+            if rec.status in UPLOAD_FAILURES or rec.status == "set_current_failed":
+                break  # the link or the vehicle refuses missions: another plan would fare no better
+        assert rec is not None
+        if resume or rec.status == "upload_failed_unknown":
+            return rec
+        ttc = self._time_to_conflict(active)
+        margin_s = self.settings.retry_after_s + self.settings.reserve_s + self._lead()
+        if ttc > margin_s + self.settings.budget_s * rate:
+            # Time enough for another try on a later sighting before a hold is needed.
+            return rec
+        self._hold(c, f"no re-plan was verified ({rec.status}: {rec.message})")
+        return rec
+
+    def _try(self, rung: Rung, c: Contact, where: tuple[float, float], t0: float, start: State,
+             avoid: Sequence[Polygon], truth: Sequence[Polygon], limit: float, resume: bool) -> ReplanRecord:
+        def record(status: str, plan_time: float, message: str, plan: Plan | None = None) -> ReplanRecord:
+            return self._record(c, where, status, t0, plan_time, message, plan, rung=rung.name, resume=resume,
+                                start=start)
+
         p0 = self.clock()
         try:
-            plan = self.replanner(start, avoid)
+            plan = rung.planner(start, avoid, limit)
         except ReplanFailed as exc:
-            return self._record(c, where, exc.status, t0, self.clock() - p0,
-                                f"re-plan failed ({exc.reason}); {KEPT}")
+            return record(exc.status, self.clock() - p0, f"re-plan failed ({exc.reason}); {KEPT}")
         plan_time = self.clock() - p0
         unsafe = self.safety(plan, truth)
         if unsafe:
-            return self._record(c, where, "unsafe", t0, plan_time,
-                                f"re-plan is unsafe ({unsafe}); {KEPT}")
+            return record("unsafe", plan_time, f"re-plan is unsafe ({unsafe}); {KEPT}")
         try:
             missions, index_map = self.converter(plan)
         except GcsError as exc:
-            return self._record(c, where, "convert_failed", t0, plan_time, f"{exc}; {KEPT}")
+            return record("convert_failed", plan_time, f"{exc}; {KEPT}")
         try:
             upload_s = self.vehicle.upload(missions, backup=self.missions)
         except GcsError as exc:
             report = getattr(exc, "report", None)
             if report is not None and report.attempts > 0 and not report.restored:
                 # The session could not put the previous mission back: say so, claim nothing.
-                return self._record(c, where, "upload_failed_unknown", t0, plan_time,
-                                    f"upload failed and the vehicle's mission is not known to be either the "
-                                    f"old or the new one ({exc})")
-            return self._record(c, where, "upload_failed", t0, plan_time, f"upload failed ({exc}); {KEPT}")
+                return record("upload_failed_unknown", plan_time,
+                              f"upload failed and the vehicle's mission is not known to be either the "
+                              f"old or the new one ({exc})")
+            return record("upload_failed", plan_time, f"upload failed ({exc}); {KEPT}")
         self.plan, self.index_map, self.missions = plan, index_map, missions
         self.plans.append(plan)
         seq = self._first_item_ahead()
         try:
             self.vehicle.set_current(seq)
+            if self.holding is not None:
+                self.vehicle.set_mode("AUTO")
         except GcsError as exc:
-            return self._record(c, where, "set_current_failed", t0, plan_time,
-                                f"new mission verified but setting item {seq} failed ({exc})", plan)
+            return record("set_current_failed", plan_time,
+                          f"new mission verified but setting item {seq} (and AUTO) failed ({exc})", plan)
         self.current_seq = seq
-        rec = self._record(c, where, "verified", t0, plan_time,
-                           f"new mission verified ({upload_s:.2f} s upload), current item {seq}", plan)
-        # What this re-plan took, in vehicle seconds, is the best guess for the next one.
-        self._lead_s = rec.latency_s * (self._rate or 1.0)
+        resumed = " and AUTO resumed from the hold" if self.holding is not None else ""
+        if self.holding is not None:
+            self.log.write("mode", uav=self.vehicle.name, mode="AUTO", source="ground station")
+            self.say(f"{self.vehicle.name}: new route verified; leaving the hold for the mission.")
+        self.holding = None
+        rec = record("verified", plan_time, f"new mission verified ({upload_s:.2f} s upload, {rung.name}), "
+                                            f"current item {seq}{resumed}", plan)
+        if not resume:
+            # What this re-plan took, in vehicle seconds, is the best guess for the next one.
+            self._lead_s = rec.latency_s * (self._rate or 1.0)
+        return rec
+
+    # ---- holding ---------------------------------------------------------------------------
+
+    def _hold(self, c: Contact, why: str) -> None:
+        """Last rung: make the vehicle hold clear of every known obstacle without a new mission, and
+        say so; re-plans from the hold follow (`_resume`)."""
+        assert self.pose is not None
+        active = self.tracker.active(self.vehicle_now())
+        polys = [*self.known_polygons, *(square(k.position, self._half(k)) for k in active)]
+        speed = max(math.hypot(*self.velocity), 1.0)
+        pos = (self.pose.x, self.pose.y)
+        if self.holding is None:
+            # It flies on along its path while the command goes out: hold from a moment ahead.
+            ahead = self._start_state(lead=min(self._lead(), 0.5 * (self._rate or 1.0)))
+            pos = (ahead[0], ahead[1])
+        turn_radius = speed ** 2 / (G * math.tan(math.radians(self.settings.max_bank_deg)))
+        hold = choose_hold(pos, self.velocity, polys, radius=self.settings.loiter_radius,
+                           margin=self.settings.margin, turn_radius=turn_radius, ccw=self.settings.loiter_ccw)
+        lat, lon = self.to_global(*hold.centre) if self.to_global else (math.nan, math.nan)
+        try:
+            self.vehicle.hold(hold, lat, lon, self.plan.altitude, self.settings.loiter_radius)
+        except GcsError as exc:
+            msg = f"holding failed too ({exc}); {KEPT}, which may run into the contact"
+            self.log.write("hold", uav=self.vehicle.name, id=c.id, status="failed", kind=hold.kind,
+                           centre=list(hold.centre), reason=why, message=msg)
+            self.say(f"{self.vehicle.name}: WARNING: {msg}. Take control.")
+            return
+        self.holding, self.hold_contact = hold, c
+        self._hold_last = self.vehicle_now()
+        what = ("returning to launch" if hold.kind == "rtl"
+                else f"loitering at ({hold.centre[0]:.0f}, {hold.centre[1]:.0f}) in GUIDED")
+        msg = f"{what}: {hold.why}"
+        self.log.write("hold", uav=self.vehicle.name, id=c.id, status="commanded", kind=hold.kind,
+                       centre=list(hold.centre), clear=hold.clear, clearance_m=round(hold.clearance_m, 1),
+                       reason=why, message=msg)
+        self.log.write("mode", uav=self.vehicle.name, mode="RTL" if hold.kind == "rtl" else "GUIDED",
+                       source="ground station")
+        self.say(f"{self.vehicle.name}: contact {c.id} at ({c.x:.0f}, {c.y:.0f}) is in the way and {why}; "
+                 f"the vehicle is {msg}.")
+
+    def _resume(self) -> ReplanRecord | None:
+        """From the hold, try the ladder's plans again every retry interval (vehicle time)."""
+        if self.vehicle_now() - self._hold_last < self.settings.retry_after_s or self.pose is None:
+            return None
+        assert self.hold_contact is not None
+        self._hold_last = self.vehicle_now()
+        self._hold_tries += 1
+        rec = self._replan(self.hold_contact, (self.pose.x, self.pose.y), resume=True)
+        if rec.status != "verified" and self._hold_tries >= self.settings.max_resumes:
+            assert self.holding is not None
+            doing = "returning to launch" if self.holding.kind == "rtl" else "loitering"
+            cx, cy = self.holding.centre
+            self.stuck = (f"no safe route from the hold was found in {self._hold_tries} tries (last: "
+                          f"{rec.message}); the vehicle is left {doing} at ({cx:.0f}, {cy:.0f}) "
+                          "for the operator")
+            self.log.write("stuck", uav=self.vehicle.name, message=self.stuck)
+            self.say(f"{self.vehicle.name}: {self.stuck}.")
         return rec
 
     def _record(self, c: Contact, where: tuple[float, float], status: str, t0: float, plan_time: float,
-                message: str, plan: Plan | None = None) -> ReplanRecord:
+                message: str, plan: Plan | None = None, *, rung: str = "milp", resume: bool = False,
+                start: State | None = None) -> ReplanRecord:
         rec = ReplanRecord(contact=c, vehicle_at=where, status=status, latency_s=self.clock() - t0,
-                           plan_time_s=plan_time, message=message, plan=plan)
+                           plan_time_s=plan_time, message=message, plan=plan, rung=rung, resume=resume)
         self.replans.append(rec)
+        extra = {"start": [round(v, 2) for v in start]} if start is not None else {}
         self.log.write("replan", uav=self.vehicle.name, latency_s=round(rec.latency_s, 4),
                        contact=[c.x, c.y], id=c.id, status=status, plan_time_s=round(plan_time, 4),
-                       message=message)
+                       rung=rung, resume=resume, message=message, **extra)
         return rec
 
     def _first_item_ahead(self) -> int:
@@ -424,7 +616,7 @@ def follow(flight: LiveFlight, *, timeout_s: float, poll: Callable[[], Sequence[
     """Feed the vehicle's messages (and any external contacts) to `flight` until its plan is
     flown or `timeout_s` of wall time passes; True when complete."""
     deadline = flight.clock() + timeout_s
-    while not flight.complete and flight.clock() < deadline:
+    while not flight.complete and flight.stuck is None and flight.clock() < deadline:
         msg = flight.vehicle.recv(recv_timeout)
         if msg is not None:
             flight.handle(msg)
@@ -531,15 +723,31 @@ class LinkVehicle:
 
     def upload(self, missions: MissionSet, backup: MissionSet | None = None) -> float:
         t0 = self.link.clock()
-        cls = TransactionalUpload if backup is None else _KnownBackupUpload
-        session = cls(self.backend, state_dir=self.state_dir, say=self.say, vehicle_name=self.name)
-        if backup is not None:
-            session.known = backup
+        # In flight every re-plan's latency counts (thesis 4.2: the vehicle keeps flying while we
+        # plan); reading back a mission we verified seconds ago would add a whole download.
+        session = TransactionalUpload(self.backend, state_dir=self.state_dir, say=self.say,
+                                      vehicle_name=self.name, known_backup=backup)
         self.last_report = session.run(missions)
         return self.link.clock() - t0
 
     def set_current(self, seq: int) -> None:
         self.backend.set_current(seq)
+
+    def hold(self, hold: Hold, lat: float, lon: float, alt: float, radius: float) -> None:
+        if hold.kind == "rtl":
+            commands_mav.command_long(self.link, mavutil.mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, (),
+                                      what="return to launch", timeout_s=0.5, retries=4)
+            return
+        if not (math.isfinite(lat) and math.isfinite(lon)):
+            raise FlightError("No local-to-global conversion was given, so no hold point can be sent.")
+        # ArduPlane DO_REPOSITION: param2 bit 0 switches to GUIDED; param3 the loiter radius, negative
+        # for counter-clockwise as in its loiter items. COMMAND_INT only: the position needs 1e-7 deg.
+        _command_int(self.link, mavutil.mavlink.MAV_CMD_DO_REPOSITION,
+                     (-1.0, 1.0, -radius if hold.ccw else radius, math.nan),
+                     int(round(lat * 1e7)), int(round(lon * 1e7)), alt, what="hold at a point")
+
+    def set_mode(self, mode: str, on_message: Callable[[Any], None] | None = None) -> None:
+        commands_mav.set_mode(self.link, mode, on_message=on_message)
 
     def recv(self, timeout: float) -> Any | None:
         return self.link.recv(timeout)
@@ -547,23 +755,29 @@ class LinkVehicle:
     def arm(self, on_message: Callable[[Any], None] | None = None) -> None:
         commands_mav.arm(self.link, on_message=on_message)
 
-    def set_mode(self, mode: str, on_message: Callable[[Any], None] | None = None) -> None:
-        commands_mav.set_mode(self.link, mode, on_message=on_message)
-
     def close(self) -> None:
         self.link.close()
 
 
-class _KnownBackupUpload(TransactionalUpload):
-    """A transactional upload whose backup is the mission we verified on this vehicle ourselves.
-
-    In flight every re-plan's latency counts (thesis 4.2: the vehicle keeps flying while we plan);
-    reading back a mission we verified seconds ago would add a whole download. Upload, verify and
-    restore-on-failure are unchanged."""
-
-    known: MissionSet = MissionSet()
-
-    def _download(self, mission_type: int, phase: str) -> list:
-        if phase == "backup":
-            return list((self.known.mission, self.known.fence, self.known.rally)[mission_type])
-        return super()._download(mission_type, phase)
+def _command_int(link: Link, command: int, params: tuple[float, float, float, float], x: int, y: int,
+                 z: float, *, what: str, timeout_s: float = 0.5, retries: int = 4) -> None:
+    """COMMAND_INT and its COMMAND_ACK, re-sent on silence (COMMAND_INT has no `confirmation`).
+    Telemetry arriving meanwhile (a few ms) is not passed on: the next fix replaces it."""
+    mav = mavutil.mavlink
+    vehicle = link.vehicle
+    if vehicle is None:
+        raise commands_mav.CommandError(f"Cannot {what}: no vehicle has been found on the link yet.")
+    for _ in range(retries + 1):
+        link.send(mav.MAVLink_command_int_message(vehicle.sysid, vehicle.compid,
+                                                  mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command, 0, 0,
+                                                  *params, x, y, z))
+        end = link.clock() + timeout_s
+        while (left := end - link.clock()) > 0:
+            msg = link.recv(left)
+            if msg is not None and msg.get_type() == "COMMAND_ACK" and msg.command == command:
+                if msg.result == mav.MAV_RESULT_ACCEPTED:
+                    return
+                raise commands_mav.CommandError(
+                    f"The vehicle refused to {what} ({commands_mav.result_name(msg.result)}).")
+    raise commands_mav.CommandError(f"The vehicle did not acknowledge the command to {what} "
+                                    f"within {timeout_s:.1f} s ({retries + 1} tries).")

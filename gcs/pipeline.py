@@ -17,6 +17,7 @@ from typing import Any
 
 from gcs.contacts import ContactError, ContactTracker, Policy, decode_json_line
 from gcs.errors import GcsError
+from gcs.fallback import NoPathError, detour_plan
 from gcs.flight import (
     EventLog,
     FlightError,
@@ -25,6 +26,7 @@ from gcs.flight import (
     Polygon,
     ReplanFailed,
     ReplanSettings,
+    Rung,
     State,
     UavTarget,
     UploadOutcome,
@@ -112,14 +114,24 @@ def plan_safety(plan: Plan, polygons: Sequence[Polygon]) -> str | None:
 
 class MilpReplanner:
     """Re-plan one UAV from a given state around extra polygons, as thesis 4.2 does: the same MILP,
-    the vehicle's state as the new start, and the detected obstacles added."""
+    the vehicle's state as the new start, and the detected obstacles added.
 
-    def __init__(self, problem: Problem, uav_index: int, *, time_limit: float = 5.0) -> None:
+    `bank_deg`: the emergency rung of the fallback ladder plans with the turn the autopilot can
+    really fly (its bank limit) instead of the scenario's f_max, which is a comfort limit: a
+    contact seen late may leave room only for the harder turn."""
+
+    def __init__(self, problem: Problem, uav_index: int, *, time_limit: float = 5.0,
+                 bank_deg: float | None = None) -> None:
         self.problem = problem
         self.uav_index = uav_index
         self.time_limit = time_limit
+        if bank_deg is not None:
+            v = problem.vehicle
+            f = v.mass * 9.81 * math.tan(math.radians(bank_deg))
+            self.problem = dataclasses.replace(problem, vehicle=dataclasses.replace(v, f_max=max(v.f_max, f)))
 
-    def __call__(self, start: State, avoid: Sequence[Polygon]) -> Plan:
+    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None) -> Plan:
+        limit = self.time_limit if time_limit is None else time_limit
         x, y, vx, vy = start
         v = self.problem.vehicle
         # The autopilot may fly faster than the planner's model allows (its own cruise speed);
@@ -141,14 +153,45 @@ class MilpReplanner:
         if inside is not None:
             raise ReplanFailed("infeasible", f"the vehicle at ({x:.0f}, {y:.0f}) is already inside the "
                                f"safety region of {obstacles[inside].name or 'an obstacle'}")
-        plan = solve(sub, time_limit=self.time_limit)
-        if plan.status == "no_solution":
-            # Nothing found in the short budget: one longer try now beats a retry a second later.
-            plan = solve(sub, time_limit=4 * self.time_limit)
+        # The incumbent at the time limit is taken: a feasible plan now beats an optimal one late.
+        plan = solve(sub, time_limit=limit)
         if plan.status not in USABLE or not plan.uavs:
             why = plan.extra.get("infeasible_reason") or f"solver status {plan.status}"
             raise ReplanFailed(plan.status, why)
         return plan
+
+
+class DetourPlanner:
+    """The geometric rung of the ladder: no MILP, the visibility-graph shortest route to the goal
+    around the (enlarged) polygons, flown at the present speed; the autopilot turns its corners."""
+
+    def __init__(self, problem: Problem, uav_index: int) -> None:
+        self.problem = problem
+        self.uav_index = uav_index
+
+    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None) -> Plan:
+        uav = self.problem.uavs[self.uav_index]
+        if uav.target is None or self.problem.waypoints:
+            raise ReplanFailed("infeasible", "a detour needs a goal and no waypoints left to visit")
+        polys = [*(o.polygon for o in self.problem.known_obstacles), *avoid]
+        try:
+            return detour_plan(start, uav.target, polys, speed=math.hypot(start[2], start[3]),
+                               dt=self.problem.planner.dt, home=self.problem.home,
+                               altitude=self.problem.vehicle.altitude, name=uav.name)
+        except NoPathError as exc:
+            raise ReplanFailed("infeasible", f"no detour: {exc}") from None
+
+
+def ladder(problem: Problem, uav_index: int, settings: ReplanSettings) -> list[Rung]:
+    """The fallback rungs after the MILP re-plan: the MILP again with the autopilot's full bank and
+    only a metre of margin, then the geometric detour with a wide margin (the autopilot cuts no
+    corner towards the obstacle, but its first turn needs room)."""
+    return [
+        Rung(name="milp_full_bank", margin=1.0, time_cap_s=0.5 * settings.budget_s,
+             planner=MilpReplanner(problem, uav_index, bank_deg=settings.max_bank_deg)),
+        Rung(name="detour", margin=max(3 * settings.margin, 15.0), time_cap_s=0.2,
+             planner=DetourPlanner(problem, uav_index)),
+    ]
 
 
 def open_vehicle(target: UavTarget, *, timeout_s: float, state_dir: Path, signing_key: str | None = None,
@@ -217,7 +260,8 @@ class FlyOptions:
     policy: Policy = Policy.REMEMBER
     settings: ReplanSettings = field(default_factory=ReplanSettings)
     move_threshold_m: float = 20.0
-    replan_time_limit: float = 0.3
+    replan_time_limit: float = 0.4  # wall s for the first MILP re-plan (its incumbent is taken)
+    fallback: bool = True  # the ladder after a failed re-plan (full bank, detour, hold)
     radar_udp: str | None = None  # udpin:HOST:PORT for external JSON-line contacts
     timeout_s: float | None = None  # wall seconds for the whole flight; None: from the plan
 
@@ -291,13 +335,15 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
             # Only the mission changes in flight; fence and rally stay as verified at the start.
             return MissionSet(mission=ms.mission), imap
 
+        settings = dataclasses.replace(options.settings, enabled=options.replan)
         flight = LiveFlight(
             vehicle=vehicle, plan=p, index_map=index_map, missions=missions,
             replanner=MilpReplanner(problem, uav_index, time_limit=options.replan_time_limit),
+            fallbacks=ladder(problem, uav_index, settings) if options.fallback else (),
             converter=converter, safety=plan_safety,
             tracker=ContactTracker(policy=options.policy, move_threshold_m=options.move_threshold_m),
-            to_local=frame.point_to_local,
-            settings=dataclasses.replace(options.settings, enabled=options.replan), log=log,
+            to_local=frame.point_to_local, to_global=frame.point_to_geodetic, settings=settings, log=log,
+            say=say or (lambda _text: None),
             known_polygons=[o.polygon for o in problem.known_obstacles], uav_index=uav_index,
         )
         poll = None

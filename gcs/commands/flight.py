@@ -118,6 +118,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
 
         render_plan(f.plan, args.plot, problem=result.run.scenario.problem)
         print(f"Picture of the last verified plan written to {args.plot}.")
+    if f.stuck is not None:
+        raise GcsError(f"The flight stopped short of its goal: {f.stuck}.")
     if not result.complete:
         raise GcsError(f"The flight did not reach the end of its plan within the timeout "
                        f"(last item {f.current_seq}); the vehicle holds its last verified mission.")
@@ -160,8 +162,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--margin", type=float, default=5.0, metavar="M", help="safety margin added to contacts")
     p.add_argument("--move-threshold", type=float, default=20.0, metavar="M",
                    help="a remembered contact that moves this far counts as new")
-    p.add_argument("--replan-time-limit", type=float, default=0.3, metavar="S",
-                   help="solver time per re-plan")
+    p.add_argument("--replan-time-limit", type=float, default=0.4, metavar="S",
+                   help="solver time for the first MILP re-plan (the fallback ladder follows)")
     p.add_argument("--radar-udp", metavar="udpin:HOST:PORT", help="also take JSON-line contacts from here")
     p.add_argument("--timeout", type=float, metavar="S", help="give up on the flight after this long")
     p.set_defaults(func=cmd_fly)

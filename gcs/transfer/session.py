@@ -91,6 +91,7 @@ class TransactionalUpload:
         progress: PhaseProgress | None = None,
         say: Say | None = None,
         vehicle_name: str = "vehicle",
+        known_backup: MissionSet | None = None,
     ) -> None:
         if attempts < 1 or restore_attempts < 1:
             raise ValueError("attempts and restore_attempts must be at least 1")
@@ -101,6 +102,9 @@ class TransactionalUpload:
         self._progress = progress
         self._say = say or (lambda _text: None)
         self.vehicle_name = vehicle_name
+        # What the vehicle is known to hold because we verified it there ourselves (an in-flight
+        # re-plan replacing its own previous upload): the backup, instead of reading it back first.
+        self.known_backup = known_backup
 
     def run(self, mission_set: MissionSet) -> UploadReport:
         """Upload and verify; UploadNotVerified (saying what is on the vehicle now) otherwise."""
@@ -120,6 +124,9 @@ class TransactionalUpload:
     def _backup(self, wanted: dict[int, Sequence[RawItem]], report: UploadReport) -> dict[int, list[RawItem]]:
         backup: dict[int, list[RawItem]] = {}
         for mission_type in wanted:
+            if self.known_backup is not None:
+                backup[mission_type] = list(_by_type(self.known_backup).get(mission_type, ()))
+                continue
             try:
                 backup[mission_type] = self._download(mission_type, "backup")
             except TransferError as exc:

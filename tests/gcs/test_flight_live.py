@@ -7,7 +7,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from gcs.contacts import Contact, ContactTracker, Policy, square
 from gcs.errors import GcsError
-from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings, follow
+from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings, Rung, follow
 from missions.items import MissionSet, RawItem
 from planning.plan import Home, Plan, Sample, UavPath
 from planning.safety import check_plan
@@ -55,6 +55,8 @@ class FakeVehicle:
         self.backups: list[MissionSet | None] = []
         self.current: list[int] = []
         self.inbox: list = []
+        self.holds: list = []
+        self.modes: list[str] = []
 
     def upload(self, missions: MissionSet, backup: MissionSet | None = None) -> float:
         self.backups.append(backup)
@@ -66,6 +68,12 @@ class FakeVehicle:
 
     def set_current(self, seq: int) -> None:
         self.current.append(seq)
+
+    def hold(self, hold, lat, lon, alt, radius) -> None:
+        self.holds.append((hold, lat, lon, alt, radius))
+
+    def set_mode(self, mode: str) -> None:
+        self.modes.append(mode)
 
     def recv(self, timeout: float):
         if self.inbox:
@@ -81,7 +89,7 @@ class Planner:
         self.clock, self.fail, self.through = clock, fail, through
         self.calls: list[tuple] = []
 
-    def __call__(self, start, avoid):
+    def __call__(self, start, avoid, time_limit=None):
         self.calls.append((start, list(avoid)))
         self.clock.t += 0.2
         if self.fail:
@@ -99,13 +107,18 @@ def position(x: float, y: float, vx: float = 0.0, vy: float = 10.0, t_ms: int = 
         relative_alt=100000, vx=int(vx * 100), vy=int(vy * 100), vz=0, hdg=9000)
 
 
+def current(seq: int):
+    return mav.MAVLink_mission_current_message(seq=seq)
+
+
 def radar(x: float, y: float, oid: int = 1):
     return mav.MAVLink_obstacle_distance_3d_message(
         time_boot_ms=0, sensor_type=mav.MAV_DISTANCE_SENSOR_RADAR, frame=mav.MAV_FRAME_LOCAL_NED,
         obstacle_id=oid, x=x, y=y, z=0.0, min_distance=0.0, max_distance=130.0)
 
 
-def make(policy=Policy.REMEMBER, fail_upload=False, planner_fail=None, through=False, log=None):
+def make(policy=Policy.REMEMBER, fail_upload=False, planner_fail=None, through=False, log=None,
+         fallbacks=()):
     clock = Clock()
     plan = plan_through([(0.0, y) for y in range(0, 301, 30)])
     missions, index_map = convert(plan)
@@ -113,7 +126,8 @@ def make(policy=Policy.REMEMBER, fail_upload=False, planner_fail=None, through=F
     planner = Planner(clock, fail=planner_fail, through=through)
     flight = LiveFlight(
         vehicle=vehicle, plan=plan, index_map=index_map, missions=missions, replanner=planner,
-        converter=convert, safety=safety, tracker=ContactTracker(policy=policy), to_local=to_local,
+        fallbacks=fallbacks, to_global=lambda x, y: (60 + x / 1e5, 10 + y / 1e5), converter=convert,
+        safety=safety, tracker=ContactTracker(policy=policy), to_local=to_local,
         settings=ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=1.0),
         log=EventLog(log, clock), clock=clock,
     )
@@ -182,9 +196,10 @@ def test_infeasible_replan_keeps_the_previous_mission_says_so_and_retries_later(
     assert "start inside an obstacle" in rec.message and "previous verified mission" in rec.message
     assert flight.plan is old and vehicle.uploads == [] and vehicle.current == []
     assert flight.handle(radar(0.0, 200.0)) is None  # too soon to try again
-    clock.t += 1.5
+    clock.t += 2.5  # vehicle seconds (extrapolated from its last fix): past retry_after_s
     assert flight.handle(radar(0.0, 200.0)).status == "infeasible"
     assert len(planner.calls) == 2
+    assert vehicle.holds == []  # 7 s from the contact: time for more tries before holding
 
 
 def test_upload_failure_keeps_the_previous_mission():
@@ -325,3 +340,100 @@ def test_a_start_inside_the_margin_shrinks_that_margin_but_never_the_obstacle():
     flight.handle(radar(0.0, 200.0))
     got = [c for p in planner.calls[0][1][0] for c in p]
     assert got == pytest.approx([c for p in square((0.0, 200.0), 55.0) for c in p])  # 1 m of 6 left
+
+
+# ---- the fallback ladder ---------------------------------------------------------------------
+
+
+def test_a_failed_replan_falls_back_to_the_next_rung_and_logs_why(tmp_path):
+    detour = Planner(Clock())
+    flight, vehicle, planner, clock = make(planner_fail=ReplanFailed("no_solution", "no plan in 0.4 s"),
+                                           fallbacks=[Rung(name="detour", planner=detour, margin=20.0)],
+                                           log=tmp_path / "f.jsonl")
+    flight.handle(position(0.0, 70.0))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "verified" and rec.rung == "detour"
+    assert len(vehicle.uploads) == 1 and flight.plans[-1] is rec.plan
+    # The rung planned with its own margin around the 50-m contact.
+    assert max(p[0] for p in detour.calls[0][1][0]) == 70.0
+    events = [json.loads(line) for line in (tmp_path / "f.jsonl").read_text().splitlines()]
+    fb = [e for e in events if e["type"] == "fallback"]
+    assert fb == [{"t": fb[0]["t"], "type": "fallback", "uav": "uav1", "id": "radar:1", "rung": "milp",
+                   "status": "no_solution", "reason": fb[0]["reason"]}]
+    assert "no plan in 0.4 s" in fb[0]["reason"]
+    assert [e["rung"] for e in events if e["type"] == "replan"] == ["milp", "detour"]
+
+
+def test_no_replan_in_time_holds_clear_of_the_contact_then_resumes_from_the_hold(tmp_path):
+    said = []
+    flight, vehicle, planner, clock = make(planner_fail=ReplanFailed("infeasible", "horizon too short"),
+                                           log=tmp_path / "f.jsonl")
+    flight.say = said.append
+    flight.handle(position(0.0, 60.0, vy=20.0))  # 4.25 s from the contact's margin at 20 m/s
+    flight.handle(current(4))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "infeasible"
+    assert flight.holding is not None and len(vehicle.holds) == 1
+    hold, lat, lon, alt, radius = vehicle.holds[0]
+    assert hold.kind == "loiter" and hold.clear and radius == 60.0 and alt == 100.0
+    # The loiter circle keeps the margin from the obstacle (a 100-m square at (0, 200)).
+    from shapely.geometry import Point, Polygon
+    ring = Point(hold.centre).buffer(60.0).exterior
+    assert ring.distance(Polygon(square((0.0, 200.0), 50.0))) >= 10.0
+    assert (lat, lon) == (60 + hold.centre[0] / 1e5, 10 + hold.centre[1] / 1e5)
+    assert vehicle.uploads == []  # the verified mission stays on the vehicle, paused
+    assert said and "is in the way" in said[0] and "loitering at" in said[0]
+    events = [json.loads(line) for line in (tmp_path / "f.jsonl").read_text().splitlines()]
+    held = [e for e in events if e["type"] == "hold"]
+    assert held[0]["status"] == "commanded" and "horizon too short" in held[0]["reason"]
+    # The mission's items say nothing while holding.
+    flight.handle(mav.MAVLink_mission_item_reached_message(seq=11))
+    assert not flight.complete
+    # Too soon (vehicle time) for a re-plan from the hold; then one, which now succeeds.
+    flight.handle(position(-10.0, 80.0, vx=-10, vy=15, t_ms=1000))
+    assert len(planner.calls) == 1
+    planner.fail = None
+    rec = flight.handle(position(-40.0, 110.0, vx=-15, vy=5, t_ms=2500))
+    assert rec.status == "verified" and rec.resume
+    assert vehicle.modes == ["AUTO"] and vehicle.current and flight.holding is None
+    assert "leaving the hold" in said[-1]
+
+
+def test_a_hold_that_never_finds_a_route_leaves_the_flight_stuck_and_says_so():
+    said = []
+    flight, vehicle, planner, clock = make(planner_fail=ReplanFailed("infeasible", "goal inside obstacle"))
+    flight.say = said.append
+    flight.settings = ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=1.0, max_resumes=3)
+    flight.handle(position(0.0, 100.0, vy=20.0))
+    flight.handle(current(5))
+    flight.handle(radar(0.0, 200.0))
+    for k in range(1, 10):
+        flight.handle(position(0.0, 100.0, vy=20.0, t_ms=2100 * k))
+    assert len(planner.calls) == 4  # the first try and three from the hold
+    assert flight.stuck and "3 tries" in flight.stuck and "goal inside obstacle" in flight.stuck
+    assert "left loitering" in said[-1]
+    assert follow(flight, timeout_s=5.0) is False  # follow returns at once
+
+
+def test_a_failed_upload_skips_the_other_rungs_and_holds():
+    detour = Planner(Clock())
+    flight, vehicle, planner, clock = make(fail_upload=True, fallbacks=[Rung(name="detour", planner=detour)])
+    flight.handle(position(0.0, 100.0, vy=20.0))
+    flight.handle(current(5))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "upload_failed" and detour.calls == []
+    assert len(vehicle.holds) == 1
+
+
+def test_fresh_contacts_are_forgotten_by_vehicle_time_not_wall_time():
+    flight, vehicle, planner, clock = make(Policy.FRESH)
+    flight.handle(position(0.0, 70.0, t_ms=0))
+    clock.t += 0.1
+    flight.handle(position(0.0, 71.0, t_ms=1000))  # the simulator runs 10 x faster than the wall
+    flight.handle(radar(150.0, 150.0, oid=2))
+    clock.t += 0.2  # 0.2 s of wall time is 2 s of flight: still remembered
+    flight.handle(position(0.0, 73.0, t_ms=3000))
+    assert [c.id for c in flight.tracker.active(flight.vehicle_now())] == ["radar:2"]
+    clock.t += 0.2  # another 2 s of flight: gone
+    flight.handle(position(0.0, 75.0, t_ms=5000))
+    assert flight.tracker.active(flight.vehicle_now()) == []

@@ -114,27 +114,73 @@ def test_a_contact_off_the_path_causes_no_replan(tmp_path):
     assert len(result.flight.plans) == 1
 
 
-def test_an_infeasible_replan_leaves_the_previous_verified_mission_and_says_so(tmp_path, monkeypatch):
+def test_an_infeasible_replan_holds_clear_of_the_obstacle_and_says_so(tmp_path, monkeypatch):
     # The goal itself turns out to lie inside an obstacle nobody knew about: no re-plan can exist.
+    # The old mission would fly into it; the vehicle must hold clear of it instead.
     path = world(tmp_path, "[[obstacle]]\nat = [0.0, 320.0]\nhalf_size = 40.0\nknown = false")
     sims: list = []
     held = []
 
     class Watching(pipeline.MilpReplanner):
-        def __call__(self, start, avoid):
+        def __call__(self, start, avoid, time_limit=None):
             held.append(sims[0].mission())
-            return super().__call__(start, avoid)
+            return super().__call__(start, avoid, time_limit)
 
     monkeypatch.setattr(pipeline, "MilpReplanner", Watching)
-    result, log, _ = fly_world(tmp_path, path, speedup=6.0, sims=sims)
+    said: list[str] = []
+    monkeypatch.setattr(pipeline, "LiveFlight", _saying(said))
+    result, log, sitl_log = fly_world(tmp_path, path, speedup=6.0, sims=sims)
     replans = [e for e in log if e["type"] == "replan"]
     assert replans and all(e["status"] != "verified" for e in replans)
     assert "stays on its previous verified mission" in replans[0]["message"]
+    assert {e["rung"] for e in replans} >= {"milp", "milp_full_bank", "detour"}
+    holds = [e for e in log if e["type"] == "hold"]
+    assert holds and holds[0]["status"] == "commanded" and holds[0]["clear"]
+    assert any("loitering at" in line and "is in the way" in line for line in said)
     original = result.run.converted["uav1"][0].mission
     # Before every attempt and at the end, the vehicle held exactly the mission verified at the start.
     assert held and all(compare(original, m, autopilot="ardupilot") == [] for m in held)
     assert compare(original, sims[0].mission(), autopilot="ardupilot") == []
     assert len(result.flight.plans) == 1
+    # It gave up after its re-plans from the hold, said why, and never entered the obstacle.
+    assert not result.complete and result.flight.stuck and "left loitering" in result.flight.stuck
+    assert [e for e in log if e["type"] == "stuck"]
+    modes = [json.loads(line) for line in sitl_log.read_text().splitlines()]
+    assert any(r.get("event") == "mode" and r.get("mode") == "GUIDED" for r in modes)
+    assert clearance(true_track(sitl_log), [o.polygon for o in load(path).problem.obstacles]) > 0.0
+
+
+def _saying(said: list[str]):
+    class Saying(pipeline.LiveFlight):
+        def __post_init__(self) -> None:
+            super().__post_init__()
+            self.say = said.append
+
+    return Saying
+
+
+def test_a_forced_solver_failure_takes_the_next_rung_and_clears_the_obstacle(tmp_path, monkeypatch):
+    # The demo's first obstacle, straight on the path; the first MILP re-plan is made to fail.
+    path = world(tmp_path, "[[obstacle]]\nat = [0.0, 200.0]\nhalf_size = 50.0\nknown = false")
+    real = pipeline.MilpReplanner.__call__
+
+    def refuse_plain(self, start, avoid, time_limit=None):
+        if self.problem.vehicle.f_max == 16.8:  # the scenario's own f_max: the first rung only
+            raise pipeline.ReplanFailed("infeasible", "forced for the test")
+        return real(self, start, avoid, time_limit)
+
+    monkeypatch.setattr(pipeline.MilpReplanner, "__call__", refuse_plain)
+    result, log, sitl_log = fly_world(tmp_path, path, speedup=3.0)
+    replans = [e for e in log if e["type"] == "replan"]
+    assert replans[0]["rung"] == "milp" and "forced for the test" in replans[0]["message"]
+    fallbacks = [e for e in log if e["type"] == "fallback"]
+    assert fallbacks and fallbacks[0]["rung"] == "milp" and "forced for the test" in fallbacks[0]["reason"]
+    verified = [e for e in replans if e["status"] == "verified"]
+    assert verified and verified[0]["rung"] in ("milp_full_bank", "detour")
+    assert result.complete
+    f = result.flight
+    track = true_track(sitl_log, goal_time(sitl_log, max(f.index_map)))
+    assert clearance(track, [o.polygon for o in load(path).problem.obstacles]) > 0.0
 
 
 def test_an_upload_the_vehicle_refuses_keeps_the_old_mission_then_recovers(tmp_path):
