@@ -36,6 +36,7 @@ Vec = tuple[float, float]
 class _Leg:
     samples: list[Sample]
     time_s: float
+    aim: Vec  # the cost-to-go node the horizon's end was priced through (and sees)
 
 
 def _tour(problem: Problem) -> list[int]:
@@ -73,7 +74,10 @@ def _short_problem(problem: Problem, state: Sequence[float], n: int, *, final_le
 
 
 def _solve_leg(short: Problem, ctg, rest: float, n: int, time_limit: float) -> tuple[_Leg | None, str]:
-    """Short MILP with terminal cost: min eps*fuel + (|p_N - node| + cost(node) + rest) / v_max."""
+    """Short MILP with terminal cost: min eps*fuel + (|p_N - node| + cost(node) + rest) / v_max,
+    where the picked node must be visible from p_N (Bellingham's "the terminal point sees its
+    cost-to-go node"): otherwise the cost is an underestimate and a chain can end a horizon behind
+    an obstacle, with no way on that the next horizon can fly."""
     m = build(short, n, Formulation(warm_start=False))
     if m.blocked:
         return None, m.blocked[0][1]
@@ -100,6 +104,9 @@ def _solve_leg(short: Problem, ctg, rest: float, n: int, time_limit: float) -> t
             # r >= d·(p_N - node) + cost(node), when node j is picked
             b.ge([r, xs, ys, z], [1.0, -dx, -dy, -big],
                  -dx * node[0] - dy * node[1] + costs[j] + rest - big, "terminal")
+    reach = vmax * n * short.planner.dt
+    for z, j in zip(pick, cand, strict=True):
+        _sees_node(b, z, xs, ys, nodes[j], p0, reach, _polys(short), big)
     res = run(b, time_limit=time_limit, mip_gap=0.02)
     if res.x is None:
         return None, res.status
@@ -110,7 +117,46 @@ def _solve_leg(short: Problem, ctg, rest: float, n: int, time_limit: float) -> t
         f = x[m.force[0][k]] if k < n else (0.0, 0.0)
         samples.append(Sample(t=k * short.planner.dt, x=float(s[0]), y=float(s[1]), vx=float(s[2]),
                               vy=float(s[3]), fx=float(f[0]), fy=float(f[1])))
-    return _Leg(samples=samples, time_s=res.time_s), "ok"
+    chosen = cand[int(np.argmax([x[z] for z in pick]))]
+    aim = (float(nodes[chosen][0]), float(nodes[chosen][1]))
+    return _Leg(samples=samples, time_s=res.time_s, aim=aim), "ok"
+
+
+def _sees_node(b, z: int, xs: int, ys: int, node: np.ndarray, p0: np.ndarray, reach: float,
+               polys: Sequence[Sequence[Vec]], big: float) -> None:
+    """If node pick `z` is on, the segment p_N -> node stays out of every obstacle: for each
+    obstacle that segment could meet, p_N is on the outer side of one of the faces the node is
+    outside of (both ends beyond one face line, so the segment is too). Sufficient, not necessary:
+    a segment passing a corner diagonally is refused, which only costs optimality."""
+    from shapely.geometry import Point as ShapelyPoint
+    from shapely.geometry import Polygon as ShapelyPolygon
+
+    region = ShapelyPoint(p0).buffer(reach).union(ShapelyPoint(node)).convex_hull
+    for poly in polys:
+        shape = ShapelyPolygon(poly)
+        if not shape.intersects(region):
+            continue
+        pts = list(shape.exterior.coords)[:-1]
+        if not shape.exterior.is_ccw:
+            pts.reverse()
+        faces = []
+        for a, c in zip(pts, pts[1:] + pts[:1], strict=True):
+            ex, ey = c[0] - a[0], c[1] - a[1]
+            norm = math.hypot(ex, ey)
+            if norm < 1e-9:
+                continue
+            nx, ny = ey / norm, -ex / norm  # outward for a counter-clockwise ring
+            off = nx * a[0] + ny * a[1]
+            if nx * node[0] + ny * node[1] >= off - 1e-6:
+                faces.append((nx, ny, off))
+        if not faces:
+            b.eq([z], [1.0], 0.0, "terminal")  # the node is inside this obstacle: never pick it
+            continue
+        ws = [b.binary("terminal") for _ in faces]
+        b.ge([*ws, z], [1.0] * len(ws) + [-1.0], 0.0, "terminal")
+        for w, (nx, ny, off) in zip(ws, faces, strict=True):
+            # n · p_N >= off when w is on
+            b.ge([xs, ys, w], [nx, ny, -big], off - big, "terminal")
 
 
 def plan_receding(problem: Problem, *, horizon_steps: int = 15, execute_steps: int = 5,

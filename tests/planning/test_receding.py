@@ -2,7 +2,8 @@ from shapely.geometry import LineString, Polygon
 
 from planning.plan import Home
 from planning.problem import Obstacle, PlannerSettings, Problem, Uav, Vehicle, Waypoint
-from planning.receding import plan_receding, replan_from_state
+from planning.receding import _polys, _short_problem, _solve_leg, plan_receding, replan_from_state
+from planning.visibility import cost_to_go
 from tests.planning.test_milp import check_plan_physics
 
 HOME = Home(lat=67.28, lon=14.40, alt=0.0)
@@ -46,3 +47,20 @@ def test_replan_inside_a_new_obstacle_says_so():
     plan = replan_from_state(pr, (500.0, 30.0, 15.0, 0.0), [Obstacle.square((500.0, 30.0), 40.0)])
     assert plan.status == "infeasible"
     assert "start inside obstacle" in plan.extra["infeasible_reason"]
+
+
+def test_each_horizon_ends_where_it_sees_the_node_its_cost_to_go_goes_through():
+    # A wide wall across the way: the cheapest-looking end of a short horizon is straight on, behind
+    # the wall, which only "sees" the goal through it. The leg must end where its aim is visible.
+    wall = Obstacle(polygon=((200.0, -300.0), (240.0, -300.0), (240.0, 300.0), (200.0, 300.0)))
+    pr = long_problem(obstacles=(wall,))
+    polys = _polys(pr)
+    ctg = cost_to_go((900.0, 60.0), polys)
+    short = _short_problem(pr, (100.0, 0.0, 15.0, 0.0), 3, final_leg=False)
+    leg, why = _solve_leg(short, ctg, 0.0, 3, 5.0)
+    assert leg is not None, why
+    end = (leg.samples[-1].x, leg.samples[-1].y)
+    sight = LineString([end, leg.aim])
+    assert sight.intersection(Polygon(polys[0]).buffer(-1e-3)).length < 1e-6
+    # And the terminal cost priced is a real route: from the end via the aim to the goal.
+    assert leg.aim in [tuple(map(float, n)) for n in ctg.nodes]
