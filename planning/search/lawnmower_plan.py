@@ -30,6 +30,7 @@ from planning.search.routing import (
     flight_time,
     path_with_visits,
     route,
+    route_margin,
     transit,
 )
 from planning.search.separation import closest_approach
@@ -74,10 +75,6 @@ def free_lanes(problem: Problem, lanes: list[list[Point]],
         if run:
             kept.append(run)
     return kept, dropped
-
-
-def route_margin(limits: Limits) -> float:
-    return max(limits.turn_radius() * 0.1, 10.0)  # as planning.search.routing.route keeps
 
 
 def _routed(stops: list[Point], problem: Problem, limits: Limits) -> list[Point]:

@@ -12,7 +12,7 @@ from planning.plan import UavPath
 from planning.problem import Problem
 from planning.search import iamsar, spiral, tour
 from planning.search.flight import Limits, Track, flyover_polyline, line, rounded_polyline, timed
-from planning.search.routing import SAMPLE_DT, ends, route, transit
+from planning.search.routing import SAMPLE_DT, ends, route
 from planning.search.spec import SearchSpec
 
 
@@ -58,6 +58,13 @@ def _seen(trk: Track, spec: SearchSpec) -> float:
     return float(foot.intersection(spec.area).area / spec.area.area)
 
 
+def _blocked(trk: Track, problem: Problem) -> bool:
+    if len(trk.xy) < 2:
+        return False
+    flown = LineString(trk.xy)
+    return any(flown.intersects(o.shape) for o in problem.known_obstacles)
+
+
 def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
     """Share the pattern among the UAVs by arc length and fly transit in, share, transit home."""
     uav_ends = ends(problem)
@@ -77,11 +84,17 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
         hi = min(hi, len(trk.xy) - 1)
         piece = Track(trk.xy[lo:hi + 1], trk.v_limit[lo:hi + 1])
         p0, p1 = tuple(map(float, piece.xy[0])), tuple(map(float, piece.xy[-1]))
-        if problem.known_obstacles:
-            back = transit(p1, base, problem, limits)
-        else:
-            d = piece.xy[-1] - piece.xy[-2] if len(piece.xy) > 1 else np.array([1.0, 0.0])
-            back = spiral.los_return(p1, math.atan2(d[1], d[0]), base, limits)
+        d = piece.xy[-1] - piece.xy[-2] if len(piece.xy) > 1 else np.array([1.0, 0.0])
+        back = spiral.los_return(p1, math.atan2(d[1], d[0]), base, limits)
+        if problem.known_obstacles and _blocked(back, problem):
+            # Around the obstacles, first turning off the pattern's last heading (a fly-over turn:
+            # a polyline joined at p1 would reverse there in one step).
+            # If that turn's loop meets an obstacle, a rounded corner (slowing to turn) instead.
+            lead_in = tuple(map(float, piece.xy[-2])) if len(piece.xy) > 1 else p1
+            way = [lead_in, *route(p1, base, problem, limits)]
+            tries = [flyover_polyline(way, limits), rounded_polyline(way, limits)]
+            back = next((t for t in tries if not _blocked(t, problem)), tries[0])
+            back = Track(back.xy[1:], back.v_limit[1:]) if len(back.xy) > 1 else back
         d0 = piece.xy[1] - piece.xy[0] if len(piece.xy) > 1 else np.array([1.0, 0.0])
         h0 = math.atan2(d0[1], d0[0])
         # Arrive on the pattern's heading: the last leg is steered in by line of sight.

@@ -17,6 +17,7 @@ from planning.problem import Problem
 from planning.safety import check_plan
 from planning.search import spiral
 from planning.search.coverage import certify
+from planning.search.detour import detour
 from planning.search.lawnmower_plan import Solver, plan_lawnmower
 from planning.search.pattern_plan import fly_pattern, pattern_track
 from planning.search.routing import SAMPLE_DT, SearchPlanError, flight_time, limits_of
@@ -56,6 +57,11 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
         paths, info, milp_plan = plan_lawnmower(problem, spec, limits, solver, clock, progress, time_limit)
     else:
         trk, info = pattern_track(problem, spec, limits)
+        trk, detours = detour(trk, problem, limits)
+        if detours:
+            info.setdefault("notes", []).append(
+                f"the pattern goes around known obstacles in {detours} place(s); the coverage figure "
+                "shows what the camera still saw")
         paths = fly_pattern(problem, trk, limits)
         info["planner_used"] = "heuristic"
         info["plan_time_s"] = clock() - t0

@@ -33,12 +33,17 @@ def ends(problem: Problem) -> list[tuple[Point, Point]]:
     return out
 
 
+def route_margin(limits: Limits) -> float:
+    """How far routes keep from known obstacles: a tenth of the turn radius, at least 10 m."""
+    return max(limits.turn_radius() * 0.1, 10.0)
+
+
 def route(a: Point, b: Point, problem: Problem, limits: Limits) -> list[Point]:
     """Corner points from a to b: line of sight, or the shortest way around known obstacles."""
     polys = [o.polygon for o in problem.known_obstacles]
     if not polys or math.dist(a, b) < 1e-6:
         return [a, b]
-    return shortest_path(a, b, polys, margin=max(limits.turn_radius() * 0.1, 10.0))
+    return shortest_path(a, b, polys, margin=route_margin(limits))
 
 
 def transit(a: Point, b: Point, problem: Problem, limits: Limits) -> Track:

@@ -1,0 +1,106 @@
+"""Pattern tracks (spiral, IAMSAR) that go around known obstacles inside the search area.
+
+A pattern is drawn for open water; where its track runs into a known obstacle (grown by the routing
+margin), that stretch is cut out and replaced by the shortest way around on the visibility graph.
+The replacement starts and ends a turn radius before and after the obstacle, on the track itself,
+and its corners are rounded, so the UAV leaves and rejoins the pattern with a turn arc instead of
+a jump in heading. Whatever the camera misses there shows up in the coverage certificate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString
+from shapely.ops import unary_union
+
+from planning.problem import Problem
+from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline
+from planning.search.routing import Point, route_margin
+from planning.visibility import NoPathError, shortest_path
+
+# Samples a second apart join points of an arc by chords that cut inside it by up to ~1 m at the
+# turn radii used here; a detour must keep at least that from the obstacle.
+CHORD_ALLOWANCE_M = 2.0
+MARGIN_STEPS = (1.0, 1.25, 1.5, 2.0, 3.0)  # of the routing margin, tried in turn
+
+
+def detour(trk: Track, problem: Problem, limits: Limits) -> tuple[Track, int]:
+    """The track with every stretch through a known obstacle replaced by a way around it, and how
+    many stretches were replaced. A track that starts or ends inside an obstacle loses that end."""
+    polys = [o.shape for o in problem.known_obstacles]
+    if not polys or len(trk.xy) < 2:
+        return trk, 0
+    # Cut where the track comes within the widest margin tried, so every try starts from free points.
+    grown = unary_union([p.buffer(MARGIN_STEPS[-1] * route_margin(limits) + 1.0) for p in polys])
+    inside = shapely.contains_xy(grown, trk.xy[:, 0], trk.xy[:, 1])
+    near = unary_union(polys).buffer(CHORD_ALLOWANCE_M)
+    if not inside.any():
+        return trk, 0
+    step = float(np.median(np.hypot(*np.diff(trk.xy, axis=0).T))) or 1.0
+    lead = max(1, int(round(limits.turn_radius() / step)))
+    runs = _runs(inside, gap=2 * lead + 2)
+    xy_parts: list[np.ndarray] = []
+    v_parts: list[np.ndarray] = []
+    cursor, replaced = 0, 0
+    for i, j in runs:
+        if i == 0 or j == len(inside):  # an end inside an obstacle: not flown
+            if i == 0:
+                cursor = j
+            else:
+                xy_parts.append(trk.xy[cursor:i])
+                v_parts.append(trk.v_limit[cursor:i])
+                cursor = len(inside)
+            continue
+        a = max(cursor, i - 1 - lead)
+        b = min(len(inside) - 1, j + lead)
+        # The track's own last step before the cut and first after it keep the heading there, so
+        # the rounded corners at both joins turn from and onto the pattern (slowing as they must).
+        a0, b1 = max(cursor, a - 1), min(len(inside) - 1, b + 1)
+        ends = [tuple(map(float, trk.xy[k])) for k in (a0, a, i - 1, j, b, b1)]
+        around = _around(ends, polys, near, limits)
+        b = b1
+        xy_parts.append(trk.xy[cursor:a0])
+        v_parts.append(trk.v_limit[cursor:a0])
+        xy_parts.append(around.xy)
+        v_parts.append(around.v_limit)
+        cursor = b + 1
+        replaced += 1
+    xy_parts.append(trk.xy[cursor:])
+    v_parts.append(trk.v_limit[cursor:])
+    xy, v = np.vstack([p for p in xy_parts if len(p)]), np.concatenate([p for p in v_parts if len(p)])
+    keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])
+    return Track(xy[keep], v[keep]), replaced
+
+
+def _around(ends: list[Point], polys: list, near: object, limits: Limits) -> Track:
+    """A rounded way from ends[2] to ends[3] around the obstacles, led in by ends[:2] and out by
+    ends[4:]. Rounding cuts every routed corner towards its obstacle, so the margin grows until
+    the flown arcs stay clear (with the chord allowance), else the corners are flown over."""
+    shapes = [list(p.exterior.coords)[:-1] for p in polys]
+    corners: list[Point] = []
+    for factor in MARGIN_STEPS:
+        try:
+            middle = shortest_path(ends[2], ends[3], shapes, margin=factor * route_margin(limits))
+        except (NoPathError, ValueError):
+            break  # the cut points themselves lie within this margin
+        corners = [*ends[:2], *middle, *ends[4:]]
+        around = rounded_polyline(corners, limits)
+        if not LineString(around.xy).intersects(near):
+            return around
+    if not corners:
+        raise NoPathError(f"no way around the obstacles from {ends[2]} to {ends[3]} on the pattern")
+    return flyover_polyline(corners, limits)
+
+
+def _runs(mask: np.ndarray, gap: int) -> list[tuple[int, int]]:
+    """[start, end) of each run of True; runs less than `gap` apart are one (one way around both,
+    since a lead-out would otherwise land inside the next obstacle)."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    out: list[tuple[int, int]] = []
+    for s, e in zip(edges[::2], edges[1::2], strict=True):
+        if out and s - out[-1][1] < gap and s < len(mask) and out[-1][0] > 0:
+            out[-1] = (out[-1][0], int(e))
+        else:
+            out.append((int(s), int(e)))
+    return out
