@@ -3,10 +3,12 @@
 For every case: time to the first feasible plan (from the call, build and warm start included), time
 to a proven gap <= 1 %, objective, bound, gap, binaries, safety; then the plain thesis formulation
 (no pruning, global big-M 1000, one binary per min-speed direction, no warm start, no cuts) on the
-same scenario and time limit, and the ratio. Then each lever switched off in turn on two cases.
+same scenario and time limit, and the ratio. Then each lever switched off in turn on three cases, and
+the time-limit check: wall time of solve() at short limits (re-planning in flight relies on it).
 
-Usage: python bench/milp_bench.py [--time-limit S] [--lever-time S] [--cases a,b]
-Whole run with defaults: about 8-9 minutes on 2 cores.
+Usage: python bench/milp_bench.py [--time-limit S] [--lever-time S] [--cases a,b] [--no-levers]
+Whole run with defaults: about 9-10 minutes on 2 cores. On a machine shared with other work the
+absolute times are inflated; the ratios between rows of one run are the fair figures.
 """
 
 from __future__ import annotations
@@ -31,8 +33,9 @@ CASES = [  # name, file, thesis solve time (Gurobi, s)
     ("field-s2", "random_field_s2.toml", None),
     ("field-s3", "random_field_s3.toml", None),
 ]
-LEVER_CASES = ("fig4.1", "field-s1")
-OURS = Formulation(improve=True)  # what `gcs plan` uses
+LEVER_CASES = ("fig4.1", "fig4.9", "field-s1")
+OURS = Formulation()  # the defaults, which `gcs plan` and live re-plans use
+SHORT_LIMITS = (0.3, 1.0)
 
 
 @dataclasses.dataclass
@@ -101,6 +104,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--time-limit", type=float, default=25.0)
     ap.add_argument("--lever-time", type=float, default=12.0)
     ap.add_argument("--cases", default="")
+    ap.add_argument("--no-levers", action="store_true")
     args = ap.parse_args(argv)
     chosen = [c for c in CASES if not args.cases or c[0] in args.cases.split(",")]
     print(f"time limit per solve: {args.time_limit:.0f} s (first_s: first feasible incl. build and warm "
@@ -120,9 +124,24 @@ def main(argv: list[str]) -> int:
         print(f"{name:<12} {_f(thesis_s, '{:.0f} s'):>14} {_f(ours.first_s, '{:.2f} s'):>10} "
               f"{_f(ours.opt_s, '{:.1f} s'):>9} {_f(plain.first_s, '{:.2f} s'):>11} "
               f"{_f(plain.opt_s, '{:.1f} s'):>9}  {ratio}")
+    print()
+    print("time-limit check: wall time of solve() (build included) at short limits")
+    print(f"{'case':<12} {'limit_s':>7} {'wall_s':>7} {'build_s':>7} {'status':<11} {'objective':>9} "
+          f"{'safe':>4}")
+    for name, fname, _ in chosen:
+        problem = load_scenario_file(SCEN / fname)
+        for limit in SHORT_LIMITS:
+            t0 = time.monotonic()
+            plan = solve(problem, time_limit=limit, formulation=OURS)
+            wall = time.monotonic() - t0
+            print(f"{name:<12} {limit:>7.2f} {wall:>7.2f} {plan.extra.get('build_time_s', 0.0):>7.2f} "
+                  f"{plan.status:<11} {_f(plan.objective, '{:.3f}'):>9} {'yes' if plan.safe else 'no':>4}",
+                  flush=True)
+    if args.no_levers:
+        return 0
     levers = {
         "all levers": OURS,
-        "-improve": dataclasses.replace(OURS, improve=False),
+        "+improve": dataclasses.replace(OURS, improve=True),
         "-prune": dataclasses.replace(OURS, prune=False),
         "-tight_big_m": dataclasses.replace(OURS, tight_big_m=False),
         "-log_minspeed": dataclasses.replace(OURS, min_speed_encoding="direction"),

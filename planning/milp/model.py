@@ -39,6 +39,8 @@ class Model:
     speed_binaries: dict[tuple[int, int], list[int]] = field(default_factory=dict)
     # Found while building: a family whose every option was pruned away (model is infeasible).
     blocked: list[tuple[str, str]] = field(default_factory=list)
+    # Least fuel of the obstacle-free tour (cuts.tour_bound), when computed.
+    fuel_bound: float | None = None
 
     @property
     def dt(self) -> float:

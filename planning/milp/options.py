@@ -16,6 +16,7 @@ class Formulation:
     # `gcs plan` (offline, quality first) turns it on.
     improve: bool = False
     cuts: bool = True  # visit-fuel and visit-time cuts (planning/milp/cuts.py)
+    tour_bound: bool = True  # with cuts: fuel >= the obstacle-free two-waypoint tour's least fuel
 
     @classmethod
     def thesis(cls) -> Formulation:
@@ -24,5 +25,6 @@ class Formulation:
                    cuts=False)
 
     def describe(self) -> str:
-        on = [k for k in ("prune", "tight_big_m", "warm_start", "improve", "cuts") if getattr(self, k)]
+        levers = ("prune", "tight_big_m", "warm_start", "improve", "cuts", "tour_bound")
+        on = [k for k in levers if getattr(self, k)]
         return "+".join(on + [f"minspeed={self.min_speed_encoding}"])

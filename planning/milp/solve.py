@@ -37,6 +37,7 @@ def _check(problem: Problem) -> None:
 WARM_SHARE = 0.5
 WARM_CAP_S = 6.0
 IMPROVE_SHARE = 0.4
+TOUR_SHARE, TOUR_CAP_S = 0.3, 3.0  # the tour bound's LPs (cuts.tour_bound); cut short, still valid
 
 
 def solve(problem: Problem, *, time_limit: float | None = None,
@@ -122,7 +123,8 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
         start = mip_start(m, budget.sub(budget.slice(WARM_CAP_S, WARM_SHARE)), on_found=on_found)
     warm_s = found[0] if found else 0.0
     if f.cuts:
-        add_cuts(m)  # after the warm start, whose LPs do not need them
+        # after the warm start, whose LPs do not need them
+        add_cuts(m, budget.sub(budget.slice(TOUR_CAP_S, TOUR_SHARE)))
     if start is not None and f.improve:
         start = improve(m, start, budget.sub(budget.slice(share=IMPROVE_SHARE)))
         if progress:

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -203,3 +204,25 @@ def test_horizon_is_sized_from_the_route_when_not_given():
     assert [v.waypoint for v in u.visits] == [0]
     end = u.samples[u.arrival_index]
     assert abs(end.x) <= 5.0 + 1e-6 and abs(end.y) <= 5.0 + 1e-6
+
+
+def test_tour_bound_is_the_obstacle_free_optimum_and_never_above_the_plan():
+    from planning.milp.cuts import _visit_fuel, tour_bound
+    from planning.milp.model import build
+
+    wps = (Waypoint(at=(100.0, 40.0)), Waypoint(at=(180.0, -30.0)))
+    uav = (Uav(name="u", start=(0.0, 0.0, 10.0, 0.0), final=(260.0, 0.0, 10.0, 0.0)),)
+    free = problem(uavs=uav, waypoints=wps, vehicle=Vehicle(v_min=0.0, f_max=3.0),
+                   planner={"horizon": 45.0, "mip_gap": 1e-5})
+    m = build(free, 15, Formulation(), with_cuts=False)
+    single = [_visit_fuel(m, 0, w.at, free.tolerance(w), [k for _, k, _ in m.visits[c]])
+              for c, w in enumerate(wps)]
+    bound = tour_bound(m, single)
+    assert bound > max(min(v.values()) for v in single) + 1e-3  # tighter than either waypoint alone
+    plain = solve(free, formulation=Formulation(cuts=False))
+    assert plain.status == "optimal"
+    # no obstacles and no minimum speed: the tour bound is the optimum itself
+    assert bound == pytest.approx(plain.objective, rel=1e-4)
+    blocked = dataclasses.replace(free, obstacles=(Obstacle.square((160.0, 10.0), 20.0),))
+    plan = solve(blocked)
+    assert plan.status == "optimal" and plan.objective >= bound - 1e-6
