@@ -1,6 +1,6 @@
 """The simulated MAVLink autopilot (a separate program from gcs/: it shares none of its code)."""
 
 from sitl.config import SitlConfig
-from sitl.sim import Sitl
+from sitl.sim import Sitl, SitlCrashed
 
-__all__ = ["Sitl", "SitlConfig"]
+__all__ = ["Sitl", "SitlConfig", "SitlCrashed"]

@@ -7,7 +7,7 @@ import sys
 import threading
 
 from sitl.config import SitlConfig
-from sitl.sim import Sitl
+from sitl.sim import Sitl, SitlCrashed
 
 
 class _CliError(Exception):
@@ -98,10 +98,13 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
                 f"{sim.transport.address[0]}:{sim.transport.address[1]} (connect with {sim.connect_url})",
                 flush=True,
             )
-            while not stop.wait(0.5):
+            while not stop.wait(0.5) and sim.error is None:
                 pass
     except KeyboardInterrupt:
         print("sitl: stopped", flush=True)
+    except SitlCrashed as exc:
+        print(f"gcs sitl: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 

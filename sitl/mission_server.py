@@ -11,8 +11,16 @@ every second and cancelled after 8 s with OPERATION_CANCELLED. Mission seq 0 alw
 home. In `in-place` write mode (ArduPilot's) MISSION_COUNT truncates the stored mission and each item
 overwrites its slot as it arrives, so a broken upload leaves a mix of old and new; in `atomic` mode
 (PX4's) the new list replaces the old only when the last item arrived. ArduPilot's fence is always
-atomic (AC_PolyFence_loader writes on completion). For `px4` the requests are MISSION_REQUEST_INT,
-seq 0 is an ordinary item, re-requests come after 250 ms and the transfer gives up after 5 s.
+atomic (AC_PolyFence_loader writes on completion). A MISSION_COUNT of 0 ends any upload in progress.
+
+For `px4` (src/modules/mavlink/mavlink_mission.cpp) the requests are MISSION_REQUEST_INT, seq 0 is an
+ordinary item, re-requests come 250 ms after the last one and the transfer gives up silently after
+5 s without an item. Out-of-sequence items are ignored without an answer (but keep the transfer
+alive); a repeat of the last item after the upload completed is ACKed ACCEPTED again, any other item
+outside an upload gets ERROR. A second MISSION_COUNT from the uploading GCS re-requests item 0 if
+none has arrived yet and is refused with ERROR after that; the GCS's MISSION_ACK
+OPERATION_CANCELLED ends the upload. While receiving, downloads and CLEAR_ALL are ignored with a
+STATUSTEXT only.
 """
 
 from __future__ import annotations
@@ -72,6 +80,11 @@ class _Upload:
     staged: list[RawItem] | None  # None: writing in place
     last_receive: float
     last_request: float
+
+
+def _same(a: Peer, b: Peer) -> bool:
+    """The same GCS (system and component), whichever connection it used."""
+    return (a.sysid, a.compid) == (b.sysid, b.compid)
 
 
 def item_from_msg(msg: Any) -> tuple[int, RawItem]:
@@ -147,6 +160,8 @@ class MissionServer:
             MISSION_TYPE_RALLY: [],
         }
         self._uploads: dict[int, _Upload | None] = dict.fromkeys(MISSION_TYPES)
+        # PX4: who completed the last upload of each type and its count, to re-ACK a repeated last item.
+        self._completed: dict[int, tuple[int, int, int]] = {}
         self._boot_time = clock()
 
     # ----- queries -----
@@ -190,6 +205,7 @@ class MissionServer:
             "MISSION_REQUEST": self._on_request,
             "MISSION_CLEAR_ALL": self._on_clear_all,
             "MISSION_WRITE_PARTIAL_LIST": self._on_partial_list,
+            "MISSION_ACK": self._on_gcs_ack,
         }.get(kind)
         if handler is None:
             return []
@@ -225,8 +241,15 @@ class MissionServer:
     def _on_count(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:
         now = self._clock()
         upload = self._uploads[mission_type]
-        if upload is not None and (upload.peer.sysid, upload.peer.compid) != (peer.sysid, peer.compid):
-            return [self._ack(peer, mission_type, mav.MAV_MISSION_DENIED)]
+        if upload is not None and not _same(upload.peer, peer):
+            return [self._ack(peer, mission_type, mav.MAV_MISSION_DENIED if self.ardupilot else ERROR)]
+        if upload is not None and not self.ardupilot:
+            upload.last_receive = now
+            if upload.next_seq == 0:  # PX4: "looks like our MISSION_REQUEST was lost, try again"
+                return [self._request(upload, mission_type, now)]
+            return [self._text(peer, "WPM: REJ. CMD: Busy"), self._ack(peer, mission_type, ERROR)]
+        self._uploads[mission_type] = None  # ArduPilot lets the uploading GCS start again
+        self._completed.pop(mission_type, None)
         if now - self._boot_time < self._no_space_s or msg.count > self.timing.max_items:
             # ArduPilot answers NO_SPACE until its mission storage is ready after boot.
             return [self._ack(peer, mission_type, mav.MAV_MISSION_NO_SPACE)]
@@ -253,7 +276,7 @@ class MissionServer:
         if start < 0 or start > len(stored) or end > len(stored) or end < start:
             return [self._ack(peer, mission_type, mav.MAV_MISSION_ERROR)]
         upload = self._uploads[mission_type]
-        if upload is not None and (upload.peer.sysid, upload.peer.compid) != (peer.sysid, peer.compid):
+        if upload is not None and not _same(upload.peer, peer):
             return [self._ack(peer, mission_type, mav.MAV_MISSION_DENIED)]
         now = self._clock()
         atomic = self.write_mode == "atomic" or (self.ardupilot and mission_type == MISSION_TYPE_FENCE)
@@ -274,10 +297,16 @@ class MissionServer:
             return [self._ack(peer, mission_type, result)]
         upload = self._uploads[mission_type]
         if upload is None:
+            if self._completed.get(mission_type) == (peer.sysid, peer.compid, item.seq + 1):
+                # PX4: the GCS missed our final ACK and sent the last item again
+                return [self._ack(peer, mission_type, mav.MAV_MISSION_ACCEPTED)]
             return [self._ack(peer, mission_type, mav.MAV_MISSION_ERROR)]
         if item.seq != upload.next_seq:
+            if not self.ardupilot:
+                upload.last_receive = self._clock()  # PX4 ignores it and re-requests on its timer
+                return []
             return [self._ack(peer, mission_type, mav.MAV_MISSION_INVALID_SEQUENCE)]
-        if (peer.sysid, peer.compid) != (upload.peer.sysid, upload.peer.compid):
+        if not _same(peer, upload.peer):
             return [self._ack(peer, mission_type, mav.MAV_MISSION_DENIED)]
         result, stored = self._store.convert(replace(item, mission_type=mission_type))
         target = upload.staged if upload.staged is not None else self._stored[mission_type]
@@ -304,15 +333,33 @@ class MissionServer:
     def _complete(self, upload: _Upload, mission_type: int) -> list[Send]:
         if upload.staged is not None:
             self._stored[mission_type] = upload.staged
+        if not self.ardupilot and upload.count > 0:
+            self._completed[mission_type] = (upload.peer.sysid, upload.peer.compid, upload.count)
         self._on_change(mission_type)
         return [
             self._text(upload.peer, _COMPLETE_TEXT[mission_type]),
             self._ack(upload.peer, mission_type, mav.MAV_MISSION_ACCEPTED),
         ]
 
+    def _on_gcs_ack(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:
+        """PX4 ends an upload on the uploading GCS's OPERATION_CANCELLED; ArduPilot ignores GCS ACKs."""
+        upload = self._uploads[mission_type]
+        cancelled = msg.type == mav.MAV_MISSION_OPERATION_CANCELLED
+        if not self.ardupilot and upload is not None and cancelled and _same(upload.peer, peer):
+            self._uploads[mission_type] = None
+            if upload.staged is None:
+                self._on_change(mission_type)
+        return []
+
+    def _busy(self, peer: Peer, mission_type: int, px4_text: str) -> list[Send]:
+        """While receiving, ArduPilot refuses with DENIED; PX4 only says so in a STATUSTEXT."""
+        if self.ardupilot:
+            return [self._ack(peer, mission_type, mav.MAV_MISSION_DENIED)]
+        return [self._text(peer, px4_text)]
+
     def _on_request_list(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:
         if self._uploads[mission_type] is not None:
-            return [self._ack(peer, mission_type, mav.MAV_MISSION_DENIED)]
+            return self._busy(peer, mission_type, "Mission download request ignored, already active")
         count = mav.MAVLink_mission_count_message(
             peer.sysid, peer.compid, self.count(mission_type), mission_type
         )
@@ -320,7 +367,7 @@ class MissionServer:
 
     def _on_request(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:
         if self._uploads[mission_type] is not None:
-            return [self._ack(peer, mission_type, mav.MAV_MISSION_DENIED)]
+            return self._busy(peer, mission_type, "WPM: REJ. CMD: Busy")
         seq = msg.seq
         readable = seq < self.count(mission_type) or (
             self.ardupilot and mission_type == MISSION_TYPE_MISSION and seq == 0
@@ -356,6 +403,8 @@ class MissionServer:
 
     def _on_clear_all(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:
         busy = self._uploads[mission_type] is not None
+        if busy and not self.ardupilot:
+            return [self._text(peer, "WPM: IGN CLEAR CMD: Busy")]
         # AP_Mission::clear() refuses while the mission is being flown.
         flying = self.ardupilot and mission_type == MISSION_TYPE_MISSION and self._mission_running()
         if busy or flying:

@@ -7,6 +7,7 @@ public methods take the same lock, so tests can inspect the true state at any mo
 
 from __future__ import annotations
 
+import logging
 import math
 import threading
 import time
@@ -26,6 +27,12 @@ from sitl.vehicle import MISSION_ACTIVE, Vehicle
 
 LOOP_PERIOD_S = 0.01
 STATE_LOG_PERIOD_S = 1.0  # simulated seconds
+
+_logger = logging.getLogger("sitl")
+
+
+class SitlCrashed(RuntimeError):
+    """The simulator's loop died of an exception (the cause is chained); the vehicle went silent then."""
 
 
 def _timing(config: SitlConfig) -> ProtocolTiming | None:
@@ -50,6 +57,7 @@ class Sitl:
         self._stop = threading.Event()
         self._stopped = False
         self._thread: threading.Thread | None = None
+        self.error: Exception | None = None  # what killed the loop, if anything did
         self._faults = Faults(
             loss=config.loss,
             duplicate=config.duplicate,
@@ -126,6 +134,8 @@ class Sitl:
             self.transport.close()
             if self._log:
                 self._log.close()
+        if self.error is not None:
+            raise SitlCrashed(f"The simulated vehicle's loop died: {self.error!r}") from self.error
 
     @property
     def connect_url(self) -> str:
@@ -250,14 +260,25 @@ class Sitl:
         }
 
     def _run(self) -> None:
-        while not self._stop.is_set():
-            with self._lock:
-                timeout = self._timeout()
-            ready = self.transport.wait(timeout)  # the only step outside the lock
-            with self._lock:
-                now = time.monotonic()
-                self.transport.handle(ready, now)
-                self._iterate(now)
+        try:
+            while not self._stop.is_set():
+                with self._lock:
+                    timeout = self._timeout()
+                ready = self.transport.wait(timeout)  # the only step outside the lock
+                with self._lock:
+                    now = time.monotonic()
+                    self.transport.handle(ready, now)
+                    self._iterate(now)
+        except Exception as exc:  # a daemon thread dies silently: record it for stop() to raise
+            self._crashed(exc)
+
+    def _crashed(self, exc: Exception) -> None:
+        self.error = exc
+        _logger.error("The simulated vehicle's loop died; closing its connections.", exc_info=exc)
+        with self._lock:
+            self._event("crash", error=repr(exc))
+            # Closed sockets tell every client at once, instead of a vehicle that merely went quiet.
+            self.transport.close()
 
     def _timeout(self) -> float:
         now = time.monotonic()

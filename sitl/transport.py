@@ -100,6 +100,7 @@ class Transport:
         self._tcp_out: dict[int, bytearray] = {}
         self._socks: dict[int, socket.socket] = {}
         self._udp_links: dict[tuple[str, int], int] = {}
+        self._closed = False
         if scheme == "tcpin":
             self._server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             self._server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -222,6 +223,9 @@ class Transport:
             sock.close()
 
     def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
         for link in list(self._socks):
             self.close_link(link)
         self._selector.unregister(self._server)

@@ -47,6 +47,11 @@ class TransferConfig:
     # Upload: items kept in flight ahead of the vehicle's requests (1: answer requests only, as the
     # protocol describes). Same tolerance needed as for push_ahead.
     upload_window: int = 1
+    # Upload: how long the vehicle waits before asking again for an item it did not get (ArduPilot
+    # 1 s, PX4 0.25 s; None: 1 s, the slowest known). Our quicker re-sends only repair a lost item;
+    # when the vehicle's request was lost only the vehicle can repeat it, so a retry is spent once
+    # per such interval, never faster.
+    vehicle_resend_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.timeout_s <= 0 or self.item_timeout_s <= 0:
@@ -59,6 +64,8 @@ class TransferConfig:
             raise ValueError("push_ahead must be zero or more")
         if self.window < 1:
             raise ValueError("the download window must be at least one request")
+        if self.vehicle_resend_s is not None and self.vehicle_resend_s <= 0:
+            raise ValueError("vehicle_resend_s must be positive")
 
 
 class Operation:
@@ -105,10 +112,11 @@ class Operation:
     def on_tick(self, now: float) -> None:
         if self.finished or now < self.deadline:
             return
-        if self._retries_left <= 0:
-            self._fail_timeout(now)
-            return
-        self._retries_left -= 1
+        if self._spend_retry(now):
+            if self._retries_left <= 0:
+                self._fail_timeout(now)
+                return
+            self._retries_left -= 1
         self._on_timeout(now)
 
     def cancel(self) -> None:
@@ -133,6 +141,10 @@ class Operation:
 
     def _on_cancel(self) -> None:
         pass
+
+    def _spend_retry(self, now: float) -> bool:
+        """Whether this timeout counts against the retries (a subclass may re-send for free)."""
+        return True
 
     def _fail_timeout(self, now: float) -> None:
         waited = now - (self.started_at if self.started_at is not None else now)

@@ -19,6 +19,9 @@ from missions.items import RawItem
 ARDUPILOT_WINDOW = 32
 ARDUPILOT_PUSH_AHEAD = 8  # items pushed past a lost request (ArduPilot only; see TransferConfig)
 ARDUPILOT_UPLOAD_WINDOW = 16  # items in flight ahead of requests (ArduPilot only; see TransferConfig)
+# How long each autopilot waits before re-requesting an upload item (see TransferConfig):
+# MissionItemProtocol::update() and MAVLINK_MISSION_RETRY_TIMEOUT_DEFAULT in mavlink_mission.cpp.
+VEHICLE_RESEND_S = {"ardupilot": 1.0, "px4": 0.25}
 
 
 class NativeBackend:
@@ -42,6 +45,8 @@ class NativeBackend:
             self.config = dataclasses.replace(self.config, push_ahead=ARDUPILOT_PUSH_AHEAD)
         if ardupilot and self.config.upload_window == 1:
             self.config = dataclasses.replace(self.config, upload_window=ARDUPILOT_UPLOAD_WINDOW)
+        if self.config.vehicle_resend_s is None and self.autopilot in VEHICLE_RESEND_S:
+            self.config = dataclasses.replace(self.config, vehicle_resend_s=VEHICLE_RESEND_S[self.autopilot])
         self._download_config = dataclasses.replace(self.config, window=window)
 
     def upload(

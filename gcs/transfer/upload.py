@@ -7,6 +7,10 @@ repeated request. When the vehicle goes quiet we re-send what it last asked for 
 `upload_window` > 1 each new request also sends the items after it up to the window, so a long
 radio link carries items back to back instead of one per round trip; ArduPilot takes every item
 whose seq it expects next, whether it has asked for it yet or not.
+
+Without pushing ahead (PX4, or --strict-protocol) a re-send of ours can only repair a lost item: if
+it was the vehicle's next request that got lost, only the vehicle's own timer (`vehicle_resend_s`)
+can repeat it, so silence costs a retry once per that interval and our quicker re-sends are free.
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ from gcs.transfer.results import (
 )
 from gcs.transfer.validate import validate_items
 from missions.items import RawItem
+
+DEFAULT_VEHICLE_RESEND_S = 1.0  # ArduPilot's re-request interval, the slowest known
 
 # Answers, once the last item went out, that may mean "I am no longer receiving": the ACK was lost.
 NOT_RECEIVING = (MISSION_ERROR, MISSION_OPERATION_CANCELLED)
@@ -57,6 +63,8 @@ class Upload(Operation):
         self._sent_last = False
         self._sent_at: dict[int, float] = {}
         self._pushed_to = -1  # highest seq sent ahead of its request (upload_window > 1)
+        self._vehicle_resend_s = self.config.vehicle_resend_s or DEFAULT_VEHICLE_RESEND_S
+        self._charged_at = 0.0  # last progress, or the last retry spent waiting for the vehicle
 
     def _start(self, now: float) -> None:
         try:
@@ -84,6 +92,8 @@ class Upload(Operation):
         if not 0 <= seq < len(self.items):
             return  # nonsense or stale (e.g. from a longer earlier attempt); the vehicle re-requests
         if self.step in (Step.SEND_COUNT, Step.NO_SPACE_WAIT):
+            if seq != 0:
+                return  # left over from an earlier transfer: a new upload always starts at item 0
             if not self._count_resent:
                 # Round trip of COUNT -> first request, measured only when COUNT went once (Karn).
                 self._resend_s = max(self.config.item_timeout_s, 2.0 * (now - self._count_sent_at))
@@ -98,6 +108,7 @@ class Upload(Operation):
             self._pushed_to = ahead
         if fresh:
             self._highest = seq
+            self._charged_at = now
             self._silent_rounds = 0
             self._made_progress()
             self._report(seq, len(self.items))
@@ -125,6 +136,11 @@ class Upload(Operation):
             return
         if result == MISSION_INVALID_SEQUENCE and self._resend_on_invalid_sequence(now):
             return
+        if result == MISSION_ERROR and self.step == Step.SEND_COUNT:
+            # PX4 answers COUNT with ERROR while it still receives an earlier upload of ours whose
+            # cancel got lost, and every COUNT keeps that one alive: cancel it again, so the next
+            # COUNT starts afresh.
+            self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))
         if result in POSSIBLY_STALE:
             self.odd_ack = result
             return
@@ -170,6 +186,16 @@ class Upload(Operation):
             self._finish(self._unconfirmed("it went quiet"))
         else:
             super()._fail_timeout(now)
+
+    def _spend_retry(self, now: float) -> bool:
+        if self.step != Step.SEND_ITEMS or self.config.push_ahead > 0:
+            return True
+        if self._last_requested == len(self.items) - 1:
+            return True  # the last item draws an answer even from a vehicle that already finished
+        if now < self._charged_at + self._vehicle_resend_s:
+            return False  # the vehicle has not yet had its own chance to ask again
+        self._charged_at += self._vehicle_resend_s
+        return True
 
     def _booting(self, now: float) -> bool:
         return self.started_at is not None and now - self.started_at < self.config.no_space_grace_s

@@ -26,3 +26,16 @@ def survey_mission(n: int, lat: float = 67.28, lon: float = 14.40) -> tuple[RawI
         ))
     out.append(RawItem(seq=n - 1, frame=2, command=20))
     return tuple(out)
+
+
+def square_fence(lat7: int = 672800000, lon7: int = 144000000) -> tuple[RawItem, ...]:
+    """An inclusion polygon of 4 vertices, about 1.1 km by 0.8 km around (lat7, lon7)."""
+    corners = [(-5000, -9000), (-5000, 9000), (5000, 9000), (5000, -9000)]
+    return tuple(RawItem(seq=i, frame=5, command=5001, param1=4.0, x=lat7 + dx, y=lon7 + dy, mission_type=1)
+                 for i, (dx, dy) in enumerate(corners))
+
+
+def rally_points(n: int = 3, lat7: int = 672800000, lon7: int = 144000000) -> tuple[RawItem, ...]:
+    """n rally points 100 m apart northwards, 90 m above home."""
+    return tuple(RawItem(seq=i, frame=6, command=5100, x=lat7 + 1000 * i, y=lon7, z=90.0, mission_type=2)
+                 for i in range(n))

@@ -1,15 +1,27 @@
 """The transactional session against an in-memory vehicle whose uploads can fail half-way."""
 
+import random
 from dataclasses import replace
 
 import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from gcs.link import Vehicle
 from gcs.transfer.ardupilot_storage import readback
+from gcs.transfer.base import TransferConfig
+from gcs.transfer.compare import compare
+from gcs.transfer.native_backend import NativeBackend
 from gcs.transfer.results import TransferError
 from gcs.transfer.session import TransactionalUpload, UploadNotVerified
 from missions.formats import read_mission_file
 from missions.items import MissionSet, RawItem
+from sitl.autopilot import home_item
+from sitl.faults import Faults, FaultyPipe
+from sitl.mission_server import MissionServer, Peer
 from tests.gcs.fakes import items
+from tests.gcs.sample_missions import rally_points, square_fence, survey_mission
+
+HOME = (67.28, 14.40, 0.0)
 
 
 class FakeVehicle:
@@ -166,3 +178,71 @@ def test_unconfirmed_upload_is_decided_by_the_read_back(tmp_path):
     report = TransactionalUpload(vehicle, state_dir=tmp_path, say=said.append).run(NEW)
     assert report.verified and report.attempts == 1
     assert any("Reading it back" in line for line in said)
+
+
+class RadioLink:
+    """A Link to the simulator's own mission server through a lossy radio each way, on a fake clock.
+
+    The vehicle's loop runs every 10 ms, up to `jitter` seconds late, as a loaded machine schedules
+    the simulator's thread; losses come from a seeded generator, so each seed is one exact replay.
+    """
+
+    def __init__(self, autopilot: str, seed: int, loss: float = 0.1, jitter: float = 0.03) -> None:
+        self.now = 100.0
+        self.vehicle = Vehicle(sysid=1, compid=1, autopilot=autopilot, mav_type=1)
+        self.server = MissionServer(autopilot=autopilot, write_mode="in-place", home=lambda: home_item(HOME),
+                                    clock=self.clock, boot_no_space_s=0)
+        self._up = FaultyPipe(Faults(loss=loss), random.Random(f"{seed}:up"))
+        self._down = FaultyPipe(Faults(loss=loss), random.Random(f"{seed}:down"))
+        self._late = random.Random(f"{seed}:late")
+        self._jitter = jitter
+        self._gcs, self._fc = mav.MAVLink(None, 255, 190), mav.MAVLink(None, 1, 1)
+        self._next_loop = self.now
+        self._inbox: list = []
+
+    def clock(self) -> float:
+        return self.now
+
+    def send(self, msg) -> None:
+        self._up.push(bytes(msg.pack(self._gcs)), self.now)
+
+    def recv(self, timeout_s: float):
+        end = self.now + timeout_s
+        while True:
+            for packet in self._down.pop_due(self.now):
+                self._inbox += self._gcs.parse_buffer(packet) or []
+            if self._inbox:
+                return self._inbox.pop(0)
+            if self.now >= end:
+                return None
+            due = self._down.next_due()
+            self.now = min(end, self._next_loop, due if due is not None else end)
+            if self.now >= self._next_loop:
+                self._vehicle_loop()
+
+    def _vehicle_loop(self) -> None:
+        replies = []
+        for packet in self._up.pop_due(self.now):
+            for msg in self._fc.parse_buffer(packet) or []:
+                replies += self.server.handle(msg, Peer(0, 255, 190))
+        for send in replies + self.server.tick():
+            self._down.push(bytes(send.msg.pack(self._fc)), self.now)
+        self._next_loop = self.now + 0.01 + self._late.random() * self._jitter
+
+
+RADIO = TransferConfig(timeout_s=0.2, item_timeout_s=0.05, retries=10)
+
+
+# Before the upload waited for PX4's own re-requests, seeds 3, 30, 73, 84 and 94 of 100 failed (two
+# requests lost in a row used up 10 retries of 50 ms, and the restore then failed on a vehicle still
+# receiving) and 29 and 35 needed a second attempt.
+@pytest.mark.parametrize("autopilot, seed", [("px4", s) for s in (3, 30, 73, 84, 94, 29, 35)]
+                         + [("ardupilot", s) for s in range(3)])
+def test_mission_fence_and_rally_survive_ten_percent_loss_on_a_late_vehicle(tmp_path, autopilot, seed):
+    radio = RadioLink(autopilot, seed)
+    wanted = MissionSet(mission=survey_mission(30), fence=square_fence(), rally=rally_points())
+    report = TransactionalUpload(NativeBackend(radio, RADIO), state_dir=tmp_path).run(wanted)
+    assert report.verified and report.problems == []
+    for mission_type, sent in ((0, wanted.mission), (1, wanted.fence), (2, wanted.rally)):
+        stored = radio.server.items(mission_type, flag_current=False)
+        assert compare(sent, stored, autopilot=autopilot) == [], mission_type

@@ -139,8 +139,58 @@ def test_item_phase_pushes_a_growing_run_of_items_and_progress_resets_retries():
 
 def test_without_push_ahead_only_the_requested_item_is_re_sent():
     h = Harness(Upload, items=items(12))
-    h.feed(request(3))
+    for seq in range(4):
+        h.feed(request(seq))
     assert [[m.seq for m in h.advance(0.25)] for _ in range(3)] == [[3], [3], [3]]
+
+
+PX4 = TransferConfig(timeout_s=0.2, item_timeout_s=0.05, retries=10, vehicle_resend_s=0.25)
+
+
+def test_lost_requests_wait_for_the_vehicles_own_re_request_timer():
+    """PX4 re-requests every 250 ms. Our 50 ms re-sends of the item it already holds cannot replace
+    its lost request for the next one, so they must not use up the retries: with the request for
+    item 4 lost twice, 10 retries of 50 ms gave up 0.55 s in, before PX4's third request came."""
+    h = Harness(Upload, items=items(8), config=PX4)
+    for seq in range(4):
+        h.feed(request(seq, legacy=False))
+    resent = [m.seq for _ in range(13) for m in h.advance(0.05)]  # 0.65 s: two re-requests lost
+    assert set(resent) == {3} and not h.op.finished
+    assert [m.seq for m in h.feed(request(4, legacy=False))] == [4]  # the third one arrives
+    for seq in range(5, 8):
+        h.feed(request(seq, legacy=False))
+    h.feed(ack(0))
+    assert h.op.ok
+
+
+def test_a_vehicle_silent_for_its_own_re_request_intervals_is_given_up():
+    h = Harness(Upload, items=items(8), config=PX4)
+    h.feed(request(0, legacy=False))
+    run_out(h, step=0.05, limit=200)
+    assert h.op.error is not None and h.op.error.kind == "timeout"
+    assert 2.7 <= h.now - 100.0 <= 2.85  # (retries + 1) x 250 ms, not x 50 ms
+
+
+def test_a_request_left_over_from_an_earlier_upload_does_not_start_this_one():
+    h = Harness(Upload, items=items(8), config=PX4)
+    h.take()
+    assert h.feed(request(5, legacy=False)) == []  # the vehicle's last words to a failed attempt
+    assert h.op.step == Step.SEND_COUNT
+    assert [m.seq for m in h.feed(request(0, legacy=False))] == [0]
+    assert h.progress[-1] == (0, 8)  # progress starts from 0, not from 5
+
+
+def test_error_to_count_cancels_the_vehicles_earlier_upload_before_counting_again():
+    """PX4 refuses COUNT with ERROR while still receiving an upload of ours whose cancel was lost."""
+    h = Harness(Upload, items=items(3), config=PX4)
+    h.take()
+    sent = h.feed(ack(1))
+    assert types(sent) == ["MISSION_ACK"] and sent[0].type == 15 and not h.op.finished
+    assert types(h.advance(0.2)) == ["MISSION_COUNT"]
+    for seq in range(3):
+        h.feed(request(seq, legacy=False))
+    h.feed(ack(0))
+    assert h.op.ok
 
 
 def test_push_ahead_is_capped():

@@ -230,3 +230,69 @@ def test_partial_write_replaces_a_range_in_place():
     assert [i.z for i in srv.items()[1:]] == [100.0, 222.0, 333.0, 100.0]
     bad = mav.MAVLink_mission_write_partial_list_message(1, 1, 3, 9, 0)
     assert ack_of(srv.handle(bad, GCS)) == mav.MAV_MISSION_ERROR
+
+
+def test_empty_count_ends_an_upload_in_progress():
+    """MissionItemProtocol frees the upload before truncating, so a download works right after."""
+    srv, _ = server()
+    srv.handle(count(3), GCS)
+    srv.handle(item_int(0), GCS)
+    assert ack_of(srv.handle(count(0), GCS)) == mav.MAV_MISSION_ACCEPTED
+    assert not srv.receiving() and srv.tick() == []
+    assert types(srv.handle(mav.MAVLink_mission_request_list_message(1, 1, 0), GCS)) == ["MISSION_COUNT"]
+
+
+def px4_receiving(n: int = 3, received: int = 1) -> tuple[MissionServer, FakeClock]:
+    srv, clock = server(autopilot="px4", write_mode="atomic")
+    srv.handle(count(n), GCS)
+    for seq in range(received):
+        srv.handle(item_int(seq), GCS)
+    return srv, clock
+
+
+def test_px4_ignores_an_out_of_sequence_item_but_it_keeps_the_upload_alive():
+    srv, clock = px4_receiving()
+    clock.advance(4.0)
+    assert srv.handle(item_int(0), GCS) == []  # a duplicate: no answer at all
+    clock.advance(4.0)  # 8 s after the last good item, 4 s after the duplicate
+    assert types(srv.tick()) == ["MISSION_REQUEST_INT"] and srv.receiving()
+    clock.advance(5.1)
+    assert types(srv.tick()) == ["STATUSTEXT"] and not srv.receiving()  # given up, no ACK
+
+
+def test_px4_second_count_re_requests_item_0_then_is_refused_once_items_arrived():
+    srv, _ = px4_receiving(received=0)
+    again = srv.handle(count(3), GCS)
+    assert types(again) == ["MISSION_REQUEST_INT"] and again[0].msg.seq == 0
+    srv.handle(item_int(0), GCS)
+    assert ack_of(srv.handle(count(3), GCS)) == mav.MAV_MISSION_ERROR
+    assert srv.receiving()  # still waiting for item 1
+    assert ack_of(srv.handle(count(3), OTHER_GCS)) == mav.MAV_MISSION_ERROR
+
+
+def test_px4_gcs_cancel_ends_the_upload_and_a_new_count_starts_afresh():
+    srv, _ = px4_receiving()
+    cancel = mav.MAVLink_mission_ack_message(1, 1, mav.MAV_MISSION_OPERATION_CANCELLED, 0)
+    assert srv.handle(cancel, OTHER_GCS) == [] and srv.receiving()  # only the uploading GCS can
+    assert srv.handle(cancel, GCS) == [] and not srv.receiving()
+    assert srv.count() == 0  # atomic: nothing of the broken upload was kept
+    assert types(srv.handle(count(2), GCS)) == ["MISSION_REQUEST_INT"]
+
+
+def test_px4_re_acks_a_repeated_last_item_after_completing():
+    srv, _ = px4_receiving(n=2, received=2)
+    assert not srv.receiving()
+    assert ack_of(srv.handle(item_int(1), GCS)) == mav.MAV_MISSION_ACCEPTED  # our ACK was lost
+    assert ack_of(srv.handle(item_int(0), GCS)) == mav.MAV_MISSION_ERROR
+    assert ack_of(srv.handle(item_int(1), OTHER_GCS)) == mav.MAV_MISSION_ERROR
+
+
+def test_px4_ignores_downloads_and_clear_while_receiving_with_a_statustext_only():
+    srv, _ = px4_receiving()
+    for msg in (
+        mav.MAVLink_mission_request_list_message(1, 1, 0),
+        mav.MAVLink_mission_request_int_message(1, 1, 0, 0),
+        mav.MAVLink_mission_clear_all_message(1, 1, 0),
+    ):
+        assert types(srv.handle(msg, GCS)) == ["STATUSTEXT"]
+    assert srv.receiving()

@@ -101,3 +101,27 @@ def test_client_that_left_mid_upload_can_reconnect_and_start_over():
         assert len(sim.mission()) == 4
         stranger = connect(sim.connect_url, sysid=200)
         assert upload(stranger, mission(3)) == M.MAV_MISSION_ACCEPTED  # nothing in progress any more
+
+
+def test_a_crash_in_the_simulator_loop_closes_the_link_and_stop_raises_it():
+    from gcs.link import LinkError, open_link
+    from sitl import SitlCrashed
+
+    sim = Sitl(config())
+    sim.start()
+    link = open_link(sim.connect_url, timeout_s=5)
+
+    def broken_telemetry(sim_s):
+        raise ZeroDivisionError("telemetry bug")
+
+    with sim._lock:
+        sim.autopilot.telemetry = broken_telemetry
+    assert sim.wait_event("crash", timeout=5) is not None
+    with pytest.raises(LinkError, match="closed the connection"):
+        while link.recv(5.0) is not None:  # what was already on its way, then the close
+            pass
+    link.close()
+    with pytest.raises(SitlCrashed, match="telemetry bug") as caught:
+        sim.stop()
+    assert isinstance(caught.value.__cause__, ZeroDivisionError)
+    sim.stop()  # stopping again is quiet

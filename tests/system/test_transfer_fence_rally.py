@@ -8,28 +8,16 @@ from gcs.transfer.backends import ConnectOptions, open_backend
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.compare import compare
 from gcs.transfer.session import TransactionalUpload, UploadNotVerified
-from missions.items import MissionSet, RawItem
+from missions.items import MissionSet
 from sitl import Sitl, SitlConfig
-from tests.gcs.sample_missions import survey_mission
+from tests.gcs.sample_missions import rally_points, square_fence, survey_mission
 
 FAST = TransferConfig(timeout_s=0.2, item_timeout_s=0.05, retries=10)
-LAT, LON = 672800000, 144000000
-
-
-def fence() -> tuple[RawItem, ...]:
-    corners = [(-5000, -9000), (-5000, 9000), (5000, 9000), (5000, -9000)]
-    return tuple(RawItem(seq=i, frame=5, command=5001, param1=4.0, x=LAT + dx, y=LON + dy, mission_type=1)
-                 for i, (dx, dy) in enumerate(corners))
-
-
-def rally() -> tuple[RawItem, ...]:
-    return tuple(RawItem(seq=i, frame=6, command=5100, x=LAT + 1000 * i, y=LON, z=90.0, mission_type=2)
-                 for i in range(3))
 
 
 @pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
 def test_mission_fence_and_rally_upload_as_one_set(tmp_path, autopilot):
-    missions = MissionSet(mission=survey_mission(30), fence=fence(), rally=rally())
+    missions = MissionSet(mission=survey_mission(30), fence=square_fence(), rally=rally_points())
     cfg = SitlConfig(listen="tcpin:127.0.0.1:0", autopilot=autopilot, loss=0.1, seed=5, boot_no_space_s=0)
     with Sitl(cfg) as sim:
         with open_backend(ConnectOptions(url=sim.connect_url, config=FAST)) as transfer:
@@ -43,7 +31,7 @@ def test_mission_fence_and_rally_upload_as_one_set(tmp_path, autopilot):
 
 
 def test_rejected_fence_restores_mission_and_fence(tmp_path):
-    bad_fence = tuple(replace(item, frame=1) for item in fence())  # LOCAL_NED: not a fence frame
+    bad_fence = tuple(replace(item, frame=1) for item in square_fence())  # LOCAL_NED: not a fence frame
     with Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", boot_no_space_s=0)) as sim:
         with open_backend(ConnectOptions(url=sim.connect_url, config=FAST)) as transfer:
             transfer.upload(survey_mission(10), 0)
