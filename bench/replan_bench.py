@@ -4,8 +4,11 @@ For each seeded random obstacle field (none known in advance) the simulated auto
 twice over real loopback TCP: once with the ground station re-planning on radar contacts
 (`gcs fly --replan`), once with the a-priori optimal plan (every obstacle known, as thesis fig. 4.9).
 Measured per field:
-  - re-plan latency: contact received -> new mission verified on the vehicle (wall seconds);
+  - re-plan latency: contact received -> new mission verified on the vehicle (wall seconds), for
+    the sighting that led to the verified mission, and from the first sighting of that contact in
+    the way (so a failed try, the fallback rungs and a retry on a later sighting are counted in);
   - planning time per re-plan (solver wall seconds inside that latency);
+  - which rung of the fallback ladder (gcs/flight.py) produced each verified mission, and holds;
   - flown path length and fuel of the simulator's true track up to the goal, for both flights.
 Fuel of a track is the thesis's objective sum(|fx| + |fy|) with f = m * dv / dt, from the track
 resampled every dt; both flights are measured the same way (the take-off leg included), so the
@@ -109,6 +112,7 @@ class Flown:
     fuel: float
     clearance: float
     replans: list  # (status, latency_s, plan_time_s)
+    events: list  # the flight log's replan and hold events
 
 
 def fly_once(world: Path, out: Path, speedup: float, known: bool) -> Flown:
@@ -132,9 +136,10 @@ def fly_once(world: Path, out: Path, speedup: float, known: bool) -> Flown:
     track = timed_track(sitl_log, until)
     length, fuel = track_metrics(track, sc.problem.vehicle.mass, sc.problem.planner.dt)
     truth = [o.polygon for o in sc.problem.obstacles]
+    events = [e for e in log.events if e["type"] in ("replan", "hold", "stuck")]
     return Flown(complete=r.complete, length=length, fuel=fuel,
                  clearance=clearance([(x, y) for _, x, y in track], truth),
-                 replans=[(x.status, x.latency_s, x.plan_time_s) for x in f.replans])
+                 replans=[(x.status, x.latency_s, x.plan_time_s) for x in f.replans], events=events)
 
 
 def pct(values: list[float], q: float) -> float:
@@ -150,7 +155,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     n = args.fields or (5 if args.quick else 50)
     root = Path(tempfile.mkdtemp(prefix="replan-bench-"))
-    latencies, plan_times, rows, skipped = [], [], [], []
+    latencies, since_first, plan_times, rows, skipped = [], [], [], [], []
+    rungs: dict[str, int] = {}
+    holds = 0
     t0 = time.monotonic()
     for seed in range(args.seed, args.seed + n):
         d = root / f"s{seed}"
@@ -167,22 +174,33 @@ def main(argv: list[str] | None = None) -> int:
         ok = [(lat, pt) for st, lat, pt in radar.replans if st == "verified"]
         latencies += [lat for lat, _ in ok]
         plan_times += [pt for _, pt, in ok]
+        for e in radar.events:
+            if e["type"] == "replan" and e["status"] == "verified":
+                rungs[e["rung"] + (" (from a hold)" if e.get("resume") else "")] = \
+                    rungs.get(e["rung"] + (" (from a hold)" if e.get("resume") else ""), 0) + 1
+                if "since_first_s" in e:
+                    since_first.append(e["since_first_s"])
+        held = sum(e["type"] == "hold" for e in radar.events)
+        holds += held
         rows.append((seed, radar, apriori))
         print(f"seed {seed:3d}: re-plans {len(radar.replans)} ({len(ok)} verified), "
               f"radar {radar.length:6.0f} m {radar.fuel:7.1f} N, a priori {apriori.length:6.0f} m "
-              f"{apriori.fuel:7.1f} N, clearance {radar.clearance:5.1f} m, "
+              f"{apriori.fuel:7.1f} N, clearance {radar.clearance:5.1f} m, holds {held}, "
               f"{'complete' if radar.complete else 'INCOMPLETE'}", file=sys.stderr, flush=True)
     flown = [(r, a) for _, r, a in rows if r.complete and a.complete]
     len_ratio = [r.length / a.length for r, a in flown if a.length > 0]
     fuel_ratio = [r.fuel / a.fuel for r, a in flown if a.fuel > 0]
     inside = sum(1 for _, r, _ in rows if r.clearance <= 0)
+    entered = [seed for seed, r, _ in rows if r.clearance <= 0]
     failed = sum(1 for _, r, _ in rows for st, _, _ in r.replans if st != "verified")
     seeds = f"seeds {args.seed}..{args.seed + n - 1}"
     print(f"\nRadar re-planning over {len(rows)} seeded random fields ({seeds}),"
-          f" simulator speed-up {args.speedup:g}, {time.monotonic() - t0:.0f} s")
+          f" simulator speed-up {args.speedup:g}, {time.monotonic() - t0:.0f} s"
+          " (2 cores shared with other work: times may be inflated)")
     print("| measure                                   | median | p95    | max    |")
     print("|-------------------------------------------|--------|--------|--------|")
     for name, vals in (("re-plan latency, contact -> verified (s)", latencies),
+                       ("first sighting in the way -> verified (s)", since_first),
                        ("planning time per re-plan (s)", plan_times),
                        ("flown length radar / a priori", len_ratio),
                        ("flown fuel radar / a priori", fuel_ratio)):
@@ -191,10 +209,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"verified re-plans: {len(latencies)}; not verified: {failed}; flights complete: "
           f"{sum(r.complete for _, r, _ in rows)}/{len(rows)}; true track inside an obstacle: {inside}; "
           f"fields skipped: {len(skipped)}")
+    print(f"verified missions by rung: {', '.join(f'{k} {v}' for k, v in sorted(rungs.items())) or 'none'}; "
+          f"holds commanded: {holds}; flights left holding: "
+          f"{sum(any(e['type'] == 'stuck' for e in r.events) for _, r, _ in rows)}")
     if latencies:
         fast = "met" if pct(latencies, 95) < 1 else "NOT met"
         short = "met" if statistics.median(len_ratio or [9.0]) <= 1.15 else "NOT met"
         print(f"goals: p95 latency < 1 s: {fast}; flown length within 15% of a priori (median): {short}")
+    if entered:
+        print(f"  true track inside an obstacle: seeds {', '.join(map(str, entered))}")
     for seed, why in skipped:
         print(f"  skipped seed {seed}: {why}")
     return 0

@@ -145,9 +145,13 @@ def summary(d: DemoResult) -> str:
     ]
     for r in f.replans:
         lines.append(f"  contact {r.contact.id} at ({r.contact.x:.0f}, {r.contact.y:.0f}) seen from "
-                     f"({r.vehicle_at[0]:.0f}, {r.vehicle_at[1]:.0f}): {r.status}, "
+                     f"({r.vehicle_at[0]:.0f}, {r.vehicle_at[1]:.0f}): {r.status} ({r.rung}"
+                     f"{', from a hold' if r.resume else ''}), "
                      f"latency {r.latency_s:.2f} s "
                      f"(planning {r.plan_time_s:.2f} s)")
+    for e in f.log.events:
+        if e["type"] in ("hold", "stuck"):
+            lines.append(f"  {e['type']}: {e['message']}")
     lines += [
         f"True track: closest approach to any obstacle {d.min_clearance_m:.1f} m "
         f"({inside}); goal missed by {d.goal_miss_m:.1f} m.",

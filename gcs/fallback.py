@@ -26,6 +26,7 @@ from planning.visibility import NoPathError, shortest_path
 XY = tuple[float, float]
 State = tuple[float, float, float, float]
 Polygon = tuple[XY, ...]
+G = 9.81
 
 
 def time_to_entry(path: Sequence[XY], region: Sequence[XY], speed: float) -> float:
@@ -47,33 +48,141 @@ def time_to_entry(path: Sequence[XY], region: Sequence[XY], speed: float) -> flo
     return math.inf
 
 
-def detour_plan(start: State, goal: XY, polygons: Sequence[Polygon], *, speed: float, dt: float,
-                home: Home, altitude: float, name: str) -> Plan:
-    """The shortest route from the start to the goal around `polygons` (already enlarged), sampled
-    every `dt` at `speed` with a sample on every corner, so the converter keeps the corners.
-    Raises NoPathError when the obstacles close the way or the start or goal is inside one."""
+def detour_plan(start: State, goal: XY, polygons: Sequence[Polygon], *, dt: float, home: Home,
+                altitude: float, name: str, max_bank_deg: float = 45.0) -> Plan:
+    """The shortest route to the goal around `polygons` (already enlarged), entered by the turn
+    the vehicle can really fly: from its state it turns at its bank limit until heading at the
+    route's first corner, and the route is taken from where that turn ends. Sampled every `dt` at
+    the present speed with a sample on every corner, so the converter keeps the corners. Raises
+    NoPathError when the obstacles close the way, the start or goal is inside one, or the turn
+    itself would cross one."""
+    speed = max(math.hypot(start[2], start[3]), 1.0)
     route = shortest_path(start[:2], goal, list(polygons))
-    speed = max(speed, 1.0)
+    turn = _turn_onto(start, route[1], max_bank_deg)
+    for _ in range(3):  # the turn moves the start: aim again from where it ends
+        again = shortest_path(turn[-1][:2], goal, list(polygons))
+        if math.dist(again[1], route[1]) < 1.0:
+            break
+        route = again
+        turn = _turn_onto(start, route[1], max_bank_deg)
+    arc = [(s[0], s[1]) for s in turn]
+    if len(arc) > 1:
+        line = LineString(arc)
+        if any(ShapelyPolygon(p).intersects(line) and not ShapelyPolygon(p).touches(line) for p in polygons):
+            raise NoPathError("the turn onto the detour would cross an obstacle")
+    route = shortest_path(arc[-1], goal, list(polygons))
     samples: list[Sample] = []
     t = 0.0
+    step = max(1, round(dt / 0.1))
+    for k in range(0, len(turn) - 1, step):  # the turn, one sample per dt
+        x, y, vx, vy = turn[k]
+        samples.append(Sample(t=round(k * 0.1, 6), x=x, y=y, vx=vx, vy=vy))
+    t = (len(turn) - 1) * 0.1
     for a, b in zip(route, route[1:], strict=False):
         seg = math.dist(a, b)
         if seg < 1e-6:
             continue
         ux, uy = (b[0] - a[0]) / seg, (b[1] - a[1]) / seg
         steps = max(1, math.ceil(seg / (speed * dt)))
-        first = 0 if not samples else 1
+        first = 0 if a == route[0] else 1
         for k in range(first, steps + 1):
             f = k / steps
             samples.append(Sample(t=round(t + f * seg / speed, 6), x=a[0] + f * (b[0] - a[0]),
                                   y=a[1] + f * (b[1] - a[1]), vx=ux * speed, vy=uy * speed))
         t += seg / speed
-    if not samples:
+    if len(samples) < 2:
         raise NoPathError("the start is already at the goal")
     path = UavPath(name=name, samples=tuple(samples), arrival_index=len(samples) - 1)
     return Plan(status="feasible", objective=None, bound=None, mip_gap=None, solve_time_s=0.0, dt=dt,
                 home=home, altitude=altitude, uavs=(path,), safe=True,
-                extra={"planner": "visibility detour", "route": [list(p) for p in route]})
+                extra={"planner": "visibility detour", "route": [list(p) for p in route],
+                       "turn_s": round((len(turn) - 1) * 0.1, 2)})
+
+
+def fly_track(pos: XY, velocity: XY, targets: Sequence[XY], seconds: float, *, max_bank_deg: float = 45.0,
+              accept_m: float = 10.0, step_s: float = 0.1, stop_at_last: bool = False) -> list[State]:
+    """A fixed-wing's states every `step_s` for `seconds`, steering at constant speed towards each
+    target in turn (the next once within `accept_m` or past the line through it across the leg),
+    turning at most at the rate its bank limit gives; straight on after the last (or stopping
+    there). A stand-in for an autopilot's waypoint guidance, to predict where it really flies."""
+    x, y = pos
+    vx, vy = velocity
+    speed = math.hypot(vx, vy)
+    out: list[State] = [(x, y, vx, vy)]
+    if speed < 0.5:
+        return out
+    heading = math.atan2(vy, vx)
+    rate = G * math.tan(math.radians(max_bank_deg)) / speed
+    i, t = 0, 0.0
+    prev = pos
+    while t < seconds - 1e-9:
+        h = min(step_s, seconds - t)
+        while i < len(targets):
+            tx, ty = targets[i]
+            lx, ly = tx - prev[0], ty - prev[1]
+            past = (x - tx) * lx + (y - ty) * ly > 0
+            if math.hypot(tx - x, ty - y) > accept_m and not past:
+                break
+            prev = targets[i]
+            i += 1
+        if i >= len(targets) and stop_at_last:
+            break
+        if i < len(targets):
+            want = math.atan2(targets[i][1] - y, targets[i][0] - x)
+            err = (want - heading + math.pi) % (2 * math.pi) - math.pi
+            heading += max(-rate * h, min(rate * h, err))
+        x += speed * math.cos(heading) * h
+        y += speed * math.sin(heading) * h
+        t += h
+        out.append((x, y, speed * math.cos(heading), speed * math.sin(heading)))
+    return out
+
+
+def fly_towards(pos: XY, velocity: XY, targets: Sequence[XY], seconds: float, *, max_bank_deg: float = 45.0,
+                accept_m: float = 10.0, step_s: float = 0.1) -> State:
+    """The last state of `fly_track`."""
+    return fly_track(pos, velocity, targets, seconds, max_bank_deg=max_bank_deg, accept_m=accept_m,
+                     step_s=step_s)[-1]
+
+
+def flown_conflict(start: State, targets: Sequence[XY], polygons: Sequence[Polygon], *, seconds: float,
+                   max_bank_deg: float = 45.0, accept_m: float = 10.0) -> XY | None:
+    """Where a fixed-wing flying the items `targets` from `start` would first enter one of
+    `polygons`, or None: the plan's samples may be clear while the turns the autopilot really
+    flies between its items are not."""
+    track = fly_track(start[:2], start[2:], targets, seconds, max_bank_deg=max_bank_deg, accept_m=accept_m,
+                      stop_at_last=True)
+    if len(track) < 2:
+        return None
+    line = LineString([(s[0], s[1]) for s in track])
+    for p in polygons:
+        poly = ShapelyPolygon(p)
+        hit = line.intersection(poly)
+        if not hit.is_empty and hit.length > 1e-6:
+            coords = [c for g in getattr(hit, "geoms", [hit]) for c in g.coords]
+            first = min(coords, key=lambda c: line.project(Point(c)))
+            return (float(first[0]), float(first[1]))
+    return None
+
+
+def _turn_onto(start: State, target: XY, max_bank_deg: float, step_s: float = 0.1) -> list[State]:
+    """States every `step_s` of a hard turn from `start` until heading at `target` (within 3 deg)."""
+    x, y, vx, vy = start
+    speed = math.hypot(vx, vy)
+    out = [start]
+    if speed < 0.5:
+        return out
+    heading = math.atan2(vy, vx)
+    rate = G * math.tan(math.radians(max_bank_deg)) / speed
+    for _ in range(int(2 * math.pi / (rate * step_s)) + 2):
+        err = (math.atan2(target[1] - y, target[0] - x) - heading + math.pi) % (2 * math.pi) - math.pi
+        if abs(err) < math.radians(3.0) or math.hypot(target[0] - x, target[1] - y) < 1.0:
+            break
+        heading += max(-rate * step_s, min(rate * step_s, err))
+        x += speed * math.cos(heading) * step_s
+        y += speed * math.sin(heading) * step_s
+        out.append((x, y, speed * math.cos(heading), speed * math.sin(heading)))
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -160,4 +269,5 @@ def predict_on_circle(pos: XY, velocity: XY, centre: XY, seconds: float) -> Stat
     return (x, y, -turn * speed * math.sin(a), turn * speed * math.cos(a))
 
 
-__all__ = ["Hold", "NoPathError", "choose_hold", "detour_plan", "predict_on_circle", "time_to_entry"]
+__all__ = ["Hold", "NoPathError", "choose_hold", "detour_plan", "flown_conflict", "fly_track", "fly_towards",
+           "predict_on_circle", "time_to_entry"]

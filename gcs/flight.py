@@ -38,7 +38,7 @@ from gcs.contacts import (
     square,
 )
 from gcs.errors import GcsError
-from gcs.fallback import Hold, choose_hold, predict_on_circle, time_to_entry
+from gcs.fallback import G, Hold, choose_hold, flown_conflict, fly_towards, predict_on_circle, time_to_entry
 from gcs.link import Link
 from gcs.transfer.native_backend import NativeBackend
 from gcs.transfer.session import TransactionalUpload
@@ -50,7 +50,6 @@ Polygon = tuple[tuple[float, float], ...]
 
 MISSION_STATE_COMPLETE = 5  # MAVLink MISSION_STATE enum
 KEPT = "the vehicle stays on its previous verified mission"
-G = 9.81
 UPLOAD_FAILURES = ("upload_failed", "upload_failed_unknown")
 LOITER_COMMANDS = (17, 18, 19, 31)  # MAV_CMD_NAV_LOITER_UNLIM, _TURNS, _TIME, _TO_ALT
 
@@ -112,6 +111,7 @@ class Rung:
     planner: Replanner
     margin: float | None = None  # None: the settings' margin
     time_cap_s: float = 0.4
+    quick: bool = False  # takes milliseconds: tried even when the deadline has passed, before a hold
 
 
 class EventLog:
@@ -202,8 +202,11 @@ class LiveFlight:
     complete_vehicle_time_s: float | None = None
     _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
     _last_fix: tuple[float, float] | None = None  # (wall, vehicle time)
+    _fix_wall: float | None = None  # wall time of the last position
+    _draining: bool = False
     _lead_s: float | None = None
     _unresolved: dict[str, float] = field(default_factory=dict)  # contact id -> vehicle time of failure
+    _first_conflict: dict[str, float] = field(default_factory=dict)  # contact id -> wall time in the way
     holding: Hold | None = None  # the hold commanded because no re-plan was verified in time
     hold_contact: Contact | None = None
     stuck: str | None = None  # why the flight was left holding (no more re-plans are tried)
@@ -222,7 +225,7 @@ class LiveFlight:
         if kind == "GLOBAL_POSITION_INT":
             self._on_position(msg, now)
             self._check_loiter_end()
-            if self.holding is not None and self.stuck is None:
+            if self.holding is not None and self.stuck is None and not self._draining:
                 return self._resume()
         elif kind == "MISSION_CURRENT":
             if msg.seq != self.current_seq:
@@ -267,6 +270,7 @@ class LiveFlight:
         self.pose = VehiclePose(x=x, y=y, heading_rad=heading)
         self.velocity = (vx, vy)
         self.track.append((x, y))
+        self._fix_wall = now
         vt = msg.time_boot_ms / 1000.0
         self.vehicle_time_s = vt
         if self._last_fix is not None:
@@ -348,16 +352,34 @@ class LiveFlight:
         in_way = conflicts(self._way_region(c), self.remaining_path())
         self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y], event=event or "retry",
                        conflict=in_way, vehicle=seen_from)
+        if self._draining:
+            return None  # seen and remembered: the re-plan about to run avoids it too
         if not (in_way and self.settings.enabled) or self.complete:
             self._unresolved.pop(c.id, None)
             return None
+        self._first_conflict.setdefault(c.id, c.t)
+        self._drain()
         rec = self._replan(c, where)
         if rec.status == "verified" or self.holding is not None:
             self._unresolved.pop(c.id, None)
+            self._first_conflict.pop(c.id, None)
         else:
             # Still in the way of the mission the vehicle flies: try again on a later sighting.
             self._unresolved[c.id] = self.vehicle_now()
         return rec
+
+    def _drain(self, limit: int = 64) -> None:
+        """Take what the vehicle already sent before planning: the latest fix, and every contact
+        of the same radar sweep, so one re-plan starts from fresh telemetry and avoids them all."""
+        self._draining = True
+        try:
+            for _ in range(limit):
+                msg = self.vehicle.recv(0.0)
+                if msg is None:
+                    break
+                self.handle(msg)
+        finally:
+            self._draining = False
 
     def _way_region(self, c: Contact) -> Polygon:
         """In the way: the path comes within half the safety margin of the obstacle. A re-planned
@@ -386,34 +408,35 @@ class LiveFlight:
         return min(lead, self.settings.max_lead_s)
 
     def _start_state(self, lead: float | None = None) -> State:
-        """Where the vehicle will be after the expected latency (vehicle seconds): that far along the
-        path it flies now (its mission's remaining samples, or its hold circle), at its present speed."""
+        """Where the vehicle will be after the expected latency (vehicle seconds): flying its path
+        (or its hold circle) from its present position, heading and speed, as a fixed-wing does --
+        turning towards its next item no faster than its bank limit allows. So a vehicle heading
+        away from the path (just after take-off, or swinging wide of a corner) is predicted where it
+        really goes, not on the path."""
         assert self.pose is not None
         lead = self._lead() if lead is None else lead
+        if self._fix_wall is not None:
+            # The last fix is older than now when messages queued behind a re-plan: fly that too.
+            stale = max(0.0, self.clock() - self._fix_wall) * (self._rate or 1.0)
+            lead = min(lead + stale, self.settings.max_lead_s)
         if self.holding is not None:
             return predict_on_circle((self.pose.x, self.pose.y), self.velocity, self.holding.centre, lead)
-        speed = math.hypot(*self.velocity)
         samples = self.plan.uavs[self.uav_index].samples
         seq = self._first_item_ahead()
         k = self.index_map.get(seq, len(samples) - 1)
-        pts = [(self.pose.x, self.pose.y), *((q.x, q.y) for q in samples[k:])]
-        left = speed * lead
-        for a, b in zip(pts, pts[1:], strict=False):
-            seg = math.dist(a, b)
-            if seg <= 1e-9:
-                continue
-            ux, uy = (b[0] - a[0]) / seg, (b[1] - a[1]) / seg
-            if left <= seg:
-                return (a[0] + ux * left, a[1] + uy * left, ux * speed, uy * speed)
-            left -= seg
-        vx, vy = self.velocity  # past the end of the plan: straight on
-        return (self.pose.x + vx * lead, self.pose.y + vy * lead, vx, vy)
+        targets = [(q.x, q.y) for q in samples[k:]]
+        return fly_towards((self.pose.x, self.pose.y), self.velocity, targets, lead,
+                           max_bank_deg=self.settings.max_bank_deg)
 
     def _time_to_conflict(self, active: Sequence[Contact]) -> float:
-        """Vehicle seconds until the path now flown enters any active contact's in-the-way region."""
+        """Vehicle seconds from now until the path flown enters any active contact's in-the-way
+        region (the vehicle flew on since its last fix, while we planned)."""
         speed = max(math.hypot(*self.velocity), 1.0)
         path = self.remaining_path()
-        return min((time_to_entry(path, self._way_region(k), speed) for k in active), default=math.inf)
+        ttc = min((time_to_entry(path, self._way_region(k), speed) for k in active), default=math.inf)
+        if self._fix_wall is None:
+            return ttc
+        return ttc - (self.clock() - self._fix_wall) * (self._rate or 1.0)
 
     def _replan(self, c: Contact, where: tuple[float, float], *, resume: bool = False) -> ReplanRecord:
         """The ladder: the MILP re-plan, then each fallback rung while there is time, each plan
@@ -439,7 +462,7 @@ class LiveFlight:
         rec: ReplanRecord | None = None
         for i, rung in enumerate(rungs):
             left = deadline - self.clock()
-            if i > 0 and left <= 0.02:
+            if i > 0 and left <= 0.02 and not rung.quick:
                 self.log.write("fallback", uav=self.vehicle.name, id=c.id, rung=rung.name, status="skipped",
                                reason=f"no time left before the vehicle reaches the contact ({left:.2f} s)")
                 continue
@@ -483,6 +506,13 @@ class LiveFlight:
             missions, index_map = self.converter(plan)
         except GcsError as exc:
             return record("convert_failed", plan_time, f"{exc}; {KEPT}")
+        hit = self._flown_conflict(plan, index_map, start, truth)
+        if hit is not None:
+            speed = math.hypot(*start[2:])
+            return record("unflyable", plan_time,
+                          f"flying its items from ({start[0]:.0f}, {start[1]:.0f}) at {speed:.0f} m/s with a "
+                          f"{self.settings.max_bank_deg:.0f}-degree bank limit would enter an obstacle at "
+                          f"({hit[0]:.0f}, {hit[1]:.0f}); {KEPT}")
         try:
             upload_s = self.vehicle.upload(missions, backup=self.missions)
         except GcsError as exc:
@@ -515,6 +545,21 @@ class LiveFlight:
             # What this re-plan took, in vehicle seconds, is the best guess for the next one.
             self._lead_s = rec.latency_s * (self._rate or 1.0)
         return rec
+
+    def _flown_conflict(self, plan: Plan, index_map: Mapping[int, int], start: State,
+                        truth: Sequence[Polygon]) -> tuple[float, float] | None:
+        """Where the vehicle would enter an obstacle flying the new mission's items as a
+        fixed-wing does (`gcs.fallback.fly_track`) from the predicted start at its real speed; the
+        plan's own samples are checked by `safety`, this checks the turns between its items."""
+        samples = plan.uavs[0].samples
+        seq0 = self._first_item_ahead(plan, index_map, (start[0], start[1]))
+        targets = [(samples[index_map[q]].x, samples[index_map[q]].y) for q in sorted(index_map) if q >= seq0]
+        speed = max(math.hypot(*self.velocity), math.hypot(start[2], start[3]))
+        scale = speed / max(math.hypot(start[2], start[3]), 0.1)
+        fly_from = (start[0], start[1], start[2] * scale, start[3] * scale)
+        seconds = 1.5 * (samples[-1].t - samples[0].t) + 10.0
+        return flown_conflict(fly_from, targets, truth, seconds=seconds,
+                              max_bank_deg=self.settings.max_bank_deg)
 
     # ---- holding ---------------------------------------------------------------------------
 
@@ -580,21 +625,27 @@ class LiveFlight:
         rec = ReplanRecord(contact=c, vehicle_at=where, status=status, latency_s=self.clock() - t0,
                            plan_time_s=plan_time, message=message, plan=plan, rung=rung, resume=resume)
         self.replans.append(rec)
-        extra = {"start": [round(v, 2) for v in start]} if start is not None else {}
+        extra: dict[str, Any] = {"start": [round(v, 2) for v in start]} if start is not None else {}
+        if c.id in self._first_conflict:
+            # From the first sighting that was in the way: retries and rungs included.
+            extra["since_first_s"] = round(self.clock() - self._first_conflict[c.id], 4)
         self.log.write("replan", uav=self.vehicle.name, latency_s=round(rec.latency_s, 4),
                        contact=[c.x, c.y], id=c.id, status=status, plan_time_s=round(plan_time, 4),
                        rung=rung, resume=resume, message=message, **extra)
         return rec
 
-    def _first_item_ahead(self) -> int:
-        """The mapped item at the end of the plan leg nearest the vehicle now."""
-        samples = self.plan.uavs[self.uav_index].samples
-        seqs = sorted(self.index_map)
+    def _first_item_ahead(self, plan: Plan | None = None, index_map: Mapping[int, int] | None = None,
+                          at: tuple[float, float] | None = None) -> int:
+        """The mapped item at the end of the plan leg nearest the vehicle now (or `at`)."""
+        plan = plan or self.plan
+        index_map = self.index_map if index_map is None else index_map
+        samples = plan.uavs[0 if plan is not self.plan else self.uav_index].samples
+        seqs = sorted(index_map)
         if not seqs:
             return 0
-        pts = [(samples[self.index_map[s]].x, samples[self.index_map[s]].y) for s in seqs]
+        pts = [(samples[index_map[s]].x, samples[index_map[s]].y) for s in seqs]
         assert self.pose is not None
-        p = (self.pose.x, self.pose.y)
+        p = at if at is not None else (self.pose.x, self.pose.y)
         best, best_d = 0, math.inf
         for i in range(len(pts) - 1):
             d = _point_segment_distance(p, pts[i], pts[i + 1])

@@ -163,11 +163,13 @@ class MilpReplanner:
 
 class DetourPlanner:
     """The geometric rung of the ladder: no MILP, the visibility-graph shortest route to the goal
-    around the (enlarged) polygons, flown at the present speed; the autopilot turns its corners."""
+    around the (enlarged) polygons, entered by the hard turn the vehicle can fly now, at its
+    present speed; the autopilot turns the route's corners (away from the obstacles)."""
 
-    def __init__(self, problem: Problem, uav_index: int) -> None:
+    def __init__(self, problem: Problem, uav_index: int, *, max_bank_deg: float = 45.0) -> None:
         self.problem = problem
         self.uav_index = uav_index
+        self.max_bank_deg = max_bank_deg
 
     def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None) -> Plan:
         uav = self.problem.uavs[self.uav_index]
@@ -175,9 +177,9 @@ class DetourPlanner:
             raise ReplanFailed("infeasible", "a detour needs a goal and no waypoints left to visit")
         polys = [*(o.polygon for o in self.problem.known_obstacles), *avoid]
         try:
-            return detour_plan(start, uav.target, polys, speed=math.hypot(start[2], start[3]),
-                               dt=self.problem.planner.dt, home=self.problem.home,
-                               altitude=self.problem.vehicle.altitude, name=uav.name)
+            return detour_plan(start, uav.target, polys, dt=self.problem.planner.dt, home=self.problem.home,
+                               altitude=self.problem.vehicle.altitude, name=uav.name,
+                               max_bank_deg=self.max_bank_deg)
         except NoPathError as exc:
             raise ReplanFailed("infeasible", f"no detour: {exc}") from None
 
@@ -189,8 +191,8 @@ def ladder(problem: Problem, uav_index: int, settings: ReplanSettings) -> list[R
     return [
         Rung(name="milp_full_bank", margin=1.0, time_cap_s=0.5 * settings.budget_s,
              planner=MilpReplanner(problem, uav_index, bank_deg=settings.max_bank_deg)),
-        Rung(name="detour", margin=max(3 * settings.margin, 15.0), time_cap_s=0.2,
-             planner=DetourPlanner(problem, uav_index)),
+        Rung(name="detour", margin=max(3 * settings.margin, 15.0), time_cap_s=0.2, quick=True,
+             planner=DetourPlanner(problem, uav_index, max_bank_deg=settings.max_bank_deg)),
     ]
 
 

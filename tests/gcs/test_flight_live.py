@@ -1,6 +1,7 @@
 """LiveFlight driven by fakes: a manual clock, a fake vehicle port, a scripted planner."""
 
 import json
+import math
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
@@ -179,6 +180,7 @@ def test_fresh_policy_forgets_and_only_replans_while_in_the_way():
     flight.handle(position(0.0, 70.0))
     flight.handle(radar(150.0, 150.0, oid=2))
     clock.t += 10.0  # contact 2 is out of sight long enough to be forgotten
+    flight.handle(position(0.0, 70.0, t_ms=10000))
     assert flight.handle(radar(0.0, 200.0)).status == "verified"
     assert len(planner.calls[0][1]) == 1
     # Seen again: news under this policy, but the new path clears it, so no second re-plan.
@@ -244,8 +246,25 @@ def test_the_predicted_start_follows_a_turning_path():
     flight.handle(position(0.0, 55.0, vx=0.0, vy=10.0))
     flight.settings = ReplanSettings(contact_half_size=20.0, margin=5.0, lead_s=2.0)
     flight.handle(radar(60.0, 150.0))
-    # 20 m along: 5 m to the corner at (0, 60), then 15 m north.
-    assert planner.calls[0][0] == pytest.approx((15.0, 60.0, 10.0, 0.0), abs=1e-6)
+    # 20 m along: 5 m to the corner at (0, 60), then north, swinging a few metres wide of the corner
+    # as a fixed-wing with a 45-degree bank limit does (turn radius 10 m at 10 m/s).
+    x, y, vx, vy = planner.calls[0][0]
+    assert 12.0 < x < 16.0 and 60.0 < y < 66.0
+    assert vx == pytest.approx(10.0, abs=0.5) and abs(vy) < 2.0
+
+
+def test_a_vehicle_heading_away_from_its_path_is_predicted_where_it_really_flies():
+    # Just after take-off it flies north; the path goes east. At 20 m/s and 45 degrees of bank it
+    # turns on a 41-m circle: in 2 s it covers 40 m of arc, about 55 degrees, not the path's 40 m east.
+    flight, _, planner, _ = make()
+    flight.handle(position(0.0, 0.0, vx=20.0, vy=0.0))
+    flight.settings = ReplanSettings(contact_half_size=20.0, margin=5.0, lead_s=2.0)
+    flight.handle(radar(0.0, 150.0))
+    x, y, vx, vy = planner.calls[0][0]
+    r = 400.0 / 9.81
+    assert x == pytest.approx(r * math.sin(40.0 / r), abs=1.0)
+    assert y == pytest.approx(r * (1 - math.cos(40.0 / r)), abs=1.0)
+    assert math.degrees(math.atan2(vy, vx)) == pytest.approx(math.degrees(40.0 / r), abs=3.0)
 
 
 def test_follow_stops_when_the_plans_last_item_is_reached():
@@ -418,7 +437,7 @@ def test_a_hold_that_never_finds_a_route_leaves_the_flight_stuck_and_says_so():
 def test_a_failed_upload_skips_the_other_rungs_and_holds():
     detour = Planner(Clock())
     flight, vehicle, planner, clock = make(fail_upload=True, fallbacks=[Rung(name="detour", planner=detour)])
-    flight.handle(position(0.0, 100.0, vy=20.0))
+    flight.handle(position(0.0, 100.0, vy=10.0))  # 4.5 s from the contact's margin
     flight.handle(current(5))
     rec = flight.handle(radar(0.0, 200.0))
     assert rec.status == "upload_failed" and detour.calls == []
@@ -437,3 +456,26 @@ def test_fresh_contacts_are_forgotten_by_vehicle_time_not_wall_time():
     clock.t += 0.2  # another 2 s of flight: gone
     flight.handle(position(0.0, 75.0, t_ms=5000))
     assert flight.tracker.active(flight.vehicle_now()) == []
+
+
+def test_a_replan_first_takes_the_fix_and_contacts_already_queued():
+    flight, vehicle, planner, clock = make()
+    flight.handle(position(0.0, 60.0))
+    vehicle.inbox = [position(0.0, 75.0, t_ms=1500), radar(-150.0, 160.0, oid=7)]
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "verified" and len(planner.calls) == 1
+    start, avoid = planner.calls[0]
+    assert len(avoid) == 2  # the queued contact of the same sweep is avoided by this one re-plan
+    assert start[1] > 75.0  # predicted on from the newest fix, not the one before
+    assert {c.id for c, _ in flight.contacts} == {"radar:1", "radar:7"}
+
+
+def test_a_plan_whose_turns_the_vehicle_cannot_fly_clear_is_not_uploaded():
+    # The planner's detour swings 60 m north within 30 m of travel: fine for its samples, but a
+    # fixed-wing at 20 m/s (41-m turns at 45 degrees of bank) overshoots into the obstacle.
+    flight, vehicle, planner, clock = make()
+    flight.handle(position(0.0, 100.0, vy=20.0))
+    flight.handle(current(5))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "unflyable" and "would enter an obstacle" in rec.message
+    assert vehicle.uploads == [] and len(vehicle.holds) == 1
