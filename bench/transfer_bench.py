@@ -31,7 +31,7 @@ from gcs.transfer.backends import ConnectOptions, open_backend  # noqa: E402
 from gcs.transfer.base import TransferConfig  # noqa: E402
 from gcs.transfer.compare import compare  # noqa: E402
 from gcs.transfer.results import TransferError  # noqa: E402
-from tests.gcs.sample_missions import survey_mission  # noqa: E402
+from sitl.sample_missions import survey_mission  # noqa: E402
 
 RADIO = {"latency_ms": 100.0, "bandwidth": 5700.0}
 

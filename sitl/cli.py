@@ -54,6 +54,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="seconds after boot during which MISSION_COUNT gets NO_SPACE",
     )
+    p.add_argument(
+        "--preload",
+        type=int,
+        default=0,
+        metavar="N",
+        help="boot holding an N-item survey mission around home (N >= 3), e.g. to try downloads",
+    )
 
 
 def config_from_args(args: argparse.Namespace) -> SitlConfig:
@@ -73,6 +80,7 @@ def config_from_args(args: argparse.Namespace) -> SitlConfig:
         log=args.log,
         speedup=args.speedup,
         boot_no_space_s=args.boot_no_space,
+        preload=args.preload,
     )
     if args.home is not None:
         kwargs["home"] = args.home

@@ -23,6 +23,7 @@ class SitlConfig:
     log: str | None = None  # JSON lines file of true state and events
     speedup: float = 1.0
     boot_no_space_s: float = 1.0
+    preload: int = 0  # mission items held at boot (sitl.sample_missions' survey around home); 0: none
     # Drive uploads with MISSION_REQUEST (True) or MISSION_REQUEST_INT (False); None: as the autopilot does.
     legacy_requests: bool | None = None
     # The vehicle's own upload timers; None: the autopilot's (ArduPilot 1 s / 8 s, PX4 0.25 s / 5 s).
@@ -39,6 +40,8 @@ class SitlConfig:
             raise ValueError(f"write_mode must be 'in-place' or 'atomic', not {self.write_mode!r}")
         if not 1 <= self.sysid <= 255:
             raise ValueError(f"sysid must be between 1 and 255, not {self.sysid}")
+        if self.preload != 0 and self.preload < 3:
+            raise ValueError(f"preload must be 0 or a mission of at least 3 items, not {self.preload}")
         if self.speedup <= 0:
             raise ValueError(f"speedup must be > 0, not {self.speedup}")
         if len(self.home) != 3 or abs(self.home[0]) > 90 or abs(self.home[1]) > 180:

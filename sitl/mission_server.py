@@ -180,6 +180,16 @@ class MissionServer:
     def receiving(self, mission_type: int = MISSION_TYPE_MISSION) -> bool:
         return self._uploads[mission_type] is not None
 
+    def preload(self, items: list[RawItem] | tuple[RawItem, ...]) -> None:
+        """Store `items` as if uploaded before boot (kept the way this autopilot keeps them)."""
+        stored = []
+        for item in items:
+            result, kept = self._store.convert(replace(item, mission_type=MISSION_TYPE_MISSION))
+            if result != ACCEPTED or kept is None:
+                raise ValueError(f"item {item.seq} cannot be stored: MAV_MISSION_RESULT {result}")
+            stored.append(kept)
+        self._stored[MISSION_TYPE_MISSION] = stored
+
     def reboot(self) -> None:
         """Stored lists survive; transfers are forgotten and the NO_SPACE window starts again."""
         self._uploads = dict.fromkeys(MISSION_TYPES)

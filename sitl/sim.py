@@ -21,6 +21,7 @@ from sitl.config import SitlConfig
 from sitl.faults import Faults
 from sitl.log import JsonLog
 from sitl.mission_server import ARDUPILOT_TIMING, PX4_TIMING, MissionServer, Peer, ProtocolTiming
+from sitl.sample_missions import survey_mission
 from sitl.signing import secret_from_passphrase
 from sitl.transport import Connection, Transport
 from sitl.vehicle import MISSION_ACTIVE, Vehicle
@@ -96,6 +97,8 @@ class Sitl:
                 self.vehicle.state.mode == "AUTO" and self.vehicle.state.mission_state == MISSION_ACTIVE
             ),
         )
+        if config.preload:
+            self.missions.preload(survey_mission(config.preload, lat=home[0], lon=home[1]))
         self.vehicle = Vehicle(
             home=home,
             mission=lambda: self.missions.stored(MISSION_TYPE_MISSION),

@@ -18,8 +18,8 @@ from missions.items import MissionSet, RawItem
 from sitl.autopilot import home_item
 from sitl.faults import Faults, FaultyPipe
 from sitl.mission_server import MissionServer, Peer
+from sitl.sample_missions import rally_points, square_fence, survey_mission
 from tests.gcs.fakes import items
-from tests.gcs.sample_missions import rally_points, square_fence, survey_mission
 
 HOME = (67.28, 14.40, 0.0)
 

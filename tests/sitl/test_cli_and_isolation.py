@@ -44,6 +44,8 @@ def test_every_option_reaches_the_config():
         "k",
         "--speedup",
         "5",
+        "--preload",
+        "12",
     )
     cfg = config_from_args(args)
     assert (cfg.listen, cfg.sysid, cfg.autopilot, cfg.home) == (
@@ -60,6 +62,7 @@ def test_every_option_reaches_the_config():
         5700.0,
     )
     assert (cfg.seed, cfg.write_mode, cfg.signing_key, cfg.speedup) == (4, "atomic", "k", 5.0)
+    assert cfg.preload == 12
 
 
 def test_bad_home_is_a_clear_argparse_error(capsys):

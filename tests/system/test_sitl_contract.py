@@ -125,3 +125,18 @@ def test_a_crash_in_the_simulator_loop_closes_the_link_and_stop_raises_it():
         sim.stop()
     assert isinstance(caught.value.__cause__, ZeroDivisionError)
     sim.stop()  # stopping again is quiet
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_preloaded_survey_reads_back_at_boot(autopilot):
+    from sitl.sample_missions import survey_mission
+
+    with Sitl(config(autopilot=autopilot, preload=12)) as sim:
+        conn = connect(sim.connect_url)
+        got = download(conn)
+        conn.close()
+    want = survey_mission(12, lat=sim.home[0], lon=sim.home[1])
+    assert len(got) == 12 and [g.command for g in got] == [w.command for w in want]
+    assert [(g.x, g.y) for g in got[1:]] == [(w.x, w.y) for w in want[1:]]
+    with pytest.raises(ValueError, match="preload must be 0 or a mission of at least 3 items"):
+        config(preload=2)

@@ -9,7 +9,7 @@ from gcs.transfer.compare import compare
 from missions.formats import read_mission_file, write_mission_file
 from missions.items import MissionSet
 from sitl import Sitl, SitlConfig
-from tests.gcs.sample_missions import survey_mission
+from sitl.sample_missions import survey_mission
 
 FAST = ["--timeout-ms", "200", "--item-timeout-ms", "50", "--no-progress"]
 

@@ -10,7 +10,7 @@ from gcs.transfer.compare import compare
 from gcs.transfer.session import TransactionalUpload, UploadNotVerified
 from missions.items import MissionSet
 from sitl import Sitl, SitlConfig
-from tests.gcs.sample_missions import rally_points, square_fence, survey_mission
+from sitl.sample_missions import rally_points, square_fence, survey_mission
 
 FAST = TransferConfig(timeout_s=0.2, item_timeout_s=0.05, retries=10)
 

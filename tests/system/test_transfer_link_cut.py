@@ -9,7 +9,7 @@ from gcs.transfer.compare import compare
 from gcs.transfer.session import TransactionalUpload, UploadNotVerified
 from missions.items import MissionSet
 from sitl import Sitl, SitlConfig
-from tests.gcs.sample_missions import survey_mission
+from sitl.sample_missions import survey_mission
 
 FAST = TransferConfig(timeout_s=0.2, item_timeout_s=0.05, retries=5)
 

@@ -11,7 +11,7 @@ from gcs.transfer.compare import compare
 from gcs.transfer.session import TransactionalUpload
 from missions.items import MissionSet
 from sitl import Sitl, SitlConfig
-from tests.gcs.sample_missions import survey_mission
+from sitl.sample_missions import survey_mission
 
 # Loopback round trips are a few ms: short timers, and enough retries that 40 % loss both ways
 # (64 % of exchanges fail) does not exhaust them (0.64 ** 40 ~ 2e-8 per step).

@@ -9,7 +9,7 @@ from gcs.transfer.compare import compare
 from gcs.transfer.native_backend import NativeBackend
 from gcs.transfer.results import TransferError
 from sitl import Sitl, SitlConfig
-from tests.gcs.sample_missions import survey_mission
+from sitl.sample_missions import survey_mission
 
 KEY = "mission-critical"
 SHORT = TransferConfig(timeout_s=0.2, item_timeout_s=0.05, retries=3)

@@ -1,4 +1,6 @@
-"""Missions that look like what the planner produces: home, takeoff, waypoints with radii, speed changes."""
+"""Missions that look like what the planner produces: home, takeoff, waypoints with radii, speed changes;
+a fence and rally points. What `--preload` puts on the simulated vehicle at boot, and what the
+transfer tests and benchmark send it."""
 
 from __future__ import annotations
 
