@@ -15,13 +15,12 @@ from shapely.geometry import LineString
 from shapely.ops import unary_union
 
 from planning.problem import Problem
-from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline
-from planning.search.routing import Point, route_margin
+from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline, timed
+from planning.search.routing import SAMPLE_DT, Point, route_margin
 from planning.visibility import NoPathError, shortest_path
 
-# Samples a second apart join points of an arc by chords that cut inside it by up to ~1 m at the
-# turn radii used here; a detour must keep at least that from the obstacle.
-CHORD_ALLOWANCE_M = 2.0
+# Kept between the obstacle and the chords the UAV flies between samples.
+CHORD_ALLOWANCE_M = 1.0
 MARGIN_STEPS = (1.0, 1.25, 1.5, 2.0, 3.0)  # of the routing margin, tried in turn
 
 
@@ -86,11 +85,17 @@ def _around(ends: list[Point], polys: list, near: object, limits: Limits) -> Tra
             break  # the cut points themselves lie within this margin
         corners = [*ends[:2], *middle, *ends[4:]]
         around = rounded_polyline(corners, limits)
-        if not LineString(around.xy).intersects(near):
+        if not _flown(around, limits).intersects(near):
             return around
     if not corners:
         raise NoPathError(f"no way around the obstacles from {ends[2]} to {ends[3]} on the pattern")
     return flyover_polyline(corners, limits)
+
+
+def _flown(trk: Track, limits: Limits) -> LineString:
+    """What the UAV flies of a track: the chords between its samples, SAMPLE_DT apart."""
+    samples = timed(trk, limits, SAMPLE_DT, v_start=limits.v_max, v_end=limits.v_max)
+    return LineString([(p.x, p.y) for p in samples]) if len(samples) > 1 else LineString(trk.xy)
 
 
 def _runs(mask: np.ndarray, gap: int) -> list[tuple[int, int]]:

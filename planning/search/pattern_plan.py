@@ -102,6 +102,14 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
         inbound = spiral.los_entry(corners[-2], p0, h0, limits)
         if len(corners) > 2:
             inbound = rounded_polyline(corners[:-1], limits) + inbound
+        if problem.known_obstacles and _blocked(inbound, problem):
+            # The steered-in leg swings into an obstacle: the routed corners instead, the last one
+            # rounded onto the pattern's first step.
+            if len(piece.xy) > 1:
+                inbound = rounded_polyline([*corners, tuple(map(float, piece.xy[1]))], limits)
+                piece = Track(piece.xy[1:], piece.v_limit[1:])
+            else:
+                inbound = rounded_polyline(corners, limits)
         full = inbound + piece + back
         samples = timed(full, limits, SAMPLE_DT, mass=problem.vehicle.mass)
         paths.append(UavPath(name=u.name, samples=tuple(samples), arrival_index=len(samples) - 1))
