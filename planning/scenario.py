@@ -11,7 +11,8 @@ Tables and keys (x north, y east of home, metres; defaults in planning/problem.p
           goal = [x, y] (or goal_lat_lon), base = [x, y] (or base_lat_lon: return and stay)
   [[waypoint]] at = [x, y] or lat_lon = [lat, lon], tolerance, name
   [[obstacle]] at/lat_lon + half_size | corners = [x_min, y_min, x_max, y_max] | polygon =
-               [[x, y], ...]; known (default true), kind ("obstacle" | "no_fly"), name
+               [[x, y], ...] | polygon_lat_lon = [[lat, lon], ...]; known (default true),
+               kind ("obstacle" | "no_fly"), name
 Unknown keys are rejected. The raw tables stay reachable (`load_scenario_tables`,
 `problem_from_tables`) so planners with their own tables ([search]) reuse this parsing.
 """
@@ -51,7 +52,8 @@ _BOUNDS_KEYS = {"corners"}
 # connect/sysid: which vehicle flies this UAV (read by gcs.flight, ignored by the planners)
 _UAV_KEYS = {"name", "start", "final", "goal", "goal_lat_lon", "base", "base_lat_lon", "connect", "sysid"}
 _WAYPOINT_KEYS = {"at", "lat_lon", "tolerance", "name"}
-_OBSTACLE_KEYS = {"at", "lat_lon", "half_size", "corners", "polygon", "known", "kind", "name"}
+_OBSTACLE_KEYS = {"at", "lat_lon", "half_size", "corners", "polygon", "polygon_lat_lon", "known", "kind",
+                  "name"}
 _TOP_KEYS = {"home", "vehicle", "planner", "bounds", "uav", "waypoint", "obstacle", *FOREIGN_TABLES}
 
 
@@ -220,10 +222,10 @@ class _Geo:
 
 
 def _obstacle(w: _Where, geo: _Geo, i: int, t: dict[str, Any]) -> Obstacle:
-    shapes = [k for k in ("half_size", "corners", "polygon") if k in t]
+    shapes = [k for k in ("half_size", "corners", "polygon", "polygon_lat_lon") if k in t]
     if len(shapes) != 1:
         raise w.error("obstacle", i, None,
-                      "give exactly one of half_size (with at or lat_lon), corners, polygon")
+                      "give exactly one of half_size (with at or lat_lon), corners, polygon, polygon_lat_lon")
     kw: dict[str, Any] = {
         "known": _bool(w, "obstacle", i, t, "known", default=True),
         "kind": _string(w, "obstacle", i, t, "kind", default="obstacle"),
@@ -243,16 +245,19 @@ def _obstacle(w: _Where, geo: _Geo, i: int, t: dict[str, Any]) -> Obstacle:
             raise w.error("obstacle", i, "corners", "must be [x_min, y_min, x_max, y_max] with min < max")
         poly = ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
     else:
+        key = shapes[0]
         if "at" in t or "lat_lon" in t:
-            raise w.error("obstacle", i, "at", "not used with polygon")
-        raw = t["polygon"]
+            raise w.error("obstacle", i, "at", f"not used with {key}")
+        what = "[lat, lon]" if key == "polygon_lat_lon" else "[x, y]"
+        raw = t[key]
         if not isinstance(raw, list) or len(raw) < 3:
-            raise w.error("obstacle", i, "polygon", "must be a list of at least 3 [x, y] corners")
+            raise w.error("obstacle", i, key, f"must be a list of at least 3 {what} corners")
         pts = []
         for j, p in enumerate(raw):
             if not isinstance(p, list) or len(p) != 2 or not all(_is_num(v) for v in p):
-                raise w.error("obstacle", i, "polygon", f"corner {j} must be [x, y] numbers")
-            pts.append((float(p[0]), float(p[1])))
+                raise w.error("obstacle", i, key, f"corner {j} must be {what} numbers")
+            corner = (float(p[0]), float(p[1]))
+            pts.append(geo.local(w, "obstacle", i, key, corner) if key == "polygon_lat_lon" else corner)
         poly = tuple(pts)
     try:
         return Obstacle(polygon=poly, **kw)

@@ -85,3 +85,16 @@ def test_search_table_and_base_are_accepted_and_tables_are_reusable():
     assert tables["search"]["pattern"] == "spiral"
     p = problem_from_tables(tables)
     assert p.uavs[0].base == (0.0, 0.0)
+
+
+def test_obstacle_polygon_in_lat_lon_becomes_local_corners():
+    corners = "polygon_lat_lon = [[67.2809, 14.4019], [67.2809, 14.4030], [67.2815, 14.4030]]"
+    p = load_scenario(BASE.replace("at = [100.0, 100.0]\nhalf_size = 20.0", corners))
+    xs, ys = zip(*p.obstacles[0].polygon, strict=True)
+    assert min(xs) == pytest.approx(100.4, abs=1.0) and max(xs) == pytest.approx(167.4, abs=1.0)
+    # 0.001 deg of longitude is ~43 m east at 67.28 deg
+    assert min(ys) == pytest.approx(81.7, abs=1.5) and max(ys) == pytest.approx(129.0, abs=1.5)
+    bad = BASE.replace("at = [100.0, 100.0]\nhalf_size = 20.0",
+                       "polygon_lat_lon = [[67.28, 14.40], [95.0, 1.0], [1, 2]]")
+    with pytest.raises(ScenarioError, match=r"obstacle\[0\]\.polygon_lat_lon: latitude must be in"):
+        load_scenario(bad)
