@@ -58,18 +58,24 @@ def detour_plan(start: State, goal: XY, polygons: Sequence[Polygon], *, dt: floa
     itself would cross one."""
     speed = max(math.hypot(start[2], start[3]), 1.0)
     route = shortest_path(start[:2], goal, list(polygons))
-    turn = _turn_onto(start, route[1], max_bank_deg)
+    shapes = [ShapelyPolygon(p) for p in polygons]
+
+    def turn_onto(target: XY) -> list[State]:
+        turn = _turn_onto(start, target, max_bank_deg)
+        if len(turn) > 1:
+            line = LineString([(s[0], s[1]) for s in turn])
+            if any(g.intersects(line) and not g.touches(line) for g in shapes):
+                raise NoPathError("the turn onto the detour would cross an obstacle")
+        return turn
+
+    turn = turn_onto(route[1])
     for _ in range(3):  # the turn moves the start: aim again from where it ends
         again = shortest_path(turn[-1][:2], goal, list(polygons))
         if math.dist(again[1], route[1]) < 1.0:
             break
         route = again
-        turn = _turn_onto(start, route[1], max_bank_deg)
+        turn = turn_onto(route[1])
     arc = [(s[0], s[1]) for s in turn]
-    if len(arc) > 1:
-        line = LineString(arc)
-        if any(ShapelyPolygon(p).intersects(line) and not ShapelyPolygon(p).touches(line) for p in polygons):
-            raise NoPathError("the turn onto the detour would cross an obstacle")
     route = shortest_path(arc[-1], goal, list(polygons))
     samples: list[Sample] = []
     t = 0.0

@@ -297,9 +297,10 @@ class LiveFlight:
 
     def vehicle_now(self) -> float:
         """The vehicle's clock now: its last fix's time_boot_ms, run on at the measured rate. Every
-        policy that depends on time uses it, so a simulator's speed-up changes nothing."""
+        policy that depends on time uses it, so a simulator's speed-up changes nothing. Before the
+        first fix there is no vehicle clock: 0."""
         if self.vehicle_time_s is None or self._last_fix is None:
-            return self.clock()
+            return 0.0
         return self.vehicle_time_s + (self.clock() - self._last_fix[0]) * (self._rate or 1.0)
 
     def _finish(self, why: str) -> None:
@@ -364,8 +365,9 @@ class LiveFlight:
             self._unresolved.pop(c.id, None)
             self._first_conflict.pop(c.id, None)
         else:
-            # Still in the way of the mission the vehicle flies: try again on a later sighting.
-            self._unresolved[c.id] = self.vehicle_now()
+            # Still in the way of the mission the vehicle flies: try again on a later sighting (at
+            # once if there was no fix yet: then there is no vehicle clock to wait by either).
+            self._unresolved[c.id] = self.vehicle_now() if self.pose is not None else -math.inf
         return rec
 
     def _drain(self, limit: int = 64) -> None:

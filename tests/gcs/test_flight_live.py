@@ -479,3 +479,12 @@ def test_a_plan_whose_turns_the_vehicle_cannot_fly_clear_is_not_uploaded():
     rec = flight.handle(radar(0.0, 200.0))
     assert rec.status == "unflyable" and "would enter an obstacle" in rec.message
     assert vehicle.uploads == [] and len(vehicle.holds) == 1
+
+
+def test_a_contact_seen_before_the_first_fix_is_planned_at_its_next_sighting():
+    flight, vehicle, planner, clock = make()
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "no_position"
+    flight.handle(position(0.0, 20.0, t_ms=500))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec is not None and rec.status == "verified"
