@@ -9,6 +9,16 @@ the first one ahead of the vehicle; until that upload is verified the old missio
 vehicle and stays the one we track. Latency is measured from the contact's arrival to the verified
 upload and logged with every re-plan.
 
+When that re-plan is not verified (infeasible, no solution in time, unsafe, unflyable, upload
+refused) the vehicle must not fly on into the contact. A ladder follows, each rung logged with its
+reason: the MILP again with the autopilot's full bank and a metre of margin, then a geometric
+detour (visibility graph, entered by a turn the vehicle can fly), each while there is time before
+the vehicle reaches the contact; then a hold without any upload -- a loiter clear of every known
+obstacle (MAV_CMD_DO_REPOSITION in GUIDED) or RTL when the way home is clear -- with the operator
+told in a sentence, and re-plans from the hold until one is verified and AUTO resumes. Every plan
+is also flown through a bank-limited model of the autopilot's guidance before upload, since clear
+samples do not make clear turns. Timing policies run on the vehicle's clock (time_boot_ms).
+
 Everything that touches the world is injected (vehicle port, planner, converter, geodesy, clock),
 so this module is driven in unit tests by fakes and in the CLI by the real link.
 """

@@ -90,6 +90,7 @@ def _fly_options(args: argparse.Namespace) -> FlyOptions:
         replan=args.replan, arm=args.arm, policy=Policy(args.policy),
         settings=ReplanSettings(contact_half_size=args.contact_size, margin=args.margin),
         move_threshold_m=args.move_threshold, replan_time_limit=args.replan_time_limit,
+        fallback=not args.no_fallback,
         radar_udp=args.radar_udp, timeout_s=args.timeout,
     )
 
@@ -111,6 +112,9 @@ def cmd_fly(args: argparse.Namespace) -> int:
     for r in f.replans:
         print(f"Re-plan for {r.contact.id} at ({r.contact.x:.0f}, {r.contact.y:.0f}): {r.status}, "
               f"latency {r.latency_s:.2f} s. {r.message}")
+    for e in f.log.events:
+        if e["type"] in ("hold", "stuck"):
+            print(f"{e['type'].capitalize()}: {e['message']}.")
     if args.out:
         Path(args.out).write_text(f.plan.to_json(), encoding="utf-8")
     if args.plot:
@@ -164,6 +168,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a remembered contact that moves this far counts as new")
     p.add_argument("--replan-time-limit", type=float, default=0.4, metavar="S",
                    help="solver time for the first MILP re-plan (the fallback ladder follows)")
+    p.add_argument("--no-fallback", action="store_true",
+                   help="after a failed re-plan only hold (no full-bank MILP or detour rungs)")
     p.add_argument("--radar-udp", metavar="udpin:HOST:PORT", help="also take JSON-line contacts from here")
     p.add_argument("--timeout", type=float, metavar="S", help="give up on the flight after this long")
     p.set_defaults(func=cmd_fly)

@@ -117,6 +117,15 @@ def test_fresh_policy_treats_every_sighting_as_new_and_forgets_unseen_contacts()
     assert tr.active(10.0) == []
 
 
+def test_fresh_policy_forgets_on_the_clock_it_is_given_not_the_receive_time():
+    # Sightings stamped with the vehicle's clock (`at`), received at wall times far away.
+    tr = ContactTracker(policy=Policy.FRESH, forget_after_s=3.0)
+    tr.observe(c("a", 0, 200, 5000.0), at=10.0)
+    tr.observe(c("b", 50, 50, 5000.1), at=12.0)
+    assert {k.id for k in tr.active(12.5)} == {"a", "b"}
+    assert {k.id for k in tr.active(13.5)} == {"b"}
+
+
 def test_conflict_with_the_remaining_path():
     region = square((0.0, 200.0), 50.0)
     assert conflicts(region, [(0, 0), (0, 300)])
