@@ -153,7 +153,7 @@ class Operation:
             last = f"; its last answer was MAV_MISSION_{RESULT_NAME[self.odd_ack]}"
         self._finish(TransferError(
             f"The vehicle stopped answering during {self.name} of the {self._type_name} "
-            f"({self.config.retries} re-sends without an answer, {waited:.1f} s in{last}).",
+            f"({self.config.retries} retries without an answer, {waited:.1f} s in{last}).",
             kind="timeout",
         ))
 
