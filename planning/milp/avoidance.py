@@ -105,7 +105,7 @@ def add_obstacles(m: Model) -> None:
 def _big(m: Model, p: int, k: int, normal: np.ndarray, off: float) -> float:
     if not m.formulation.tight_big_m:
         return m.thesis_big_m
-    lo, _ = lin_range(m.reach[p].forward[k], normal)
+    lo, _ = lin_range(m.bounding_set(p, k), normal)
     return max(0.0, off - lo)
 
 
@@ -143,7 +143,7 @@ def add_separation(m: Model) -> None:
                             satisfied &= lo_f >= d
                         else:
                             satisfied = False
-                        lo, _ = _diff_range(m.reach[p].forward[k], m.reach[q].forward[k], a)
+                        lo, _ = _diff_range(m.bounding_set(p, k), m.bounding_set(q, k), a)
                         big = max(0.0, d - lo) if m.formulation.tight_big_m else 2 * m.thesis_big_m
                         cols = [int(m.state[p][k, 0]), int(m.state[p][k, 1]),
                                 int(m.state[q][k, 0]), int(m.state[q][k, 1])]

@@ -73,11 +73,16 @@ def _lp_value(h: QuietHighs) -> float:
     return math.inf
 
 
-def _visit_fuel(m: Model, p: int, at: tuple[float, float], tol: float, steps: list[int]) -> dict[int, float]:
-    """V(k) for the given steps: least fuel to pass within tol of `at` at step k, then meet the target."""
+def _visit_fuel(m: Model, p: int, at: tuple[float, float], tol: float, steps: list[int],
+                budget: Budget | None = None) -> dict[int, float]:
+    """V(k) for the given steps: least fuel to pass within tol of `at` at step k, then meet the target.
+    Steps left when the budget runs out get 0, which is still a valid (if useless) bound."""
     h, s, b = _free_lp(m, p)
     out = {}
     for k in steps:
+        if budget is not None and budget.expired():
+            out[k] = 0.0
+            continue
         xs, ys = int(s[k, 0]), int(s[k, 1])
         keep = [(b.lb[j], b.ub[j]) for j in (xs, ys)]
         h.changeColsBounds(2, np.array([xs, ys], dtype=np.int32), np.array([at[0] - tol, at[1] - tol]),
@@ -145,7 +150,7 @@ def add_cuts(m: Model, budget: Budget | None = None) -> None:
                 steps = [k for q, k, _ in cand if q == p]
                 if not steps:
                     continue
-                v = _visit_fuel(m, p, w.at, pr.tolerance(w), steps)
+                v = _visit_fuel(m, p, w.at, pr.tolerance(w), steps, budget)
                 if len(pr.uavs) == 1:
                     single.append(v)
                 for q, k, col in cand:

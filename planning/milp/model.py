@@ -39,6 +39,8 @@ class Model:
     speed_binaries: dict[tuple[int, int], list[int]] = field(default_factory=dict)
     # Found while building: a family whose every option was pruned away (model is infeasible).
     blocked: list[tuple[str, str]] = field(default_factory=list)
+    # Cap on the total velocity change from a fuel budget (build(fuel_cap=...)), None: no cap.
+    dv_max: float | None = None
     # Least fuel of the obstacle-free tour (cuts.tour_bound), when computed.
     fuel_bound: float | None = None
 
@@ -69,11 +71,17 @@ class Model:
         first = min(cols)
         return None if k < first else cols[max(cols)]
 
+    def bounding_set(self, p: int, k: int):
+        """A set holding UAV p's position at step k in every feasible plan: the two-sided reachable
+        set when the target is met at the last step (nothing is relaxed before it), else the forward one."""
+        full = self.reach[p].full[k]
+        return full if self.arrival_kind(p) != "arrival" and not full.is_empty else self.reach[p].forward[k]
+
     def big_m_axis(self, p: int, k: int, axis: int, ref: float, sign: int) -> float:
         """Smallest M with sign*(q_k - ref) <= M for every reachable q_k (q = x or y)."""
         if not self.formulation.tight_big_m:
             return self.thesis_big_m
-        x0, y0, x1, y1 = axis_range(self.reach[p].forward[k])
+        x0, y0, x1, y1 = axis_range(self.bounding_set(p, k))
         lo, hi = (x0, x1) if axis == 0 else (y0, y1)
         return max(0.0, (hi - ref) if sign > 0 else (ref - lo))
 
@@ -85,14 +93,25 @@ class Model:
         return max(THESIS_BIG_M, 4 * span)
 
 
-def build(problem: Problem, n_steps: int, formulation: Formulation, *, with_cuts: bool = True) -> Model:
-    """The whole model; with_cuts=False leaves the cuts to a later `add_cuts` (after a warm start)."""
+def build(problem: Problem, n_steps: int, formulation: Formulation, *, with_cuts: bool = True,
+          fuel_cap: float | None = None) -> Model:
+    """The whole model; with_cuts=False leaves the cuts to a later `add_cuts` (after a warm start).
+
+    fuel_cap (min-fuel only): only plans using at most this much fuel are wanted (an incumbent's
+    fuel). Total velocity change is then at most dt * cap / mass, which shrinks the reachable sets,
+    the big-M values and the velocity bounds; a row keeps the fuel under the cap.
+    """
     from planning.milp import avoidance, cuts, motion, targets
 
     m = Model(problem=problem, n_steps=n_steps, formulation=formulation)
     m.pieces = pieces(problem)
+    if fuel_cap is not None and problem.planner.cost == "fuel":
+        m.dv_max = problem.planner.dt * fuel_cap / problem.vehicle.mass
     for p, u in enumerate(problem.uavs):
-        m.reach.append(uav_reach(problem, u, n_steps, target_at_end=m.arrival_kind(p) is not None))
+        m.reach.append(uav_reach(problem, u, n_steps, target_at_end=m.arrival_kind(p) is not None,
+                                 dv_max=m.dv_max))
+        if m.arrival_kind(p) == "end" and any(r.is_empty for r in m.reach[p].full[1:]):
+            m.blocked.append((f"target[{u.name}]", "cannot be reached within the horizon"))
     motion.add_states(m)
     targets.add_targets(m)  # before min speed and avoidance: they are relaxed after arrival
     motion.add_motion_limits(m)
@@ -101,6 +120,9 @@ def build(problem: Problem, n_steps: int, formulation: Formulation, *, with_cuts
     avoidance.add_obstacles(m)
     avoidance.add_separation(m)
     targets.add_cost(m)
+    if m.dv_max is not None:
+        cols = [int(c) for w in m.fuel for c in w.ravel()]
+        m.b.le(cols, [1.0] * len(cols), fuel_cap, "cost")
     if formulation.cuts and with_cuts:
         cuts.add_cuts(m)
     return m

@@ -34,8 +34,9 @@ def add_states(m: Model) -> None:
             x0, y0, x1, y1 = _position_box(m, p, k)
             cols[k, 0] = b.var(x0, x1)
             cols[k, 1] = b.var(y0, y1)
-            cols[k, 2] = b.var(-vmax, vmax)
-            cols[k, 3] = b.var(-vmax, vmax)
+            dv = math.inf if m.dv_max is None else m.dv_max
+            cols[k, 2] = b.var(max(-vmax, u.start[2] - dv), min(vmax, u.start[2] + dv))
+            cols[k, 3] = b.var(max(-vmax, u.start[3] - dv), min(vmax, u.start[3] + dv))
         f = np.array([[b.var(-fmax, fmax), b.var(-fmax, fmax)] for _ in range(n)], dtype=np.int64)
         m.state.append(cols)
         m.force.append(f)
@@ -63,7 +64,7 @@ def _position_box(m: Model, p: int, k: int) -> tuple[float, float, float, float]
         box = (bounds.x_min, bounds.y_min, bounds.x_max, bounds.y_max)
     if not m.formulation.prune:
         return box
-    x0, y0, x1, y1 = axis_range(m.reach[p].forward[k])
+    x0, y0, x1, y1 = axis_range(m.bounding_set(p, k))
     return max(box[0], x0), max(box[1], y0), min(box[2], x1), min(box[3], y1)
 
 

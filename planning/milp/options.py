@@ -16,15 +16,19 @@ class Formulation:
     # `gcs plan` (offline, quality first) turns it on.
     improve: bool = False
     cuts: bool = True  # visit-fuel and visit-time cuts (planning/milp/cuts.py)
-    tour_bound: bool = True  # with cuts: fuel >= the obstacle-free two-waypoint tour's least fuel
+    tour_bound: bool = True
+    # min fuel: rebuild with the warm start's fuel as a cap on the total velocity change
+    fuel_cap: bool = True
+    # HiGHS's own sub-MIP heuristics in the search even when a warm start is given
+    solver_heuristics: bool = False  # with cuts: fuel >= the obstacle-free two-waypoint tour's least fuel
 
     @classmethod
     def thesis(cls) -> Formulation:
         """The plain formulation of thesis ch. 3: no pruning, global big-M, one binary per direction."""
         return cls(prune=False, tight_big_m=False, min_speed_encoding="direction", warm_start=False,
-                   cuts=False)
+                   cuts=False, tour_bound=False, fuel_cap=False)
 
     def describe(self) -> str:
-        levers = ("prune", "tight_big_m", "warm_start", "improve", "cuts", "tour_bound")
+        levers = ("prune", "tight_big_m", "warm_start", "improve", "cuts", "tour_bound", "fuel_cap")
         on = [k for k in levers if getattr(self, k)]
         return "+".join(on + [f"minspeed={self.min_speed_encoding}"])

@@ -53,11 +53,15 @@ class UavReach:
     full: list[Polygon]  # also uses the target: valid for steps before arrival
 
 
-def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool) -> UavReach:
+def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool,
+              dv_max: float | None = None) -> UavReach:
     """Reachable sets for steps 0..n_steps.
 
     target_at_end: the target must be reached by the last step (fuel cost with goal/final, or any
     arrival-type target), so a backward disc from it bounds every step before arrival.
+    dv_max: a cap on the total velocity change (a fuel budget F gives dt * F / mass, since
+    |dv| <= dt/m |f|_2 <= dt/m |f|_1 at each step): speeds stay within dv_max of the start (and of
+    the final velocity) and positions within dv_max * t of the coasting line.
     """
     v = problem.vehicle
     dt = problem.planner.dt
@@ -65,6 +69,10 @@ def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool) 
     p0 = np.array(uav.start[:2])
     v0 = np.array(uav.start[2:])
     s0 = float(np.hypot(*v0))
+    dv = math.inf if dv_max is None else max(0.0, dv_max)
+    vmax = min(vmax, s0 + dv)
+    if uav.final is not None and uav.base is None and uav.goal is None:
+        vmax = min(vmax, float(np.hypot(uav.final[2], uav.final[3])) + dv)
     area = area_box(problem, pad=vmax * dt * n_steps + 10.0)
     target = uav.target
     tol = problem.planner.waypoint_tolerance
@@ -74,7 +82,8 @@ def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool) 
         if k == 0:
             fwd = Point(p0).buffer(1e-3, quad_segs=2)
         else:
-            fwd = disc(p0, travel_bound(t, s0, a, vmax)).intersection(disc(p0 + v0 * t, 0.5 * a * t * t))
+            fwd = disc(p0, travel_bound(t, s0, a, vmax)).intersection(
+                disc(p0 + v0 * t, min(0.5 * a * t * t, dv * t)))
             fwd = fwd.intersection(area)
         forward.append(fwd)
         if target_at_end and target is not None and k > 0:
@@ -82,7 +91,8 @@ def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool) 
             back = disc(target, vmax * tau + tol * math.sqrt(2) + 1e-6)
             if uav.final is not None and uav.base is None and uav.goal is None:
                 vf = np.array(uav.final[2:])
-                back = back.intersection(disc(np.array(uav.final[:2]) - vf * tau, 0.5 * a * tau * tau + 1e-3))
+                dev = min(0.5 * a * tau * tau, dv * tau)
+                back = back.intersection(disc(np.array(uav.final[:2]) - vf * tau, dev + 1e-3))
             full.append(fwd.intersection(back))
         else:
             full.append(fwd)

@@ -34,6 +34,7 @@ class RunResult:
     time_s: float
     first_feasible_s: float | None
     model_status: str
+    nodes: int = 0  # branch-and-bound nodes: the work, free of the machine's load
 
 
 def _num(v: float) -> float | None:
@@ -57,8 +58,12 @@ MIN_RUN_S = 0.01  # below this a HiGHS run cannot even read the model: not start
 def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.ndarray | None = None,
         progress: Callable[[SolveProgress], None] | None = None, feasibility_only: bool = False,
         threads: int | None = None, clock_offset: float = 0.0,
-        clock: Callable[[], float] = time.monotonic) -> RunResult:
-    """Solve; times in progress reports and first_feasible_s are offset by `clock_offset` seconds."""
+        clock: Callable[[], float] = time.monotonic, sub_mip_heuristics: bool = True) -> RunResult:
+    """Solve; times in progress reports and first_feasible_s are offset by `clock_offset` seconds.
+
+    sub_mip_heuristics=False switches off HiGHS's RINS/RENS-type heuristics, which spend most of
+    the root's time on these models and rarely beat a good MIP start (fig. 4.9: 3.9 s instead of 9.8 s).
+    """
     if time_limit < MIN_RUN_S:
         return RunResult("no_solution", None, None, None, None, 0.0, None, "not started: no time left")
     h = QuietHighs()
@@ -69,6 +74,9 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
         h.setOptionValue("threads", int(threads))
     if feasibility_only:
         h.setOptionValue("mip_max_improving_sols", 1)
+    if not sub_mip_heuristics:
+        for name in ("rins", "rens", "root_reduced_cost", "zi_round", "shifting"):
+            h.setOptionValue(f"mip_heuristic_run_{name}", False)
     builder.to_highs(h)
     if feasibility_only:
         n = builder.n_cols
@@ -126,4 +134,5 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
     if has_sol and not first:
         first.append(elapsed + clock_offset)
     return RunResult(status=status, x=x, objective=obj, bound=bound, gap=gap, time_s=elapsed,
-                     first_feasible_s=first[0] if first else None, model_status=h.modelStatusToString(ms))
+                     first_feasible_s=first[0] if first else None, model_status=h.modelStatusToString(ms),
+                     nodes=int(info.mip_node_count))

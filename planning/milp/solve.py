@@ -34,9 +34,10 @@ def _check(problem: Problem) -> None:
 # Shares of the budget: the warm start's LPs answer in milliseconds when the route's fixings fit, so
 # half the budget is only spent when they do not; the improvement pass takes part of what is left,
 # and at least the rest goes to the full search that proves the bound (and may improve on both).
-WARM_SHARE = 0.5
+WARM_SHARE = 0.7
 WARM_CAP_S = 6.0
 IMPROVE_SHARE = 0.4
+CAP_MIN_S = 2.0  # the capped rebuild (build(fuel_cap=...)) is worth its build time only with more left
 TOUR_SHARE, TOUR_CAP_S = 0.3, 3.0  # the tour bound's LPs (cuts.tour_bound); cut short, still valid
 
 
@@ -75,7 +76,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         if m.blocked:
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:
-            r, start, warm_s = _search(m, f, budget, problem.planner.mip_gap, progress)
+            r, start, warm_s, m = _search(m, f, budget, problem.planner.mip_gap, progress)
         if r.status == "infeasible" and auto and attempt < tries - 1:
             n = int(n * 1.4) + 1
             continue
@@ -94,6 +95,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         "warm_start_found": start is not None,
         "first_feasible_s": warm_s if start is not None else r.first_feasible_s,
         "time_limit_s": limit,
+        "nodes": r.nodes,
     }
     if r.status == "infeasible":
         quick = quick_reason(m)
@@ -108,7 +110,8 @@ def solve(problem: Problem, *, time_limit: float | None = None,
 
 
 def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
-            progress: Callable[[SolveProgress], None] | None) -> tuple[RunResult, np.ndarray | None, float]:
+            progress: Callable[[SolveProgress], None] | None,
+            ) -> tuple[RunResult, np.ndarray | None, float, Model]:
     """Warm start, improvement and the full search of one built model, all within `budget`."""
     clock = budget.clock
     found: list[float] = []
@@ -120,7 +123,11 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
 
     start = None
     if f.warm_start:
-        start = mip_start(m, budget.sub(budget.slice(WARM_CAP_S, WARM_SHARE)), on_found=on_found)
+        warm = budget.sub(budget.slice(WARM_CAP_S, WARM_SHARE))
+        start = mip_start(m, warm, on_found=on_found)
+        capping = f.fuel_cap and m.problem.planner.cost == "fuel" and budget.left() > CAP_MIN_S
+        if start is not None and capping:
+            m, start = _capped(m, start, warm)
     warm_s = found[0] if found else 0.0
     if f.cuts:
         # after the warm start, whose LPs do not need them
@@ -130,12 +137,28 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
         if progress:
             progress(SolveProgress(budget.elapsed(), float(np.dot(m.b.cost, start)), None, None, "incumbent"))
     r = run(m.b, time_limit=budget.slice(), mip_gap=mip_gap, start=start, progress=progress,
-            clock_offset=budget.elapsed(), clock=clock)
+            clock_offset=budget.elapsed(), clock=clock,
+            sub_mip_heuristics=f.solver_heuristics or start is None)
     if r.x is None and start is not None:
         # the search had no time left to read the start back: the start is the plan, bound unknown
         obj = float(np.dot(m.b.cost, start))
         r = RunResult("feasible", start, obj, None, None, r.time_s, None, r.model_status)
-    return r, start, warm_s
+    return r, start, warm_s, m
+
+
+def _capped(m: Model, start: np.ndarray, budget: Budget) -> tuple[Model, np.ndarray]:
+    """The model again with the warm start's fuel as a cap (build(fuel_cap=...)), and its own start.
+
+    The first start satisfies every row the cap adds, so the route's fixings that found it find it
+    again; if they do not within the budget, the uncapped model and start are kept.
+    """
+    cap = float(np.dot(m.b.cost, start))
+    cap = cap * (1 + 1e-6) + 1e-9
+    capped = build(m.problem, m.n_steps, m.formulation, with_cuts=False, fuel_cap=cap)
+    if capped.blocked:
+        return m, start
+    again = mip_start(capped, budget.sub(budget.slice(share=0.5)), polish=0.0)
+    return (capped, again) if again is not None else (m, start)
 
 
 def explain(problem: Problem, *, time_limit: float = 30.0, formulation: Formulation | None = None,

@@ -152,6 +152,11 @@ def test_levers_do_not_change_the_optimum():
     assert fast.status == plain.status == "optimal"
     assert fast.objective == pytest.approx(plain.objective, rel=1e-3)
     assert fast.extra["binaries"] < plain.extra["binaries"]
+    # the fuel cap (reachable sets shrunk by the warm start's fuel) prunes binaries, not plans
+    uncapped = solve(pr, formulation=Formulation(fuel_cap=False, solver_heuristics=True))
+    assert uncapped.status == "optimal"
+    assert fast.objective == pytest.approx(uncapped.objective, rel=1e-3)
+    assert fast.extra["binaries"] <= uncapped.extra["binaries"]
 
 
 @pytest.mark.parametrize("kw,family,words", [
