@@ -11,9 +11,9 @@ upload and logged with every re-plan.
 
 When that re-plan is not verified (infeasible, no solution in time, unsafe, unflyable, upload
 refused) the vehicle must not fly on into the contact. A ladder follows, each rung logged with its
-reason: the MILP again with the autopilot's full bank and a metre of margin, then a geometric
-detour (visibility graph, entered by a turn the vehicle can fly), each while there is time before
-the vehicle reaches the contact; then a hold without any upload -- a loiter clear of every known
+reason: a geometric detour (visibility graph, wide margin, entered by a turn the vehicle can fly),
+then the MILP again with the autopilot's full bank and a metre of margin while there is time
+before the vehicle reaches the contact; then a hold without any upload -- a loiter clear of every known
 obstacle (MAV_CMD_DO_REPOSITION in GUIDED) or RTL when the way home is clear -- with the operator
 told in a sentence, and re-plans from the hold until one is verified and AUTO resumes. Every plan
 is also flown through a bank-limited model of the autopilot's guidance before upload, since clear
@@ -62,6 +62,7 @@ MISSION_STATE_COMPLETE = 5  # MAVLink MISSION_STATE enum
 KEPT = "the vehicle stays on its previous verified mission"
 UPLOAD_FAILURES = ("upload_failed", "upload_failed_unknown")
 LOITER_COMMANDS = (17, 18, 19, 31)  # MAV_CMD_NAV_LOITER_UNLIM, _TURNS, _TIME, _TO_ALT
+MAV_CMD_NAV_TAKEOFF = 22
 
 
 class FlightError(GcsError):
@@ -161,6 +162,7 @@ class ReplanSettings:
     max_bank_deg: float = 45.0  # the autopilot's bank limit (ArduPlane ROLL_LIMIT_DEG): hold turns
     loiter_ccw: bool = False  # the autopilot can be told to loiter counter-clockwise
     max_resumes: int = 8  # failed re-plans from a hold before the flight is left holding
+    clock_rate: float | None = None  # vehicle s per wall s if known (1: a real vehicle); else measured
 
 
 @dataclass(kw_only=True)
@@ -305,13 +307,16 @@ class LiveFlight:
         if math.dist((self.pose.x, self.pose.y), (s.x, s.y)) <= 1.5 * radius + 10.0:
             self._finish(f"loitering at item {self.current_seq}, the plan's last")
 
+    def _clock_rate(self) -> float:
+        return self._rate or self.settings.clock_rate or 1.0
+
     def vehicle_now(self) -> float:
         """The vehicle's clock now: its last fix's time_boot_ms, run on at the measured rate. Every
         policy that depends on time uses it, so a simulator's speed-up changes nothing. Before the
         first fix there is no vehicle clock: 0."""
         if self.vehicle_time_s is None or self._last_fix is None:
             return 0.0
-        return self.vehicle_time_s + (self.clock() - self._last_fix[0]) * (self._rate or 1.0)
+        return self.vehicle_time_s + (self.clock() - self._last_fix[0]) * self._clock_rate()
 
     def _finish(self, why: str) -> None:
         if self.holding is not None:
@@ -377,7 +382,7 @@ class LiveFlight:
         else:
             # Still in the way of the mission the vehicle flies: try again on a later sighting (at
             # once if there was no fix yet: then there is no vehicle clock to wait by either).
-            self._unresolved[c.id] = self.vehicle_now() if self.pose is not None else -math.inf
+            self._unresolved[c.id] = self.vehicle_now() if rec.status != "no_position" else -math.inf
         return rec
 
     def _drain(self, limit: int = 64) -> None:
@@ -416,7 +421,7 @@ class LiveFlight:
 
     def _lead(self) -> float:
         """Vehicle seconds a re-plan is expected to take, so it starts where the vehicle will be."""
-        lead = self._lead_s if self._lead_s is not None else self.settings.lead_s * (self._rate or 1.0)
+        lead = self._lead_s if self._lead_s is not None else self.settings.lead_s * self._clock_rate()
         return min(lead, self.settings.max_lead_s)
 
     def _start_state(self, lead: float | None = None) -> State:
@@ -429,7 +434,7 @@ class LiveFlight:
         lead = self._lead() if lead is None else lead
         if self._fix_wall is not None:
             # The last fix is older than now when messages queued behind a re-plan: fly that too.
-            stale = max(0.0, self.clock() - self._fix_wall) * (self._rate or 1.0)
+            stale = max(0.0, self.clock() - self._fix_wall) * self._clock_rate()
             lead = min(lead + stale, self.settings.max_lead_s)
         if self.holding is not None:
             return predict_on_circle((self.pose.x, self.pose.y), self.velocity, self.holding.centre, lead)
@@ -437,6 +442,9 @@ class LiveFlight:
         seq = self._first_item_ahead()
         k = self.index_map.get(seq, len(samples) - 1)
         targets = [(q.x, q.y) for q in samples[k:]]
+        item = next((i for i in self.missions.mission if i.seq == self.current_seq), None)
+        if item is not None and item.command == MAV_CMD_NAV_TAKEOFF:
+            targets = []  # a take-off climbs straight ahead until its altitude, turning for nothing
         return fly_towards((self.pose.x, self.pose.y), self.velocity, targets, lead,
                            max_bank_deg=self.settings.max_bank_deg)
 
@@ -448,7 +456,7 @@ class LiveFlight:
         ttc = min((time_to_entry(path, self._way_region(k), speed) for k in active), default=math.inf)
         if self._fix_wall is None:
             return ttc
-        return ttc - (self.clock() - self._fix_wall) * (self._rate or 1.0)
+        return ttc - (self.clock() - self._fix_wall) * self._clock_rate()
 
     def _replan(self, c: Contact, where: tuple[float, float], *, resume: bool = False) -> ReplanRecord:
         """The ladder: the MILP re-plan, then each fallback rung while there is time, each plan
@@ -457,10 +465,16 @@ class LiveFlight:
         t0 = self.clock() if resume else c.t
         if self.pose is None:
             return self._record(c, where, "no_position", t0, 0.0, "no vehicle position yet; not re-planned")
+        if self._rate is None and self.settings.clock_rate is None:
+            # One fix gives no clock rate (a simulator may run faster than the wall), and the start
+            # state predicted without it could be far off: wait for the next fix and sighting.
+            return self._record(c, where, "no_position", t0, 0.0,
+                                "one vehicle position so far, not enough to predict its state; "
+                                "re-planned at the next sighting")
         active = self.tracker.active(self.vehicle_now())
         start = self._start_state()
         truth = [*self.known_polygons, *(square(k.position, self._half(k)) for k in active)]
-        rate = self._rate or 1.0
+        rate = self._clock_rate()
         if resume:
             deadline = self.clock() + self.settings.budget_s
         else:
@@ -555,7 +569,7 @@ class LiveFlight:
                                             f"current item {seq}{resumed}", plan)
         if not resume:
             # What this re-plan took, in vehicle seconds, is the best guess for the next one.
-            self._lead_s = rec.latency_s * (self._rate or 1.0)
+            self._lead_s = rec.latency_s * self._clock_rate()
         return rec
 
     def _flown_conflict(self, plan: Plan, index_map: Mapping[int, int], start: State,
@@ -585,7 +599,7 @@ class LiveFlight:
         pos = (self.pose.x, self.pose.y)
         if self.holding is None:
             # It flies on along its path while the command goes out: hold from a moment ahead.
-            ahead = self._start_state(lead=min(self._lead(), 0.5 * (self._rate or 1.0)))
+            ahead = self._start_state(lead=min(self._lead(), 0.5 * self._clock_rate()))
             pos = (ahead[0], ahead[1])
         turn_radius = speed ** 2 / (G * math.tan(math.radians(self.settings.max_bank_deg)))
         hold = choose_hold(pos, self.velocity, polys, radius=self.settings.loiter_radius,

@@ -185,14 +185,15 @@ class DetourPlanner:
 
 
 def ladder(problem: Problem, uav_index: int, settings: ReplanSettings) -> list[Rung]:
-    """The fallback rungs after the MILP re-plan: the MILP again with the autopilot's full bank and
-    only a metre of margin, then the geometric detour with a wide margin (the autopilot cuts no
-    corner towards the obstacle, but its first turn needs room)."""
+    """The fallback rungs after the MILP re-plan: first the geometric detour with a wide margin
+    (milliseconds; the autopilot cuts no corner towards the obstacle, but its first turn needs
+    room), then the MILP again with the autopilot's full bank and only a metre of margin, for
+    the tight places where the wide margin leaves no way."""
     return [
-        Rung(name="milp_full_bank", margin=1.0, time_cap_s=0.5 * settings.budget_s,
-             planner=MilpReplanner(problem, uav_index, bank_deg=settings.max_bank_deg)),
         Rung(name="detour", margin=max(3 * settings.margin, 15.0), time_cap_s=0.2, quick=True,
              planner=DetourPlanner(problem, uav_index, max_bank_deg=settings.max_bank_deg)),
+        Rung(name="milp_full_bank", margin=1.0, time_cap_s=0.5 * settings.budget_s,
+             planner=MilpReplanner(problem, uav_index, bank_deg=settings.max_bank_deg)),
     ]
 
 

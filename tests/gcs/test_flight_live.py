@@ -129,7 +129,7 @@ def make(policy=Policy.REMEMBER, fail_upload=False, planner_fail=None, through=F
         vehicle=vehicle, plan=plan, index_map=index_map, missions=missions, replanner=planner,
         fallbacks=fallbacks, to_global=lambda x, y: (60 + x / 1e5, 10 + y / 1e5), converter=convert,
         safety=safety, tracker=ContactTracker(policy=policy), to_local=to_local,
-        settings=ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=1.0),
+        settings=ReplanSettings(clock_rate=1.0, contact_half_size=50.0, margin=10.0, lead_s=1.0),
         log=EventLog(log, clock), clock=clock,
     )
     return flight, vehicle, planner, clock
@@ -225,7 +225,8 @@ def test_unsafe_replan_is_never_uploaded():
 
 def test_lead_follows_the_simulator_speedup_from_boot_time_and_is_capped():
     flight, _, planner, clock = make()
-    flight.settings = ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=0.3, max_lead_s=4.0)
+    flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=50.0, margin=10.0, lead_s=0.3,
+                                     max_lead_s=4.0)
     flight.handle(position(0.0, 60.0, t_ms=0))
     clock.t += 1.0
     flight.handle(position(0.0, 70.0, t_ms=10_000))  # 10 vehicle seconds per wall second
@@ -244,7 +245,7 @@ def test_the_predicted_start_follows_a_turning_path():
     flight.plan = plan_through([(0.0, 0.0), (0.0, 60.0), (60.0, 60.0), (60.0, 300.0)])
     flight.index_map = {1: 0, 2: 1, 3: 2, 4: 3}
     flight.handle(position(0.0, 55.0, vx=0.0, vy=10.0))
-    flight.settings = ReplanSettings(contact_half_size=20.0, margin=5.0, lead_s=2.0)
+    flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=20.0, margin=5.0, lead_s=2.0)
     flight.handle(radar(60.0, 150.0))
     # 20 m along: 5 m to the corner at (0, 60), then north, swinging a few metres wide of the corner
     # as a fixed-wing with a 45-degree bank limit does (turn radius 10 m at 10 m/s).
@@ -258,7 +259,7 @@ def test_a_vehicle_heading_away_from_its_path_is_predicted_where_it_really_flies
     # turns on a 41-m circle: in 2 s it covers 40 m of arc, about 55 degrees, not the path's 40 m east.
     flight, _, planner, _ = make()
     flight.handle(position(0.0, 0.0, vx=20.0, vy=0.0))
-    flight.settings = ReplanSettings(contact_half_size=20.0, margin=5.0, lead_s=2.0)
+    flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=20.0, margin=5.0, lead_s=2.0)
     flight.handle(radar(0.0, 150.0))
     x, y, vx, vy = planner.calls[0][0]
     r = 400.0 / 9.81
@@ -355,7 +356,7 @@ def test_mode_changes_the_vehicle_reports_are_logged_once_each():
 def test_a_start_inside_the_margin_shrinks_that_margin_but_never_the_obstacle():
     flight, _, planner, _ = make()
     flight.handle(position(0.0, 144.0))  # 6 m from the square's edge at y = 150 (margin 10)
-    flight.settings = ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=0.0)
+    flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=50.0, margin=10.0, lead_s=0.0)
     flight.handle(radar(0.0, 200.0))
     got = [c for p in planner.calls[0][1][0] for c in p]
     assert got == pytest.approx([c for p in square((0.0, 200.0), 55.0) for c in p])  # 1 m of 6 left
@@ -422,7 +423,8 @@ def test_a_hold_that_never_finds_a_route_leaves_the_flight_stuck_and_says_so():
     said = []
     flight, vehicle, planner, clock = make(planner_fail=ReplanFailed("infeasible", "goal inside obstacle"))
     flight.say = said.append
-    flight.settings = ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=1.0, max_resumes=3)
+    flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=50.0, margin=10.0, lead_s=1.0,
+                                     max_resumes=3)
     flight.handle(position(0.0, 100.0, vy=20.0))
     flight.handle(current(5))
     flight.handle(radar(0.0, 200.0))
@@ -488,3 +490,30 @@ def test_a_contact_seen_before_the_first_fix_is_planned_at_its_next_sighting():
     flight.handle(position(0.0, 20.0, t_ms=500))
     rec = flight.handle(radar(0.0, 200.0))
     assert rec is not None and rec.status == "verified"
+
+
+def test_with_one_fix_and_an_unknown_clock_rate_the_replan_waits_for_the_next_fix():
+    flight, vehicle, planner, clock = make()
+    flight.settings = ReplanSettings(contact_half_size=50.0, margin=10.0, lead_s=1.0)  # rate unknown
+    flight.handle(position(0.0, 20.0, t_ms=0))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "no_position" and "next sighting" in rec.message and planner.calls == []
+    clock.t += 0.1
+    flight.handle(position(0.0, 23.0, t_ms=300))  # 3 vehicle seconds per wall second
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "verified"
+    assert planner.calls[0][0][1] == pytest.approx(23.0 + 10.0 * 3.0 * 1.0, abs=0.5)  # lead 1 s wall
+
+
+def test_during_take_off_the_start_is_predicted_straight_ahead():
+    import dataclasses
+
+    flight, _, planner, _ = make()
+    items = list(flight.missions.mission)
+    items[0] = dataclasses.replace(items[0], command=22)  # seq 1: NAV_TAKEOFF, climbing straight
+    flight.missions = MissionSet(mission=tuple(items))
+    flight.handle(position(0.0, 0.0, vx=20.0, vy=0.0))
+    flight.handle(current(1))
+    flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=20.0, margin=5.0, lead_s=2.0)
+    flight.handle(radar(0.0, 150.0))
+    assert planner.calls[0][0] == pytest.approx((40.0, 0.0, 20.0, 0.0), abs=1e-6)
