@@ -17,6 +17,7 @@ from gcs.errors import GcsError
 from gcs.transfer.ardupilot_storage import for_restore
 from gcs.transfer.compare import compare, describe
 from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
+from gcs.transfer.validate import validate_items
 from missions.formats import write_mission_file
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, MissionSet, RawItem
 
@@ -55,12 +56,13 @@ class UploadReport:
     counts: dict[str, int] = field(default_factory=dict)
 
 
-def _by_type(mission_set: MissionSet) -> dict[int, tuple[RawItem, ...]]:
-    """The lists to transfer: the mission always (empty means "no mission"), fence/rally if given."""
+def _by_type(mission_set: MissionSet, replace_all: bool = False) -> dict[int, tuple[RawItem, ...]]:
+    """The lists to transfer: the mission always (empty means "no mission"), fence/rally if given,
+    or always with `replace_all` (an empty one then clears what the vehicle had)."""
     out = {MISSION_TYPE_MISSION: mission_set.mission}
-    if mission_set.fence:
+    if mission_set.fence or replace_all:
         out[MISSION_TYPE_FENCE] = mission_set.fence
-    if mission_set.rally:
+    if mission_set.rally or replace_all:
         out[MISSION_TYPE_RALLY] = mission_set.rally
     return out
 
@@ -92,6 +94,7 @@ class TransactionalUpload:
         say: Say | None = None,
         vehicle_name: str = "vehicle",
         known_backup: MissionSet | None = None,
+        replace_all: bool = False,
     ) -> None:
         if attempts < 1 or restore_attempts < 1:
             raise ValueError("attempts and restore_attempts must be at least 1")
@@ -105,11 +108,20 @@ class TransactionalUpload:
         # What the vehicle is known to hold because we verified it there ourselves (an in-flight
         # re-plan replacing its own previous upload): the backup, instead of reading it back first.
         self.known_backup = known_backup
+        # A planned MissionSet is the whole truth (plan-and-upload): a fence left from an earlier
+        # mission must not stay armed around a new one because the new plan needs none.
+        self.replace_all = replace_all
 
     def run(self, mission_set: MissionSet) -> UploadReport:
         """Upload and verify; UploadNotVerified (saying what is on the vehicle now) otherwise."""
-        wanted = {t: _with_type(items, t) for t, items in _by_type(mission_set).items()}
+        wanted = {t: _with_type(items, t) for t, items in _by_type(mission_set, self.replace_all).items()}
         report = UploadReport()
+        for mission_type, items in wanted.items():  # all lists, before any is sent
+            try:
+                validate_items(items, mission_type)
+            except TransferError as exc:
+                raise UploadNotVerified(f"{exc} The {self.vehicle_name} still holds its previous mission, "
+                                        "fence and rally points.", report) from exc
         backup = self._backup(wanted, report)
         touched: list[int] = []
         for mission_type, items in wanted.items():

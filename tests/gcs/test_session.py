@@ -165,6 +165,25 @@ def test_fence_failure_restores_mission_and_fence(tmp_path):
     assert "previous mission (2 items" in str(caught.value) and "previous fence (0 items" in str(caught.value)
 
 
+def test_a_bad_fence_item_stops_everything_before_the_mission_is_touched(tmp_path):
+    vehicle = FakeVehicle(autopilot="px4", old=items(2))
+    fence = tuple(replace(i, mission_type=1, command=5001, seq=i.seq * 2) for i in items(4))  # seq gap
+    with pytest.raises(UploadNotVerified, match="still holds its previous mission, fence and rally"):
+        TransactionalUpload(vehicle, state_dir=tmp_path).run(MissionSet(mission=tuple(items(3)), fence=fence))
+    assert vehicle.log == [] and vehicle.store[0] == items(2)
+
+
+def test_replace_all_clears_a_fence_the_new_plan_does_not_have(tmp_path):
+    vehicle = FakeVehicle(autopilot="px4", old=items(2))
+    vehicle.store[1] = [replace(i, mission_type=1, command=5001) for i in items(4)]
+    TransactionalUpload(vehicle, state_dir=tmp_path).run(MissionSet(mission=tuple(items(3))))
+    assert len(vehicle.store[1]) == 4  # a mission file alone leaves the fence as it was
+    report = TransactionalUpload(vehicle, state_dir=tmp_path, replace_all=True).run(
+        MissionSet(mission=tuple(items(3))))
+    assert vehicle.store[1] == [] and vehicle.store[2] == []
+    assert report.counts == {"mission": 3, "fence": 0, "rally points": 0}
+
+
 def test_unconfirmed_upload_is_decided_by_the_read_back(tmp_path):
     vehicle = FakeVehicle(old=OLD)
     real_upload = vehicle.upload
