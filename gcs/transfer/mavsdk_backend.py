@@ -9,6 +9,7 @@ configurable transfer timeouts in this binding.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -17,6 +18,8 @@ from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
 from missions.items import RawItem
 
 # MissionRawResult names -> (our error kind, sentence fragment)
+CALLBACK_DEADLINE_S = 60.0
+CALLBACK_DEADLINE_PER_ITEM_S = 1.0
 RESULT_TEXT = {
     "ERROR": ("rejected", "reported an error"),
     "TOO_MANY_MISSION_ITEMS": ("rejected", "has no space for that many items"),
@@ -150,8 +153,14 @@ class MavsdkBackend:
             done.set()
 
         self._mission.upload_mission_with_progress_async(self._Plan(converted), on_result)
+        # MAVSDK times its own retries; this deadline only guards against it never calling back.
+        allowed = CALLBACK_DEADLINE_S + CALLBACK_DEADLINE_PER_ITEM_S * total
+        deadline = time.monotonic() + allowed
         while not done.wait(0.5):  # woken by MAVSDK's own thread; the timeout keeps Ctrl-C working
-            pass
+            if time.monotonic() > deadline:
+                self._mission.cancel_mission_upload()
+                raise TransferError(f"MAVSDK never finished the upload of {total} items within "
+                                    f"{allowed:.0f} s; it was cancelled.", kind="timeout")
         if outcome["result"] != self._Result.SUCCESS:
             raise self._error(outcome["result"], "upload", 0)
         if progress:
