@@ -62,8 +62,8 @@ def parse_url(url: str) -> tuple[str, dict[str, Any]]:
             raise ValueError(f"serial connection {url!r}: baud rate {baud!r} is not a number")
         return (path or device), {"baud": int(baud) if baud else 57600}
     raise ValueError(
-        f"connection {url!r} is not one of tcp:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT or a serial "
-        "device such as /dev/ttyUSB0:57600"
+        f"connection {url!r}: it is not one of tcp:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT or a "
+        "serial device such as /dev/ttyUSB0:57600"
     )
 
 
@@ -85,7 +85,7 @@ class Link:
         try:
             device, options = parse_url(url)
         except ValueError as exc:
-            raise LinkError(f"Cannot use {exc}.") from exc
+            raise LinkError(f"Cannot use the {exc}.") from exc
         try:
             self._conn = mavutil.mavlink_connection(
                 device, source_system=source_system, source_component=source_component,

@@ -27,8 +27,9 @@ def _home(text: str) -> tuple[float, float, float]:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--listen", default="tcpin:127.0.0.1:5760", help="tcpin:HOST:PORT or udpin:HOST:PORT")
-    p.add_argument("--sysid", type=int, default=1)
-    p.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
+    p.add_argument("--sysid", type=int, default=1, help="the vehicle's MAVLink system id")
+    p.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot",
+                   help="whose mission protocol and heartbeat to simulate (ArduPlane or PX4)")
     p.add_argument("--home", type=_home, default=None, help="LAT,LON,ALT (deg, deg, m AMSL)")
     p.add_argument("--loss", type=float, default=0.0, help="probability a packet is lost, each way")
     p.add_argument("--duplicate", type=float, default=0.0, help="probability a packet is duplicated")
@@ -41,12 +42,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="BYTES_PER_S",
         help="radio throughput each way (a SiK radio at 57600 baud: about 5700)",
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--write-mode", choices=("in-place", "atomic"), default="in-place")
+    p.add_argument("--seed", type=int, default=0, help="seed of the link faults and radar noise")
+    p.add_argument("--write-mode", choices=("in-place", "atomic"), default="in-place",
+                   help="in-place: each uploaded item overwrites its slot as it arrives (ArduPilot); "
+                        "atomic: the new mission replaces the old only when complete (PX4)")
     p.add_argument("--signing-key", default=None, help="MAVLink 2 signing passphrase")
     p.add_argument("--world", default=None, help="scenario TOML: home, obstacles and [radar]")
     p.add_argument("--log", default=None, help="JSON lines file of true state and events")
-    p.add_argument("--speedup", type=float, default=1.0)
+    p.add_argument("--speedup", type=float, default=1.0,
+                   help="simulated seconds per wall second (link timing stays in wall time)")
     p.add_argument(
         "--boot-no-space",
         type=float,
@@ -90,12 +94,21 @@ def config_from_args(args: argparse.Namespace) -> SitlConfig:
         raise _CliError(str(exc)) from exc
 
 
+def _sentence(text: str) -> str:
+    text = text.strip()
+    return text if text.endswith((".", "!", "?")) else text + "."
+
+
 def run(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
     try:
         config = config_from_args(args)
         sim = Sitl(config)
-    except (_CliError, OSError, ValueError) as exc:
-        print(f"gcs sitl: {exc}", file=sys.stderr)
+    except (_CliError, ValueError) as exc:
+        print(f"gcs sitl: {_sentence(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        why = _sentence(exc.strerror or str(exc))
+        print(f"gcs sitl: cannot listen on {args.listen}: {why}", file=sys.stderr)
         return 2
     stop = stop or threading.Event()
     try:  # Ctrl-C may come at any moment, even while the banner is printed

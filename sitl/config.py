@@ -34,6 +34,9 @@ class SitlConfig:
         scheme = self.listen.split(":", 1)[0]
         if scheme not in ("tcpin", "udpin") or self.listen.count(":") != 2:
             raise ValueError(f"listen must look like tcpin:HOST:PORT or udpin:HOST:PORT, not {self.listen!r}")
+        port = self.listen.rsplit(":", 1)[1]
+        if not port.isdigit() or not 0 <= int(port) <= 65535:
+            raise ValueError(f"listen port must be a number from 0 to 65535 (0: any free port), not {port!r}")
         if self.autopilot not in ("ardupilot", "px4"):
             raise ValueError(f"autopilot must be 'ardupilot' or 'px4', not {self.autopilot!r}")
         if self.write_mode not in ("in-place", "atomic"):

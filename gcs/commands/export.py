@@ -169,8 +169,10 @@ def _load(args: argparse.Namespace) -> _Source:
         raise GcsError(f"cannot read {source}: {exc.strerror}.") from exc
     try:
         plan = Plan.from_json(text)
-    except (ValueError, KeyError, TypeError) as exc:
-        raise GcsError(f"{source} is not a plan.json ({type(exc).__name__}: {exc}).") from exc
+    except KeyError as exc:
+        raise GcsError(f"{source} is not a plan.json: it has no {exc.args[0]!r} field.") from exc
+    except (ValueError, TypeError) as exc:
+        raise GcsError(f"{source} is not a plan.json: {str(exc).rstrip('.')}.") from exc
     bounds = plan.extra.get("bounds")
     area = _rectangle(bounds) if isinstance(bounds, dict) else None
     return _Source(plan, area, float(plan.extra.get("waypoint_tolerance", 5.0)), None)

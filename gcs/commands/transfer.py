@@ -93,8 +93,10 @@ def _options(args: argparse.Namespace) -> ConnectOptions:
 def cmd_upload(args: argparse.Namespace) -> int:
     try:
         mission_set = read_mission_file(args.file)
-    except (MissionFileError, OSError) as exc:
-        raise GcsError(f"Cannot read {args.file}: {exc}") from exc
+    except MissionFileError as exc:
+        raise GcsError(f"Cannot read the mission file: {str(exc).rstrip('.')}.") from exc
+    except OSError as exc:
+        raise GcsError(f"Cannot read {args.file}: {exc.strerror or exc}.") from exc
     bars = Bars(not args.no_progress)
     started = time.monotonic()
     try:

@@ -76,6 +76,13 @@ def test_bad_value_is_reported_without_traceback(capsys):
     assert "loss must be a probability" in capsys.readouterr().err
 
 
+def test_bad_listen_port_is_a_sentence_not_a_traceback(capsys):
+    assert run(parse("--listen", "tcpin:127.0.0.1:99999")) == 2
+    err = capsys.readouterr().err
+    assert "listen port must be a number from 0 to 65535" in err and err.strip().endswith(".")
+    assert "Traceback" not in err
+
+
 def test_run_prints_where_it_listens_and_stops_cleanly(capsys):
     stop = threading.Event()
     stop.set()  # returns after the first wait: the server came up, printed and shut down
