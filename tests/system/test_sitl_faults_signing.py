@@ -59,7 +59,7 @@ def test_total_loss_silences_the_link_until_faults_are_lifted():
 def test_link_drop_loses_commands_then_recovers():
     with Sitl(config()) as sim:
         conn = connect(sim.connect_url)
-        sim.drop_link(0.6)
+        sim.drop_link(2.0)  # long enough that a stalled test machine still sends inside it
         conn.mav.command_long_send(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
         assert conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.3) is None
         assert sim.state()["armed"] is False
