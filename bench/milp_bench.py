@@ -7,7 +7,8 @@ same scenario and time limit, and the ratio. Then each lever switched off in tur
 the time-limit check: wall time of solve() at short limits (re-planning in flight relies on it).
 
 Usage: python bench/milp_bench.py [--time-limit S] [--lever-time S] [--cases a,b] [--no-levers]
-Whole run with defaults: about 9-10 minutes on 2 cores. On a machine shared with other work the
+Whole run with defaults: about 11-12 minutes on 2 cores. `nodes` (branch-and-bound nodes) is the
+work HiGHS did, which the machine's load does not change. On a machine shared with other work the
 absolute times are inflated; the ratios between rows of one run are the fair figures.
 """
 
@@ -48,6 +49,7 @@ class Result:
     gap: float | None
     binaries: int
     safe: bool
+    nodes: int
 
 
 def measure(path: Path, formulation: Formulation, time_limit: float) -> Result:
@@ -69,7 +71,7 @@ def measure(path: Path, formulation: Formulation, time_limit: float) -> Result:
         first_s = first[0]
     opt_s = wall if plan.status == "optimal" else (reached[0] if reached else None)
     return Result(plan.status, first_s, opt_s, plan.objective, plan.bound, plan.mip_gap,
-                  int(plan.extra.get("binaries", 0)), plan.safe)
+                  int(plan.extra.get("binaries", 0)), plan.safe, int(plan.extra.get("nodes", 0)))
 
 
 def _f(v: float | None, fmt: str = "{:.1f}") -> str:
@@ -92,11 +94,11 @@ def row(name: str, label: str, r: Result) -> str:
     gap = "-" if r.gap is None else f"{100 * r.gap:.1f}%"
     return (f"{name:<12} {label:<14} {r.status:<11} {_f(r.first_s, '{:.2f}'):>7} {_f(r.opt_s):>7} "
             f"{_f(r.objective, '{:.3f}'):>9} {_f(r.bound, '{:.3f}'):>9} {gap:>7} {r.binaries:>5} "
-            f"{'yes' if r.safe else 'no':>4}")
+            f"{'yes' if r.safe else 'no':>4} {r.nodes:>6}")
 
 
 HEADER = (f"{'case':<12} {'formulation':<14} {'status':<11} {'first_s':>7} {'opt_s':>7} {'objective':>9} "
-          f"{'bound':>9} {'gap':>7} {'bins':>5} {'safe':>4}")
+          f"{'bound':>9} {'gap':>7} {'bins':>5} {'safe':>4} {'nodes':>6}")
 
 
 def main(argv: list[str]) -> int:
@@ -147,6 +149,9 @@ def main(argv: list[str]) -> int:
         "-log_minspeed": dataclasses.replace(OURS, min_speed_encoding="direction"),
         "-warm_start": dataclasses.replace(OURS, warm_start=False, improve=False),
         "-cuts": dataclasses.replace(OURS, cuts=False),
+        "-tour_bound": dataclasses.replace(OURS, tour_bound=False),
+        "-fuel_cap": dataclasses.replace(OURS, fuel_cap=False),
+        "+heuristics": dataclasses.replace(OURS, solver_heuristics=True),
     }
     print()
     print(f"levers, one switched off at a time ({args.lever_time:.0f} s each)")
