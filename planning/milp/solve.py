@@ -32,13 +32,14 @@ def _check(problem: Problem) -> None:
 
 
 # Shares of the budget: the warm start's LPs answer in milliseconds when the route's fixings fit, so
-# half the budget is only spent when they do not; the improvement pass takes part of what is left,
-# and at least the rest goes to the full search that proves the bound (and may improve on both).
+# its share (large, since a first plan matters most under a short limit) is only spent when they do
+# not; the tour bound and the improvement pass take part of what is left, and the rest goes to the
+# full search that proves the bound (and may improve on the start).
 WARM_SHARE = 0.7
 WARM_CAP_S = 6.0
 IMPROVE_SHARE = 0.4
 CAP_MIN_S = 2.0  # the capped rebuild (build(fuel_cap=...)) is worth its build time only with more left
-TOUR_SHARE, TOUR_CAP_S = 0.3, 3.0  # the tour bound's LPs (cuts.tour_bound); cut short, still valid
+TOUR_SHARE, TOUR_CAP_S = 0.3, 6.0  # the tour bound's LPs (cuts.tour_bound); cut short, still valid
 
 
 def solve(problem: Problem, *, time_limit: float | None = None,
