@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from gcs.errors import GcsError
-from planning.milp import Formulation, SolveProgress, solve
+from planning.milp import SolveProgress, solve
 from planning.plan import Plan
 from planning.problem import Problem, ProblemError
 from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
@@ -59,7 +59,8 @@ def plan_for(tables: dict[str, Any], problem: Problem, *, time_limit: float | No
     try:
         if "search" in tables:
             return _search_plan(tables, problem, time_limit=time_limit, progress=progress)
-        return solve(problem, time_limit=time_limit, progress=progress, formulation=Formulation(improve=True))
+        # The solver's defaults: the improvement pass measured slower to a proof (bench/milp_bench.py).
+        return solve(problem, time_limit=time_limit, progress=progress)
     except ProblemError as exc:
         raise GcsError(f"the scenario cannot be planned: {exc}.") from exc
     finally:
