@@ -802,8 +802,11 @@ class LinkVehicle:
         t0 = self.link.clock()
         # In flight every re-plan's latency counts (thesis 4.2: the vehicle keeps flying while we
         # plan); reading back a mission we verified seconds ago would add a whole download.
+        # The first upload is a whole planned set: it also clears a fence or rally points left from
+        # an earlier mission that this plan does not have. In flight only the mission changes.
         session = TransactionalUpload(self.backend, state_dir=self.state_dir, say=self.say,
-                                      vehicle_name=self.name, known_backup=backup)
+                                      vehicle_name=self.name, known_backup=backup,
+                                      replace_all=backup is None)
         self.last_report = session.run(missions)
         return self.link.clock() - t0
 
@@ -829,8 +832,11 @@ class LinkVehicle:
     def recv(self, timeout: float) -> Any | None:
         return self.link.recv(timeout)
 
-    def arm(self, on_message: Callable[[Any], None] | None = None) -> None:
-        commands_mav.arm(self.link, on_message=on_message)
+    def arm(self, on_message: Callable[[Any], None] | None = None, wait_s: float = 0.0) -> None:
+        """Arm; refusals are asked again for up to wait_s (pre-arm checks still settling)."""
+        say = self.say or (lambda _text: None)
+        commands_mav.arm(self.link, on_message=on_message, wait_s=wait_s,
+                         on_retry=lambda why: say(f"{self.name}: {why} Asking again."))
 
     def close(self) -> None:
         self.link.close()

@@ -73,9 +73,15 @@ def load(path: str | Path) -> Scenario:
 
 
 def plan_problem(problem: Problem, *, time_limit: float | None = None,
-                 progress: Callable[[Any], None] | None = None) -> Plan:
-    """The a-priori plan, refused unless it has a usable status and passes the safety check."""
-    plan = solve(problem, time_limit=time_limit, progress=progress)
+                 progress: Callable[[Any], None] | None = None, tables: dict[str, Any] | None = None) -> Plan:
+    """The a-priori plan, refused unless it has a usable status and passes the safety check.
+    A scenario with a [search] table (in `tables`) gets the search planner, as `gcs plan` does."""
+    if tables is not None and "search" in tables:
+        from gcs.commands.plan import search_plan
+
+        plan = search_plan(tables, problem, time_limit=time_limit)
+    else:
+        plan = solve(problem, time_limit=time_limit, progress=progress)
     if plan.status not in USABLE or not plan.uavs:
         why = plan.extra.get("infeasible_reason") or f"the solver ended with status {plan.status}"
         raise FlightError(f"No plan to fly: {why}.")
@@ -227,7 +233,8 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
     each UAV that failed. The caller closes the returned run's vehicles."""
     scenario = load(path)
     targets = uav_targets(scenario.tables, connect)
-    plan = plan or plan_problem(scenario.problem, time_limit=time_limit, progress=progress)
+    plan = plan or plan_problem(scenario.problem, time_limit=time_limit, progress=progress,
+                                tables=scenario.tables)
     converted: dict[str, tuple[MissionSet, dict[int, int]]] = {}
 
     def missions_for(target: UavTarget) -> MissionSet:
@@ -260,6 +267,7 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
 class FlyOptions:
     replan: bool = True
     arm: bool = True
+    arm_wait_s: float = 30.0  # keep asking while pre-arm checks fail (a vehicle that just booted)
     policy: Policy = Policy.REMEMBER
     settings: ReplanSettings = field(default_factory=ReplanSettings)
     move_threshold_m: float = 20.0
@@ -308,6 +316,10 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         transfer: TransferConfig | None = None) -> FlightResult:
     """Plan and upload, arm and AUTO, then follow the flight and re-plan on conflicting contacts."""
     t0 = time.monotonic()
+    if options.replan and "search" in load(path).tables:
+        raise FlightError("Live re-planning of search patterns is not built yet: a re-plan would fly "
+                          "straight to the base and drop the rest of the search. Nothing was uploaded; "
+                          "fly the search without --replan.")
     run = plan_and_upload(path, connect=connect, timeout_s=timeout_s, state_dir=state_dir,
                           time_limit=time_limit, signing_key=signing_key, say=say, plan=plan,
                           takeoff_alt=takeoff_alt, transfer=transfer)
@@ -355,7 +367,7 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
             log.write("radar_port", address=list(radar.address))
             poll = _line_poller(radar, flight, frame)
         if options.arm:
-            vehicle.arm(on_message=flight.handle)
+            vehicle.arm(on_message=flight.handle, wait_s=options.arm_wait_s)
             log.write("arm", uav=name)
             vehicle.set_mode("AUTO", on_message=flight.handle)
             log.write("mode", uav=name, mode="AUTO")

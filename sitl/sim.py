@@ -135,6 +135,11 @@ class Sitl:
             self._thread.join(timeout=5)
         with self._lock:
             self.transport.close()
+        # What the link really did, for whoever reads the log afterwards (e.g. that loss happened).
+        stats = self.link_stats()
+        self._event("link_stats", links=stats, lost=sum(c["in_lost"] + c["out_lost"] for c in stats),
+                    sent=sum(c["in_sent"] + c["out_sent"] for c in stats))
+        with self._lock:
             if self._log:
                 self._log.close()
         if self.error is not None:

@@ -184,28 +184,12 @@ def _plan_scenario(path: Path, time_limit: float | None) -> _Source:
 
     tables, problem = load(path)
     print(f"planning {path.name} ...", file=sys.stderr)
-    if "search" in tables:
-        plan = _plan_search(path, time_limit)
-    else:
-        plan = plan_for(tables, problem, time_limit=time_limit, progress=None)
+    plan = plan_for(tables, problem, time_limit=time_limit, progress=None)
     b = problem.bounds
     area = None if b is None else _rectangle({"x_min": b.x_min, "y_min": b.y_min, "x_max": b.x_max,
                                               "y_max": b.y_max})
     bases = tuple(u.base for u in problem.uavs if u.base is not None)
     return _Source(plan, area, problem.planner.waypoint_tolerance, bases)
-
-
-def _plan_search(path: Path, time_limit: float | None) -> Plan:
-    """A [search] scenario: the search planner (pattern or lawnmower MILP), never a bare MILP."""
-    from planning.milp import solve
-    from planning.search.plan_search import plan_search
-    from planning.search.spec import load_search_scenario
-
-    try:
-        problem, spec = load_search_scenario(path.read_text(encoding="utf-8"), str(path))
-        return plan_search(problem, spec, solver=solve, time_limit=time_limit)
-    except ValueError as exc:  # ScenarioError, SearchSpecError, SearchPlanError, ProblemError
-        raise GcsError(f"the search scenario cannot be planned: {exc}.") from exc
 
 
 def _check_plan(plan: Plan, allow_unsafe: bool) -> None:

@@ -83,11 +83,11 @@ def cmd_plan_and_upload(args: argparse.Namespace) -> int:
 
 
 def _fly_options(args: argparse.Namespace) -> FlyOptions:
-    for name in ("contact_size", "margin", "move_threshold", "replan_time_limit"):
+    for name in ("contact_size", "margin", "move_threshold", "replan_time_limit", "arm_wait"):
         if getattr(args, name) is not None and getattr(args, name) < 0:
             raise GcsError(f"--{name.replace('_', '-')} must not be negative.")
     return FlyOptions(
-        replan=args.replan, arm=args.arm, policy=Policy(args.policy),
+        replan=args.replan, arm=args.arm, arm_wait_s=args.arm_wait, policy=Policy(args.policy),
         settings=ReplanSettings(contact_half_size=args.contact_size, margin=args.margin),
         move_threshold_m=args.move_threshold, replan_time_limit=args.replan_time_limit,
         fallback=not args.no_fallback,
@@ -158,6 +158,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     _common(p)
     p.add_argument("--replan", action="store_true", help="re-plan when a contact conflicts with the path")
     p.add_argument("--arm", action="store_true", help="arm and switch to AUTO after the upload")
+    p.add_argument("--arm-wait", type=float, default=30.0, metavar="S",
+                   help="with --arm: keep asking for S seconds while the vehicle refuses (pre-arm checks "
+                        "after boot); 0 gives up at the first refusal")
     p.add_argument("--log", metavar="FILE", help="JSON lines: plan, uploads, modes, progress, re-plans")
     p.add_argument("--policy", choices=[x.value for x in Policy], default="remember",
                    help="remember contacts for the whole flight, or treat each sighting as fresh")

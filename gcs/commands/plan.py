@@ -58,7 +58,7 @@ def plan_for(tables: dict[str, Any], problem: Problem, *, time_limit: float | No
     """The planner for this scenario (tables such as [search] choose other planners)."""
     try:
         if "search" in tables:
-            return _search_plan(tables, problem, time_limit=time_limit, progress=progress)
+            return search_plan(tables, problem, time_limit=time_limit, progress=progress)
         # The solver's defaults: the improvement pass measured slower to a proof (bench/milp_bench.py).
         return solve(problem, time_limit=time_limit, progress=progress)
     except ProblemError as exc:
@@ -89,7 +89,8 @@ def verdict(plan: Plan) -> int:
     return 0
 
 
-def _search_plan(tables: dict[str, Any], problem: Problem, *, time_limit: float | None, progress) -> Plan:
+def search_plan(tables: dict[str, Any], problem: Problem, *, time_limit: float | None,
+                progress: Any = None) -> Plan:
     """Search missions (planning/search): pattern or lawnmower MILP, with a coverage certificate."""
     from planning.search.plan_search import SearchPlanError, plan_search
     from planning.search.spec import SearchSpecError, parse_search

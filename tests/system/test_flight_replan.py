@@ -56,8 +56,8 @@ def test_demo_with_20_percent_link_loss(tmp_path):
     # Lost telemetry delays re-plans, which then come from the fallback ladder's full-bank MILP and
     # arrive at the goal on a tighter turn (goal passed at 13-20 m in three runs, once beyond 25).
     check_demo(d, goal_within=30.0)
-    faults = [e for e in events(d.sitl_log) if e.get("event") == "boot"]
-    assert faults  # the simulator ran with its configured loss (see SitlConfig)
+    (stats,) = [e for e in events(d.sitl_log) if e.get("event") == "link_stats"]
+    assert 0.15 < stats["lost"] / stats["sent"] < 0.25  # the flight really ran over a 20 % lossy link
 
 
 WORLD = """
@@ -196,6 +196,8 @@ def test_an_upload_the_vehicle_refuses_keeps_the_old_mission_then_recovers(tmp_p
         uploads = []
 
         def on_count(msg, peer, mission_type):
+            if mission_type != 0:  # the a-priori fence and rally points
+                return real(msg, peer, mission_type)
             uploads.append(msg.count)
             if len(uploads) in (2, 3):  # upload 1 is the a-priori mission; 2 and 3: the first re-plan
                 refusals.append(sim.mission())

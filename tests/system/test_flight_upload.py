@@ -59,6 +59,46 @@ def test_plan_and_upload_verifies_the_mission_on_the_vehicle(tmp_path, capsys):
     assert (tmp_path / "plan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+SEARCH = """
+[search]
+pattern = "expanding_square"
+center = [300.0, 200.0]
+radius = 150.0
+camera_range = 60.0
+"""
+
+
+def test_a_search_scenario_is_planned_as_a_search_and_replaces_a_stale_fence(tmp_path, capsys):
+    with sim() as s:
+        # an earlier mission's fence, which the search (no obstacles) must not leave armed
+        fenced = scenario(tmp_path, '[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]',
+                          '[[obstacle]]\nat = [0.0, 150.0]\nhalf_size = 30.0')
+        assert main(["plan-and-upload", str(fenced), "--connect", s.connect_url, "--state-dir",
+                     str(tmp_path)]) == 0
+        assert len(s.mission(1)) == 4
+        path = scenario(tmp_path, '[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\nbase = [0.0, 0.0]', extra=SEARCH)
+        code = main(["plan-and-upload", str(path), "--connect", s.connect_url, "--state-dir", str(tmp_path),
+                     "--out", str(tmp_path / "search.json")])
+        stored, fence = s.mission(), s.mission(1)
+    out = capsys.readouterr().out
+    assert code == 0 and "uploaded and verified" in out
+    plan = plan_problem(load(path).problem, tables=load(path).tables)
+    assert plan.extra["pattern"] == "expanding_square" and plan.extra["coverage"]["fraction"] > 0.9
+    missions, _ = convert(plan, "uav1", autopilot="ardupilot", tolerance=5.0)
+    assert compare(missions.mission, stored, autopilot="ardupilot") == []
+    assert len(stored) > 10 and fence == []
+
+
+def test_live_replanning_of_a_search_is_refused_before_anything_is_sent(tmp_path, capsys):
+    path = scenario(tmp_path, '[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\nbase = [0.0, 0.0]', extra=SEARCH)
+    with sim() as s:
+        code = main(["fly", str(path), "--connect", s.connect_url, "--replan", "--state-dir", str(tmp_path)])
+        stored = s.mission()
+    err = capsys.readouterr().err
+    assert code == 1 and "Live re-planning of search patterns is not built yet" in err
+    assert len(stored) == 1  # home only: nothing was uploaded
+
+
 def test_two_uavs_upload_to_two_vehicles_each_named(tmp_path, capsys):
     with sim(sysid=1) as a, sim(sysid=2) as b:
         path = scenario(tmp_path, f"""
@@ -139,14 +179,32 @@ def test_vehicle_refusing_to_arm_stops_the_flight_with_its_reason(tmp_path, caps
     path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]")
     with sim() as s:
         s.vehicle.arm = lambda: False  # the simulated autopilot's pre-arm checks fail
-        code = main(["fly", str(path), "--connect", s.connect_url, "--arm", "--state-dir", str(tmp_path),
-                     "--log", str(tmp_path / "f.jsonl")])
+        code = main(["fly", str(path), "--connect", s.connect_url, "--arm", "--arm-wait", "3",
+                     "--state-dir", str(tmp_path), "--log", str(tmp_path / "f.jsonl")])
         armed = s.state()["armed"]
         held = s.mission()
     err = capsys.readouterr().err
     assert code == 1 and not armed
     assert "refused to arm (MAV_RESULT_FAILED)" in err and "Traceback" not in err
+    assert "Asking again" in err and "still after waiting 3 s for the vehicle to become ready" in err
     assert len(held) > 2  # the verified mission stays on the vehicle
+
+
+def test_a_vehicle_still_in_its_pre_arm_checks_is_armed_once_ready(tmp_path, capsys):
+    path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]")
+    with sim(speedup=10.0) as s:
+        real_arm, tries = s.vehicle.arm, []
+
+        def settling() -> bool:  # refused twice, as a vehicle waiting for its GPS fix
+            tries.append(1)
+            return len(tries) > 2 and real_arm()
+
+        s.vehicle.arm = settling
+        code = main(["fly", str(path), "--connect", s.connect_url, "--arm", "--arm-wait", "20",
+                     "--state-dir", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert len(tries) == 3 and err.count("Asking again") == 2
 
 
 @pytest.mark.parametrize("flag", ["--margin", "--contact-size"])
