@@ -161,13 +161,15 @@ def _sees_node(b, z: int, xs: int, ys: int, node: np.ndarray, p0: np.ndarray, re
 
 def plan_receding(problem: Problem, *, horizon_steps: int = 15, execute_steps: int = 5,
                   time_limit_per_solve: float = 5.0, max_iterations: int = 60,
-                  progress: Callable[[SolveProgress], None] | None = None) -> Plan:
-    """Chain short MILPs from the start to the goal through the waypoints (one UAV)."""
+                  progress: Callable[[SolveProgress], None] | None = None,
+                  clock: Callable[[], float] = time.monotonic) -> Plan:
+    """Chain short MILPs from the start to the goal through the waypoints (one UAV). `clock` only
+    times the work (solve_time_s, progress); each MILP keeps its own time limit."""
     if len(problem.uavs) != 1:
         raise ValueError("receding-horizon planning handles one UAV; plan several with planning.milp.solve")
     if not 1 <= execute_steps <= horizon_steps:
         raise ValueError("execute_steps must be between 1 and horizon_steps")
-    t0 = time.monotonic()
+    t0 = clock()
     u = problem.uavs[0]
     dt = problem.planner.dt
     polys, bounds = _polys(problem), _bounds4(problem)
@@ -180,7 +182,7 @@ def plan_receding(problem: Problem, *, horizon_steps: int = 15, execute_steps: i
         try:
             ctgs.append(cost_to_go(s, polys, bounds=bounds))
         except NoPathError as exc:
-            return _failed(problem, t0, f"waypoint unreachable: {exc}")
+            return _failed(problem, t0, f"waypoint unreachable: {exc}", clock=clock)
     legs = [math.dist(stops[i], stops[i + 1]) for i in range(len(stops) - 1)]
     rest_after = [sum(legs[j:]) for j in range(len(stops))]
     state = list(u.start)
@@ -199,18 +201,19 @@ def plan_receding(problem: Problem, *, horizon_steps: int = 15, execute_steps: i
             last = _last_leg(problem, state, horizon_steps, time_limit_per_solve)
             if last is None:
                 return _failed(problem, t0, "final state unreachable from the receding-horizon chain",
-                               samples, visits, solves)
+                               samples, visits, solves, clock=clock)
             solves.append(last.solve_time_s)
             _append(samples, list(last.uavs[0].samples), len(last.uavs[0].samples) - 1, dt)
             arrival = len(samples) - 1
-            return _finish(problem, samples, visits, arrival, t0, solves)
+            return _finish(problem, samples, visits, arrival, t0, solves, clock)
         short = _short_problem(problem, state, horizon_steps, final_leg=False)
         leg, why = _solve_leg(short, ctgs[aim], rest_after[aim], horizon_steps, time_limit_per_solve)
         if leg is None:
-            return _failed(problem, t0, f"a short-horizon MILP failed ({why})", samples, visits, solves)
+            return _failed(problem, t0, f"a short-horizon MILP failed ({why})", samples, visits, solves,
+                           clock=clock)
         solves.append(leg.time_s)
         if progress:
-            progress(SolveProgress(time.monotonic() - t0, remaining, None, None, "progress"))
+            progress(SolveProgress(clock() - t0, remaining, None, None, "progress"))
         _append(samples, leg.samples, execute_steps, dt)
         last = samples[-1]
         state = [last.x, last.y, last.vx, last.vy]
@@ -218,8 +221,8 @@ def plan_receding(problem: Problem, *, horizon_steps: int = 15, execute_steps: i
         aim += 1
     if aim < len(tour) or u.target is not None:
         return _failed(problem, t0, "receding horizon did not reach the goal within max_iterations",
-                       samples, visits, solves)
-    return _finish(problem, samples, visits, None, t0, solves)
+                       samples, visits, solves, clock=clock)
+    return _finish(problem, samples, visits, None, t0, solves, clock)
 
 
 def _last_leg(problem: Problem, state, horizon_steps: int, time_limit: float) -> Plan | None:
@@ -251,13 +254,14 @@ def _append(samples: list[Sample], leg: list[Sample], upto: int, dt: float) -> N
         samples.append(dataclasses.replace(leg[k], t=round(t_last + k * dt, 9)))
 
 
-def _finish(problem: Problem, samples, visits, arrival, t0, solves) -> Plan:
+def _finish(problem: Problem, samples, visits, arrival, t0, solves,
+            clock: Callable[[], float] = time.monotonic) -> Plan:
     u = problem.uavs[0]
     path = UavPath(name=u.name, samples=tuple(samples), visits=tuple(sorted(visits, key=lambda v: v.index)),
                    arrival_index=arrival)
     fuel = float(sum(abs(s.fx) + abs(s.fy) for s in samples))
     plan = Plan(status="feasible", objective=fuel, bound=None, mip_gap=None,
-                solve_time_s=round(time.monotonic() - t0, 4), dt=problem.planner.dt, home=problem.home,
+                solve_time_s=round(clock() - t0, 4), dt=problem.planner.dt, home=problem.home,
                 altitude=problem.vehicle.altitude, uavs=(path,), obstacles=_planned(problem),
                 extra={"planner": "receding", "solves": len(solves),
                        "solve_times_s": [round(s, 3) for s in solves]})
@@ -272,9 +276,10 @@ def _planned(problem: Problem):
                  for o in problem.known_obstacles)
 
 
-def _failed(problem: Problem, t0: float, reason: str, samples=None, visits=None, solves=None) -> Plan:
+def _failed(problem: Problem, t0: float, reason: str, samples=None, visits=None, solves=None,
+            clock: Callable[[], float] = time.monotonic) -> Plan:
     return Plan(status="infeasible", objective=None, bound=None, mip_gap=None,
-                solve_time_s=round(time.monotonic() - t0, 4), dt=problem.planner.dt, home=problem.home,
+                solve_time_s=round(clock() - t0, 4), dt=problem.planner.dt, home=problem.home,
                 altitude=problem.vehicle.altitude, uavs=(), obstacles=_planned(problem), safe=False,
                 extra={"planner": "receding", "infeasible_reason": reason, "infeasible_family": "receding",
                        "executed_samples": len(samples or []), "solves": len(solves or [])})
@@ -282,7 +287,7 @@ def _failed(problem: Problem, t0: float, reason: str, samples=None, visits=None,
 
 def replan_from_state(problem: Problem, uav_state: Sequence[float], extra_obstacles: Sequence[Obstacle], *,
                       visited: Sequence[int] = (), horizon_steps: int = 15, execute_steps: int = 5,
-                      time_limit_per_solve: float = 3.0) -> Plan:
+                      time_limit_per_solve: float = 3.0, clock: Callable[[], float] = time.monotonic) -> Plan:
     """Re-plan the rest of the mission from the vehicle's current state with newly seen obstacles.
 
     `visited` waypoints are dropped; the new obstacles count as known. Times in the returned plan
@@ -297,7 +302,7 @@ def replan_from_state(problem: Problem, uav_state: Sequence[float], extra_obstac
     hit = updated.obstacle_containing(u.start[:2])
     if hit is not None:
         why = f"start inside obstacle: the vehicle is inside obstacle[{hit}]"
-        return _failed(updated, time.monotonic(), why)
+        return _failed(updated, clock(), why, clock=clock)
     return plan_receding(updated, horizon_steps=horizon_steps, execute_steps=execute_steps,
-                         time_limit_per_solve=time_limit_per_solve)
+                         time_limit_per_solve=time_limit_per_solve, clock=clock)
 

@@ -44,9 +44,12 @@ def test_replan_from_state_avoids_a_new_obstacle_on_the_way():
 
 def test_replan_inside_a_new_obstacle_says_so():
     pr = long_problem(obstacles=())
-    plan = replan_from_state(pr, (500.0, 30.0, 15.0, 0.0), [Obstacle.square((500.0, 30.0), 40.0)])
+    ticks = iter([10.0, 12.5])  # the planner's time comes from the clock it is given
+    plan = replan_from_state(pr, (500.0, 30.0, 15.0, 0.0), [Obstacle.square((500.0, 30.0), 40.0)],
+                             clock=lambda: next(ticks))
     assert plan.status == "infeasible"
     assert "start inside obstacle" in plan.extra["infeasible_reason"]
+    assert plan.solve_time_s == 2.5
 
 
 def test_each_horizon_ends_where_it_sees_the_node_its_cost_to_go_goes_through():
