@@ -49,6 +49,7 @@ from gcs.contacts import (
 )
 from gcs.errors import GcsError
 from gcs.fallback import G, Hold, choose_hold, flown_conflict, fly_towards, predict_on_circle, time_to_entry
+from gcs.inflight import keep_flown_prefix
 from gcs.link import Link
 from gcs.transfer.native_backend import NativeBackend
 from gcs.transfer.session import TransactionalUpload
@@ -199,6 +200,7 @@ class LiveFlight:
     clock: Callable[[], float] = time.monotonic
     known_polygons: Sequence[Polygon] = ()  # a-priori obstacles, always avoided
     uav_index: int = 0
+    in_place: bool = False  # the autopilot overwrites items as they arrive (ArduPilot): gcs/inflight.py
 
     pose: VehiclePose | None = None
     velocity: tuple[float, float] = (0.0, 0.0)
@@ -539,6 +541,8 @@ class LiveFlight:
                           f"flying its items from ({start[0]:.0f}, {start[1]:.0f}) at {speed:.0f} m/s with a "
                           f"{self.settings.max_bank_deg:.0f}-degree bank limit would enter an obstacle at "
                           f"({hit[0]:.0f}, {hit[1]:.0f}); {KEPT}")
+        if self.in_place:
+            missions, index_map = keep_flown_prefix(self.missions, self.current_seq, missions, index_map)
         try:
             upload_s = self.vehicle.upload(missions, backup=self.missions)
         except GcsError as exc:

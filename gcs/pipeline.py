@@ -360,6 +360,7 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
             to_local=frame.point_to_local, to_global=frame.point_to_geodetic, settings=settings, log=log,
             say=say or (lambda _text: None),
             known_polygons=[o.polygon for o in problem.known_obstacles], uav_index=uav_index,
+            in_place=autopilot == "ardupilot",
         )
         poll = None
         if options.radar_udp:

@@ -116,6 +116,40 @@ def test_a_contact_off_the_path_causes_no_replan(tmp_path):
     assert len(result.flight.plans) == 1
 
 
+def test_an_in_flight_upload_never_changes_the_item_being_flown(tmp_path):
+    """ArduPilot stores uploaded items in place while flying them: every slot up to the one the
+    vehicle is flying must hold what it held when the upload began, item by item, until the new
+    mission is verified and set current."""
+    path = world(tmp_path, "[[obstacle]]\nat = [0.0, 200.0]\nhalf_size = 50.0\nknown = false")
+    seen: list[tuple[int, int]] = []  # (vehicle's current item, items written so far) per write
+    changed: list[str] = []
+
+    def watch(sim):
+        server, before = sim.missions, {}
+
+        def on_count(msg, peer, mission_type, real=server._on_count):
+            if mission_type == 0:
+                before["items"] = list(server.stored(0))
+            return real(msg, peer, mission_type)
+
+        def on_item(msg, peer, mission_type, real=server._on_item):
+            out = real(msg, peer, mission_type)
+            old, now, cur = before.get("items", []), server.stored(0), sim.vehicle.state.current_seq
+            if mission_type == 0 and before and 1 <= cur < min(len(old), len(now)):
+                seen.append((cur, msg.seq))
+                if any(now[k] != old[k] for k in range(1, cur + 1)):
+                    changed.append(f"item {msg.seq} written while flying item {cur}")
+            return out
+
+        server._on_count, server._on_item = on_count, on_item
+
+    result, log, _ = fly_world(tmp_path, path, speedup=3.0, on_sim=watch)
+    assert any(e["type"] == "replan" and e["status"] == "verified" for e in log)
+    assert any(written >= cur for cur, written in seen)  # uploads did rewrite the slots being flown
+    assert changed == []
+    assert result.complete
+
+
 def test_an_infeasible_replan_holds_clear_of_the_obstacle_and_says_so(tmp_path, monkeypatch):
     # The goal itself turns out to lie inside an obstacle nobody knew about: no re-plan can exist.
     # The old mission would fly into it; the vehicle must hold clear of it instead.
