@@ -201,6 +201,7 @@ class LiveFlight:
     known_polygons: Sequence[Polygon] = ()  # a-priori obstacles, always avoided
     uav_index: int = 0
     in_place: bool = False  # the autopilot overwrites items as they arrive (ArduPilot): gcs/inflight.py
+    visited_waypoints: set[int] = field(default_factory=set)  # scenario waypoint ids already flown past
 
     pose: VehiclePose | None = None
     velocity: tuple[float, float] = (0.0, 0.0)
@@ -477,6 +478,7 @@ class LiveFlight:
         start = self._start_state()
         truth = [*self.known_polygons, *(square(k.position, self._half(k)) for k in active)]
         rate = self._clock_rate()
+        self.visited_waypoints |= self._passed_waypoints()
         if resume:
             deadline = self.clock() + self.settings.budget_s
         else:
@@ -523,7 +525,9 @@ class LiveFlight:
 
         p0 = self.clock()
         try:
-            plan = rung.planner(start, avoid, limit)
+            # A waypoint already flown past is not flown to again (planners that take none ignore it).
+            kw = {"visited": frozenset(self.visited_waypoints)} if self.visited_waypoints else {}
+            plan = rung.planner(start, avoid, limit, **kw)
         except ReplanFailed as exc:
             return record(exc.status, self.clock() - p0, f"re-plan failed ({exc.reason}); {KEPT}")
         plan_time = self.clock() - p0
@@ -663,6 +667,14 @@ class LiveFlight:
                        contact=[c.x, c.y], id=c.id, status=status, plan_time_s=round(plan_time, 4),
                        rung=rung, resume=resume, message=message, **extra)
         return rec
+
+    def _passed_waypoints(self) -> set[int]:
+        """Scenario waypoints the current plan visits before the item the vehicle is flying to."""
+        path = self.plan.uavs[self.uav_index if self.plan is self.plans[0] else 0]
+        target = self.index_map.get(self.current_seq)
+        if target is None:
+            return set()
+        return {v.waypoint for v in path.visits if v.index < target}
 
     def _first_item_ahead(self, plan: Plan | None = None, index_map: Mapping[int, int] | None = None,
                           at: tuple[float, float] | None = None) -> int:

@@ -136,7 +136,9 @@ class MilpReplanner:
             f = v.mass * 9.81 * math.tan(math.radians(bank_deg))
             self.problem = dataclasses.replace(problem, vehicle=dataclasses.replace(v, f_max=max(v.f_max, f)))
 
-    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None) -> Plan:
+    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None,
+                 visited: frozenset[int] = frozenset()) -> Plan:
+        """`visited`: scenario waypoint ids already flown past; the plan's visits keep those ids."""
         limit = self.time_limit if time_limit is None else time_limit
         x, y, vx, vy = start
         v = self.problem.vehicle
@@ -154,7 +156,9 @@ class MilpReplanner:
         airborne = speed >= v.v_min
         planner = dataclasses.replace(self.problem.planner, time_limit=self.time_limit,
                                       takeoff_steps=0 if airborne else self.problem.planner.takeoff_steps)
-        sub = dataclasses.replace(self.problem, uavs=(uav,), obstacles=obstacles, planner=planner)
+        ids = [i for i in range(len(self.problem.waypoints)) if i not in visited]
+        sub = dataclasses.replace(self.problem, uavs=(uav,), obstacles=obstacles, planner=planner,
+                                  waypoints=tuple(self.problem.waypoints[i] for i in ids))
         inside = sub.obstacle_containing((x, y))
         if inside is not None:
             raise ReplanFailed("infeasible", f"the vehicle at ({x:.0f}, {y:.0f}) is already inside the "
@@ -164,7 +168,9 @@ class MilpReplanner:
         if plan.status not in USABLE or not plan.uavs:
             why = plan.extra.get("infeasible_reason") or f"solver status {plan.status}"
             raise ReplanFailed(plan.status, why)
-        return plan
+        (path,) = plan.uavs
+        visits = tuple(dataclasses.replace(v, waypoint=ids[v.waypoint]) for v in path.visits)
+        return dataclasses.replace(plan, uavs=(dataclasses.replace(path, visits=visits),))
 
 
 class DetourPlanner:
@@ -177,9 +183,10 @@ class DetourPlanner:
         self.uav_index = uav_index
         self.max_bank_deg = max_bank_deg
 
-    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None) -> Plan:
+    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None,
+                 visited: frozenset[int] = frozenset()) -> Plan:
         uav = self.problem.uavs[self.uav_index]
-        if uav.target is None or self.problem.waypoints:
+        if uav.target is None or len(visited) < len(self.problem.waypoints):
             raise ReplanFailed("infeasible", "a detour needs a goal and no waypoints left to visit")
         polys = [*(o.polygon for o in self.problem.known_obstacles), *avoid]
         try:

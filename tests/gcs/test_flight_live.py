@@ -1,5 +1,6 @@
 """LiveFlight driven by fakes: a manual clock, a fake vehicle port, a scripted planner."""
 
+import dataclasses
 import json
 import math
 
@@ -10,7 +11,7 @@ from gcs.contacts import Contact, ContactTracker, Policy, square
 from gcs.errors import GcsError
 from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings, Rung, follow
 from missions.items import MissionSet, RawItem
-from planning.plan import Home, Plan, Sample, UavPath
+from planning.plan import Home, Plan, Sample, UavPath, Visit
 from planning.safety import check_plan
 
 HOME = Home(lat=60.0, lon=10.0, alt=0.0)
@@ -89,9 +90,11 @@ class Planner:
     def __init__(self, clock: Clock, fail: ReplanFailed | None = None, through: bool = False):
         self.clock, self.fail, self.through = clock, fail, through
         self.calls: list[tuple] = []
+        self.visited: list[frozenset[int]] = []
 
-    def __call__(self, start, avoid, time_limit=None):
+    def __call__(self, start, avoid, time_limit=None, visited=frozenset()):
         self.calls.append((start, list(avoid)))
+        self.visited.append(visited)
         self.clock.t += 0.2
         if self.fail:
             raise self.fail
@@ -155,6 +158,20 @@ def test_conflicting_contact_replans_uploads_and_sets_the_item_ahead(tmp_path):
     replans = [x for x in lines if x["type"] == "replan"]
     assert replans == [dict(replans[0], latency_s=0.5, contact=[0.0, 200.0], status="verified")]
     assert {"t", "type", "latency_s", "contact", "status"} <= set(replans[0])
+
+
+def test_waypoints_flown_past_are_not_asked_for_again():
+    flight, vehicle, planner, clock = make()
+    # The a-priori plan visits scenario waypoints 0 and 1 at samples 1 and 6 (items 2 and 7).
+    path = flight.plan.uavs[0]
+    flight.plan = dataclasses.replace(flight.plan, uavs=(dataclasses.replace(
+        path, visits=(Visit(waypoint=0, index=1), Visit(waypoint=1, index=6))),))
+    flight.plans[0] = flight.plan
+    flight.handle(position(0.0, 70.0))
+    flight.handle(mav.MAVLink_mission_current_message(seq=4, total=11, mission_state=3, mission_mode=1))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec is not None and rec.status == "verified"
+    assert planner.visited == [frozenset({0})] and flight.visited_waypoints == {0}
 
 
 def test_contact_off_the_path_causes_no_replan():
