@@ -124,6 +124,7 @@ class Rung:
     margin: float | None = None  # None: the settings' margin
     time_cap_s: float = 0.4
     quick: bool = False  # takes milliseconds: tried even when the deadline has passed, before a hold
+    from_hold: bool = False  # only tried from a hold, where the vehicle waits safely for a slow planner
 
 
 class EventLog:
@@ -491,8 +492,10 @@ class LiveFlight:
         rungs = [first, *self.fallbacks]
         rec: ReplanRecord | None = None
         for i, rung in enumerate(rungs):
+            if rung.from_hold and not resume:
+                continue
             left = deadline - self.clock()
-            if i > 0 and left <= 0.02 and not rung.quick:
+            if i > 0 and left <= 0.02 and not (rung.quick or rung.from_hold):
                 self.log.write("fallback", uav=self.vehicle.name, id=c.id, rung=rung.name, status="skipped",
                                reason=f"no time left before the vehicle reaches the contact ({left:.2f} s)")
                 continue

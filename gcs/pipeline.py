@@ -44,6 +44,7 @@ from missions.items import MissionSet
 from planning.milp import solve
 from planning.plan import Plan
 from planning.problem import Obstacle, Problem, ProblemError
+from planning.receding import replan_from_state
 from planning.safety import check_plan
 from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
 
@@ -197,16 +198,51 @@ class DetourPlanner:
             raise ReplanFailed("infeasible", f"no detour: {exc}") from None
 
 
+class RecedingReplanner:
+    """Chained short-horizon MILPs with a visibility-graph cost-to-go (thesis ch. 8,
+    planning/receding.py): a route to the goal of any length, where one MILP over the whole way
+    would need a longer horizon than it can solve in time. Too slow to race a contact, so the
+    ladder uses it from a hold."""
+
+    def __init__(self, problem: Problem, uav_index: int, *, horizon_steps: int = 12, execute_steps: int = 4,
+                 time_limit_per_solve: float = 1.0) -> None:
+        self.problem = dataclasses.replace(problem, uavs=(problem.uavs[uav_index],))
+        self.horizon_steps = horizon_steps
+        self.execute_steps = execute_steps
+        self.time_limit_per_solve = time_limit_per_solve
+
+    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None,
+                 visited: frozenset[int] = frozenset()) -> Plan:
+        airborne = math.hypot(start[2], start[3]) >= self.problem.vehicle.v_min
+        planner = dataclasses.replace(self.problem.planner,
+                                      takeoff_steps=0 if airborne else self.problem.planner.takeoff_steps)
+        problem = dataclasses.replace(self.problem, planner=planner)
+        contacts = [Obstacle(polygon=tuple(p), name=f"contact {i}") for i, p in enumerate(avoid)]
+        plan = replan_from_state(problem, start, contacts, visited=sorted(visited),
+                                 horizon_steps=self.horizon_steps, execute_steps=self.execute_steps,
+                                 time_limit_per_solve=self.time_limit_per_solve)
+        if plan.status not in USABLE or not plan.uavs:
+            raise ReplanFailed(plan.status, plan.extra.get("infeasible_reason") or f"status {plan.status}")
+        ids = [i for i in range(len(self.problem.waypoints)) if i not in visited]
+        (path,) = plan.uavs
+        visits = tuple(dataclasses.replace(v, waypoint=ids[v.waypoint]) for v in path.visits)
+        return dataclasses.replace(plan, uavs=(dataclasses.replace(path, visits=visits),))
+
+
 def ladder(problem: Problem, uav_index: int, settings: ReplanSettings) -> list[Rung]:
     """The fallback rungs after the MILP re-plan: first the geometric detour with a wide margin
     (milliseconds; the autopilot cuts no corner towards the obstacle, but its first turn needs
     room), then the MILP again with the autopilot's full bank and only a metre of margin, for
-    the tight places where the wide margin leaves no way."""
+    the tight places where the wide margin leaves no way; from a hold, also the receding-horizon
+    chain."""
     return [
         Rung(name="detour", margin=max(3 * settings.margin, 15.0), time_cap_s=0.2, quick=True,
              planner=DetourPlanner(problem, uav_index, max_bank_deg=settings.max_bank_deg)),
         Rung(name="milp_full_bank", margin=1.0, time_cap_s=0.5 * settings.budget_s,
              planner=MilpReplanner(problem, uav_index, bank_deg=settings.max_bank_deg)),
+        # From a hold only: routes longer than one horizon (or the MILP's time) can reach.
+        Rung(name="receding", time_cap_s=10.0, from_hold=True,
+             planner=RecedingReplanner(problem, uav_index)),
     ]
 
 

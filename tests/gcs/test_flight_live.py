@@ -436,6 +436,21 @@ def test_no_replan_in_time_holds_clear_of_the_contact_then_resumes_from_the_hold
     assert "leaving the hold" in said[-1]
 
 
+def test_a_slow_rung_is_kept_for_the_hold_and_resumes_from_it():
+    slow = Planner(Clock())
+    flight, vehicle, planner, clock = make(planner_fail=ReplanFailed("infeasible", "horizon too short"),
+                                           fallbacks=[Rung(name="receding", planner=slow, from_hold=True)])
+    flight.handle(position(0.0, 60.0, vy=20.0))
+    flight.handle(current(4))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "infeasible" and flight.holding is not None
+    assert slow.calls == []  # racing the contact it is not tried: the hold is
+    flight.handle(position(-40.0, 110.0, vx=-15, vy=5, t_ms=2500))
+    rec = flight.replans[-1]
+    assert len(slow.calls) == 1 and rec.status == "verified" and rec.rung == "receding" and rec.resume
+    assert flight.holding is None and vehicle.modes[-1] == "AUTO"
+
+
 def test_a_hold_that_never_finds_a_route_leaves_the_flight_stuck_and_says_so():
     said = []
     flight, vehicle, planner, clock = make(planner_fail=ReplanFailed("infeasible", "goal inside obstacle"))
