@@ -12,14 +12,14 @@ from __future__ import annotations
 import json
 import math
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from shapely.geometry import Point, Polygon
 
-from gcs.flight import EventLog, LiveFlight
+from gcs.flight import EventLog, LiveFlight, ReplanSettings
 from gcs.pipeline import FlightResult, FlyOptions, fly, load
 from gcs.transfer.base import TransferConfig
 from planning.plot import Contact as PlotContact
@@ -29,6 +29,8 @@ from sitl import Sitl, SitlConfig
 DEMO_SCENARIO = "demo_fig4_10.toml"
 DEMO_SPEEDUP = 3.0
 DEMO_TAKEOFF_ALT_M = 10.0
+# The figure 4.10 goal lies 7 m from an obstacle: a wider margin than this would swallow it.
+DEMO_MARGIN_M = 5.0
 
 
 @dataclass(kw_only=True)
@@ -94,6 +96,9 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
              options: FlyOptions | None = None, loss: float = 0.0, seed: int = 1,
              status: Any = None, transfer: TransferConfig | None = None) -> DemoResult:
     scenario = scenario or bundled_scenario()
+    options = options or FlyOptions()
+    if options.settings.margin == ReplanSettings().margin:  # not chosen by the caller
+        options = replace(options, settings=replace(options.settings, margin=DEMO_MARGIN_M))
     out = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix="gcs-demo-"))
     out.mkdir(parents=True, exist_ok=True)
     sitl_log, flight_log = out / "sitl.jsonl", out / "flight.jsonl"
@@ -103,7 +108,7 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
     log = EventLog(flight_log)
     try:
         with Sitl(config) as sim:
-            result = fly(scenario, connect=sim.connect_url, options=options or FlyOptions(), log=log,
+            result = fly(scenario, connect=sim.connect_url, options=options, log=log,
                          timeout_s=10.0, state_dir=out / "backups", status=status,
                          takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer)
     finally:

@@ -154,7 +154,9 @@ class EventLog:
 class ReplanSettings:
     enabled: bool = True
     contact_half_size: float = 50.0  # m, for a contact without a size (thesis 3.9: 100-m squares)
-    margin: float = 5.0  # m added around each contact for planning (tracking error, wing span)
+    # m added around each contact for planning (tracking error, wing span): at 5 m the simulated
+    # ArduPlane's tracking entered 2 of 48 bench fields by up to 4 m; 8 m kept every rerun clear.
+    margin: float = 8.0
     lead_s: float = 0.3  # wall seconds a first re-plan is expected to take (later: as measured)
     max_lead_s: float = 4.0  # vehicle seconds; beyond this a prediction is a guess
     retry_after_s: float = 2.0  # vehicle seconds before a failed re-plan (or a hold) is tried again

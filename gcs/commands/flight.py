@@ -166,7 +166,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="remember contacts for the whole flight, or treat each sighting as fresh")
     p.add_argument("--contact-size", type=float, default=50.0, metavar="M",
                    help="half size assumed for a contact that reports no size (thesis: 50)")
-    p.add_argument("--margin", type=float, default=5.0, metavar="M", help="safety margin added to contacts")
+    p.add_argument("--margin", type=float, default=ReplanSettings().margin, metavar="M",
+                   help="safety margin added to contacts (default %(default)s m)")
     p.add_argument("--move-threshold", type=float, default=20.0, metavar="M",
                    help="a remembered contact that moves this far counts as new")
     p.add_argument("--replan-time-limit", type=float, default=0.4, metavar="S",
