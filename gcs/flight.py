@@ -104,9 +104,12 @@ class VehiclePort(Protocol):
         ...
 
 
-# (start state, polygons to avoid, wall-time limit s) -> Plan, raising ReplanFailed; the plan's first
-# sample is `start`.
-Replanner = Callable[[State, Sequence[Polygon], float], Plan]
+class Replanner(Protocol):
+    """(start state, polygons to avoid, wall-time limit s, scenario waypoints already flown past)
+    -> Plan whose first sample is `start`, or ReplanFailed."""
+
+    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None,
+                 visited: frozenset[int] = frozenset()) -> Plan: ...
 # Plan -> (missions, mission seq -> plan sample index)
 Converter = Callable[[Plan], tuple[MissionSet, Mapping[int, int]]]
 # (plan, true polygons) -> None, or a sentence saying why the plan is unsafe
@@ -530,9 +533,8 @@ class LiveFlight:
 
         p0 = self.clock()
         try:
-            # A waypoint already flown past is not flown to again (planners that take none ignore it).
-            kw = {"visited": frozenset(self.visited_waypoints)} if self.visited_waypoints else {}
-            plan = rung.planner(start, avoid, limit, **kw)
+            # A waypoint already flown past is not flown to again.
+            plan = rung.planner(start, avoid, limit, visited=frozenset(self.visited_waypoints))
         except ReplanFailed as exc:
             return record(exc.status, self.clock() - p0, f"re-plan failed ({exc.reason}); {KEPT}")
         plan_time = self.clock() - p0

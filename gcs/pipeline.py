@@ -43,7 +43,7 @@ from missions.geodesy import LocalFrame
 from missions.items import MissionSet
 from planning.milp import solve
 from planning.plan import Plan
-from planning.problem import Obstacle, Problem, ProblemError
+from planning.problem import Obstacle, PlannerSettings, Problem, ProblemError
 from planning.receding import replan_from_state
 from planning.safety import check_plan
 from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
@@ -119,6 +119,24 @@ def plan_safety(plan: Plan, polygons: Sequence[Polygon]) -> str | None:
     return None if report.safe else report.summary()
 
 
+def _for_start(planner: PlannerSettings, speed: float, v_min: float) -> PlannerSettings:
+    """Airborne the vehicle holds its minimum speed from the first step; still on the ground (a
+    contact before take-off) it gets the scenario's take-off phase."""
+    return dataclasses.replace(planner, takeoff_steps=0 if speed >= v_min else planner.takeoff_steps)
+
+
+def _remaining(problem: Problem, visited: frozenset[int]) -> list[int]:
+    """Scenario ids of the waypoints still to visit, in scenario order."""
+    return [i for i in range(len(problem.waypoints)) if i not in visited]
+
+
+def _with_scenario_ids(plan: Plan, ids: Sequence[int]) -> Plan:
+    """A one-UAV plan over the remaining waypoints, its visits renamed to scenario waypoint ids."""
+    (path,) = plan.uavs
+    visits = tuple(dataclasses.replace(v, waypoint=ids[v.waypoint]) for v in path.visits)
+    return dataclasses.replace(plan, uavs=(dataclasses.replace(path, visits=visits),))
+
+
 class MilpReplanner:
     """Re-plan one UAV from a given state around extra polygons, as thesis 4.2 does: the same MILP,
     the vehicle's state as the new start, and the detected obstacles added.
@@ -152,12 +170,9 @@ class MilpReplanner:
         uav = dataclasses.replace(self.problem.uavs[self.uav_index], start=(x, y, vx, vy))
         obstacles = (*self.problem.known_obstacles,
                      *(Obstacle(polygon=tuple(p), name=f"contact {i}") for i, p in enumerate(avoid)))
-        # Airborne the vehicle holds its minimum speed from the first step; still on the ground
-        # (a contact before take-off) it gets the scenario's take-off phase.
-        airborne = speed >= v.v_min
-        planner = dataclasses.replace(self.problem.planner, time_limit=self.time_limit,
-                                      takeoff_steps=0 if airborne else self.problem.planner.takeoff_steps)
-        ids = [i for i in range(len(self.problem.waypoints)) if i not in visited]
+        planner = dataclasses.replace(_for_start(self.problem.planner, speed, v.v_min),
+                                      time_limit=self.time_limit)
+        ids = _remaining(self.problem, visited)
         sub = dataclasses.replace(self.problem, uavs=(uav,), obstacles=obstacles, planner=planner,
                                   waypoints=tuple(self.problem.waypoints[i] for i in ids))
         inside = sub.obstacle_containing((x, y))
@@ -169,9 +184,7 @@ class MilpReplanner:
         if plan.status not in USABLE or not plan.uavs:
             why = plan.extra.get("infeasible_reason") or f"solver status {plan.status}"
             raise ReplanFailed(plan.status, why)
-        (path,) = plan.uavs
-        visits = tuple(dataclasses.replace(v, waypoint=ids[v.waypoint]) for v in path.visits)
-        return dataclasses.replace(plan, uavs=(dataclasses.replace(path, visits=visits),))
+        return _with_scenario_ids(plan, ids)
 
 
 class DetourPlanner:
@@ -213,9 +226,7 @@ class RecedingReplanner:
 
     def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None,
                  visited: frozenset[int] = frozenset()) -> Plan:
-        airborne = math.hypot(start[2], start[3]) >= self.problem.vehicle.v_min
-        planner = dataclasses.replace(self.problem.planner,
-                                      takeoff_steps=0 if airborne else self.problem.planner.takeoff_steps)
+        planner = _for_start(self.problem.planner, math.hypot(start[2], start[3]), self.problem.vehicle.v_min)
         problem = dataclasses.replace(self.problem, planner=planner)
         contacts = [Obstacle(polygon=tuple(p), name=f"contact {i}") for i, p in enumerate(avoid)]
         plan = replan_from_state(problem, start, contacts, visited=sorted(visited),
@@ -223,10 +234,7 @@ class RecedingReplanner:
                                  time_limit_per_solve=self.time_limit_per_solve)
         if plan.status not in USABLE or not plan.uavs:
             raise ReplanFailed(plan.status, plan.extra.get("infeasible_reason") or f"status {plan.status}")
-        ids = [i for i in range(len(self.problem.waypoints)) if i not in visited]
-        (path,) = plan.uavs
-        visits = tuple(dataclasses.replace(v, waypoint=ids[v.waypoint]) for v in path.visits)
-        return dataclasses.replace(plan, uavs=(dataclasses.replace(path, visits=visits),))
+        return _with_scenario_ids(plan, _remaining(self.problem, visited))
 
 
 def ladder(problem: Problem, uav_index: int, settings: ReplanSettings) -> list[Rung]:
@@ -271,10 +279,11 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                     time_limit: float | None = None, signing_key: str | None = None,
                     progress: Callable[[Any], None] | None = None, say: Callable[[str], None] | None = None,
                     plan: Plan | None = None, takeoff_alt: float | None = None,
-                    transfer: TransferConfig | None = None) -> UploadRun:
+                    transfer: TransferConfig | None = None, scenario: Scenario | None = None) -> UploadRun:
     """Plan (unless given), check, convert and upload to every UAV's vehicle; FlightError naming
-    each UAV that failed. The caller closes the returned run's vehicles."""
-    scenario = load(path)
+    each UAV that failed. The caller closes the returned run's vehicles. `scenario`: `path` already
+    loaded."""
+    scenario = scenario or load(path)
     targets = uav_targets(scenario.tables, connect)
     plan = plan or plan_problem(scenario.problem, time_limit=time_limit, progress=progress,
                                 tables=scenario.tables)
@@ -359,13 +368,14 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         transfer: TransferConfig | None = None) -> FlightResult:
     """Plan and upload, arm and AUTO, then follow the flight and re-plan on conflicting contacts."""
     t0 = time.monotonic()
-    if options.replan and "search" in load(path).tables:
+    scenario = load(path)
+    if options.replan and "search" in scenario.tables:
         raise FlightError("Live re-planning of search patterns is not built yet: a re-plan would fly "
                           "straight to the base and drop the rest of the search. Nothing was uploaded; "
                           "fly the search without --replan.")
     run = plan_and_upload(path, connect=connect, timeout_s=timeout_s, state_dir=state_dir,
                           time_limit=time_limit, signing_key=signing_key, say=say, plan=plan,
-                          takeoff_alt=takeoff_alt, transfer=transfer)
+                          takeoff_alt=takeoff_alt, transfer=transfer, scenario=scenario)
     radar: LinePort | None = None
     try:
         p = run.plan

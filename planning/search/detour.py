@@ -104,7 +104,7 @@ def _runs(mask: np.ndarray, gap: int) -> list[tuple[int, int]]:
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
     out: list[tuple[int, int]] = []
     for s, e in zip(edges[::2], edges[1::2], strict=True):
-        if out and s - out[-1][1] < gap and s < len(mask) and out[-1][0] > 0:
+        if out and s - out[-1][1] < gap and out[-1][0] > 0:  # a run from the start stays its own
             out[-1] = (out[-1][0], int(e))
         else:
             out.append((int(s), int(e)))

@@ -158,9 +158,9 @@ def test_an_infeasible_replan_holds_clear_of_the_obstacle_and_says_so(tmp_path, 
     held = []
 
     class Watching(pipeline.MilpReplanner):
-        def __call__(self, start, avoid, time_limit=None):
+        def __call__(self, start, avoid, time_limit=None, visited=frozenset()):
             held.append(sims[0].mission())
-            return super().__call__(start, avoid, time_limit)
+            return super().__call__(start, avoid, time_limit, visited)
 
     monkeypatch.setattr(pipeline, "MilpReplanner", Watching)
     said: list[str] = []
@@ -200,10 +200,10 @@ def test_a_forced_solver_failure_takes_the_next_rung_and_clears_the_obstacle(tmp
     path = world(tmp_path, "[[obstacle]]\nat = [0.0, 200.0]\nhalf_size = 50.0\nknown = false")
     real = pipeline.MilpReplanner.__call__
 
-    def refuse_plain(self, start, avoid, time_limit=None):
+    def refuse_plain(self, start, avoid, time_limit=None, visited=frozenset()):
         if self.problem.vehicle.f_max == 16.8:  # the scenario's own f_max: the first rung only
             raise pipeline.ReplanFailed("infeasible", "forced for the test")
-        return real(self, start, avoid, time_limit)
+        return real(self, start, avoid, time_limit, visited)
 
     monkeypatch.setattr(pipeline.MilpReplanner, "__call__", refuse_plain)
     result, log, sitl_log = fly_world(tmp_path, path, speedup=3.0)
