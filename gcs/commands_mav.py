@@ -46,13 +46,38 @@ def command_long(link: CommandLink, command: int, params: tuple[float, ...] = ()
 
     Messages that are not our ack are passed to `on_message`, so a caller following telemetry
     loses nothing while it waits."""
+    p = tuple(float(x) for x in params) + (0.0,) * (7 - len(params))
+
+    def message(vehicle: Any, confirmation: int) -> Any:
+        return mavlink.MAVLink_command_long_message(vehicle.sysid, vehicle.compid, command, confirmation, *p)
+
+    _acknowledged(link, command, message, what=what, timeout_s=timeout_s, retries=retries,
+                  on_message=on_message)
+
+
+def command_int(link: CommandLink, command: int, params: tuple[float, float, float, float], x: int, y: int,
+                z: float, *, what: str, frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                timeout_s: float = 1.0, retries: int = 8,
+                on_message: Callable[[Any], None] | None = None) -> None:
+    """COMMAND_INT (positions to 1e-7 deg) and its COMMAND_ACK, as `command_long`. COMMAND_INT
+    has no `confirmation`: a re-send is the same message again."""
+
+    def message(vehicle: Any, _confirmation: int) -> Any:
+        return mavlink.MAVLink_command_int_message(vehicle.sysid, vehicle.compid, frame, command, 0, 0,
+                                                   *params, x, y, z)
+
+    _acknowledged(link, command, message, what=what, timeout_s=timeout_s, retries=retries,
+                  on_message=on_message)
+
+
+def _acknowledged(link: CommandLink, command: int, message: Callable[[Any, int], Any], *, what: str,
+                  timeout_s: float, retries: int, on_message: Callable[[Any], None] | None) -> None:
+    """Send message(vehicle, confirmation) until its COMMAND_ACK says ACCEPTED; CommandError otherwise."""
     if link.vehicle is None:
         raise CommandError(f"Cannot {what}: no vehicle has been found on the link yet.")
-    p = tuple(float(x) for x in params) + (0.0,) * (7 - len(params))
     reason = ""
     for confirmation in range(retries + 1):
-        link.send(mavlink.MAVLink_command_long_message(
-            link.vehicle.sysid, link.vehicle.compid, command, confirmation, *p))
+        link.send(message(link.vehicle, confirmation))
         end = link.clock() + timeout_s
         while (left := end - link.clock()) > 0:
             msg = link.recv(left)

@@ -845,9 +845,11 @@ class LinkVehicle:
             raise FlightError("No local-to-global conversion was given, so no hold point can be sent.")
         # ArduPlane DO_REPOSITION: param2 bit 0 switches to GUIDED; param3 the loiter radius, negative
         # for counter-clockwise as in its loiter items. COMMAND_INT only: the position needs 1e-7 deg.
-        _command_int(self.link, mavutil.mavlink.MAV_CMD_DO_REPOSITION,
-                     (-1.0, 1.0, -radius if hold.ccw else radius, math.nan),
-                     int(round(lat * 1e7)), int(round(lon * 1e7)), alt, what="hold at a point")
+        # Telemetry arriving meanwhile (a few ms) is not passed on: the next fix replaces it.
+        commands_mav.command_int(self.link, mavutil.mavlink.MAV_CMD_DO_REPOSITION,
+                                 (-1.0, 1.0, -radius if hold.ccw else radius, math.nan),
+                                 int(round(lat * 1e7)), int(round(lon * 1e7)), alt, what="hold at a point",
+                                 timeout_s=0.5, retries=4)
 
     def set_mode(self, mode: str, on_message: Callable[[Any], None] | None = None) -> None:
         commands_mav.set_mode(self.link, mode, on_message=on_message)
@@ -863,27 +865,3 @@ class LinkVehicle:
 
     def close(self) -> None:
         self.link.close()
-
-
-def _command_int(link: Link, command: int, params: tuple[float, float, float, float], x: int, y: int,
-                 z: float, *, what: str, timeout_s: float = 0.5, retries: int = 4) -> None:
-    """COMMAND_INT and its COMMAND_ACK, re-sent on silence (COMMAND_INT has no `confirmation`).
-    Telemetry arriving meanwhile (a few ms) is not passed on: the next fix replaces it."""
-    mav = mavutil.mavlink
-    vehicle = link.vehicle
-    if vehicle is None:
-        raise commands_mav.CommandError(f"Cannot {what}: no vehicle has been found on the link yet.")
-    for _ in range(retries + 1):
-        link.send(mav.MAVLink_command_int_message(vehicle.sysid, vehicle.compid,
-                                                  mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command, 0, 0,
-                                                  *params, x, y, z))
-        end = link.clock() + timeout_s
-        while (left := end - link.clock()) > 0:
-            msg = link.recv(left)
-            if msg is not None and msg.get_type() == "COMMAND_ACK" and msg.command == command:
-                if msg.result == mav.MAV_RESULT_ACCEPTED:
-                    return
-                raise commands_mav.CommandError(
-                    f"The vehicle refused to {what} ({commands_mav.result_name(msg.result)}).")
-    raise commands_mav.CommandError(f"The vehicle did not acknowledge the command to {what} "
-                                    f"within {timeout_s:.1f} s ({retries + 1} tries).")

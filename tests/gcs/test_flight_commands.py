@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from gcs.commands_mav import CommandError, arm, mode_params, set_mode
+from gcs.commands_mav import CommandError, arm, command_int, mode_params, set_mode
 
 
 @dataclass
@@ -111,3 +111,16 @@ def test_arm_never_retries_an_unsupported_command():
     with pytest.raises(CommandError, match="MAV_RESULT_UNSUPPORTED"):
         arm(link, wait_s=30.0)
     assert len(link.sent) == 1
+
+
+def test_command_int_carries_the_position_and_is_resent_unchanged_on_silence():
+    link = FakeLink(lambda m, n: [] if n < 2 else [ack(m, mav.MAV_RESULT_ACCEPTED)])
+    command_int(link, mav.MAV_CMD_DO_REPOSITION, (-1.0, 1.0, 60.0, 0.0), 634186000, 104020000, 50.0,
+                what="hold at a point")
+    first, again = link.sent
+    assert (first.x, first.y, first.z, first.param3) == (634186000, 104020000, 50.0, 60.0)
+    assert first.get_type() == again.get_type() == "COMMAND_INT" and again.x == first.x
+    refused = FakeLink(lambda m, n: [ack(m, mav.MAV_RESULT_DENIED)])
+    with pytest.raises(CommandError, match=r"refused to hold at a point \(MAV_RESULT_DENIED\)"):
+        command_int(refused, mav.MAV_CMD_DO_REPOSITION, (-1.0, 1.0, 60.0, 0.0), 1, 2, 3.0,
+                    what="hold at a point")
