@@ -17,8 +17,7 @@ class Budget:
     def __init__(self, seconds: float, clock: Callable[[], float] = time.monotonic) -> None:
         self.clock = clock
         self.start = clock()
-        self.seconds = max(0.0, float(seconds))
-        self.deadline = self.start + self.seconds
+        self.deadline = self.start + max(0.0, float(seconds))
 
     def elapsed(self) -> float:
         return self.clock() - self.start
@@ -32,10 +31,8 @@ class Budget:
 
     def sub(self, seconds: float) -> Budget:
         """A budget for one stage that ends no later than this one."""
-        out = Budget(0.0, self.clock)
-        out.start = self.clock()
+        out = Budget(0.0, self.clock)  # starts now, by one reading of the clock
         out.deadline = min(self.deadline, out.start + max(0.0, seconds))
-        out.seconds = out.deadline - out.start
         return out
 
     def expired(self, reserve: float = 0.0) -> bool:
