@@ -1,0 +1,60 @@
+"""The ladder's last rung: make the vehicle hold clear of every known obstacle, without a new
+mission, and tell the operator. Re-plans from the hold (`gcs.flight.ladder.resume`) end it."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from gcs.contacts import Contact
+from gcs.errors import GcsError
+from gcs.fallback import G, Hold, choose_hold
+from gcs.flight.contact_regions import true_squares
+from gcs.flight.ports import KEPT
+from gcs.flight.prediction import lead, start_state
+
+if TYPE_CHECKING:
+    from gcs.flight.live import LiveFlight
+
+def command_hold(f: LiveFlight, c: Contact, why: str) -> None:
+    """Command the hold for contact `c` (in the way because `why`) and log and say it."""
+    assert f.pose is not None
+    active = f.tracker.active(f.vehicle_now())
+    polys = [*f.known_polygons, *true_squares(active, f.settings)]
+    speed = max(math.hypot(*f.velocity), 1.0)
+    pos = (f.pose.x, f.pose.y)
+    if f.holding is None:
+        # It flies on along its path while the command goes out: hold from a moment ahead.
+        ahead = start_state(f, lead_s=min(lead(f), 0.5 * f._clock_rate()))
+        pos = (ahead[0], ahead[1])
+    turn_radius = speed ** 2 / (G * math.tan(math.radians(f.settings.max_bank_deg)))
+    hold = choose_hold(pos, f.velocity, polys, radius=f.settings.loiter_radius,
+                       margin=f.settings.margin, turn_radius=turn_radius, ccw=f.settings.loiter_ccw)
+    lat, lon = f.to_global(*hold.centre) if f.to_global else (math.nan, math.nan)
+    try:
+        f.vehicle.hold(hold, lat, lon, f.plan.altitude, f.settings.loiter_radius)
+    except GcsError as exc:
+        msg = f"holding failed too ({exc}); {KEPT}, which may run into the contact"
+        f.log.write("hold", uav=f.vehicle.name, id=c.id, status="failed", kind=hold.kind,
+                    centre=list(hold.centre), reason=why, message=msg)
+        f.say(f"{f.vehicle.name}: WARNING: {msg}. Take control.")
+        return
+    f.holding, f.hold_contact = hold, c
+    f._hold_last = f.vehicle_now()
+    what = ("returning to launch" if hold.kind == "rtl"
+            else f"loitering at ({hold.centre[0]:.0f}, {hold.centre[1]:.0f}) in GUIDED")
+    msg = f"{what}: {hold.why}"
+    f.log.write("hold", uav=f.vehicle.name, id=c.id, status="commanded", kind=hold.kind,
+                centre=list(hold.centre), clear=hold.clear, clearance_m=round(hold.clearance_m, 1),
+                reason=why, message=msg)
+    f.log.write("mode", uav=f.vehicle.name, mode="RTL" if hold.kind == "rtl" else "GUIDED",
+                source="ground station")
+    f.say(f"{f.vehicle.name}: contact {c.id} at ({c.x:.0f}, {c.y:.0f}) is in the way and {why}; "
+          f"the vehicle is {msg}.")
+
+
+def hold_ring(hold: Hold, radius: float) -> list[tuple[float, float]]:
+    """The loiter circle as a closed polyline, for the in-the-way test of a contact seen while holding."""
+    cx, cy = hold.centre
+    return [(cx + radius * math.cos(a / 16 * math.pi), cy + radius * math.sin(a / 16 * math.pi))
+            for a in range(33)]

@@ -1,0 +1,215 @@
+"""The re-plan ladder for one contact in the way (thesis 4.2-4.3, fig. 4.8).
+
+The MILP re-plan first, then each fallback rung while there is time before the vehicle reaches
+the contact; every plan is checked (samples against the true obstacles, then its items flown by a
+bank-limited model), uploaded and verified like the first. If none is verified in time the vehicle
+holds (`gcs.flight.hold`) and re-plans from there (`resume`) until one is. Every step is logged
+with its reason; nothing counts as done before the vehicle has verified it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from gcs.contacts import Contact
+from gcs.errors import GcsError
+from gcs.flight.contact_regions import avoid_square, true_squares
+from gcs.flight.hold import command_hold
+from gcs.flight.ports import KEPT, Polygon, ReplanFailed, Replanner, State
+from gcs.flight.prediction import flown_entry, lead, start_state, time_to_conflict
+from gcs.flight.progress import passed_waypoints
+from gcs.inflight import keep_flown_prefix
+from planning.plan import Plan
+
+if TYPE_CHECKING:
+    from gcs.flight.live import LiveFlight
+
+UPLOAD_FAILURES = ("upload_failed", "upload_failed_unknown")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Rung:
+    """One step of the re-plan ladder: a planner, the margin it plans with, its time cap (wall s)."""
+
+    name: str
+    planner: Replanner
+    margin: float | None = None  # None: the settings' margin
+    time_cap_s: float = 0.4
+    quick: bool = False  # takes milliseconds: tried even when the deadline has passed, before a hold
+    from_hold: bool = False  # only tried from a hold, where the vehicle waits safely for a slow planner
+
+
+@dataclass(kw_only=True)
+class ReplanRecord:
+    contact: Contact
+    vehicle_at: tuple[float, float]  # where the vehicle was when the contact arrived
+    status: str  # "verified" | "infeasible" | "unsafe" | "upload_failed" | ...
+    latency_s: float
+    plan_time_s: float
+    message: str = ""
+    plan: Plan | None = None
+    rung: str = "milp"  # which step of the ladder
+    resume: bool = False  # a re-plan from a hold (latency counted from the attempt, not the contact)
+
+
+def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: bool = False) -> ReplanRecord:
+    """Climb the ladder for contact `c` (seen with the vehicle at `where`); hold if no rung's plan
+    is verified before the vehicle would reach the contact."""
+    t0 = f.clock() if resume else c.t
+    if f.pose is None:
+        return record(f, c, where, "no_position", t0, 0.0, "no vehicle position yet; not re-planned")
+    if f._rate is None and f.settings.clock_rate is None:
+        # One fix gives no clock rate (a simulator may run faster than the wall), and the start
+        # state predicted without it could be far off: wait for the next fix and sighting.
+        return record(f, c, where, "no_position", t0, 0.0,
+                      "one vehicle position so far, not enough to predict its state; "
+                      "re-planned at the next sighting")
+    active = f.tracker.active(f.vehicle_now())
+    start = start_state(f)
+    truth = [*f.known_polygons, *true_squares(active, f.settings)]
+    rate = f._clock_rate()
+    path = f.plan.uavs[f.uav_index if f.plan is f.plans[0] else 0]
+    f.visited_waypoints |= passed_waypoints(path, f.index_map, f.current_seq)
+    if resume:
+        deadline = f.clock() + f.settings.budget_s
+    else:
+        ttc = time_to_conflict(f, active)
+        # Plan while the vehicle can still be turned away in time; never past the budget.
+        deadline = min(c.t + f.settings.budget_s,
+                       f.clock() + max(0.0, (ttc - f.settings.reserve_s) / rate - 0.05))
+    cap = getattr(f.replanner, "time_limit", 0.5 * f.settings.budget_s)
+    first = Rung(name="milp", planner=f.replanner, time_cap_s=min(cap, f.settings.budget_s))
+    rungs = [first, *f.fallbacks]
+    rec: ReplanRecord | None = None
+    for i, rung in enumerate(rungs):
+        if rung.from_hold and not resume:
+            continue
+        left = deadline - f.clock()
+        if i > 0 and left <= 0.02 and not (rung.quick or rung.from_hold):
+            f.log.write("fallback", uav=f.vehicle.name, id=c.id, rung=rung.name, status="skipped",
+                        reason=f"no time left before the vehicle reaches the contact ({left:.2f} s)")
+            continue
+        avoid = [*f.known_polygons, *(avoid_square(k, start, f.settings, rung.margin) for k in active)]
+        rec = try_rung(f, rung, c, where, t0, start, avoid, truth, min(rung.time_cap_s, max(left, 0.05)),
+                       resume)
+        if rec.status == "verified":
+            return rec
+        if i + 1 < len(rungs):
+            f.log.write("fallback", uav=f.vehicle.name, id=c.id, rung=rung.name, status=rec.status,
+                        reason=rec.message)
+        if rec.status in UPLOAD_FAILURES or rec.status == "set_current_failed":
+            break  # the link or the vehicle refuses missions: another plan would fare no better
+    assert rec is not None
+    if resume or rec.status == "upload_failed_unknown":
+        return rec
+    ttc = time_to_conflict(f, active)
+    margin_s = f.settings.retry_after_s + f.settings.reserve_s + lead(f)
+    if ttc > margin_s + f.settings.budget_s * rate:
+        # Time enough for another try on a later sighting before a hold is needed.
+        return rec
+    command_hold(f, c, f"no re-plan was verified ({rec.status}: {rec.message})")
+    return rec
+
+
+def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], t0: float, start: State,
+             avoid: Sequence[Polygon], truth: Sequence[Polygon], limit: float, resume: bool) -> ReplanRecord:
+    """Plan with one rung, check, upload, verify and make the new mission current."""
+    def done(status: str, plan_time: float, message: str, plan: Plan | None = None) -> ReplanRecord:
+        return record(f, c, where, status, t0, plan_time, message, plan, rung=rung.name, resume=resume,
+                      start=start)
+
+    p0 = f.clock()
+    try:
+        # A waypoint already flown past is not flown to again.
+        plan = rung.planner(start, avoid, limit, visited=frozenset(f.visited_waypoints))
+    except ReplanFailed as exc:
+        return done(exc.status, f.clock() - p0, f"re-plan failed ({exc.reason}); {KEPT}")
+    plan_time = f.clock() - p0
+    unsafe = f.safety(plan, truth)
+    if unsafe:
+        return done("unsafe", plan_time, f"re-plan is unsafe ({unsafe}); {KEPT}")
+    try:
+        missions, index_map = f.converter(plan)
+    except GcsError as exc:
+        return done("convert_failed", plan_time, f"{exc}; {KEPT}")
+    hit = flown_entry(f, plan, index_map, start, truth)
+    if hit is not None:
+        speed = math.hypot(*start[2:])
+        return done("unflyable", plan_time,
+                    f"flying its items from ({start[0]:.0f}, {start[1]:.0f}) at {speed:.0f} m/s with a "
+                    f"{f.settings.max_bank_deg:.0f}-degree bank limit would enter an obstacle at "
+                    f"({hit[0]:.0f}, {hit[1]:.0f}); {KEPT}")
+    if f.in_place:
+        missions, index_map = keep_flown_prefix(f.missions, f.current_seq, missions, index_map)
+    try:
+        upload_s = f.vehicle.upload(missions, backup=f.missions)
+    except GcsError as exc:
+        report = getattr(exc, "report", None)
+        if report is not None and report.attempts > 0 and not report.restored:
+            # The session could not put the previous mission back: say so, claim nothing.
+            return done("upload_failed_unknown", plan_time,
+                        f"upload failed and the vehicle's mission is not known to be either the "
+                        f"old or the new one ({exc})")
+        return done("upload_failed", plan_time, f"upload failed ({exc}); {KEPT}")
+    f.plan, f.index_map, f.missions = plan, index_map, missions
+    f.plans.append(plan)
+    seq = f._first_item_ahead()
+    try:
+        f.vehicle.set_current(seq)
+        if f.holding is not None:
+            f.vehicle.set_mode("AUTO")
+    except GcsError as exc:
+        return done("set_current_failed", plan_time,
+                    f"new mission verified but setting item {seq} (and AUTO) failed ({exc})", plan)
+    f.current_seq = seq
+    resumed = " and AUTO resumed from the hold" if f.holding is not None else ""
+    if f.holding is not None:
+        f.log.write("mode", uav=f.vehicle.name, mode="AUTO", source="ground station")
+        f.say(f"{f.vehicle.name}: new route verified; leaving the hold for the mission.")
+    f.holding = None
+    rec = done("verified", plan_time, f"new mission verified ({upload_s:.2f} s upload, {rung.name}), "
+                                      f"current item {seq}{resumed}", plan)
+    if not resume:
+        # What this re-plan took, in vehicle seconds, is the best guess for the next one.
+        f._lead_s = rec.latency_s * f._clock_rate()
+    return rec
+
+
+def resume(f: LiveFlight) -> ReplanRecord | None:
+    """From the hold, try the ladder's plans again every retry interval (vehicle time)."""
+    if f.vehicle_now() - f._hold_last < f.settings.retry_after_s or f.pose is None:
+        return None
+    assert f.hold_contact is not None
+    f._hold_last = f.vehicle_now()
+    f._hold_tries += 1
+    rec = replan(f, f.hold_contact, (f.pose.x, f.pose.y), resume=True)
+    if rec.status != "verified" and f._hold_tries >= f.settings.max_resumes:
+        assert f.holding is not None
+        doing = "returning to launch" if f.holding.kind == "rtl" else "loitering"
+        cx, cy = f.holding.centre
+        f.stuck = (f"no safe route from the hold was found in {f._hold_tries} tries (last: "
+                   f"{rec.message}); the vehicle is left {doing} at ({cx:.0f}, {cy:.0f}) "
+                   "for the operator")
+        f.log.write("stuck", uav=f.vehicle.name, message=f.stuck)
+        f.say(f"{f.vehicle.name}: {f.stuck}.")
+    return rec
+
+
+def record(f: LiveFlight, c: Contact, where: tuple[float, float], status: str, t0: float, plan_time: float,
+           message: str, plan: Plan | None = None, *, rung: str = "milp", resume: bool = False,
+           start: State | None = None) -> ReplanRecord:
+    """Keep and log one attempt; latency runs from `t0` (the contact's arrival, or the attempt)."""
+    rec = ReplanRecord(contact=c, vehicle_at=where, status=status, latency_s=f.clock() - t0,
+                       plan_time_s=plan_time, message=message, plan=plan, rung=rung, resume=resume)
+    f.replans.append(rec)
+    extra: dict[str, Any] = {"start": [round(v, 2) for v in start]} if start is not None else {}
+    if c.id in f._first_conflict:
+        # From the first sighting that was in the way: retries and rungs included.
+        extra["since_first_s"] = round(f.clock() - f._first_conflict[c.id], 4)
+    f.log.write("replan", uav=f.vehicle.name, latency_s=round(rec.latency_s, 4),
+                contact=[c.x, c.y], id=c.id, status=status, plan_time_s=round(plan_time, 4),
+                rung=rung, resume=resume, message=message, **extra)
+    return rec

@@ -1,0 +1,272 @@
+"""The live-flight state machine: one vehicle's messages in, decisions out.
+
+`LiveFlight` follows one vehicle flying its verified mission. Each radar contact goes through the
+tracker (new? moved?) and the conflict test against the path still to be flown; only a contact that
+is news *and* in the way climbs the re-plan ladder (`gcs.flight.ladder`). Until a new mission is
+verified the old one stays on the vehicle and stays the one we track. Timing policies run on the
+vehicle's clock (time_boot_ms), so a simulator's speed-up changes nothing.
+
+Fields with a leading underscore are the flight's own bookkeeping, shared with the modules of this
+package that act on it (ladder, hold, prediction) and with nobody else.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from pymavlink import mavutil
+
+from gcs.contacts import (
+    Contact,
+    ContactError,
+    ContactTracker,
+    ToLocal,
+    VehiclePose,
+    conflicts,
+    decode_adsb_vehicle,
+    decode_obstacle_distance_3d,
+)
+from gcs.fallback import Hold
+from gcs.flight import ladder, progress
+from gcs.flight.contact_regions import way_region
+from gcs.flight.event_log import EventLog
+from gcs.flight.hold import command_hold, hold_ring
+from gcs.flight.ladder import ReplanRecord, Rung
+from gcs.flight.ports import Converter, Polygon, Replanner, SafetyCheck, ToGlobal, VehiclePort
+from gcs.flight.settings import ReplanSettings
+from missions.items import MissionSet
+from planning.plan import Plan
+
+
+@dataclass(kw_only=True)
+class LiveFlight:
+    """Follow one vehicle on a verified mission and re-plan on contacts that conflict with it."""
+
+    vehicle: VehiclePort
+    plan: Plan  # the plan behind the mission now verified on the vehicle
+    index_map: Mapping[int, int]  # its mission seq -> plan sample
+    missions: MissionSet
+    replanner: Replanner
+    fallbacks: Sequence[Rung] = ()  # tried in order when the replanner's plan is not verified
+    converter: Converter
+    safety: SafetyCheck
+    tracker: ContactTracker
+    to_local: ToLocal
+    to_global: ToGlobal | None = None  # needed for a hold at a point
+    settings: ReplanSettings = field(default_factory=ReplanSettings)
+    log: EventLog = field(default_factory=lambda: EventLog(None))
+    say: Callable[[str], None] = field(default=lambda _text: None)  # one sentence for the operator
+    clock: Callable[[], float] = time.monotonic
+    known_polygons: Sequence[Polygon] = ()  # a-priori obstacles, always avoided
+    uav_index: int = 0
+    in_place: bool = False  # the autopilot overwrites items as they arrive (ArduPilot): gcs/inflight.py
+    visited_waypoints: set[int] = field(default_factory=set)  # scenario waypoint ids already flown past
+
+    pose: VehiclePose | None = None
+    velocity: tuple[float, float] = (0.0, 0.0)
+    current_seq: int = 0
+    reached: set[int] = field(default_factory=set)
+    complete: bool = False
+    track: list[tuple[float, float]] = field(default_factory=list)
+    replans: list[ReplanRecord] = field(default_factory=list)
+    contacts: list[tuple[Contact, tuple[float, float]]] = field(default_factory=list)
+    plans: list[Plan] = field(default_factory=list)  # every verified plan, in order
+    mode: str | None = None  # as the vehicle's HEARTBEAT says
+    vehicle_time_s: float | None = None  # the vehicle's clock (time_boot_ms) at the last fix
+    complete_vehicle_time_s: float | None = None
+    _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
+    _last_fix: tuple[float, float] | None = None  # (wall, vehicle time)
+    _fix_wall: float | None = None  # wall time of the last position
+    _draining: bool = False
+    _lead_s: float | None = None
+    _unresolved: dict[str, float] = field(default_factory=dict)  # contact id -> vehicle time of failure
+    _first_conflict: dict[str, float] = field(default_factory=dict)  # contact id -> wall time in the way
+    holding: Hold | None = None  # the hold commanded because no re-plan was verified in time
+    hold_contact: Contact | None = None
+    stuck: str | None = None  # why the flight was left holding (no more re-plans are tried)
+    _hold_tries: int = 0
+    _hold_last: float = -math.inf  # vehicle time of the last re-plan from the hold
+
+    def __post_init__(self) -> None:
+        self.plans.append(self.plan)
+
+
+    # ---- telemetry ------------------------------------------------------------------------
+
+    def handle(self, msg: Any) -> ReplanRecord | None:
+        """Take one message from the vehicle; returns the re-plan it caused, if any."""
+        kind = msg.get_type()
+        now = self.clock()
+        if kind == "GLOBAL_POSITION_INT":
+            self._on_position(msg, now)
+            if progress.loitering_at_end(self.plan, self.uav_index, self.missions, self.index_map,
+                                         self.current_seq, self.pose):
+                self._finish(f"loitering at item {self.current_seq}, the plan's last")
+            if self.holding is not None and self.stuck is None and not self._draining:
+                return ladder.resume(self)
+        elif kind == "MISSION_CURRENT":
+            if msg.seq != self.current_seq:
+                self.current_seq = int(msg.seq)
+                self.log.write("progress", uav=self.vehicle.name, current=self.current_seq)
+            if getattr(msg, "mission_state", 0) == progress.MISSION_STATE_COMPLETE:
+                self._finish("mission_state complete")
+            elif self.index_map and self.current_seq > max(self.index_map):
+                # Past the plan's last item (e.g. on the closing RTL): the plan is flown, even if
+                # the MISSION_ITEM_REACHED for that item was lost on the link.
+                self._finish(f"current item {self.current_seq} is past the plan's last")
+        elif kind == "MISSION_ITEM_REACHED":
+            seq = int(msg.seq)
+            if seq not in self.reached:
+                self.reached.add(seq)
+                self.log.write("reached", uav=self.vehicle.name, seq=seq)
+            if self.index_map and seq >= max(self.index_map):
+                self._finish(f"reached item {seq}, the plan's last")
+        elif kind == "OBSTACLE_DISTANCE_3D":
+            try:
+                c = decode_obstacle_distance_3d(msg, now, self.pose)
+            except ContactError as exc:
+                self.log.write("contact_error", message=str(exc))
+                return None
+            return self.on_contact(c)
+        elif kind == "ADSB_VEHICLE":
+            return self.on_contact(decode_adsb_vehicle(msg, now, self.to_local))
+        elif kind == "HEARTBEAT":
+            mode = mavutil.mode_string_v10(msg)
+            if mode != self.mode:
+                self.mode = mode
+                self.log.write("mode", uav=self.vehicle.name, mode=mode, source="vehicle")
+        return None
+
+    def _on_position(self, msg: Any, now: float) -> None:
+        x, y = self.to_local(msg.lat / 1e7, msg.lon / 1e7)
+        vx, vy = msg.vx / 100.0, msg.vy / 100.0
+        if math.hypot(vx, vy) > 0.5:
+            heading = math.atan2(vy, vx)
+        else:
+            heading = self.pose.heading_rad if self.pose else 0.0
+        self.pose = VehiclePose(x=x, y=y, heading_rad=heading)
+        self.velocity = (vx, vy)
+        self.track.append((x, y))
+        self._fix_wall = now
+        vt = msg.time_boot_ms / 1000.0
+        self.vehicle_time_s = vt
+        if self._last_fix is not None:
+            dw, dv = now - self._last_fix[0], vt - self._last_fix[1]
+            if dw > 0.05 and dv > 0:
+                r = dv / dw
+                self._rate = r if self._rate is None else 0.8 * self._rate + 0.2 * r
+        if self._last_fix is None or now - self._last_fix[0] > 0.05:
+            self._last_fix = (now, vt)
+
+    def _clock_rate(self) -> float:
+        return self._rate or self.settings.clock_rate or 1.0
+
+    def vehicle_now(self) -> float:
+        """The vehicle's clock now: its last fix's time_boot_ms, run on at the measured rate. Every
+        policy that depends on time uses it, so a simulator's speed-up changes nothing. Before the
+        first fix there is no vehicle clock: 0."""
+        if self.vehicle_time_s is None or self._last_fix is None:
+            return 0.0
+        return self.vehicle_time_s + (self.clock() - self._last_fix[0]) * self._clock_rate()
+
+    def _finish(self, why: str) -> None:
+        if self.holding is not None:
+            return  # the mission is paused while the vehicle holds; its items say nothing
+        if not self.complete:
+            self.complete = True
+            self.complete_vehicle_time_s = self.vehicle_time_s
+            self.log.write("complete", uav=self.vehicle.name, why=why, vehicle_time_s=self.vehicle_time_s)
+
+    # ---- path and contacts ----------------------------------------------------------------
+
+    def remaining_path(self) -> list[tuple[float, float]]:
+        """What the vehicle will fly: from where it is straight to its current item, then the plan's
+        samples from there on."""
+        return progress.remaining_path(self.plan.uavs[self.uav_index].samples, self.index_map,
+                                       self.current_seq, self.pose)
+
+    def on_contact(self, c: Contact) -> ReplanRecord | None:
+        event = self.tracker.observe(c, at=self.vehicle_now())
+        where = (self.pose.x, self.pose.y) if self.pose else (math.nan, math.nan)
+        seen_from = list(where) if self.pose else None  # JSON has no NaN
+        retry = (event is None and c.id in self._unresolved
+                 and self.vehicle_now() - self._unresolved[c.id] >= self.settings.retry_after_s)
+        if event is None and not retry:
+            return None
+        if event == "new" and all(k.id != c.id for k, _ in self.contacts):
+            self.contacts.append((c, where))
+        if self.holding is not None:
+            # Holding: the contact is remembered for the re-plan from the hold; it only matters now
+            # if it is in the way of the hold itself.
+            ring = hold_ring(self.holding, self.settings.loiter_radius)
+            in_way = conflicts(way_region(c, self.settings), ring)
+            self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y],
+                           event=event or "retry", conflict=in_way, vehicle=seen_from, holding=True)
+            if in_way and self.stuck is None:
+                command_hold(self, c, "a new contact is in the way of the hold")
+            return None
+        in_way = conflicts(way_region(c, self.settings), self.remaining_path())
+        self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y], event=event or "retry",
+                       conflict=in_way, vehicle=seen_from)
+        if self._draining:
+            return None  # seen and remembered: the re-plan about to run avoids it too
+        if not (in_way and self.settings.enabled) or self.complete:
+            self._unresolved.pop(c.id, None)
+            return None
+        self._first_conflict.setdefault(c.id, c.t)
+        self._drain()
+        rec = ladder.replan(self, c, where)
+        if rec.status == "verified" or self.holding is not None:
+            self._unresolved.pop(c.id, None)
+            self._first_conflict.pop(c.id, None)
+        else:
+            # Still in the way of the mission the vehicle flies: try again on a later sighting (at
+            # once if there was no fix yet: then there is no vehicle clock to wait by either).
+            self._unresolved[c.id] = self.vehicle_now() if rec.status != "no_position" else -math.inf
+        return rec
+
+    def _drain(self, limit: int = 64) -> None:
+        """Take what the vehicle already sent before planning: the latest fix, and every contact
+        of the same radar sweep, so one re-plan starts from fresh telemetry and avoids them all."""
+        self._draining = True
+        try:
+            for _ in range(limit):
+                msg = self.vehicle.recv(0.0)
+                if msg is None:
+                    break
+                self.handle(msg)
+        finally:
+            self._draining = False
+
+    def _first_item_ahead(self, plan: Plan | None = None, index_map: Mapping[int, int] | None = None,
+                          at: tuple[float, float] | None = None) -> int:
+        """The mapped item at the end of the plan leg nearest the vehicle now (or `at`)."""
+        plan = plan or self.plan
+        index_map = self.index_map if index_map is None else index_map
+        samples = plan.uavs[0 if plan is not self.plan else self.uav_index].samples
+        if not index_map:
+            return 0
+        assert self.pose is not None
+        p = at if at is not None else (self.pose.x, self.pose.y)
+        return progress.first_item_ahead(samples, index_map, p)
+
+
+def follow(flight: LiveFlight, *, timeout_s: float, poll: Callable[[], Sequence[Contact]] | None = None,
+           status: Callable[[LiveFlight], None] | None = None, recv_timeout: float = 0.2) -> bool:
+    """Feed the vehicle's messages (and any external contacts) to `flight` until its plan is
+    flown or `timeout_s` of wall time passes; True when complete."""
+    deadline = flight.clock() + timeout_s
+    while not flight.complete and flight.stuck is None and flight.clock() < deadline:
+        msg = flight.vehicle.recv(recv_timeout)
+        if msg is not None:
+            flight.handle(msg)
+        if poll is not None:
+            for c in poll():
+                flight.on_contact(c)
+        if status is not None:
+            status(flight)
+    return flight.complete

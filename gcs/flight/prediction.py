@@ -1,0 +1,74 @@
+"""Where the vehicle will be: it keeps flying while we plan and upload (thesis 4.2), so a re-plan
+starts from a predicted state and is judged by how a fixed-wing would fly its items."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
+
+from gcs.contacts import Contact
+from gcs.fallback import flown_conflict, fly_towards, predict_on_circle, time_to_entry
+from gcs.flight.contact_regions import way_region
+from gcs.flight.ports import Polygon, State
+from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
+from planning.plan import Plan
+
+if TYPE_CHECKING:
+    from gcs.flight.live import LiveFlight
+
+
+def lead(f: LiveFlight) -> float:
+    """Vehicle seconds a re-plan is expected to take, so it starts where the vehicle will be."""
+    lead = f._lead_s if f._lead_s is not None else f.settings.lead_s * f._clock_rate()
+    return min(lead, f.settings.max_lead_s)
+
+
+def start_state(f: LiveFlight, lead_s: float | None = None) -> State:
+    """Where the vehicle will be after the expected latency (vehicle seconds): flying its path
+    (or its hold circle) from its present position, heading and speed, as a fixed-wing does --
+    turning towards its next item no faster than its bank limit allows. So a vehicle heading
+    away from the path (just after take-off, or swinging wide of a corner) is predicted where it
+    really goes, not on the path."""
+    assert f.pose is not None
+    ahead = lead(f) if lead_s is None else lead_s
+    if f._fix_wall is not None:
+        # The last fix is older than now when messages queued behind a re-plan: fly that too.
+        stale = max(0.0, f.clock() - f._fix_wall) * f._clock_rate()
+        ahead = min(ahead + stale, f.settings.max_lead_s)
+    if f.holding is not None:
+        return predict_on_circle((f.pose.x, f.pose.y), f.velocity, f.holding.centre, ahead)
+    samples = f.plan.uavs[f.uav_index].samples
+    seq = f._first_item_ahead()
+    k = f.index_map.get(seq, len(samples) - 1)
+    targets = [(q.x, q.y) for q in samples[k:]]
+    item = next((i for i in f.missions.mission if i.seq == f.current_seq), None)
+    if item is not None and item.command == MAV_CMD_NAV_TAKEOFF:
+        targets = []  # a take-off climbs straight ahead until its altitude, turning for nothing
+    return fly_towards((f.pose.x, f.pose.y), f.velocity, targets, ahead, max_bank_deg=f.settings.max_bank_deg)
+
+
+def time_to_conflict(f: LiveFlight, active: Sequence[Contact]) -> float:
+    """Vehicle seconds from now until the path flown enters any active contact's in-the-way
+    region (the vehicle flew on since its last fix, while we planned)."""
+    speed = max(math.hypot(*f.velocity), 1.0)
+    path = f.remaining_path()
+    ttc = min((time_to_entry(path, way_region(k, f.settings), speed) for k in active), default=math.inf)
+    if f._fix_wall is None:
+        return ttc
+    return ttc - (f.clock() - f._fix_wall) * f._clock_rate()
+
+
+def flown_entry(f: LiveFlight, plan: Plan, index_map: Mapping[int, int], start: State,
+                truth: Sequence[Polygon]) -> tuple[float, float] | None:
+    """Where the vehicle would enter an obstacle flying the new mission's items as a
+    fixed-wing does (`gcs.fallback.fly_track`) from the predicted start at its real speed; the
+    plan's own samples are checked by `safety`, this checks the turns between its items."""
+    samples = plan.uavs[0].samples
+    seq0 = f._first_item_ahead(plan, index_map, (start[0], start[1]))
+    targets = [(samples[index_map[q]].x, samples[index_map[q]].y) for q in sorted(index_map) if q >= seq0]
+    speed = max(math.hypot(*f.velocity), math.hypot(start[2], start[3]))
+    scale = speed / max(math.hypot(start[2], start[3]), 0.1)
+    fly_from = (start[0], start[1], start[2] * scale, start[3] * scale)
+    seconds = 1.5 * (samples[-1].t - samples[0].t) + 10.0
+    return flown_conflict(fly_from, targets, truth, seconds=seconds, max_bank_deg=f.settings.max_bank_deg)
