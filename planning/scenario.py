@@ -100,6 +100,11 @@ class _Where:
         return ScenarioError(f"{at}: {name}: {message}")
 
 
+def field_error(text: str, source: str, table: str, key: str | None, message: str) -> ScenarioError:
+    """An error in a table another loader checks (e.g. [search]), located and worded as this loader's."""
+    return _Where(text, source).error(table, None, key, message)
+
+
 def load_scenario_tables(text: str, source: str = "<scenario>") -> dict[str, Any]:
     """Parse TOML into its raw tables (TOML syntax errors carry their line)."""
     try:

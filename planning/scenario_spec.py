@@ -1,0 +1,37 @@
+"""A whole scenario as typed values: the Problem, the [search] spec when there is one, and the raw
+tables for the keys the ground station and the simulator read themselves ([[uav]] connect/sysid,
+[radar]).
+
+Pure: TOML text in, values out; reading the file is the caller's business.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from planning.problem import Problem
+from planning.scenario import field_error, load_scenario_tables, problem_from_tables
+from planning.search.spec import SearchSpec, SearchSpecError, parse_search
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScenarioSpec:
+    problem: Problem
+    search: SearchSpec | None = None  # a [search] table: the search planner flies it
+    tables: dict[str, Any] = field(default_factory=dict)  # the TOML as parsed
+    source: str = "<scenario>"  # the file it came from, for messages
+
+
+def parse_scenario(text: str, source: str = "<scenario>") -> ScenarioSpec:
+    """Parse once and check every table the planners read; ScenarioError names the file line and
+    field (`source:line: table[index].field: message`)."""
+    tables = load_scenario_tables(text, source)
+    problem = problem_from_tables(tables, text=text, source=source)
+    search = None
+    if "search" in tables:
+        try:
+            search = parse_search(tables["search"])
+        except SearchSpecError as exc:
+            raise field_error(text, source, "search", exc.field, str(exc).split(": ", 1)[1]) from exc
+    return ScenarioSpec(problem=problem, search=search, tables=tables, source=source)
