@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString
 from shapely.ops import unary_union
 
 from planning.problem import Problem
+from planning.search.crossing import meets_obstacle
 from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline, timed
 from planning.search.routing import SAMPLE_DT, Point, route_margin
 from planning.visibility import NoPathError, shortest_path
@@ -33,7 +33,6 @@ def detour(trk: Track, problem: Problem, limits: Limits) -> tuple[Track, int]:
     # Cut where the track comes within the widest margin tried, so every try starts from free points.
     grown = unary_union([p.buffer(MARGIN_STEPS[-1] * route_margin(limits) + 1.0) for p in polys])
     inside = shapely.contains_xy(grown, trk.xy[:, 0], trk.xy[:, 1])
-    near = unary_union(polys).buffer(CHORD_ALLOWANCE_M)
     if not inside.any():
         return trk, 0
     step = float(np.median(np.hypot(*np.diff(trk.xy, axis=0).T))) or 1.0
@@ -57,7 +56,7 @@ def detour(trk: Track, problem: Problem, limits: Limits) -> tuple[Track, int]:
         # the rounded corners at both joins turn from and onto the pattern (slowing as they must).
         a0, b1 = max(cursor, a - 1), min(len(inside) - 1, b + 1)
         ends = [tuple(map(float, trk.xy[k])) for k in (a0, a, i - 1, j, b, b1)]
-        around = _around(ends, polys, near, limits)
+        around = _around(ends, polys, limits)
         b = b1
         xy_parts.append(trk.xy[cursor:a0])
         v_parts.append(trk.v_limit[cursor:a0])
@@ -72,7 +71,7 @@ def detour(trk: Track, problem: Problem, limits: Limits) -> tuple[Track, int]:
     return Track(xy[keep], v[keep]), replaced
 
 
-def _around(ends: list[Point], polys: list, near: object, limits: Limits) -> Track:
+def _around(ends: list[Point], polys: list, limits: Limits) -> Track:
     """A rounded way from ends[2] to ends[3] around the obstacles, led in by ends[:2] and out by
     ends[4:]. Rounding cuts every routed corner towards its obstacle, so the margin grows until
     the flown arcs stay clear (with the chord allowance), else the corners are flown over."""
@@ -85,17 +84,17 @@ def _around(ends: list[Point], polys: list, near: object, limits: Limits) -> Tra
             break  # the cut points themselves lie within this margin
         corners = [*ends[:2], *middle, *ends[4:]]
         around = rounded_polyline(corners, limits)
-        if not _flown(around, limits).intersects(near):
+        if not meets_obstacle(_flown(around, limits), polys, margin=CHORD_ALLOWANCE_M):
             return around
     if not corners:
         raise NoPathError(f"no way around the obstacles from {ends[2]} to {ends[3]} on the pattern")
     return flyover_polyline(corners, limits)
 
 
-def _flown(trk: Track, limits: Limits) -> LineString:
+def _flown(trk: Track, limits: Limits) -> list[Point] | np.ndarray:
     """What the UAV flies of a track: the chords between its samples, SAMPLE_DT apart."""
     samples = timed(trk, limits, SAMPLE_DT, v_start=limits.v_max, v_end=limits.v_max)
-    return LineString([(p.x, p.y) for p in samples]) if len(samples) > 1 else LineString(trk.xy)
+    return [(p.x, p.y) for p in samples] if len(samples) > 1 else trk.xy
 
 
 def _runs(mask: np.ndarray, gap: int) -> list[tuple[int, int]]:

@@ -21,6 +21,7 @@ from shapely.ops import unary_union
 from planning.plan import Plan, Sample, UavPath
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
 from planning.search import lawnmower, tour
+from planning.search.crossing import meets_obstacle
 from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline, timed
 from planning.search.routing import (
     SAMPLE_DT,
@@ -115,11 +116,7 @@ def _seen_fraction(paths: Sequence[UavPath], spec: SearchSpec) -> float:
 
 def _clear_of_obstacles(paths: Sequence[UavPath], problem: Problem) -> bool:
     shapes = [o.shape for o in problem.obstacles]
-    if not shapes:
-        return True
-    blocked = unary_union(shapes)
-    return not any(len(p.samples) > 1 and LineString([(s.x, s.y) for s in p.samples]).intersects(blocked)
-                   for p in paths)
+    return not any(meets_obstacle([(s.x, s.y) for s in p.samples], shapes) for p in paths)
 
 
 def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]],

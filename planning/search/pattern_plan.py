@@ -11,6 +11,7 @@ from shapely.geometry import LineString
 from planning.plan import UavPath
 from planning.problem import Problem
 from planning.search import iamsar, spiral, tour
+from planning.search.crossing import meets_obstacle
 from planning.search.flight import Limits, Track, flyover_polyline, line, rounded_polyline, timed
 from planning.search.routing import SAMPLE_DT, ends, route
 from planning.search.spec import SearchSpec
@@ -59,10 +60,7 @@ def _seen(trk: Track, spec: SearchSpec) -> float:
 
 
 def _blocked(trk: Track, problem: Problem) -> bool:
-    if len(trk.xy) < 2:
-        return False
-    flown = LineString(trk.xy)
-    return any(flown.intersects(o.shape) for o in problem.known_obstacles)
+    return meets_obstacle(trk.xy, [o.shape for o in problem.known_obstacles])
 
 
 def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
