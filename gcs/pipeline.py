@@ -36,6 +36,7 @@ from gcs.flight import (
     upload_all,
 )
 from gcs.link import LinePort, open_line_port, open_link
+from gcs.scenario import plan_scenario, read_scenario
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.native_backend import NativeBackend
 from missions.convert import ConversionError, ConvertOptions, fence_and_rally, plan_to_missions
@@ -43,46 +44,23 @@ from missions.geodesy import LocalFrame
 from missions.items import MissionSet
 from planning.milp import solve
 from planning.plan import Plan
-from planning.problem import Obstacle, PlannerSettings, Problem, ProblemError
+from planning.problem import Obstacle, PlannerSettings, Problem
 from planning.receding import replan_from_state
 from planning.safety import check_plan
-from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
+from planning.scenario_spec import ScenarioSpec
+from planning.search.spec import SearchSpec
 
 NAV_COMMANDS = {16, 17, 18, 19, 21, 22, 31}  # waypoint, loiters, land, takeoff, loiter-to-alt
 MAV_CMD_NAV_WAYPOINT = 16
 USABLE = ("optimal", "feasible")
 
 
-@dataclass(frozen=True, kw_only=True)
-class Scenario:
-    path: Path
-    problem: Problem
-    tables: dict[str, Any]
-
-
-def load(path: str | Path) -> Scenario:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FlightError(f"Cannot read the scenario {p}: {exc.strerror or exc}.") from None
-    try:
-        tables = load_scenario_tables(text, str(p))
-        return Scenario(path=p, problem=problem_from_tables(tables, text=text, source=str(p)), tables=tables)
-    except (ScenarioError, ProblemError) as exc:
-        raise FlightError(str(exc)) from None
-
-
 def plan_problem(problem: Problem, *, time_limit: float | None = None,
-                 progress: Callable[[Any], None] | None = None, tables: dict[str, Any] | None = None) -> Plan:
+                 progress: Callable[[Any], None] | None = None, search: SearchSpec | None = None) -> Plan:
     """The a-priori plan, refused unless it has a usable status and passes the safety check.
-    A scenario with a [search] table (in `tables`) gets the search planner, as `gcs plan` does."""
-    if tables is not None and "search" in tables:
-        from gcs.commands.plan import search_plan
-
-        plan = search_plan(tables, problem, time_limit=time_limit)
-    else:
-        plan = solve(problem, time_limit=time_limit, progress=progress)
+    With a `search` spec (a [search] table) the search planner plans it, as in `gcs plan`."""
+    plan = plan_scenario(ScenarioSpec(problem=problem, search=search), time_limit=time_limit,
+                         progress=progress)
     if plan.status not in USABLE or not plan.uavs:
         why = plan.extra.get("infeasible_reason") or f"the solver ended with status {plan.status}"
         raise FlightError(f"No plan to fly: {why}.")
@@ -264,7 +242,7 @@ def open_vehicle(target: UavTarget, *, timeout_s: float, state_dir: Path, signin
 
 @dataclass(kw_only=True)
 class UploadRun:
-    scenario: Scenario
+    scenario: ScenarioSpec
     plan: Plan
     outcomes: list[UploadOutcome]
     ports: dict[str, LinkVehicle]
@@ -279,14 +257,15 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                     time_limit: float | None = None, signing_key: str | None = None,
                     progress: Callable[[Any], None] | None = None, say: Callable[[str], None] | None = None,
                     plan: Plan | None = None, takeoff_alt: float | None = None,
-                    transfer: TransferConfig | None = None, scenario: Scenario | None = None) -> UploadRun:
+                    transfer: TransferConfig | None = None,
+                    scenario: ScenarioSpec | None = None) -> UploadRun:
     """Plan (unless given), check, convert and upload to every UAV's vehicle; FlightError naming
     each UAV that failed. The caller closes the returned run's vehicles. `scenario`: `path` already
     loaded."""
-    scenario = scenario or load(path)
+    scenario = scenario or read_scenario(path)
     targets = uav_targets(scenario.tables, connect)
     plan = plan or plan_problem(scenario.problem, time_limit=time_limit, progress=progress,
-                                tables=scenario.tables)
+                                search=scenario.search)
     converted: dict[str, tuple[MissionSet, dict[int, int]]] = {}
 
     def missions_for(target: UavTarget) -> MissionSet:
@@ -368,8 +347,8 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         transfer: TransferConfig | None = None) -> FlightResult:
     """Plan and upload, arm and AUTO, then follow the flight and re-plan on conflicting contacts."""
     t0 = time.monotonic()
-    scenario = load(path)
-    if options.replan and "search" in scenario.tables:
+    scenario = read_scenario(path)
+    if options.replan and scenario.search is not None:
         raise FlightError("Live re-planning of search patterns is not built yet: a re-plan would fly "
                           "straight to the base and drop the rest of the search. Nothing was uploaded; "
                           "fly the search without --replan.")
@@ -453,5 +432,7 @@ def _line_poller(port: LinePort, flight: LiveFlight, frame: LocalFrame) -> Calla
     return poll
 
 
-__all__ = ["FlyOptions", "FlightResult", "GcsError", "MilpReplanner", "Scenario", "StatusLine", "UploadRun",
-           "convert", "fly", "load", "plan_and_upload", "plan_problem", "plan_safety"]
+load = read_scenario  # the name gcs.demo and bench/replan_bench.py import
+
+__all__ = ["FlyOptions", "FlightResult", "GcsError", "MilpReplanner", "ScenarioSpec", "StatusLine",
+           "UploadRun", "convert", "fly", "load", "plan_and_upload", "plan_problem", "plan_safety"]

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from gcs.errors import GcsError
+from gcs.scenario import plan_scenario, read_scenario
 from missions.convert import (
     AUTOPILOTS,
     ENDS,
@@ -180,11 +181,10 @@ def _load(args: argparse.Namespace) -> _Source:
 
 def _plan_scenario(path: Path, time_limit: float | None) -> _Source:
     """Plan the scenario as `gcs plan` would (same loader, same choice of planner)."""
-    from gcs.commands.plan import load, plan_for
-
-    tables, problem = load(path)
+    scenario = read_scenario(path)
+    problem = scenario.problem
     print(f"planning {path.name} ...", file=sys.stderr)
-    plan = plan_for(tables, problem, time_limit=time_limit, progress=None)
+    plan = plan_scenario(scenario, time_limit=time_limit)
     b = problem.bounds
     area = None if b is None else _rectangle({"x_min": b.x_min, "y_min": b.y_min, "x_max": b.x_max,
                                               "y_max": b.y_max})

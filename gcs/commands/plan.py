@@ -9,13 +9,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
 
 from gcs.errors import GcsError
-from planning.milp import SolveProgress, solve
+from gcs.scenario import plan_scenario, read_scenario
+from planning.milp import SolveProgress
 from planning.plan import Plan
-from planning.problem import Problem, ProblemError
-from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
+from planning.problem import Problem
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,42 +29,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_plan(args: argparse.Namespace) -> int:
-    tables, problem = load(args.scenario)
-    plan = plan_for(tables, problem, time_limit=args.time_limit, progress=None if args.quiet else _Line())
+    scenario = read_scenario(args.scenario)
+    line = None if args.quiet else _Line()
+    try:
+        plan = plan_scenario(scenario, time_limit=args.time_limit, progress=line)
+    finally:
+        if line is not None:
+            line.done()
     write(plan, args.out)
     if args.plot:
-        _plot(plan, problem, args.plot)
+        _plot(plan, scenario.problem, args.plot)
     return verdict(plan)
-
-
-def load(path: Path) -> tuple[dict[str, Any], Problem]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise GcsError(f"cannot read the scenario file {path}: {exc.strerror}.") from exc
-    try:
-        tables = load_scenario_tables(text, str(path))
-        if "search" in tables:  # check [search] here too, so its errors carry the file line
-            from planning.search.spec import load_search_scenario
-
-            load_search_scenario(text, str(path))
-        return tables, problem_from_tables(tables, text=text, source=str(path))
-    except ScenarioError as exc:
-        raise GcsError(f"{exc}.") from exc
-
-
-def plan_for(tables: dict[str, Any], problem: Problem, *, time_limit: float | None, progress) -> Plan:
-    """The planner for this scenario (tables such as [search] choose other planners)."""
-    try:
-        if "search" in tables:
-            return search_plan(tables, problem, time_limit=time_limit, progress=progress)
-        # The solver's defaults: the improvement pass measured slower to a proof (bench/milp_bench.py).
-        return solve(problem, time_limit=time_limit, progress=progress)
-    except ProblemError as exc:
-        raise GcsError(f"the scenario cannot be planned: {exc}.") from exc
-    finally:
-        if progress is not None:
-            progress.done()
 
 
 def write(plan: Plan, out: Path) -> None:
@@ -87,25 +61,6 @@ def verdict(plan: Plan) -> int:
     print(f"{plan.status} plan, objective {plan.objective:.3f}{gap}, {plan.solve_time_s:.1f} s, safe",
           file=sys.stderr)
     return 0
-
-
-def search_plan(tables: dict[str, Any], problem: Problem, *, time_limit: float | None,
-                progress: Any = None) -> Plan:
-    """Search missions (planning/search): pattern or lawnmower MILP, with a coverage certificate."""
-    from planning.search.plan_search import SearchPlanError, plan_search
-    from planning.search.spec import SearchSpecError, parse_search
-
-    try:
-        plan = plan_search(problem, parse_search(tables["search"]), solver=solve, time_limit=time_limit,
-                           progress=progress)
-    except (SearchSpecError, SearchPlanError) as exc:
-        raise GcsError(f"the search cannot be planned: {exc}.") from exc
-    e, c = plan.extra, plan.extra["coverage"]
-    print(f"\nsearch {e['pattern']} by {e['planner_used']}: plan {e['plan_time_s']:.1f} s + flight "
-          f"{e['flight_time_s']:.0f} s, coverage {100 * c['fraction']:.2f} %, overlap "
-          f"{100 * c['overlap_fraction']:.1f} %" + "".join(f"\n  {n}" for n in e.get("notes", ())),
-          file=sys.stderr)
-    return plan
 
 
 def _plot(plan: Plan, problem: Problem, path: Path) -> None:

@@ -82,7 +82,8 @@ def test_a_search_scenario_is_planned_as_a_search_and_replaces_a_stale_fence(tmp
         stored, fence = s.mission(), s.mission(1)
     out = capsys.readouterr().out
     assert code == 0 and "uploaded and verified" in out
-    plan = plan_problem(load(path).problem, tables=load(path).tables)
+    sc = load(path)
+    plan = plan_problem(sc.problem, search=sc.search)
     assert plan.extra["pattern"] == "expanding_square" and plan.extra["coverage"]["fraction"] > 0.9
     missions, _ = convert(plan, "uav1", autopilot="ardupilot", tolerance=5.0)
     assert compare(missions.mission, stored, autopilot="ardupilot") == []

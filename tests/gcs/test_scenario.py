@@ -1,0 +1,48 @@
+"""Scenario files as the gcs commands read and plan them: one reader, errors worded for the operator."""
+
+from pathlib import Path
+
+import pytest
+
+from gcs.errors import GcsError
+from gcs.scenario import plan_scenario, read_scenario
+
+SCENARIOS = Path(__file__).parents[2] / "scenarios"
+
+
+def test_a_missing_file_is_named(tmp_path):
+    with pytest.raises(GcsError, match=r"cannot read the scenario file .*nope\.toml: No such file"):
+        read_scenario(tmp_path / "nope.toml")
+
+
+def test_broken_toml_names_the_file_and_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[home]\nlat = 67.0\nlon = = 14.0\n")
+    with pytest.raises(GcsError, match=r"bad\.toml: not valid TOML: .*line 3") as info:
+        read_scenario(bad)
+    assert str(info.value).endswith(".") and not str(info.value).endswith("..")
+
+
+def test_a_bad_search_field_is_refused_when_read_not_when_planned(tmp_path):
+    text = (SCENARIOS / "search_spiral.toml").read_text().replace("radius = 400.0", "radius = 0.0")
+    bad = tmp_path / "s.toml"
+    bad.write_text(text)
+    line = next(n for n, ln in enumerate(text.splitlines(), 1) if ln.startswith("radius"))
+    with pytest.raises(GcsError, match=rf"s\.toml:{line}: search\.radius: "):
+        read_scenario(bad)
+
+
+def test_a_search_that_cannot_be_flown_says_so(tmp_path):
+    # A target faster than one lap of the camera swath: no spiral keeps it in view (thesis 7.45-7.47).
+    text = (SCENARIOS / "search_spiral.toml").read_text().replace("target_speed = 0.5", "target_speed = 50.0")
+    scen = tmp_path / "s.toml"
+    scen.write_text(text)
+    with pytest.raises(GcsError, match=r"^the search cannot be planned: target speed 50 m/s moves"):
+        plan_scenario(read_scenario(scen))
+
+
+def test_a_search_plan_prints_its_summary(capsys):
+    plan = plan_scenario(read_scenario(SCENARIOS / "search_spiral.toml"))
+    err = capsys.readouterr().err
+    assert plan.extra["pattern"] == "spiral"
+    assert "search spiral by heuristic" in err and "coverage" in err
