@@ -21,6 +21,7 @@ from planning.milp.geometry import planned_polygon
 from planning.milp.model import Model
 from planning.milp.motion import directions
 from planning.milp.run import run
+from planning.milp.turns import clear_turn
 
 Vec = tuple[float, float]
 
@@ -38,6 +39,48 @@ def _route(m: Model, a: Vec, b: Vec) -> list[Vec]:
         except (NoPathError, ValueError):
             continue
     return [a, b]
+
+
+def _stops_route(m: Model, p: int, order: list[int], turn_radius: float) -> tuple[list[Vec], list[int]]:
+    """UAV p's route start -> waypoints in `order` -> target, and the index of each stop in it.
+
+    With turn_radius > 0 the route turns like the vehicle where it must (planning/milp/turns.py):
+    out of the start velocity's heading, after each waypoint, and into a given final velocity.
+    """
+    pr = m.problem
+    u = pr.uavs[p]
+    stops = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
+    polys = [planned_polygon(pr, o) for o in pr.known_obstacles] if turn_radius > 0 else []
+    clearance = 0.1 * pr.vehicle.v_max * m.dt
+    bounds = pr.bounds
+
+    def inside(q: Vec) -> bool:
+        b = bounds
+        return b is None or (b.x_min <= q[0] <= b.x_max and b.y_min <= q[1] <= b.y_max)
+
+    def turn(at: Vec, heading, towards: Vec) -> list[Vec]:
+        if turn_radius <= 0 or math.hypot(*heading) < 0.5:
+            return []
+        return clear_turn(at, heading, towards, turn_radius, polys, clearance, inside)
+
+    path: list[Vec] = [stops[0]]
+    path += turn(stops[0], u.start[2:], _route(m, stops[0], stops[1])[1] if len(stops) > 1 else stops[0])
+    end_turn: list[Vec] = []
+    if u.final is not None and len(stops) > 1:
+        back = turn(stops[-1], (-u.final[2], -u.final[3]), _route(m, stops[-1], stops[-2])[1])
+        end_turn = back[::-1]
+    hits = []
+    for i in range(len(stops) - 1):
+        last = i == len(stops) - 2
+        goal = end_turn[0] if last and end_turn else stops[i + 1]
+        path += _route(m, path[-1], goal)[1:]
+        if last and end_turn:
+            path += end_turn[1:] + [stops[-1]]
+        hits.append(len(path) - 1)
+        if not last:
+            heading = np.subtract(path[-1], path[-2]) if len(path) > 1 else (0.0, 0.0)
+            path += turn(path[-1], heading, _route(m, stops[i + 1], stops[i + 2])[1])
+    return path, hits
 
 
 def _length(route: list[Vec]) -> float:
@@ -72,21 +115,17 @@ def _assign(m: Model) -> list[list[list[int]]]:
     return out
 
 
+_A_TURN = 0.9  # share of the force a reference turn plans for, leaving the rest for corrections
 Reference = tuple[np.ndarray, dict[int, int], int | None]
 
 
-def _timed(m: Model, p: int, order: list[int], cruise: float) -> Reference:
+def _timed(m: Model, p: int, order: list[int], cruise: float, turn_radius: float = 0.0) -> Reference:
     """Reference positions at every step (flown through the vehicle model), visit steps, arrival."""
     from planning.trajectory import warm_start_trajectory
 
     pr, n = m.problem, m.n_steps
     u, veh = pr.uavs[p], pr.vehicle
-    stops = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
-    path: list[Vec] = [stops[0]]
-    hits = []
-    for i in range(len(stops) - 1):
-        path += _route(m, stops[i], stops[i + 1])[1:]
-        hits.append(len(path) - 1)
+    path, hits = _stops_route(m, p, order, turn_radius)
     if len(path) == 1:
         path.append(path[0])
     tol = min([pr.planner.waypoint_tolerance] + [pr.tolerance(pr.waypoints[c]) for c in order])
@@ -102,16 +141,11 @@ def _timed(m: Model, p: int, order: list[int], cruise: float) -> Reference:
     return ref, visit, arrival
 
 
-def _uniform(m: Model, p: int, order: list[int], cruise: float) -> Reference:
+def _uniform(m: Model, p: int, order: list[int], cruise: float, turn_radius: float = 0.0) -> Reference:
     """Reference spread evenly along the route (fuel: over the horizon; time: at `cruise`)."""
     pr, n, dt = m.problem, m.n_steps, m.dt
-    u = pr.uavs[p]
-    stops = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
-    pts: list[Vec] = [stops[0]]
-    marks = []
-    for i in range(len(stops) - 1):
-        pts += _route(m, stops[i], stops[i + 1])[1:]
-        marks.append(_length(pts))
+    pts, hits = _stops_route(m, p, order, turn_radius)
+    marks = [_length(pts[: i + 1]) for i in hits]
     total = max(_length(pts), 1e-6)
     kind = m.arrival_kind(p)
     if kind == "arrival" and pr.planner.cost != "fuel":
@@ -250,17 +284,23 @@ def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: floa
     # Every reference through the tightest fixings first: those restricted models are LPs or tiny
     # MIPs that answer in milliseconds, while a looser stage that finds nothing burns its whole
     # time limit (a tight scenario used to spend the budget on the first cruise speed's stages).
-    refs_all = [(o, f, c) for c in _cruise_speeds(m) for o in variants for f in (_timed, _uniform)]
+    # Routes that turn like the vehicle come after the plain ones: where the plain ones work they
+    # are as good, and where a waypoint needs a U-turn only the turning ones do (turns.py).
+    veh = m.problem.vehicle
+    acc = _A_TURN * veh.f_max / veh.mass * math.cos(math.pi / veh.polygon_sides)
+    refs_all = [(o, f, c, r) for c in _cruise_speeds(m) for r in (0.0, 1.0) for o in variants
+                for f in (_timed, _uniform)]
+    refs_all = [(o, f, c, r * c * c / acc) for o, f, c, r in refs_all]
     made: dict[int, tuple] = {}
     done: set[int] = set()
     for st in stages:
-        for i, (orders, make, cruise) in enumerate(refs_all):
+        for i, (orders, make, cruise, radius) in enumerate(refs_all):
             if budget.expired():
                 break
             if i in done:
                 continue
             if i not in made:
-                made[i] = tuple(make(m, p, orders[p], cruise) for p in range(len(m.problem.uavs)))
+                made[i] = tuple(make(m, p, orders[p], cruise, radius) for p in range(len(m.problem.uavs)))
             timed = made[i]
             refs = [t[0] for t in timed]
             visits = [t[1] for t in timed]

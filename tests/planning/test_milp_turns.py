@@ -1,0 +1,73 @@
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, box
+
+from planning.milp.budget import Budget
+from planning.milp.model import build
+from planning.milp.options import Formulation
+from planning.milp.turns import clear_turn, turn_to_face
+from planning.milp.warmstart import _stops_route, mip_start
+from planning.scenario import load_scenario_file
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def _heading_at_end(at, pts):
+    seq = [at, *pts]
+    return np.subtract(seq[-1], seq[-2])
+
+
+def test_turn_stays_on_its_circle_and_ends_facing_the_goal():
+    r = 50.0
+    pts = turn_to_face((0.0, 0.0), (1.0, 0.0), (-100.0, 80.0), r, side=1)
+    centre = np.array([0.0, r])  # side +1 turns from +x toward +y
+    assert pts
+    for q in pts:
+        assert math.dist(q, centre) == pytest.approx(r, rel=1e-9)
+    h = _heading_at_end((0.0, 0.0), pts)
+    to = np.subtract((-100.0, 80.0), pts[-1])
+    angle = math.degrees(math.acos(np.dot(h, to) / np.linalg.norm(h) / np.linalg.norm(to)))
+    assert angle < 15.0  # one 10-degree chord of the arc, plus the chord's own half step
+
+
+def test_no_turn_when_already_facing_or_goal_inside_the_circle():
+    assert turn_to_face((0.0, 0.0), (1.0, 0.0), (100.0, 3.0), 50.0, side=1) == []
+    assert turn_to_face((0.0, 0.0), (1.0, 0.0), (-10.0, 40.0), 50.0, side=1) == []
+
+
+def test_clear_turn_takes_the_long_way_round_when_the_short_side_is_blocked():
+    goal = (-100.0, 80.0)  # behind and to +y: the short turn bends toward +y
+    wall = box(0.0, 20.0, 200.0, 200.0)  # ... where this obstacle is
+    pts = clear_turn((0.0, 0.0), (1.0, 0.0), goal, 40.0, [wall], 1.0, lambda q: True)
+    assert pts
+    assert all(q[1] < 20.0 for q in pts)
+    assert not LineString([(0.0, 0.0), *pts]).intersects(wall)
+    assert clear_turn((0.0, 0.0), (1.0, 0.0), goal, 40.0, [wall, box(-200, -200, 200, -5)], 1.0,
+                      lambda q: True) == []
+
+
+def test_route_turns_after_a_waypoint_it_leaves_the_way_it_came():
+    """Thesis figure 4.3: the waypoint (425, 175) sits 10 m beside an obstacle and the tour turns
+    back from it; the route passes it on the arrival heading and turns on the open side."""
+    pr = load_scenario_file(SCENARIOS / "thesis_fig4_3.toml")
+    m = build(pr, 50, Formulation(), with_cuts=False)
+    route, hits = _stops_route(m, 0, [0, 1], turn_radius=50.0)
+    assert route[hits[0]] == pytest.approx((425.0, 175.0))
+    after = route[hits[0] + 1: hits[0] + 8]
+    assert after and all(q[1] > 175.0 for q in after)  # turns to the open +y side
+    obstacles = [o.shape for o in pr.known_obstacles]
+    assert not any(LineString(route).intersects(o) for o in obstacles)
+
+
+def test_figure_4_3_gets_a_warm_start():
+    """Before the turning routes no fixing from the visibility route was feasible for figure 4.3;
+    with them the first stage finds one. The clock is frozen so the test does not depend on speed."""
+    pr = load_scenario_file(SCENARIOS / "thesis_fig4_3.toml")
+    m = build(pr, 50, Formulation(), with_cuts=False)
+    x = mip_start(m, Budget(1.0, clock=lambda: 0.0), polish=0.0)
+    assert x is not None
+    lo, hi = np.array(m.b.lb), np.array(m.b.ub)
+    assert np.all(x >= lo - 1e-6) and np.all(x <= hi + 1e-6)
