@@ -110,7 +110,7 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
         with Sitl(config) as sim:
             result = fly(scenario, connect=sim.connect_url, options=options, log=log,
                          timeout_s=10.0, state_dir=out / "backups", status=status,
-                         takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer)
+                         takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer, scenario=sc)
     finally:
         log.close()
     f = result.flight

@@ -344,10 +344,11 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         state_dir: Path, time_limit: float | None = None, signing_key: str | None = None,
         status: Callable[[LiveFlight], None] | None = None, say: Callable[[str], None] | None = None,
         plan: Plan | None = None, takeoff_alt: float | None = None,
-        transfer: TransferConfig | None = None) -> FlightResult:
-    """Plan and upload, arm and AUTO, then follow the flight and re-plan on conflicting contacts."""
+        transfer: TransferConfig | None = None, scenario: ScenarioSpec | None = None) -> FlightResult:
+    """Plan and upload, arm and AUTO, then follow the flight and re-plan on conflicting contacts.
+    `scenario`: `path` already loaded."""
     t0 = time.monotonic()
-    scenario = read_scenario(path)
+    scenario = scenario or read_scenario(path)
     if options.replan and scenario.search is not None:
         raise FlightError("Live re-planning of search patterns is not built yet: a re-plan would fly "
                           "straight to the base and drop the rest of the search. Nothing was uploaded; "
