@@ -8,7 +8,7 @@ Measured per field:
     the sighting that led to the verified mission, and from the first sighting of that contact in
     the way (so a failed try, the fallback rungs and a retry on a later sighting are counted in);
   - planning time per re-plan (solver wall seconds inside that latency);
-  - which rung of the fallback ladder (gcs/flight.py) produced each verified mission, and holds;
+  - which rung of the fallback ladder (gcs/flight/ladder.py) produced each verified mission, and holds;
   - flown path length and fuel of the simulator's true track up to the goal, for both flights.
 Fuel of a track is the thesis's objective sum(|fx| + |fy|) with f = m * dv / dt, from the track
 resampled every dt; both flights are measured the same way (the take-off leg included), so the

@@ -1,6 +1,6 @@
 """What a flight does when a re-plan around a contact fails: pure geometry for the fallback ladder.
 
-The ladder itself lives in gcs/flight.py (`LiveFlight._replan`); this module answers its questions
+The ladder itself lives in gcs/flight/ladder.py (`replan`); this module answers its questions
 without any I/O:
   - how long until the path still to be flown enters a region (`time_to_entry`), which sets how
     much wall time the planners may take before the vehicle must be made to do something else;
