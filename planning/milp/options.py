@@ -16,19 +16,22 @@ class Formulation:
     # `gcs plan` (offline, quality first) turns it on.
     improve: bool = False
     cuts: bool = True  # visit-fuel and visit-time cuts (planning/milp/cuts.py)
-    tour_bound: bool = True
+    tour_bound: bool = True  # with cuts: fuel >= the obstacle-free two-waypoint tour's least fuel
     # min fuel: rebuild with the warm start's fuel as a cap on the total velocity change
     fuel_cap: bool = True
     # HiGHS's own sub-MIP heuristics in the search even when a warm start is given
-    solver_heuristics: bool = False  # with cuts: fuel >= the obstacle-free two-waypoint tour's least fuel
+    solver_heuristics: bool = False
+    # min time: bisect the horizon instead of searching the one long model (planning/milp/min_time.py)
+    horizon_search: bool = True
 
     @classmethod
     def thesis(cls) -> Formulation:
         """The plain formulation of thesis ch. 3: no pruning, global big-M, one binary per direction."""
         return cls(prune=False, tight_big_m=False, min_speed_encoding="direction", warm_start=False,
-                   cuts=False, tour_bound=False, fuel_cap=False)
+                   cuts=False, tour_bound=False, fuel_cap=False, horizon_search=False)
 
     def describe(self) -> str:
-        levers = ("prune", "tight_big_m", "warm_start", "improve", "cuts", "tour_bound", "fuel_cap")
+        levers = ("prune", "tight_big_m", "warm_start", "improve", "cuts", "tour_bound", "fuel_cap",
+                  "horizon_search")
         on = [k for k in levers if getattr(self, k)]
         return "+".join(on + [f"minspeed={self.min_speed_encoding}"])

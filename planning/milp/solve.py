@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from planning.milp import min_time
 from planning.milp.budget import Budget
 from planning.milp.cuts import add_cuts
 from planning.milp.diagnose import UNEXPLAINED, diagnose, quick_reason
@@ -130,6 +131,9 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
         if start is not None and capping:
             m, start = _capped(m, start, warm)
     warm_s = found[0] if found else 0.0
+    if min_time.applies(m):
+        r, m = min_time.earliest_arrival(m, start, budget, mip_gap, progress)
+        return r, start, warm_s, m
     if f.cuts:
         # after the warm start, whose LPs do not need them
         add_cuts(m, budget.sub(budget.slice(TOUR_CAP_S, TOUR_SHARE)))

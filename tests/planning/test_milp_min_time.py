@@ -1,0 +1,54 @@
+import pytest
+
+from planning.milp import Formulation, solve
+from planning.milp.model import build
+from planning.milp.run import run
+from planning.problem import Obstacle, Uav, Vehicle, Waypoint
+from tests.planning.test_milp import check_plan_physics, problem
+
+LONG_MODEL = Formulation(horizon_search=False)
+
+
+def _one_uav_tour():
+    return problem(uavs=(Uav(name="u", start=(0.0, 0.0, 0.0, 0.0), goal=(0.0, 250.0)),),
+                   waypoints=(Waypoint(at=(120.0, 120.0)),),
+                   obstacles=(Obstacle(polygon=((30.0, 90.0), (80.0, 90.0), (80.0, 150.0), (30.0, 150.0))),),
+                   vehicle=Vehicle(v_min=0.0, f_max=3.0),
+                   planner={"cost": "time", "horizon": 75.0, "time_limit": 60.0})
+
+
+def test_horizon_search_proves_the_same_optimum_as_the_long_model():
+    pr = _one_uav_tour()
+    short = solve(pr)
+    long = solve(pr, formulation=LONG_MODEL)
+    assert short.status == "optimal" and long.status == "optimal"
+    assert short.objective == pytest.approx(long.objective, abs=0.01)  # same arrival; 1e-4 force weight
+    assert short.bound == pytest.approx(short.objective, abs=0.01)
+    check_plan_physics(pr, short)
+    assert short.safe
+    k = short.uavs[0].arrival_index
+    assert short.objective == pytest.approx(3.0 * k, abs=0.01)
+    assert len(short.uavs[0].samples) == k + 1  # the plan ends at the horizon it was found with
+
+
+def test_one_step_earlier_has_no_plan():
+    pr = _one_uav_tour()
+    plan = solve(pr)
+    k = plan.uavs[0].arrival_index
+    m = build(pr, k - 1, Formulation())
+    if not m.blocked:
+        assert run(m.b, time_limit=30.0, mip_gap=1.0, feasibility_only=True).status == "infeasible"
+
+
+def test_two_uavs_home_no_later_than_with_the_long_model():
+    uavs = (Uav(name="a", start=(0.0, 0.0, 0.0, 0.0), base=(0.0, 0.0)),
+            Uav(name="b", start=(0.0, 200.0, 0.0, 0.0), base=(0.0, 200.0)))
+    pr = problem(uavs=uavs, waypoints=(Waypoint(at=(120.0, 20.0)), Waypoint(at=(120.0, 180.0))),
+                 vehicle=Vehicle(v_min=3.0, f_max=15.0),
+                 planner={"cost": "time", "horizon": 60.0, "separation": 30.0, "time_limit": 60.0})
+    short, long = solve(pr), solve(pr, formulation=LONG_MODEL)
+    assert short.status == "optimal"
+    check_plan_physics(pr, short)
+    assert max(short.extra["arrival_time_s"]) <= max(long.extra["arrival_time_s"]) + 1e-9
+    assert short.bound <= short.objective + 1e-9
+    assert sorted(v.waypoint for u in short.uavs for v in u.visits) == [0, 1]
