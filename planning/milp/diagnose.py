@@ -90,7 +90,7 @@ def quick_reason(m: Model) -> tuple[str, str] | None:
         return geo
     blocked = [f for f, _ in m.blocked]
     if not build(m.problem, m.n_steps * 4, m.formulation, with_cuts=False).blocked:
-        return "horizon", _horizon_sentence(m, blocked)  # what is out of reach comes into reach
+        return "horizon", _horizon_sentence(m, blocked, None)  # what is out of reach comes into reach
     return blocked[0], _sentence(m, blocked[0])
 
 
@@ -112,7 +112,7 @@ def diagnose(m: Model, budget: Budget) -> tuple[str, str]:
             continue
         r = run(longer.b, time_limit=left(), mip_gap=1.0, feasibility_only=True, clock=budget.clock)
         if r.status in ("optimal", "feasible"):
-            return "horizon", _horizon_sentence(m, blocked_here)
+            return "horizon", _horizon_sentence(m, blocked_here, m.n_steps * factor)
     if blocked_here:
         return blocked_here[0], _sentence(m, blocked_here[0])
     families = [f for f in m.b.row_family if f not in ("dynamics", "fuel", "cost", "cuts")]
@@ -136,7 +136,28 @@ def diagnose(m: Model, budget: Budget) -> tuple[str, str]:
                            "infeasible")
 
 
-def _horizon_sentence(m: Model, blocked: list[str]) -> str:
-    t = m.n_steps * m.dt
+def _unblocked_steps(m: Model, hi: int) -> int:
+    """Fewest steps (up to hi, which reachability does not rule out) whose model reachability does
+    not rule out: no plan can be shorter. Reachability only loosens with more steps, so bisect."""
+    lo = m.n_steps + 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if build(m.problem, mid, m.formulation, with_cuts=False).blocked:
+            lo = mid + 1
+        else:
+            hi = mid
+    return hi
+
+
+def _horizon_sentence(m: Model, blocked: list[str], found: int | None) -> str:
+    """found: a horizon (steps) known to have a plan, or None (then reachability allows 4x)."""
+    t, dt = m.n_steps * m.dt, m.dt
     what = f" ({', '.join(blocked)} out of reach)" if blocked else ""
-    return f"horizon too short: no plan fits in {m.n_steps} steps ({t:.0f} s){what}; give a longer horizon"
+    at_least = _unblocked_steps(m, found or m.n_steps * 4) if blocked else None
+    parts = [f"horizon too short: no plan fits in {m.n_steps} steps ({t:.0f} s){what}"]
+    if at_least is not None and (found is None or at_least < found):
+        parts.append(f"no plan can take less than {at_least * dt:.0f} s (reachability)")
+    if found is not None:
+        parts.append(f"one exists with {found * dt:.0f} s")
+    parts.append("give a longer horizon")
+    return "; ".join(parts)

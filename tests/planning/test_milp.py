@@ -231,3 +231,17 @@ def test_tour_bound_is_the_obstacle_free_optimum_and_never_above_the_plan():
     blocked = dataclasses.replace(free, obstacles=(Obstacle.square((160.0, 10.0), 20.0),))
     plan = solve(blocked)
     assert plan.status == "optimal" and plan.objective >= bound - 1e-6
+
+
+def test_a_short_horizon_is_told_how_long_a_plan_must_at_least_be():
+    plan = solve(problem(planner={"horizon": 9.0}))
+    reason = plan.extra["infeasible_reason"]
+    # 300 m from 10 m/s with at most 20 m/s and 3 s steps: reachability rules out fewer than 5 steps
+    shortest = float(reason.split("no plan can take less than ")[1].split(" s")[0])
+    assert 12.0 <= shortest <= 21.0
+    assert shortest % 3.0 == 0.0
+    longer = solve(problem(planner={"horizon": shortest}))
+    assert longer.status in ("optimal", "feasible", "infeasible")
+    if longer.status == "infeasible":
+        assert longer.extra["infeasible_family"] == "horizon"
+    assert solve(problem(planner={"horizon": shortest - 3.0})).extra.get("infeasible_family") == "horizon"
