@@ -34,7 +34,7 @@ CASES = [  # name, file, thesis solve time (Gurobi, s)
     ("field-s2", "random_field_s2.toml", None),
     ("field-s3", "random_field_s3.toml", None),
 ]
-LEVER_CASES = ("fig4.1", "fig4.9", "field-s1")
+LEVER_CASES = ("fig4.1", "fig4.6-time", "fig4.9", "field-s1")
 OURS = Formulation()  # the defaults, which `gcs plan` and live re-plans use
 SHORT_LIMITS = (0.3, 1.0)
 
@@ -152,6 +152,7 @@ def main(argv: list[str]) -> int:
         "-tour_bound": dataclasses.replace(OURS, tour_bound=False),
         "-fuel_cap": dataclasses.replace(OURS, fuel_cap=False),
         "+heuristics": dataclasses.replace(OURS, solver_heuristics=True),
+        "-horizon_search": dataclasses.replace(OURS, horizon_search=False),
     }
     print()
     print(f"levers, one switched off at a time ({args.lever_time:.0f} s each)")
