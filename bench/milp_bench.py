@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from planning.milp import Formulation, SolveProgress, solve
-from planning.scenario import load_scenario_file
+from planning.scenario_spec import parse_scenario
 
 SCEN = Path(__file__).resolve().parent.parent / "scenarios"
 CASES = [  # name, file, thesis solve time (Gurobi, s)
@@ -53,7 +53,7 @@ class Result:
 
 
 def measure(path: Path, formulation: Formulation, time_limit: float) -> Result:
-    problem = load_scenario_file(path)
+    problem = parse_scenario(path.read_text(encoding="utf-8"), str(path)).problem
     first: list[float] = []
     reached: list[float] = []
 
@@ -131,7 +131,7 @@ def main(argv: list[str]) -> int:
     print(f"{'case':<12} {'limit_s':>7} {'wall_s':>7} {'build_s':>7} {'status':<11} {'objective':>9} "
           f"{'safe':>4}")
     for name, fname, _ in chosen:
-        problem = load_scenario_file(SCEN / fname)
+        problem = parse_scenario((SCEN / fname).read_text(encoding="utf-8"), fname).problem
         for limit in SHORT_LIMITS:
             t0 = time.monotonic()
             plan = solve(problem, time_limit=limit, formulation=OURS)

@@ -20,8 +20,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from planning.problem import Problem  # noqa: E402
+from planning.scenario_spec import parse_scenario  # noqa: E402
 from planning.search.plan_search import SearchPlanError, plan_search  # noqa: E402
-from planning.search.spec import load_search_scenario_file  # noqa: E402
+from planning.search.spec import SearchSpec  # noqa: E402
 
 # case file, label, thesis solve time (s), thesis flight time (s; arrival step x 3 s) or None
 THESIS = [
@@ -36,6 +38,13 @@ PATTERNS = ["search_spiral.toml", "search_expanding_square.toml", "search_sector
 
 
 WARM_START_FAILURES: list[str] = []
+
+
+def _search_scenario(path: Path) -> tuple[Problem, SearchSpec]:
+    scenario = parse_scenario(path.read_text(encoding="utf-8"), str(path))
+    if scenario.search is None:
+        raise SystemExit(f"{path}: no [search] table, not a search scenario")
+    return scenario.problem, scenario.search
 
 
 def _solver():
@@ -53,7 +62,7 @@ def _solver():
 
 
 def _run(path: Path, planner: str, time_limit: float) -> dict:
-    problem, spec = load_search_scenario_file(path)
+    problem, spec = _search_scenario(path)
     spec = replace(spec, planner=planner)
     t0 = time.perf_counter()
     try:
@@ -84,7 +93,7 @@ def _printed_spiral(path: Path) -> str:
     from planning.search.flight import timed
     from planning.search.plan_search import limits_of
 
-    problem, spec = load_search_scenario_file(path)
+    problem, spec = _search_scenario(path)
     r, big_r = spec.camera_range, spec.radius
     ours = spiral.design(spec.center, big_r, r, problem.uavs[0].start[:2])
     b = r / 3.141592653589793
@@ -127,7 +136,7 @@ def main() -> int:
     print("\n" + _printed_spiral(sc / "search_spiral.toml"))
 
     # The ch. 3 vehicle (1.5 N): the turn radius sentence.
-    problem, spec = load_search_scenario_file(sc / "search_thesis_case1.toml")
+    problem, spec = _search_scenario(sc / "search_thesis_case1.toml")
     weak = replace(problem, vehicle=replace(problem.vehicle, f_max=1.5))
     plan = plan_search(weak, replace(spec, planner="heuristic"))
     print(f"\nf_max = 1.5 N, case 1: {'; '.join(plan.extra['notes'])}; "

@@ -13,8 +13,9 @@ Tables and keys (x north, y east of home, metres; defaults in planning/problem.p
   [[obstacle]] at/lat_lon + half_size | corners = [x_min, y_min, x_max, y_max] | polygon =
                [[x, y], ...] | polygon_lat_lon = [[lat, lon], ...]; known (default true),
                kind ("obstacle" | "no_fly"), name
-Unknown keys are rejected. The raw tables stay reachable (`load_scenario_tables`,
-`problem_from_tables`) so planners with their own tables ([search]) reuse this parsing.
+Unknown keys are rejected. A whole scenario (with its [search] table) is read by
+planning.scenario_spec.parse_scenario; the raw tables stay reachable here (`load_scenario_tables`,
+`problem_from_tables`) for readers of their own tables, and `field_error` words and locates their errors.
 """
 
 from __future__ import annotations
@@ -22,7 +23,6 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from pathlib import Path
 from typing import Any
 
 import pymap3d
@@ -111,19 +111,6 @@ def load_scenario_tables(text: str, source: str = "<scenario>") -> dict[str, Any
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from exc
-
-
-def load_scenario(text: str, source: str = "<scenario>") -> Problem:
-    return problem_from_tables(load_scenario_tables(text, source), text=text, source=source)
-
-
-def load_scenario_file(path: str | Path) -> Problem:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read the scenario file: {exc.strerror}") from exc
-    return load_scenario(text, str(p))
 
 
 def problem_from_tables(tables: dict[str, Any], *, text: str = "", source: str = "<scenario>") -> Problem:

@@ -7,16 +7,11 @@ shapely polygon so rectangles and arbitrary (non-convex) polygons go through the
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from shapely.geometry import Point, Polygon
 from shapely.validation import explain_validity
-
-from planning.problem import Problem
-from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
 
 PATTERNS = ("lawnmower", "spiral", "expanding_square", "sector", "parallel_track", "creeping_line")
 # Patterns flown around a datum (centre + radius) rather than over a polygon.
@@ -29,11 +24,12 @@ KNOWN_FIELDS = {
 
 
 class SearchSpecError(ValueError):
-    """A bad `[search]` field; the message names the field."""
+    """A bad `[search]` field; the message names the field (planning.scenario_spec adds the file line)."""
 
     def __init__(self, field: str, message: str) -> None:
         super().__init__(f"[search] {field}: {message}")
         self.field = field
+        self.message = message
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -206,46 +202,3 @@ def parse_search(table: dict[str, Any]) -> SearchSpec:
         coverage_goal=goal,
     )
 
-
-def _line_of(text: str, field: str) -> int | None:
-    lines = text.splitlines()
-    start = next((n for n, ln in enumerate(lines) if re.match(r"^\s*\[\s*search\s*\]", ln)), None)
-    if start is None:
-        return None
-    for n in range(start + 1, len(lines)):
-        if re.match(r"^\s*\[", lines[n]):
-            break
-        if re.match(r"^\s*" + re.escape(field) + r"\s*=", lines[n]):
-            return n + 1
-    return start + 1
-
-
-def load_search_scenario(text: str, source: str = "<scenario>") -> tuple[Problem, SearchSpec]:
-    """A scenario with a [search] table -> (Problem for the UAVs and vehicle, SearchSpec).
-
-    [home], [vehicle], [planner] and [[uav]] go through the shared scenario loader; errors in
-    [search] are reported the same way, as `source:line: search.field: message`."""
-    tables = load_scenario_tables(text, source)
-    problem = problem_from_tables(tables, text=text, source=source)
-    if "search" not in tables:
-        raise ScenarioError(f"{source}: search: missing [search] table")
-    try:
-        spec = parse_search(tables["search"])
-    except SearchSpecError as exc:
-        line = _line_of(text, exc.field)
-        where = f"{source}:{line}" if line else source
-        raise ScenarioError(f"{where}: search.{exc.field}: {str(exc).split(': ', 1)[1]}") from exc
-    return problem, spec
-
-
-def load_search_scenario_file(path: str | Path) -> tuple[Problem, SearchSpec]:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read the scenario file: {exc.strerror}") from exc
-    return load_search_scenario(text, str(p))
-
-
-def has_search_table(text: str) -> bool:
-    return any(re.match(r"^\s*\[\s*search\s*\]", ln) for ln in text.splitlines())

@@ -10,7 +10,7 @@ from planning.milp.model import build
 from planning.milp.options import Formulation
 from planning.milp.turns import clear_turn, turn_to_face
 from planning.milp.warmstart import _stops_route, mip_start
-from planning.scenario import load_scenario_file
+from planning.scenario_spec import parse_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -52,7 +52,7 @@ def test_clear_turn_takes_the_long_way_round_when_the_short_side_is_blocked():
 def test_route_turns_after_a_waypoint_it_leaves_the_way_it_came():
     """Thesis figure 4.3: the waypoint (425, 175) sits 10 m beside an obstacle and the tour turns
     back from it; the route passes it on the arrival heading and turns on the open side."""
-    pr = load_scenario_file(SCENARIOS / "thesis_fig4_3.toml")
+    pr = parse_scenario((SCENARIOS / "thesis_fig4_3.toml").read_text(encoding="utf-8")).problem
     m = build(pr, 50, Formulation(), with_cuts=False)
     route, hits = _stops_route(m, 0, [0, 1], turn_radius=50.0)
     assert route[hits[0]] == pytest.approx((425.0, 175.0))
@@ -65,7 +65,7 @@ def test_route_turns_after_a_waypoint_it_leaves_the_way_it_came():
 def test_figure_4_3_gets_a_warm_start():
     """Before the turning routes no fixing from the visibility route was feasible for figure 4.3;
     with them the first stage finds one. The clock is frozen so the test does not depend on speed."""
-    pr = load_scenario_file(SCENARIOS / "thesis_fig4_3.toml")
+    pr = parse_scenario((SCENARIOS / "thesis_fig4_3.toml").read_text(encoding="utf-8")).problem
     m = build(pr, 50, Formulation(), with_cuts=False)
     x = mip_start(m, Budget(1.0, clock=lambda: 0.0), polish=0.0)
     assert x is not None

@@ -1,6 +1,7 @@
 import pytest
 
-from planning.scenario import ScenarioError, load_scenario, load_scenario_tables, problem_from_tables
+from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
+from planning.scenario_spec import parse_scenario
 
 BASE = """
 [home]
@@ -25,8 +26,12 @@ half_size = 20.0
 """
 
 
+def _problem(text: str, source: str = "<scenario>"):
+    return parse_scenario(text, source).problem
+
+
 def test_base_scenario_loads_with_thesis_defaults():
-    p = load_scenario(BASE)
+    p = _problem(BASE)
     assert p.vehicle.v_max == 20.0 and p.vehicle.f_max == 1.5 and p.vehicle.polygon_sides == 10
     assert p.uavs[0].goal == (300.0, 0.0)
     assert p.obstacles[0].polygon[0] == (80.0, 80.0)
@@ -34,7 +39,7 @@ def test_base_scenario_loads_with_thesis_defaults():
 
 
 def test_lat_lon_is_converted_to_local_north_east():
-    p = load_scenario(BASE.replace("at = [150.0, 50.0]", "lat_lon = [67.281, 14.40]"))
+    p = _problem(BASE.replace("at = [150.0, 50.0]", "lat_lon = [67.281, 14.40]"))
     x, y = p.waypoints[0].at
     assert x == pytest.approx(111.6, abs=1.0)  # 0.001 deg of latitude is ~111.6 m north at 67 deg
     assert abs(y) < 0.5
@@ -58,7 +63,7 @@ def test_lat_lon_is_converted_to_local_north_east():
 def test_bad_fields_are_named(old, new, expected):
     assert old in BASE
     with pytest.raises(ScenarioError) as err:
-        load_scenario(BASE.replace(old, new, 1), "s.toml")
+        _problem(BASE.replace(old, new, 1), "s.toml")
     assert expected in str(err.value)
     assert str(err.value).startswith("s.toml:")
 
@@ -67,16 +72,16 @@ def test_error_gives_the_line_of_the_field():
     text = BASE.replace("half_size = 20.0", "half_size = -1.0")
     line = text.splitlines().index("half_size = -1.0") + 1
     with pytest.raises(ScenarioError, match=rf"^s.toml:{line}: "):
-        load_scenario(text, "s.toml")
+        _problem(text, "s.toml")
 
 
 def test_missing_tables_and_syntax_errors_are_reported():
     with pytest.raises(ScenarioError, match="home: missing table"):
-        load_scenario(BASE.replace("[home]\nlat = 67.28\nlon = 14.40\nalt = 0.0\n", ""))
+        _problem(BASE.replace("[home]\nlat = 67.28\nlon = 14.40\nalt = 0.0\n", ""))
     with pytest.raises(ScenarioError, match="not valid TOML"):
-        load_scenario("[home\nlat=1")
+        _problem("[home\nlat=1")
     with pytest.raises(ScenarioError, match="bogus: unknown table"):
-        load_scenario(BASE + "\n[bogus]\nx = 1\n")
+        _problem(BASE + "\n[bogus]\nx = 1\n")
 
 
 def test_search_table_and_base_are_accepted_and_tables_are_reusable():
@@ -89,7 +94,7 @@ def test_search_table_and_base_are_accepted_and_tables_are_reusable():
 
 def test_obstacle_polygon_in_lat_lon_becomes_local_corners():
     corners = "polygon_lat_lon = [[67.2809, 14.4019], [67.2809, 14.4030], [67.2815, 14.4030]]"
-    p = load_scenario(BASE.replace("at = [100.0, 100.0]\nhalf_size = 20.0", corners))
+    p = _problem(BASE.replace("at = [100.0, 100.0]\nhalf_size = 20.0", corners))
     xs, ys = zip(*p.obstacles[0].polygon, strict=True)
     assert min(xs) == pytest.approx(100.4, abs=1.0) and max(xs) == pytest.approx(167.4, abs=1.0)
     # 0.001 deg of longitude is ~43 m east at 67.28 deg
@@ -97,4 +102,4 @@ def test_obstacle_polygon_in_lat_lon_becomes_local_corners():
     bad = BASE.replace("at = [100.0, 100.0]\nhalf_size = 20.0",
                        "polygon_lat_lon = [[67.28, 14.40], [95.0, 1.0], [1, 2]]")
     with pytest.raises(ScenarioError, match=r"obstacle\[0\]\.polygon_lat_lon: latitude must be in"):
-        load_scenario(bad)
+        _problem(bad)

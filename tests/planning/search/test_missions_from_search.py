@@ -6,16 +6,18 @@ import pytest
 
 from missions.convert import plan_to_all_missions
 from planning.plan import UavPath
+from planning.scenario_spec import parse_scenario
 from planning.search.coverage import certify
 from planning.search.plan_search import plan_search
-from planning.search.spec import load_search_scenario_file
 
 SCENARIOS = Path(__file__).parents[3] / "scenarios"
 
 
 @pytest.mark.parametrize("name", ["search_spiral", "search_thesis_case4", "search_creeping_line"])
 def test_thinned_mission_keeps_coverage(name):
-    problem, spec = load_search_scenario_file(SCENARIOS / f"{name}.toml")
+    scenario = parse_scenario((SCENARIOS / f"{name}.toml").read_text(encoding="utf-8"), name)
+    problem, spec = scenario.problem, scenario.search
+    assert spec is not None
     plan = plan_search(problem, spec)
     missions = plan_to_all_missions(plan)
     assert set(missions) == {u.name for u in plan.uavs}

@@ -4,15 +4,17 @@ from pathlib import Path
 import pytest
 
 from planning.scenario import ScenarioError
+from planning.scenario_spec import parse_scenario
 from planning.search.plan_search import plan_search
-from planning.search.spec import load_search_scenario, load_search_scenario_file
 
 SCENARIOS = sorted((Path(__file__).parents[3] / "scenarios").glob("search_*.toml"))
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
 def test_every_search_scenario_plans_with_a_certificate(path):
-    problem, spec = load_search_scenario_file(path)
+    scenario = parse_scenario(path.read_text(encoding="utf-8"), path.name)
+    problem, spec = scenario.problem, scenario.search
+    assert spec is not None
     plan = plan_search(problem, spec)  # no MILP solver given: the heuristic / pattern planner
     cov = plan.extra["coverage"]
     assert cov["area_m2"] > 0
@@ -31,11 +33,12 @@ def test_search_errors_name_field_and_line():
     assert "camera_range = -1.0" in text
     line = next(i for i, ln in enumerate(text.splitlines(), 1) if ln.startswith("camera_range"))
     with pytest.raises(ScenarioError, match=rf"x.toml:{line}: search.camera_range: must be > 0 m"):
-        load_search_scenario(text, "x.toml")
+        parse_scenario(text, "x.toml")
 
 
-def test_missing_search_table_is_reported():
-    text = SCENARIOS[0].read_text()
-    text = text[: text.index("[search]")] + text[text.index("[[uav]]"):]
-    with pytest.raises(ScenarioError, match="missing \\[search\\] table"):
-        load_search_scenario(text, "x.toml")
+def test_a_missing_search_field_points_at_the_search_header():
+    text = SCENARIOS[0].read_text().replace("camera_range = 100.0\n", "", 1)
+    assert "camera_range" not in text
+    line = text.splitlines().index("[search]") + 1
+    with pytest.raises(ScenarioError, match=rf"^x\.toml:{line}: search\.camera_range: missing"):
+        parse_scenario(text, "x.toml")
