@@ -80,7 +80,7 @@ class _Where:
                     start = n
                     break
         if start is None:
-            return None
+            return self._top_level_line(table) if index is None else None
         if key is None:
             return start + 1
         key_re = re.compile(r"^\s*" + re.escape(key) + r"\s*=")
@@ -90,6 +90,16 @@ class _Where:
             if key_re.match(self.lines[n]):
                 return n + 1
         return start + 1
+
+    def _top_level_line(self, name: str) -> int | None:
+        """The line of `name = value` written where a table belongs (before the first header)."""
+        key_re = re.compile(r"^\s*" + re.escape(name) + r"\s*=")
+        for n, line in enumerate(self.lines):
+            if re.match(r"^\s*\[", line):
+                return None
+            if key_re.match(line):
+                return n + 1
+        return None
 
     def error(self, table: str, index: int | None, key: str | None, message: str) -> ScenarioError:
         name = table if index is None else f"{table}[{index}]"

@@ -33,5 +33,5 @@ def parse_scenario(text: str, source: str = "<scenario>") -> ScenarioSpec:
         try:
             search = parse_search(tables["search"])
         except SearchSpecError as exc:
-            raise field_error(text, source, "search", exc.field, exc.message) from exc
+            raise field_error(text, source, "search", exc.field or None, exc.message) from exc
     return ScenarioSpec(problem=problem, search=search, tables=tables, source=source)

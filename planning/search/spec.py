@@ -24,10 +24,10 @@ KNOWN_FIELDS = {
 
 
 class SearchSpecError(ValueError):
-    """A bad `[search]` field; the message names the field (planning.scenario_spec adds the file line)."""
+    """A bad `[search]` field ("" for the table itself); planning.scenario_spec adds the file line."""
 
     def __init__(self, field: str, message: str) -> None:
-        super().__init__(f"[search] {field}: {message}")
+        super().__init__(f"[search] {field}: {message}" if field else f"[search]: {message}")
         self.field = field
         self.message = message
 
@@ -128,7 +128,7 @@ def camera_range_from(table: dict[str, Any]) -> float:
 def parse_search(table: dict[str, Any]) -> SearchSpec:
     """Check a `[search]` table (as parsed from TOML) and return the spec."""
     if not isinstance(table, dict):
-        raise SearchSpecError("table", "expected a [search] table")
+        raise SearchSpecError("", "must be a table [search]")
     unknown = sorted(set(table) - KNOWN_FIELDS)
     if unknown:
         raise SearchSpecError(unknown[0], f"unknown field (known: {', '.join(sorted(KNOWN_FIELDS))})")

@@ -82,6 +82,8 @@ def test_missing_tables_and_syntax_errors_are_reported():
         _problem("[home\nlat=1")
     with pytest.raises(ScenarioError, match="bogus: unknown table"):
         _problem(BASE + "\n[bogus]\nx = 1\n")
+    with pytest.raises(ScenarioError, match=r"^s\.toml:1: home: must be a table \[home\]"):
+        _problem("home = 3\n" + BASE.replace("[home]\nlat = 67.28\nlon = 14.40\nalt = 0.0\n", ""), "s.toml")
 
 
 def test_search_table_and_base_are_accepted_and_tables_are_reusable():

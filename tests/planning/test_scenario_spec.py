@@ -34,3 +34,11 @@ def test_a_bad_problem_field_is_reported_before_the_search_table():
     text = (SCENARIOS / "search_spiral.toml").read_text().replace("mass = 2.8", "mass = -1.0")
     with pytest.raises(ScenarioError, match=r"s\.toml:\d+: vehicle\.mass: "):
         parse_scenario(text, "s.toml")
+
+
+def test_a_search_key_where_the_table_belongs_names_its_line():
+    text = (SCENARIOS / "search_spiral.toml").read_text()
+    text = text[: text.index("[search]")] + text[text.index("[[uav]]"):]
+    text = "# a search value, not a table\nsearch = 3\n" + text
+    with pytest.raises(ScenarioError, match=r"^s\.toml:2: search: must be a table \[search\]$"):
+        parse_scenario(text, "s.toml")
