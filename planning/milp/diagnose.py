@@ -69,6 +69,10 @@ def _sentence(m: Model, family: str) -> str:
     if family.startswith("target["):
         name = family[7:-1]
         return f"final state unreachable: uav '{name}' cannot reach its goal/final state/base in time"
+    if family.startswith("area["):
+        name = family[5:-1]
+        return (f"start leaves the area: uav '{name}' is carried out of the area bounds by its start "
+                "velocity before its force limit can turn it")
     if family.startswith("obstacle["):
         return f"obstacle blocks the way: {family} leaves no feasible route"
     return {

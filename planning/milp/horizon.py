@@ -30,8 +30,8 @@ def _route_distance(problem: Problem) -> callable:
     return dist
 
 
-def tour_length(problem: Problem, start: Vec, target: Vec | None) -> float:
-    """Length of a good tour start -> all waypoints -> target (given order if fixed)."""
+def _best_tour(problem: Problem, start: Vec, target: Vec | None) -> tuple[float, list[Vec]]:
+    """Length and stops (waypoints in order) of a good tour start -> all waypoints -> target."""
     dist = _route_distance(problem)
     ws = [w.at for w in problem.waypoints]
     if problem.planner.order == "fixed" or len(ws) > 7:
@@ -45,11 +45,55 @@ def tour_length(problem: Problem, start: Vec, target: Vec | None) -> float:
             cache[(a, b)] = dist(a, b)
         return cache[(a, b)]
 
-    best = math.inf
+    best, best_order = math.inf, ws
     for order in orders:
         pts = [start, *order] + ([target] if target is not None else [])
-        best = min(best, sum(d(pts[i], pts[i + 1]) for i in range(len(pts) - 1)))
-    return 0.0 if best == math.inf else best
+        length = sum(d(pts[i], pts[i + 1]) for i in range(len(pts) - 1))
+        if length < best:
+            best, best_order = length, order
+    return (0.0 if best == math.inf else best), list(best_order)
+
+
+def tour_length(problem: Problem, start: Vec, target: Vec | None) -> float:
+    """Length of a good tour start -> all waypoints -> target (given order if fixed)."""
+    return _best_tour(problem, start, target)[0]
+
+
+def flown_time_s(problem: Problem, uav_index: int, cap_s: float) -> float | None:
+    """Time the vehicle model takes to fly UAV uav_index's tour (planning/trajectory.py), None if it
+    does not arrive within cap_s. Unlike length / v_max this counts the turns: the thesis vehicle
+    (1.5 N) needs about 740 m of radius at top speed, so a tour that doubles back at a waypoint
+    takes two to three times its straight-line time."""
+    from planning.trajectory import warm_start_trajectory
+    from planning.visibility import shortest_path
+
+    u, veh, dt = problem.uavs[uav_index], problem.vehicle, problem.planner.dt
+    _, order = _best_tour(problem, u.start[:2], u.target)
+    stops = [u.start[:2], *order] + ([u.target] if u.target is not None else [])
+    polys = [tuple(o.polygon) for o in problem.known_obstacles]
+    path: list[Vec] = [stops[0]]
+    hits = []
+    for a, b in zip(stops, stops[1:], strict=False):
+        try:
+            leg = shortest_path(a, b, polys, margin=0.25 * veh.v_max * dt) if polys else [a, b]
+        except ValueError:
+            leg = [a, b]
+        path += [tuple(q) for q in leg[1:]]
+        hits.append(len(path) - 1)
+    if len(path) < 2:
+        return 0.0
+    steps = max(1, math.ceil(cap_s / dt))
+    tol = problem.planner.waypoint_tolerance
+    best = None
+    for cruise in (veh.v_max, 0.6 * veh.v_max):
+        ws = warm_start_trajectory(path, start_velocity=u.start[2:], v_max=veh.v_max, v_min=veh.v_min,
+                                   f_max=veh.f_max, mass=veh.mass, dt=dt, steps=steps, cruise_speed=cruise,
+                                   corner_tolerance=max(1.0, tol), hit_vertices=hits[:-1],
+                                   polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol))
+        if ws.arrival_index is not None:
+            t = ws.arrival_index * dt
+            best = t if best is None else min(best, t)
+    return best
 
 
 def _nearest_neighbour(start: Vec, ws: list[Vec]) -> list[Vec]:
@@ -63,12 +107,13 @@ def _nearest_neighbour(start: Vec, ws: list[Vec]) -> list[Vec]:
 
 
 def auto_horizon_s(problem: Problem) -> float:
-    """T = Γ (s_path / v_max + time lost accelerating and braking), at least a few steps."""
+    """T = Γ times the tour's time: flown through the vehicle model where one UAV flies the whole
+    tour (turns included), else s_path / v_max plus the time lost accelerating and braking."""
     v = problem.vehicle
     a = v.f_max / v.mass
     n_uav = len(problem.uavs)
     times = []
-    for u in problem.uavs:
+    for i, u in enumerate(problem.uavs):
         length = tour_length(problem, u.start[:2], u.target)
         if n_uav > 1 and problem.waypoints:
             length = length / n_uav * 1.3  # shared waypoints: each UAV flies part of the tour
@@ -76,6 +121,9 @@ def auto_horizon_s(problem: Problem) -> float:
         t = length / v.v_max + (v.v_max - s0) / (2 * a)
         if u.base is not None or (u.final is not None and math.hypot(u.final[2], u.final[3]) < v.v_min):
             t += v.v_max / (2 * a)
+        if n_uav == 1 or not problem.waypoints:
+            flown = flown_time_s(problem, i, cap_s=6 * t + 60 * problem.planner.dt)
+            t = max(t, flown or 0.0)
         times.append(t)
     t = max(times) * problem.planner.horizon_factor
     return max(t, 4 * problem.planner.dt)

@@ -110,7 +110,10 @@ def build(problem: Problem, n_steps: int, formulation: Formulation, *, with_cuts
     for p, u in enumerate(problem.uavs):
         m.reach.append(uav_reach(problem, u, n_steps, target_at_end=m.arrival_kind(p) is not None,
                                  dv_max=m.dv_max))
-        if m.arrival_kind(p) == "end" and any(r.is_empty for r in m.reach[p].full[1:]):
+        out = [k for k, r in enumerate(m.reach[p].forward) if r.is_empty]
+        if out:
+            m.blocked.append((f"area[{u.name}]", f"is carried out of the area bounds by step {out[0]}"))
+        elif m.arrival_kind(p) is not None and any(r.is_empty for r in m.reach[p].full[1:]):
             m.blocked.append((f"target[{u.name}]", "cannot be reached within the horizon"))
     motion.add_states(m)
     targets.add_targets(m)  # before min speed and avoidance: they are relaxed after arrival

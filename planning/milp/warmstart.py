@@ -119,8 +119,8 @@ _A_TURN = 0.9  # share of the force a reference turn plans for, leaving the rest
 Reference = tuple[np.ndarray, dict[int, int], int | None]
 
 
-def _timed(m: Model, p: int, order: list[int], cruise: float, turn_radius: float = 0.0) -> Reference:
-    """Reference positions at every step (flown through the vehicle model), visit steps, arrival."""
+def _fly(m: Model, p: int, order: list[int], cruise: float, turn_radius: float):
+    """UAV p's route flown through the vehicle model (planning/trajectory.py) for the horizon."""
     from planning.trajectory import warm_start_trajectory
 
     pr, n = m.problem, m.n_steps
@@ -129,10 +129,40 @@ def _timed(m: Model, p: int, order: list[int], cruise: float, turn_radius: float
     if len(path) == 1:
         path.append(path[0])
     tol = min([pr.planner.waypoint_tolerance] + [pr.tolerance(pr.waypoints[c]) for c in order])
-    ws = warm_start_trajectory(
+    return warm_start_trajectory(
         path, start_velocity=u.start[2:], v_max=veh.v_max, v_min=veh.v_min, f_max=veh.f_max, mass=veh.mass,
         dt=m.dt, steps=n, cruise_speed=cruise, corner_tolerance=max(1.0, tol), hit_vertices=hits[:-1],
         polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol))
+
+
+def _matched(m: Model, p: int, order: list[int], cruise: float, turn_radius: float = 0.0) -> Reference:
+    """Like _timed, at the cruise speed (found by bisection) that arrives just before the last step.
+
+    A target met at the last step (min fuel) needs a reference that is there then: one flown at a
+    fixed cruise arrives early and circles, or arrives late, and either way its binaries do not fit.
+    """
+    if m.arrival_kind(p) != "end":
+        return _timed(m, p, order, cruise, turn_radius)
+    veh, n = m.problem.vehicle, m.n_steps
+    lo, hi = veh.v_min / math.cos(math.pi / veh.polygon_sides) * 1.05, veh.v_max
+    best = cruise
+    for _ in range(7):
+        mid = 0.5 * (lo + hi)
+        a = _fly(m, p, order, mid, turn_radius).arrival_index
+        if a is None:
+            lo = mid  # too slow to arrive within the horizon
+        else:
+            best = mid
+            if a >= n - 1:
+                break
+            hi = mid  # arrives early: slower
+    return _timed(m, p, order, best, turn_radius)
+
+
+def _timed(m: Model, p: int, order: list[int], cruise: float, turn_radius: float = 0.0) -> Reference:
+    """Reference positions at every step (flown through the vehicle model), visit steps, arrival."""
+    n = m.n_steps
+    ws = _fly(m, p, order, cruise, turn_radius)
     ref = np.stack([ws.x, ws.y], axis=1)
     visit = {c: max(1, min(n, ws.hit_indices[i])) for i, c in enumerate(order)}
     arrival = ws.arrival_index if m.arrival_kind(p) == "arrival" else None
@@ -288,8 +318,11 @@ def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: floa
     # are as good, and where a waypoint needs a U-turn only the turning ones do (turns.py).
     veh = m.problem.vehicle
     acc = _A_TURN * veh.f_max / veh.mass * math.cos(math.pi / veh.polygon_sides)
-    refs_all = [(o, f, c, r) for c in _cruise_speeds(m) for r in (0.0, 1.0) for o in variants
-                for f in (_timed, _uniform)]
+    ends = any(m.arrival_kind(p) == "end" for p in range(len(m.problem.uavs)))
+    makers = (_timed, _uniform, _matched) if ends else (_timed, _uniform)
+    cruises = _cruise_speeds(m)
+    refs_all = [(o, f, c, r) for c in cruises for r in (0.0, 1.0) for o in variants for f in makers
+                if f is not _matched or c == cruises[0]]  # _matched finds its own cruise
     refs_all = [(o, f, c, r * c * c / acc) for o, f, c, r in refs_all]
     made: dict[int, tuple] = {}
     done: set[int] = set()

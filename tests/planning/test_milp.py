@@ -168,6 +168,9 @@ def test_levers_do_not_change_the_optimum():
     (dict(uavs=(Uav(name="u", start=(0.0, 0.0, 10.0, 0.0), goal=(300.0, 0.0)),),
           bounds=Bounds(x_min=-10.0, y_min=-50.0, x_max=250.0, y_max=50.0)), "target[u]",
      "final state unreachable"),
+    (dict(uavs=(Uav(name="u", start=(0.0, 0.0, -10.0, 0.0), goal=(300.0, 0.0)),),
+          bounds=Bounds(x_min=-20.0, y_min=-100.0, x_max=400.0, y_max=100.0)), "area[u]",
+     "start leaves the area"),
 ])
 def test_infeasible_problems_name_the_family(kw, family, words):
     plan = solve(problem(**kw))
