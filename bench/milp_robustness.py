@@ -1,7 +1,7 @@
 """MILP robustness: many seeded random scenarios, not the handful the speed benchmark tunes on.
 
-Each seed draws a scenario the way an operator might: 3-7 rectangles (some touching waypoints'
-surroundings), 1-3 waypoints, a start with a random velocity, a goal or a final state, the thesis
+Each seed draws a scenario the way an operator might: 3-7 rectangles (some close beside waypoints),
+1-3 waypoints, a start with a random velocity (heading into the area), a goal or a final state, the thesis
 vehicle (f_max 1.5 N) or a nimbler one (3 N), min-fuel or min-time cost, horizon sized
 automatically. For each time limit the table gives how often `solve` returned a safe plan, how
 often it proved it optimal, the time to the first plan and how many plans were unsafe (never
@@ -52,7 +52,10 @@ def scenario(seed: int) -> Problem:
         if _clear(p, rects, gap) and all(math.dist(p, q) > 120 for q in pts + [start]):
             pts.append(p)
     *wps, goal = pts
-    speed, heading = rng.uniform(5.5, 10.0), rng.uniform(0, 2 * math.pi)
+    # The start heading is within 90 degrees of the way into the area: a start that points out of it
+    # near its edge is doomed with 1.5 N (turn radius 47-190 m at 5-10 m/s) and tests nothing else.
+    inward = math.atan2(SIZE / 2 - start[1], SIZE / 2 - start[0])
+    speed, heading = rng.uniform(5.5, 10.0), inward + rng.uniform(-math.pi / 2, math.pi / 2)
     s = (start[0], start[1], speed * math.cos(heading), speed * math.sin(heading))
     cost = rng.choice(("fuel", "fuel", "time"))
     if cost == "fuel" and rng.random() < 0.4:

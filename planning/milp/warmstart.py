@@ -58,10 +58,19 @@ def _stops_route(m: Model, p: int, order: list[int], turn_radius: float) -> tupl
         b = bounds
         return b is None or (b.x_min <= q[0] <= b.x_max and b.y_min <= q[1] <= b.y_max)
 
+    veh = pr.vehicle
+    v_lo = max(veh.v_min / math.cos(math.pi / veh.polygon_sides), 1.0)
+    tightest = v_lo * v_lo / (_A_TURN * veh.f_max / veh.mass * math.cos(math.pi / veh.polygon_sides))
+
     def turn(at: Vec, heading, towards: Vec) -> list[Vec]:
         if turn_radius <= 0 or math.hypot(*heading) < 0.5:
             return []
-        return clear_turn(at, heading, towards, turn_radius, polys, clearance, inside)
+        # where the cruise speed's circle meets an obstacle, the slowest one may still fit
+        for r in dict.fromkeys((turn_radius, min(turn_radius, tightest))):
+            pts = clear_turn(at, heading, towards, r, polys, clearance, inside)
+            if pts:
+                return pts
+        return []
 
     path: list[Vec] = [stops[0]]
     path += turn(stops[0], u.start[2:], _route(m, stops[0], stops[1])[1] if len(stops) > 1 else stops[0])
