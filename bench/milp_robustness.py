@@ -1,11 +1,11 @@
 """MILP robustness: many seeded random scenarios, not the handful the speed benchmark tunes on.
 
-Each seed draws a scenario the way an operator might: 3-7 rectangles (some close beside waypoints),
-1-3 waypoints, a start with a random velocity (heading into the area), a goal or a final state, the thesis
-vehicle (f_max 1.5 N) or a nimbler one (3 N), min-fuel or min-time cost, horizon sized
-automatically. For each time limit the table gives how often `solve` returned a safe plan, how
-often it proved it optimal, the time to the first plan and how many plans were unsafe (never
-acceptable) or missing.
+Each seed draws a scenario the way an operator might: 3-7 rectangles (some close beside
+waypoints), 1-3 waypoints, a start with a random velocity (heading into the area), a goal or a
+final state, the thesis vehicle (f_max 1.5 N) or a nimbler one (3 N), min-fuel or min-time cost,
+in about a quarter of them a second UAV sharing the waypoints, horizon sized automatically. For
+each time limit the table gives how often `solve` returned a safe plan, how often it proved it
+optimal, the time to the first plan and how many plans were unsafe (never acceptable) or missing.
 
 Usage: python bench/milp_robustness.py [--seeds N] [--limits 1,10]
 About 2-5 minutes with the defaults on 2 cores.
@@ -63,11 +63,21 @@ def scenario(seed: int) -> Problem:
         uav = Uav(name="u", start=s, final=(goal[0], goal[1], 6 * math.cos(fh), 6 * math.sin(fh)))
     else:
         uav = Uav(name="u", start=s, goal=goal)
+    uavs = (uav,)
+    if rng.random() < 0.25:  # a second UAV from nearby, sharing the waypoints, kept 20 m apart
+        s2 = (s[0] + rng.uniform(60, 150), s[1] + rng.uniform(-50, 50), s[2], s[3])
+        if uav.goal is not None:
+            g2 = (min(max(goal[0] + rng.uniform(-150, 150), 20.0), SIZE - 20), goal[1])
+            if _clear(g2, rects, 15.0):
+                uavs = (uav, Uav(name="v", start=s2, goal=g2))
+        else:
+            uavs = (uav, Uav(name="v", start=s2, base=s2[:2]))
     return Problem(
         home=Home(lat=67.28, lon=14.40, alt=0.0),
         vehicle=Vehicle(f_max=rng.choice((1.5, 3.0)), v_min=5.0),
-        planner=PlannerSettings(dt=3.0, horizon=None, cost=cost, corner_cutting="inter_sample"),
-        uavs=(uav,),
+        planner=PlannerSettings(dt=3.0, horizon=None, cost=cost, corner_cutting="inter_sample",
+                                separation=20.0 if len(uavs) > 1 else 0.0),
+        uavs=uavs,
         waypoints=tuple(Waypoint(at=w) for w in wps),
         obstacles=tuple(Obstacle(polygon=((r[0], r[1]), (r[2], r[1]), (r[2], r[3]), (r[0], r[3])))
                         for r in rects),

@@ -30,10 +30,12 @@ def _route_distance(problem: Problem) -> callable:
     return dist
 
 
-def _best_tour(problem: Problem, start: Vec, target: Vec | None) -> tuple[float, list[Vec]]:
-    """Length and stops (waypoints in order) of a good tour start -> all waypoints -> target."""
+def _best_tour(problem: Problem, start: Vec, target: Vec | None,
+               ws: list[Vec] | None = None) -> tuple[float, list[Vec]]:
+    """Length and stops (waypoints in order) of a good tour start -> waypoints ws (default: all)
+    -> target."""
     dist = _route_distance(problem)
-    ws = [w.at for w in problem.waypoints]
+    ws = [w.at for w in problem.waypoints] if ws is None else ws
     if problem.planner.order == "fixed" or len(ws) > 7:
         orders = [ws] if problem.planner.order == "fixed" else [_nearest_neighbour(start, ws)]
     else:
@@ -59,7 +61,22 @@ def tour_length(problem: Problem, start: Vec, target: Vec | None) -> float:
     return _best_tour(problem, start, target)[0]
 
 
-def flown_time_s(problem: Problem, uav_index: int, cap_s: float) -> float | None:
+def shares(problem: Problem) -> list[list[Vec]]:
+    """Waypoints per UAV for sizing: each to the UAV whose start is nearest, counting what that UAV
+    already has (the MILP shares them optimally; this only needs to be a fair guess)."""
+    out: list[list[Vec]] = [[] for _ in problem.uavs]
+    for w in problem.waypoints:
+        if problem.planner.order == "fixed":
+            out[0].append(w.at)
+            continue
+        load = [sum(math.dist(q, w.at) for q in s) for s in out]
+        p = min(range(len(out)), key=lambda i: math.dist(problem.uavs[i].start[:2], w.at) + 0.5 * load[i])
+        out[p].append(w.at)
+    return out
+
+
+def flown_time_s(problem: Problem, uav_index: int, cap_s: float,
+                 waypoints: list[Vec] | None = None) -> float | None:
     """Time the vehicle model takes to fly UAV uav_index's tour (planning/trajectory.py), None if it
     does not arrive within cap_s. Unlike length / v_max this counts the turns: the thesis vehicle
     (1.5 N) needs about 740 m of radius at top speed, so a tour that doubles back at a waypoint
@@ -68,7 +85,7 @@ def flown_time_s(problem: Problem, uav_index: int, cap_s: float) -> float | None
     from planning.visibility import shortest_path
 
     u, veh, dt = problem.uavs[uav_index], problem.vehicle, problem.planner.dt
-    _, order = _best_tour(problem, u.start[:2], u.target)
+    _, order = _best_tour(problem, u.start[:2], u.target, waypoints)
     stops = [u.start[:2], *order] + ([u.target] if u.target is not None else [])
     polys = [tuple(o.polygon) for o in problem.known_obstacles]
     path: list[Vec] = [stops[0]]
@@ -107,11 +124,13 @@ def _nearest_neighbour(start: Vec, ws: list[Vec]) -> list[Vec]:
 
 
 def auto_horizon_s(problem: Problem) -> float:
-    """T = Γ times the tour's time: flown through the vehicle model where one UAV flies the whole
-    tour (turns included), else s_path / v_max plus the time lost accelerating and braking."""
+    """T = Γ times the longest UAV's tour time: its share of the waypoints flown through the vehicle
+    model (turns included), and never less than s_path / v_max plus the time lost accelerating and
+    braking."""
     v = problem.vehicle
     a = v.f_max / v.mass
     n_uav = len(problem.uavs)
+    share = shares(problem)
     times = []
     for i, u in enumerate(problem.uavs):
         length = tour_length(problem, u.start[:2], u.target)
@@ -121,9 +140,9 @@ def auto_horizon_s(problem: Problem) -> float:
         t = length / v.v_max + (v.v_max - s0) / (2 * a)
         if u.base is not None or (u.final is not None and math.hypot(u.final[2], u.final[3]) < v.v_min):
             t += v.v_max / (2 * a)
-        if n_uav == 1 or not problem.waypoints:
-            flown = flown_time_s(problem, i, cap_s=6 * t + 60 * problem.planner.dt)
-            t = max(t, flown or 0.0)
+        flown = flown_time_s(problem, i, cap_s=6 * t + 60 * problem.planner.dt,
+                             waypoints=share[i] if n_uav > 1 else None)
+        t = max(t, flown or 0.0)
         times.append(t)
     t = max(times) * problem.planner.horizon_factor
     return max(t, 4 * problem.planner.dt)

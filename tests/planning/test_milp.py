@@ -248,3 +248,20 @@ def test_a_short_horizon_is_told_how_long_a_plan_must_at_least_be():
     if longer.status == "infeasible":
         assert longer.extra["infeasible_family"] == "horizon"
     assert solve(problem(planner={"horizon": shortest - 3.0})).extra.get("infeasible_family") == "horizon"
+
+
+def test_automatic_horizon_counts_the_turns_of_a_sluggish_vehicle():
+    """The thesis vehicle (1.5 N: 47 m of turn radius even at 5 m/s) doubling back at a waypoint
+    needs far longer than length / v_max; a horizon sized without the turn has no plan at all."""
+    from planning.milp.horizon import auto_horizon_s, flown_time_s
+
+    uav = (Uav(name="u", start=(0.0, 0.0, 8.0, 0.0), goal=(0.0, 60.0)),)
+    pr = problem(uavs=uav, waypoints=(Waypoint(at=(300.0, 0.0)),), vehicle=Vehicle(f_max=1.5),
+                 planner={"horizon": None, "cost": "fuel", "time_limit": 20.0})
+    flown = flown_time_s(pr, 0, cap_s=600.0)
+    straight = (300.0 + math.hypot(300.0, 60.0)) / 20.0
+    assert flown is not None and flown > 1.5 * straight
+    assert auto_horizon_s(pr) >= 1.3 * flown - 1e-9
+    plan = solve(pr)
+    assert plan.status in ("optimal", "feasible") and plan.safe
+    check_plan_physics(pr, plan)
