@@ -394,6 +394,8 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
             say=say or (lambda _text: None),
             known_polygons=[o.polygon for o in problem.known_obstacles], uav_index=uav_index,
             in_place=autopilot == "ardupilot",
+            # The link's own measure of how long an upload takes, until re-plans measure theirs.
+            expected_upload_s=next((o.seconds for o in run.outcomes if o.target.name == name), 0.0),
         )
         poll = None
         if options.radar_udp:

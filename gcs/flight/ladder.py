@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from gcs.flight.live import LiveFlight
 
 UPLOAD_FAILURES = ("upload_failed", "upload_failed_unknown")
+JOIN_WAIT_S = 60.0  # vehicle s a hold waits for the vehicle to join its circle before re-planning anyway
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,18 +69,18 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
                       "one vehicle position so far, not enough to predict its state; "
                       "re-planned at the next sighting")
     active = f.tracker.active(f.vehicle_now())
-    start = start_state(f)
     truth = [*f.known_polygons, *true_squares(active, f.settings)]
     rate = f._clock_rate()
     path = f.plan.uavs[f.uav_index if f.plan is f.plans[0] else 0]
     f.visited_waypoints |= passed_waypoints(path, f.index_map, f.current_seq)
     if resume:
-        deadline = f.clock() + f.settings.budget_s
+        deadline = f.clock() + f.settings.hold_budget_s
     else:
         ttc = time_to_conflict(f, active)
-        # Plan while the vehicle can still be turned away in time; never past the budget.
+        # Plan while the vehicle can still be turned away in time, the upload that follows
+        # included; never past the budget.
         deadline = min(c.t + f.settings.budget_s,
-                       f.clock() + max(0.0, (ttc - f.settings.reserve_s) / rate - 0.05))
+                       f.clock() + max(0.0, (ttc - f.settings.reserve_s) / rate - f.expected_upload_s - 0.05))
     cap = getattr(f.replanner, "time_limit", 0.5 * f.settings.budget_s)
     first = Rung(name="milp", planner=f.replanner, time_cap_s=min(cap, f.settings.budget_s))
     rungs = [first, *f.fallbacks]
@@ -92,9 +93,17 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
             f.log.write("fallback", uav=f.vehicle.name, id=c.id, rung=rung.name, status="skipped",
                         reason=f"no time left before the vehicle reaches the contact ({left:.2f} s)")
             continue
+        limit = min(max(rung.time_cap_s, f.settings.hold_plan_s) if resume else rung.time_cap_s,
+                    max(left, 0.05))
+        # Predicted anew for every rung: the vehicle flew on while the rungs before it planned.
+        start, commit_at = start_state(f), None
+        if resume:
+            # From the hold: plan from where the circling vehicle will be once this rung has had its
+            # whole time, the upload and the commands; a plan ready sooner waits there for it.
+            ahead = (limit + f.expected_upload_s + command_s(f)) * rate
+            start, commit_at = start_state(f, lead_s=ahead), f.vehicle_now() + ahead
         avoid = [*f.known_polygons, *(avoid_square(k, start, f.settings, rung.margin) for k in active)]
-        rec = try_rung(f, rung, c, where, t0, start, avoid, truth, min(rung.time_cap_s, max(left, 0.05)),
-                       resume)
+        rec = try_rung(f, rung, c, where, t0, start, avoid, truth, limit, resume, commit_at)
         if rec.status == "verified":
             return rec
         if i + 1 < len(rungs):
@@ -102,8 +111,10 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
                         reason=rec.message)
         if rec.status in UPLOAD_FAILURES or rec.status == "set_current_failed":
             break  # the link or the vehicle refuses missions: another plan would fare no better
+        if rec.status == "late":
+            break  # the vehicle already holds: re-plans go on from there
     assert rec is not None
-    if resume or rec.status == "upload_failed_unknown":
+    if resume or rec.status in ("upload_failed_unknown", "late"):
         return rec
     ttc = time_to_conflict(f, active)
     margin_s = f.settings.retry_after_s + f.settings.reserve_s + lead(f)
@@ -115,11 +126,15 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
 
 
 def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], t0: float, start: State,
-             avoid: Sequence[Polygon], truth: Sequence[Polygon], limit: float, resume: bool) -> ReplanRecord:
-    """Plan with one rung, check, upload, verify and make the new mission current."""
+             avoid: Sequence[Polygon], truth: Sequence[Polygon], limit: float, resume: bool,
+             commit_at: float | None = None) -> ReplanRecord:
+    """Plan with one rung, check, upload, verify and make the new mission current (not before the
+    vehicle time `commit_at`, when the vehicle reaches the predicted start, if given)."""
+    flown_from: list[State] = []  # the state the new mission is judged flown from, once uploaded
+
     def done(status: str, plan_time: float, message: str, plan: Plan | None = None) -> ReplanRecord:
         return record(f, c, where, status, t0, plan_time, message, plan, rung=rung.name, resume=resume,
-                      start=start)
+                      start=start, flown_from=flown_from[0] if flown_from else None)
 
     p0 = f.clock()
     try:
@@ -154,9 +169,21 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
                         f"upload failed and the vehicle's mission is not known to be either the "
                         f"old or the new one ({exc})")
         return done("upload_failed", plan_time, f"upload failed ({exc}); {KEPT}")
+    # The slower of this upload and the running mean: a lossy link's retries come in bursts.
+    f.expected_upload_s = max(upload_s, 0.5 * (f.expected_upload_s + upload_s))
     f.plan, f.index_map, f.missions = plan, index_map, missions
     f.plans.append(plan)
+    if commit_at is not None:
+        _wait_until(f, commit_at - command_s(f) * f._clock_rate())
+    late = _entered_from_now(f, plan, index_map, truth, flown_from)
+    if late is not None:
+        # Planning and upload took longer than predicted: from where the vehicle really is now its
+        # turn onto the new route would cut into an obstacle. It holds instead (the new mission
+        # stays stored but is not flown from here); re-plans from the hold start from the truth.
+        command_hold(f, c, f"the vehicle flew on while the re-plan was uploaded ({late})")
+        return done("late", plan_time, f"new mission verified but {late}; the vehicle holds", plan)
     seq = f._first_item_ahead()
+    c0 = f.clock()
     try:
         f.vehicle.set_current(seq)
         if f.holding is not None:
@@ -164,6 +191,8 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     except GcsError as exc:
         return done("set_current_failed", plan_time,
                     f"new mission verified but setting item {seq} (and AUTO) failed ({exc})", plan)
+    took, was = f.clock() - c0, f.expected_command_s
+    f.expected_command_s = took if was is None else max(took, 0.5 * (was + took))
     f.current_seq = seq
     resumed = " and AUTO resumed from the hold" if f.holding is not None else ""
     if f.holding is not None:
@@ -178,11 +207,49 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     return rec
 
 
+def command_s(f: LiveFlight) -> float:
+    """Wall seconds the commands that make a new mission flown are expected to take."""
+    return f.settings.command_s if f.expected_command_s is None else f.expected_command_s
+
+
+def _wait_until(f: LiveFlight, vehicle_s: float) -> None:
+    """Take the vehicle's messages (fixes, contacts to remember) until its clock reaches `vehicle_s`."""
+    wall_end = f.clock() + max(0.0, vehicle_s - f.vehicle_now()) / f._clock_rate() + 1.0
+    f._draining = True
+    try:
+        while f.vehicle_now() < vehicle_s and f.clock() < wall_end:
+            msg = f.vehicle.recv(0.05)
+            if msg is not None:
+                f.handle(msg)
+    finally:
+        f._draining = False
+
+
+def _entered_from_now(f: LiveFlight, plan: Plan, index_map: Any, truth: Sequence[Polygon],
+                      out: list[State]) -> str | None:
+    """Why flying `plan`'s items from the vehicle's state once the commands are through (fresh
+    telemetry taken; a holding vehicle circles on meanwhile) would enter an obstacle, or None.
+    That state is appended to `out`, for the log."""
+    f._drain()
+    now = start_state(f, lead_s=command_s(f) * f._clock_rate())
+    out.append(now)
+    hit = flown_entry(f, plan, index_map, now, truth)
+    if hit is None:
+        return None
+    return (f"from ({now[0]:.0f}, {now[1]:.0f}), where it is now, its items would enter an obstacle at "
+            f"({hit[0]:.0f}, {hit[1]:.0f})")
+
+
 def resume(f: LiveFlight) -> ReplanRecord | None:
     """From the hold, try the ladder's plans again every retry interval (vehicle time)."""
     if f.vehicle_now() - f._hold_last < f.settings.retry_after_s or f.pose is None:
         return None
-    assert f.hold_contact is not None
+    assert f.hold_contact is not None and f.holding is not None
+    if (f.holding.kind == "loiter" and f.vehicle_now() - f._hold_last < JOIN_WAIT_S
+            and math.dist((f.pose.x, f.pose.y), f.holding.centre) > 1.5 * f.settings.loiter_radius):
+        # Not on its circle yet: where it joins it is a guess; once circling, its way is known and
+        # a re-plan can start from a point on it however long the planner takes.
+        return None
     f._hold_last = f.vehicle_now()
     f._hold_tries += 1
     rec = replan(f, f.hold_contact, (f.pose.x, f.pose.y), resume=True)
@@ -200,12 +267,15 @@ def resume(f: LiveFlight) -> ReplanRecord | None:
 
 def record(f: LiveFlight, c: Contact, where: tuple[float, float], status: str, t0: float, plan_time: float,
            message: str, plan: Plan | None = None, *, rung: str = "milp", resume: bool = False,
-           start: State | None = None) -> ReplanRecord:
-    """Keep and log one attempt; latency runs from `t0` (the contact's arrival, or the attempt)."""
+           start: State | None = None, flown_from: State | None = None) -> ReplanRecord:
+    """Keep and log one attempt; latency runs from `t0` (the contact's arrival, or the attempt).
+    `flown_from`: the state a verified plan was judged from when it was made current."""
     rec = ReplanRecord(contact=c, vehicle_at=where, status=status, latency_s=f.clock() - t0,
                        plan_time_s=plan_time, message=message, plan=plan, rung=rung, resume=resume)
     f.replans.append(rec)
     extra: dict[str, Any] = {"start": [round(v, 2) for v in start]} if start is not None else {}
+    if flown_from is not None:
+        extra["flown_from"] = [round(v, 2) for v in flown_from]
     if c.id in f._first_conflict:
         # From the first sighting that was in the way: retries and rungs included.
         extra["since_first_s"] = round(f.clock() - f._first_conflict[c.id], 4)

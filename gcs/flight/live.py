@@ -65,6 +65,9 @@ class LiveFlight:
     uav_index: int = 0
     in_place: bool = False  # the autopilot overwrites items as they arrive (ArduPilot): gcs/inflight.py
     visited_waypoints: set[int] = field(default_factory=set)  # scenario waypoint ids already flown past
+    # Wall seconds an in-flight upload is expected to take: the first upload's, then as measured.
+    expected_upload_s: float = 0.0
+    expected_command_s: float | None = None  # wall s for set-current (and AUTO): measured; else settings
 
     pose: VehiclePose | None = None
     velocity: tuple[float, float] = (0.0, 0.0)

@@ -19,9 +19,11 @@ if TYPE_CHECKING:
 
 
 def lead(f: LiveFlight) -> float:
-    """Vehicle seconds a re-plan is expected to take, so it starts where the vehicle will be."""
-    lead = f._lead_s if f._lead_s is not None else f.settings.lead_s * f._clock_rate()
-    return min(lead, f.settings.max_lead_s)
+    """Vehicle seconds a re-plan is expected to take, planning and upload, so it starts where the
+    vehicle will be: as the last re-plan took, else the planning guess plus the expected upload
+    (over a lossy link the upload, not the planner, takes most of it: 1-2.5 s at 20 % loss)."""
+    guess = (f.settings.lead_s + f.expected_upload_s) * f._clock_rate()
+    return min(f._lead_s if f._lead_s is not None else guess, f.settings.max_lead_s)
 
 
 def start_state(f: LiveFlight, lead_s: float | None = None) -> State:
@@ -32,12 +34,19 @@ def start_state(f: LiveFlight, lead_s: float | None = None) -> State:
     really goes, not on the path."""
     assert f.pose is not None
     ahead = lead(f) if lead_s is None else lead_s
-    if f._fix_wall is not None:
-        # The last fix is older than now when messages queued behind a re-plan: fly that too.
-        stale = max(0.0, f.clock() - f._fix_wall) * f._clock_rate()
-        ahead = min(ahead + stale, f.settings.max_lead_s)
+    # The last fix is older than now when messages queued behind a re-plan: fly that too.
+    stale = max(0.0, f.clock() - f._fix_wall) * f._clock_rate() if f._fix_wall is not None else 0.0
     if f.holding is not None:
-        return predict_on_circle((f.pose.x, f.pose.y), f.velocity, f.holding.centre, ahead)
+        centre = f.holding.centre
+        if math.dist((f.pose.x, f.pose.y), centre) > 1.5 * f.settings.loiter_radius:
+            # Still on its way to the hold: it flies towards the centre, not round a circle that
+            # wide (predicted so, a start could land inside an obstacle the vehicle flies past).
+            seconds = min(ahead + stale, f.settings.max_lead_s)
+            return fly_towards((f.pose.x, f.pose.y), f.velocity, [centre], seconds,
+                               max_bank_deg=f.settings.max_bank_deg)
+        # On its circle the vehicle's way is known however far ahead: no cap.
+        return predict_on_circle((f.pose.x, f.pose.y), f.velocity, centre, ahead + stale)
+    ahead = min(ahead + stale, f.settings.max_lead_s)
     samples = f.plan.uavs[f.uav_index].samples
     seq = f._first_item_ahead()
     k = f.index_map.get(seq, len(samples) - 1)

@@ -16,6 +16,12 @@ class ReplanSettings:
     max_lead_s: float = 4.0  # vehicle seconds; beyond this a prediction is a guess
     retry_after_s: float = 2.0  # vehicle seconds before a failed re-plan (or a hold) is tried again
     budget_s: float = 0.8  # wall seconds the whole ladder may plan for one contact (latency goal 1 s)
+    # From a hold the vehicle circles clear, so a busy computer may plan longer: wall s per rung
+    # (the MILP that takes 0.3-0.45 s alone found no plan in 0.4 s with the CPU shared four ways),
+    # and for the whole ladder.
+    hold_plan_s: float = 2.0
+    hold_budget_s: float = 6.0
+    command_s: float = 0.3  # wall s set-current and a mode change are expected to take (then: measured)
     reserve_s: float = 1.5  # vehicle seconds before entering a contact by which a hold must be flown
     loiter_radius: float = 60.0  # m, the autopilot's loiter radius (ArduPlane WP_LOITER_RAD)
     max_bank_deg: float = 45.0  # the autopilot's bank limit (ArduPlane ROLL_LIMIT_DEG): hold turns

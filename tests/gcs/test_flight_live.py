@@ -10,6 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from gcs.contacts import Contact, ContactTracker, Policy, square
 from gcs.errors import GcsError
 from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings, Rung, follow
+from gcs.flight.prediction import start_state
 from missions.items import MissionSet, RawItem
 from planning.plan import Home, Plan, Sample, UavPath, Visit
 from planning.safety import check_plan
@@ -549,3 +550,120 @@ def test_during_take_off_the_start_is_predicted_straight_ahead():
     flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=20.0, margin=5.0, lead_s=2.0)
     flight.handle(radar(0.0, 150.0))
     assert planner.calls[0][0] == pytest.approx((40.0, 0.0, 20.0, 0.0), abs=1e-6)
+
+
+def test_the_first_replan_starts_where_the_vehicle_is_after_planning_and_the_expected_upload():
+    # Over a lossy link the upload takes most of a re-plan's latency (1-2.5 s at 20 % loss):
+    # before any re-plan has been measured, the start is predicted for planning plus upload.
+    starts = []
+    for upload_s in (0.0, 2.0):
+        flight, _, planner, _ = make()
+        flight.expected_upload_s = upload_s
+        flight.handle(position(0.0, 70.0))
+        flight.handle(radar(0.0, 200.0))
+        starts.append(planner.calls[0][0][1])
+    assert starts == [pytest.approx(80.0, abs=0.5), pytest.approx(100.0, abs=0.5)]
+
+
+def test_a_fallback_rung_plans_from_where_the_vehicle_is_once_the_rungs_before_it_gave_up():
+    detour = Planner(Clock())
+    flight, _, planner, _ = make(planner_fail=ReplanFailed("no_solution", "no plan in 0.4 s"),
+                                 fallbacks=[Rung(name="detour", planner=detour, margin=20.0)])
+    flight.handle(position(0.0, 70.0))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "verified" and rec.rung == "detour"
+    # The MILP took 0.2 s (of a fake clock): at 10 m/s the vehicle flew 2 m more meanwhile.
+    assert detour.calls[0][0][1] - planner.calls[0][0][1] == pytest.approx(2.0, abs=0.1)
+
+
+def test_the_planning_deadline_leaves_room_for_the_upload():
+    # 6.25 s from the contact's margin at 20 m/s, 1.5 s of it reserved: 4.75 s to plan and upload.
+    # A 4.6-s upload leaves no time for a second rung, which is skipped for the hold.
+    detour = Planner(Clock())
+    flight, vehicle, _, _ = make(planner_fail=ReplanFailed("no_solution", "no plan in 0.4 s"),
+                                 fallbacks=[Rung(name="milp_full_bank", planner=detour)])
+    flight.settings = dataclasses.replace(flight.settings, budget_s=5.0)
+    flight.expected_upload_s = 4.6
+    flight.handle(position(0.0, 20.0, vy=20.0))
+    flight.handle(current(2))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert detour.calls == [] and rec.rung == "milp"
+    assert len(vehicle.holds) == 1
+
+
+class DriftingVehicle(FakeVehicle):
+    """Telemetry that arrived during the upload says the vehicle flew on further than predicted."""
+
+    def __init__(self, clock: Clock, then) -> None:
+        super().__init__(clock)
+        self.then = then
+
+    def upload(self, missions: MissionSet, backup: MissionSet | None = None) -> float:
+        self.inbox.append(self.then)
+        return super().upload(missions, backup)
+
+
+def test_a_verified_replan_the_vehicle_flew_past_meanwhile_is_not_flown_into_the_obstacle():
+    flight, _, planner, clock = make()
+    vehicle = DriftingVehicle(clock, position(0.0, 140.0, vx=0.0, vy=20.0, t_ms=500))
+    flight.vehicle = vehicle
+    flight.handle(position(0.0, 70.0))
+    rec = flight.handle(radar(0.0, 200.0))
+    # Turning from (0, 140) at 20 m/s onto the new route's leg north of the obstacle cuts into it.
+    assert rec.status == "late" and "where it is now" in rec.message and "enter an obstacle" in rec.message
+    assert len(vehicle.uploads) == 1 and vehicle.current == []
+    assert flight.holding is not None and len(vehicle.holds) == 1
+    assert flight.plan is rec.plan  # what the vehicle now stores, though it holds instead of flying it
+
+
+def test_a_vehicle_on_its_way_to_the_hold_is_predicted_flying_towards_it():
+    flight, vehicle, planner, clock = make(planner_fail=ReplanFailed("infeasible", "horizon too short"))
+    flight.handle(position(0.0, 60.0, vy=20.0))
+    flight.handle(current(4))
+    flight.handle(radar(0.0, 200.0))
+    assert flight.holding is not None
+    cx, cy = flight.holding.centre
+    tries = len(planner.calls)
+    clock.t += 2.5
+    far = (cx + 200.0, cy)  # 200 m north of the centre of a 60-m circle, flying south: not on it yet
+    flight.handle(position(*far, vx=-20.0, vy=0.0, t_ms=round((clock.t - 100.0) * 1000)))
+    assert len(planner.calls) == tries  # no re-plan from the hold before the vehicle circles
+    x, y, vx, vy = start_state(flight, lead_s=1.0)
+    assert math.dist((x, y), (cx, cy)) == pytest.approx(180.0, abs=1.0)  # 1 s at 20 m/s closer
+    assert vx == pytest.approx(-20.0, abs=0.5)
+
+
+class TimedVehicle(FakeVehicle):
+    def __init__(self, clock: Clock) -> None:
+        super().__init__(clock)
+        self.current_at: list[float] = []
+
+    def set_current(self, seq: int) -> None:
+        self.current_at.append(self.clock.t)
+        super().set_current(seq)
+
+
+def test_from_a_hold_a_plan_ready_early_waits_for_the_vehicle_to_reach_its_start():
+    # From the hold a rung may plan for 2 s (a busy computer), so the plan starts where the circling
+    # vehicle will be then; one ready after 0.2 s (and 0.3 s of upload) is not flown before.
+    flight, _, planner, clock = make(planner_fail=ReplanFailed("infeasible", "horizon too short"))
+    vehicle = TimedVehicle(clock)
+    flight.vehicle = vehicle
+    flight.handle(position(0.0, 60.0, vy=20.0))
+    flight.handle(current(4))
+    flight.handle(radar(0.0, 200.0))
+    assert flight.holding is not None
+    planner.fail = None
+    cx, cy = flight.holding.centre
+    clock.t += 2.5  # the vehicle's clock runs with the wall's here
+    on_circle = (cx - 60.0, cy)  # on the circle, 60 m south of its centre, flying east
+    asked = clock.t
+    rec = flight.handle(position(*on_circle, vx=0.0, vy=20.0, t_ms=round((clock.t - 100.0) * 1000)))
+    assert rec.status == "verified" and rec.resume
+    start = planner.calls[-1][0]
+    # Predicted 2.3 s (plan, upload, commands) round the circle: 46 m of arc, 44 degrees.
+    assert math.dist(start[:2], (cx, cy)) == pytest.approx(60.0, abs=0.5)
+    swept = math.atan2(start[1] - cy, start[0] - cx) - math.atan2(0.0, -60.0)
+    assert math.degrees(abs((swept + math.pi) % (2 * math.pi) - math.pi)) == pytest.approx(44.0, abs=2.0)
+    # Set current once the vehicle is a command's time (0.3 s) short of the start, not at once.
+    assert vehicle.current_at[-1] - asked == pytest.approx(2.0, abs=0.1)
