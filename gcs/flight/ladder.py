@@ -180,7 +180,9 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
         # Planning and upload took longer than predicted: from where the vehicle really is now its
         # turn onto the new route would cut into an obstacle. It holds instead (the new mission
         # stays stored but is not flown from here); re-plans from the hold start from the truth.
-        command_hold(f, c, f"the vehicle flew on while the re-plan was uploaded ({late})")
+        # A vehicle already holding was not sent back to AUTO: it circles on.
+        if f.holding is None:
+            command_hold(f, c, f"the vehicle flew on while the re-plan was uploaded ({late})")
         return done("late", plan_time, f"new mission verified but {late}; the vehicle holds", plan)
     seq = f._first_item_ahead()
     c0 = f.clock()
