@@ -67,8 +67,8 @@ def scenario(seed: int) -> Problem:
     if rng.random() < 0.25:  # a second UAV from nearby, sharing the waypoints, kept 20 m apart
         s2 = (s[0] + rng.uniform(60, 150), s[1] + rng.uniform(-50, 50), s[2], s[3])
         if uav.goal is not None:
-            g2 = (min(max(goal[0] + rng.uniform(-150, 150), 20.0), SIZE - 20), goal[1])
-            if _clear(g2, rects, 15.0):
+            g2 = (min(max(goal[0] + rng.choice((-1, 1)) * rng.uniform(60, 150), 20.0), SIZE - 20), goal[1])
+            if _clear(g2, rects, 15.0) and math.dist(g2, goal) > 40.0:  # both home 20 m apart at the end
                 uavs = (uav, Uav(name="v", start=s2, goal=g2))
         else:
             uavs = (uav, Uav(name="v", start=s2, base=s2[:2]))

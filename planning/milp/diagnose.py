@@ -87,14 +87,20 @@ def _sentence(m: Model, family: str) -> str:
 UNEXPLAINED = "unexplained"
 
 
-def quick_reason(m: Model) -> tuple[str, str] | None:
-    """A reason found without solving: geometry, or a target that reachability rules out."""
+def quick_reason(m: Model, budget: Budget | None = None) -> tuple[str, str] | None:
+    """A reason found without solving: geometry, or a target that reachability rules out.
+
+    Whether a longer horizon brings it into reach is checked by building one (4x), which takes a
+    while for a large model: with the budget spent, the blocked family is named without it."""
     geo = geometric_reason(m)
     if geo or not m.blocked:
         return geo
     blocked = [f for f, _ in m.blocked]
-    if not build(m.problem, m.n_steps * 4, m.formulation, with_cuts=False).blocked:
-        return "horizon", _horizon_sentence(m, blocked, None)  # what is out of reach comes into reach
+    longer_may_help = any(f.startswith(("target[", "waypoint[")) for f in blocked)
+    has_time = budget is None or not budget.expired()
+    if longer_may_help and has_time and not build(m.problem, m.n_steps * 4, m.formulation,
+                                                  with_cuts=False).blocked:
+        return "horizon", _horizon_sentence(m, blocked, None, budget)  # out of reach comes into reach
     return blocked[0], _sentence(m, blocked[0])
 
 
@@ -116,7 +122,7 @@ def diagnose(m: Model, budget: Budget) -> tuple[str, str]:
             continue
         r = run(longer.b, time_limit=left(), mip_gap=1.0, feasibility_only=True, clock=budget.clock)
         if r.status in ("optimal", "feasible"):
-            return "horizon", _horizon_sentence(m, blocked_here, m.n_steps * factor)
+            return "horizon", _horizon_sentence(m, blocked_here, m.n_steps * factor, budget)
     if blocked_here:
         return blocked_here[0], _sentence(m, blocked_here[0])
     families = [f for f in m.b.row_family if f not in ("dynamics", "fuel", "cost", "cuts")]
@@ -140,11 +146,14 @@ def diagnose(m: Model, budget: Budget) -> tuple[str, str]:
                            "infeasible")
 
 
-def _unblocked_steps(m: Model, hi: int) -> int:
+def _unblocked_steps(m: Model, hi: int, budget: Budget | None) -> int:
     """Fewest steps (up to hi, which reachability does not rule out) whose model reachability does
-    not rule out: no plan can be shorter. Reachability only loosens with more steps, so bisect."""
+    not rule out: no plan can be shorter. Reachability only loosens with more steps, so bisect; with
+    the budget spent, the fewest not yet ruled out (still a true lower bound)."""
     lo = m.n_steps + 1
     while lo < hi:
+        if budget is not None and budget.expired():
+            return lo
         mid = (lo + hi) // 2
         if build(m.problem, mid, m.formulation, with_cuts=False).blocked:
             lo = mid + 1
@@ -153,11 +162,11 @@ def _unblocked_steps(m: Model, hi: int) -> int:
     return hi
 
 
-def _horizon_sentence(m: Model, blocked: list[str], found: int | None) -> str:
+def _horizon_sentence(m: Model, blocked: list[str], found: int | None, budget: Budget | None = None) -> str:
     """found: a horizon (steps) known to have a plan, or None (then reachability allows 4x)."""
     t, dt = m.n_steps * m.dt, m.dt
     what = f" ({', '.join(blocked)} out of reach)" if blocked else ""
-    at_least = _unblocked_steps(m, found or m.n_steps * 4) if blocked else None
+    at_least = _unblocked_steps(m, found or m.n_steps * 4, budget) if blocked else None
     parts = [f"horizon too short: no plan fits in {m.n_steps} steps ({t:.0f} s){what}"]
     if at_least is not None and (found is None or at_least < found):
         parts.append(f"no plan can take less than {at_least * dt:.0f} s (reachability)")

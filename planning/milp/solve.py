@@ -72,14 +72,14 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         build_s += clock() - t_build
         start = None
         warm_s = 0.0
-        if m.blocked and auto and attempt < tries - 1:
+        if m.blocked and auto and attempt < tries - 1 and not budget.expired():
             n = int(n * 1.4) + 1
             continue
         if m.blocked:
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:
             r, start, warm_s, m = _search(m, f, budget, problem.planner.mip_gap, progress)
-        if r.status == "infeasible" and auto and attempt < tries - 1:
+        if r.status == "infeasible" and auto and attempt < tries - 1 and not budget.expired():
             n = int(n * 1.4) + 1
             continue
         break
@@ -100,7 +100,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         "nodes": r.nodes,
     }
     if r.status == "infeasible":
-        quick = quick_reason(m)
+        quick = quick_reason(m, budget)
         if quick is None and not explain:
             quick = (UNEXPLAINED, "proven infeasible; which constraint family makes it so was not looked for "
                      "(planning.milp.explain finds it)")
