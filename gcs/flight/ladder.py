@@ -96,7 +96,10 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
         limit = min(max(rung.time_cap_s, f.settings.hold_plan_s) if resume else rung.time_cap_s,
                     max(left, 0.05))
         # Predicted anew for every rung: the vehicle flew on while the rungs before it planned.
-        start, commit_at = start_state(f), None
+        # The plan is made current when the vehicle gets to its start, not before (a plan ready
+        # early, from a vehicle still short of that point, would cut the corner onto it). Only
+        # where an upload keeps the items being flown (ArduPilot): elsewhere it is flown at once.
+        start, commit_at = start_state(f), (f.vehicle_now() + lead(f) if f.in_place else None)
         if resume:
             # From the hold: plan from where the circling vehicle will be once this rung has had its
             # whole time, the upload and the commands; a plan ready sooner waits there for it.
@@ -111,10 +114,10 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
                         reason=rec.message)
         if rec.status in UPLOAD_FAILURES or rec.status == "set_current_failed":
             break  # the link or the vehicle refuses missions: another plan would fare no better
-        if rec.status == "late":
+        if rec.status == "stale":
             break  # the vehicle already holds: re-plans go on from there
     assert rec is not None
-    if resume or rec.status in ("upload_failed_unknown", "late"):
+    if resume or rec.status in ("upload_failed_unknown", "stale"):
         return rec
     ttc = time_to_conflict(f, active)
     margin_s = f.settings.retry_after_s + f.settings.reserve_s + lead(f)
@@ -173,17 +176,18 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     f.expected_upload_s = max(upload_s, 0.5 * (f.expected_upload_s + upload_s))
     f.plan, f.index_map, f.missions = plan, index_map, missions
     f.plans.append(plan)
+    ready_s = f.clock() - t0  # planned and uploaded: what the next re-plan's lead is judged by
     if commit_at is not None:
         _wait_until(f, commit_at - command_s(f) * f._clock_rate())
-    late = _entered_from_now(f, plan, index_map, truth, flown_from)
+    late = _entered_from_now(f, plan, index_map, start, truth, flown_from)
     if late is not None:
         # Planning and upload took longer than predicted: from where the vehicle really is now its
         # turn onto the new route would cut into an obstacle. It holds instead (the new mission
         # stays stored but is not flown from here); re-plans from the hold start from the truth.
         # A vehicle already holding was not sent back to AUTO: it circles on.
         if f.holding is None:
-            command_hold(f, c, f"the vehicle flew on while the re-plan was uploaded ({late})")
-        return done("late", plan_time, f"new mission verified but {late}; the vehicle holds", plan)
+            command_hold(f, c, f"the vehicle is not where the re-plan starts ({late})")
+        return done("stale", plan_time, f"new mission verified but {late}; the vehicle holds", plan)
     seq = f._first_item_ahead()
     c0 = f.clock()
     try:
@@ -204,8 +208,9 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     rec = done("verified", plan_time, f"new mission verified ({upload_s:.2f} s upload, {rung.name}), "
                                       f"current item {seq}{resumed}", plan)
     if not resume:
-        # What this re-plan took, in vehicle seconds, is the best guess for the next one.
-        f._lead_s = rec.latency_s * f._clock_rate()
+        # What this re-plan took (without waiting for the vehicle to reach its start), in vehicle
+        # seconds, is the best guess for the next one.
+        f._lead_s = (ready_s + took) * f._clock_rate()
     return rec
 
 
@@ -227,7 +232,7 @@ def _wait_until(f: LiveFlight, vehicle_s: float) -> None:
         f._draining = False
 
 
-def _entered_from_now(f: LiveFlight, plan: Plan, index_map: Any, truth: Sequence[Polygon],
+def _entered_from_now(f: LiveFlight, plan: Plan, index_map: Any, start: State, truth: Sequence[Polygon],
                       out: list[State]) -> str | None:
     """Why flying `plan`'s items from the vehicle's state once the commands are through (fresh
     telemetry taken; a holding vehicle circles on meanwhile) would enter an obstacle, or None.
@@ -238,8 +243,8 @@ def _entered_from_now(f: LiveFlight, plan: Plan, index_map: Any, truth: Sequence
     hit = flown_entry(f, plan, index_map, now, truth)
     if hit is None:
         return None
-    return (f"from ({now[0]:.0f}, {now[1]:.0f}), where it is now, its items would enter an obstacle at "
-            f"({hit[0]:.0f}, {hit[1]:.0f})")
+    return (f"from ({now[0]:.0f}, {now[1]:.0f}), where it is now (the plan starts at ({start[0]:.0f}, "
+            f"{start[1]:.0f})), its items would enter an obstacle at ({hit[0]:.0f}, {hit[1]:.0f})")
 
 
 def resume(f: LiveFlight) -> ReplanRecord | None:

@@ -610,7 +610,7 @@ def test_a_verified_replan_the_vehicle_flew_past_meanwhile_is_not_flown_into_the
     flight.handle(position(0.0, 70.0))
     rec = flight.handle(radar(0.0, 200.0))
     # Turning from (0, 140) at 20 m/s onto the new route's leg north of the obstacle cuts into it.
-    assert rec.status == "late" and "where it is now" in rec.message and "enter an obstacle" in rec.message
+    assert rec.status == "stale" and "where it is now" in rec.message and "enter an obstacle" in rec.message
     assert len(vehicle.uploads) == 1 and vehicle.current == []
     assert flight.holding is not None and len(vehicle.holds) == 1
     assert flight.plan is rec.plan  # what the vehicle now stores, though it holds instead of flying it
@@ -667,3 +667,17 @@ def test_from_a_hold_a_plan_ready_early_waits_for_the_vehicle_to_reach_its_start
     assert math.degrees(abs((swept + math.pi) % (2 * math.pi) - math.pi)) == pytest.approx(44.0, abs=2.0)
     # Set current once the vehicle is a command's time (0.3 s) short of the start, not at once.
     assert vehicle.current_at[-1] - asked == pytest.approx(2.0, abs=0.1)
+
+
+def test_where_uploads_keep_the_items_flown_a_replan_ready_early_is_flown_from_its_start():
+    # ArduPilot keeps the items being flown, so the vehicle flies on its old way until the new
+    # mission is made current: that waits until it reaches the start predicted one lead second on.
+    flight, vehicle, _, clock = make()
+    flight.in_place = True
+    flight.vehicle = TimedVehicle(clock)
+    flight.handle(position(0.0, 70.0))
+    fix = clock.t
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "verified"
+    # 0.2 s planning + 0.3 s upload; then current once a command's time (0.3 s) short of the start.
+    assert flight.vehicle.current_at[-1] - fix == pytest.approx(0.7, abs=0.06)
