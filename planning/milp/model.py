@@ -43,6 +43,8 @@ class Model:
     dv_max: float | None = None
     # Least fuel of the obstacle-free tour (cuts.tour_bound), when computed.
     fuel_bound: float | None = None
+    # The warm start's visibility routes, kept: its references fly the same routes many times.
+    routes: dict = field(default_factory=dict)
 
     @property
     def dt(self) -> float:

@@ -162,6 +162,7 @@ def _capped(m: Model, start: np.ndarray, budget: Budget) -> tuple[Model, np.ndar
     capped = build(m.problem, m.n_steps, m.formulation, with_cuts=False, fuel_cap=cap)
     if capped.blocked:
         return m, start
+    capped.routes = m.routes  # same problem, same routes
     again = mip_start(capped, budget.sub(budget.slice(share=0.5)), polish=0.0)
     return (capped, again) if again is not None else (m, start)
 

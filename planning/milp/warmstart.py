@@ -20,13 +20,20 @@ from planning.milp.builder import ModelBuilder
 from planning.milp.geometry import planned_polygon
 from planning.milp.model import Model
 from planning.milp.motion import directions
-from planning.milp.run import run
+from planning.milp.run import RunResult, run
 from planning.milp.turns import clear_turn
 
 Vec = tuple[float, float]
 
 
 def _route(m: Model, a: Vec, b: Vec) -> list[Vec]:
+    key = (tuple(a), tuple(b))
+    if key not in m.routes:
+        m.routes[key] = _shortest(m, a, b)
+    return list(m.routes[key])
+
+
+def _shortest(m: Model, a: Vec, b: Vec) -> list[Vec]:
     from planning.visibility import NoPathError, shortest_path
 
     polys = [tuple(planned_polygon(m.problem, o).exterior.coords)[:-1] for o in m.problem.known_obstacles]
@@ -47,6 +54,14 @@ def _stops_route(m: Model, p: int, order: list[int], turn_radius: float) -> tupl
     With turn_radius > 0 the route turns like the vehicle where it must (planning/milp/turns.py):
     out of the start velocity's heading, after each waypoint, and into a given final velocity.
     """
+    key = ("stops", p, tuple(order), turn_radius)
+    if key not in m.routes:
+        m.routes[key] = _turning_route(m, p, order, turn_radius)
+    path, hits = m.routes[key]
+    return list(path), list(hits)
+
+
+def _turning_route(m: Model, p: int, order: list[int], turn_radius: float) -> tuple[list[Vec], list[int]]:
     pr = m.problem
     u = pr.uavs[p]
     stops = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
@@ -124,6 +139,7 @@ def _assign(m: Model) -> list[list[list[int]]]:
     return out
 
 
+LP_SHARE = 0.25  # of the time left, for each LP of a dive: they take milliseconds, but a slow machine
 _A_TURN = 0.9  # share of the force a reference turn plans for, leaving the rest for corrections
 Reference = tuple[np.ndarray, dict[int, int], int | None]
 
@@ -259,6 +275,47 @@ def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: boo
     return b
 
 
+def _dive(m: Model, b: ModelBuilder, budget: Budget) -> np.ndarray | None | bool:
+    """The restricted model's LP relaxation, rounded and solved again: a solution, False if the LP
+    relaxation is infeasible (so is the MIP), None if the rounding fails (the caller runs the MIP).
+
+    With sides and speeds fixed only the visit and arrival binaries near the reference are left,
+    and HiGHS's MIP machinery spends ten times the LP's time on them (0.7 s against 0.06 s on a
+    100-step model); picking each group's largest LP value is usually feasible.
+    """
+    free = [c for c in b.integer if b.lb[c] != b.ub[c]]
+    lp = ModelBuilder.__new__(ModelBuilder)
+    lp.__dict__.update(b.__dict__)
+    lp.integer = []
+    r = run(lp, time_limit=budget.slice(1.0, LP_SHARE), mip_gap=1.0, clock=budget.clock)
+    if r.status == "infeasible":
+        return False
+    if r.x is None:
+        return None
+    x = r.x
+    groups = [[col for _, _, col in cand] for cand in m.visits] + [list(a.values()) for a in m.arrival]
+    lp.lb, lp.ub = list(b.lb), list(b.ub)
+    left = set(free)
+    for group in groups:
+        g = [c for c in group if c in left]
+        if not g:
+            continue
+        taken = any(b.lb[c] >= 0.5 for c in group if c not in left)
+        pick = None if taken else max(g, key=lambda c: x[c])
+        for c in g:
+            lp.lb[c] = lp.ub[c] = 1.0 if c == pick else 0.0
+            left.discard(c)
+    for c in left:
+        lp.lb[c] = lp.ub[c] = float(round(x[c]))
+    r = run(lp, time_limit=budget.slice(1.0, LP_SHARE), mip_gap=1.0, clock=budget.clock)
+    if r.x is None:
+        return None
+    x = r.x.copy()
+    for c in m.b.integer:
+        x[c] = float(round(x[c]))
+    return x
+
+
 def _binary_steps(m: Model) -> dict[int, int]:
     """The step each binary decides about (for relax-and-fix over time)."""
     step: dict[int, int] = {}
@@ -347,10 +404,16 @@ def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: floa
             refs = [t[0] for t in timed]
             visits = [t[1] for t in timed]
             arrivals = [t[2] for t in timed]
-            r = run(_restricted(m, refs, visits, arrivals, **st), time_limit=budget.slice(time_limit),
-                    mip_gap=0.05, clock=budget.clock)
-            if r.x is None:
+            restricted = _restricted(m, refs, visits, arrivals, **st)
+            x = _dive(m, restricted, budget)
+            if x is False:
+                continue  # its LP relaxation is infeasible: so is the restricted MIP
+            if x is None:
+                r = run(restricted, time_limit=budget.slice(time_limit), mip_gap=0.05, clock=budget.clock)
+                x = r.x
+            if x is None:
                 continue
+            r = RunResult("feasible", x, None, None, None, 0.0, None, "warm start")
             done.add(i)
             if best is None:
                 budget = budget.sub(polish)

@@ -77,10 +77,12 @@ def test_every_run_of_a_solve_fits_in_the_time_limit(charged, limit):
 
 def test_a_spent_budget_still_returns_the_warm_start_as_a_plan(charged):
     clock, limits, state = charged
-    # the warm start's first run eats every second of the budget: the search gets nothing
-    state["charge"] = lambda limit: 100.0
+    # the warm start's first dive (its LP relaxation, then the rounded LP that gives the start)
+    # eats every second of the budget: the search gets nothing
+    charges = iter([0.01])
+    state["charge"] = lambda limit: next(charges, 100.0)
     plan = solve(_problem(), time_limit=1.0, clock=clock)
-    assert len(limits) == 1 and limits[0] <= 1.0
+    assert len(limits) == 2 and sum(limits) <= 1.0
     assert plan.status == "feasible" and plan.uavs and plan.mip_gap is None
     assert plan.objective == pytest.approx(plan.extra["fuel"][0], rel=1e-4)
 
