@@ -99,14 +99,22 @@ def flown_time_s(problem: Problem, uav_index: int, cap_s: float,
         hits.append(len(path) - 1)
     if len(path) < 2:
         return 0.0
-    steps = max(1, math.ceil(cap_s / dt))
     tol = problem.planner.waypoint_tolerance
+    length = sum(math.dist(path[i], path[i + 1]) for i in range(len(path) - 1))
     best = None
     for cruise in (veh.v_max, 0.6 * veh.v_max):
-        ws = warm_start_trajectory(path, start_velocity=u.start[2:], v_max=veh.v_max, v_min=veh.v_min,
-                                   f_max=veh.f_max, mass=veh.mass, dt=dt, steps=steps, cruise_speed=cruise,
-                                   corner_tolerance=max(1.0, tol), hit_vertices=hits[:-1],
-                                   polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol))
+        # flown in growing pieces of time: the model keeps flying (circling) after it arrives, and
+        # most tours arrive within twice their straight-line time
+        steps = max(4, math.ceil(2 * length / cruise / dt))
+        while True:
+            n = min(steps, max(1, math.ceil(cap_s / dt)))
+            ws = warm_start_trajectory(path, start_velocity=u.start[2:], v_max=veh.v_max, v_min=veh.v_min,
+                                       f_max=veh.f_max, mass=veh.mass, dt=dt, steps=n, cruise_speed=cruise,
+                                       corner_tolerance=max(1.0, tol), hit_vertices=hits[:-1],
+                                       polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol))
+            if ws.arrival_index is not None or n * dt >= cap_s:
+                break
+            steps *= 2
         if ws.arrival_index is not None:
             t = ws.arrival_index * dt
             best = t if best is None else min(best, t)

@@ -99,12 +99,27 @@ def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool,
     return UavReach(forward=forward, full=full)
 
 
+_COORDS: dict[int, tuple[Polygon, np.ndarray]] = {}
+
+
+def _vertices(poly: Polygon) -> np.ndarray:
+    """The polygon's vertices, read once per polygon: a model build asks for the same reachable
+    set's range along many normals (every side of every obstacle at every step)."""
+    hit = _COORDS.get(id(poly))
+    if hit is not None and hit[0] is poly:
+        return hit[1]
+    if len(_COORDS) > 50_000:
+        _COORDS.clear()
+    coords = shapely.get_coordinates(poly)
+    _COORDS[id(poly)] = (poly, coords)
+    return coords
+
+
 def lin_range(poly: Polygon, n: np.ndarray) -> tuple[float, float]:
     """min and max of n·p over a polygon (over its vertices; exact for polygons)."""
     if poly.is_empty:
         return math.inf, -math.inf
-    coords = shapely.get_coordinates(poly)
-    vals = coords @ n
+    vals = _vertices(poly) @ n
     return float(vals.min()), float(vals.max())
 
 
