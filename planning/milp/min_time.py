@@ -33,6 +33,7 @@ from planning.milp.warmstart import mip_start
 from planning.problem import Problem
 
 PROBE_SHARE = 0.5  # of the time left, per horizon tried: later (harder, closer) ones get less
+POLISH_SHARE = 0.05  # kept back for the LP that settles the kept plan's continuous part
 WARM_CAP_S = 0.3  # a probe's warm start: its first-stage LPs answer in milliseconds when they fit
 
 
@@ -117,10 +118,11 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
     hi = (ub - 1) if ub is not None else m0.n_steps
     nodes, first = 0, (budget.elapsed() if start is not None else None)
     stay = stay_steps(pr) if any(u.base is not None for u in pr.uavs) else 0
-    while lo <= hi and not budget.expired():
+    probes = budget.sub(budget.left() * (1 - POLISH_SHARE))  # the rest polishes the plan kept
+    while lo <= hi and not probes.expired():
         mid = (lo + hi) // 2
         m = _probe(pr, f, mid, stay)
-        r = _answer(m, f, budget)
+        r = _answer(m, f, probes)
         nodes += r.nodes
         if r.status == "infeasible":
             lo = mid + 1

@@ -75,6 +75,17 @@ def test_every_run_of_a_solve_fits_in_the_time_limit(charged, limit):
     assert plan.extra["time_limit_s"] == limit
 
 
+@pytest.mark.parametrize("limit", [0.3, 2.0])
+def test_the_horizon_search_of_a_min_time_solve_fits_in_the_time_limit(charged, limit):
+    clock, limits, _ = charged
+    t0 = clock.now
+    plan = solve(_problem(cost="time"), time_limit=limit, clock=clock)
+    assert limits and sum(limits) <= limit + 1e-9
+    assert clock.now - t0 <= limit + 1e-9
+    assert plan.status in ("optimal", "feasible") and plan.uavs
+    assert plan.bound is None or plan.bound <= plan.objective + 1e-9
+
+
 def test_a_spent_budget_still_returns_the_warm_start_as_a_plan(charged):
     clock, limits, state = charged
     # the warm start's first dive (its LP relaxation, then the rounded LP that gives the start)
