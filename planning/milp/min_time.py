@@ -33,7 +33,7 @@ from planning.milp.warmstart import mip_start
 from planning.problem import Problem
 
 PROBE_SHARE = 0.5  # of the time left, per horizon tried: later (harder, closer) ones get less
-POLISH_SHARE = 0.05  # kept back for the LP that settles the kept plan's continuous part
+POLISH_SHARE, POLISH_CAP_S = 0.05, 0.3  # kept back for the LP that settles the kept plan
 WARM_CAP_S = 0.3  # a probe's warm start: its first-stage LPs answer in milliseconds when they fit
 
 
@@ -83,16 +83,16 @@ def _probe(pr: Problem, f: Formulation, n: int, stay: int) -> Model:
     return m
 
 
-def _answer(m: Model, f: Formulation, budget: Budget) -> RunResult:
+def _answer(m: Model, f: Formulation, budget: Budget, share: float) -> RunResult:
     """Has the probe model a plan? Its warm start first (milliseconds when the route fits), then
     HiGHS on the feasibility problem with a share of the time left."""
     if m.blocked:
         return RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
     if f.warm_start:
-        x = mip_start(m, budget.sub(budget.slice(WARM_CAP_S, PROBE_SHARE)), polish=0.0)
+        x = mip_start(m, budget.sub(budget.slice(WARM_CAP_S, share)), polish=0.0)
         if x is not None:
             return RunResult("feasible", x, None, None, None, 0.0, None, "warm start")
-    return run(m.b, time_limit=budget.slice(share=PROBE_SHARE), mip_gap=1.0, feasibility_only=True,
+    return run(m.b, time_limit=budget.slice(share=share), mip_gap=1.0, feasibility_only=True,
                clock=budget.clock, sub_mip_heuristics=True)
 
 
@@ -118,11 +118,11 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
     hi = (ub - 1) if ub is not None else m0.n_steps
     nodes, first = 0, (budget.elapsed() if start is not None else None)
     stay = stay_steps(pr) if any(u.base is not None for u in pr.uavs) else 0
-    probes = budget.sub(budget.left() * (1 - POLISH_SHARE))  # the rest polishes the plan kept
+    probes = budget.sub(budget.left() - min(POLISH_CAP_S, POLISH_SHARE * budget.left()))  # rest: polish
     while lo <= hi and not probes.expired():
         mid = (lo + hi) // 2
         m = _probe(pr, f, mid, stay)
-        r = _answer(m, f, probes)
+        r = _answer(m, f, probes, 1.0 if lo == hi else PROBE_SHARE)  # the last one decides: all of it
         nodes += r.nodes
         if r.status == "infeasible":
             lo = mid + 1
