@@ -132,9 +132,8 @@ def _nearest_neighbour(start: Vec, ws: list[Vec]) -> list[Vec]:
 
 
 def auto_horizon_s(problem: Problem) -> float:
-    """T = Γ times the longest UAV's tour time: its share of the waypoints flown through the vehicle
-    model (turns included), and never less than s_path / v_max plus the time lost accelerating and
-    braking."""
+    """The longest UAV's tour time: Γ (s_path / v_max + the time lost accelerating and braking), or
+    its share of the waypoints flown through the vehicle model (turns included) if that is longer."""
     v = problem.vehicle
     a = v.f_max / v.mass
     n_uav = len(problem.uavs)
@@ -150,7 +149,9 @@ def auto_horizon_s(problem: Problem) -> float:
             t += v.v_max / (2 * a)
         flown = flown_time_s(problem, i, cap_s=6 * t + 60 * problem.planner.dt,
                              waypoints=share[i] if n_uav > 1 else None)
-        t = max(t, flown or 0.0)
-        times.append(t)
-    t = max(times) * problem.planner.horizon_factor
-    return max(t, 4 * problem.planner.dt)
+        # Γ is the thesis's margin over the ideal time; the flown time has its margin already (the
+        # model flies the turns with part of the force held back). More than needed is not free: a
+        # min-fuel plan must be at its goal at the last step, and with a minimum speed it then
+        # wanders to use up the spare time.
+        times.append(max(t * problem.planner.horizon_factor, flown or 0.0))
+    return max(max(times), 4 * problem.planner.dt)

@@ -261,7 +261,7 @@ def test_automatic_horizon_counts_the_turns_of_a_sluggish_vehicle():
     flown = flown_time_s(pr, 0, cap_s=600.0)
     straight = (300.0 + math.hypot(300.0, 60.0)) / 20.0
     assert flown is not None and flown > 1.5 * straight
-    assert auto_horizon_s(pr) >= 1.3 * flown - 1e-9
+    assert auto_horizon_s(pr) >= flown - 1e-9
     plan = solve(pr)
     assert plan.status in ("optimal", "feasible") and plan.safe
     check_plan_physics(pr, plan)
