@@ -28,6 +28,15 @@ class ModelBuilder:
         self.row_val: list[float] = []
         self.row_family: dict[str, list[int]] = defaultdict(list)
 
+    def with_own_bounds(self) -> ModelBuilder:
+        """A copy that shares the rows, costs and integrality but has its own column bounds, so that
+        binaries can be fixed for one run (warm starts, dives, polishes) without touching the model."""
+        out = ModelBuilder.__new__(ModelBuilder)
+        out.__dict__.update(self.__dict__)
+        out.lb = list(self.lb)
+        out.ub = list(self.ub)
+        return out
+
     @property
     def n_cols(self) -> int:
         return len(self.lb)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from planning.milp.budget import Budget
-from planning.milp.builder import ModelBuilder
 from planning.milp.model import Model
 from planning.milp.run import run
 from planning.milp.warmstart import _binary_steps
@@ -33,10 +32,7 @@ def improve(m: Model, x: np.ndarray, budget: Budget, *, window: int = 14, stride
             left = budget.left()
             if left <= 0.2:
                 break
-            b = ModelBuilder.__new__(ModelBuilder)
-            b.__dict__.update(m.b.__dict__)
-            b.lb = list(m.b.lb)
-            b.ub = list(m.b.ub)
+            b = m.b.with_own_bounds()
             for c in m.b.integer:
                 k = step.get(c, -1)
                 if not lo <= k < lo + window:

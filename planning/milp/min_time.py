@@ -99,9 +99,7 @@ def _answer(m: Model, f: Formulation, budget: Budget, share: float) -> RunResult
 def _polished(m: Model, x: np.ndarray, budget: Budget) -> np.ndarray:
     """x with its binaries kept and the continuous part re-solved for the model's own cost: a
     feasibility answer leaves slack in the time of the last UAV home and in the others' times."""
-    b = type(m.b).__new__(type(m.b))
-    b.__dict__.update(m.b.__dict__)
-    b.lb, b.ub = list(m.b.lb), list(m.b.ub)
+    b = m.b.with_own_bounds()
     for c in m.b.integer:
         b.lb[c] = b.ub[c] = float(round(x[c]))
     r = run(b, time_limit=budget.slice(1.0), mip_gap=1e-6, clock=budget.clock)

@@ -20,7 +20,7 @@ from planning.milp.builder import ModelBuilder
 from planning.milp.geometry import planned_polygon
 from planning.milp.model import Model
 from planning.milp.motion import directions
-from planning.milp.run import RunResult, run
+from planning.milp.run import run
 from planning.milp.turns import clear_turn
 
 Vec = tuple[float, float]
@@ -75,7 +75,7 @@ def _turning_route(m: Model, p: int, order: list[int], turn_radius: float) -> tu
 
     veh = pr.vehicle
     v_lo = max(veh.v_min / math.cos(math.pi / veh.polygon_sides), 1.0)
-    tightest = v_lo * v_lo / (_A_TURN * veh.f_max / veh.mass * math.cos(math.pi / veh.polygon_sides))
+    tightest = v_lo * v_lo / _turn_acceleration(m)
 
     def turn(at: Vec, heading, towards: Vec) -> list[Vec]:
         if turn_radius <= 0 or math.hypot(*heading) < 0.5:
@@ -142,6 +142,12 @@ def _assign(m: Model) -> list[list[list[int]]]:
 LP_SHARE = 0.25  # of the time left, for each LP of a dive: they take milliseconds, but a slow machine
 _A_TURN = 0.9  # share of the force a reference turn plans for, leaving the rest for corrections
 Reference = tuple[np.ndarray, dict[int, int], int | None]
+
+
+def _turn_acceleration(m: Model) -> float:
+    """Sideways acceleration a reference turn plans for (radius = v^2 / this)."""
+    veh = m.problem.vehicle
+    return _A_TURN * veh.f_max / veh.mass * math.cos(math.pi / veh.polygon_sides)
 
 
 def _fly(m: Model, p: int, order: list[int], cruise: float, turn_radius: float):
@@ -234,10 +240,7 @@ def _fix(b: ModelBuilder, col: int, value: float) -> None:
 
 def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: bool, fix_sides: bool,
                 clear: float = -np.inf):
-    b = ModelBuilder.__new__(ModelBuilder)
-    b.__dict__.update(m.b.__dict__)
-    b.lb = list(m.b.lb)
-    b.ub = list(m.b.ub)
+    b = m.b.with_own_bounds()
     for c, cand in enumerate(m.visits):
         for p, k, col in cand:
             target = visits[p].get(c)
@@ -284,8 +287,7 @@ def _dive(m: Model, b: ModelBuilder, budget: Budget) -> np.ndarray | None | bool
     100-step model); picking each group's largest LP value is usually feasible.
     """
     free = [c for c in b.integer if b.lb[c] != b.ub[c]]
-    lp = ModelBuilder.__new__(ModelBuilder)
-    lp.__dict__.update(b.__dict__)
+    lp = b.with_own_bounds()
     lp.integer = []
     r = run(lp, time_limit=budget.slice(1.0, LP_SHARE), mip_gap=1.0, clock=budget.clock)
     if r.status == "infeasible":
@@ -294,7 +296,6 @@ def _dive(m: Model, b: ModelBuilder, budget: Budget) -> np.ndarray | None | bool
         return None
     x = r.x
     groups = [[col for _, _, col in cand] for cand in m.visits] + [list(a.values()) for a in m.arrival]
-    lp.lb, lp.ub = list(b.lb), list(b.ub)
     left = set(free)
     for group in groups:
         g = [c for c in group if c in left]
@@ -344,10 +345,7 @@ def relax_and_fix(m: Model, budget: Budget, *, window: int = 10,
     stages = len(range(0, n + 1, window))
     for i, lo in enumerate(range(0, n + 1, window)):
         hi = lo + window
-        b = ModelBuilder.__new__(ModelBuilder)
-        b.__dict__.update(m.b.__dict__)
-        b.lb = list(m.b.lb)
-        b.ub = list(m.b.ub)
+        b = m.b.with_own_bounds()
         for col, v in fixed.items():
             b.lb[col] = b.ub[col] = v
         b.integer = [c for c in m.b.integer if c in fixed or step.get(c, n) < hi]
@@ -382,8 +380,7 @@ def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: floa
     # time limit (a tight scenario used to spend the budget on the first cruise speed's stages).
     # Routes that turn like the vehicle come after the plain ones: where the plain ones work they
     # are as good, and where a waypoint needs a U-turn only the turning ones do (turns.py).
-    veh = m.problem.vehicle
-    acc = _A_TURN * veh.f_max / veh.mass * math.cos(math.pi / veh.polygon_sides)
+    acc = _turn_acceleration(m)
     ends = any(m.arrival_kind(p) == "end" for p in range(len(m.problem.uavs)))
     makers = (_timed, _uniform, _matched) if ends else (_timed, _uniform)
     cruises = _cruise_speeds(m)
@@ -413,14 +410,13 @@ def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: floa
                 x = r.x
             if x is None:
                 continue
-            r = RunResult("feasible", x, None, None, None, 0.0, None, "warm start")
             done.add(i)
             if best is None:
                 budget = budget.sub(polish)
                 if on_found:
-                    on_found(r.x)
-            if best is None or cost @ r.x < cost @ best:
-                best = r.x
+                    on_found(x)
+            if best is None or cost @ x < cost @ best:
+                best = x
         if best is not None:
             break
     if best is not None or budget.expired():
