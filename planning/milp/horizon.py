@@ -76,16 +76,18 @@ def shares(problem: Problem) -> list[list[Vec]]:
 
 
 def flown_time_s(problem: Problem, uav_index: int, cap_s: float,
-                 waypoints: list[Vec] | None = None) -> float | None:
+                 order: list[Vec] | None = None) -> float | None:
     """Time the vehicle model takes to fly UAV uav_index's tour (planning/trajectory.py), None if it
     does not arrive within cap_s. Unlike length / v_max this counts the turns: the thesis vehicle
     (1.5 N) needs about 740 m of radius at top speed, so a tour that doubles back at a waypoint
-    takes two to three times its straight-line time."""
+    takes two to three times its straight-line time. `order`: the waypoints to fly, in order
+    (default: all of them, in the best tour's order)."""
     from planning.trajectory import warm_start_trajectory
     from planning.visibility import shortest_path
 
     u, veh, dt = problem.uavs[uav_index], problem.vehicle, problem.planner.dt
-    _, order = _best_tour(problem, u.start[:2], u.target, waypoints)
+    if order is None:
+        _, order = _best_tour(problem, u.start[:2], u.target)
     stops = [u.start[:2], *order] + ([u.target] if u.target is not None else [])
     polys = [tuple(o.polygon) for o in problem.known_obstacles]
     path: list[Vec] = [stops[0]]
@@ -140,15 +142,16 @@ def auto_horizon_s(problem: Problem) -> float:
     share = shares(problem)
     times = []
     for i, u in enumerate(problem.uavs):
-        length = tour_length(problem, u.start[:2], u.target)
+        length, order = _best_tour(problem, u.start[:2], u.target)
+        if n_uav > 1:
+            _, order = _best_tour(problem, u.start[:2], u.target, share[i])
         if n_uav > 1 and problem.waypoints:
             length = length / n_uav * 1.3  # shared waypoints: each UAV flies part of the tour
         s0 = math.hypot(u.start[2], u.start[3])
         t = length / v.v_max + (v.v_max - s0) / (2 * a)
         if u.base is not None or (u.final is not None and math.hypot(u.final[2], u.final[3]) < v.v_min):
             t += v.v_max / (2 * a)
-        flown = flown_time_s(problem, i, cap_s=6 * t + 60 * problem.planner.dt,
-                             waypoints=share[i] if n_uav > 1 else None)
+        flown = flown_time_s(problem, i, cap_s=6 * t + 60 * problem.planner.dt, order=order)
         # Γ is the thesis's margin over the ideal time; the flown time has its margin already (the
         # model flies the turns with part of the force held back). More than needed is not free: a
         # min-fuel plan must be at its goal at the last step, and with a minimum speed it then
