@@ -12,10 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from shapely.geometry import Polygon
 
 from planning.milp.model import Model
-from planning.milp.reach import lin_range
 
 
 def _disjunction(m: Model, family: str, sides: list[list[tuple[list[int], list[float], float, float]]],
@@ -75,7 +73,7 @@ def add_obstacles(m: Model) -> None:
                     possible = True
                     satisfied = True
                     for k in ends:
-                        lo_full, hi_full = lin_range(m.reach[p].full[k], normal)
+                        lo_full, hi_full = m.reach[p].span("full", k, normal)
                         if k == 0:
                             val = float(normal @ np.array(m.problem.uavs[p].start[:2]))
                             possible &= val >= off - 1e-7
@@ -105,7 +103,7 @@ def add_obstacles(m: Model) -> None:
 def _big(m: Model, p: int, k: int, normal: np.ndarray, off: float) -> float:
     if not m.formulation.tight_big_m:
         return m.thesis_big_m
-    lo, _ = lin_range(m.bounding_set(p, k), normal)
+    lo, _ = m.bounding_span(p, k, normal)
     return max(0.0, off - lo)
 
 
@@ -132,7 +130,7 @@ def add_separation(m: Model) -> None:
                     rows = []
                     possible = satisfied = True
                     for k in sorted({k0, k1}):
-                        lo_f, hi_f = _diff_range(m.reach[p].full[k], m.reach[q].full[k], a)
+                        lo_f, hi_f = _diff_range(m.reach[p].span("full", k, a), m.reach[q].span("full", k, a))
                         if k == 0:
                             val = float(a @ (sp - sq))
                             possible &= val >= d
@@ -143,7 +141,7 @@ def add_separation(m: Model) -> None:
                             satisfied &= lo_f >= d
                         else:
                             satisfied = False
-                        lo, _ = _diff_range(m.bounding_set(p, k), m.bounding_set(q, k), a)
+                        lo, _ = _diff_range(m.bounding_span(p, k, a), m.bounding_span(q, k, a))
                         big = max(0.0, d - lo) if m.formulation.tight_big_m else 2 * m.thesis_big_m
                         cols = [int(m.state[p][k, 0]), int(m.state[p][k, 1]),
                                 int(m.state[q][k, 0]), int(m.state[q][k, 1])]
@@ -159,9 +157,9 @@ def add_separation(m: Model) -> None:
                 _disjunction(m, "separation", sides, _relax(m, p, k) + _relax(m, q, k))
 
 
-def _diff_range(sp: Polygon, sq: Polygon, a: np.ndarray) -> tuple[float, float]:
-    lo_p, hi_p = lin_range(sp, a)
-    lo_q, hi_q = lin_range(sq, a)
+def _diff_range(sp: tuple[float, float], sq: tuple[float, float]) -> tuple[float, float]:
+    """Range of a·(p - q) from the ranges of a·p and a·q."""
+    (lo_p, hi_p), (lo_q, hi_q) = sp, sq
     if math.isinf(lo_p) or math.isinf(lo_q):
         return math.inf, -math.inf
     return lo_p - hi_q, hi_p - lo_q

@@ -73,11 +73,18 @@ class Model:
         first = min(cols)
         return None if k < first else cols[max(cols)]
 
+    def _bounding(self, p: int, k: int) -> str:
+        full = self.reach[p].full[k]
+        return "full" if self.arrival_kind(p) != "arrival" and not full.is_empty else "forward"
+
     def bounding_set(self, p: int, k: int):
         """A set holding UAV p's position at step k in every feasible plan: the two-sided reachable
         set when the target is met at the last step (nothing is relaxed before it), else the forward one."""
-        full = self.reach[p].full[k]
-        return full if self.arrival_kind(p) != "arrival" and not full.is_empty else self.reach[p].forward[k]
+        return getattr(self.reach[p], self._bounding(p, k))[k]
+
+    def bounding_span(self, p: int, k: int, n) -> tuple[float, float]:
+        """min and max of n·q over bounding_set(p, k)."""
+        return self.reach[p].span(self._bounding(p, k), k, n)
 
     def big_m_axis(self, p: int, k: int, axis: int, ref: float, sign: int) -> float:
         """Smallest M with sign*(q_k - ref) <= M for every reachable q_k (q = x or y)."""

@@ -8,7 +8,7 @@ these sets is valid for every feasible trajectory.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
@@ -51,6 +51,16 @@ def area_box(problem: Problem, pad: float | None = None) -> Polygon:
 class UavReach:
     forward: list[Polygon]  # valid for every step of every feasible trajectory
     full: list[Polygon]  # also uses the target: valid for steps before arrival
+    _vertices: dict = field(default_factory=dict, repr=False)
+
+    def span(self, which: str, k: int, n: np.ndarray) -> tuple[float, float]:
+        """min and max of n·p over set `which` ("forward" or "full") at step k. A model build asks
+        for the same set along many normals (every side of every obstacle), so its vertices are
+        read once."""
+        key = (which, k)
+        if key not in self._vertices:
+            self._vertices[key] = shapely.get_coordinates(getattr(self, which)[k])
+        return _span(self._vertices[key], n)
 
 
 def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool,
@@ -99,27 +109,17 @@ def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool,
     return UavReach(forward=forward, full=full)
 
 
-_COORDS: dict[int, tuple[Polygon, np.ndarray]] = {}
-
-
-def _vertices(poly: Polygon) -> np.ndarray:
-    """The polygon's vertices, read once per polygon: a model build asks for the same reachable
-    set's range along many normals (every side of every obstacle at every step)."""
-    hit = _COORDS.get(id(poly))
-    if hit is not None and hit[0] is poly:
-        return hit[1]
-    if len(_COORDS) > 50_000:
-        _COORDS.clear()
-    coords = shapely.get_coordinates(poly)
-    _COORDS[id(poly)] = (poly, coords)
-    return coords
-
-
 def lin_range(poly: Polygon, n: np.ndarray) -> tuple[float, float]:
     """min and max of n·p over a polygon (over its vertices; exact for polygons)."""
     if poly.is_empty:
         return math.inf, -math.inf
-    vals = _vertices(poly) @ n
+    return _span(shapely.get_coordinates(poly), n)
+
+
+def _span(vertices: np.ndarray, n: np.ndarray) -> tuple[float, float]:
+    if not len(vertices):
+        return math.inf, -math.inf
+    vals = vertices @ n
     return float(vals.min()), float(vals.max())
 
 
