@@ -79,10 +79,13 @@ def warm_start_trajectory(
     hit_vertices: Sequence[int] = (),
     polygon_sides: int | None = None,
     arrival_tolerance: float | None = None,
+    stop_at_end: bool = False,
 ) -> WarmStart:
     """Fly `path` from path[0] with `start_velocity` for `steps` steps of `dt`; see the module doc
     for what is guaranteed. `hit_vertices` index into `path` as given (repeated points allowed);
-    the route's end is always a hit vertex, reported last."""
+    the route's end is always a hit vertex, reported last. `stop_at_end`: brake below the minimum
+    speed once braking to a stop at the end takes all that is left, and stay there (a landing at a
+    base; the speed guarantee then holds only up to that point)."""
     for name, val in (("v_max", v_max), ("f_max", f_max), ("mass", mass), ("dt", dt)):
         if not (val > 0 and math.isfinite(val)):
             raise ValueError(f"{name} must be a positive number, got {val}")
@@ -117,13 +120,29 @@ def warm_start_trajectory(
     xs, vs, fs, prog = [p.copy()], [v.copy()], [], []
     j = 0  # dense-reference segment the vehicle is at (never goes back)
     hit_queue = [ref.s_hit[h] for h in hits]
+    a_stop = _A_MIN_SPEED_TURN * acc
+    if stop_at_end:
+        ref.end_at(v_lo)
     for _ in range(int(steps)):
         j, s_here = ref.project(p, j, 2 * max(np.hypot(*v), v_lo, 1.0) * dt)
         prog.append(s_here)
         while hit_queue and s_here >= hit_queue[0] - 1e-9 and len(hit_queue) > 1:
             hit_queue.pop(0)
-        w_des = _desired_velocity(ref, p, v, s_here, hit_queue, dt, v_lo, cruise)
-        w = _feasible(v, w_des, du, v_lo, v_hi)
+        gap = float(np.hypot(*(ref.at(ref.length) - p)))
+        speed = float(np.hypot(*v))
+        stop_from = max(speed, v_lo) ** 2 / (2 * a_stop) + max(speed, v_lo) * dt  # braking room, and a step
+        if stop_at_end and ref.length - s_here <= stop_from and gap <= stop_from:
+            # brake along the way to the end so as to stand on it: the speed w after this step
+            # from which the rest still stops in time, counting this step's (|v| + w) dt / 2 and
+            # the steps after it: w^2 / (2 a) + w dt / 2 more
+            c = speed * dt / 2 - gap
+            disc = dt * dt - 2 * c / a_stop
+            speed = min(cruise, max(0.0, a_stop * (-dt + math.sqrt(disc))) if disc > 0 else 0.0)
+            w_des = speed * (ref.at(ref.length) - p) / gap if gap > 1e-9 else np.zeros(2)
+            w = _feasible(v, w_des, du, 0.0, v_hi)
+        else:
+            w_des = _desired_velocity(ref, p, v, s_here, hit_queue, dt, v_lo, cruise)
+            w = _feasible(v, w_des, du, v_lo, v_hi)
         f = (w - v) * mass / dt
         p = p + v * dt + f * (dt * dt / (2 * mass))
         v = v + f * (dt / mass)
@@ -237,12 +256,23 @@ class _Reference:
         seg = np.hypot(*np.diff(self.xy, axis=0).T) if len(self.xy) > 1 else np.zeros(0)
         self.s = np.concatenate([[0.0], np.cumsum(seg)])
         self.length = float(self.s[-1])
-        allow = self.cap.copy()
-        for k in range(len(allow) - 2, -1, -1):
-            allow[k] = min(allow[k], math.sqrt(allow[k + 1] ** 2 + 2 * a_tan * seg[k]))
-        self.allow = allow
+        self._a_tan = a_tan
+        self._brake()
         self.s_hit = {i: float(self.s[remap[k]]) for i, k in corner_at.items()}
         self.s_hit[n - 1] = self.length
+
+    def _brake(self) -> None:
+        """Speeds allowed along the route: the caps, lowered ahead of each so it can be met."""
+        seg = np.diff(self.s)
+        allow = self.cap.copy()
+        for k in range(len(allow) - 2, -1, -1):
+            allow[k] = min(allow[k], math.sqrt(allow[k + 1] ** 2 + 2 * self._a_tan * seg[k]))
+        self.allow = allow
+
+    def end_at(self, speed: float) -> None:
+        """Arrive at the end no faster than `speed`."""
+        self.cap[-1] = min(self.cap[-1], speed)
+        self._brake()
 
     def project(self, q: np.ndarray, j: int, reach: float) -> tuple[int, float]:
         """Nearest point of the dense route to q, searching forward from segment j over `reach` m."""
@@ -307,7 +337,8 @@ def _desired_velocity(ref, p, v, s_here, hit_queue, dt, v_lo, cruise) -> np.ndar
         if np.hypot(*(target - p)) < 1e-9:
             return v if speed > 0 else np.array([v_lo, 0.0])
         return v_lo * (target - p) / np.hypot(*(target - p))
-    v_des = max(min(ref.speed_at(s_here), cruise), v_lo)
+    allowed = max(min(ref.speed_at(s_here), cruise), v_lo)
+    v_des = allowed
     if hit_queue:
         d = hit_queue[0] - s_here
         if 0 < d < _TIMING_STEPS * v_des * dt:
@@ -319,7 +350,7 @@ def _desired_velocity(ref, p, v, s_here, hit_queue, dt, v_lo, cruise) -> np.ndar
             timed = d / (n * dt)
             if n == 1:
                 timed = 2 * d / dt - speed  # land on it: the step covers (|v| + |w|) / 2 * dt
-            v_des = min(max(timed, v_lo), cruise)
+            v_des = min(max(timed, v_lo), allowed)  # never faster than the turn or stop ahead allows
     look = max(1.2 * max(speed, v_des) * dt, 1.0)
     if s_here + look >= ref.length:
         target = ref.at(ref.length)
@@ -405,7 +436,9 @@ def _result(x, vv, ff, pts, hits, s_hits, prog, reach, v_lo, v_max, arrive_tol, 
         d = np.hypot(*(x[window] - np.array(pts[h])).T)
         k = int(window[np.argmin(d)])
         if h == len(pts) - 1:
-            near = window[d <= arrive_tol]
+            # arriving is reaching the end along the route, not passing near it earlier (a route
+            # that loiters on circles through its end passes it once per circle)
+            near = window[(d <= arrive_tol) & (prog[window] >= s_h - 2 * reach)]
             if len(near):
                 k = arrival = int(near[0])
         hit_idx.append(k)

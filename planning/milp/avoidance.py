@@ -125,6 +125,7 @@ def add_separation(m: Model) -> None:
                 if shared_start and k1 <= pr.planner.takeoff_steps + 1:
                     continue  # leaving a shared base: the thesis staggers take-offs instead
                 sides = []
+                side_axes = []
                 always = False
                 for a in axes:
                     rows = []
@@ -151,10 +152,14 @@ def add_separation(m: Model) -> None:
                         break
                     if possible:
                         sides.append(rows)
+                        side_axes.append(a)
                 if always:
                     continue
                 k = k0 if inter else k1
-                _disjunction(m, "separation", sides, _relax(m, p, k) + _relax(m, q, k))
+                cols = _disjunction(m, "separation", sides, _relax(m, p, k) + _relax(m, q, k))
+                if cols:
+                    steps = sorted({k0, k1} - {0})
+                    m.separation_binaries.append((p, q, steps, list(zip(side_axes, cols, strict=True))))
 
 
 def _diff_range(sp: tuple[float, float], sq: tuple[float, float]) -> tuple[float, float]:

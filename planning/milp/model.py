@@ -35,6 +35,8 @@ class Model:
     arrival_time: list[tuple[list[int], list[float]]] = field(default_factory=list)  # per UAV (cols, coefs)
     # (uav, steps, [((normal, offset), col)]) for each obstacle disjunction with binaries
     side_binaries: list = field(default_factory=list)
+    # (uav, other uav, steps, [(axis, col)]) for each separation disjunction with binaries
+    separation_binaries: list = field(default_factory=list)
     # (uav, step) -> binaries choosing the min-speed direction
     speed_binaries: dict[tuple[int, int], list[int]] = field(default_factory=dict)
     # Found while building: a family whose every option was pruned away (model is infeasible).

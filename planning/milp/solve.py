@@ -18,7 +18,7 @@ from planning.milp.improve import improve
 from planning.milp.model import Model, build, horizon_steps
 from planning.milp.options import Formulation
 from planning.milp.run import RunResult, SolveProgress, run
-from planning.milp.warmstart import mip_start
+from planning.milp.warmstart import mip_start, reference_steps
 from planning.plan import Plan
 from planning.problem import Problem, ProblemError
 from planning.safety import check_plan
@@ -75,6 +75,13 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         if m.blocked and auto and attempt < tries - 1 and not budget.expired():
             n = int(n * 1.4) + 1
             continue
+        if auto and attempt == 0 and f.warm_start and not m.blocked:
+            need = reference_steps(m, cap=3 * n)
+            if need is not None and need > n:
+                n = need
+                t_build = clock()
+                m = build(problem, n, f, with_cuts=False)
+                build_s += clock() - t_build
         if m.blocked:
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:

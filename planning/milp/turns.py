@@ -62,17 +62,60 @@ def turn_to_face(at: Vec, heading: Sequence[float], towards: Vec, radius: float,
 def clear_turn(at: Vec, heading: Sequence[float], towards: Vec, radius: float,
                obstacles: Sequence[Polygon], clearance: float, inside: Callable[[Vec], bool]) -> list[Vec]:
     """The turn toward `towards` on the side it lies to, else the other way round, whichever first
-    keeps `clearance` from every obstacle and stays inside the area; [] if neither does."""
+    keeps `clearance` from every obstacle and stays inside the area; [] if neither does.
+
+    Where `towards` lies inside both turn circles, or both turns meet an obstacle (a final state
+    beside an obstacle, pointing at it, with the route arriving from the other side), the turn is
+    tried again after flying straight on for one and then two radii: farther out the point is
+    outside the circle and the turn has room.
+    """
     h = np.asarray(heading, dtype=float)
+    norm = float(np.hypot(*h))
+    if norm < 1e-9 or radius <= 0:
+        return []
     to = np.asarray(towards, dtype=float) - np.asarray(at, dtype=float)
+    if float(h @ to) > math.cos(_STEP_RAD) * norm * float(np.hypot(*to)):
+        return []  # facing it already
     first = 1 if _cross(h, to) > 0 else -1
     grown = shapely.union_all([o.buffer(clearance) for o in obstacles]) if obstacles else None
-    for side in (first, -first):
-        pts = turn_to_face(at, h, towards, radius, side)
-        if not pts:
-            continue
-        line = LineString([at, *pts])
-        if grown is not None and line.intersects(grown):
+    for lead in (0.0, radius, 2.0 * radius):
+        s = tuple(float(v) for v in np.asarray(at, dtype=float) + lead * h / norm)
+        if lead and not inside(s):
+            break
+        for side in (first, -first):
+            pts = turn_to_face(s, h, towards, radius, side)
+            if not pts:
+                continue
+            line = LineString([at, s, *pts] if lead else [at, *pts])
+            if grown is not None and line.intersects(grown):
+                continue
+            if all(inside(q) for q in pts):
+                return ([s] if lead else []) + pts
+    return []
+
+
+def loiter_circle(at: Vec, heading: Sequence[float], radius: float, obstacles: Sequence[Polygon],
+                  clearance: float, inside: Callable[[Vec], bool]) -> list[Vec]:
+    """One circle of `radius` from `at` back to `at`, tangent to `heading` there, on whichever side
+    keeps `clearance` from every obstacle and stays inside the area; [] if neither does.
+
+    A min-fuel plan must be at its goal at the last step; a UAV that gets there early even at its
+    slowest flies circles like these (the MILP's reference has to loiter too, or nothing fits).
+    """
+    h = np.asarray(heading, dtype=float)
+    norm = float(np.hypot(*h))
+    if norm < 1e-9 or radius <= 0:
+        return []
+    h = h / norm
+    p0 = np.asarray(at, dtype=float)
+    grown = shapely.union_all([o.buffer(clearance) for o in obstacles]) if obstacles else None
+    for side in (1, -1):
+        centre = p0 + side * radius * np.array([-h[1], h[0]])
+        angle0 = math.atan2(p0[1] - centre[1], p0[0] - centre[0])
+        pts = [(float(centre[0] + radius * math.cos(angle0 + side * i * _STEP_RAD)),
+                float(centre[1] + radius * math.sin(angle0 + side * i * _STEP_RAD))) for i in range(1, 36)]
+        pts.append((float(p0[0]), float(p0[1])))
+        if grown is not None and LineString([tuple(p0), *pts]).intersects(grown):
             continue
         if all(inside(q) for q in pts):
             return pts

@@ -21,7 +21,7 @@ from planning.milp.geometry import planned_polygon
 from planning.milp.model import Model
 from planning.milp.motion import directions
 from planning.milp.run import run
-from planning.milp.turns import clear_turn
+from planning.milp.turns import clear_turn, loiter_circle
 
 Vec = tuple[float, float]
 
@@ -61,21 +61,32 @@ def _stops_route(m: Model, p: int, order: list[int], turn_radius: float) -> tupl
     return list(path), list(hits)
 
 
+def _room(m: Model) -> tuple[list, float, Callable[[Vec], bool]]:
+    """What a reference turn or loiter must keep clear of: the planned obstacles, a clearance, and
+    a test for being inside the area."""
+    pr = m.problem
+    polys = [planned_polygon(pr, o) for o in pr.known_obstacles]
+    b = pr.bounds
+
+    def inside(q: Vec) -> bool:
+        return b is None or (b.x_min <= q[0] <= b.x_max and b.y_min <= q[1] <= b.y_max)
+
+    return polys, 0.1 * pr.vehicle.v_max * m.dt, inside
+
+
+def _tightest_radius(m: Model) -> float:
+    """The turn radius of a reference flown at the lowest speed the MILP allows."""
+    veh = m.problem.vehicle
+    v_lo = max(veh.v_min / math.cos(math.pi / veh.polygon_sides), 1.0)
+    return v_lo * v_lo / _turn_acceleration(m)
+
+
 def _turning_route(m: Model, p: int, order: list[int], turn_radius: float) -> tuple[list[Vec], list[int]]:
     pr = m.problem
     u = pr.uavs[p]
     stops = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
-    polys = [planned_polygon(pr, o) for o in pr.known_obstacles] if turn_radius > 0 else []
-    clearance = 0.1 * pr.vehicle.v_max * m.dt
-    bounds = pr.bounds
-
-    def inside(q: Vec) -> bool:
-        b = bounds
-        return b is None or (b.x_min <= q[0] <= b.x_max and b.y_min <= q[1] <= b.y_max)
-
-    veh = pr.vehicle
-    v_lo = max(veh.v_min / math.cos(math.pi / veh.polygon_sides), 1.0)
-    tightest = v_lo * v_lo / _turn_acceleration(m)
+    polys, clearance, inside = _room(m) if turn_radius > 0 else ([], 0.0, _room(m)[2])
+    tightest = _tightest_radius(m)
 
     def turn(at: Vec, heading, towards: Vec) -> list[Vec]:
         if turn_radius <= 0 or math.hypot(*heading) < 0.5:
@@ -84,7 +95,12 @@ def _turning_route(m: Model, p: int, order: list[int], turn_radius: float) -> tu
         for r in dict.fromkeys((turn_radius, min(turn_radius, tightest))):
             pts = clear_turn(at, heading, towards, r, polys, clearance, inside)
             if pts:
-                return pts
+                # a point straight ahead first: the stop is then no corner of the route, which
+                # the flown reference passes on its heading (a corner it must visit is turned
+                # after with a radius from the tolerance, hundreds of metres for a slight bend)
+                h = np.asarray(heading, dtype=float) / math.hypot(*heading)
+                ahead = (float(at[0] + h[0]), float(at[1] + h[1]))
+                return pts if pts[0] == ahead else [ahead, *pts]
         return []
 
     path: list[Vec] = [stops[0]]
@@ -150,20 +166,61 @@ def _turn_acceleration(m: Model) -> float:
     return _A_TURN * veh.f_max / veh.mass * math.cos(math.pi / veh.polygon_sides)
 
 
-def _fly(m: Model, p: int, order: list[int], cruise: float, turn_radius: float):
-    """UAV p's route flown through the vehicle model (planning/trajectory.py) for the horizon."""
+def _fly(m: Model, p: int, order: list[int], cruise: float, turn_radius: float, steps: int | None = None,
+         loops: tuple[int, list[Vec]] = (0, [])):
+    """UAV p's route flown through the vehicle model (planning/trajectory.py) for the horizon;
+    `loops`: that many times round a loiter circle through the target at the end."""
     from planning.trajectory import warm_start_trajectory
 
-    pr, n = m.problem, m.n_steps
+    pr, n = m.problem, m.n_steps if steps is None else steps
     u, veh = pr.uavs[p], pr.vehicle
     path, hits = _stops_route(m, p, order, turn_radius)
     if len(path) == 1:
         path.append(path[0])
+    k, circle = loops
+    if k:  # the circles start and end on the route's last leg, at circle[-1]
+        end = [] if circle[-1] == path[-1] else [circle[-1], path[-1]]
+        path = path[:-1] + end[:1] + circle * k + end[1:]
     tol = min([pr.planner.waypoint_tolerance] + [pr.tolerance(pr.waypoints[c]) for c in order])
+    lands = u.base is not None or (u.final is not None and math.hypot(*u.final[2:]) < veh.v_min)
     return warm_start_trajectory(
         path, start_velocity=u.start[2:], v_max=veh.v_max, v_min=veh.v_min, f_max=veh.f_max, mass=veh.mass,
         dt=m.dt, steps=n, cruise_speed=cruise, corner_tolerance=max(1.0, tol), hit_vertices=hits[:-1],
-        polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol))
+        polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol), stop_at_end=lands)
+
+
+def reference_steps(m: Model, cap: int) -> int | None:
+    """Steps the slowest UAV's turning reference needs to reach its target, with the landing phase
+    and room to brake where it lands (None: it does not arrive within `cap`).
+
+    The automatic horizon flies the plain route; one that must turn into a final velocity, or back
+    after a waypoint, can need far longer, and with a horizon too short for every reference the
+    warm start has nothing that fits (a final state beside an obstacle, pointing at it: the route
+    arrives from the other side and the reference must loop round to come in on the heading).
+    """
+    pr = m.problem
+    acc = _turn_acceleration(m)
+    options = _assign(m)
+    worst = 0
+    veh = pr.vehicle
+    for p, u in enumerate(pr.uavs):
+        if m.arrival_kind(p) is None:
+            continue
+        lands = u.base is not None or (u.final is not None and math.hypot(*u.final[2:]) < veh.v_min)
+        best = None
+        for c in (veh.v_max, 0.6 * veh.v_max):
+            ws = _fly(m, p, options[p][0], c, c * c / acc, steps=cap)
+            if ws.arrival_index is None:
+                continue
+            a = ws.arrival_index + pr.planner.landing_steps
+            if lands:  # and room to brake to a stop from the speed it arrives at
+                speed = math.hypot(ws.vx[ws.arrival_index], ws.vy[ws.arrival_index])
+                a += math.ceil(speed / (veh.f_max / veh.mass * m.dt) - 1e-9)
+            best = a if best is None else min(best, a)
+        if best is None:
+            return None
+        worst = max(worst, best)
+    return worst
 
 
 def _matched(m: Model, p: int, order: list[int], cruise: float, turn_radius: float = 0.0) -> Reference:
@@ -176,10 +233,14 @@ def _matched(m: Model, p: int, order: list[int], cruise: float, turn_radius: flo
         return _timed(m, p, order, cruise, turn_radius)
     veh, n = m.problem.vehicle, m.n_steps
     lo, hi = veh.v_min / math.cos(math.pi / veh.polygon_sides) * 1.05, veh.v_max
+    loops = _loiter(m, p, order, lo, hi, turn_radius)
+    a = _fly(m, p, order, lo, turn_radius, loops=loops).arrival_index
+    if a is not None:  # in time at the slowest: that is the closest to the last step there is
+        return _timed(m, p, order, lo, turn_radius, loops=loops)
     best = cruise
     for _ in range(7):
         mid = 0.5 * (lo + hi)
-        a = _fly(m, p, order, mid, turn_radius).arrival_index
+        a = _fly(m, p, order, mid, turn_radius, loops=loops).arrival_index
         if a is None:
             lo = mid  # too slow to arrive within the horizon
         else:
@@ -187,13 +248,53 @@ def _matched(m: Model, p: int, order: list[int], cruise: float, turn_radius: flo
             if a >= n - 1:
                 break
             hi = mid  # arrives early: slower
-    return _timed(m, p, order, best, turn_radius)
+    return _timed(m, p, order, best, turn_radius, loops=loops)
 
 
-def _timed(m: Model, p: int, order: list[int], cruise: float, turn_radius: float = 0.0) -> Reference:
+def _loiter(m: Model, p: int, order: list[int], slowest: float, fastest: float,
+            turn_radius: float) -> tuple[int, list[Vec]]:
+    """Circles to fly at the target when even the slowest flight gets there well before the last
+    step: enough to use up the spare time if some flight still arrives in time with them (the
+    cruise speed then takes up the rest), on a circle clear of the obstacles."""
+    key = ("loiter", p, tuple(order), turn_radius)
+    if key in m.routes:
+        return m.routes[key]
+    n, dt = m.n_steps, m.dt
+    out: tuple[int, list[Vec]] = (0, [])
+    if slowest <= 0:  # no minimum speed: the reference stops at the target and waits
+        m.routes[key] = out
+        return out
+    slow = _fly(m, p, order, slowest, turn_radius).arrival_index
+    path, _ = _stops_route(m, p, order, turn_radius)
+    if slow is not None and slow < n - 1 and len(path) > 1:
+        a, b = np.asarray(path[-2], dtype=float), np.asarray(path[-1], dtype=float)
+        polys, clearance, inside = _room(m)
+        for radius in (2.0 * _tightest_radius(m), _tightest_radius(m)):
+            lap = 2 * math.pi * radius / slowest / dt  # steps, at the slowest
+            k_up = math.ceil((n - 1 - slow) / lap)
+            # at the target, or where there is room, further back along the last leg
+            circle = next((c for back in (0.0, 0.3, 0.6) if (c := loiter_circle(
+                tuple(float(v) for v in b + back * (a - b)), b - a, radius, polys, clearance, inside))), [])
+            if not circle:
+                continue
+            for k in (k_up, k_up - 1):
+                # the flown route's arrival is not monotone in the cruise speed (a fast one can
+                # overshoot a waypoint and come back), so a few speeds
+                if k >= 1 and any(_fly(m, p, order, f * fastest, turn_radius, loops=(k, circle)).arrival_index
+                                  is not None for f in (0.3, 0.45, 0.6)):
+                    out = (k, circle)
+                    break
+            if out[0]:
+                break
+    m.routes[key] = out
+    return out
+
+
+def _timed(m: Model, p: int, order: list[int], cruise: float, turn_radius: float = 0.0,
+           loops: tuple[int, list[Vec]] = (0, [])) -> Reference:
     """Reference positions at every step (flown through the vehicle model), visit steps, arrival."""
     n = m.n_steps
-    ws = _fly(m, p, order, cruise, turn_radius)
+    ws = _fly(m, p, order, cruise, turn_radius, loops=loops)
     ref = np.stack([ws.x, ws.y], axis=1)
     visit = {c: max(1, min(n, ws.hit_indices[i])) for i, c in enumerate(order)}
     arrival = ws.arrival_index if m.arrival_kind(p) == "arrival" else None
@@ -259,6 +360,15 @@ def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: boo
             best = int(np.argmax(scores))
             if scores[best] < clear:
                 continue  # the reference is near this obstacle here: leave the side to the solver
+            for i, (_, col) in enumerate(options):
+                _fix(b, col, 1.0 if i == best else 0.0)
+        sep = m.problem.planner.separation
+        for p, q, steps, options in m.separation_binaries:
+            gaps = refs[p][steps] - refs[q][steps]
+            scores = [float(np.min(gaps @ axis)) for axis, _ in options]
+            best = int(np.argmax(scores))
+            if scores[best] < sep:
+                continue  # the references come too close here: the solver picks the side
             for i, (_, col) in enumerate(options):
                 _fix(b, col, 1.0 if i == best else 0.0)
     if fix_speed:

@@ -8,7 +8,7 @@ from shapely.geometry import LineString, box
 from planning.milp.budget import Budget
 from planning.milp.model import build
 from planning.milp.options import Formulation
-from planning.milp.turns import clear_turn, turn_to_face
+from planning.milp.turns import clear_turn, loiter_circle, turn_to_face
 from planning.milp.warmstart import _stops_route, mip_start
 from planning.scenario_spec import parse_scenario
 
@@ -71,3 +71,25 @@ def test_figure_4_3_gets_a_warm_start():
     assert x is not None
     lo, hi = np.array(m.b.lb), np.array(m.b.ub)
     assert np.all(x >= lo - 1e-6) and np.all(x <= hi + 1e-6)
+
+
+def test_a_turn_with_no_room_at_the_point_is_flown_after_a_straight_lead():
+    """A final velocity pointing at an obstacle 15 m away, the route arriving from behind it: no
+    turn from the final point itself clears it, one after flying straight back a radius does."""
+    wall = box(15.0, -100.0, 100.0, 100.0)  # ahead of the final heading (+x)
+    # reversed final heading (-x); the route point to face is 30 m aside, inside one turn circle
+    pts = clear_turn((0.0, 0.0), (-1.0, 0.0), (10.0, 30.0), 60.0, [wall], 2.0, lambda q: True)
+    assert pts
+    assert pts[0][1] == pytest.approx(0.0) and pts[0][0] < 0.0  # straight on first
+    assert not LineString([(0.0, 0.0), *pts]).intersects(wall.buffer(2.0))
+
+
+def test_loiter_circle_closes_on_its_point_and_keeps_clear():
+    obstacle = box(-80.0, 10.0, 80.0, 200.0)  # on the +y side of the heading (+x)
+    pts = loiter_circle((0.0, 0.0), (1.0, 0.0), 50.0, [obstacle], 3.0, lambda q: True)
+    assert pts and pts[-1] == (0.0, 0.0)
+    assert all(q[1] <= 0.0 + 1e-9 for q in pts)  # the -y side: the other one is blocked
+    centre = (0.0, -50.0)
+    assert all(math.dist(q, centre) == pytest.approx(50.0) for q in pts)
+    assert loiter_circle((0.0, 0.0), (1.0, 0.0), 50.0, [obstacle, box(-80.0, -200.0, 80.0, -10.0)], 3.0,
+                         lambda q: True) == []

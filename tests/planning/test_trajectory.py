@@ -137,3 +137,30 @@ def test_announced_name_and_bad_input():
         fly([(0, 0), (1, 1)], v_min=19.5)  # 19.5 / cos(18 deg) > 20
     with pytest.raises(ValueError, match="path point 1"):
         fly([(0, 0), (math.nan, 1)])
+
+
+def test_stop_at_end_brakes_onto_the_end_and_stays_there():
+    """A landing at a base: below the minimum speed only for the last few steps before it."""
+    ws = fly([(0.0, 0.0), (500.0, 300.0)], start_velocity=(6.0, 3.0), steps=80, stop_at_end=True)
+    x, y, vx, vy, fx, fy = ws
+    assert ws.arrival_index is not None
+    a = ws.arrival_index
+    assert np.hypot(x[a:] - 500.0, y[a:] - 300.0).max() <= 5.0  # stays within the tolerance
+    speed = np.hypot(vx, vy)
+    assert speed[-1] < 0.1
+    slow = np.nonzero(speed < V_LO)[0]
+    assert slow[0] >= a - 4  # braking below v_lo starts only just before the arrival
+    assert np.hypot(fx, fy).max() <= 1.5
+    np.testing.assert_allclose(x[1:], x[:-1] + vx[:-1] * 3.0 + fx * 9.0 / 5.6, rtol=0, atol=1e-9)
+
+
+def test_arrival_on_a_route_that_passes_its_end_earlier_is_the_last_pass():
+    """A loiter circle through the end: passing the end position first does not count as arriving."""
+    r = 70.0
+    circle = [(300.0 + r * math.sin(t), r - r * math.cos(t)) for t in np.linspace(0, 2 * math.pi, 37)[1:]]
+    circle[-1] = (300.0, 0.0)
+    once = fly([(0.0, 0.0), (300.0, 0.0)], start_velocity=(6.0, 0.0), steps=100, cruise_speed=6.0)
+    looped = fly([(0.0, 0.0), (300.0, 0.0), *circle], start_velocity=(6.0, 0.0), steps=100, cruise_speed=6.0)
+    assert once.arrival_index is not None and looped.arrival_index is not None
+    lap_steps = 2 * math.pi * r / 6.0 / 3.0
+    assert looped.arrival_index - once.arrival_index > 0.7 * lap_steps
