@@ -339,6 +339,65 @@ def _fix(b: ModelBuilder, col: int, value: float) -> None:
     b.ub[col] = value
 
 
+class _SideTable:
+    """Every option of the obstacle (or separation) disjunctions as arrays, so that the side the
+    references are furthest outside of is found for all of them at once (tens of thousands of
+    disjunctions on a two-UAV model; one at a time this was most of the warm start's time)."""
+
+    def __init__(self, p, q, k0, k1, normals, offsets, cols, group):
+        self.p, self.q, self.k0, self.k1 = p, q, k0, k1
+        self.normals, self.offsets, self.cols, self.group = normals, offsets, cols, group
+        self.starts = np.nonzero(np.diff(group, prepend=-1))[0] if len(group) else group
+
+    def fixings(self, refs: np.ndarray, least: float) -> tuple[np.ndarray, np.ndarray]:
+        """(columns to fix, of those the ones to fix at 1): each disjunction's best side where its
+        score (least distance outside the side over the steps) is at least `least`."""
+        if len(self.cols) == 0:
+            return self.cols, self.cols
+
+        def at(k: np.ndarray) -> np.ndarray:
+            pos = refs[self.p, k]
+            return pos - refs[self.q, k] if self.q is not None else pos
+
+        score = np.minimum(np.einsum("ij,ij->i", at(self.k0), self.normals),
+                           np.einsum("ij,ij->i", at(self.k1), self.normals)) - self.offsets
+        best = np.maximum.reduceat(score, self.starts)  # groups are numbered 0.. in row order
+        order = np.lexsort((-score, self.group))  # by group, the best side first
+        first = order[np.searchsorted(self.group[order], np.arange(len(self.starts)))]
+        ones = first[best >= least]
+        return self.cols[best[self.group] >= least], self.cols[ones]
+
+
+def _side_table(m: Model, kind: str) -> _SideTable:
+    key = ("side_table", kind)
+    if key in m.routes:
+        return m.routes[key]
+    p, q, k0, k1, normals, offsets, cols, group = [], [], [], [], [], [], [], []
+    if kind == "obstacle":
+        entries = [(a, None, steps, [(nrm, off, col) for (nrm, off), col in options])
+                   for a, steps, options in m.side_binaries]
+    else:
+        sep = m.problem.planner.separation
+        entries = [(a, b, steps, [(axis, sep, col) for axis, col in options])
+                   for a, b, steps, options in m.separation_binaries]
+    for g, (a, b, steps, options) in enumerate(entries):
+        for normal, off, col in options:
+            p.append(a)
+            q.append(0 if b is None else b)
+            k0.append(steps[0])
+            k1.append(steps[-1])
+            normals.append(normal)
+            offsets.append(off)
+            cols.append(col)
+            group.append(g)
+    as_int = lambda v: np.array(v, dtype=np.int64)  # noqa: E731
+    table = _SideTable(as_int(p), as_int(q) if kind == "separation" else None, as_int(k0), as_int(k1),
+                       np.array(normals, dtype=float).reshape(-1, 2), np.array(offsets, dtype=float),
+                       as_int(cols), as_int(group))
+    m.routes[key] = table
+    return table
+
+
 def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: bool, fix_sides: bool,
                 clear: float = -np.inf):
     b = m.b.with_own_bounds()
@@ -354,23 +413,14 @@ def _restricted(m: Model, refs, visits, arrivals, *, window: int, fix_speed: boo
             if abs(k - arrivals[p]) > window:
                 b.ub[col] = 0.0
     if fix_sides:
-        for p, steps, options in m.side_binaries:
-            pts = refs[p][steps]
-            scores = [float(np.min(pts @ normal) - off) for (normal, off), _ in options]
-            best = int(np.argmax(scores))
-            if scores[best] < clear:
-                continue  # the reference is near this obstacle here: leave the side to the solver
-            for i, (_, col) in enumerate(options):
-                _fix(b, col, 1.0 if i == best else 0.0)
-        sep = m.problem.planner.separation
-        for p, q, steps, options in m.separation_binaries:
-            gaps = refs[p][steps] - refs[q][steps]
-            scores = [float(np.min(gaps @ axis)) for axis, _ in options]
-            best = int(np.argmax(scores))
-            if scores[best] < sep:
-                continue  # the references come too close here: the solver picks the side
-            for i, (_, col) in enumerate(options):
-                _fix(b, col, 1.0 if i == best else 0.0)
+        # where the reference is near an obstacle, or the references near each other, the side
+        # is left to the solver
+        lb, ub = np.array(b.lb), np.array(b.ub)
+        for table, least in ((_side_table(m, "obstacle"), clear), (_side_table(m, "separation"), 0.0)):
+            cols, ones = table.fixings(np.stack(refs), least)
+            lb[cols] = ub[cols] = 0.0
+            lb[ones] = ub[ones] = 1.0
+        b.lb, b.ub = lb.tolist(), ub.tolist()
     if fix_speed:
         sides = m.problem.vehicle.polygon_sides
         d = directions(sides)
@@ -490,16 +540,31 @@ def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: floa
     # time limit (a tight scenario used to spend the budget on the first cruise speed's stages).
     # Routes that turn like the vehicle come after the plain ones: where the plain ones work they
     # are as good, and where a waypoint needs a U-turn only the turning ones do (turns.py).
+    # Within a stage, the cheap references first (_uniform flies nothing, _matched flies the route
+    # up to ten times), and every reference's dive (two LPs, milliseconds) before any restricted
+    # MIP (up to a second each, and where the dive's rounding failed it often proves nothing).
     acc = _turn_acceleration(m)
     ends = any(m.arrival_kind(p) == "end" for p in range(len(m.problem.uavs)))
-    makers = (_timed, _uniform, _matched) if ends else (_timed, _uniform)
+    makers = (_uniform, _timed, _matched) if ends else (_uniform, _timed)
     cruises = _cruise_speeds(m)
-    refs_all = [(o, f, c, r) for c in cruises for r in (0.0, 1.0) for o in variants for f in makers
+    refs_all = [(o, f, c, r) for f in makers for c in cruises for r in (0.0, 1.0) for o in variants
                 if f is not _matched or c == cruises[0]]  # _matched finds its own cruise
     refs_all = [(o, f, c, r * c * c / acc) for o, f, c, r in refs_all]
     made: dict[int, tuple] = {}
     done: set[int] = set()
+
+    def found(i: int, x: np.ndarray) -> None:
+        nonlocal best, budget
+        done.add(i)
+        if best is None:
+            budget = budget.sub(polish)
+            if on_found:
+                on_found(x)
+        if best is None or cost @ x < cost @ best:
+            best = x
+
     for st in stages:
+        pending = []
         for i, (orders, make, cruise, radius) in enumerate(refs_all):
             if budget.expired():
                 break
@@ -507,26 +572,19 @@ def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: floa
                 continue
             if i not in made:
                 made[i] = tuple(make(m, p, orders[p], cruise, radius) for p in range(len(m.problem.uavs)))
-            timed = made[i]
-            refs = [t[0] for t in timed]
-            visits = [t[1] for t in timed]
-            arrivals = [t[2] for t in timed]
+            refs, visits, arrivals = zip(*made[i], strict=True)
             restricted = _restricted(m, refs, visits, arrivals, **st)
             x = _dive(m, restricted, budget)
-            if x is False:
-                continue  # its LP relaxation is infeasible: so is the restricted MIP
             if x is None:
-                r = run(restricted, time_limit=budget.slice(time_limit), mip_gap=0.05, clock=budget.clock)
-                x = r.x
-            if x is None:
-                continue
-            done.add(i)
-            if best is None:
-                budget = budget.sub(polish)
-                if on_found:
-                    on_found(x)
-            if best is None or cost @ x < cost @ best:
-                best = x
+                pending.append((i, restricted))
+            elif x is not False:  # False: its LP relaxation is infeasible, so is the restricted MIP
+                found(i, x)
+        for i, restricted in pending:
+            if budget.expired():
+                break
+            r = run(restricted, time_limit=budget.slice(time_limit), mip_gap=0.05, clock=budget.clock)
+            if r.x is not None:
+                found(i, r.x)
         if best is not None:
             break
     if best is not None or budget.expired():
