@@ -46,7 +46,10 @@ class Model:
     # Least fuel of the obstacle-free tour (cuts.tour_bound), when computed.
     fuel_bound: float | None = None
     # The warm start's visibility routes, kept: its references fly the same routes many times.
+    # They depend on the problem and horizon only, so a rebuilt model may share them.
     routes: dict = field(default_factory=dict)
+    # The warm start's disjunction tables (columns of this model: never shared).
+    side_tables: dict = field(default_factory=dict)
 
     @property
     def dt(self) -> float:

@@ -369,9 +369,8 @@ class _SideTable:
 
 
 def _side_table(m: Model, kind: str) -> _SideTable:
-    key = ("side_table", kind)
-    if key in m.routes:
-        return m.routes[key]
+    if kind in m.side_tables:
+        return m.side_tables[kind]
     p, q, k0, k1, normals, offsets, cols, group = [], [], [], [], [], [], [], []
     if kind == "obstacle":
         entries = [(a, None, steps, [(nrm, off, col) for (nrm, off), col in options])
@@ -394,7 +393,7 @@ def _side_table(m: Model, kind: str) -> _SideTable:
     table = _SideTable(as_int(p), as_int(q) if kind == "separation" else None, as_int(k0), as_int(k1),
                        np.array(normals, dtype=float).reshape(-1, 2), np.array(offsets, dtype=float),
                        as_int(cols), as_int(group))
-    m.routes[key] = table
+    m.side_tables[kind] = table
     return table
 
 

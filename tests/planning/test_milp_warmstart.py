@@ -120,3 +120,20 @@ def test_a_final_velocity_pointing_at_an_obstacle_beside_it_gets_a_start():
     path = _positions(m, x, 0)
     wall = Polygon(pr.obstacles[0].polygon)
     assert not LineString(path).intersects(wall)
+
+
+def test_a_rebuilt_model_sharing_the_routes_gets_its_own_fixings():
+    """solve() rebuilds the model with a fuel cap and shares the routes with it; the rebuilt model
+    has other columns, so what the warm start keeps per model must not travel with the routes."""
+    pr = _two_uavs()
+    m = build(pr, 30, Formulation(), with_cuts=False)
+    orders = _assign(m)
+    made = [_uniform(m, p, orders[p][0], 10.0) for p in range(2)]
+    refs, visits, arrivals = ([r[i] for r in made] for i in range(3))
+    _restricted(m, refs, visits, arrivals, window=3, fix_speed=False, fix_sides=True)
+    capped = build(pr, 30, Formulation(), with_cuts=False, fuel_cap=8.0)
+    capped.routes = m.routes
+    assert capped.b.n_cols != m.b.n_cols  # the cap prunes: other columns
+    b = _restricted(capped, refs, visits, arrivals, window=3, fix_speed=False, fix_sides=True)
+    for col, val in _loop_fixings(capped, refs, -np.inf).items():
+        assert b.lb[col] == b.ub[col] == val
