@@ -66,22 +66,22 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         n = horizon_steps(problem, problem.planner.horizon or auto_horizon_s(problem))
     tries = 3 if auto else 1
     build_s = 0.0
+    routes: dict = {}
+    if auto and f.warm_start:
+        # a horizon the warm start's turning references fit in (they need no built model)
+        sizing = Model(problem=problem, n_steps=n, formulation=f)
+        n = reference_steps(sizing, cap=3 * n) or n
+        routes = sizing.routes
     for attempt in range(tries):
         t_build = clock()
         m = build(problem, n, f, with_cuts=False)
+        m.routes = routes  # the same problem's routes, whatever the horizon
         build_s += clock() - t_build
         start = None
         warm_s = 0.0
         if m.blocked and auto and attempt < tries - 1 and not budget.expired():
             n = int(n * 1.4) + 1
             continue
-        if auto and attempt == 0 and f.warm_start and not m.blocked:
-            need = reference_steps(m, cap=3 * n)
-            if need is not None and need > n:
-                n = need
-                t_build = clock()
-                m = build(problem, n, f, with_cuts=False)
-                build_s += clock() - t_build
         if m.blocked:
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:

@@ -190,26 +190,34 @@ def _fly(m: Model, p: int, order: list[int], cruise: float, turn_radius: float, 
 
 
 def reference_steps(m: Model, cap: int) -> int | None:
-    """Steps the slowest UAV's turning reference needs to reach its target, with the landing phase
-    and room to brake where it lands (None: it does not arrive within `cap`).
+    """A horizon (steps) the UAVs' turning references fit in, from m.n_steps: at least what the
+    slowest UAV needs to reach its target, with the landing phase and room to brake where it lands
+    (None: it does not arrive within `cap`); and, for a min-fuel target met at the last step, not
+    so much more than its slowest flight that it must wait without room for a loiter circle.
 
     The automatic horizon flies the plain route; one that must turn into a final velocity, or back
     after a waypoint, can need far longer, and with a horizon too short for every reference the
     warm start has nothing that fits (a final state beside an obstacle, pointing at it: the route
     arrives from the other side and the reference must loop round to come in on the heading).
+    A min-fuel target reached five steps early even at the lowest speed is as bad: a circle takes
+    twenty.
     """
-    pr = m.problem
+    pr, n = m.problem, m.n_steps
     acc = _turn_acceleration(m)
     options = _assign(m)
-    worst = 0
     veh = pr.vehicle
+    need = 0
+    early: dict[int, tuple[int, float]] = {}  # end-kind UAV -> (slowest arrival, steps of a circle)
     for p, u in enumerate(pr.uavs):
         if m.arrival_kind(p) is None:
             continue
         lands = u.base is not None or (u.final is not None and math.hypot(*u.final[2:]) < veh.v_min)
         best = None
-        for c in (veh.v_max, 0.6 * veh.v_max):
-            ws = _fly(m, p, options[p][0], c, c * c / acc, steps=cap)
+        # (a fast reference flies a turning route badly: it overshoots the turns and comes back)
+        for c in (veh.v_max, 0.6 * veh.v_max, 0.35 * veh.v_max):
+            ws = _fly(m, p, options[p][0], c, c * c / acc)
+            if ws.arrival_index is None and cap > n:
+                ws = _fly(m, p, options[p][0], c, c * c / acc, steps=cap)
             if ws.arrival_index is None:
                 continue
             a = ws.arrival_index + pr.planner.landing_steps
@@ -219,8 +227,25 @@ def reference_steps(m: Model, cap: int) -> int | None:
             best = a if best is None else min(best, a)
         if best is None:
             return None
-        worst = max(worst, best)
-    return worst
+        need = max(need, best)
+        slowest = _slowest(m)
+        if m.arrival_kind(p) == "end" and slowest > 0:
+            slow = _fly(m, p, options[p][0], slowest, slowest * slowest / acc).arrival_index
+            if slow is not None:
+                early[p] = (slow, 2 * math.pi * _tightest_radius(m) / slowest / m.dt)
+    out = max(n, need)
+    stuck = [slow + 1 for slow, lap in early.values() if slow + 1 < out < slow + lap]
+    if stuck:
+        shorter = max(need, *stuck)
+        if all(not slow + 1 < shorter < slow + lap for slow, lap in early.values()):
+            out = shorter
+    return out
+
+
+def _slowest(m: Model) -> float:
+    """The lowest cruise speed a reference flies at (a hair above what the MILP's minimum needs)."""
+    veh = m.problem.vehicle
+    return veh.v_min / math.cos(math.pi / veh.polygon_sides) * 1.05
 
 
 def _matched(m: Model, p: int, order: list[int], cruise: float, turn_radius: float = 0.0) -> Reference:
@@ -232,7 +257,7 @@ def _matched(m: Model, p: int, order: list[int], cruise: float, turn_radius: flo
     if m.arrival_kind(p) != "end":
         return _timed(m, p, order, cruise, turn_radius)
     veh, n = m.problem.vehicle, m.n_steps
-    lo, hi = veh.v_min / math.cos(math.pi / veh.polygon_sides) * 1.05, veh.v_max
+    lo, hi = _slowest(m), veh.v_max
     loops = _loiter(m, p, order, lo, hi, turn_radius)
     a = _fly(m, p, order, lo, turn_radius, loops=loops).arrival_index
     if a is not None:  # in time at the slowest: that is the closest to the last step there is
@@ -256,7 +281,7 @@ def _loiter(m: Model, p: int, order: list[int], slowest: float, fastest: float,
     """Circles to fly at the target when even the slowest flight gets there well before the last
     step: enough to use up the spare time if some flight still arrives in time with them (the
     cruise speed then takes up the rest), on a circle clear of the obstacles."""
-    key = ("loiter", p, tuple(order), turn_radius)
+    key = ("loiter", p, tuple(order), turn_radius, m.n_steps)
     if key in m.routes:
         return m.routes[key]
     n, dt = m.n_steps, m.dt
