@@ -262,12 +262,13 @@ class _Reference:
         self.s_hit[n - 1] = self.length
 
     def _brake(self) -> None:
-        """Speeds allowed along the route: the caps, lowered ahead of each so it can be met."""
-        seg = np.diff(self.s)
-        allow = self.cap.copy()
-        for k in range(len(allow) - 2, -1, -1):
-            allow[k] = min(allow[k], math.sqrt(allow[k + 1] ** 2 + 2 * self._a_tan * seg[k]))
-        self.allow = allow
+        """Speeds allowed along the route: the caps, lowered ahead of each so it can be met.
+
+        allow[k]^2 = min over j >= k of cap[j]^2 + 2 a (s[j] - s[k]): braking at a from any later
+        cap; a running minimum from the end, so no loop over the dense points."""
+        two_a_s = 2 * self._a_tan * self.s
+        tail = np.minimum.accumulate((self.cap**2 + two_a_s)[::-1])[::-1]
+        self.allow = np.sqrt(np.maximum(tail - two_a_s, 0.0))
 
     def end_at(self, speed: float) -> None:
         """Arrive at the end no faster than `speed`."""
@@ -368,8 +369,10 @@ def _feasible(v: np.ndarray, w_des: np.ndarray, du: float, v_lo: float, v_hi: fl
     the reachable velocity nearest to it."""
 
     def ok(w):
-        return np.hypot(*(w - v)) <= du * (1 + 1e-12) and v_lo <= np.hypot(*w) <= v_hi
+        return math.hypot(w[0] - v[0], w[1] - v[1]) <= du * (1 + 1e-12) and v_lo <= math.hypot(*w) <= v_hi
 
+    if math.hypot(w_des[0] - v[0], w_des[1] - v[1]) <= du and v_lo <= math.hypot(w_des[0], w_des[1]) <= v_hi:
+        return w_des  # reachable and in the ring: nothing is closer to it (most steps)
     cands = [w_des]
     off = w_des - v
     n_off = float(np.hypot(*off))
