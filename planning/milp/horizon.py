@@ -133,9 +133,10 @@ def _nearest_neighbour(start: Vec, ws: list[Vec]) -> list[Vec]:
     return out
 
 
-def auto_horizon_s(problem: Problem) -> float:
+def auto_horizon_s(problem: Problem, *, fly: bool = True) -> float:
     """The longest UAV's tour time: Γ (s_path / v_max + the time lost accelerating and braking), or
-    its share of the waypoints flown through the vehicle model (turns included) if that is longer."""
+    its share of the waypoints flown through the vehicle model (turns included) if that is longer
+    (fly=False: the estimate alone)."""
     v = problem.vehicle
     a = v.f_max / v.mass
     n_uav = len(problem.uavs)
@@ -151,7 +152,7 @@ def auto_horizon_s(problem: Problem) -> float:
         t = length / v.v_max + (v.v_max - s0) / (2 * a)
         if u.base is not None or (u.final is not None and math.hypot(u.final[2], u.final[3]) < v.v_min):
             t += v.v_max / (2 * a)
-        flown = flown_time_s(problem, i, cap_s=6 * t + 60 * problem.planner.dt, order=order)
+        flown = flown_time_s(problem, i, cap_s=6 * t + 60 * problem.planner.dt, order=order) if fly else None
         # Γ is the thesis's margin over the ideal time; the flown time has its margin already (the
         # model flies the turns with part of the force held back). More than needed is not free: a
         # min-fuel plan must be at its goal at the last step, and with a minimum speed it then

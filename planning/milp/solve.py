@@ -60,18 +60,23 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     limit = problem.planner.time_limit if time_limit is None else time_limit
     budget = Budget(limit, clock)
     auto = problem.planner.horizon is None and horizon_steps_override is None
+    routes: dict = {}
     if horizon_steps_override is not None:
         n = horizon_steps_override
+    elif not auto:
+        n = horizon_steps(problem, problem.planner.horizon)
+    elif f.warm_start:
+        # The warm start's turning references fly the tour anyway (they need no built model):
+        # the horizon they fit in, from the thesis's estimate, instead of flying the plain route
+        # first for auto_horizon_s (a third of a second of a one-second re-plan, on two UAVs).
+        n = horizon_steps(problem, auto_horizon_s(problem, fly=False))
+        sizing = Model(problem=problem, n_steps=n, formulation=f)
+        n = reference_steps(sizing, cap=3 * n) or horizon_steps(problem, auto_horizon_s(problem))
+        routes = sizing.routes
     else:
-        n = horizon_steps(problem, problem.planner.horizon or auto_horizon_s(problem))
+        n = horizon_steps(problem, auto_horizon_s(problem))
     tries = 3 if auto else 1
     build_s = 0.0
-    routes: dict = {}
-    if auto and f.warm_start:
-        # a horizon the warm start's turning references fit in (they need no built model)
-        sizing = Model(problem=problem, n_steps=n, formulation=f)
-        n = reference_steps(sizing, cap=3 * n) or n
-        routes = sizing.routes
     for attempt in range(tries):
         t_build = clock()
         m = build(problem, n, f, with_cuts=False)
