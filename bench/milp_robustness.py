@@ -7,7 +7,8 @@ in about a quarter of them a second UAV sharing the waypoints, horizon sized aut
 each time limit the table gives how often `solve` returned a safe plan, how often it proved it
 optimal, the time to the first plan and how many plans were unsafe (never acceptable) or missing.
 
-Usage: python bench/milp_robustness.py [--seeds N] [--limits 1,10]
+Usage: python bench/milp_robustness.py [--seeds N] [--first K] [--limits 1,10]
+(--first: start at seed K, e.g. 31 for thirty seeds the planner was never tuned on)
 About 2-5 minutes with the defaults on 2 cores.
 """
 
@@ -88,6 +89,7 @@ def scenario(seed: int) -> Problem:
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=30)
+    ap.add_argument("--first", type=int, default=1)
     ap.add_argument("--limits", default="1,10")
     args = ap.parse_args(argv)
     limits = [float(v) for v in args.limits.split(",")]
@@ -96,7 +98,7 @@ def main(argv: list[str]) -> int:
     for limit in limits:
         counts = dict(safe=0, optimal=0, infeasible=0, none=0, unsafe=0)
         firsts, walls, missing = [], [], []
-        for seed in range(1, args.seeds + 1):
+        for seed in range(args.first, args.first + args.seeds):
             pr = scenario(seed)
             t0 = time.monotonic()
             plan = solve(pr, time_limit=limit)
