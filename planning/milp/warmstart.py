@@ -567,12 +567,20 @@ def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: floa
     # Within a stage, the cheap references first (_uniform flies nothing, _matched flies the route
     # up to ten times), and every reference's dive (two LPs, milliseconds) before any restricted
     # MIP (up to a second each, and where the dive's rounding failed it often proves nothing).
+    # A final state (position and velocity at the last step) is often met only by a matched
+    # reference turning into it: there those come straight after the (free) uniform ones.
     acc = _turn_acceleration(m)
-    ends = any(m.arrival_kind(p) == "end" for p in range(len(m.problem.uavs)))
-    makers = (_uniform, _timed, _matched) if ends else (_uniform, _timed)
+    kinds = [m.arrival_kind(p) for p in range(len(m.problem.uavs))]
+    finals = any(k == "end" and u.final is not None for k, u in zip(kinds, m.problem.uavs, strict=True))
     cruises = _cruise_speeds(m)
-    refs_all = [(o, f, c, r) for f in makers for c in cruises for r in (0.0, 1.0) for o in variants
-                if f is not _matched or c == cruises[0]]  # _matched finds its own cruise
+    uniform = [(o, _uniform, c, r) for c in cruises for r in (0.0, 1.0) for o in variants]
+    timed = [(o, _timed, c, r) for c in cruises for r in (0.0, 1.0) for o in variants]
+    # (_matched finds its own cruise)
+    matched = [(o, _matched, cruises[0], r) for r in (1.0, 0.0) for o in variants] if "end" in kinds else []
+    if finals:
+        refs_all = uniform + matched + timed
+    else:
+        refs_all = uniform + timed + matched
     refs_all = [(o, f, c, r * c * c / acc) for o, f, c, r in refs_all]
     made: dict[int, tuple] = {}
     done: set[int] = set()
