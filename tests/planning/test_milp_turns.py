@@ -8,8 +8,9 @@ from shapely.geometry import LineString, box
 from planning.milp.budget import Budget
 from planning.milp.model import build
 from planning.milp.options import Formulation
+from planning.milp.references import stops_route
 from planning.milp.turns import clear_turn, loiter_circle, turn_to_face
-from planning.milp.warmstart import _stops_route, mip_start
+from planning.milp.warmstart import mip_start
 from planning.scenario_spec import parse_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -54,7 +55,7 @@ def test_route_turns_after_a_waypoint_it_leaves_the_way_it_came():
     back from it; the route passes it on the arrival heading and turns on the open side."""
     pr = parse_scenario((SCENARIOS / "thesis_fig4_3.toml").read_text(encoding="utf-8")).problem
     m = build(pr, 50, Formulation(), with_cuts=False)
-    route, hits = _stops_route(m, 0, [0, 1], turn_radius=50.0)
+    route, hits = stops_route(m, 0, [0, 1], turn_radius=50.0)
     assert route[hits[0]] == pytest.approx((425.0, 175.0))
     after = route[hits[0] + 1: hits[0] + 8]
     assert after and all(q[1] > 175.0 for q in after)  # turns to the open +y side

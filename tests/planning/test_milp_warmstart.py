@@ -11,7 +11,8 @@ from planning.milp.budget import Budget
 from planning.milp.horizon import auto_horizon_s
 from planning.milp.model import build, horizon_steps
 from planning.milp.options import Formulation
-from planning.milp.warmstart import _assign, _restricted, _uniform, mip_start, reference_steps
+from planning.milp.references import assign_orders, reference_steps, uniform
+from planning.milp.warmstart import _restricted, mip_start
 from planning.plan import Home
 from planning.problem import Bounds, Obstacle, PlannerSettings, Problem, Uav, Vehicle, Waypoint
 
@@ -56,8 +57,8 @@ def test_restricted_model_fixes_each_disjunction_to_the_side_its_reference_is_ou
     pr = _two_uavs()
     m = build(pr, 30, Formulation(), with_cuts=False)
     assert m.side_binaries and m.separation_binaries
-    orders = _assign(m)
-    made = [_uniform(m, p, orders[p][0], 10.0) for p in range(2)]
+    orders = assign_orders(m)
+    made = [uniform(m, p, orders[p][0], 10.0) for p in range(2)]
     refs = [r[0] for r in made]
     b = _restricted(m, refs, [r[1] for r in made], [r[2] for r in made], window=3, fix_speed=False,
                     fix_sides=True, clear=clear)
@@ -127,8 +128,8 @@ def test_a_rebuilt_model_sharing_the_routes_gets_its_own_fixings():
     has other columns, so what the warm start keeps per model must not travel with the routes."""
     pr = _two_uavs()
     m = build(pr, 30, Formulation(), with_cuts=False)
-    orders = _assign(m)
-    made = [_uniform(m, p, orders[p][0], 10.0) for p in range(2)]
+    orders = assign_orders(m)
+    made = [uniform(m, p, orders[p][0], 10.0) for p in range(2)]
     refs, visits, arrivals = ([r[i] for r in made] for i in range(3))
     _restricted(m, refs, visits, arrivals, window=3, fix_speed=False, fix_sides=True)
     capped = build(pr, 30, Formulation(), with_cuts=False, fuel_cap=8.0)
