@@ -17,8 +17,9 @@ from planning.milp.horizon import auto_horizon_s
 from planning.milp.improve import improve
 from planning.milp.model import Model, build, horizon_steps
 from planning.milp.options import Formulation
+from planning.milp.references import reference_steps
 from planning.milp.run import RunResult, SolveProgress, run
-from planning.milp.warmstart import mip_start, reference_steps
+from planning.milp.warmstart import mip_start
 from planning.plan import Plan
 from planning.problem import Problem, ProblemError
 from planning.safety import check_plan

@@ -21,16 +21,14 @@ from planning.milp.references import (
     assign_orders,
     cruise_speeds,
     matched,
-    reference_steps,
     timed,
     turn_acceleration,
     uniform,
 )
 from planning.milp.run import run
 
-__all__ = ["mip_start", "reference_steps", "relax_and_fix"]
-
-LP_SHARE = 0.25  # of the time left, for each LP of a dive: they take milliseconds, but a slow machine
+LP_SHARE = 0.25  # of the time left, for each LP of a dive: they take milliseconds, but on a slow or
+# loaded machine one must not take the whole budget
 
 
 def _fix(b: ModelBuilder, col: int, value: float) -> None:
