@@ -87,12 +87,12 @@ def _turning_route(m: Model, p: int, order: list[int], turn_radius: float) -> tu
     polys, clearance, inside = _room(m) if turn_radius > 0 else ([], 0.0, _room(m)[2])
     tightest = _tightest_radius(m)
 
-    def turn(at: Vec, heading, towards: Vec) -> list[Vec]:
+    def turn(at: Vec, heading, towards: Vec, leads=(0.0, 1.0, 2.0)) -> list[Vec]:
         if turn_radius <= 0 or math.hypot(*heading) < 0.5:
             return []
         # where the cruise speed's circle meets an obstacle, the slowest one may still fit
         for r in dict.fromkeys((turn_radius, min(turn_radius, tightest))):
-            pts = clear_turn(at, heading, towards, r, polys, clearance, inside)
+            pts = clear_turn(at, heading, towards, r, polys, clearance, inside, leads)
             if pts:
                 # a point straight ahead first: the stop is then no corner of the route, which
                 # the flown reference passes on its heading (a corner it must visit is turned
@@ -106,7 +106,10 @@ def _turning_route(m: Model, p: int, order: list[int], turn_radius: float) -> tu
     path += turn(stops[0], u.start[2:], _route(m, stops[0], stops[1])[1] if len(stops) > 1 else stops[0])
     end_turn: list[Vec] = []
     if u.final is not None and len(stops) > 1:
-        back = turn(stops[-1], (-u.final[2], -u.final[3]), _route(m, stops[-1], stops[-2])[1])
+        # (flown backwards from the final state: a straight run into it first, so that the flown
+        # reference settles on the final heading after its last turn instead of ending in it)
+        back = turn(stops[-1], (-u.final[2], -u.final[3]), _route(m, stops[-1], stops[-2])[1],
+                    leads=(0.5, 1.0, 2.0, 0.0))
         end_turn = back[::-1]
     hits = []
     for i in range(len(stops) - 1):

@@ -48,26 +48,33 @@ def turn_to_face(at: Vec, heading: Sequence[float], towards: Vec, radius: float,
         return []
     out: list[Vec] = []
     angle0 = math.atan2(p0[1] - centre[1], p0[0] - centre[0])
+    # Turning away from the goal (the long way round) it starts on the outer side, and is only
+    # faced after it has come round to the inner side: a crossing from inner to outer, ahead.
+    inner = side * _cross(h, to0) > 0
     for i in range(1, 37):
         rad = np.array([math.cos(angle0 + side * i * _STEP_RAD), math.sin(angle0 + side * i * _STEP_RAD)])
         q = centre + radius * rad
         tangent = side * np.array([-rad[1], rad[0]])
         to = goal - q
         out.append((float(q[0]), float(q[1])))
-        if side * _cross(tangent, to) <= 0 and float(tangent @ to) > 0:
+        now_inner = side * _cross(tangent, to) > 0
+        if inner and not now_inner and float(tangent @ to) > 0:
             break  # the goal has crossed over to the outer side: facing it (within 10 degrees)
+        inner = now_inner
     return out
 
 
 def clear_turn(at: Vec, heading: Sequence[float], towards: Vec, radius: float,
-               obstacles: Sequence[Polygon], clearance: float, inside: Callable[[Vec], bool]) -> list[Vec]:
+               obstacles: Sequence[Polygon], clearance: float, inside: Callable[[Vec], bool],
+               leads: Sequence[float] = (0.0, 1.0, 2.0)) -> list[Vec]:
     """The turn toward `towards` on the side it lies to, else the other way round, whichever first
     keeps `clearance` from every obstacle and stays inside the area; [] if neither does.
 
     Where `towards` lies inside both turn circles, or both turns meet an obstacle (a final state
     beside an obstacle, pointing at it, with the route arriving from the other side), the turn is
     tried again after flying straight on for one and then two radii: farther out the point is
-    outside the circle and the turn has room.
+    outside the circle and the turn has room. `leads`: those straight runs, in radii, in the order
+    tried.
     """
     h = np.asarray(heading, dtype=float)
     norm = float(np.hypot(*h))
@@ -78,7 +85,7 @@ def clear_turn(at: Vec, heading: Sequence[float], towards: Vec, radius: float,
         return []  # facing it already
     first = 1 if _cross(h, to) > 0 else -1
     grown = shapely.union_all([o.buffer(clearance) for o in obstacles]) if obstacles else None
-    for lead in (0.0, radius, 2.0 * radius):
+    for lead in (f * radius for f in leads):
         s = tuple(float(v) for v in np.asarray(at, dtype=float) + lead * h / norm)
         if lead and not inside(s):
             break

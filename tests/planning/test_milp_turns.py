@@ -46,6 +46,10 @@ def test_clear_turn_takes_the_long_way_round_when_the_short_side_is_blocked():
     assert pts
     assert all(q[1] < 20.0 for q in pts)
     assert not LineString([(0.0, 0.0), *pts]).intersects(wall)
+    h = _heading_at_end((0.0, 0.0), pts)  # ... and it ends facing the goal, the long way round
+    to = np.subtract(goal, pts[-1])
+    assert math.degrees(math.acos(np.dot(h, to) / np.linalg.norm(h) / np.linalg.norm(to))) < 15.0
+    assert len(pts) > 18  # well over half a circle
     assert clear_turn((0.0, 0.0), (1.0, 0.0), goal, 40.0, [wall, box(-200, -200, 200, -5)], 1.0,
                       lambda q: True) == []
 
@@ -94,3 +98,15 @@ def test_loiter_circle_closes_on_its_point_and_keeps_clear():
     assert all(math.dist(q, centre) == pytest.approx(50.0) for q in pts)
     assert loiter_circle((0.0, 0.0), (1.0, 0.0), 50.0, [obstacle, box(-80.0, -200.0, 80.0, -10.0)], 3.0,
                          lambda q: True) == []
+
+
+def test_the_long_way_round_to_a_goal_ahead_ends_facing_it():
+    """The goal 56 degrees to the left and ahead, the left turn blocked: turning right it starts on
+    the outer side, ahead, and is faced only after some 300 degrees (it used to stop at the first
+    point, 10 degrees round, still 66 degrees off)."""
+    goal = (100.0, 150.0)
+    pts = clear_turn((0.0, 0.0), (1.0, 0.0), goal, 40.0, [box(10.0, 5.0, 60.0, 60.0)], 1.0, lambda q: True)
+    assert len(pts) > 25
+    h = _heading_at_end((0.0, 0.0), pts)
+    to = np.subtract(goal, pts[-1])
+    assert math.degrees(math.acos(np.dot(h, to) / np.linalg.norm(h) / np.linalg.norm(to))) < 15.0
