@@ -72,7 +72,8 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         # first for auto_horizon_s (a third of a second of a one-second re-plan, on two UAVs).
         n = horizon_steps(problem, auto_horizon_s(problem, fly=False))
         sizing = Model(problem=problem, n_steps=n, formulation=f)
-        n = reference_steps(sizing, cap=3 * n) or horizon_steps(problem, auto_horizon_s(problem))
+        # (a tour that doubles back flies two to three times the estimate; 60 steps more at least)
+        n = reference_steps(sizing, cap=max(3 * n, n + 60)) or horizon_steps(problem, auto_horizon_s(problem))
         routes = sizing.routes
     else:
         n = horizon_steps(problem, auto_horizon_s(problem))
