@@ -115,6 +115,12 @@ class Uav:
             return (self.final[0], self.final[1])
         return None
 
+    def lands(self, v_min: float) -> bool:
+        """Ends at rest: at a base, or in a final state slower than v_min (the landing phase, 6.23)."""
+        if self.base is not None:
+            return True
+        return self.final is not None and math.hypot(self.final[2], self.final[3]) < v_min
+
 
 @dataclass(frozen=True, kw_only=True)
 class Waypoint:

@@ -150,7 +150,7 @@ def auto_horizon_s(problem: Problem, *, fly: bool = True) -> float:
             length = length / n_uav * 1.3  # shared waypoints: each UAV flies part of the tour
         s0 = math.hypot(u.start[2], u.start[3])
         t = length / v.v_max + (v.v_max - s0) / (2 * a)
-        if u.base is not None or (u.final is not None and math.hypot(u.final[2], u.final[3]) < v.v_min):
+        if u.lands(v.v_min):
             t += v.v_max / (2 * a)
         flown = flown_time_s(problem, i, cap_s=6 * t + 60 * problem.planner.dt, order=order) if fly else None
         # Γ is the thesis's margin over the ideal time; the flown time has its margin already (the

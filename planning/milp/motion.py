@@ -92,7 +92,7 @@ def min_speed_relax(m: Model, p: int, k: int) -> tuple[bool, int | None]:
     if math.hypot(u.start[2], u.start[3]) < v_min and k <= pr.planner.takeoff_steps:
         return False, None  # take-off phase (6.21)
     kind = m.arrival_kind(p)
-    lands = u.base is not None or (u.final is not None and math.hypot(u.final[2], u.final[3]) < v_min)
+    lands = u.lands(v_min)
     if kind == "end":
         if lands and k > n - pr.planner.landing_steps:
             return False, None  # landing phase (6.23)

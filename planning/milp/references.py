@@ -183,11 +183,10 @@ def fly(m: Model, p: int, order: list[int], cruise: float, turn_radius: float, s
         end = [] if circle[-1] == path[-1] else [circle[-1], path[-1]]
         path = path[:-1] + end[:1] + circle * k + end[1:]
     tol = min([pr.planner.waypoint_tolerance] + [pr.tolerance(pr.waypoints[c]) for c in order])
-    lands = u.base is not None or (u.final is not None and math.hypot(*u.final[2:]) < veh.v_min)
     return warm_start_trajectory(
         path, start_velocity=u.start[2:], v_max=veh.v_max, v_min=veh.v_min, f_max=veh.f_max, mass=veh.mass,
         dt=m.dt, steps=n, cruise_speed=cruise, corner_tolerance=max(1.0, tol), hit_vertices=hits[:-1],
-        polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol), stop_at_end=lands)
+        polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol), stop_at_end=u.lands(veh.v_min))
 
 
 def reference_steps(m: Model, cap: int) -> int | None:
@@ -212,7 +211,7 @@ def reference_steps(m: Model, cap: int) -> int | None:
     for p, u in enumerate(pr.uavs):
         if m.arrival_kind(p) is None:
             continue
-        lands = u.base is not None or (u.final is not None and math.hypot(*u.final[2:]) < veh.v_min)
+        lands = u.lands(veh.v_min)
         best = None
         # (a fast reference flies a turning route badly: it overshoots the turns and comes back)
         for c in (veh.v_max, 0.6 * veh.v_max, 0.35 * veh.v_max):
