@@ -121,6 +121,7 @@ def warm_start_trajectory(
     j = 0  # dense-reference segment the vehicle is at (never goes back)
     hit_queue = [ref.s_hit[h] for h in hits]
     a_stop = _A_MIN_SPEED_TURN * acc
+    end = ref.at(ref.length)
     if stop_at_end:
         ref.end_at(v_lo)
     for _ in range(int(steps)):
@@ -128,18 +129,9 @@ def warm_start_trajectory(
         prog.append(s_here)
         while hit_queue and s_here >= hit_queue[0] - 1e-9 and len(hit_queue) > 1:
             hit_queue.pop(0)
-        gap = float(np.hypot(*(ref.at(ref.length) - p)))
-        speed = float(np.hypot(*v))
-        stop_from = max(speed, v_lo) ** 2 / (2 * a_stop) + max(speed, v_lo) * dt  # braking room, and a step
-        if stop_at_end and ref.length - s_here <= stop_from and gap <= stop_from:
-            # brake along the way to the end so as to stand on it: the speed w after this step
-            # from which the rest still stops in time, counting this step's (|v| + w) dt / 2 and
-            # the steps after it: w^2 / (2 a) + w dt / 2 more
-            c = speed * dt / 2 - gap
-            disc = dt * dt - 2 * c / a_stop
-            speed = min(cruise, max(0.0, a_stop * (-dt + math.sqrt(disc))) if disc > 0 else 0.0)
-            w_des = speed * (ref.at(ref.length) - p) / gap if gap > 1e-9 else np.zeros(2)
-            w = _feasible(v, w_des, du, 0.0, v_hi)
+        w_stop = _stopping(p, v, end, ref.length - s_here, cruise, v_lo, a_stop, dt) if stop_at_end else None
+        if w_stop is not None:
+            w = _feasible(v, w_stop, du, 0.0, v_hi)
         else:
             w_des = _desired_velocity(ref, p, v, s_here, hit_queue, dt, v_lo, cruise)
             w = _feasible(v, w_des, du, v_lo, v_hi)
@@ -361,6 +353,24 @@ def _desired_velocity(ref, p, v, s_here, hit_queue, dt, v_lo, cruise) -> np.ndar
     target = ref.at(s_here + look)
     gap = np.hypot(*(target - p))
     return v_des * (target - p) / gap if gap > 1e-9 else v
+
+
+def _stopping(p: np.ndarray, v: np.ndarray, end: np.ndarray, left: float, cruise: float, v_lo: float,
+              a_stop: float, dt: float) -> np.ndarray | None:
+    """The velocity to want this step so as to stand on `end` (None: not yet time to brake).
+
+    Braking starts once the route left (`left`, m) and the straight gap are within the braking
+    room from the present speed (at least v_lo) and a step. The speed w after this step is the one
+    from which the rest still stops in time, counting this step's (|v| + w) dt / 2 and the steps
+    after it: w^2 / (2 a) + w dt / 2 more."""
+    gap = float(np.hypot(*(end - p)))
+    speed = float(np.hypot(*v))
+    room = max(speed, v_lo) ** 2 / (2 * a_stop) + max(speed, v_lo) * dt
+    if left > room or gap > room:
+        return None
+    disc = dt * dt - 2 * (speed * dt / 2 - gap) / a_stop
+    w = min(cruise, max(0.0, a_stop * (-dt + math.sqrt(disc))) if disc > 0 else 0.0)
+    return w * (end - p) / gap if gap > 1e-9 else np.zeros(2)
 
 
 def _feasible(v: np.ndarray, w_des: np.ndarray, du: float, v_lo: float, v_hi: float) -> np.ndarray:
