@@ -84,7 +84,7 @@ def _turning_route(m: Model, p: int, order: list[int], turn_radius: float) -> tu
     pr = m.problem
     u = pr.uavs[p]
     stops = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
-    polys, clearance, inside = _room(m) if turn_radius > 0 else ([], 0.0, _room(m)[2])
+    polys, clearance, inside = _room(m)
     tightest = _tightest_radius(m)
 
     def turn(at: Vec, heading, towards: Vec, leads=(0.0, 1.0, 2.0)) -> list[Vec]:
@@ -207,6 +207,7 @@ def reference_steps(m: Model, cap: int) -> int | None:
     options = assign_orders(m)
     veh = pr.vehicle
     need = 0
+    slowest = _slowest(m)
     early: dict[int, tuple[int, float]] = {}  # end-kind UAV -> (slowest arrival, steps of a circle)
     for p, u in enumerate(pr.uavs):
         if m.arrival_kind(p) is None:
@@ -228,7 +229,6 @@ def reference_steps(m: Model, cap: int) -> int | None:
         if best is None:
             return None
         need = max(need, best)
-        slowest = _slowest(m)
         if m.arrival_kind(p) == "end" and slowest > 0:
             slow = fly(m, p, options[p][0], slowest, slowest * slowest / acc).arrival_index
             if slow is not None:
@@ -353,7 +353,7 @@ def uniform(m: Model, p: int, order: list[int], cruise: float, turn_radius: floa
 def cruise_speeds(m: Model) -> list[float]:
     """Slow enough to be cheap and to turn, fast enough to finish in the horizon."""
     veh = m.problem.vehicle
-    lo = max(veh.v_min / math.cos(math.pi / veh.polygon_sides) * 1.05, 1.0)
+    lo = max(_slowest(m), 1.0)
     if m.problem.planner.cost == "fuel":
         return sorted({max(lo, f * veh.v_max) for f in (0.35, 0.5, 0.25)})
     return sorted({max(lo, f * veh.v_max) for f in (0.5, 0.3, 0.75)}, reverse=True)

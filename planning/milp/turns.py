@@ -64,6 +64,15 @@ def turn_to_face(at: Vec, heading: Sequence[float], towards: Vec, radius: float,
     return out
 
 
+def _grown(obstacles: Sequence[Polygon], clearance: float):
+    return shapely.union_all([o.buffer(clearance) for o in obstacles]) if obstacles else None
+
+
+def _keeps_clear(line: Sequence[Vec], grown, inside: Callable[[Vec], bool]) -> bool:
+    """The polyline keeps clear of the grown obstacles and its points are inside the area."""
+    return (grown is None or not LineString(line).intersects(grown)) and all(inside(q) for q in line[1:])
+
+
 def clear_turn(at: Vec, heading: Sequence[float], towards: Vec, radius: float,
                obstacles: Sequence[Polygon], clearance: float, inside: Callable[[Vec], bool],
                leads: Sequence[float] = (0.0, 1.0, 2.0)) -> list[Vec]:
@@ -84,7 +93,7 @@ def clear_turn(at: Vec, heading: Sequence[float], towards: Vec, radius: float,
     if float(h @ to) > math.cos(_STEP_RAD) * norm * float(np.hypot(*to)):
         return []  # facing it already
     first = 1 if _cross(h, to) > 0 else -1
-    grown = shapely.union_all([o.buffer(clearance) for o in obstacles]) if obstacles else None
+    grown = _grown(obstacles, clearance)
     for lead in (f * radius for f in leads):
         s = tuple(float(v) for v in np.asarray(at, dtype=float) + lead * h / norm)
         if lead and not inside(s):
@@ -93,10 +102,7 @@ def clear_turn(at: Vec, heading: Sequence[float], towards: Vec, radius: float,
             pts = turn_to_face(s, h, towards, radius, side)
             if not pts:
                 continue
-            line = LineString([at, s, *pts] if lead else [at, *pts])
-            if grown is not None and line.intersects(grown):
-                continue
-            if all(inside(q) for q in pts):
+            if _keeps_clear([at, s, *pts] if lead else [at, *pts], grown, inside):
                 return ([s] if lead else []) + pts
     return []
 
@@ -115,15 +121,13 @@ def loiter_circle(at: Vec, heading: Sequence[float], radius: float, obstacles: S
         return []
     h = h / norm
     p0 = np.asarray(at, dtype=float)
-    grown = shapely.union_all([o.buffer(clearance) for o in obstacles]) if obstacles else None
+    grown = _grown(obstacles, clearance)
     for side in (1, -1):
         centre = p0 + side * radius * np.array([-h[1], h[0]])
         angle0 = math.atan2(p0[1] - centre[1], p0[0] - centre[0])
         pts = [(float(centre[0] + radius * math.cos(angle0 + side * i * _STEP_RAD)),
                 float(centre[1] + radius * math.sin(angle0 + side * i * _STEP_RAD))) for i in range(1, 36)]
         pts.append((float(p0[0]), float(p0[1])))
-        if grown is not None and LineString([tuple(p0), *pts]).intersects(grown):
-            continue
-        if all(inside(q) for q in pts):
+        if _keeps_clear([(float(p0[0]), float(p0[1])), *pts], grown, inside):
             return pts
     return []
