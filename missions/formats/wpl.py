@@ -13,6 +13,7 @@ broken file, not an unset value).
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 
 from missions.commands import (
@@ -108,22 +109,30 @@ def _item(number: int, row: dict[str, str], seq: int) -> RawItem:
         if not -180.0 <= lon <= 180.0:
             raise MissionFileError(f"longitude {lon} outside -180..180", line=number, field="LON")
     scale = xy_scale(frame)
-    x, y = round(lat * scale), round(lon * scale)
-    for name, v in (("LAT", x), ("LON", y)):
-        if not -_INT32 <= v < _INT32:
-            raise MissionFileError("value does not fit MISSION_ITEM_INT's int32", line=number,
-                                   field=name)
+    xy = []
+    for name, v in (("LAT", lat), ("LON", lon)):
+        scaled = v * scale  # 1e308 in a LOCAL frame overflows to inf here
+        if not (math.isfinite(scaled) and -_INT32 <= round(scaled) < _INT32):
+            raise MissionFileError(f"{row[name][:30]} does not fit MISSION_ITEM_INT's int32 x/y in frame "
+                                   f"{frame}", line=number, field=name)
+        xy.append(round(scaled))
+    x, y = xy
     return RawItem(seq=seq, frame=frame, command=command, current=current, autocontinue=autocontinue,
                    param1=params[0], param2=params[1], param3=params[2], param4=params[3],
                    x=x, y=y, z=alt)
 
 
+# Numbers as C's strtod/atoi (Mission Planner, MAVProxy, QGC) read them: Python's int() and float()
+# also take "1_000" and non-ASCII digits, which no other tool would read the same way.
+_INTEGER = re.compile(r"[+-]?[0-9]+")
+_DECIMAL = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?|[+-]?(nan|inf|infinity)",
+                      re.IGNORECASE)
+
+
 def _int(number: int, row: dict[str, str], name: str) -> int:
-    try:
-        return int(row[name])
-    except ValueError:
-        raise MissionFileError(f"{row[name][:30]!r} is not an integer", line=number,
-                               field=name) from None
+    if not _INTEGER.fullmatch(row[name]):
+        raise MissionFileError(f"{row[name][:30]!r} is not an integer", line=number, field=name)
+    return int(row[name])
 
 
 def _flag(number: int, row: dict[str, str], name: str) -> int:
@@ -134,10 +143,9 @@ def _flag(number: int, row: dict[str, str], name: str) -> int:
 
 
 def _float(number: int, row: dict[str, str], name: str, *, nan_ok: bool) -> float:
-    try:
-        value = float(row[name])
-    except ValueError:
-        raise MissionFileError(f"{row[name][:30]!r} is not a number", line=number, field=name) from None
+    if not _DECIMAL.fullmatch(row[name]):
+        raise MissionFileError(f"{row[name][:30]!r} is not a number", line=number, field=name)
+    value = float(row[name])
     if math.isinf(value) or (math.isnan(value) and not nan_ok):
         raise MissionFileError(f"{row[name]!r} is not a finite number", line=number, field=name)
     return value
