@@ -324,6 +324,28 @@ def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFra
     return MissionSet(fence=tuple(fence), rally=tuple(rally))
 
 
+def operating_area(plan: Plan, *, areas: Sequence[Sequence[XY]] = (), bases: Sequence[XY] = (),
+                   margin_m: float = 100.0) -> list[XY]:
+    """A 4-corner inclusion fence around everything the plan flies, the given areas and the bases.
+
+    For plans with no operating bounds of their own (a search plan's area cannot be the fence
+    itself: the vehicles fly to it from their bases and turn outside it at the ends of lanes). The
+    smallest rotated rectangle around the convex hull grown by `margin_m`: every planned sample is
+    at least that far inside, and 4 vertices fit any autopilot's fence storage.
+    """
+    if not (math.isfinite(margin_m) and margin_m > 0):
+        raise ConversionError(f"the fence margin must be a positive number of metres, not {margin_m}")
+    points = [(s.x, s.y) for u in plan.uavs for s in u.samples]
+    points += [(float(p[0]), float(p[1])) for area in areas for p in area]
+    points += [(float(b[0]), float(b[1])) for b in bases]
+    if not points:
+        raise ConversionError("the plan has no paths, areas or bases to put an operating area around")
+    grown = shapely.MultiPoint(points).convex_hull.buffer(margin_m)
+    box = shapely.minimum_rotated_rectangle(grown)
+    corners = [(float(x), float(y)) for x, y in box.exterior.coords[:-1]]
+    return corners
+
+
 # --- the pieces ----------------------------------------------------------------------------------
 
 def _pick(plan: Plan, uav: str | None) -> UavPath:

@@ -2,15 +2,24 @@
 
 A scenario is planned first (and refused unless the plan is feasible and safe); a saved plan.json
 is converted as it is; a .plan or .waypoints mission file is rewritten in another format.
+
 `.plan` and `.waypoints` hold one vehicle's mission with its geofence and rally points (WPL writes
-them to NAME.fence.waypoints / NAME.rally.waypoints beside the mission); GeoJSON and KML draw every
-UAV's path and mission, the obstacles, areas, fence and rally points.
+them to NAME.fence.waypoints / NAME.rally.waypoints beside the mission). A plan with several UAVs
+gives one file per UAV, named after it (--out m.plan: m-uav1.plan, m-uav2.plan), unless --uav picks
+one; every UAV gets the same fence and all bases as rally points, its own base first (the fence's
+breach return point). GeoJSON and KML draw every UAV's path and mission, the obstacles, areas, fence
+and rally points in one file.
+
+The geofence: each known obstacle an exclusion polygon; the scenario's bounds an inclusion polygon,
+or for a search plan (whose area cannot be the fence: the UAVs fly to it and turn outside it) a
+4-corner inclusion rectangle around the search area, every path and base, --fence-margin metres out.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +34,9 @@ from missions.convert import (
     ConvertedMission,
     ConvertOptions,
     Loiter,
+    ends_at_rest,
     fence_and_rally,
+    operating_area,
     plan_to_missions,
 )
 from missions.formats import (
@@ -39,7 +50,7 @@ from missions.formats import (
     write_text_atomic,
 )
 from missions.items import MissionSet
-from planning.plan import Home, Plan
+from planning.plan import Home, Plan, UavPath
 
 Area = list[tuple[float, float]] | None
 FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".geojson", "kml": ".kml"}
@@ -49,12 +60,14 @@ _SUFFIX_FORMAT = {suffix: fmt for fmt, suffix in FORMATS.items()}
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's sub-commands to the `gcs` parser."""
     p = sub.add_parser("export", help="write a plan as a QGC .plan, .waypoints, GeoJSON or KML file",
-                       description=__doc__.split("\n\n", 1)[1] if __doc__ else None)
+                       description=__doc__.split("\n\n", 1)[1] if __doc__ else None,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", type=Path,
                    help="scenario TOML (planned first), plan.json, or a .plan/.waypoints mission file")
     p.add_argument("--format", choices=sorted(FORMATS), help="file format (default: from the --out suffix)")
     p.add_argument("--out", type=Path, required=True, help="file to write")
-    p.add_argument("--uav", help="which UAV's mission (needed for .plan/.waypoints when a plan has several)")
+    p.add_argument("--uav", help="only this UAV's mission (default: every UAV; .plan/.waypoints then get one "
+                                 "file per UAV, OUT-NAME.plan)")
     p.add_argument("--autopilot", choices=AUTOPILOTS, default="ardupilot",
                    help="ardupilot: home at seq 0 (default); px4: no home item")
     p.add_argument("--terrain", action="store_true",
@@ -64,12 +77,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--end", choices=ENDS, default="auto",
                    help="after the last sample: auto (land at a base, else RTL), rtl, land, loiter, none")
     p.add_argument("--loiter-turns", type=int, metavar="N", help="loiter N turns at each visited waypoint")
+    p.add_argument("--loiter-time", type=float, metavar="S", help="loiter S seconds at each visited waypoint")
+    p.add_argument("--loiter-radius", type=int, default=60, metavar="M",
+                   help="loiter radius in whole metres, negative counter-clockwise (default 60)")
+    p.add_argument("--speed-change", type=float, default=2.0, metavar="M/S",
+                   help="a DO_CHANGE_SPEED where the planned speed moves more than this (default 2)")
     p.add_argument("--no-thin", action="store_true", help="one waypoint per plan sample")
     p.add_argument("--max-deviation", type=float, default=5.0, metavar="M",
                    help="thinned path stays within M metres of the plan (default 5)")
     p.add_argument("--clearance", type=float, default=2.0, metavar="M",
                    help="thinned shortcuts keep M metres from every obstacle (default 2)")
     p.add_argument("--no-fence", action="store_true", help="no geofence and rally points")
+    p.add_argument("--fence-margin", type=float, default=100.0, metavar="M",
+                   help="a search plan's inclusion fence lies M metres outside its area and paths "
+                        "(default 100)")
     p.add_argument("--time-limit", type=float, metavar="S", help="solver time limit when planning a scenario")
     p.add_argument("--allow-unsafe", action="store_true",
                    help="export a plan that is not marked safe (for inspection only, never to fly)")
@@ -89,29 +110,53 @@ def run_export(args: argparse.Namespace) -> int:
     source = _load(args)
     plan, area = source.plan, source.area
     _check_plan(plan, args.allow_unsafe)
+    if args.loiter_turns and args.loiter_time:
+        raise GcsError("give --loiter-turns or --loiter-time, not both.")
     try:
+        loiter = None
+        if args.loiter_turns:
+            loiter = Loiter(kind="turns", turns=args.loiter_turns, radius_m=args.loiter_radius)
+        elif args.loiter_time:
+            loiter = Loiter(kind="time", time_s=args.loiter_time, radius_m=args.loiter_radius)
         options = ConvertOptions(
             autopilot=args.autopilot, terrain=args.terrain, altitude_m=args.altitude, end=args.end,
             waypoint_tolerance_m=source.tolerance_m, thin=not args.no_thin,
-            max_deviation_m=args.max_deviation, clearance_m=args.clearance,
-            loiter_at_visits=Loiter(turns=args.loiter_turns) if args.loiter_turns else None)
+            speed_change_m_s=args.speed_change, max_deviation_m=args.max_deviation,
+            clearance_m=args.clearance, loiter_at_visits=loiter)
         names = [u.name for u in plan.uavs] if args.uav is None else [args.uav]
-        if fmt in ("plan", "waypoints") and len(names) > 1:
-            raise GcsError(f"the plan has {len(names)} UAVs ({', '.join(names)}); a {FORMATS[fmt]} file "
-                           "holds one vehicle's mission, so choose one with --uav.")
         converted = {name: plan_to_missions(plan, uav=name, options=options) for name in names}
-        extra = MissionSet() if args.no_fence else fence_and_rally(
-            plan, home=plan.home, area=area, bases=source.bases,
-            rally_altitude_m=options.altitude_m or plan.altitude)
+        bases = list(source.bases) if source.bases is not None else [
+            (u.samples[-1].x, u.samples[-1].y) for u in plan.uavs if ends_at_rest(u)]
+        search_area = plan.extra.get("search_area")
+        if area is None and search_area and not args.no_fence:
+            area = operating_area(plan, areas=[search_area], bases=bases, margin_m=args.fence_margin)
+        extra = {name: MissionSet() if args.no_fence else fence_and_rally(
+            plan, home=plan.home, area=area, bases=_own_first(bases, plan.uavs[_index(plan, name)]),
+            rally_altitude_m=options.altitude_m or plan.altitude) for name in names}
     except ConversionError as exc:
         raise GcsError(f"the plan cannot become a mission: {exc}.") from exc
     written = _write(fmt, args.out, plan, converted, extra, area, args.autopilot)
     for name, m in converted.items():
         print(f"{name}: {len(m.items)} mission items from {len(plan.uavs[_index(plan, name)].samples)} plan "
-              f"samples ({len(m.kept_samples)} waypoints kept), {len(extra.fence)} fence and "
-              f"{len(extra.rally)} rally items", file=sys.stderr)
+              f"samples ({len(m.kept_samples)} waypoints kept), {len(extra[name].fence)} fence and "
+              f"{len(extra[name].rally)} rally items", file=sys.stderr)
     print(" ".join(str(p) for p in written))
     return 0
+
+
+def _own_first(bases: list[tuple[float, float]], path: UavPath) -> list[tuple[float, float]]:
+    """All bases, the one nearest where this UAV's path ends first (its fence breach return point)."""
+    if not bases or not path.samples:
+        return bases
+    end = path.samples[-1]
+    own = min(range(len(bases)), key=lambda k: math.hypot(bases[k][0] - end.x, bases[k][1] - end.y))
+    return [bases[own], *bases[:own], *bases[own + 1:]]
+
+
+def per_uav_path(out: Path, uav: str) -> Path:
+    """m.plan -> m-NAME.plan (characters a file name should not hold become _)."""
+    safe = re.sub(r"[^A-Za-z0-9_.-]", "_", uav).strip(".") or "uav"
+    return out.with_name(f"{out.stem}-{safe}{out.suffix}")
 
 
 def _convert_file(source: Path, out: Path, fmt: str) -> int:
@@ -202,26 +247,37 @@ def _check_plan(plan: Plan, allow_unsafe: bool) -> None:
                        "it must not be flown. Re-plan, or pass --allow-unsafe to look at it anyway.")
 
 
-def _write(fmt: str, out: Path, plan: Plan, converted: dict[str, ConvertedMission], extra: MissionSet,
-           area: list[tuple[float, float]] | None, autopilot: str) -> list[Path]:
+def _write(fmt: str, out: Path, plan: Plan, converted: dict[str, ConvertedMission],
+           extra: dict[str, MissionSet], area: Area, autopilot: str) -> list[Path]:
     search_area = plan.extra.get("search_area")
-    view: dict[str, Any] = {
-        "home": plan.home, "plan": plan,
-        # fence and rally are the plan's, not one UAV's: drawn once, with the first mission
-        "missions": {name: m.mission_set(extra if k == 0 else None) for k, (name, m) in
-                     enumerate(converted.items())},
-        "sample_maps": {name: m.sample_of_seq for name, m in converted.items()},
-        "search_area": [tuple(p) for p in search_area] if search_area else area,
-    }
     try:
         if fmt in ("plan", "waypoints"):
-            (m,) = converted.values()
+            targets = {name: out if len(converted) == 1 else per_uav_path(out, name) for name in converted}
+            if len(set(targets.values())) != len(targets):
+                raise GcsError("two UAV names give the same file name; rename them, or export each with "
+                               "--uav.")
             options: dict[str, Any] = {}
             if fmt == "plan":
                 options = {"firmware_type": 3 if autopilot == "ardupilot" else 12,
                            "home": (plan.home.lat, plan.home.lon, plan.home.alt),
                            "cruise_speed_m_s": _cruise_speed(plan)}
-            return write_mission_file(out, m.mission_set(extra), **options)
+            written: list[Path] = []
+            try:
+                for name, m in converted.items():
+                    written += write_mission_file(targets[name], m.mission_set(extra[name]), **options)
+            except BaseException:
+                for path in written:  # one UAV's files without the others' is not an export
+                    path.unlink(missing_ok=True)
+                raise
+            return written
+        view: dict[str, Any] = {
+            "home": plan.home, "plan": plan,
+            # fence and rally are the plan's, not one UAV's: drawn once, with the first mission
+            "missions": {name: m.mission_set(extra[name] if k == 0 else None) for k, (name, m) in
+                         enumerate(converted.items())},
+            "sample_maps": {name: m.sample_of_seq for name, m in converted.items()},
+            "search_area": [tuple(p) for p in search_area] if search_area else area,
+        }
         text = geojson.dump(**view) if fmt == "geojson" else kml.dump(**view)
         write_text_atomic(out, text)
         return [out]

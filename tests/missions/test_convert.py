@@ -19,6 +19,7 @@ from missions.convert import (
     ConvertOptions,
     Loiter,
     fence_and_rally,
+    operating_area,
     plan_to_all_missions,
     plan_to_missions,
 )
@@ -300,3 +301,18 @@ def test_a_loiter_circle_that_would_enter_an_obstacle_is_refused():
         plan_to_missions(near, options=ConvertOptions(loiter_at_visits=Loiter(radius_m=60)))
     ok = plan_to_missions(near, options=ConvertOptions(loiter_at_visits=Loiter(radius_m=30)))
     assert MAV_CMD_NAV_LOITER_TURNS in [i.command for i in ok.items]
+
+
+def test_operating_area_is_four_corners_around_paths_areas_and_bases_with_the_margin():
+    plan = plan_of(path_along([(0, 0), (600, 0), (600, 400)]), path_along([(0, 100), (300, 500)], name="b"))
+    area = [(200.0, 200.0), (500.0, 200.0), (500.0, 700.0), (200.0, 700.0)]
+    corners = operating_area(plan, areas=[area], bases=[(-100.0, -50.0)], margin_m=40.0)
+    assert len(corners) == 4
+    ring = Polygon(corners).buffer(-39.99)
+    points = [(s.x, s.y) for u in plan.uavs for s in u.samples] + area + [(-100.0, -50.0)]
+    assert all(ring.covers(Point(p)) for p in points)
+    # and it is a fence that the plan itself never breaches
+    ms = fence_and_rally(plan, home=plan.home, area=corners, bases=[(-100.0, -50.0)])
+    assert [i.command for i in ms.fence[:4]] == [5001] * 4
+    with pytest.raises(ConversionError, match="margin"):
+        operating_area(plan, margin_m=0.0)

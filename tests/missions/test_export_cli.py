@@ -3,12 +3,16 @@ from __future__ import annotations
 import dataclasses
 import json
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
+import numpy as np
 import pytest
+from shapely.geometry import Point, Polygon
 
 from gcs.cli import main
 from missions.convert import ConvertOptions, fence_and_rally, plan_to_missions
 from missions.formats import read_mission_file
+from missions.geodesy import LocalFrame
 from missions.items import raw_items_equal
 from tests.missions.plans import path_along, plan_of, square
 
@@ -56,17 +60,52 @@ def test_export_geojson_and_kml(plan_json, tmp_path):
     assert root.tag.endswith("kml") and "Geofence" not in (tmp_path / "m.kml").read_text()
 
 
-def test_several_uavs_need_a_choice_for_one_vehicle_files(tmp_path, capsys):
-    two = plan_of(path_along([(0, 0), (300, 0)], name="a"), path_along([(0, 50), (300, 50)], name="b"))
+def test_several_uavs_get_one_file_each_or_the_one_asked_for(tmp_path, capsys):
+    a = path_along([(0, 0), (300, 0), (300, 200)], name="a", arrival=True)
+    b = path_along([(0, 50), (300, 50), (300, -200)], name="uav/b", arrival=True)
+    two = plan_of(a, b, obstacles=[square(150, 25, 10)])
     source = tmp_path / "two.json"
     source.write_text(two.to_json())
-    assert main(["export", str(source), "--out", str(tmp_path / "x.plan")]) == 1
-    assert "2 UAVs (a, b)" in capsys.readouterr().err
-    assert not (tmp_path / "x.plan").exists()
-    assert main(["export", str(source), "--out", str(tmp_path / "x.plan"), "--uav", "b"]) == 0
+    assert main(["export", str(source), "--out", str(tmp_path / "x.plan")]) == 0
+    printed = [p.rsplit("/", 1)[1] for p in capsys.readouterr().out.split()]
+    assert printed == ["x-a.plan", "x-uav_b.plan"] and not (tmp_path / "x.plan").exists()
+    ends = {"a": (a.samples[-1].x, a.samples[-1].y), "uav/b": (b.samples[-1].x, b.samples[-1].y)}
+    for name, file in (("a", "x-a.plan"), ("uav/b", "x-uav_b.plan")):
+        back = read_mission_file(tmp_path / file)
+        assert raw_items_equal(back.mission, plan_to_missions(two, uav=name).items), name
+        other = [e for n, e in ends.items() if n != name]
+        expected = fence_and_rally(two, home=two.home, bases=[ends[name], *other])
+        assert raw_items_equal(back.fence, expected.fence) and raw_items_equal(back.rally, expected.rally)
+        assert back.fence[-1].command == 5000 and back.rally[0].x == back.fence[-1].x  # own base first
+        assert len(back.rally) == 2  # every base is a rally point for every UAV
+    assert main(["export", str(source), "--out", str(tmp_path / "one.waypoints"), "--uav", "uav/b"]) == 0
+    assert raw_items_equal(read_mission_file(tmp_path / "one.waypoints").mission,
+                           plan_to_missions(two, uav="uav/b").items)
     assert main(["export", str(source), "--out", str(tmp_path / "x.geojson")]) == 0
     uavs = {f["properties"].get("uav") for f in json.loads((tmp_path / "x.geojson").read_text())["features"]}
-    assert {"a", "b"} <= uavs
+    assert {"a", "uav/b"} <= uavs
+
+
+def test_a_search_plan_for_two_uavs_is_fenced_in_around_its_area(tmp_path, capsys):
+    out = tmp_path / "track.waypoints"
+    scenario = Path(__file__).parents[2] / "scenarios" / "search_parallel_track.toml"
+    assert main(["export", str(scenario), "--out", str(out), "--fence-margin", "80"]) == 0
+    names = sorted(p.rsplit("/", 1)[1] for p in capsys.readouterr().out.split())
+    assert names == sorted(f"track-{u}{kind}.waypoints" for u in ("uav1", "uav2")
+                           for kind in ("", ".fence", ".rally"))
+    for uav, base in (("uav1", (0.0, 0.0)), ("uav2", (400.0, 0.0))):
+        ms = read_mission_file(tmp_path / f"track-{uav}.waypoints")
+        inclusion = [i for i in ms.fence if i.command == 5001]
+        assert len(inclusion) == 4 and all(i.param1 == 4 for i in inclusion)
+        home = ms.mission[0]
+        frame = LocalFrame(home.lat_deg, home.lon_deg, home.z)
+        ring = Polygon([frame.point_to_local(i.lat_deg, i.lon_deg) for i in inclusion])
+        area = Polygon([(0, 100), (1200, 100), (1200, 700), (700, 700), (600, 400), (500, 700), (0, 700)])
+        assert ring.buffer(-79.9).covers(area)  # the search area, 80 m in
+        nav = [i for i in ms.mission[1:] if i.command in (16, 21, 22)]
+        assert all(ring.buffer(-79.9).covers(Point(frame.point_to_local(i.lat_deg, i.lon_deg))) for i in nav)
+        assert len(ms.rally) == 2
+        assert np.allclose(frame.point_to_local(ms.rally[0].lat_deg, ms.rally[0].lon_deg), base, atol=0.05)
 
 
 @pytest.mark.parametrize(("change", "args", "message"), [
@@ -169,3 +208,17 @@ def test_a_broken_mission_file_names_line_and_field(tmp_path, capsys):
     assert main(["export", str(bad), "--out", str(tmp_path / "x.plan")]) == 1
     assert "bad.waypoints, line 2, field LAT" in capsys.readouterr().err
     assert not (tmp_path / "x.plan").exists()
+
+
+def test_loiter_and_speed_options_reach_the_mission(tmp_path):
+    visits = path_along([(0, 0), (300, 0), (300, 300), (600, 300)], visits=(5, 12), arrival=True)
+    source = tmp_path / "v.json"
+    source.write_text(plan_of(visits).to_json())
+    out = tmp_path / "v.plan"
+    assert main(["export", str(source), "--out", str(out), "--loiter-time", "45", "--loiter-radius", "-70",
+                 "--speed-change", "0.5"]) == 0
+    loiters = [i for i in read_mission_file(out).mission if i.command == 19]
+    assert [(i.param1, i.param3) for i in loiters] == [(45.0, -70.0), (45.0, -70.0)]
+    for bad in (["--loiter-time", "45", "--loiter-turns", "2"],
+                ["--loiter-turns", "2", "--loiter-radius", "0"]):
+        assert main(["export", str(source), "--out", str(out), *bad]) == 1
