@@ -201,7 +201,9 @@ class MissionServer:
         else:
             item = self._stored[mission_type][seq]
         current = int(flag_current and mission_type == MISSION_TYPE_MISSION and seq == self._current_seq())
-        return replace(item, seq=seq, current=current, autocontinue=1, mission_type=mission_type)
+        # ArduPilot stores no autocontinue (reads back 1); PX4 copies the stored one into the reply.
+        autocontinue = 1 if self.ardupilot else item.autocontinue
+        return replace(item, seq=seq, current=current, autocontinue=autocontinue, mission_type=mission_type)
 
     # ----- protocol -----
     def handle(self, msg: Any, peer: Peer) -> list[Send]:
