@@ -182,11 +182,20 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
         raise ConversionError(f"RTL from the end of {path.name!r}'s path flies straight home through an "
                               "obstacle; end with land, loiter or none, or plan the way back")
     loiter_radius = abs((options.loiter_at_visits or Loiter()).radius_m)
-    loiters = sorted(visits) if options.loiter_at_visits is not None else []
-    for k in loiters + ([last] if end == "loiter" else []):
+    for k in sorted(visits) if options.loiter_at_visits is not None else []:
         if guards.hit(Point(xy[k]).buffer(loiter_radius)):
             raise ConversionError(f"a {loiter_radius} m loiter at plan sample {k} of {path.name!r} would "
                                   "enter an obstacle; use a smaller loiter radius")
+    final_loiter = None
+    if end == "loiter":
+        velocity = np.array([(s.vx, s.vy) for s in path.samples], dtype=float)
+        final_loiter = _end_loiter(xy, velocity, plan.dt, (options.loiter_at_visits or Loiter()).radius_m,
+                                   guards)
+        if final_loiter is None:
+            raise ConversionError(
+                f"no loiter circle at the end of the path of {path.name!r} keeps clear of the obstacles, "
+                "down to the tightest turn the plan flies; plan the way back, or end with land or none "
+                "(ArduPlane flies RTL when a mission runs out)")
 
     height = np.full(len(xy), float(altitude))
     if end == "land" and options.glide_slope_deg > 0:
@@ -222,10 +231,11 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
         if k == last and end == "land":
             nav = MissionItem(command=MAV_CMD_NAV_LAND, frame=nav_frame, alt_m=0.0, abort_alt_m=0.0,
                               land_mode=0, yaw_deg=0.0, **where(k))
-        elif k == last and end == "loiter":
-            radius = (options.loiter_at_visits or Loiter()).radius_m
+        elif k == last and final_loiter is not None:
+            (cn, ce), radius = final_loiter
+            c_lat, c_lon = frame.point_to_geodetic(cn, ce)
             nav = MissionItem(command=MAV_CMD_NAV_LOITER_UNLIM, frame=nav_frame, alt_m=altitude, yaw_deg=0.0,
-                              loiter_radius_m=float(radius), **where(k))
+                              loiter_radius_m=float(radius), lat_deg=_deg7(c_lat), lon_deg=_deg7(c_lon))
         elif k in visits and options.loiter_at_visits is not None:
             nav = _loiter(options.loiter_at_visits, nav_frame, float(height[k]), where(k))
         else:
@@ -479,6 +489,40 @@ def _loiter(spec: Loiter, frame: int, altitude: float, where: dict[str, float]) 
         return MissionItem(command=MAV_CMD_NAV_LOITER_TIME, hold_time_s=float(spec.time_s),
                            heading_required=0, xtrack_exit=0.0, **common)
     return MissionItem(command=MAV_CMD_NAV_LOITER_UNLIM, yaw_deg=0.0, **common)
+
+
+def _end_loiter(xy: np.ndarray, velocity: np.ndarray, dt: float, radius_m: int,
+                guards: _Guards) -> tuple[XY, int] | None:
+    """Centre and signed radius (ArduPilot: positive clockwise) of a clear loiter at the path's end.
+
+    First the circle around the last sample; where that enters an obstacle, circles through the
+    last sample tangent to the arrival heading (the vehicle turns straight into them: to the right
+    clockwise, to the left counter-clockwise), their radius shrinking down to the tightest turn the
+    plan itself flies at its end speed (a smaller circle is one the vehicle could not hold).
+    """
+    end = xy[-1]
+    if not guards.hit(Point(end).buffer(abs(radius_m))):
+        return (float(end[0]), float(end[1])), radius_m
+    moving = [v for v in velocity[::-1] if np.hypot(*v) > 0]
+    if not moving:
+        return None
+    heading = moving[0] / np.hypot(*moving[0])
+    right = np.array([-heading[1], heading[0]])  # north/east axes: right of north is east
+    # Lateral acceleration the plan demands between samples: |v x dv| / |v| / dt.
+    v0, dv = velocity[:-1], np.diff(velocity, axis=0)
+    norm = np.hypot(*v0.T)
+    lateral = np.abs(v0[:, 0] * dv[:, 1] - v0[:, 1] * dv[:, 0]) / np.where(norm > 0, norm, np.inf) / dt
+    if not np.any(lateral > 0):
+        return None
+    tightest = max(1, math.ceil(float(np.hypot(*moving[0])) ** 2 / float(lateral.max())))
+    r = abs(radius_m)
+    while r >= tightest:
+        for side, sign in ((right, 1), (-right, -1)):
+            centre = end + side * r
+            if not guards.hit(Point(centre).buffer(r)):
+                return (float(centre[0]), float(centre[1])), sign * r
+        r -= max(1, r // 8)
+    return None
 
 
 def _ring(corners: Sequence[XY], what: str) -> list[XY]:

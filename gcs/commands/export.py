@@ -18,6 +18,7 @@ or for a search plan (whose area cannot be the fence: the UAVs fly to it and tur
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import re
 import sys
@@ -124,7 +125,8 @@ def run_export(args: argparse.Namespace) -> int:
             speed_change_m_s=args.speed_change, max_deviation_m=args.max_deviation,
             clearance_m=args.clearance, loiter_at_visits=loiter)
         names = [u.name for u in plan.uavs] if args.uav is None else [args.uav]
-        converted = {name: plan_to_missions(plan, uav=name, options=options) for name in names}
+        converted = {name: _convert(plan, name, options, drawing=fmt in ("geojson", "kml"))
+                     for name in names}
         bases = list(source.bases) if source.bases is not None else [
             (u.samples[-1].x, u.samples[-1].y) for u in plan.uavs if ends_at_rest(u)]
         search_area = plan.extra.get("search_area")
@@ -142,6 +144,21 @@ def run_export(args: argparse.Namespace) -> int:
               f"{len(extra[name].rally)} rally items", file=sys.stderr)
     print(" ".join(str(p) for p in written))
     return 0
+
+
+def _convert(plan: Plan, name: str, options: ConvertOptions, *, drawing: bool) -> ConvertedMission:
+    """One UAV's mission; on a map, a path no automatic end suits is drawn without one (and says so)."""
+    try:
+        return plan_to_missions(plan, uav=name, options=options)
+    except ConversionError as exc:
+        if not drawing or options.end != "auto":
+            raise
+        try:
+            converted = plan_to_missions(plan, uav=name, options=dataclasses.replace(options, end="none"))
+        except ConversionError:
+            raise exc from None
+        print(f"{name}: drawn without an end item: {exc}", file=sys.stderr)
+        return converted
 
 
 def _own_first(bases: list[tuple[float, float]], path: UavPath) -> list[tuple[float, float]]:

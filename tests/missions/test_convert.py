@@ -316,3 +316,36 @@ def test_operating_area_is_four_corners_around_paths_areas_and_bases_with_the_ma
     assert [i.command for i in ms.fence[:4]] == [5001] * 4
     with pytest.raises(ConversionError, match="margin"):
         operating_area(plan, margin_m=0.0)
+
+
+def test_a_final_loiter_blocked_around_the_end_turns_into_a_clear_tangent_circle():
+    # The path ends at (300, 300) heading east; an obstacle 40 m north of the end blocks a 60 m circle
+    # around it and the circle on the left; the one on the right (south) is clear, flown clockwise.
+    path = path_along([(0, 0), (300, 0), (300, 300)])
+    plan = plan_of(path, obstacles=[square(350, 300, 10)])
+    m = plan_to_missions(plan, options=ConvertOptions(end="loiter"))
+    loiter = MissionItem.from_raw(m.items[-1])
+    assert loiter.command == MAV_CMD_NAV_LOITER_UNLIM and loiter.loiter_radius_m == 60.0
+    centre = FRAME.point_to_local(loiter.lat_deg, loiter.lon_deg)
+    end = (path.samples[-1].x, path.samples[-1].y)
+    assert np.allclose(centre, (end[0] - 60.0, end[1]), atol=0.05)
+    circle = Point(centre).buffer(60.0)
+    assert circle.distance(Polygon(square(350, 300, 10))) >= 2.0  # the clearance
+
+
+def test_no_final_loiter_tighter_than_the_plan_turns_and_a_map_draws_it_without_one(tmp_path, capsys):
+    from gcs.cli import main
+
+    # A gentle 300 m arc: the plan never turns tighter, so no loiter under 300 m is flyable; RTL home
+    # (the arc's centre) crosses an obstacle, a 60 m circle at the end another.
+    plan = plan_of(path_along(arc(300.0, -90.0, 0.0, 40)),
+                   obstacles=[square(150, 0, 20), square(300, 50, 10)])
+    with pytest.raises(ConversionError, match="no loiter circle at the end of the path of 'uav1'"):
+        plan_to_missions(plan)
+    source = tmp_path / "arc.json"
+    source.write_text(plan.to_json())
+    assert main(["export", str(source), "--out", str(tmp_path / "arc.plan")]) == 1
+    assert "plan the way back, or end with land or none" in capsys.readouterr().err
+    assert main(["export", str(source), "--out", str(tmp_path / "arc.kml")]) == 0
+    assert "drawn without an end item" in capsys.readouterr().err
+    assert main(["export", str(source), "--out", str(tmp_path / "arc.plan"), "--end", "none"]) == 0
