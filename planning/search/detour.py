@@ -36,7 +36,7 @@ def detour(trk: Track, problem: Problem, limits: Limits) -> tuple[Track, int]:
     if not inside.any():
         return trk, 0
     step = float(np.median(np.hypot(*np.diff(trk.xy, axis=0).T))) or 1.0
-    lead = max(1, int(round(limits.turn_radius() / step)))
+    lead = max(1, int(round(lead_in_m(limits) / step)))
     runs = _runs(inside, gap=2 * lead + 2)
     xy_parts: list[np.ndarray] = []
     v_parts: list[np.ndarray] = []
@@ -69,6 +69,14 @@ def detour(trk: Track, problem: Problem, limits: Limits) -> tuple[Track, int]:
     xy, v = np.vstack([p for p in xy_parts if len(p)]), np.concatenate([p for p in v_parts if len(p)])
     keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])
     return Track(xy[keep], v[keep]), replaced
+
+
+def lead_in_m(limits: Limits) -> float:
+    """How much pattern before and after an obstacle the way around replaces: a turn radius, but
+    at most a few routing margins. The rounded corners slow down to whatever radius fits, so a
+    longer lead buys nothing, and with a wide-turning vehicle (933 m at 1.5 N) a full turn radius
+    cut out neighbouring lanes and inner spiral laps the obstacle never touched."""
+    return min(limits.turn_radius(), 2.0 * route_margin(limits) + 50.0)
 
 
 def _around(ends: list[Point], polys: list, limits: Limits) -> Track:

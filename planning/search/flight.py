@@ -15,6 +15,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from shapely.geometry import LineString
+from shapely.geometry.base import BaseGeometry
 
 from planning.plan import Sample
 
@@ -146,6 +148,8 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
     if len(xy) < 2:
         return [Sample(t=t0, x=float(xy[0, 0]), y=float(xy[0, 1]), vx=0.0, vy=0.0)]
     ds = np.hypot(*np.diff(xy, axis=0).T)
+    if float(ds.sum()) < 1e-9:  # nowhere to go (e.g. a UAV with no share, already on its base)
+        return [Sample(t=t0, x=float(xy[0, 0]), y=float(xy[0, 1]), vx=0.0, vy=0.0)]
     cap[0] = min(cap[0], v_start)
     cap[-1] = min(cap[-1], v_end)
     v = cap.copy()
@@ -178,12 +182,15 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
     ]
 
 
-def flyover_polyline(points: Sequence[tuple[float, float]], limits: Limits, step: float = 5.0) -> Track:
+def flyover_polyline(points: Sequence[tuple[float, float]], limits: Limits, step: float = 5.0,
+                     avoid: BaseGeometry | None = None) -> Track:
     """Through every point: fly to it, then turn until heading for the next one, then straight.
 
     Unlike `rounded_polyline` (which cuts corners), each interior point is passed exactly, as a
     waypoint visit needs. The turn radius is the v_max one, tightened (and the speed lowered) only
-    where the next point would otherwise lie inside the turning circle (R <= d / (2 sin theta))."""
+    where the next point would otherwise lie inside the turning circle (R <= d / (2 sin theta)),
+    or where the turn would swing into `avoid` (known obstacles): then it is halved, slowing down,
+    until the turn and the leg after it are clear or the radius is the one v_min allows."""
     pts = [np.asarray(p, dtype=float) for i, p in enumerate(points)
            if i == 0 or math.dist(p, points[i - 1]) > 1e-6]
     if len(pts) < 2:
@@ -208,19 +215,12 @@ def flyover_polyline(points: Sequence[tuple[float, float]], limits: Limits, step
                 radius = min(radius, 0.9 * d / (2 * abs(math.sin(theta))))
             elif abs(theta) > math.pi / 2:
                 radius = min(radius, 0.45 * d)  # behind: a tight turn back, slowly
-            normal = np.array([-heading[1], heading[0]]) * sign
-            centre = here + normal * radius
-            a0 = math.atan2(*(here - centre)[::-1])
-            dalpha = min(step / radius, 0.1)
-            arc, h = [], heading
-            for k in range(1, int(2 * math.pi / dalpha) + 2):
-                ang = a0 + sign * k * dalpha
-                p = centre + radius * np.array([math.cos(ang), math.sin(ang)])
-                h = np.array([-math.sin(ang), math.cos(ang)]) * sign
-                arc.append(p)
-                rest = target - p
-                if h[0] * rest[1] - h[1] * rest[0] <= 0 if sign > 0 else h[0] * rest[1] - h[1] * rest[0] >= 0:
-                    break  # now heading at (or just past) the target
+            arc = _turn_arc(here, heading, target, sign, radius, step)
+            tightest = min(radius, limits.turn_radius(limits.v_min)) if limits.v_min > 0 else radius / 16
+            while avoid is not None and radius > tightest and \
+                    LineString([here, *arc, target]).intersects(avoid):
+                radius = max(radius / 2.0, tightest)
+                arc = _turn_arc(here, heading, target, sign, radius, step)
             xy_parts.append(np.asarray(arc))
             v_parts.append(np.full(len(arc), limits.speed_for_radius(radius)))
             here = arc[-1]
@@ -232,3 +232,23 @@ def flyover_polyline(points: Sequence[tuple[float, float]], limits: Limits, step
     xy, v = np.vstack(xy_parts), np.concatenate(v_parts)
     keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])
     return Track(xy[keep], v[keep])
+
+
+def _turn_arc(here: np.ndarray, heading: np.ndarray, target: np.ndarray, sign: float, radius: float,
+              step: float) -> list[np.ndarray]:
+    """Points of the turn of `radius` (sign +1 right, -1 left) from `here` on `heading` until the
+    heading points at (or just past) `target`."""
+    normal = np.array([-heading[1], heading[0]]) * sign
+    centre = here + normal * radius
+    a0 = math.atan2(*(here - centre)[::-1])
+    dalpha = min(step / radius, 0.1)
+    arc = []
+    for k in range(1, int(2 * math.pi / dalpha) + 2):
+        ang = a0 + sign * k * dalpha
+        p = centre + radius * np.array([math.cos(ang), math.sin(ang)])
+        h = np.array([-math.sin(ang), math.cos(ang)]) * sign
+        arc.append(p)
+        rest = target - p
+        if h[0] * rest[1] - h[1] * rest[0] <= 0 if sign > 0 else h[0] * rest[1] - h[1] * rest[0] >= 0:
+            break  # now heading at (or just past) the target
+    return arc

@@ -7,7 +7,8 @@ the caller rounds the corners to the vehicle's turn radius and flies it.
   * expanding square (SS): from the datum, legs S, S, 2S, 2S, 3S, ... with 90-degree right turns,
     until the outermost tracks are within r_cam of the area's far edges.
   * sector search (VS): three triangles of side R through the datum, 120-degree right turns,
-    nine legs; seen area thins towards the rim, as the certificate will show.
+    nine legs; seen area thins towards the rim, so for a radius beyond 2 r_cam the pattern is
+    flown again turned (IAMSAR's second search at 30 degrees, generalised to k passes).
   * parallel track (PS) / creeping line (CS): straight tracks S apart, parallel to the area's
     major axis (PS) or to its minor axis (CS), at most S apart spread evenly, the first S/2 in, their ends
     r_cam*sqrt(1-gamma^2) in from the edge so the corners stay within r_cam.
@@ -67,17 +68,30 @@ def expanding_square(datum: Point, area: Polygon, r_cam: float, gamma: float, he
     return [(datum[0] + c * x - sn * y, datum[1] + sn * x + c * y) for x, y in pts]
 
 
-def sector(datum: Point, radius: float, heading: float) -> list[Point]:
-    """Nine legs: out, across, back through the datum, three times (each triangle 120 deg on)."""
+MAX_SECTOR_PASSES = 6  # radials every 10 degrees; what more passes would add the patch flies instead
+
+
+def sector_passes(radius: float, r_cam: float) -> int:
+    """How many sector patterns, each turned 60/k degrees on from the last, put every point of the
+    disc within r_cam of a radial leg: the farthest point sits R sin(30/k deg) from the nearest
+    radial. One for R <= 2 r_cam; two (the IAMSAR second search turned 30 degrees) up to about 3.9 r_cam."""
+    half = math.degrees(math.asin(min(1.0, r_cam / radius)))
+    return max(1, min(MAX_SECTOR_PASSES, math.ceil(30.0 / half - 1e-9)))
+
+
+def sector(datum: Point, radius: float, heading: float, passes: int = 1) -> list[Point]:
+    """Nine legs: out, across, back through the datum, three times (each triangle 120 deg on); with
+    `passes` > 1 the whole pattern again, each time turned 60/passes degrees."""
     pts = [datum]
-    h = heading
-    for _ in range(3):
-        for j in range(3):
-            ux, uy = _unit(h)
-            x, y = pts[-1]
-            pts.append((x + radius * ux, y + radius * uy))
-            if j < 2:  # the third leg ends at the datum: carry straight on through it
-                h += math.radians(120.0)  # +angle is a right turn with x north, y east
+    for k in range(passes):
+        h = heading + math.radians(60.0 * k / passes)
+        for _ in range(3):
+            for j in range(3):
+                ux, uy = _unit(h)
+                x, y = pts[-1]
+                pts.append((x + radius * ux, y + radius * uy))
+                if j < 2:  # the third leg ends at the datum: carry straight on through it
+                    h += math.radians(120.0)  # +angle is a right turn with x north, y east
     return pts
 
 

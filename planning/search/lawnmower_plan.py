@@ -8,6 +8,7 @@ time + flight time beats the heuristic's. The result says which planner was used
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
@@ -20,7 +21,7 @@ from shapely.ops import unary_union
 
 from planning.plan import Plan, Sample, UavPath
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
-from planning.search import lawnmower, tour
+from planning.search import lawnmower, patch, tour
 from planning.search.crossing import meets_obstacle
 from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline, timed
 from planning.search.routing import (
@@ -29,9 +30,9 @@ from planning.search.routing import (
     SearchPlanError,
     ends,
     flight_time,
+    known_region,
     path_with_visits,
     route,
-    route_margin,
     transit,
 )
 from planning.search.separation import closest_approach
@@ -57,10 +58,9 @@ def free_lanes(problem: Problem, lanes: list[list[Point]],
                limits: Limits) -> tuple[list[list[Point]], list[Point]]:
     """The lanes without the waypoints a UAV cannot fly over (inside a known obstacle grown by the
     routing margin), and those left out; a lane an obstacle cuts in two becomes two lanes."""
-    obstacles = [o.shape.buffer(route_margin(limits)) for o in problem.known_obstacles]
-    if not obstacles:
+    blocked = patch.blocked_region(problem, limits)
+    if blocked is None:
         return lanes, []
-    blocked = unary_union(obstacles)
     kept: list[list[Point]] = []
     dropped: list[Point] = []
     for lane in lanes:
@@ -76,6 +76,22 @@ def free_lanes(problem: Problem, lanes: list[list[Point]],
         if run:
             kept.append(run)
     return kept, dropped
+
+
+def _patch_lanes(problem: Problem, spec: SearchSpec, lanes: list[list[Point]],
+                 limits: Limits) -> list[list[Point]]:
+    """Runs of extra waypoints over what the lanes cut by obstacles leave unseen, chained
+    nearest-first from the last lane's end (the lanes as flown in order, legs between them routed)."""
+    flown: list[Point] = []
+    for lane in lanes:
+        start = flown[-1] if flown else lane[0]
+        flown.extend(route(start, lane[0], problem, limits)[1:] if flown else [lane[0]])
+        flown.extend(lane[1:])
+    miss = patch.unseen([flown], problem, spec, limits)
+    runs = patch.patch_stops(miss, problem, spec, limits)
+    if not runs:
+        return []
+    return patch.chain(runs, flown[-1])
 
 
 def _routed(stops: list[Point], problem: Problem, limits: Limits) -> list[Point]:
@@ -147,7 +163,8 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
         if spec.order == "free":
             orders.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
                            for (s, b), sh in zip(uav_ends, shares, strict=True)])
-    styles = {"fly-over": flyover_polyline, "fly-by": rounded_polyline}
+    styles = {"fly-over": functools.partial(flyover_polyline, avoid=known_region(problem)),
+              "fly-by": rounded_polyline}
     flown, labels, used = [], [], []
     for order in orders:
         for name, corners in styles.items():
@@ -248,6 +265,8 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
                time_limit: float | None) -> tuple[list[UavPath], dict[str, Any], Plan | None]:
     t0 = clock()
     lanes, dropped = free_lanes(problem, lawnmower.lanes(spec.area, spec.camera_range, spec.gamma), limits)
+    extra = _patch_lanes(problem, spec, lanes, limits) if dropped else []
+    lanes = lanes + extra
     wps = [p for lane in lanes for p in lane]
     notes, reason = _turn_check(spec, limits, lawnmower.spacing(spec.camera_range, spec.gamma))
     if reason:
@@ -257,6 +276,9 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
     if dropped:
         notes.append(f"{len(dropped)} search waypoint(s) inside known obstacles left out; the tour goes "
                      "around the obstacles and the coverage figure shows what the camera still saw")
+    if extra:
+        notes.append(f"{sum(map(len, extra))} search waypoint(s) added around the obstacles to see what "
+                     "the cut lanes leave unseen")
     heur, shares, how = _heuristic_tour(problem, spec, lanes, limits)
     heur_time = clock() - t0
     heur_flight = flight_time(heur)

@@ -10,10 +10,11 @@ from shapely.geometry import LineString
 
 from planning.plan import UavPath
 from planning.problem import Problem
-from planning.search import iamsar, spiral, tour
+from planning.search import iamsar, patch, spiral, tour
 from planning.search.crossing import meets_obstacle
+from planning.search.detour import detour
 from planning.search.flight import Limits, Track, flyover_polyline, line, rounded_polyline, timed
-from planning.search.routing import SAMPLE_DT, ends, route
+from planning.search.routing import SAMPLE_DT, ends, known_region, route
 from planning.search.spec import SearchSpec
 
 
@@ -41,7 +42,7 @@ def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[T
         if spec.pattern == "expanding_square":
             pts = iamsar.expanding_square(centre, spec.area, r, g, h)
         else:
-            pts = iamsar.sector(centre, spec.radius, h)
+            pts = iamsar.sector(centre, spec.radius, h, iamsar.sector_passes(spec.radius, r))
     else:
         pts = iamsar.parallel_tracks(spec.area, r, g, along_major=spec.pattern == "parallel_track")
     # Turn points flown fly-by (corners cut by the turn arc) or fly-over (through each, turning
@@ -90,7 +91,8 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
             # If that turn's loop meets an obstacle, a rounded corner (slowing to turn) instead.
             lead_in = tuple(map(float, piece.xy[-2])) if len(piece.xy) > 1 else p1
             way = [lead_in, *route(p1, base, problem, limits)]
-            tries = [flyover_polyline(way, limits), rounded_polyline(way, limits)]
+            tries = [flyover_polyline(way, limits, avoid=known_region(problem)),
+                     rounded_polyline(way, limits)]
             back = next((t for t in tries if not _blocked(t, problem)), tries[0])
             back = Track(back.xy[1:], back.v_limit[1:]) if len(back.xy) > 1 else back
         d0 = piece.xy[1] - piece.xy[0] if len(piece.xy) > 1 else np.array([1.0, 0.0])
@@ -112,3 +114,27 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
         samples = timed(full, limits, SAMPLE_DT, mass=problem.vehicle.mass)
         paths.append(UavPath(name=u.name, samples=tuple(samples), arrival_index=len(samples) - 1))
     return paths
+
+
+def with_patches(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[Track, int]:
+    """The track extended by stops over what it leaves unseen (planning/search/patch.py), flown
+    on from its end (a fly-over turn off its last heading, legs routed around known obstacles),
+    and how many stops were added."""
+    miss = patch.unseen([trk.xy], problem, spec, limits)
+    runs = patch.patch_stops(miss, problem, spec, limits)
+    if not runs or len(trk.xy) < 2:
+        return trk, 0
+    end = tuple(map(float, trk.xy[-1]))
+    stops = [p for run in patch.chain(runs, end) for p in run]
+    way = [end]
+    for p in stops:
+        way.extend(route(way[-1], p, problem, limits)[1:])
+    lead_in = tuple(map(float, trk.xy[-2]))
+    # The ring stops lie just outside the routing margin, well inside the band detour() cuts
+    # out, so detour() is the last resort, for when neither way of joining the stops is clear.
+    tries = [flyover_polyline([lead_in, *way], limits, avoid=known_region(problem)),
+             rounded_polyline([lead_in, *way], limits)]
+    more = next((t for t in tries if not _blocked(t, problem)), None)
+    if more is None:
+        more, _ = detour(tries[0], problem, limits)
+    return trk + Track(more.xy[1:], more.v_limit[1:]), len(stops)

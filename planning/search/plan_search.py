@@ -19,7 +19,7 @@ from planning.search import spiral
 from planning.search.coverage import certify
 from planning.search.detour import detour
 from planning.search.lawnmower_plan import Solver, plan_lawnmower
-from planning.search.pattern_plan import fly_pattern, pattern_track
+from planning.search.pattern_plan import fly_pattern, pattern_track, with_patches
 from planning.search.routing import SAMPLE_DT, SearchPlanError, flight_time, limits_of
 from planning.search.separation import closest_approach, separate
 from planning.search.spec import SearchSpec
@@ -62,6 +62,10 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
             info.setdefault("notes", []).append(
                 f"the pattern goes around known obstacles in {detours} place(s); the coverage figure "
                 "shows what the camera still saw")
+        trk, added = with_patches(trk, problem, spec, limits)
+        if added:
+            info.setdefault("notes", []).append(
+                f"{added} stop(s) added after the pattern to see what it left unseen")
         paths = fly_pattern(problem, trk, limits)
         info["planner_used"] = "heuristic"
         info["plan_time_s"] = clock() - t0

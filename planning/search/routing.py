@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
 import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon
+from shapely.geometry import Point as ShapelyPoint
+from shapely.geometry.base import BaseGeometry
+from shapely.ops import unary_union
 
+from planning.geometry import enlarge
 from planning.plan import Sample, UavPath, Visit
 from planning.problem import Problem
 from planning.search.flight import Limits, Track, rounded_polyline
@@ -39,11 +46,48 @@ def route_margin(limits: Limits) -> float:
 
 
 def route(a: Point, b: Point, problem: Problem, limits: Limits) -> list[Point]:
-    """Corner points from a to b: line of sight, or the shortest way around known obstacles."""
-    polys = [o.polygon for o in problem.known_obstacles]
+    """Corner points from a to b: line of sight, or the shortest way around known obstacles.
+
+    A base (or a start) closer to an obstacle than the routing margin is a legal place to take
+    off from; the route then keeps a margin a little less than the base's own distance, so it can
+    leave it, instead of finding no way at all."""
+    polys = tuple(o.polygon for o in problem.known_obstacles)
     if not polys or math.dist(a, b) < 1e-6:
         return [a, b]
-    return shortest_path(a, b, polys, margin=route_margin(limits))
+    margin = leaving_margin(a, b, polys, route_margin(limits))
+    if not _grown(polys, margin).intersects(LineString([a, b])):
+        return [a, b]  # in sight: the visibility graph would give the same, a thousand times slower
+    return shortest_path(a, b, polys, margin=margin)
+
+
+@functools.lru_cache(maxsize=64)
+def _grown(polys: tuple[tuple[Point, ...], ...], margin: float) -> BaseGeometry:
+    """The obstacles grown (mitred, as the visibility graph grows them) by `margin`, as one
+    prepared region; a tour routes thousands of legs among the same few obstacles."""
+    region = unary_union([Polygon(enlarge(p, margin) if margin > 0 else p) for p in polys])
+    shapely.prepare(region)
+    return region
+
+
+def leaving_margin(a: Point, b: Point, polys: tuple[tuple[Point, ...], ...], margin: float) -> float:
+    """`margin`, or the largest of a few smaller ones that leaves a and b outside every obstacle
+    grown by it (a base next to an obstacle)."""
+    ends = [ShapelyPoint(a), ShapelyPoint(b)]
+    for f in (1.0, 0.7, 0.5, 0.35, 0.25, 0.15, 0.1, 0.05):
+        region = _grown(polys, f * margin)
+        if not any(region.contains(e) for e in ends):
+            return f * margin
+    return 0.0
+
+
+def known_region(problem: Problem) -> BaseGeometry | None:
+    """The known obstacles as one region, grown by a metre (what turns must keep out of)."""
+    shapes = [o.shape for o in problem.known_obstacles]
+    if not shapes:
+        return None
+    region = unary_union(shapes).buffer(1.0)
+    shapely.prepare(region)  # tested against every turn of a tour
+    return region
 
 
 def transit(a: Point, b: Point, problem: Problem, limits: Limits) -> Track:

@@ -73,7 +73,7 @@ def test_spiral_and_expanding_square_go_around_obstacles_on_their_track():
               "camera_range": 100.0}
     for spec in (spiral, square):
         bare = plan_search(make_problem((0.0, 0.0)), parse_search(spec))
-        s = bare.uavs[0].samples[2 * len(bare.uavs[0].samples) // 3]  # a block on the pattern itself
+        s = bare.uavs[0].samples[len(bare.uavs[0].samples) // 2]  # a block on the pattern itself
         problem = with_obstacles(make_problem((0.0, 0.0)), (s.x - 30.0, s.y - 30.0, s.x + 30.0, s.y + 30.0))
         assert not check_plan(bare, [o.polygon for o in problem.obstacles]).safe
         plan = plan_search(problem, parse_search(spec))

@@ -1,0 +1,139 @@
+"""Search scenarios that once failed in bench/search_robustness.py, each cut down to its cause."""
+
+import dataclasses
+import math
+
+import numpy as np
+from shapely.geometry import LineString, Point
+
+from planning.problem import Obstacle, Uav
+from planning.safety import check_plan
+from planning.search import iamsar, patch
+from planning.search.detour import lead_in_m
+from planning.search.flight import Limits, Track, flyover_polyline, line, timed
+from planning.search.plan_search import plan_search
+from planning.search.routing import known_region, limits_of, route, route_margin
+from planning.search.spec import parse_search
+from tests.planning.search.conftest import make_problem
+
+
+def with_boxes(problem, *boxes):
+    blocks = tuple(Obstacle(polygon=((x0, y0), (x1, y0), (x1, y1), (x0, y1))) for x0, y0, x1, y1 in boxes)
+    return dataclasses.replace(problem, obstacles=blocks)
+
+
+def seeable(problem, spec):
+    """Coverage no plan can beat: what lies deeper than r_cam inside a grown obstacle is out of sight."""
+    blind = patch.blind_region(problem, spec, limits_of(problem))
+    return 1.0 - (blind.area / spec.area.area if blind is not None else 0.0)
+
+
+def test_a_track_of_no_length_is_one_sample_at_rest():
+    # A UAV the share gives nothing to flies start -> base on the spot (IndexError before).
+    limits = Limits(v_max=20.0, v_min=5.0, accel=15.0 / 2.8)
+    samples = timed(line((5.0, 7.0), (5.0, 7.0), limits), limits, 1.0)
+    assert len(samples) == 1 and (samples[0].x, samples[0].y, samples[0].vx) == (5.0, 7.0, 0.0)
+
+
+def test_a_uav_far_away_with_no_share_stays_on_its_base():
+    problem = make_problem((0.0, 0.0), (-20000.0, 0.0))
+    plan = plan_search(problem, parse_search({"pattern": "creeping_line", "area": [0.0, 50.0, 600.0, 450.0],
+                                              "camera_range": 150.0}))
+    far = plan.uavs[1]
+    assert all(math.dist((s.x, s.y), (-20000.0, 0.0)) < 1e-9 for s in far.samples)
+    assert plan.safe and plan.extra["coverage"]["fraction"] >= 0.99
+
+
+def test_a_wide_turning_vehicle_keeps_the_lanes_an_obstacle_does_not_touch():
+    # 1.5 N: turn radius 933 m. The way around the block used to start and end a full turn radius
+    # before and after it, cutting out the neighbouring passes: 74 % coverage.
+    problem = with_boxes(make_problem((1177.6, -325.3), f_max=1.5), (659.9, 1207.1, 988.1, 1316.7))
+    spec = parse_search({"pattern": "parallel_track", "area": [122.5, -382.9, 1241.4, 1864.4],
+                         "camera_range": 124.0, "gamma": 0.6})
+    assert lead_in_m(limits_of(problem)) < limits_of(problem).turn_radius() / 3
+    plan = plan_search(problem, spec)
+    assert plan.safe, plan.extra["safety"]
+    assert plan.extra["coverage"]["fraction"] >= 0.99 * seeable(problem, spec)
+
+
+def test_the_camera_sees_round_an_obstacle_in_the_lanes():
+    # Lanes cut by the block lose the strip the camera could see from its far side; the patch
+    # flies the ring just outside the routing margin and adds waypoints for it.
+    problem = with_boxes(make_problem((0.0, 0.0)), (250.0, 250.0, 400.0, 400.0))
+    spec = parse_search({"area": [0.0, 0.0, 700.0, 700.0], "camera_range": 60.0, "gamma": 0.8,
+                         "planner": "heuristic"})
+    plan = plan_search(problem, spec)
+    assert plan.safe, plan.extra["safety"]
+    assert any("added around the obstacles" in n for n in plan.extra["notes"])
+    assert plan.extra["coverage"]["fraction"] >= 0.99 * seeable(problem, spec)
+
+
+def test_a_pattern_detour_is_followed_by_a_patch_for_what_it_missed():
+    # The expanding square's way around the block kept 96 % of the area in sight before.
+    problem = with_boxes(make_problem((0.0, 0.0)), (300.0, 250.0, 500.0, 300.0))
+    spec = parse_search({"pattern": "expanding_square", "area": [0.0, 0.0, 800.0, 600.0],
+                         "camera_range": 60.0})
+    plan = plan_search(problem, spec)
+    assert plan.safe, plan.extra["safety"]
+    assert any("stop(s) added after the pattern" in n for n in plan.extra["notes"])
+    assert plan.extra["coverage"]["fraction"] >= 0.99 * seeable(problem, spec)
+
+
+def test_a_base_closer_to_an_obstacle_than_the_routing_margin_can_take_off():
+    # 1.5 N: routing margin 93 m; the base is 40 m from the block ("start lies inside obstacle 0
+    # grown by the 93.3 m margin" before).
+    problem = with_boxes(make_problem((0.0, 0.0), f_max=1.5), (40.0, -100.0, 200.0, 100.0))
+    limits = limits_of(problem)
+    assert route_margin(limits) > 40.0
+    corners = route((0.0, 0.0), (400.0, 0.0), problem, limits)
+    assert not LineString(corners).intersects(problem.obstacles[0].shape.buffer(-1e-6))
+    spec = parse_search({"pattern": "expanding_square", "center": [600.0, 0.0], "radius": 300.0,
+                         "camera_range": 200.0})
+    plan = plan_search(problem, spec)
+    assert plan.safe, plan.extra["safety"]
+    assert plan.extra["coverage"]["fraction"] >= 0.99
+
+
+def test_a_stop_next_to_an_obstacle_corner_is_left_out_like_the_routes_see_it():
+    # Routes grow obstacles with mitred corners; a waypoint 1.2 margins off a corner, diagonally,
+    # is outside a round buffer but inside the grown obstacle a route cannot start from.
+    problem = with_boxes(make_problem((0.0, 0.0)), (100.0, 100.0, 200.0, 200.0))
+    limits = limits_of(problem)
+    m = route_margin(limits)
+    corner = Point(200.0 + 1.2 * m / math.sqrt(2), 200.0 + 1.2 * m / math.sqrt(2))
+    assert not problem.obstacles[0].shape.buffer(m).contains(corner)
+    assert patch.blocked_region(problem, limits).contains(corner)
+
+
+def test_a_sector_wider_than_the_camera_is_flown_again_turned():
+    assert iamsar.sector_passes(200.0, 100.0) == 1
+    assert iamsar.sector_passes(300.0, 100.0) == 2  # IAMSAR's second search, turned 30 degrees
+    pts = iamsar.sector((0.0, 0.0), 300.0, 0.0, passes=2)
+    assert len(pts) == 19 and math.dist(pts[9], (0.0, 0.0)) < 1e-9
+    plan = plan_search(make_problem((0.0, 0.0)), parse_search(
+        {"pattern": "sector", "center": [700.0, 0.0], "radius": 500.0, "camera_range": 120.0}))
+    assert plan.extra["coverage"]["fraction"] >= 0.99  # one pass saw 57 % of such discs
+
+
+def test_a_fly_over_turn_tightens_instead_of_swinging_into_an_obstacle():
+    limits = Limits(v_max=20.0, v_min=5.0, accel=15.0 / 2.8)  # turn radius 93 m
+    # Flying north past (0, 0) to a point behind to the west: the wide left turn crosses the block.
+    pts = [(-300.0, 0.0), (0.0, 0.0), (-60.0, -150.0)]
+    problem = with_boxes(make_problem((0.0, 0.0)), (20.0, -140.0, 70.0, -60.0))
+    problem = dataclasses.replace(problem, uavs=(Uav(name="u", start=(-300.0, 0.0, 0.0, 0.0)),))
+    block = problem.obstacles[0].shape
+    wide = flyover_polyline(pts, limits)
+    assert LineString(wide.xy).intersects(block)
+    tight = flyover_polyline(pts, limits, avoid=known_region(problem))
+    assert not LineString(tight.xy).intersects(block)
+    assert np.min(tight.v_limit) < limits.v_max  # the tighter turn is flown slower
+    assert isinstance(tight, Track)
+
+
+def test_obstacles_near_the_lanes_stay_clear_of_fly_over_turns():
+    problem = with_boxes(make_problem((0.0, 0.0)), (310.0, 430.0, 500.0, 560.0))
+    spec = parse_search({"area": [0.0, 0.0, 600.0, 800.0], "camera_range": 66.0, "gamma": 0.86,
+                         "planner": "heuristic"})
+    plan = plan_search(problem, spec)
+    assert check_plan(plan, [o.polygon for o in problem.obstacles]).safe
+    assert plan.extra["coverage"]["fraction"] >= 0.99 * seeable(problem, spec)  # 98.4 % before
