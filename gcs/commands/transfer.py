@@ -17,7 +17,7 @@ from gcs.transfer.base import TransferConfig
 from gcs.transfer.compare import compare
 from gcs.transfer.results import MISSION_TYPE_NAME
 from gcs.transfer.session import TransactionalUpload
-from missions.formats import MissionFileError, read_mission_file, write_mission_file
+from missions.formats import MissionFileError, qgc_plan, read_mission_file, write_mission_file
 from missions.items import MissionSet
 
 TYPES = {"mission": (0,), "fence": (1,), "rally": (2,), "all": (0, 1, 2)}
@@ -91,8 +91,11 @@ def _options(args: argparse.Namespace) -> ConnectOptions:
 
 
 def cmd_upload(args: argparse.Namespace) -> int:
+    document = None
     try:
         mission_set = read_mission_file(args.file)
+        if Path(args.file).suffix.lower() == ".plan":
+            document = qgc_plan.parse_document(Path(args.file).read_text(encoding="utf-8"))
     except MissionFileError as exc:
         raise GcsError(f"Cannot read the mission file: {str(exc).rstrip('.')}.") from exc
     except OSError as exc:
@@ -101,6 +104,13 @@ def cmd_upload(args: argparse.Namespace) -> int:
     started = time.monotonic()
     try:
         with open_backend(_options(args)) as backend:
+            if document is not None:
+                try:
+                    mission_set, note = qgc_plan.for_autopilot(document, backend.autopilot)
+                except MissionFileError as exc:
+                    raise GcsError(f"Cannot upload {args.file}: {exc.message}.") from exc
+                if note:
+                    print(f"Note: {note}.", file=sys.stderr)
             session = TransactionalUpload(
                 backend, state_dir=Path(args.state_dir), attempts=args.attempts, progress=bars,
                 say=lambda text: print(text, file=sys.stderr),

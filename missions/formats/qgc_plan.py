@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from missions.commands import (
@@ -132,6 +132,34 @@ def parse_document(text: str) -> QgcPlan:
     return QgcPlan(mission_set=MissionSet(mission=tuple(items), fence=tuple(fence), rally=tuple(rally)),
                    firmware_type=firmware, vehicle_type=vehicle, cruise_speed_m_s=cruise,
                    hover_speed_m_s=hover, home=home)
+
+
+def for_autopilot(doc: QgcPlan, autopilot: str) -> tuple[MissionSet, str | None]:
+    """The plan's mission laid out for the vehicle's autopilot, and a sentence when it had to change.
+
+    A .plan says which layout it holds (firmwareType): ArduPilot's seq 0 is home, PX4's is the first
+    item. Sent to the other kind of vehicle as it is, an ArduPilot vehicle would overwrite the first
+    real item with its home (and the read-back would still match), a PX4 one would fly to home
+    first. QGroundControl converts the same way when it uploads.
+    """
+    ms = doc.mission_set
+    ardupilot_file = doc.firmware_type == MAV_AUTOPILOT_ARDUPILOTMEGA
+    if autopilot == "ardupilot" and not ardupilot_file:
+        if doc.home is None:
+            raise MissionFileError("the plan has no plannedHomePosition, which an ArduPilot vehicle needs as "
+                                   "mission item 0", line=1, field="mission.plannedHomePosition")
+        lat, lon, alt = doc.home
+        home = RawItem(seq=0, frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_WAYPOINT, x=_int7(lat),
+                       y=_int7(lon), z=alt)
+        mission = (home, *(replace(i, seq=i.seq + 1) for i in ms.mission))
+        note = (f"the plan is laid out for firmwareType {doc.firmware_type}; its plannedHomePosition goes "
+                "first as ArduPilot's home item")
+    elif autopilot == "px4" and ardupilot_file and ms.mission:
+        mission = tuple(replace(i, seq=i.seq - 1) for i in ms.mission[1:])
+        note = "the plan is laid out for ArduPilot; its home item (seq 0) is not sent to PX4"
+    else:
+        return ms, None
+    return MissionSet(mission=mission, fence=ms.fence, rally=ms.rally), note
 
 
 def dump(mission_set: MissionSet, *, firmware_type: int = MAV_AUTOPILOT_ARDUPILOTMEGA,

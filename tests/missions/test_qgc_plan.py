@@ -202,3 +202,20 @@ def test_survey_complex_items_are_read_as_their_simple_items():
     with pytest.raises(MissionFileError) as info:
         qgc_plan.parse(json.dumps(doc, indent=1))
     assert info.value.field == "mission.items[2].TransectStyleComplexItem.Items[1].command"
+
+
+def test_for_autopilot_moves_home_in_or_out_and_needs_one_for_ardupilot():
+    ms = _mission_set()
+    ardupilot = qgc_plan.parse_document(qgc_plan.dump(ms))
+    same, note = qgc_plan.for_autopilot(ardupilot, "ardupilot")
+    assert note is None and _same_set(same, ms)
+    px4, note = qgc_plan.for_autopilot(ardupilot, "px4")
+    assert "not sent to PX4" in note and raw_items_equal(
+        px4.mission, [RawItem(**{**vars(i), "seq": i.seq - 1}) for i in ms.mission[1:]])
+    px4_file = qgc_plan.dump(px4, firmware_type=12, home=ardupilot.home)
+    back, note = qgc_plan.for_autopilot(qgc_plan.parse_document(px4_file), "ardupilot")
+    assert "plannedHomePosition goes first" in note and _same_set(back, ms)
+    doc = json.loads(qgc_plan.dump(px4, firmware_type=12, home=ardupilot.home))
+    del doc["mission"]["plannedHomePosition"]
+    with pytest.raises(MissionFileError, match="plannedHomePosition"):
+        qgc_plan.for_autopilot(qgc_plan.parse_document(json.dumps(doc)), "ardupilot")

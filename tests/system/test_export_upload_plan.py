@@ -30,3 +30,24 @@ def test_an_exported_mission_uploads_with_its_fence_and_rally(tmp_path, capsys, 
         assert f"{len(ms.mission)} mission items, 9 fence items, 1 rally points items" in said
         for mission_type, items in ((0, ms.mission), (1, ms.fence), (2, ms.rally)):
             assert compare(items, sim.mission(mission_type), autopilot=autopilot) == [], mission_type
+
+
+@pytest.mark.parametrize(("file_for", "vehicle"), [("px4", "ardupilot"), ("ardupilot", "px4")])
+def test_a_plan_for_the_other_autopilot_is_converted_not_misread(tmp_path, capsys, file_for, vehicle):
+    # A PX4 .plan has no home item: sent as it is, ArduPilot would overwrite its takeoff with home
+    # (and read back "the same"); an ArduPilot .plan's home item would be PX4's first waypoint.
+    source = tmp_path / "plan.json"
+    source.write_text(PLAN.to_json())
+    out = tmp_path / "m.plan"
+    assert main(["export", str(source), "--out", str(out), "--autopilot", file_for, "--no-fence"]) == 0
+    in_file = read_mission_file(out).mission
+    with Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", autopilot=vehicle, boot_no_space_s=0)) as sim:
+        assert main(["upload", str(out), "--connect", sim.connect_url, "--state-dir", str(tmp_path / "state"),
+                     *FAST]) == 0
+        assert "Note: the plan is laid out for" in capsys.readouterr().err
+        stored = sim.mission(0)
+    takeoff = [i for i in stored if i.command == 22]
+    assert len(takeoff) == 1 and (takeoff[0].x, takeoff[0].y) == (in_file[int(file_for == "ardupilot")].x,
+                                                                  in_file[int(file_for == "ardupilot")].y)
+    real_items = [i.command for i in in_file if not (i.seq == 0 and file_for == "ardupilot")]
+    assert [i.command for i in stored[int(vehicle == "ardupilot"):]] == real_items
