@@ -183,7 +183,12 @@ def _convert_file(source: Path, out: Path, fmt: str) -> int:
         home = _home_of(source, ms)
         firmware = 3  # a .waypoints file is ArduPilot's, home on line 0
         if source.suffix.lower() == ".plan":
-            firmware = qgc_plan.parse_document(source.read_text(encoding="utf-8")).firmware_type
+            document = qgc_plan.parse_document(source.read_text(encoding="utf-8"))
+            firmware = document.firmware_type
+            if fmt == "waypoints":  # line 0 of a WPL file is home: a PX4 plan gets its planned home there
+                ms, note = qgc_plan.for_autopilot(document, "ardupilot")
+                if note:
+                    print(f"{source.name}: {note}.", file=sys.stderr)
         if fmt in ("plan", "waypoints"):
             options: dict[str, Any] = {}
             if fmt == "plan":

@@ -222,3 +222,15 @@ def test_loiter_and_speed_options_reach_the_mission(tmp_path):
     for bad in (["--loiter-time", "45", "--loiter-turns", "2"],
                 ["--loiter-turns", "2", "--loiter-radius", "0"]):
         assert main(["export", str(source), "--out", str(out), *bad]) == 1
+
+
+def test_a_px4_plan_becomes_waypoints_with_its_planned_home_on_line_0(plan_json, tmp_path, capsys):
+    px4 = tmp_path / "px4.plan"
+    assert main(["export", str(plan_json), "--out", str(px4), "--autopilot", "px4"]) == 0
+    assert main(["export", str(px4), "--out", str(tmp_path / "m.waypoints")]) == 0
+    assert "plannedHomePosition goes first" in capsys.readouterr().err
+    wpl = read_mission_file(tmp_path / "m.waypoints").mission
+    assert (wpl[0].command, wpl[0].frame) == (16, 0)
+    assert (wpl[0].lat_deg, wpl[0].lon_deg, wpl[0].z) == (PLAN.home.lat, PLAN.home.lon, PLAN.home.alt)
+    shifted = [dataclasses.replace(i, seq=i.seq + 1) for i in read_mission_file(px4).mission]
+    assert raw_items_equal(wpl[1:], shifted)
