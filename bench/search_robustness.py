@@ -145,7 +145,7 @@ def scenario(seed: int, *, milp: bool) -> Case:
         search["target_speed"] = round(rng.uniform(0.2, 1.5), 2)
     agile = rng.random() < 0.6
     planner = "heuristic"
-    if milp and pattern == "lawnmower" and seed % 7 == 3:
+    if milp and pattern == "lawnmower" and seed % 4 == 0:
         planner = "auto"
     search["planner"] = planner
 

@@ -13,8 +13,9 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from shapely import contains_xy
+from shapely import contains_xy, make_valid
 from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
 from planning.plan import UavPath
@@ -31,6 +32,27 @@ class Coverage:
 
     def to_dict(self) -> dict[str, float | None]:
         return asdict(self)
+
+
+FOOTPRINT_CHUNK = 256  # points per buffered piece of a path
+
+
+def footprint(xy: Sequence[tuple[float, float]] | np.ndarray, r_cam: float,
+              quad_segs: int = 32) -> BaseGeometry:
+    """The ground within r_cam of the polyline through `xy`.
+
+    Buffered in overlapping pieces and united: GEOS's buffer of one long polyline that crosses and
+    doubles back on itself (an expanding square's legs, a detour) can come back invalid and too
+    large (measured: 11.75 km2 instead of 11.25, hiding a 0.3 km2 gap), the pieces' union does not."""
+    pts = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if len(pts) == 0:
+        return Polygon()
+    if len(pts) == 1:
+        return Point(pts[0]).buffer(r_cam, quad_segs=quad_segs)
+    parts = [LineString(pts[i:i + FOOTPRINT_CHUNK + 1]).buffer(r_cam, quad_segs=quad_segs)
+             for i in range(0, len(pts) - 1, FOOTPRINT_CHUNK)]
+    out = unary_union(parts)
+    return out if out.is_valid else make_valid(out)
 
 
 def _densified(path: UavPath, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -52,11 +74,7 @@ def certify(paths: Sequence[UavPath], area: Polygon, r_cam: float, *, cells: int
     """The certificate for the UAV paths flown over `area` with a camera of range r_cam."""
     if r_cam <= 0:
         raise ValueError("camera range must be > 0")
-    footprints = []
-    for p in paths:
-        pts = [(s.x, s.y) for s in p.samples]
-        geom = LineString(pts) if len(pts) > 1 else Point(pts[0])
-        footprints.append(geom.buffer(r_cam, quad_segs=32))
+    footprints = [footprint([(s.x, s.y) for s in p.samples], r_cam) for p in paths if p.samples]
     seen = unary_union(footprints).intersection(area) if footprints else Polygon()
     area_m2 = float(area.area)
 

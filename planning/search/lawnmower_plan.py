@@ -22,6 +22,7 @@ from shapely.ops import unary_union
 from planning.plan import Plan, Sample, UavPath
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
 from planning.search import lawnmower, patch, tour
+from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
 from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline, timed
 from planning.search.routing import (
@@ -125,8 +126,8 @@ def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, 
 
 
 def _seen_fraction(paths: Sequence[UavPath], spec: SearchSpec) -> float:
-    lines = [LineString([(s.x, s.y) for s in p.samples]) for p in paths if len(p.samples) > 1]
-    seen = unary_union([ln.buffer(spec.camera_range, quad_segs=8) for ln in lines])
+    seen = unary_union([footprint([(s.x, s.y) for s in p.samples], spec.camera_range, quad_segs=8)
+                        for p in paths if p.samples])
     return float(seen.intersection(spec.area).area / spec.area.area)
 
 

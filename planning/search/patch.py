@@ -18,14 +18,14 @@ import math
 from collections.abc import Sequence
 
 from shapely import contains_xy
-from shapely.geometry import LineString, Polygon
-from shapely.geometry import Point as ShapelyPoint
+from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
 from planning.geometry import enlarge
 from planning.problem import Problem
 from planning.search import lawnmower
+from planning.search.coverage import footprint
 from planning.search.flight import Limits
 from planning.search.routing import Point, route_margin
 from planning.search.spec import SearchSpec
@@ -52,8 +52,7 @@ def blind_region(problem: Problem, spec: SearchSpec, limits: Limits) -> BaseGeom
 
 
 def seen_by(lines: Sequence[Sequence[Point]], r_cam: float) -> BaseGeometry:
-    return unary_union([LineString(xy).buffer(r_cam, quad_segs=8) if len(xy) > 1 else
-                        ShapelyPoint(xy[0]).buffer(r_cam, quad_segs=8) for xy in lines if len(xy)])
+    return unary_union([footprint(xy, r_cam, quad_segs=8) for xy in lines if len(xy)])
 
 
 def unseen(lines: Sequence[Sequence[Point]], problem: Problem, spec: SearchSpec,

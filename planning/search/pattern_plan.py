@@ -6,11 +6,11 @@ import math
 from typing import Any
 
 import numpy as np
-from shapely.geometry import LineString
 
 from planning.plan import UavPath
 from planning.problem import Problem
 from planning.search import iamsar, patch, spiral, tour
+from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
 from planning.search.detour import detour
 from planning.search.flight import Limits, Track, flyover_polyline, line, rounded_polyline, timed
@@ -56,7 +56,7 @@ def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[T
 
 
 def _seen(trk: Track, spec: SearchSpec) -> float:
-    foot = LineString(trk.xy).buffer(spec.camera_range, quad_segs=8)
+    foot = footprint(trk.xy, spec.camera_range, quad_segs=8)
     return float(foot.intersection(spec.area).area / spec.area.area)
 
 

@@ -137,3 +137,23 @@ def test_obstacles_near_the_lanes_stay_clear_of_fly_over_turns():
     plan = plan_search(problem, spec)
     assert check_plan(plan, [o.polygon for o in problem.obstacles]).safe
     assert plan.extra["coverage"]["fraction"] >= 0.99 * seeable(problem, spec)  # 98.4 % before
+
+
+def test_the_certificate_agrees_with_a_point_check_where_one_long_buffer_goes_wrong():
+    # An expanding square over an L with two blocks (1.5 N): GEOS's buffer of the whole track
+    # came back invalid and 0.5 km2 too large, so the patch saw no gap and the plan missed 6 %.
+    polygon = [[62.2, 207.2], [2810.4, 207.2], [2810.4, 1617.9], [907.4, 1617.9], [907.4, 2287.8],
+               [62.2, 2287.8]]
+    problem = with_boxes(make_problem((2496.4, -493.4), f_max=1.5), (2165.9, 79.1, 2507.9, 463.5),
+                         (209.6, 225.6, 598.2, 371.2))
+    spec = parse_search({"pattern": "expanding_square", "polygon": polygon, "camera_range": 354.8,
+                         "gamma": 0.99})
+    plan = plan_search(problem, spec)
+    flown = LineString([(s.x, s.y) for s in plan.uavs[0].samples])
+    x0, y0, x1, y1 = spec.area.bounds
+    gx, gy = np.meshgrid(np.linspace(x0, x1, 120), np.linspace(y0, y1, 120))
+    spots = [Point(x, y) for x, y in zip(gx.ravel(), gy.ravel(), strict=True)]
+    inside = [p for p in spots if spec.area.contains(p)]
+    seen = sum(flown.distance(p) <= 354.8 for p in inside) / len(inside)
+    assert abs(plan.extra["coverage"]["fraction"] - seen) < 0.01
+    assert seen >= 0.99
