@@ -96,7 +96,8 @@ def _around(ends: list[Point], polys: list, limits: Limits) -> Track:
             return around
     if not corners:
         raise NoPathError(f"no way around the obstacles from {ends[2]} to {ends[3]} on the pattern")
-    return flyover_polyline(corners, limits)
+    # Flown over, each turn tightened (slowing down) where it would swing into an obstacle.
+    return flyover_polyline(corners, limits, avoid=unary_union(polys).buffer(CHORD_ALLOWANCE_M))
 
 
 def _flown(trk: Track, limits: Limits) -> list[Point] | np.ndarray:

@@ -157,3 +157,17 @@ def test_the_certificate_agrees_with_a_point_check_where_one_long_buffer_goes_wr
     seen = sum(flown.distance(p) <= 354.8 for p in inside) / len(inside)
     assert abs(plan.extra["coverage"]["fraction"] - seen) < 0.01
     assert seen >= 0.99
+
+
+def test_a_detour_flown_over_its_corners_keeps_its_turns_out_of_the_obstacle():
+    # Sector search over a thin rotated polygon (15 N, four blocks): no rounded way round the
+    # third block stayed clear, and the fly-over fallback swung 4 m into it.
+    polygon = [[-413.3, -52.0], [-733.6, 188.8], [-1685.6, -1077.1], [-1577.9, -1158.0],
+               [-2106.7, -1861.2], [-1894.1, -2021.1]]
+    problem = with_boxes(make_problem((-1622.1, -1587.9), (-562.1, 1847.8)),
+                         (-490.4, 1983.2, -371.7, 2075.4), (-2044.7, -1749.2, -1830.1, -1557.6),
+                         (-1470.4, -1148.9, -1247.9, -971.8), (-1416.4, -1907.5, -1332.3, -1736.5))
+    spec = parse_search({"pattern": "sector", "polygon": polygon, "camera_range": 91.0, "gamma": 0.72})
+    plan = plan_search(problem, spec)
+    assert check_plan(plan, [o.polygon for o in problem.obstacles]).safe
+    assert plan.extra["coverage"]["fraction"] >= 0.99 * seeable(problem, spec)
