@@ -190,7 +190,7 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
     if end == "loiter":
         velocity = np.array([(s.vx, s.vy) for s in path.samples], dtype=float)
         final_loiter = _end_loiter(xy, velocity, plan.dt, (options.loiter_at_visits or Loiter()).radius_m,
-                                   guards)
+                                   guards, xy[kept[-2] if len(kept) > 1 else 0])
         if final_loiter is None:
             raise ConversionError(
                 f"no loiter circle at the end of the path of {path.name!r} keeps clear of the obstacles, "
@@ -491,17 +491,24 @@ def _loiter(spec: Loiter, frame: int, altitude: float, where: dict[str, float]) 
     return MissionItem(command=MAV_CMD_NAV_LOITER_UNLIM, yaw_deg=0.0, **common)
 
 
-def _end_loiter(xy: np.ndarray, velocity: np.ndarray, dt: float, radius_m: int,
-                guards: _Guards) -> tuple[XY, int] | None:
+def _end_loiter(xy: np.ndarray, velocity: np.ndarray, dt: float, radius_m: int, guards: _Guards,
+                previous: np.ndarray) -> tuple[XY, int] | None:
     """Centre and signed radius (ArduPilot: positive clockwise) of a clear loiter at the path's end.
 
     First the circle around the last sample; where that enters an obstacle, circles through the
     last sample tangent to the arrival heading (the vehicle turns straight into them: to the right
     clockwise, to the left counter-clockwise), their radius shrinking down to the tightest turn the
-    plan itself flies at its end speed (a smaller circle is one the vehicle could not hold).
+    plan itself flies at its end speed (a smaller circle is one the vehicle could not hold). The
+    loiter starts at the previous waypoint: the vehicle joins the circle from there, inside the
+    convex hull of that point and the circle, which must be clear too.
     """
     end = xy[-1]
-    if not guards.hit(Point(end).buffer(abs(radius_m))):
+
+    def clear(centre: np.ndarray, r: int) -> bool:
+        circle = Point(centre).buffer(abs(r))
+        return not guards.hit(circle) and not guards.hit(circle.union(Point(previous)).convex_hull)
+
+    if clear(end, radius_m):
         return (float(end[0]), float(end[1])), radius_m
     moving = [v for v in velocity[::-1] if np.hypot(*v) > 0]
     if not moving:
@@ -519,7 +526,7 @@ def _end_loiter(xy: np.ndarray, velocity: np.ndarray, dt: float, radius_m: int,
     while r >= tightest:
         for side, sign in ((right, 1), (-right, -1)):
             centre = end + side * r
-            if not guards.hit(Point(centre).buffer(r)):
+            if clear(centre, r):
                 return (float(centre[0]), float(centre[1])), sign * r
         r -= max(1, r // 8)
     return None

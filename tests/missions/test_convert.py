@@ -349,3 +349,18 @@ def test_no_final_loiter_tighter_than_the_plan_turns_and_a_map_draws_it_without_
     assert main(["export", str(source), "--out", str(tmp_path / "arc.kml")]) == 0
     assert "drawn without an end item" in capsys.readouterr().err
     assert main(["export", str(source), "--out", str(tmp_path / "arc.plan"), "--end", "none"]) == 0
+
+
+def test_the_way_into_a_final_loiter_is_clear_too():
+    # Ends at (600, 300) heading north. The 60 m circle around the end is clear of the obstacle, but
+    # the vehicle joins it from the previous waypoint along a tangent that grazes the obstacle; the
+    # circle on the right is blocked outright; the one on the left is reached clear of both.
+    path = path_along([(0, 0), (0, 300), (600, 300)])
+    obstacle = square(540, 358, 4)
+    end = (path.samples[-1].x, path.samples[-1].y)
+    assert Point(end).buffer(62.0).distance(Polygon(obstacle)) > 0  # the circle alone would do
+    m = plan_to_missions(plan_of(path, obstacles=[obstacle]), options=ConvertOptions(end="loiter"))
+    loiter = MissionItem.from_raw(m.items[-1])
+    assert loiter.loiter_radius_m == -60.0  # counter-clockwise: a left turn into it
+    centre = FRAME.point_to_local(loiter.lat_deg, loiter.lon_deg)
+    assert np.allclose(centre, (end[0], end[1] - 60.0), atol=0.05)
