@@ -17,7 +17,7 @@ from gcs.transfer.base import TransferConfig
 from gcs.transfer.compare import compare
 from gcs.transfer.results import MISSION_TYPE_NAME
 from gcs.transfer.session import TransactionalUpload
-from missions.formats import MissionFileError, qgc_plan, read_mission_file, write_mission_file
+from missions.formats import MissionFileError, qgc_plan, read_mission_file, wpl, write_mission_file
 from missions.items import MissionSet
 
 TYPES = {"mission": (0,), "fence": (1,), "rally": (2,), "all": (0, 1, 2)}
@@ -104,6 +104,10 @@ def cmd_upload(args: argparse.Namespace) -> int:
     started = time.monotonic()
     try:
         with open_backend(_options(args)) as backend:
+            if document is None and backend.autopilot == "ardupilot":
+                problem = wpl.not_a_home_line(mission_set.mission)
+                if problem:
+                    raise GcsError(f"Cannot upload {args.file}: {problem}.")
             if document is not None:
                 try:
                     mission_set, note = qgc_plan.for_autopilot(document, backend.autopilot)

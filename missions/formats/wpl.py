@@ -22,7 +22,10 @@ from missions.commands import (
     KNOWN_COMMANDS,
     KNOWN_FRAMES,
     MAV_CMD_NAV_WAYPOINT,
+    MAV_FRAME_GLOBAL,
+    MAV_FRAME_GLOBAL_INT,
     RALLY_COMMANDS,
+    command_name,
     xy_scale,
 )
 from missions.formats.errors import MissionFileError
@@ -82,6 +85,22 @@ def dump(items: Sequence[RawItem]) -> str:
         ]
         out.append("\t".join(fields))
     return "\n".join(out) + "\n"
+
+
+def not_a_home_line(items: Sequence[RawItem]) -> str | None:
+    """Why line 0 cannot be ArduPilot's home (which replaces mission item 0), or None if it can be.
+
+    Mission Planner and MAVProxy write home there as NAV_WAYPOINT in an absolute frame; a file laid
+    out for PX4 starts with its first real item instead, which ArduPilot would drop unnoticed.
+    """
+    if not items:
+        return None
+    first = items[0]
+    if first.command == MAV_CMD_NAV_WAYPOINT and first.frame in (MAV_FRAME_GLOBAL, MAV_FRAME_GLOBAL_INT):
+        return None
+    return (f"line 2 holds {command_name(first.command)} in frame {first.frame}, not a home position, and "
+            "ArduPilot replaces mission item 0 with its home, so it would be lost; put the home position "
+            "first, as Mission Planner writes it")
 
 
 def _item(number: int, row: dict[str, str], seq: int) -> RawItem:

@@ -148,3 +148,12 @@ def test_mavsdk_imports_our_waypoints_file_as_the_same_items(mavsdk_mission_raw)
         for name in ("param1", "param2", "param3", "param4", "z"):
             a, b = getattr(ours, name), getattr(theirs, name)
             assert (math.isnan(a) and math.isnan(b)) or float(np.float32(a)) == b, name
+
+
+def test_a_first_line_that_cannot_be_home_is_named():
+    items = sample_mission()
+    assert wpl.not_a_home_line(items) is None and wpl.not_a_home_line([]) is None
+    px4_layout = [RawItem(**{**vars(i), "seq": i.seq - 1}) for i in items[1:]]  # starts with the takeoff
+    assert "line 2 holds MAV_CMD_NAV_TAKEOFF in frame 3" in wpl.not_a_home_line(px4_layout)
+    relative = [RawItem(**{**vars(items[2]), "seq": 0})]  # a waypoint above home is not home
+    assert "frame 3" in wpl.not_a_home_line(relative)

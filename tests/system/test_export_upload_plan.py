@@ -51,3 +51,16 @@ def test_a_plan_for_the_other_autopilot_is_converted_not_misread(tmp_path, capsy
                                                                   in_file[int(file_for == "ardupilot")].y)
     real_items = [i.command for i in in_file if not (i.seq == 0 and file_for == "ardupilot")]
     assert [i.command for i in stored[int(vehicle == "ardupilot"):]] == real_items
+
+
+def test_a_waypoints_file_without_a_home_line_is_refused_by_an_ardupilot_upload(tmp_path, capsys):
+    source = tmp_path / "plan.json"
+    source.write_text(PLAN.to_json())
+    out = tmp_path / "px4.waypoints"
+    assert main(["export", str(source), "--out", str(out), "--autopilot", "px4", "--no-fence"]) == 0
+    with Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", boot_no_space_s=0)) as sim:
+        before = sim.mission(0)
+        assert main(["upload", str(out), "--connect", sim.connect_url, "--state-dir", str(tmp_path / "state"),
+                     *FAST]) == 1
+        assert sim.mission(0) == before
+    assert "line 2 holds MAV_CMD_NAV_TAKEOFF" in capsys.readouterr().err
