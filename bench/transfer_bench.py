@@ -114,8 +114,9 @@ def run_job(job: Job, autopilot: str, seed: int) -> Job:
                             raise
                     job.results[(n, "upload")] = time.monotonic() - t0
                 except Exception as exc:  # noqa: BLE001 - a benchmark records every failure
-                    job.results[(n, "upload")] = f"fail {type(exc).__name__}: {str(exc)[:60]}"
-                    continue
+                    job.results[(n, "upload")] = f"fail {type(exc).__name__}: {exc}"
+                    if not _seed_with_ours(sim.url, mission, config):
+                        continue  # nothing known on board: a download would measure nothing
                 t0 = time.monotonic()
                 try:
                     got = transfer.download(0)
@@ -130,6 +131,20 @@ def run_job(job: Job, autopilot: str, seed: int) -> Job:
     finally:
         sim.close()
     return job
+
+
+def _seed_with_ours(url: str, mission: list, config: TransferConfig) -> bool:
+    """Put `mission` on the vehicle through a second client of ours, so a backend whose upload failed
+    still gets its download measured against a known mission."""
+    for _ in range(3):  # the vehicle DENIES a second client until its own upload timer ends (8 s)
+        try:
+            with open_backend(ConnectOptions(url=url, backend="native", config=config,
+                                             connect_timeout_s=15)) as ours:
+                ours.upload(mission, 0)
+            return True
+        except Exception:  # noqa: BLE001 - then the download is simply not measured
+            time.sleep(8)
+    return False
 
 
 def fmt(value: str | float | None) -> str:
@@ -150,6 +165,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
     parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--backends", default="native,mavsdk")
+    parser.add_argument("--losses", default=None, metavar="P,Q",
+                        help="only these loss rates, e.g. 0.1,0.3 (default: all)")
+    parser.add_argument("--repeat", type=int, default=0, metavar="K",
+                        help="afterwards, upload and read back 1000 items at 30 %% loss with K more seeds "
+                             "(loopback and radio) to show it completes every time")
     args = parser.parse_args(argv)
     backends = args.backends.split(",")
     loopback, radio = Link("loopback"), Link("radio", **RADIO)
@@ -157,9 +177,12 @@ def main(argv: list[str] | None = None) -> int:
         plan = [(link, loss, (100,)) for link in (loopback, radio) for loss in (0.0, 0.1)]
     else:
         plan = [(loopback, loss, (100, 500, 1000)) for loss in (0.0, 0.1, 0.3)]
-        # Radio uploads cost a round trip per item (1000 items ~ 3.5 min even lossless), so the lossy
-        # radio runs stop at 500 items to keep the whole benchmark near a quarter of an hour.
-        plan += [(radio, 0.0, (100, 500, 1000)), (radio, 0.1, (100, 500)), (radio, 0.3, (100, 500))]
+        # Radio jobs are latency-bound and run side by side, so the 1000-item lossy runs (minutes each)
+        # cost little extra wall time.
+        plan += [(radio, loss, (100, 500, 1000)) for loss in (0.0, 0.1, 0.3)]
+    if args.losses:
+        wanted = {float(p) for p in args.losses.split(",")}
+        plan = [row for row in plan if row[1] in wanted]
     jobs = [Job(link, loss, backend, sizes) for link, loss, sizes in plan for backend in backends]
     started = time.monotonic()
     lock = threading.Lock()
@@ -199,8 +222,32 @@ def main(argv: list[str] | None = None) -> int:
                 if isinstance(v, str)]
     for name, loss, backend, n, op, why in failures:
         print(f"  {backend} {op} of {n} items on {name} at {loss:.0%} loss: {why}")
+    if args.repeat:
+        repeat(args.autopilot, args.seed, args.repeat, loopback, radio)
     print(f"\ntotal {time.monotonic() - started:.0f} s")
     return 0
+
+
+def repeat(autopilot: str, seed: int, k: int, loopback: Link, radio: Link) -> None:
+    """1000 items at 30 % loss, ours, with K further seeds per link: how often it completes."""
+    seeds = [seed + 1 + i for i in range(k)]
+    jobs = [(Job(link, 0.3, "native", (1000,)), s) for link in (loopback, radio) for s in seeds]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(lambda js: run_job(js[0], autopilot, js[1]), jobs))
+    print(f"\n1000 items at 30 % loss, ours, seeds {seeds[0]}-{seeds[-1]}:")
+    for link in (loopback, radio):
+        times = [(s, j.results) for j, s in jobs if j.link is link]
+        done = [r for _, r in times
+                if all(isinstance(r.get((1000, op)), float) for op in ("upload", "download"))]
+        ups = [r[(1000, "upload")] for r in done]
+        downs = [r[(1000, "download")] for r in done]
+        span = (f"upload {min(ups):.1f}-{max(ups):.1f} s, download {min(downs):.1f}-{max(downs):.1f} s"
+                if done else "")
+        print(f"  {link.name}: {len(done)}/{len(times)} completed and read back identical  {span}")
+        for s, r in times:
+            for op in ("upload", "download"):
+                if not isinstance(r.get((1000, op)), float):
+                    print(f"    seed {s} {op}: {r.get((1000, op))}")
 
 
 if __name__ == "__main__":

@@ -37,7 +37,9 @@ class TransferConfig:
 
     timeout_s: float = 1.5  # waiting for an answer to COUNT, REQUEST_LIST or CLEAR_ALL
     item_timeout_s: float = 0.25  # waiting for the next item step before re-sending it
-    retries: int = 5  # re-sends of one step before giving up; progress resets the count
+    # re-sends of one step before giving up; progress resets the count. Upload items: at most one
+    # retry per vehicle_resend_s, however often we re-send.
+    retries: int = 5
     no_space_grace_s: float = 5.0  # NO_SPACE this soon after start means "still booting": retry
     window: int = 1  # download requests in flight (pipelining; only ArduPilot answers out of order)
     # Upload: items sent beyond the requested one when the vehicle goes quiet (0: only the requested

@@ -10,7 +10,9 @@ whose seq it expects next, whether it has asked for it yet or not.
 
 Without pushing ahead (PX4, or --strict-protocol) a re-send of ours can only repair a lost item: if
 it was the vehicle's next request that got lost, only the vehicle's own timer (`vehicle_resend_s`)
-can repeat it, so silence costs a retry once per that interval and our quicker re-sends are free.
+can repeat it. Either way silence in the item phase costs a retry once per that interval and our
+quicker re-sends are free, so "stopped answering" means `retries` of the vehicle's own intervals
+without a word.
 """
 
 from __future__ import annotations
@@ -188,7 +190,11 @@ class Upload(Operation):
             super()._fail_timeout(now)
 
     def _spend_retry(self, now: float) -> bool:
-        if self.step != Step.SEND_ITEMS or self.config.push_ahead > 0:
+        # While items flow, the vehicle asks again on its own timer however many of our re-sends
+        # were lost, so a retry is spent once per that interval: "stopped answering" then means
+        # `retries` of the vehicle's intervals in silence, not `retries` of our quicker re-sends
+        # (1000 items at 30 % loss used to give up on a one-second stall of a loaded machine).
+        if self.step != Step.SEND_ITEMS:
             return True
         if self._last_requested == len(self.items) - 1:
             return True  # the last item draws an answer even from a vehicle that already finished

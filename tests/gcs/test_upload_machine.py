@@ -127,12 +127,15 @@ def test_item_phase_pushes_a_growing_run_of_items_and_progress_resets_retries():
     # the asked-for item and the next ones, in case it was the vehicle's request that got lost
     assert runs == [[0, 1], [0, 1, 2], [0, 1, 2, 3], [0, 1, 2, 3, 4], [0, 1, 2, 3, 4, 5]]
     h.feed(request(10))  # progress: a fresh set of retries and a short run again
+    progress_at = h.now
     assert [m.seq for m in h.take()] == []
-    assert [m.seq for m in h.advance(0.25)] == [10, 11]
-    for _ in range(4):
-        assert [m.seq for m in h.advance(0.25)] == [10, 11]  # nothing beyond the last item
-    assert not h.op.finished
-    h.advance(0.25)
+    runs = []
+    while not h.op.finished:
+        runs.append([m.seq for m in h.advance(0.25)])
+    assert all(run == [10, 11] for run in runs[:-1])  # nothing beyond the last item
+    # A retry is spent once per the vehicle's own 1 s re-request interval, not per 0.25 s re-send:
+    # the 5 retries last 6 s of silence.
+    assert h.now - progress_at == pytest.approx(6.0)
     # the last item went out, so the vehicle may hold it all: not a plain timeout
     assert h.op.error is not None and h.op.error.kind == "unconfirmed"
 
