@@ -129,10 +129,17 @@ def cmd_upload(args: argparse.Namespace) -> int:
 
 
 def cmd_download(args: argparse.Namespace) -> int:
+    to_plan = Path(args.out).suffix.lower() == ".plan"
+    if to_plan and 0 not in TYPES[args.type]:
+        raise GcsError("A .plan holds the mission's home position, so it needs the mission too: use --type "
+                       "mission or all, or a .waypoints file.")
     bars = Bars(not args.no_progress)
     lists = {}
     try:
         with open_backend(_options(args)) as backend:
+            if to_plan and backend.autopilot != "ardupilot":
+                raise GcsError(f"A .plan needs a home position, which a mission downloaded from a "
+                               f"{backend.autopilot} vehicle does not carry; download to a .waypoints file.")
             for mission_type in TYPES[args.type]:
                 name = MISSION_TYPE_NAME[mission_type]
                 lists[mission_type] = tuple(
@@ -142,8 +149,8 @@ def cmd_download(args: argparse.Namespace) -> int:
     mission_set = MissionSet(mission=lists.get(0, ()), fence=lists.get(1, ()), rally=lists.get(2, ()))
     try:
         written = write_mission_file(args.out, mission_set)
-    except (MissionFileError, OSError) as exc:
-        raise GcsError(f"Cannot write {args.out}: {exc}") from exc
+    except (MissionFileError, OSError, ValueError) as exc:
+        raise GcsError(f"Cannot write {args.out}: {str(exc).rstrip('.')}.") from exc
     counts = ", ".join(f"{len(items)} {MISSION_TYPE_NAME[t]} items" for t, items in lists.items())
     print(f"Downloaded {counts} to {', '.join(str(p) for p in written)}.")
     return 0

@@ -11,7 +11,8 @@ Conventions, chosen to agree with QGC and MAVSDK's importer (mission_import.cpp)
   read back it is NAV_WAYPOINT in MAV_FRAME_GLOBAL (AMSL) with zero params;
 - fence vertices are MAV_FRAME_GLOBAL, param1 the vertex count; circles param1 the radius; rally
   points MAV_FRAME_GLOBAL_RELATIVE_ALT; fence and rally items have autocontinue 0; the fence reads
-  back as polygons, then circles, then the breach return point;
+  back as polygons, then circles, then the breach return point (dump takes the *_INT twin frames
+  and either autocontinue for fence and rally items, which change nothing the vehicle does);
 - `current` is transfer state, not part of a plan: every item reads back with current 0.
 Anything else a RawItem holds that the file cannot carry makes dump() refuse rather than drop it.
 """
@@ -457,11 +458,20 @@ def _simple_json(item: RawItem) -> dict[str, Any]:
     }
 
 
+_INT_TWIN = {MAV_FRAME_GLOBAL: MAV_FRAME_GLOBAL_INT, MAV_FRAME_GLOBAL_RELATIVE_ALT: 6}
+
+
 def _canonical(item: RawItem, what: str, *, frame: int, z_free: bool = False) -> None:
+    """Refuse a fence or rally item the .plan layout would change.
+
+    Autocontinue means nothing to a fence vertex or rally point (ArduPilot reads them back as 1,
+    QGC and MAVSDK write 0) and the *_INT frame names the same datum as its float twin: neither
+    is refused, both read back in QGC's form.
+    """
     extra = [item.param2, item.param3, item.param4] + ([] if z_free else [item.z])
-    if item.frame != frame or item.autocontinue != 0 or any(v != 0.0 for v in extra):
+    if item.frame not in (frame, _INT_TWIN[frame]) or any(v != 0.0 for v in extra):
         raise ValueError(f"{what} item {item.seq} carries values a .plan cannot hold "
-                         f"(frame {item.frame}, autocontinue {item.autocontinue}, params 2-4, z)")
+                         f"(frame {item.frame}, params 2-4, z)")
 
 
 _POLYGON_COMMANDS = (MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION)

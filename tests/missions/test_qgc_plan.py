@@ -219,3 +219,18 @@ def test_for_autopilot_moves_home_in_or_out_and_needs_one_for_ardupilot():
     del doc["mission"]["plannedHomePosition"]
     with pytest.raises(MissionFileError, match="plannedHomePosition"):
         qgc_plan.for_autopilot(qgc_plan.parse_document(json.dumps(doc)), "ardupilot")
+
+
+def test_fence_and_rally_as_a_vehicle_reads_them_back_are_written_in_qgc_form():
+    # ArduPilot reads fence and rally items back with autocontinue 1, and *_INT frames are their
+    # float twins' datum: a downloaded fence must still make a .plan, and read back as QGC writes it.
+    fence, rally = _fence_and_rally()
+    downloaded = MissionSet(
+        mission=tuple(plan_mission()),
+        fence=tuple(RawItem(**{**vars(i), "autocontinue": 1, "frame": 5}) for i in fence),
+        rally=tuple(RawItem(**{**vars(i), "autocontinue": 1, "frame": 6}) for i in rally))
+    back = qgc_plan.parse(qgc_plan.dump(downloaded))
+    assert raw_items_equal(back.fence, fence) and raw_items_equal(back.rally, rally)
+    odd = (RawItem(**{**vars(fence[-1]), "seq": 0, "param2": 1.0}),)  # a circle with a param2
+    with pytest.raises(ValueError, match="fence item 0 carries values a .plan cannot hold"):
+        qgc_plan.dump(MissionSet(mission=downloaded.mission, fence=odd))

@@ -6,6 +6,7 @@ import pytest
 from gcs.cli import main
 from gcs.transfer.compare import compare
 from missions.formats import read_mission_file
+from missions.items import raw_items_equal
 from sitl import Sitl, SitlConfig
 from tests.missions.plans import path_along, plan_of, square
 
@@ -64,3 +65,27 @@ def test_a_waypoints_file_without_a_home_line_is_refused_by_an_ardupilot_upload(
                      *FAST]) == 1
         assert sim.mission(0) == before
     assert "line 2 holds MAV_CMD_NAV_TAKEOFF" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_download_to_a_plan_round_trips_or_says_why_not(tmp_path, capsys, autopilot):
+    source = tmp_path / "plan.json"
+    source.write_text(PLAN.to_json())
+    out = tmp_path / "m.plan"
+    assert main(["export", str(source), "--out", str(out), "--autopilot", autopilot]) == 0
+    with Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", autopilot=autopilot, boot_no_space_s=0)) as sim:
+        url = sim.connect_url
+        assert main(["upload", str(out), "--connect", url, "--state-dir", str(tmp_path / "s"), *FAST]) == 0
+        back = tmp_path / "back.plan"
+        code = main(["download", "--connect", url, "--type", "all", "--out", str(back), *FAST])
+        assert main(["download", "--connect", url, "--type", "fence", "--out", str(back), *FAST]) == 1
+    err = capsys.readouterr().err
+    assert "needs the mission too" in err
+    if autopilot == "px4":
+        assert code == 1 and "download to a .waypoints file" in err and not back.exists()
+        return
+    assert code == 0
+    sent, got = read_mission_file(out), read_mission_file(back)
+    assert compare(sent.mission, got.mission, autopilot=autopilot) == []
+    # ArduPilot reads fence and rally items back with autocontinue 1; in a .plan they are QGC's 0 again
+    assert raw_items_equal(got.fence, sent.fence) and raw_items_equal(got.rally, sent.rally)
