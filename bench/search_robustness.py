@@ -11,7 +11,8 @@ as `gcs plan` (planning.scenario_spec.parse_scenario, planning.choose.plan). It 
   * the heuristic tour, or on a few lawnmower seeds planner "auto" with a 5 s MILP limit.
 
 For each plan it measures, independently of what the planner says about itself: plan time,
-status, safety (planning.safety.check_plan against every obstacle), coverage and overlap
+status, safety (planning.safety.check_plan against every obstacle), the largest force a step
+between samples implies (against f_max), coverage and overlap
 (planning.search.coverage.certify on the flown samples), the upper bound on coverage the area
 allows (what lies deeper than r_cam inside an obstacle grown by the routing margin cannot be
 seen), whether every UAV ends at rest on its base, and the closest airborne approach of two UAVs.
@@ -207,12 +208,13 @@ def scenario(seed: int, *, milp: bool) -> Case:
 class Result:
     seed: int
     label: str
-    outcome: str  # ok | crash | unsafe | low_cov | infeasible | base | sep
+    outcome: str  # ok | crash | unsafe | low_cov | infeasible | base | sep | force
     plan_s: float = 0.0
     coverage: float | None = None
     reachable: float | None = None
     overlap: float | None = None
     sep_m: float | None = None
+    force_n: float | None = None
     planner: str = ""
     detail: str = ""
 
@@ -269,6 +271,14 @@ def run(case: Case) -> Result:
         if off > BASE_TOL_M or math.hypot(end.vx, end.vy) > 1.0:
             problems.append(("base", f"{u.name} ends {off:.0f} m from its base at "
                              f"{math.hypot(end.vx, end.vy):.1f} m/s"))
+    # What the vehicle must do between samples (zero-order hold, as the MILP's): |m dv/dt| <= f_max,
+    # with a quarter for the 1 s sampling of curves flown at the limit.
+    m, f_max = problem.vehicle.mass, problem.vehicle.f_max
+    res.force_n = max((m * math.hypot(b.vx - a.vx, b.vy - a.vy) / (b.t - a.t)
+                       for p in plan.uavs for a, b in zip(p.samples, p.samples[1:], strict=False)
+                       if b.t > a.t), default=0.0)
+    if res.force_n > 1.25 * f_max:
+        problems.append(("force", f"implied force {res.force_n:.2f} N > 1.25 f_max ({f_max:g} N)"))
     if len(plan.uavs) > 1:
         res.sep_m = closest_approach(plan.uavs)
         if res.sep_m < problem.planner.separation - 1e-6:
@@ -277,6 +287,10 @@ def run(case: Case) -> Result:
         res.outcome = problems[0][0]
         res.detail = "; ".join(d for _, d in problems)
     return res
+
+
+def case_fmax(case: Case) -> float:
+    return 15.0 if "15N" in case.label else 1.5
 
 
 def _seeds(text: str) -> list[int]:
@@ -298,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
         print(scenario(args.show, milp=milp).toml)
         return 0
     print(f"{'seed':>4} {'scenario':52s} {'outcome':10s} {'plan s':>7} {'cov %':>7} {'max %':>7} "
-          f"{'ovl %':>6} {'sep m':>6} planner")
+          f"{'ovl %':>6} {'sep m':>6} {'F/fmax':>6} planner")
     results = []
     for s in seeds:
         case = scenario(s, milp=milp)
@@ -308,7 +322,9 @@ def main(argv: list[str] | None = None) -> int:
         mx = f"{100 * r.reachable:7.2f}" if r.reachable is not None else "      -"
         ovl = f"{100 * r.overlap:6.1f}" if r.overlap is not None else "     -"
         sep = f"{r.sep_m:6.0f}" if r.sep_m is not None and math.isfinite(r.sep_m) else "     -"
-        print(f"{s:4d} {r.label:52s} {r.outcome:10s} {r.plan_s:7.2f} {cov} {mx} {ovl} {sep} {r.planner}")
+        frc = f"{r.force_n / case_fmax(case):6.2f}" if r.force_n is not None else "     -"
+        print(f"{s:4d} {r.label:52s} {r.outcome:10s} {r.plan_s:7.2f} {cov} {mx} {ovl} {sep} {frc} "
+              f"{r.planner}")
         if r.outcome != "ok":
             print(f"     {r.detail[:400]}")
             if args.verbose:
@@ -322,9 +338,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(results)} scenarios: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
     print("  crash = exception (a bug); unsafe = check_plan violation; low_cov = coverage < 99 % of what "
           "the obstacles leave seeable; base = a UAV not at rest on its base; sep = UAVs too close; "
+          "force = a step needs more than 1.25 f_max; "
           "infeasible = SearchPlanError with its reason")
     print(f"  plan time median {times[len(times) // 2]:.2f} s, max {times[-1]:.2f} s")
-    bad = sum(counts.get(k, 0) for k in ("crash", "unsafe", "low_cov", "base", "sep"))
+    bad = sum(counts.get(k, 0) for k in ("crash", "unsafe", "low_cov", "base", "sep", "force"))
     return 1 if bad else 0
 
 

@@ -150,8 +150,13 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
     ds = np.hypot(*np.diff(xy, axis=0).T)
     if float(ds.sum()) < 1e-9:  # nowhere to go (e.g. a UAV with no share, already on its base)
         return [Sample(t=t0, x=float(xy[0, 0]), y=float(xy[0, 1]), vx=0.0, vy=0.0)]
+    if np.any(ds <= 1e-9):  # repeated points (where pieces join) have no heading of their own
+        keep = np.concatenate([[True], ds > 1e-9])
+        xy, cap = xy[keep], cap[keep]
+        ds = ds[ds > 1e-9]
     cap[0] = min(cap[0], v_start)
     cap[-1] = min(cap[-1], v_end)
+    cap[1:-1] = np.minimum(cap[1:-1], _bend_speeds(xy, ds, limits.lateral, dt))
     v = cap.copy()
     a2 = 2.0 * limits.along
     for i in range(1, len(v)):
@@ -180,6 +185,23 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
         Sample(t=float(ti), x=float(xi), y=float(yi), vx=float(a), vy=float(b), fx=float(c), fy=float(d))
         for ti, xi, yi, a, b, c, d in zip(tq, x, y, vx, vy, fx, fy, strict=True)
     ]
+
+
+def _bend_speeds(xy: np.ndarray, ds: np.ndarray, lateral: float, dt: float) -> np.ndarray:
+    """Speed ceilings at the interior points of a polyline from how sharply it bends there, whatever
+    drew it: the turn angle alpha over the neighbouring half-legs is a curvature, v <= sqrt(a/kappa);
+    and a sample taken just before a kink and one just after differ by 2 v sin(alpha/2) in velocity,
+    so v <= a dt / (2 sin(alpha/2)). On a drawn arc both equal or exceed the arc's own speed; they
+    bite at kinks (a reversal, a join between pieces), which without them asked for up to 18 f_max."""
+    if len(xy) < 3:
+        return np.zeros(0)
+    heading = np.arctan2(np.diff(xy[:, 1]), np.diff(xy[:, 0]))
+    alpha = np.abs((np.diff(heading) + math.pi) % (2 * math.pi) - math.pi)
+    half = (ds[:-1] + ds[1:]) / 2.0
+    with np.errstate(divide="ignore"):
+        by_curvature = np.sqrt(lateral * half / alpha)
+        by_sample = lateral * dt / (2.0 * np.sin(alpha / 2.0))
+    return np.where(alpha > 1e-9, np.minimum(by_curvature, by_sample), np.inf)
 
 
 def flyover_polyline(points: Sequence[tuple[float, float]], limits: Limits, step: float = 5.0,

@@ -54,6 +54,7 @@ def test_a_wide_turning_vehicle_keeps_the_lanes_an_obstacle_does_not_touch():
     plan = plan_search(problem, spec)
     assert plan.safe, plan.extra["safety"]
     assert plan.extra["coverage"]["fraction"] >= 0.99 * seeable(problem, spec)
+    assert implied_force_max(plan.uavs[0].samples, 2.8) <= 1.25 * 1.5
 
 
 def test_the_camera_sees_round_an_obstacle_in_the_lanes():
@@ -171,3 +172,28 @@ def test_a_detour_flown_over_its_corners_keeps_its_turns_out_of_the_obstacle():
     plan = plan_search(problem, spec)
     assert check_plan(plan, [o.polygon for o in problem.obstacles]).safe
     assert plan.extra["coverage"]["fraction"] >= 0.99 * seeable(problem, spec)
+
+
+def implied_force_max(samples, mass):
+    return max(mass * math.hypot(b.vx - a.vx, b.vy - a.vy) / (b.t - a.t)
+               for a, b in zip(samples, samples[1:], strict=False) if b.t > a.t)
+
+
+def test_kinks_in_a_track_are_flown_slowly_enough_for_the_force_limit():
+    # A reversal (rounded_polyline cannot round it) and a join at 60 degrees; at 1.5 N the lawnmower
+    # of robustness seed 0 asked for 27 N (18 f_max) at such a reversal.
+    limits = Limits(v_max=20.0, v_min=5.0, accel=1.5 / 2.8)
+    kinked = Track(np.array([(0.0, 0.0), (300.0, 0.0), (0.0, 0.0)]), np.full(3, 20.0)) + \
+        line((0.0, 0.0), (150.0, 260.0), limits)
+    legs = [np.linspace((0.0, 0.0), (300.0, 0.0), 61), np.linspace((300.0, 0.0), (0.0, 0.0), 61)[1:],
+            np.linspace((0.0, 0.0), (150.0, 260.0), 61)[1:]]
+    dense = Track(np.vstack(legs), np.full(181, 20.0))
+    for trk in (kinked, dense):
+        samples = timed(trk, limits, 1.0, mass=2.8)
+        assert implied_force_max(samples, 2.8) <= 1.25 * 1.5
+        assert math.dist((samples[-1].x, samples[-1].y), (150.0, 260.0)) < 1e-6
+    # A drawn arc flown at its own speed keeps that speed (the bend limit does not bite there).
+    arc = np.array([(200.0 * math.cos(t), 200.0 * math.sin(t)) for t in np.linspace(0, math.pi, 126)])
+    v_arc = limits.speed_for_radius(200.0)
+    samples = timed(Track(arc, np.full(len(arc), v_arc)), limits, 1.0, v_start=v_arc, v_end=v_arc)
+    assert min(math.hypot(s.vx, s.vy) for s in samples) > 0.97 * v_arc
