@@ -15,12 +15,13 @@ from typing import Any
 from planning.plan import Plan, PlannedObstacle
 from planning.problem import Problem
 from planning.safety import check_plan
-from planning.search import spiral
+from planning.search import patch, spiral
 from planning.search.coverage import certify
 from planning.search.detour import detour
+from planning.search.flight import Limits
 from planning.search.lawnmower_plan import Solver, plan_lawnmower
 from planning.search.pattern_plan import fly_pattern, pattern_track, with_patches
-from planning.search.routing import SAMPLE_DT, SearchPlanError, flight_time, limits_of
+from planning.search.routing import SAMPLE_DT, SearchPlanError, flight_time, limits_of, route_margin
 from planning.search.separation import closest_approach, separate
 from planning.search.spec import SearchSpec
 from planning.visibility import NoPathError
@@ -78,6 +79,8 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
                 f"separation {problem.planner.separation:g} m, even with staggered take-offs")
     cov = certify(paths, spec.area, spec.camera_range)
     flight = flight_time(paths)
+    blind = patch.blind_region(problem, spec, limits)
+    out_of_reach = float(blind.area / spec.area.area) if blind is not None else 0.0
     extra: dict[str, Any] = {
         **info,
         "pattern": spec.pattern,
@@ -85,9 +88,9 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
         "search_area": [list(p) for p in spec.area.exterior.coords],
         "flight_time_s": flight,
         "total_time_s": info["plan_time_s"] + flight,
-        "coverage": cov.to_dict(),
+        "coverage": {**cov.to_dict(), "out_of_reach_fraction": out_of_reach},
     }
-    extra.setdefault("notes", [])
+    extra.setdefault("notes", []).extend(_coverage_notes(cov.fraction, out_of_reach, spec, limits))
     if milp_plan is not None:
         return replace(milp_plan, extra={**milp_plan.extra, **extra})
     obstacles = tuple(PlannedObstacle(polygon=o.polygon, planned_polygon=o.polygon)
@@ -114,3 +117,17 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
                                   f"; closest airborne approach {gap:.0f} m (separation "
                                   f"{problem.planner.separation:g} m)")
     return replace(plan, safe=report.safe and sep_ok, extra={**extra, "safety": summary})
+
+
+def _coverage_notes(fraction: float, out_of_reach: float, spec: SearchSpec, limits: Limits) -> list[str]:
+    """Why the certificate is below 100 %: the part no safe flight can see, and any shortfall beyond."""
+    notes = []
+    if out_of_reach > 1e-3:
+        notes.append(f"{100 * out_of_reach:.1f} % of the area lies deeper inside known obstacles than the "
+                     f"camera ({spec.camera_range:.0f} m) reaches from the {route_margin(limits):.0f} m the "
+                     "UAVs keep from them: it cannot be seen")
+    short = (1.0 - out_of_reach) - fraction
+    if short > 1 - spec.coverage_goal:
+        notes.append(f"{100 * short:.1f} % of the area that could be seen was not (coverage "
+                     f"{100 * fraction:.1f} % of a possible {100 * (1 - out_of_reach):.1f} %)")
+    return notes

@@ -197,3 +197,16 @@ def test_kinks_in_a_track_are_flown_slowly_enough_for_the_force_limit():
     v_arc = limits.speed_for_radius(200.0)
     samples = timed(Track(arc, np.full(len(arc), v_arc)), limits, 1.0, v_start=v_arc, v_end=v_arc)
     assert min(math.hypot(s.vx, s.vy) for s in samples) > 0.97 * v_arc
+
+
+def test_the_certificate_says_how_much_of_the_area_no_safe_flight_can_see():
+    problem = with_boxes(make_problem((0.0, 0.0)), (200.0, 200.0, 400.0, 400.0))
+    spec = parse_search({"pattern": "creeping_line", "area": [0.0, 0.0, 600.0, 600.0],
+                         "camera_range": 60.0})
+    plan = plan_search(problem, spec)
+    cov = plan.extra["coverage"]
+    # The block grown by the 10 m margin and 2 m, less the 60 m the camera reaches: a 104 m square.
+    assert abs(cov["out_of_reach_fraction"] - 104.0 ** 2 / 600.0 ** 2) < 0.002
+    assert any("cannot be seen" in n for n in plan.extra["notes"])
+    assert cov["fraction"] >= 0.99 * (1.0 - cov["out_of_reach_fraction"])
+    assert plan.safe, plan.extra["safety"]
