@@ -115,3 +115,25 @@ def waypoints(area: Polygon, r_cam: float, gamma: float) -> list[tuple[float, fl
 
 def path_length(points: Sequence[tuple[float, float]]) -> float:
     return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))
+
+
+def skip_order(lanes_: Sequence[Sequence[tuple[float, float]]], gap: int) -> list[list[tuple[float, float]]]:
+    """The same lane pieces flown in `gap` passes over the area, each taking every gap-th column
+    (pass j: columns j, j+gap, j+2*gap, ..., all passes the same way across), so that no lane turn
+    joins columns closer than gap * spacing: a vehicle too wide-turning for the neighbouring
+    column reaches the one `gap` columns on. A long leg back across the area joins the passes.
+    Within a column the pieces keep their order; columns alternate up and down within a pass."""
+    columns: dict[float, list[list[tuple[float, float]]]] = {}
+    for lane in lanes_:
+        columns.setdefault(round(lane[0][0], 6), []).append(sorted(lane, key=lambda p: p[1]))
+    xs = sorted(columns)
+    out: list[list[tuple[float, float]]] = []
+    upward = True
+    for j in range(gap):
+        for x in xs[j::gap]:
+            pieces = sorted(columns[x], key=lambda run: run[0][1])
+            if not upward:
+                pieces = [run[::-1] for run in reversed(pieces)]
+            out.extend(pieces)
+            upward = not upward
+    return out

@@ -137,13 +137,15 @@ def _clear_of_obstacles(paths: Sequence[UavPath], problem: Problem) -> bool:
 
 
 def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]],
-                    limits: Limits) -> tuple[list[UavPath], list[list[Point]], dict[str, Any]]:
+                    limits: Limits,
+                    polish: bool = True) -> tuple[list[UavPath], list[list[Point]], dict[str, Any]]:
     """The fastest of a few tours that sees at least `spec.coverage_goal` of the area (else the
     one that sees most), and how it was chosen.
 
     Candidates: shares cut only between lanes, or anywhere (a UAV starting mid-lane first flies
     to the previous UAV's last waypoint so the lane stays whole); with a free order also both
-    shortened by 2-opt; each flown fly-over (through every waypoint, then turning) and fly-by
+    shortened by 2-opt (not for a skip order: 2-opt would join the columns it keeps apart); each
+    flown fly-over (through every waypoint, then turning) and fly-by
     (corners cut by the turn arc). Waypoints 2*r_cam*gamma apart only guarantee coverage when
     flown lane by lane (for gamma > 0.71 a grid cell's centre is beyond r_cam of all four
     corners), so every candidate must prove itself with the seen fraction."""
@@ -161,7 +163,7 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
                 share.insert(0, wps[a - 1])  # finish the lane the previous UAV left
             shares.append(share)
         orders.append(shares)
-        if spec.order == "free":
+        if spec.order == "free" and polish:  # 2-opt would join neighbouring columns a skip order keeps apart
             orders.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
                            for (s, b), sh in zip(uav_ends, shares, strict=True)])
     styles = {"fly-over": functools.partial(flyover_polyline, avoid=known_region(problem)),
@@ -265,13 +267,24 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
                clock: Callable[[], float], progress: Callable[..., Any] | None,
                time_limit: float | None) -> tuple[list[UavPath], dict[str, Any], Plan | None]:
     t0 = clock()
-    lanes, dropped = free_lanes(problem, lawnmower.lanes(spec.area, spec.camera_range, spec.gamma), limits)
+    grid = lawnmower.lanes(spec.area, spec.camera_range, spec.gamma)
+    step = lawnmower.spacing(spec.camera_range, spec.gamma)
+    notes, reason = _turn_check(spec, limits, step)
+    skip = 1
+    if reason:
+        # The neighbouring column is too close to turn into above v_min: fly every skip-th column
+        # in passes (no lane then needs a turn tighter than the v_min radius, with 10 % to spare).
+        skip = math.ceil(2.2 * limits.turn_radius(limits.v_min) / step)
+        columns = len({round(lane[0][0], 6) for lane in grid})
+        if limits.v_min <= 0 or skip >= columns:
+            raise SearchPlanError(reason)
+        grid = lawnmower.skip_order(grid, skip)
+        notes = [reason + f"; so the lanes are flown in {skip} passes, each taking every {skip}th "
+                 f"column ({skip * step:.0f} m apart)"]
+    lanes, dropped = free_lanes(problem, grid, limits)
     extra = _patch_lanes(problem, spec, lanes, limits) if dropped else []
     lanes = lanes + extra
     wps = [p for lane in lanes for p in lane]
-    notes, reason = _turn_check(spec, limits, lawnmower.spacing(spec.camera_range, spec.gamma))
-    if reason:
-        raise SearchPlanError(reason)
     if not wps:
         raise SearchPlanError("every search waypoint lies inside a known obstacle")
     if dropped:
@@ -280,7 +293,7 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
     if extra:
         notes.append(f"{sum(map(len, extra))} search waypoint(s) added around the obstacles to see what "
                      "the cut lanes leave unseen")
-    heur, shares, how = _heuristic_tour(problem, spec, lanes, limits)
+    heur, shares, how = _heuristic_tour(problem, spec, lanes, limits, polish=skip == 1)
     heur_time = clock() - t0
     heur_flight = flight_time(heur)
     info: dict[str, Any] = {"notes": notes, "search_waypoints": [list(p) for p in wps],

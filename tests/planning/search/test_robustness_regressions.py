@@ -8,7 +8,7 @@ from shapely.geometry import LineString, Point
 
 from planning.problem import Obstacle, Uav
 from planning.safety import check_plan
-from planning.search import iamsar, patch
+from planning.search import iamsar, lawnmower, patch
 from planning.search.detour import lead_in_m
 from planning.search.flight import Limits, Track, flyover_polyline, line, timed
 from planning.search.plan_search import plan_search
@@ -210,3 +210,20 @@ def test_the_certificate_says_how_much_of_the_area_no_safe_flight_can_see():
     assert any("cannot be seen" in n for n in plan.extra["notes"])
     assert cov["fraction"] >= 0.99 * (1.0 - cov["out_of_reach_fraction"])
     assert plan.safe, plan.extra["safety"]
+
+
+def test_lanes_too_close_for_the_turn_radius_are_flown_in_passes():
+    # 1.5 N: the tightest turn above v_min = 5 m/s has radius 58 m; lanes 93 m apart were refused
+    # ("lane turns are flown at 4.5 m/s, below the minimum airspeed") though every third is reachable.
+    problem = make_problem((0.0, -300.0), f_max=1.5)
+    spec = parse_search({"area": [0.0, 0.0, 600.0, 300.0], "camera_range": 66.0, "gamma": 0.71,
+                         "planner": "heuristic"})
+    plan = plan_search(problem, spec)
+    assert any("passes" in n for n in plan.extra["notes"])
+    assert plan.safe and plan.extra["coverage"]["fraction"] >= 0.99
+    assert implied_force_max(plan.uavs[0].samples, 2.8) <= 1.25 * 1.5
+    # Columns three apart within a pass, each pass starting again from the west side.
+    xs = [run[0][0] for run in lawnmower.skip_order(lawnmower.lanes(spec.area, 66.0, 0.71), 3)]
+    steps = [b - a for a, b in zip(xs, xs[1:], strict=False)]
+    assert all(d > 2 * lawnmower.spacing(66.0, 0.71) or d < 0 for d in steps)  # the last column sits closer
+    assert sum(d < 0 for d in steps) == 2 and sorted(xs) == sorted(set(xs))
