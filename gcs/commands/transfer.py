@@ -44,10 +44,13 @@ class Bars:
         if phase != self._phase or self._bar is None:
             self.close()
             self._phase = phase
-            self._bar = tqdm(total=total, desc=phase, unit="item", file=sys.stderr, leave=True)
+            # Into a log file rather than a terminal, a line every few seconds instead of a redraw
+            # on every item (a 1000-item upload wrote 300 kB of bars).
+            every = 0.1 if sys.stderr.isatty() else 5.0
+            self._bar = tqdm(total=total, desc=phase, unit="item", file=sys.stderr, leave=True,
+                             mininterval=every, maxinterval=max(every, 10.0))
         self._bar.total = total
-        self._bar.n = done
-        self._bar.refresh()
+        self._bar.update(done - self._bar.n)  # drawn at most every `every` seconds
 
     def close(self) -> None:
         if self._bar is not None:
