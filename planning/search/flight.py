@@ -24,6 +24,7 @@ from planning.plan import Sample
 # 0.6, so that both at once stay within f_max (0.8^2 + 0.6^2 = 1), as the MILP's force polygon.
 LATERAL_SHARE = 0.8
 ALONG_SHARE = 0.6
+SAMPLE_REPAIRS = 8  # rounds of slowing down where a sampled step needs more than f_max
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -157,6 +158,33 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
     cap[0] = min(cap[0], v_start)
     cap[-1] = min(cap[-1], v_end)
     cap[1:-1] = np.minimum(cap[1:-1], _bend_speeds(xy, ds, limits.lateral, dt))
+    s = np.concatenate([[0.0], np.cumsum(ds)])
+    for _ in range(SAMPLE_REPAIRS):
+        tq, sq, vx, vy = _profile(xy, ds, s, cap, limits, dt, t0)
+        dtq = np.maximum(np.diff(tq), 1e-9)
+        # Sampled every dt, a tight curve or a bend just after a kink turns the velocity by more
+        # than the force allows from one sample to the next even when the track's own ceilings
+        # hold: slow down around each such step and fly it again.
+        hard = np.flatnonzero(np.hypot(np.diff(vx), np.diff(vy)) / dtq > limits.accel * (1 + 1e-6))
+        if not len(hard):
+            break
+        for k in hard:
+            around = (s >= sq[max(k - 1, 0)]) & (s <= sq[min(k + 2, len(sq) - 1)])
+            cap[around] *= 0.8
+    # The force that takes each sample's velocity to the next one's (zero-order hold, as the MILP's).
+    fx = np.append(mass * np.diff(vx) / dtq, 0.0)
+    fy = np.append(mass * np.diff(vy) / dtq, 0.0)
+    x = np.interp(sq, s, xy[:, 0])
+    y = np.interp(sq, s, xy[:, 1])
+    return [
+        Sample(t=float(ti), x=float(xi), y=float(yi), vx=float(a), vy=float(b), fx=float(c), fy=float(d))
+        for ti, xi, yi, a, b, c, d in zip(tq, x, y, vx, vy, fx, fy, strict=True)
+    ]
+
+
+def _profile(xy: np.ndarray, ds: np.ndarray, s: np.ndarray, cap: np.ndarray, limits: Limits, dt: float,
+             t0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sample times, arc lengths and velocities of the fastest profile under `cap` and a."""
     v = cap.copy()
     a2 = 2.0 * limits.along
     for i in range(1, len(v)):
@@ -165,26 +193,15 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
         v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + a2 * ds[i]))
     seg_t = 2.0 * ds / np.maximum(v[:-1] + v[1:], 1e-9)
     t = t0 + np.concatenate([[0.0], np.cumsum(seg_t)])
-    s = np.concatenate([[0.0], np.cumsum(ds)])
     tq = np.arange(t0, t[-1], dt)
     tq = np.append(tq, t[-1]) if t[-1] - tq[-1] > 1e-9 else tq
     # Within a segment the acceleration is constant, so s(t) is quadratic; linear in t is enough
     # at the few-metre track spacing used here.
     sq = np.interp(tq, t, s)
     vq = np.interp(sq, s, v)
-    x = np.interp(sq, s, xy[:, 0])
-    y = np.interp(sq, s, xy[:, 1])
     heading = np.unwrap(np.arctan2(np.diff(xy[:, 1]), np.diff(xy[:, 0])))
     hq = np.interp(sq, s[:-1] + ds / 2.0, heading)
-    vx, vy = vq * np.cos(hq), vq * np.sin(hq)
-    # The force that takes each sample's velocity to the next one's (zero-order hold, as the MILP's).
-    dtq = np.maximum(np.diff(tq), 1e-9)
-    fx = np.append(mass * np.diff(vx) / dtq, 0.0)
-    fy = np.append(mass * np.diff(vy) / dtq, 0.0)
-    return [
-        Sample(t=float(ti), x=float(xi), y=float(yi), vx=float(a), vy=float(b), fx=float(c), fy=float(d))
-        for ti, xi, yi, a, b, c, d in zip(tq, x, y, vx, vy, fx, fy, strict=True)
-    ]
+    return tq, sq, vq * np.cos(hq), vq * np.sin(hq)
 
 
 def _bend_speeds(xy: np.ndarray, ds: np.ndarray, lateral: float, dt: float) -> np.ndarray:

@@ -227,3 +227,16 @@ def test_lanes_too_close_for_the_turn_radius_are_flown_in_passes():
     steps = [b - a for a, b in zip(xs, xs[1:], strict=False)]
     assert all(d > 2 * lawnmower.spacing(66.0, 0.71) or d < 0 for d in steps)  # the last column sits closer
     assert sum(d < 0 for d in steps) == 2 and sorted(xs) == sorted(set(xs))
+
+
+def test_every_sampled_step_stays_within_the_force_limit_on_a_tight_lane_end():
+    # Two UAVs from one base over a convex polygon (15 N, fixed order): a lane end with the next
+    # waypoint close behind was flown so that one 1 s step asked for 19.8 N; each step now holds.
+    polygon = [[738.6, 581.5], [683.3, 770.0], [373.3, 1986.3], [969.5, 2245.8], [1017.4, 1317.2]]
+    problem = with_boxes(make_problem((2352.8, 861.2), (2352.8, 861.2)), (2293.8, 1152.6, 2540.0, 1404.9),
+                         (2304.9, 343.5, 2514.7, 622.3))
+    spec = parse_search({"polygon": polygon, "camera_range": 124.1, "gamma": 1.0, "order": "fixed",
+                         "planner": "heuristic"})
+    plan = plan_search(problem, spec)
+    assert plan.safe and plan.extra["coverage"]["fraction"] >= 0.99
+    assert max(implied_force_max(u.samples, 2.8) for u in plan.uavs) <= 15.0 * 1.001
