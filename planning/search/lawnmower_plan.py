@@ -42,6 +42,12 @@ from planning.search.spec import SearchSpec
 Solver = Callable[..., Plan]
 
 
+# Visit binaries (waypoints x time steps x UAVs) beyond which `auto` does not try the MILP: robustness
+# seed 72 (421 waypoints, 1255 steps) spent 43 s building and solving under a 5 s limit for no plan,
+# while the thesis cases (12-15 waypoints, 40-60 steps) have a few hundred to a few thousand.
+MILP_VISIT_LIMIT = 20000
+
+
 def _turn_check(spec: SearchSpec, limits: Limits, lane_spacing: float) -> tuple[list[str], str | None]:
     """Notes on lane turns, and a reason if they cannot be flown above v_min."""
     radius = limits.v_max ** 2 / limits.accel  # R = m v^2 / f_max, the whole force turning
@@ -310,6 +316,13 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
         limit = min(limit, budget)
         if limit < 1.0:
             info["notes"].append(f"MILP skipped: it could save at most {max(budget, 0):.1f} s of flight")
+            return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
+        steps = problem.planner.horizon_factor * heur_flight / problem.planner.dt
+        visits = len(wps) * steps * len(problem.uavs)
+        if visits > MILP_VISIT_LIMIT:
+            info["notes"].append(
+                f"MILP skipped: {len(wps)} waypoints x {steps:.0f} steps x {len(problem.uavs)} UAV(s) are "
+                f"{visits:.0f} visit binaries, beyond the {MILP_VISIT_LIMIT} that build and solve in seconds")
             return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
     t1 = clock()
     plan, horizon = _solve_milp(problem, spec, wps, heur, shares, limits, solver, limit, progress)

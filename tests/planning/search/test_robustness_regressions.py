@@ -240,3 +240,26 @@ def test_every_sampled_step_stays_within_the_force_limit_on_a_tight_lane_end():
     plan = plan_search(problem, spec)
     assert plan.safe and plan.extra["coverage"]["fraction"] >= 0.99
     assert max(implied_force_max(u.samples, 2.8) for u in plan.uavs) <= 15.0 * 1.001
+
+
+def test_auto_does_not_build_a_milp_too_large_to_solve_in_its_time_limit():
+    calls = []
+
+    def solver(problem, **kw):  # stands in for planning.milp.solve; must not be reached
+        calls.append(problem)
+        raise AssertionError("the MILP was built")
+
+    # About 420 waypoints and 1250 steps: 43 s of model building under a 5 s limit before.
+    problem = make_problem((0.0, 0.0), time_limit=5.0)
+    spec = parse_search({"area": [0.0, 0.0, 2000.0, 1800.0], "camera_range": 66.0, "gamma": 0.86,
+                         "planner": "auto"})
+    plan = plan_search(problem, spec, solver=solver)
+    assert not calls and plan.extra["planner_used"] == "heuristic"
+    assert any("MILP skipped" in n and "visit binaries" in n for n in plan.extra["notes"])
+    # The thesis-sized case still goes to the MILP under auto.
+    small = parse_search({"area": [0.0, 50.0, 850.0, 550.0], "camera_range": 200.0, "planner": "auto"})
+    try:
+        plan_search(make_problem((0.0, 0.0)), small, solver=solver)
+    except AssertionError:
+        pass
+    assert len(calls) == 1
