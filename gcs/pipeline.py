@@ -36,12 +36,13 @@ from gcs.flight import (
     upload_all,
 )
 from gcs.link import LinePort, open_line_port, open_link
-from gcs.scenario import plan_scenario, read_scenario
+from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.native_backend import NativeBackend
-from missions.convert import ConversionError, ConvertOptions, fence_and_rally, plan_to_missions
+from missions.convert import ConversionError, ConvertOptions
 from missions.geodesy import LocalFrame
 from missions.items import MissionSet
+from missions.vehicle_missions import FenceOptions, uav_missions
 from planning.milp import solve
 from planning.plan import Plan
 from planning.problem import Obstacle, PlannerSettings, Problem
@@ -50,8 +51,6 @@ from planning.safety import check_plan
 from planning.scenario_spec import ScenarioSpec
 from planning.search.spec import SearchSpec
 
-NAV_COMMANDS = {16, 17, 18, 19, 21, 22, 31}  # waypoint, loiters, land, takeoff, loiter-to-alt
-MAV_CMD_NAV_WAYPOINT = 16
 USABLE = ("optimal", "feasible")
 
 
@@ -71,25 +70,44 @@ def plan_problem(problem: Problem, *, time_limit: float | None = None,
 
 
 def convert(plan: Plan, uav: str, *, autopilot: str, tolerance: float, takeoff: bool = True,
-            takeoff_alt: float | None = None, end: str = "auto",
-            fence: bool = True) -> tuple[MissionSet, dict[int, int]]:
-    """Missions for one UAV, with the map from NAV item seq to plan sample."""
+            takeoff_alt: float | None = None, end: str = "auto", fence: bool = True,
+            fence_margin_m: float = FenceOptions().margin_m) -> tuple[MissionSet, dict[int, int]]:
+    """Missions for one UAV, with the map from NAV item seq to plan sample: what `gcs export` writes
+    for the same plan (missions.vehicle_missions builds both). `tolerance`: Δ when the plan does not
+    carry the scenario's (a live re-plan)."""
     try:
-        cm = plan_to_missions(plan, uav=uav, options=ConvertOptions(
+        built = uav_missions(plan, uav, ConvertOptions(
             autopilot=autopilot if autopilot in ("ardupilot", "px4") else "ardupilot",
-            takeoff=takeoff, takeoff_altitude_m=takeoff_alt, end=end, waypoint_tolerance_m=tolerance))
-        extra = fence_and_rally(plan, home=plan.home) if fence else MissionSet()
+            takeoff=takeoff, takeoff_altitude_m=takeoff_alt, end=end, waypoint_tolerance_m=tolerance),
+            fence=FenceOptions(enabled=fence, margin_m=fence_margin_m))
     except ConversionError as exc:
         raise FlightError(f"The plan cannot become a mission for {uav}: {exc}.") from None
-    index_map = {seq: k for seq, k in enumerate(cm.sample_of_seq)
-                 if k is not None and cm.items[seq].command in NAV_COMMANDS}
-    # Accept every waypoint within the planner's tolerance Δ rather than half a step's travel: a
-    # fixed-wing that switches legs early turns inside the corner, towards the obstacle the plan
-    # bends around; one that switches late swings outside it. And the goal is then reached where
-    # the plan reaches it.
-    items = [dataclasses.replace(i, param2=min(i.param2, float(max(1, math.floor(tolerance)))))
-             if i.command == MAV_CMD_NAV_WAYPOINT and i.seq in index_map else i for i in cm.items]
-    return MissionSet(mission=tuple(items), fence=extra.fence, rally=extra.rally), index_map
+    return built.mission_set, built.index_map
+
+
+def select_targets(scenario: ScenarioSpec, connect: str | None, uav: str | None = None) -> list[UavTarget]:
+    """Which vehicle flies which UAV. `uav`: only that one (to --connect, or its own connect).
+    Several UAVs bound for one vehicle are refused: each upload would replace the one before."""
+    tables = scenario.tables.get("uav", [])
+    names = [u.name for u in scenario.problem.uavs]
+    if uav is not None:
+        if uav not in names:
+            raise FlightError(f"The scenario has no UAV {uav!r}; its UAVs are {', '.join(names)}.")
+        i = names.index(uav)
+        (target,) = uav_targets({"uav": [tables[i]]}, connect)
+        return [dataclasses.replace(target, index=i, name=uav)]
+    targets = uav_targets(scenario.tables, connect)
+    by_vehicle: dict[tuple[str, int | None], list[UavTarget]] = {}
+    for t in targets:
+        by_vehicle.setdefault((t.connect, t.sysid), []).append(t)
+    for (url, _), shared in by_vehicle.items():
+        if len(shared) > 1:
+            raise FlightError(
+                f"The scenario has {len(names)} UAVs ({', '.join(names)}) and "
+                f"{', '.join(t.name for t in shared)} would all go to one vehicle ({url}), each upload "
+                "replacing the one before. Pick the UAV this vehicle flies with --uav NAME, or give each "
+                "[[uav]] its own connect (or sysid). Nothing was uploaded.")
+    return targets
 
 
 def plan_safety(plan: Plan, polygons: Sequence[Polygon]) -> str | None:
@@ -258,14 +276,19 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                     progress: Callable[[Any], None] | None = None, say: Callable[[str], None] | None = None,
                     plan: Plan | None = None, takeoff_alt: float | None = None,
                     transfer: TransferConfig | None = None,
-                    scenario: ScenarioSpec | None = None) -> UploadRun:
-    """Plan (unless given), check, convert and upload to every UAV's vehicle; FlightError naming
-    each UAV that failed. The caller closes the returned run's vehicles. `scenario`: `path` already
-    loaded."""
+                    scenario: ScenarioSpec | None = None, uav: str | None = None,
+                    fence_margin_m: float = FenceOptions().margin_m) -> UploadRun:
+    """Plan (unless given), check, convert and upload to every UAV's vehicle (`uav`: only that
+    one); FlightError naming each UAV that failed. Each vehicle gets what `gcs export` writes for
+    it: mission, fence (obstacles, the operating area) and rally points. The caller closes the
+    returned run's vehicles. `scenario`: `path` already loaded."""
     scenario = scenario or read_scenario(path)
-    targets = uav_targets(scenario.tables, connect)
-    plan = plan or plan_problem(scenario.problem, time_limit=time_limit, progress=progress,
-                                search=scenario.search)
+    targets = select_targets(scenario, connect, uav)
+    if plan is None:
+        plan = plan_problem(scenario.problem, time_limit=time_limit, progress=progress,
+                            search=scenario.search)
+    elif plan.waypoint_tolerance is None:  # a plan made elsewhere: the scenario's fence and bases
+        plan = with_scenario_area(plan, scenario.problem)
     converted: dict[str, tuple[MissionSet, dict[int, int]]] = {}
 
     def missions_for(target: UavTarget) -> MissionSet:
@@ -273,7 +296,7 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         autopilot = port.link.vehicle.autopilot if port.link.vehicle else "ardupilot"
         converted[target.name] = convert(plan, plan.uavs[target.index].name, autopilot=autopilot,
                                          tolerance=scenario.problem.planner.waypoint_tolerance,
-                                         takeoff_alt=takeoff_alt)
+                                         takeoff_alt=takeoff_alt, fence_margin_m=fence_margin_m)
         return converted[target.name][0]
 
     ports_seen: dict[str, LinkVehicle] = {}
@@ -344,18 +367,25 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         state_dir: Path, time_limit: float | None = None, signing_key: str | None = None,
         status: Callable[[LiveFlight], None] | None = None, say: Callable[[str], None] | None = None,
         plan: Plan | None = None, takeoff_alt: float | None = None,
-        transfer: TransferConfig | None = None, scenario: ScenarioSpec | None = None) -> FlightResult:
+        transfer: TransferConfig | None = None, scenario: ScenarioSpec | None = None,
+        uav: str | None = None, fence_margin_m: float = FenceOptions().margin_m) -> FlightResult:
     """Plan and upload, arm and AUTO, then follow the flight and re-plan on conflicting contacts.
-    `scenario`: `path` already loaded."""
+    `scenario`: `path` already loaded; `uav`: the one UAV to fly when the scenario has several."""
     t0 = time.monotonic()
     scenario = scenario or read_scenario(path)
     if options.replan and scenario.search is not None:
         raise FlightError("Live re-planning of search patterns is not built yet: a re-plan would fly "
                           "straight to the base and drop the rest of the search. Nothing was uploaded; "
                           "fly the search without --replan.")
+    targets = select_targets(scenario, connect, uav)
+    if len(targets) != 1:
+        raise FlightError(f"gcs fly follows one UAV at a time; this scenario has {len(targets)} "
+                          f"({', '.join(t.name for t in targets)}): pick one with --uav NAME "
+                          "(plan-and-upload uploads several to their own vehicles). Nothing was uploaded.")
     run = plan_and_upload(path, connect=connect, timeout_s=timeout_s, state_dir=state_dir,
                           time_limit=time_limit, signing_key=signing_key, say=say, plan=plan,
-                          takeoff_alt=takeoff_alt, transfer=transfer, scenario=scenario)
+                          takeoff_alt=takeoff_alt, transfer=transfer, scenario=scenario, uav=uav,
+                          fence_margin_m=fence_margin_m)
     radar: LinePort | None = None
     try:
         p = run.plan
@@ -364,9 +394,6 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         for o in run.outcomes:
             log.write("upload", uav=o.target.name, ok=o.ok, seconds=round(o.seconds, 4), counts=o.counts,
                       error=o.error)
-        if len(run.ports) != 1:
-            raise FlightError(f"gcs fly follows one UAV at a time; this scenario has {len(run.ports)} "
-                              "(plan-and-upload handles several).")
         (name, vehicle), = run.ports.items()
         uav_index = next(i for i, u in enumerate(p.uavs) if u.name == name)
         missions, index_map = run.converted[name]
@@ -438,4 +465,5 @@ def _line_poller(port: LinePort, flight: LiveFlight, frame: LocalFrame) -> Calla
 load = read_scenario  # the name gcs.demo and bench/replan_bench.py import
 
 __all__ = ["FlyOptions", "FlightResult", "GcsError", "MilpReplanner", "ScenarioSpec", "StatusLine",
-           "UploadRun", "convert", "fly", "load", "plan_and_upload", "plan_problem", "plan_safety"]
+           "UploadRun", "convert", "fly", "load", "plan_and_upload", "plan_problem", "plan_safety",
+           "select_targets"]

@@ -4,6 +4,7 @@ worded for the operator."""
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -11,8 +12,8 @@ from typing import Any
 
 from gcs.errors import GcsError
 from planning import choose
-from planning.plan import Plan
-from planning.problem import ProblemError
+from planning.plan import AreaBounds, Plan
+from planning.problem import Problem, ProblemError
 from planning.scenario import ScenarioError
 from planning.scenario_spec import ScenarioSpec, parse_scenario
 from planning.search.plan_search import SearchPlanError
@@ -43,7 +44,18 @@ def plan_scenario(scenario: ScenarioSpec, *, time_limit: float | None = None,
         raise GcsError(f"the search cannot be planned: {exc}.") from exc
     if scenario.search is not None:
         print(_search_summary(plan), file=sys.stderr)
-    return plan
+    return with_scenario_area(plan, scenario.problem)
+
+
+def with_scenario_area(plan: Plan, problem: Problem) -> Plan:
+    """The plan carrying the scenario's bounds, bases and waypoint tolerance, so a mission made from
+    plan.json later has the same geofence, rally points and acceptance radii as one made now."""
+    b = problem.bounds
+    bounds = None if b is None else AreaBounds(x_min=b.x_min, y_min=b.y_min, x_max=b.x_max, y_max=b.y_max)
+    return dataclasses.replace(
+        plan, bounds=bounds,
+        bases=tuple((float(u.base[0]), float(u.base[1])) for u in problem.uavs if u.base is not None),
+        waypoint_tolerance=float(problem.planner.waypoint_tolerance))
 
 
 def _search_summary(plan: Plan) -> str:

@@ -2,11 +2,22 @@
 
 The JSON form is self-contained (home, altitude, obstacles), so exporting a mission from a saved
 plan needs nothing else. Positions are local metres: x north, y east of home.
+
+What the scenario says about where the vehicles may fly, which the mission's geofence, rally points
+and acceptance radii are made from, travels with the plan (`gcs plan` writes it; files written
+before it existed have none, and read as "not known"):
+
+- `bounds`: the scenario's operating area, `{"x_min", "y_min", "x_max", "y_max"}` in local metres,
+  or null when the scenario has no [bounds]; the mission's inclusion fence.
+- `bases`: `[[x, y], ...]`, every UAV's base in scenario order (rally points), or null when not
+  known (then the places where the paths end at rest are taken).
+- `waypoint_tolerance`: the planner's Δ in metres, or null when not known.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -50,6 +61,29 @@ class Home:
 
 
 @dataclass(frozen=True, kw_only=True)
+class AreaBounds:
+    """The scenario's operating area, a north/east rectangle in local metres."""
+
+    x_min: float
+    y_min: float
+    x_max: float
+    y_max: float
+
+    def __post_init__(self) -> None:
+        for name in ("x_min", "y_min", "x_max", "y_max"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise ValueError(f"bounds.{name} must be a finite number, not {value!r}")
+        if self.x_min >= self.x_max or self.y_min >= self.y_max:
+            raise ValueError("bounds needs x_min < x_max and y_min < y_max")
+
+    def corners(self) -> tuple[tuple[float, float], ...]:
+        """The four corners, counter-clockwise in north/east order (as the scenario draws them)."""
+        return ((self.x_min, self.y_min), (self.x_max, self.y_min), (self.x_max, self.y_max),
+                (self.x_min, self.y_max))
+
+
+@dataclass(frozen=True, kw_only=True)
 class Plan:
     status: str  # "optimal" | "feasible" | "infeasible" | "no_solution" | ...
     objective: float | None
@@ -62,6 +96,10 @@ class Plan:
     uavs: tuple[UavPath, ...]
     obstacles: tuple[PlannedObstacle, ...] = ()
     safe: bool = False
+    # From the scenario (see the module docstring); None: not known.
+    bounds: AreaBounds | None = None
+    bases: tuple[tuple[float, float], ...] | None = None
+    waypoint_tolerance: float | None = None
     # Planner-specific results (search coverage, pattern name, reasons, ...), JSON-serialisable.
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -105,9 +143,40 @@ class Plan:
             uavs=uavs,
             obstacles=obstacles,
             safe=bool(d.get("safe", False)),
+            bounds=_bounds(d.get("bounds")),
+            bases=_bases(d.get("bases")),
+            waypoint_tolerance=_tolerance(d.get("waypoint_tolerance")),
             extra={k: v for k, v in d.items() if k not in known},
         )
 
     @classmethod
     def from_json(cls, text: str) -> Plan:
         return cls.from_dict(json.loads(text))
+
+
+def _bounds(value: Any) -> AreaBounds | None:
+    if value is None:
+        return None
+    if not isinstance(value, dict) or set(value) != {"x_min", "y_min", "x_max", "y_max"}:
+        raise ValueError("bounds must be null or an object with exactly x_min, y_min, x_max and y_max")
+    return AreaBounds(**value)
+
+
+def _bases(value: Any) -> tuple[tuple[float, float], ...] | None:
+    if value is None:
+        return None
+    ok = isinstance(value, list) and all(
+        isinstance(b, list) and len(b) == 2
+        and all(isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c) for c in b)
+        for b in value)
+    if not ok:
+        raise ValueError("bases must be null or a list of [x, y] pairs of finite numbers")
+    return tuple((float(b[0]), float(b[1])) for b in value)
+
+
+def _tolerance(value: Any) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+        raise ValueError(f"waypoint_tolerance must be null or a number of metres >= 0, not {value!r}")
+    return float(value)

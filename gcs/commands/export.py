@@ -1,7 +1,9 @@
 """`gcs export SCENARIO.toml|plan.json --format plan|waypoints|geojson|kml --out FILE [--uav NAME]`.
 
 A scenario is planned first (and refused unless the plan is feasible and safe); a saved plan.json
-is converted as it is; a .plan or .waypoints mission file is rewritten in another format.
+is converted as it is, with the scenario's bounds, bases and waypoint tolerance that `gcs plan`
+stored in it (same files as from the scenario); a .plan or .waypoints mission file is rewritten in
+another format. What is written is what `gcs plan-and-upload` sends to a vehicle for the same plan.
 
 `.plan` and `.waypoints` hold one vehicle's mission with its geofence and rally points (WPL writes
 them to NAME.fence.waypoints / NAME.rally.waypoints beside the mission). A plan with several UAVs
@@ -18,11 +20,9 @@ or for a search plan (whose area cannot be the fence: the UAVs fly to it and tur
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import re
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -35,10 +35,6 @@ from missions.convert import (
     ConvertedMission,
     ConvertOptions,
     Loiter,
-    ends_at_rest,
-    fence_and_rally,
-    operating_area,
-    plan_to_missions,
 )
 from missions.formats import (
     SUFFIXES,
@@ -51,7 +47,8 @@ from missions.formats import (
     write_text_atomic,
 )
 from missions.items import MissionSet
-from planning.plan import Home, Plan, UavPath
+from missions.vehicle_missions import FenceOptions, all_uav_missions, inclusion_area
+from planning.plan import Home, Plan
 
 Area = list[tuple[float, float]] | None
 FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".geojson", "kml": ".kml"}
@@ -75,6 +72,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="altitudes above terrain (frame 11) instead of above home")
     p.add_argument("--altitude", type=float, metavar="M",
                    help="mission altitude above home (default: the plan's)")
+    p.add_argument("--takeoff-alt", type=float, metavar="M", help="NAV_TAKEOFF altitude (default: mission's)")
     p.add_argument("--end", choices=ENDS, default="auto",
                    help="after the last sample: auto (land at a base, else RTL), rtl, land, loiter, none")
     p.add_argument("--loiter-turns", type=int, metavar="N", help="loiter N turns at each visited waypoint")
@@ -108,8 +106,7 @@ def run_export(args: argparse.Namespace) -> int:
                        f"not {args.out.name}.")
     if args.source.suffix.lower() in SUFFIXES:
         return _convert_file(args.source, args.out, fmt)
-    source = _load(args)
-    plan, area = source.plan, source.area
+    plan = _load(args)
     _check_plan(plan, args.allow_unsafe)
     if args.loiter_turns and args.loiter_time:
         raise GcsError("give --loiter-turns or --loiter-time, not both.")
@@ -121,22 +118,20 @@ def run_export(args: argparse.Namespace) -> int:
             loiter = Loiter(kind="time", time_s=args.loiter_time, radius_m=args.loiter_radius)
         options = ConvertOptions(
             autopilot=args.autopilot, terrain=args.terrain, altitude_m=args.altitude, end=args.end,
-            waypoint_tolerance_m=source.tolerance_m, thin=not args.no_thin,
-            speed_change_m_s=args.speed_change, max_deviation_m=args.max_deviation,
-            clearance_m=args.clearance, loiter_at_visits=loiter)
-        names = [u.name for u in plan.uavs] if args.uav is None else [args.uav]
-        converted = {name: _convert(plan, name, options, drawing=fmt in ("geojson", "kml"))
-                     for name in names}
-        bases = list(source.bases) if source.bases is not None else [
-            (u.samples[-1].x, u.samples[-1].y) for u in plan.uavs if ends_at_rest(u)]
-        search_area = plan.extra.get("search_area")
-        if area is None and search_area and not args.no_fence:
-            area = operating_area(plan, areas=[search_area], bases=bases, margin_m=args.fence_margin)
-        extra = {name: MissionSet() if args.no_fence else fence_and_rally(
-            plan, home=plan.home, area=area, bases=_own_first(bases, plan.uavs[_index(plan, name)]),
-            rally_altitude_m=options.altitude_m or plan.altitude) for name in names}
+            takeoff_altitude_m=args.takeoff_alt, thin=not args.no_thin, speed_change_m_s=args.speed_change,
+            max_deviation_m=args.max_deviation, clearance_m=args.clearance, loiter_at_visits=loiter)
+        fence = FenceOptions(enabled=not args.no_fence, margin_m=args.fence_margin)
+        built = all_uav_missions(plan, None if args.uav is None else [args.uav], options, fence=fence,
+                                 drawing=fmt in ("geojson", "kml"))
+        area = inclusion_area(plan, margin_m=args.fence_margin) if fence.enabled else (
+            list(plan.bounds.corners()) if plan.bounds is not None else None)
     except ConversionError as exc:
         raise GcsError(f"the plan cannot become a mission: {exc}.") from exc
+    for name, m in built.items():
+        if m.note:
+            print(f"{name}: {m.note}", file=sys.stderr)
+    converted = {name: m.converted for name, m in built.items()}
+    extra = {name: m.fence_and_rally for name, m in built.items()}
     written = _write(fmt, args.out, plan, converted, extra, area, args.autopilot)
     for name, m in converted.items():
         print(f"{name}: {len(m.items)} mission items from {len(plan.uavs[_index(plan, name)].samples)} plan "
@@ -144,30 +139,6 @@ def run_export(args: argparse.Namespace) -> int:
               f"{len(extra[name].rally)} rally items", file=sys.stderr)
     print(" ".join(str(p) for p in written))
     return 0
-
-
-def _convert(plan: Plan, name: str, options: ConvertOptions, *, drawing: bool) -> ConvertedMission:
-    """One UAV's mission; on a map, a path no automatic end suits is drawn without one (and says so)."""
-    try:
-        return plan_to_missions(plan, uav=name, options=options)
-    except ConversionError as exc:
-        if not drawing or options.end != "auto":
-            raise
-        try:
-            converted = plan_to_missions(plan, uav=name, options=dataclasses.replace(options, end="none"))
-        except ConversionError:
-            raise exc from None
-        print(f"{name}: drawn without an end item: {exc}", file=sys.stderr)
-        return converted
-
-
-def _own_first(bases: list[tuple[float, float]], path: UavPath) -> list[tuple[float, float]]:
-    """All bases, the one nearest where this UAV's path ends first (its fence breach return point)."""
-    if not bases or not path.samples:
-        return bases
-    end = path.samples[-1]
-    own = min(range(len(bases)), key=lambda k: math.hypot(bases[k][0] - end.x, bases[k][1] - end.y))
-    return [bases[own], *bases[:own], *bases[own + 1:]]
 
 
 def per_uav_path(out: Path, uav: str) -> Path:
@@ -219,44 +190,24 @@ def _home_of(source: Path, ms: MissionSet) -> Home:
     return Home(lat=first.lat_deg, lon=first.lon_deg, alt=first.z)
 
 
-@dataclass(frozen=True)
-class _Source:
-    plan: Plan
-    area: Area  # operating bounds, the inclusion fence, if known
-    tolerance_m: float  # the planner's waypoint tolerance Δ
-    bases: tuple[tuple[float, float], ...] | None  # None: where paths end at rest
-
-
-def _load(args: argparse.Namespace) -> _Source:
+def _load(args: argparse.Namespace) -> Plan:
+    """A scenario planned as `gcs plan` would (same loader, same choice of planner), or a plan.json;
+    either way the plan carries the scenario's bounds, bases and tolerance when they are known."""
     source: Path = args.source
     if source.suffix.lower() == ".toml":
-        return _plan_scenario(source, args.time_limit)
+        scenario = read_scenario(source)
+        print(f"planning {source.name} ...", file=sys.stderr)
+        return plan_scenario(scenario, time_limit=args.time_limit)
     try:
         text = source.read_text(encoding="utf-8")
     except OSError as exc:
         raise GcsError(f"cannot read {source}: {exc.strerror}.") from exc
     try:
-        plan = Plan.from_json(text)
+        return Plan.from_json(text)
     except KeyError as exc:
         raise GcsError(f"{source} is not a plan.json: it has no {exc.args[0]!r} field.") from exc
     except (ValueError, TypeError) as exc:
         raise GcsError(f"{source} is not a plan.json: {str(exc).rstrip('.')}.") from exc
-    bounds = plan.extra.get("bounds")
-    area = _rectangle(bounds) if isinstance(bounds, dict) else None
-    return _Source(plan, area, float(plan.extra.get("waypoint_tolerance", 5.0)), None)
-
-
-def _plan_scenario(path: Path, time_limit: float | None) -> _Source:
-    """Plan the scenario as `gcs plan` would (same loader, same choice of planner)."""
-    scenario = read_scenario(path)
-    problem = scenario.problem
-    print(f"planning {path.name} ...", file=sys.stderr)
-    plan = plan_scenario(scenario, time_limit=time_limit)
-    b = problem.bounds
-    area = None if b is None else _rectangle({"x_min": b.x_min, "y_min": b.y_min, "x_max": b.x_max,
-                                              "y_max": b.y_max})
-    bases = tuple(u.base for u in problem.uavs if u.base is not None)
-    return _Source(plan, area, problem.planner.waypoint_tolerance, bases)
 
 
 def _check_plan(plan: Plan, allow_unsafe: bool) -> None:
@@ -314,11 +265,6 @@ def _cruise_speed(plan: Plan) -> float | None:
     speeds = sorted(math.hypot(s.vx, s.vy) for u in plan.uavs for s in u.samples)
     airborne = [v for v in speeds if v >= 1.0]
     return round(airborne[len(airborne) // 2], 1) if airborne else None
-
-
-def _rectangle(b: dict[str, Any]) -> list[tuple[float, float]]:
-    return [(b["x_min"], b["y_min"]), (b["x_max"], b["y_min"]), (b["x_max"], b["y_max"]),
-            (b["x_min"], b["y_max"])]
 
 
 def _index(plan: Plan, name: str) -> int:

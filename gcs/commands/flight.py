@@ -2,6 +2,11 @@
 
 Thin: parse, call gcs.pipeline / gcs.demo, print. Exit status 0 only when everything claimed was
 verified on the vehicle (and, for fly, the plan was flown to its end).
+
+Each vehicle gets what `gcs export` writes for its UAV: the mission, the geofence (known obstacles
+excluded, the scenario's bounds or a search plan's rectangle included) and every base as a rally
+point. A scenario with several UAVs uploads each to its own [[uav]] connect; UAVs that would share
+one vehicle are refused unless --uav picks the one it flies.
 """
 
 from __future__ import annotations
@@ -27,6 +32,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario TOML (each [[uav]] may name its own connect and sysid)")
     p.add_argument("--connect", metavar="URL",
                    help="vehicle for UAVs without their own connect: tcp:HOST:PORT, udpin:HOST:PORT, ...")
+    p.add_argument("--uav", metavar="NAME",
+                   help="only this UAV's mission, to --connect (or its own connect); needed when several "
+                        "UAVs would share one vehicle")
+    p.add_argument("--fence-margin", type=float, default=100.0, metavar="M",
+                   help="a search plan's inclusion fence lies M metres outside its area and paths "
+                        "(default 100, as gcs export)")
     p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
                    help="seconds to wait for each vehicle's heartbeat")
     p.add_argument("--signing-key", metavar="PASSPHRASE", help="MAVLink 2 signing passphrase")
@@ -66,7 +77,8 @@ def cmd_plan_and_upload(args: argparse.Namespace) -> int:
     run = plan_and_upload(args.scenario, connect=args.connect, timeout_s=args.connect_timeout,
                           state_dir=Path(args.state_dir) if args.state_dir else _default_state_dir(),
                           time_limit=args.time_limit, signing_key=args.signing_key, say=_say,
-                          takeoff_alt=args.takeoff_alt, transfer=_transfer(args))
+                          takeoff_alt=args.takeoff_alt, transfer=_transfer(args), uav=args.uav,
+                          fence_margin_m=args.fence_margin)
     try:
         _print_upload(run)
         if args.out:
@@ -103,7 +115,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
                      timeout_s=args.connect_timeout,
                      state_dir=Path(args.state_dir) if args.state_dir else _default_state_dir(),
                      time_limit=args.time_limit, signing_key=args.signing_key, status=status, say=_say,
-                     takeoff_alt=args.takeoff_alt, transfer=_transfer(args))
+                     takeoff_alt=args.takeoff_alt, transfer=_transfer(args), uav=args.uav,
+                     fence_margin_m=args.fence_margin)
     finally:
         status.done()
         log.close()

@@ -14,6 +14,7 @@ from missions.convert import ConvertOptions, fence_and_rally, plan_to_missions
 from missions.formats import read_mission_file
 from missions.geodesy import LocalFrame
 from missions.items import raw_items_equal
+from missions.vehicle_missions import uav_missions
 from tests.missions.plans import path_along, plan_of, square
 
 PLAN = plan_of(path_along([(0, 0), (200, 130), (400, 0), (600, 0)], arrival=True),
@@ -31,7 +32,8 @@ def test_export_plan_writes_what_the_converter_gives(plan_json, tmp_path, capsys
     out = tmp_path / "m.plan"
     assert main(["export", str(plan_json), "--format", "plan", "--out", str(out)]) == 0
     back = read_mission_file(out)
-    expected = plan_to_missions(PLAN).mission_set(fence_and_rally(PLAN, home=PLAN.home))
+    expected = uav_missions(PLAN, "uav1", ConvertOptions()).mission_set
+    assert raw_items_equal(expected.fence, fence_and_rally(PLAN, home=PLAN.home).fence)
     for part in ("mission", "fence", "rally"):
         assert raw_items_equal(getattr(back, part), getattr(expected, part)), part
     assert len(back.fence) == 5 and len(back.rally) == 1  # obstacle polygon + return point; the base
@@ -45,8 +47,8 @@ def test_export_waypoints_with_side_files_and_options(plan_json, tmp_path, capsy
     printed = capsys.readouterr().out.split()
     assert [p.rsplit("/", 1)[1] for p in printed] == ["m.waypoints", "m.fence.waypoints", "m.rally.waypoints"]
     back = read_mission_file(out)
-    expected = plan_to_missions(PLAN, options=ConvertOptions(thin=False, autopilot="px4", end="loiter"))
-    assert raw_items_equal(back.mission, expected.items)
+    expected = uav_missions(PLAN, "uav1", ConvertOptions(thin=False, autopilot="px4", end="loiter"))
+    assert raw_items_equal(back.mission, expected.converted.items)
     assert len(back.fence) == 5 and len(back.rally) == 1
 
 
@@ -72,7 +74,7 @@ def test_several_uavs_get_one_file_each_or_the_one_asked_for(tmp_path, capsys):
     ends = {"a": (a.samples[-1].x, a.samples[-1].y), "uav/b": (b.samples[-1].x, b.samples[-1].y)}
     for name, file in (("a", "x-a.plan"), ("uav/b", "x-uav_b.plan")):
         back = read_mission_file(tmp_path / file)
-        assert raw_items_equal(back.mission, plan_to_missions(two, uav=name).items), name
+        assert raw_items_equal(back.mission, uav_missions(two, name, ConvertOptions()).converted.items), name
         other = [e for n, e in ends.items() if n != name]
         expected = fence_and_rally(two, home=two.home, bases=[ends[name], *other])
         assert raw_items_equal(back.fence, expected.fence) and raw_items_equal(back.rally, expected.rally)
@@ -80,7 +82,7 @@ def test_several_uavs_get_one_file_each_or_the_one_asked_for(tmp_path, capsys):
         assert len(back.rally) == 2  # every base is a rally point for every UAV
     assert main(["export", str(source), "--out", str(tmp_path / "one.waypoints"), "--uav", "uav/b"]) == 0
     assert raw_items_equal(read_mission_file(tmp_path / "one.waypoints").mission,
-                           plan_to_missions(two, uav="uav/b").items)
+                           uav_missions(two, "uav/b", ConvertOptions()).converted.items)
     assert main(["export", str(source), "--out", str(tmp_path / "x.geojson")]) == 0
     uavs = {f["properties"].get("uav") for f in json.loads((tmp_path / "x.geojson").read_text())["features"]}
     assert {"a", "uav/b"} <= uavs
@@ -234,3 +236,17 @@ def test_a_px4_plan_becomes_waypoints_with_its_planned_home_on_line_0(plan_json,
     assert (wpl[0].lat_deg, wpl[0].lon_deg, wpl[0].z) == (PLAN.home.lat, PLAN.home.lon, PLAN.home.alt)
     shifted = [dataclasses.replace(i, seq=i.seq + 1) for i in read_mission_file(px4).mission]
     assert raw_items_equal(wpl[1:], shifted)
+
+
+def test_exported_waypoints_are_accepted_within_the_planners_tolerance(tmp_path):
+    # What plan-and-upload flies: a fixed-wing switching legs half a step early cuts the corner
+    # towards the obstacle the plan bends around, so every planned waypoint is accepted within Δ.
+    source = tmp_path / "p.json"
+    source.write_text(dataclasses.replace(PLAN, waypoint_tolerance=3.0).to_json())
+    out = tmp_path / "m.waypoints"
+    assert main(["export", str(source), "--out", str(out)]) == 0
+    back = read_mission_file(out).mission
+    raw = plan_to_missions(PLAN, options=ConvertOptions(waypoint_tolerance_m=3.0)).items
+    assert max(i.param2 for i in raw if i.command == 16) > 3.0  # half a step's travel, as converted
+    assert [(i.command, i.x, i.y, i.z) for i in back] == [(i.command, i.x, i.y, i.z) for i in raw]
+    assert all(0 < i.param2 <= 3.0 for i in back[1:] if i.command == 16)

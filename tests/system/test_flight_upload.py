@@ -68,7 +68,7 @@ camera_range = 60.0
 """
 
 
-def test_a_search_scenario_is_planned_as_a_search_and_replaces_a_stale_fence(tmp_path, capsys):
+def test_a_search_scenario_is_planned_as_a_search_and_its_fence_replaces_a_stale_one(tmp_path, capsys):
     with sim() as s:
         # an earlier mission's fence, which the search (no obstacles) must not leave armed
         fenced = scenario(tmp_path, '[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]',
@@ -87,7 +87,11 @@ def test_a_search_scenario_is_planned_as_a_search_and_replaces_a_stale_fence(tmp
     assert plan.extra["pattern"] == "expanding_square" and plan.extra["coverage"]["fraction"] > 0.9
     missions, _ = convert(plan, "uav1", autopilot="ardupilot", tolerance=5.0)
     assert compare(missions.mission, stored, autopilot="ardupilot") == []
-    assert len(stored) > 10 and fence == []
+    assert len(stored) > 10
+    # The stale obstacle is gone; the search's inclusion rectangle and its return point (the base)
+    # are what `gcs export` writes for it.
+    assert compare(missions.fence, fence, autopilot="ardupilot") == []
+    assert [i.command for i in fence] == [5001] * 4 + [5000]
 
 
 def test_live_replanning_of_a_search_is_refused_before_anything_is_sent(tmp_path, capsys):
