@@ -13,7 +13,8 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from shapely import contains_xy, make_valid
+import shapely
+from shapely import STRtree, contains_xy, make_valid
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
@@ -87,20 +88,22 @@ def certify(paths: Sequence[UavPath], area: Polygon, r_cam: float, *, cells: int
     gx, gy = gx[inside], gy[inside]
     passes = np.zeros(len(gx), dtype=int)
     first = np.full(len(gx), np.inf)
-    r2 = r_cam * r_cam
+    tree = STRtree(shapely.points(gx, gy)) if len(gx) else None
     for p in paths:
         t, xy = _densified(p, step=r_cam / 20.0)
-        # Chunked so the (spots x path points) matrix stays a few megabytes.
-        chunk = max(1, 2_000_000 // max(len(t), 1))
-        for i in range(0, len(gx), chunk):
-            d2 = (gx[i:i + chunk, None] - xy[None, :, 0]) ** 2 + (gy[i:i + chunk, None] - xy[None, :, 1]) ** 2
-            view = d2 <= r2
-            rises = view[:, 0].astype(int) + np.count_nonzero(view[:, 1:] & ~view[:, :-1], axis=1)
-            passes[i:i + chunk] += rises
-            any_view = view.any(axis=1)
-            idx = np.argmax(view, axis=1)
-            old = first[i:i + chunk]
-            first[i:i + chunk] = np.where(any_view, np.minimum(old, t[idx]), old)
+        if tree is None or not len(t):
+            continue
+        # Which spots each path point sees, as (point, spot) pairs: a spatial index instead of the
+        # full spots x points distance matrix (25 s of a 27 s plan on a long track).
+        pt, spot = tree.query(shapely.points(xy), predicate="dwithin", distance=r_cam)
+        order = np.lexsort((pt, spot))
+        pt, spot = pt[order], spot[order]
+        new_spot = np.concatenate([[True], spot[1:] != spot[:-1]])
+        # A pass starts at a spot's first seeing point and wherever the points seeing it skip one.
+        starts = new_spot | np.concatenate([[True], np.diff(pt) > 1])
+        passes += np.bincount(spot[starts], minlength=len(gx))
+        heads = spot[new_spot]
+        first[heads] = np.minimum(first[heads], t[pt[new_spot]])
     seen_spots = np.isfinite(first)
     n = max(len(gx), 1)
     return Coverage(
