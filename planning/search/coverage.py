@@ -96,6 +96,8 @@ def certify(paths: Sequence[UavPath], area: Polygon, r_cam: float, *, cells: int
         # Which spots each path point sees, as (point, spot) pairs: a spatial index instead of the
         # full spots x points distance matrix (25 s of a 27 s plan on a long track).
         pt, spot = tree.query(shapely.points(xy), predicate="dwithin", distance=r_cam)
+        if not len(pt):  # this UAV sees none of the area (e.g. it stays on a far base)
+            continue
         order = np.lexsort((pt, spot))
         pt, spot = pt[order], spot[order]
         new_spot = np.concatenate([[True], spot[1:] != spot[:-1]])
