@@ -342,7 +342,9 @@ class FlightResult:
 class StatusLine:
     """One self-overwriting line on stderr: item, position, speed, re-plans."""
 
-    def __init__(self, enabled: bool = True, stream: Any = sys.stderr) -> None:
+    def __init__(self, enabled: bool = True, stream: Any = None) -> None:
+        # sys.stderr when called, not when imported: a test's captured stream is closed after it
+        stream = sys.stderr if stream is None else stream
         self.enabled = enabled and stream.isatty()
         self.stream = stream
         self._last = 0.0
