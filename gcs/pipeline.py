@@ -200,11 +200,20 @@ class DetourPlanner:
             raise ReplanFailed("infeasible", "a detour needs a goal and no waypoints left to visit")
         polys = [*(o.polygon for o in self.problem.known_obstacles), *avoid]
         try:
-            return detour_plan(start, uav.target, polys, dt=self.problem.planner.dt, home=self.problem.home,
+            plan = detour_plan(start, uav.target, polys, dt=self.problem.planner.dt, home=self.problem.home,
                                altitude=self.problem.vehicle.altitude, name=uav.name,
                                max_bank_deg=self.max_bank_deg)
         except NoPathError as exc:
             raise ReplanFailed("infeasible", f"no detour: {exc}") from None
+        # The operating area is the vehicle's inclusion fence: a detour out of it would end in a
+        # fence breach (ArduPlane: RTL straight home, through whatever the radar found).
+        b = self.problem.bounds
+        samples = plan.uavs[0].samples if b is not None else ()
+        outside = next((s for s in samples if not b.contains((s.x, s.y))), None)
+        if outside is not None:
+            raise ReplanFailed("infeasible", f"the detour leaves the operating area (the inclusion fence) at "
+                               f"({outside.x:.0f}, {outside.y:.0f})")
+        return plan
 
 
 class RecedingReplanner:

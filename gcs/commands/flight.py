@@ -19,6 +19,7 @@ from gcs.contacts import Policy
 from gcs.errors import GcsError
 from gcs.flight import EventLog, ReplanSettings
 from gcs.pipeline import FlyOptions, StatusLine, UploadRun, fly, plan_and_upload
+from gcs.scenario import with_scenario_area
 from gcs.transfer.base import TransferConfig
 
 
@@ -128,8 +129,9 @@ def cmd_fly(args: argparse.Namespace) -> int:
     for e in f.log.events:
         if e["type"] in ("hold", "stuck"):
             print(f"{e['type'].capitalize()}: {e['message']}.")
-    if args.out:
-        Path(args.out).write_text(f.plan.to_json(), encoding="utf-8")
+    if args.out:  # the last verified plan, exportable with the fence and rally points it flew with
+        last = with_scenario_area(f.plan, result.run.scenario.problem)
+        Path(args.out).write_text(last.to_json(), encoding="utf-8")
     if args.plot:
         from planning.plot import render_plan
 

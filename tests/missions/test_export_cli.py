@@ -221,6 +221,9 @@ def test_loiter_and_speed_options_reach_the_mission(tmp_path):
                  "--speed-change", "0.5"]) == 0
     loiters = [i for i in read_mission_file(out).mission if i.command == 19]
     assert [(i.param1, i.param3) for i in loiters] == [(45.0, -70.0), (45.0, -70.0)]
+    assert main(["export", str(source), "--out", str(out), "--takeoff-alt", "25"]) == 0
+    takeoff = [i for i in read_mission_file(out).mission if i.command == 22]
+    assert [i.z for i in takeoff] == [25.0]  # as plan-and-upload --takeoff-alt
     for bad in (["--loiter-time", "45", "--loiter-turns", "2"],
                 ["--loiter-turns", "2", "--loiter-radius", "0"]):
         assert main(["export", str(source), "--out", str(out), *bad]) == 1

@@ -35,6 +35,8 @@ def test_plan_writes_a_safe_self_contained_plan_json_and_a_png(tmp_path, capsys)
                 "obstacles", "safe"):
         assert key in d
     assert d["safe"] is True and d["status"] in ("optimal", "feasible")
+    # what the scenario says about the fence and rally points: no [bounds], no base, the default Δ
+    assert d["bounds"] is None and d["bases"] == [] and d["waypoint_tolerance"] == 5.0
     u = d["uavs"][0]
     assert set(u["samples"][0]) == {"t", "x", "y", "vx", "vy", "fx", "fy"}
     assert u["visits"] == [{"waypoint": 0, "index": u["visits"][0]["index"]}]
