@@ -215,6 +215,7 @@ class Result:
     overlap: float | None = None
     sep_m: float | None = None
     force_n: float | None = None
+    slow_s: float | None = None  # airborne seconds below v_min (reported, not a failure)
     planner: str = ""
     detail: str = ""
 
@@ -279,6 +280,7 @@ def run(case: Case) -> Result:
                        if b.t > a.t), default=0.0)
     if res.force_n > 1.25 * f_max:
         problems.append(("force", f"implied force {res.force_n:.2f} N > 1.25 f_max ({f_max:g} N)"))
+    res.slow_s = float(plan.extra.get("below_v_min_s", 0.0))
     if len(plan.uavs) > 1:
         res.sep_m = closest_approach(plan.uavs)
         if res.sep_m < problem.planner.separation - 1e-6:
@@ -312,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
         print(scenario(args.show, milp=milp).toml)
         return 0
     print(f"{'seed':>4} {'scenario':52s} {'outcome':10s} {'plan s':>7} {'cov %':>7} {'max %':>7} "
-          f"{'ovl %':>6} {'sep m':>6} {'F/fmax':>6} planner")
+          f"{'ovl %':>6} {'sep m':>6} {'F/fmax':>6} {'<vmin s':>7} planner")
     results = []
     for s in seeds:
         case = scenario(s, milp=milp)
@@ -323,7 +325,8 @@ def main(argv: list[str] | None = None) -> int:
         ovl = f"{100 * r.overlap:6.1f}" if r.overlap is not None else "     -"
         sep = f"{r.sep_m:6.0f}" if r.sep_m is not None and math.isfinite(r.sep_m) else "     -"
         frc = f"{r.force_n / case_fmax(case):6.2f}" if r.force_n is not None else "     -"
-        print(f"{s:4d} {r.label:52s} {r.outcome:10s} {r.plan_s:7.2f} {cov} {mx} {ovl} {sep} {frc} "
+        slow = f"{r.slow_s:7.0f}" if r.slow_s is not None else "      -"
+        print(f"{s:4d} {r.label:52s} {r.outcome:10s} {r.plan_s:7.2f} {cov} {mx} {ovl} {sep} {frc} {slow} "
               f"{r.planner}")
         if r.outcome != "ok":
             print(f"     {r.detail[:400]}")
@@ -341,6 +344,9 @@ def main(argv: list[str] | None = None) -> int:
           "force = a step needs more than 1.25 f_max; "
           "infeasible = SearchPlanError with its reason")
     print(f"  plan time median {times[len(times) // 2]:.2f} s, max {times[-1]:.2f} s")
+    slow = [r for r in results if r.slow_s]
+    print(f"  {len(slow)} plans slow below v_min between take-off and landing (their notes say so), "
+          f"{sum(r.slow_s or 0 for r in results):.0f} s in all")
     bad = sum(counts.get(k, 0) for k in ("crash", "unsafe", "low_cov", "base", "sep", "force"))
     return 1 if bad else 0
 

@@ -7,12 +7,15 @@ the spiral and the IAMSAR patterns through pattern_plan. Every plan gets the sam
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
-from planning.plan import Plan, PlannedObstacle
+import numpy as np
+
+from planning.plan import Plan, PlannedObstacle, UavPath
 from planning.problem import Problem
 from planning.safety import check_plan
 from planning.search import patch, spiral
@@ -91,6 +94,13 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
         "coverage": {**cov.to_dict(), "out_of_reach_fraction": out_of_reach},
     }
     extra.setdefault("notes", []).extend(_coverage_notes(cov.fraction, out_of_reach, spec, limits))
+    slow, lowest = below_v_min(paths, limits.v_min)
+    extra["below_v_min_s"] = slow
+    if slow > 0:
+        extra["notes"].append(
+            f"the path slows below the minimum airspeed {limits.v_min:g} m/s for {slow:.0f} s between "
+            f"take-off and landing (down to {lowest:.1f} m/s), in turns tighter than the vehicle turns "
+            "at v_min: a fixed-wing flies those turns wider than planned")
     if milp_plan is not None:
         return replace(milp_plan, extra={**milp_plan.extra, **extra})
     obstacles = tuple(PlannedObstacle(polygon=o.polygon, planned_polygon=o.polygon)
@@ -131,3 +141,22 @@ def _coverage_notes(fraction: float, out_of_reach: float, spec: SearchSpec, limi
         notes.append(f"{100 * short:.1f} % of the area that could be seen was not (coverage "
                      f"{100 * fraction:.1f} % of a possible {100 * (1 - out_of_reach):.1f} %)")
     return notes
+
+
+def below_v_min(paths: list[UavPath], v_min: float) -> tuple[float, float]:
+    """Seconds the UAVs spend below v_min once airborne (after first reaching v_min and before last
+    leaving it: take-off and landing are the v_min = 0 phases of 6.21-6.23), and the lowest speed."""
+    slow, lowest = 0.0, math.inf
+    for p in paths:
+        v = np.array([math.hypot(s.vx, s.vy) for s in p.samples])
+        t = np.array([s.t for s in p.samples])
+        fast = np.flatnonzero(v >= v_min)
+        if len(fast) < 2:
+            continue
+        mid = slice(fast[0], fast[-1] + 1)
+        under = v[mid] < v_min - 1e-6
+        if under.any():
+            dt = np.diff(t[mid], append=t[mid][-1])
+            slow += float(dt[under].sum())
+            lowest = min(lowest, float(v[mid][under].min()))
+    return slow, (lowest if slow else v_min)

@@ -222,6 +222,9 @@ def test_lanes_too_close_for_the_turn_radius_are_flown_in_passes():
     assert any("passes" in n for n in plan.extra["notes"])
     assert plan.safe and plan.extra["coverage"]["fraction"] >= 0.99
     assert implied_force_max(plan.uavs[0].samples, 2.8) <= 1.25 * 1.5
+    # Where the turns onto a column still dip below v_min, the plan says so.
+    slow = plan.extra["below_v_min_s"]
+    assert slow == 0 or any("below the minimum airspeed" in n and "wider" in n for n in plan.extra["notes"])
     # Columns three apart within a pass, each pass starting again from the west side.
     xs = [run[0][0] for run in lawnmower.skip_order(lawnmower.lanes(spec.area, 66.0, 0.71), 3)]
     steps = [b - a for a, b in zip(xs, xs[1:], strict=False)]
@@ -263,3 +266,10 @@ def test_auto_does_not_build_a_milp_too_large_to_solve_in_its_time_limit():
     except AssertionError:
         pass
     assert len(calls) == 1
+
+
+def test_a_plan_flown_above_v_min_between_take_off_and_landing_reports_no_slow_time():
+    plan = plan_search(make_problem((0.0, 0.0)), parse_search(
+        {"pattern": "creeping_line", "area": [0.0, 50.0, 850.0, 550.0], "camera_range": 120.0}))
+    assert plan.extra["below_v_min_s"] == 0
+    assert not any("below the minimum airspeed" in n for n in plan.extra["notes"])
