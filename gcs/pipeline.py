@@ -88,14 +88,11 @@ def convert(plan: Plan, uav: str, *, autopilot: str, tolerance: float, takeoff: 
 def select_targets(scenario: ScenarioSpec, connect: str | None, uav: str | None = None) -> list[UavTarget]:
     """Which vehicle flies which UAV. `uav`: only that one (to --connect, or its own connect).
     Several UAVs bound for one vehicle are refused: each upload would replace the one before."""
-    tables = scenario.tables.get("uav", [])
     names = [u.name for u in scenario.problem.uavs]
     if uav is not None:
         if uav not in names:
             raise FlightError(f"The scenario has no UAV {uav!r}; its UAVs are {', '.join(names)}.")
-        i = names.index(uav)
-        (target,) = uav_targets({"uav": [tables[i]]}, connect)
-        return [dataclasses.replace(target, index=i, name=uav)]
+        return uav_targets(scenario.tables, connect, only=uav)
     targets = uav_targets(scenario.tables, connect)
     by_vehicle: dict[tuple[str, int | None], list[UavTarget]] = {}
     for t in targets:

@@ -34,8 +34,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--connect", metavar="URL",
                    help="vehicle for UAVs without their own connect: tcp:HOST:PORT, udpin:HOST:PORT, ...")
     p.add_argument("--uav", metavar="NAME",
-                   help="only this UAV's mission, to --connect (or its own connect); needed when several "
-                        "UAVs would share one vehicle")
+                   help="only this UAV's mission, to its own connect or else --connect; needed when "
+                        "several UAVs would share one vehicle")
     p.add_argument("--fence-margin", type=float, default=100.0, metavar="M",
                    help="a search plan's inclusion fence lies M metres outside its area and paths "
                         "(default 100, as gcs export)")

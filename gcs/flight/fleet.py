@@ -22,11 +22,15 @@ class UavTarget:
     sysid: int | None = None
 
 
-def uav_targets(tables: Mapping[str, Any], default_connect: str | None) -> list[UavTarget]:
-    """Read each [[uav]]'s `connect` and `sysid` (falling back to --connect); errors name the field."""
+def uav_targets(tables: Mapping[str, Any], default_connect: str | None,
+                only: str | None = None) -> list[UavTarget]:
+    """Read each [[uav]]'s `connect` and `sysid` (falling back to --connect); errors name the field.
+    `only`: just the UAV of that name."""
     out = []
     for i, t in enumerate(tables.get("uav", [])):
         name = t.get("name", f"uav{i + 1}")
+        if only is not None and name != only:
+            continue
         connect = t.get("connect", default_connect)
         if connect is None:
             raise FlightError(f"uav[{i}] ('{name}') has no vehicle to fly it: give --connect URL or "
