@@ -169,8 +169,11 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
         if not len(hard):
             break
         for k in hard:
-            around = (s >= sq[max(k - 1, 0)]) & (s <= sq[min(k + 2, len(sq) - 1)])
-            cap[around] *= 0.8
+            # The track points around the step, at least the ones either side (near rest a step
+            # covers less than the track's spacing).
+            lo = max(int(np.searchsorted(s, sq[max(k - 1, 0)])) - 1, 0)
+            hi = int(np.searchsorted(s, sq[min(k + 2, len(sq) - 1)], side="right")) + 1
+            cap[lo:hi] *= 0.8
     # The force that takes each sample's velocity to the next one's (zero-order hold, as the MILP's).
     fx = np.append(mass * np.diff(vx) / dtq, 0.0)
     fy = np.append(mass * np.diff(vy) / dtq, 0.0)

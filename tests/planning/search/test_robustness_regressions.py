@@ -273,3 +273,15 @@ def test_a_plan_flown_above_v_min_between_take_off_and_landing_reports_no_slow_t
         {"pattern": "creeping_line", "area": [0.0, 50.0, 850.0, 550.0], "camera_range": 120.0}))
     assert plan.extra["below_v_min_s"] == 0
     assert not any("below the minimum airspeed" in n for n in plan.extra["notes"])
+
+
+def test_steps_near_rest_are_slowed_too_when_they_need_more_than_f_max():
+    # Three 1.5 N UAVs over an L (lanes flown in passes): landing, a step slower than the track's
+    # spacing found no track point to slow down and kept asking 1.94 N.
+    polygon = [[-181.6, -318.6], [-266.9, 275.9], [-1596.2, 85.2], [-1536.2, -333.3], [-2485.7, -469.6],
+               [-2460.5, -645.6]]
+    problem = make_problem((-2656.9, 338.4), (-1000.7, -1659.8), (-1355.0, 1358.0), f_max=1.5)
+    spec = parse_search({"polygon": polygon, "camera_range": 38.2, "gamma": 0.6, "planner": "heuristic"})
+    plan = plan_search(problem, spec)
+    assert plan.extra["coverage"]["fraction"] >= 0.99
+    assert max(implied_force_max(u.samples, 2.8) for u in plan.uavs) <= 1.5 * 1.001
