@@ -185,7 +185,9 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
     seen = {k: _seen_fraction(flown[k], spec) for k in safe}
     good = [k for k in safe if seen[k] >= spec.coverage_goal] or [max(safe, key=lambda k: seen[k])]
     best = min(good, key=lambda k: flight_time(flown[k]))
-    track = unary_union([LineString([(s.x, s.y) for s in u.samples]) for u in flown[best]])
+    # A UAV given no share sits on its base: one sample, no line.
+    track = unary_union([LineString([(s.x, s.y) for s in u.samples]) if len(u.samples) > 1
+                         else ShapelyPoint(u.samples[0].x, u.samples[0].y) for u in flown[best]])
     miss = max(track.distance(ShapelyPoint(p)) for p in wps)
     return flown[best], used[best], {"corners": labels[best], "waypoint_miss_max_m": miss,
                          "waypoints_visited": sum(len(u.visits) for u in flown[best]),

@@ -42,6 +42,10 @@ def test_a_uav_far_away_with_no_share_stays_on_its_base():
     far = plan.uavs[1]
     assert all(math.dist((s.x, s.y), (-20000.0, 0.0)) < 1e-9 for s in far.samples)
     assert plan.safe and plan.extra["coverage"]["fraction"] >= 0.99
+    # The lawnmower's tour too (a one-sample path made no LineString: robustness seed 99 before).
+    mower = plan_search(problem, parse_search({"area": [0.0, 50.0, 600.0, 450.0], "camera_range": 150.0,
+                                               "planner": "heuristic"}))
+    assert len(mower.uavs[1].samples) == 1 and mower.extra["coverage"]["fraction"] >= 0.99
 
 
 def test_a_wide_turning_vehicle_keeps_the_lanes_an_obstacle_does_not_touch():
