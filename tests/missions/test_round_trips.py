@@ -95,3 +95,18 @@ def test_plan_round_trip_random_mission_sets(seed):
     back = qgc_plan.parse(text)
     for part in ("mission", "fence", "rally"):
         assert raw_items_equal(getattr(back, part), getattr(ms, part)), part
+
+
+def test_written_mission_files_get_the_usual_mode_not_a_private_one(tmp_path):
+    import os
+
+    from missions.formats import write_text_atomic
+
+    umask = os.umask(0o022)
+    try:
+        target = tmp_path / "m.waypoints"
+        write_text_atomic(target, "QGC WPL 110\n")
+        assert target.stat().st_mode & 0o777 == 0o644  # mkstemp alone gives 0600
+        assert target.read_text() == "QGC WPL 110\n"
+    finally:
+        os.umask(umask)
