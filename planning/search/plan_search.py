@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from planning.plan import Plan, PlannedObstacle, UavPath
-from planning.problem import Problem
+from planning.problem import Bounds, Problem
 from planning.safety import check_plan
 from planning.search import patch, spiral
 from planning.search.coverage import certify
@@ -126,7 +126,28 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
     summary = report.summary() + ("" if len(paths) < 2 else
                                   f"; closest airborne approach {gap:.0f} m (separation "
                                   f"{problem.planner.separation:g} m)")
-    return replace(plan, safe=report.safe and sep_ok, extra={**extra, "safety": summary})
+    outside = bounds_excursion(paths, problem.bounds)
+    if outside is not None:
+        summary += (f"; {outside[0]} leaves the area bounds by {outside[1]:.0f} m at "
+                    f"({outside[2][0]:.0f}, {outside[2][1]:.0f}), where the inclusion fence would stop it")
+    return replace(plan, safe=report.safe and sep_ok and outside is None,
+                   extra={**extra, "safety": summary})
+
+
+def bounds_excursion(paths: list[UavPath], bounds: Bounds | None,
+                     tolerance: float = 1.0) -> tuple[str, float, tuple[float, float]] | None:
+    """The UAV, distance and place of the farthest sample outside the area bounds, if any is more
+    than `tolerance` out (the bounds are a box, so segments between inside samples stay inside).
+    Search tracks are not confined to the bounds the way the MILP's samples are."""
+    worst: tuple[str, float, tuple[float, float]] | None = None
+    if bounds is None:
+        return None
+    for p in paths:
+        for s in p.samples:
+            out = max(bounds.x_min - s.x, s.x - bounds.x_max, bounds.y_min - s.y, s.y - bounds.y_max)
+            if out > tolerance and (worst is None or out > worst[1]):
+                worst = (p.name, out, (s.x, s.y))
+    return worst
 
 
 def _coverage_notes(fraction: float, out_of_reach: float, spec: SearchSpec, limits: Limits) -> list[str]:

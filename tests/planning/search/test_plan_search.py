@@ -132,3 +132,24 @@ def test_milp_failure_is_explained(one_uav):
     plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=failing, clock=clock)
     assert plan.extra["planner_used"] == "heuristic"
     assert any("horizon is too short" in n for n in plan.extra["notes"])
+
+
+def _parallel_track_with_bounds(corners: str):
+    from pathlib import Path
+
+    from planning.scenario_spec import parse_scenario
+
+    text = Path("scenarios/search_parallel_track.toml").read_text(encoding="utf-8")
+    text += f"\n[bounds]\ncorners = {corners}\n"
+    scenario = parse_scenario(text, "bounded.toml")
+    return plan_search(scenario.problem, scenario.search)
+
+
+def test_a_search_track_leaving_the_area_bounds_is_not_called_safe():
+    # The polygon spans x 0..1200, y 100..700 and turns outside it: bounds tight around the polygon
+    # and the bases cannot hold the track, roomy ones can.
+    tight = _parallel_track_with_bounds("[-5.0, -5.0, 1205.0, 705.0]")
+    assert not tight.safe
+    assert "leaves the area bounds by" in tight.extra["safety"]
+    roomy = _parallel_track_with_bounds("[-2000.0, -2000.0, 3200.0, 2700.0]")
+    assert roomy.safe and "area bounds" not in roomy.extra["safety"]
