@@ -40,6 +40,7 @@ from planning import choose
 from planning.safety import check_plan
 from planning.scenario_spec import parse_scenario
 from planning.search.coverage import certify
+from planning.search.plan_search import below_v_min
 from planning.search.routing import SearchPlanError, limits_of, route_margin
 from planning.search.separation import closest_approach
 from planning.search.spec import PATTERNS
@@ -216,6 +217,7 @@ class Result:
     sep_m: float | None = None
     force_n: float | None = None
     slow_s: float | None = None  # airborne seconds below v_min (reported, not a failure)
+    v_low: float | None = None  # lowest airborne speed, m/s
     planner: str = ""
     detail: str = ""
 
@@ -280,7 +282,8 @@ def run(case: Case) -> Result:
                        if b.t > a.t), default=0.0)
     if res.force_n > 1.25 * f_max:
         problems.append(("force", f"implied force {res.force_n:.2f} N > 1.25 f_max ({f_max:g} N)"))
-    res.slow_s = float(plan.extra.get("below_v_min_s", 0.0))
+    # Measured on the samples, not taken from the plan's own note.
+    res.slow_s, res.v_low = below_v_min(list(plan.uavs), problem.vehicle.v_min)
     if len(plan.uavs) > 1:
         res.sep_m = closest_approach(plan.uavs)
         if res.sep_m < problem.planner.separation - 1e-6:
@@ -314,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
         print(scenario(args.show, milp=milp).toml)
         return 0
     print(f"{'seed':>4} {'scenario':52s} {'outcome':10s} {'plan s':>7} {'cov %':>7} {'max %':>7} "
-          f"{'ovl %':>6} {'sep m':>6} {'F/fmax':>6} {'<vmin s':>7} planner")
+          f"{'ovl %':>6} {'sep m':>6} {'F/fmax':>6} {'<vmin s':>7} {'v low':>5} planner")
     results = []
     for s in seeds:
         case = scenario(s, milp=milp)
@@ -326,6 +329,7 @@ def main(argv: list[str] | None = None) -> int:
         sep = f"{r.sep_m:6.0f}" if r.sep_m is not None and math.isfinite(r.sep_m) else "     -"
         frc = f"{r.force_n / case_fmax(case):6.2f}" if r.force_n is not None else "     -"
         slow = f"{r.slow_s:7.0f}" if r.slow_s is not None else "      -"
+        slow += f" {r.v_low:5.2f}" if r.v_low is not None else "     -"
         print(f"{s:4d} {r.label:52s} {r.outcome:10s} {r.plan_s:7.2f} {cov} {mx} {ovl} {sep} {frc} {slow} "
               f"{r.planner}")
         if r.outcome != "ok":
@@ -345,8 +349,14 @@ def main(argv: list[str] | None = None) -> int:
           "infeasible = SearchPlanError with its reason")
     print(f"  plan time median {times[len(times) // 2]:.2f} s, max {times[-1]:.2f} s")
     slow = [r for r in results if r.slow_s]
-    print(f"  {len(slow)} plans slow below v_min between take-off and landing (their notes say so), "
-          f"{sum(r.slow_s or 0 for r in results):.0f} s in all")
+    print(f"  {len(slow)} plans slow below v_min between take-off and landing, "
+          f"{sum(r.slow_s or 0 for r in results):.0f} s in all"
+          + (f", down to {min(r.v_low for r in slow if r.v_low is not None):.1f} m/s" if slow else ""))
+    done = [r for r in results if r.coverage is not None]
+    if done:
+        print(f"  coverage mean {100 * sum(r.coverage for r in done) / len(done):.2f} %, "
+              f"{sum(r.coverage < COVERAGE_OK for r in done)} of {len(done)} plans below "
+              f"{100 * COVERAGE_OK:.0f} %; plan time total {sum(r.plan_s for r in results):.1f} s")
     bad = sum(counts.get(k, 0) for k in ("crash", "unsafe", "low_cov", "base", "sep", "force"))
     return 1 if bad else 0
 

@@ -6,6 +6,13 @@ flown at v = sqrt(0.8 a R) at most, a = f_max/m (the corrected 7.67-7.69; the pr
 dimensionally consistent), so corners are rounded with the largest arc that fits between the
 neighbouring legs and flown at the speed that arc allows. Speeds then rise and fall with at most
 0.6 a along the track, from rest at take-off to rest at landing (the v_min = 0 phases of 6.21-6.23).
+
+Once airborne a fixed-wing cannot fly slower than v_min, so it cannot turn tighter than
+r_min = v_min^2 / (0.8 a). Wherever a track bends more sharply than that (a reversal between
+close lanes, a sharp pattern corner, a join between pieces), `airborne` replaces the stretch by
+the shortest Dubins path of radius >= r_min between the poses either side (a fly-by arc, or a loop
+or bulb turn for a reversal), kept clear of `avoid`; what cannot be replaced stays as it was and
+the plan's below-v_min note says so.
 """
 
 from __future__ import annotations
@@ -15,16 +22,25 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from shapely.geometry import LineString
 from shapely.geometry.base import BaseGeometry
 
 from planning.plan import Sample
+from planning.search import dubins
 
 # The force budget f_max is shared: turning may use 0.8 of it and speeding up or slowing down
 # 0.6, so that both at once stay within f_max (0.8^2 + 0.6^2 = 1), as the MILP's force polygon.
 LATERAL_SHARE = 0.8
 ALONG_SHARE = 0.6
 SAMPLE_REPAIRS = 8  # rounds of slowing down where a sampled step needs more than f_max
+# Replacement turns use this much more than the v_min radius, so that the speed they allow keeps
+# a margin above v_min for the sampled steps (which the force repair slows by 0.8 at a time).
+TURN_MARGIN = 1.25
+# How far before and after a too-sharp stretch a replacement may start and end, in r_min: 0 gives
+# loops at the corner itself, about 1 the fly-by arc of a right-angle corner.
+WINDOW_STEPS = (0.0, 0.5, 1.0, 1.5, 2.5, 4.0)
+MAX_TURN_REPAIRS = 400
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -142,9 +158,12 @@ def rounded_polyline(points: Sequence[tuple[float, float]], limits: Limits, step
 
 
 def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_end: float = 0.0,
-          t0: float = 0.0, mass: float = 1.0) -> list[Sample]:
+          t0: float = 0.0, mass: float = 1.0, avoid: BaseGeometry | None = None,
+          keep_within: float = 0.0) -> list[Sample]:
     """Fastest speed profile within the track's ceilings and a, sampled every dt seconds (forces
-    for a point of `mass` kg)."""
+    for a point of `mass` kg). Turns too sharp for v_min are first replaced (`airborne`, with
+    `avoid` and `keep_within`)."""
+    track = airborne(track, limits, dt, avoid=avoid, keep_within=keep_within)
     xy, cap = track.xy, track.v_limit.astype(float).copy()
     if len(xy) < 2:
         return [Sample(t=t0, x=float(xy[0, 0]), y=float(xy[0, 1]), vx=0.0, vy=0.0)]
@@ -183,6 +202,98 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
         Sample(t=float(ti), x=float(xi), y=float(yi), vx=float(a), vy=float(b), fx=float(c), fy=float(d))
         for ti, xi, yi, a, b, c, d in zip(tq, x, y, vx, vy, fx, fy, strict=True)
     ]
+
+
+def _dedup(track: Track) -> tuple[np.ndarray, np.ndarray]:
+    xy, v = track.xy, track.v_limit.astype(float)
+    if len(xy) < 2:
+        return xy, v
+    keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])
+    return xy[keep], v[keep]
+
+
+def ceilings(xy: np.ndarray, v_limit: np.ndarray, limits: Limits, dt: float) -> np.ndarray:
+    """The speed each point allows: its own ceiling and how sharply the polyline bends there."""
+    cap = v_limit.astype(float).copy()
+    if len(xy) > 2:
+        ds = np.hypot(*np.diff(xy, axis=0).T)
+        cap[1:-1] = np.minimum(cap[1:-1], _bend_speeds(xy, ds, limits.lateral, dt))
+    return cap
+
+
+def airborne(track: Track, limits: Limits, dt: float, *, avoid: BaseGeometry | None = None,
+             keep_within: float = 0.0) -> Track:
+    """The track with every interior stretch that needs less than v_min replaced by a Dubins path
+    of radius TURN_MARGIN * r_min between the poses either side (see the module docstring).
+
+    Of the windows WINDOW_STEPS around the stretch and the Dubins words, the one adding the least
+    length whose path stays out of `avoid` is taken. A window wider than the stretch itself also
+    replaces flyable track; it is only taken if every point it drops lies within `keep_within`
+    (+1 m) of the new path, so that a camera sweeping the track still sees what they saw: with 0
+    a reversal gets its loop beyond the lane end instead of a loop that cuts the lane short, and a
+    search pattern may allow a fraction of its camera range. Stretches touching the track's ends
+    are left alone (take-off and landing, v_min = 0), so are those no clear replacement exists for."""
+    if limits.v_min <= 0:
+        return track
+    xy, v = _dedup(track)
+    if len(xy) < 4:
+        return track
+    radius = TURN_MARGIN * limits.turn_radius(limits.v_min)
+    v_turn = limits.speed_for_radius(radius)
+    floor = 1  # stretches before this index are done (replaced or left)
+    for _ in range(MAX_TURN_REPAIRS):
+        cap = ceilings(xy, v, limits, dt)
+        slow = np.flatnonzero(cap[floor:-1] < limits.v_min * (1 - 1e-3)) + floor
+        if not len(slow):
+            break
+        lo = int(slow[0])
+        hi = lo
+        while hi + 1 < len(xy) - 1 and cap[hi + 1] < limits.v_min * (1 - 1e-3):
+            hi += 1
+        best = _replacement(xy, lo - 1, hi + 1, floor, radius, avoid, keep_within + 1.0)
+        if best is None:
+            floor = hi + 1
+            continue
+        i, j, pts = best
+        xy = np.vstack([xy[:i + 1], pts[:-1], xy[j:]])
+        v = np.concatenate([v[:i + 1], np.full(len(pts) - 1, v_turn), v[j:]])
+        floor = i + len(pts)
+    return Track(xy, v)
+
+
+def _replacement(xy: np.ndarray, i0: int, j0: int, floor: int, radius: float,
+                 avoid: BaseGeometry | None, keep_within: float) -> tuple[int, int, np.ndarray] | None:
+    """(i, j, points after xy[i] up to xy[j]) of the cheapest clear Dubins path replacing xy[i:j]."""
+    n = len(xy)
+    if i0 < 1 or j0 > n - 2:
+        return None
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    step = max(1.0, min(5.0, radius / 8.0))
+    best: tuple[float, int, int, np.ndarray] | None = None
+    tried: set[tuple[int, int]] = set()
+    for ext in WINDOW_STEPS:
+        i = max(floor, 1, int(np.searchsorted(s, s[i0] - ext * radius / TURN_MARGIN, side="right")) - 1)
+        i = min(i, i0)
+        j = min(n - 2, max(j0, int(np.searchsorted(s, s[j0] + ext * radius / TURN_MARGIN))))
+        if (i, j) in tried:
+            continue
+        tried.add((i, j))
+        h0 = math.atan2(xy[i, 1] - xy[i - 1, 1], xy[i, 0] - xy[i - 1, 0])
+        h1 = math.atan2(xy[j + 1, 1] - xy[j, 1], xy[j + 1, 0] - xy[j, 0])
+        for length, _word, pts in dubins.paths(tuple(xy[i]), h0, tuple(xy[j]), h1, radius, step):
+            cost = length - (s[j] - s[i])
+            if best is not None and cost >= best[0]:
+                break  # shortest first: the rest of this window's words cost more
+            path = LineString([xy[i], *pts])
+            if avoid is not None and path.intersects(avoid):
+                continue
+            dropped = np.vstack([xy[i:i0 + 1], xy[j0:j + 1]])
+            widened = i < i0 or j > j0
+            if widened and float(shapely.distance(shapely.points(dropped), path).max()) > keep_within:
+                continue
+            best = (cost, i, j, pts)
+            break
+    return None if best is None else best[1:]
 
 
 def _profile(xy: np.ndarray, ds: np.ndarray, s: np.ndarray, cap: np.ndarray, limits: Limits, dt: float,

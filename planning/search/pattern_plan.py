@@ -6,6 +6,9 @@ import math
 from typing import Any
 
 import numpy as np
+import shapely
+from shapely.geometry.base import BaseGeometry
+from shapely.ops import unary_union
 
 from planning.plan import UavPath
 from planning.problem import Problem
@@ -13,9 +16,32 @@ from planning.search import iamsar, patch, spiral, tour
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
 from planning.search.detour import detour
-from planning.search.flight import Limits, Track, flyover_polyline, line, rounded_polyline, timed
+from planning.search.flight import Limits, Track, airborne, flyover_polyline, line, rounded_polyline, timed
 from planning.search.routing import SAMPLE_DT, ends, known_region, route
 from planning.search.spec import SearchSpec
+
+# Turns replaced for v_min keep this far from known obstacles (the chords between samples of a
+# v_min turn bulge by well under a metre).
+TURN_CLEARANCE_M = 3.0
+# A replaced turn may drop pattern points up to this share of the camera range from its path:
+# the camera still sees nearly all they saw, and the patch stops take care of the rest.
+KEEP_WITHIN_CAMERA = 0.5
+
+
+def turn_region(problem: Problem) -> BaseGeometry | None:
+    """What a turn replaced for v_min must keep out of: known obstacles and a few metres."""
+    shapes = [o.shape for o in problem.known_obstacles]
+    if not shapes:
+        return None
+    region = unary_union(shapes).buffer(TURN_CLEARANCE_M)
+    shapely.prepare(region)
+    return region
+
+
+def flyable(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits) -> Track:
+    """The track with its turns too sharp for v_min replaced (flight.airborne), clear of obstacles."""
+    return airborne(trk, limits, SAMPLE_DT, avoid=turn_region(problem),
+                    keep_within=KEEP_WITHIN_CAMERA * spec.camera_range)
 
 
 def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[Track, dict[str, Any]]:
@@ -25,14 +51,27 @@ def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[T
     if spec.pattern == "spiral":
         assert centre is not None and spec.radius is not None
         sp = spiral.design(centre, spec.radius, r, base, target_speed=spec.target_speed, v_lap=limits.v_max)
-        trk = sp.track(limits)
-        sampled = trk.length
+        sampled = sp.track(limits).length
+        trk, end = spiral.flyable_track(sp, limits, r)
         info = {"spiral": {"rho": sp.rho, "a": sp.a, "b": sp.b, "psi_rad": sp.psi,
                            "theta_max_rad": sp.theta_max, "beta_m": sp.beta,
                            "length_closed_form_m": sp.length, "length_sampled_m": sampled,
-                           "entry_tangent": sp.entry_tangent}}
+                           "entry_tangent": sp.entry_tangent, "theta_end_rad": end.theta_end,
+                           "end_radius_m": end.end_radius_m, "centre_passes": end.centre_passes,
+                           "length_flown_m": trk.length}}
+        notes = []
         if not sp.entry_tangent:
-            info["notes"] = ["the base lies inside the spiral's first lap: no straight tangent entry exists"]
+            notes.append("the base lies inside the spiral's first lap: no straight tangent entry exists")
+        if end.theta_end < sp.theta_max:
+            r_min = limits.turn_radius(limits.v_min)
+            how = (f"then {end.centre_passes} straight pass(es) through the centre see the "
+                   f"{end.unseen_m2:.0f} m^2 its camera missed" if end.centre_passes else
+                   "its camera still sees the centre")
+            notes.append(f"the spiral ends {end.end_radius_m:.0f} m from the centre, where its laps "
+                         f"become tighter than the {r_min:.0f} m turn radius at the minimum airspeed "
+                         f"{limits.v_min:g} m/s; {how}")
+        if notes:
+            info["notes"] = notes
         info["search_waypoints"] = [list(p) for p in sp.waypoints(spec.tolerance)]
         return trk, info
     heading = math.radians(spec.heading_deg) if spec.heading_deg is not None else None
@@ -48,7 +87,9 @@ def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[T
     # Turn points flown fly-by (corners cut by the turn arc) or fly-over (through each, turning
     # after): the faster of the two that sees coverage_goal of the area on its own, else the one
     # that sees more.
-    tracks = {"fly-by": rounded_polyline(pts, limits), "fly-over": flyover_polyline(pts, limits)}
+    # Both judged as flown: with their too-sharp turns already replaced.
+    tracks = {"fly-by": flyable(rounded_polyline(pts, limits), problem, spec, limits),
+              "fly-over": flyable(flyover_polyline(pts, limits), problem, spec, limits)}
     seen = {k: _seen(t, spec) for k, t in tracks.items()}
     good = [k for k in tracks if seen[k] >= spec.coverage_goal] or [max(seen, key=seen.get)]
     pick = min(good, key=lambda k: tracks[k].length)
@@ -76,7 +117,8 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
     paths = []
     for u, (start, base), (a, b) in zip(problem.uavs, uav_ends, ranges, strict=True):
         if b <= a:
-            samples = timed(line(start, base, limits), limits, SAMPLE_DT, mass=problem.vehicle.mass)
+            samples = timed(line(start, base, limits), limits, SAMPLE_DT, mass=problem.vehicle.mass,
+                            avoid=turn_region(problem))
             paths.append(UavPath(name=u.name, samples=tuple(samples), arrival_index=len(samples) - 1))
             continue
         lo, hi = idx[a], idx[b - 1] + (stride if b < len(idx) else 0)
@@ -111,7 +153,7 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
             else:
                 inbound = rounded_polyline(corners, limits)
         full = inbound + piece + back
-        samples = timed(full, limits, SAMPLE_DT, mass=problem.vehicle.mass)
+        samples = timed(full, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem))
         paths.append(UavPath(name=u.name, samples=tuple(samples), arrival_index=len(samples) - 1))
     return paths
 
@@ -120,6 +162,7 @@ def with_patches(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits)
     """The track extended by stops over what it leaves unseen (planning/search/patch.py), flown
     on from its end (a fly-over turn off its last heading, legs routed around known obstacles),
     and how many stops were added."""
+    trk = flyable(trk, problem, spec, limits)  # a detour's joins may turn too sharply for v_min
     miss = patch.unseen([trk.xy], problem, spec, limits)
     runs = patch.patch_stops(miss, problem, spec, limits)
     if not runs or len(trk.xy) < 2:
@@ -137,4 +180,4 @@ def with_patches(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits)
     more = next((t for t in tries if not _blocked(t, problem)), None)
     if more is None:
         more, _ = detour(tries[0], problem, limits)
-    return trk + Track(more.xy[1:], more.v_limit[1:]), len(stops)
+    return flyable(trk + Track(more.xy[1:], more.v_limit[1:]), problem, spec, limits), len(stops)

@@ -16,6 +16,13 @@ Two corrections to the printed chapter, both checked by the coverage certificate
 The arc length from r down to the centre is (b/2){A sqrt(1+A^2) + ln(A + sqrt(1+A^2))}, A = r/b:
 this is 7.34 read as the length *remaining* at theta (7.33's constant is not zero; dx = -dtheta).
 
+Flyable end: near the centre the laps curve more sharply than a fixed-wing at its minimum airspeed
+can turn (radius of curvature below r_min = v_min^2 / a_lat; 7.69 read as v <= sqrt(a r) gives
+v < v_min there). `flyable_track` ends the spiral where the curvature still allows v_min (with the
+margin flight.TURN_MARGIN) and, if the camera from that last lap leaves part of the centre unseen,
+flies straight passes through the centre, turned evenly like a star (n passes see a disc of radius
+r_cam / sin(90 deg / n)), joined by Dubins turns of that radius.
+
 Orientation (replacing the quadrant tables after 7.17): the start point is placed so that the
 straight line from the base meets the spiral tangentially there, solved directly with atan2.
 """
@@ -26,8 +33,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from shapely.geometry import Point as ShapelyPoint
 
-from planning.search.flight import Limits, Track
+from planning.search import dubins
+from planning.search.coverage import footprint
+from planning.search.flight import TURN_MARGIN, Limits, Track, densify
 
 
 class SpiralError(ValueError):
@@ -80,12 +90,26 @@ class Spiral:
     def length(self) -> float:
         return self.remaining_length(0.0)
 
-    def track(self, limits: Limits, step: float = 3.0) -> Track:
-        """Dense points with the curvature speed limit v <= sqrt(a_lat / kappa) (7.67-7.69)."""
+    def theta_for_curvature(self, kappa: float) -> float:
+        """The largest theta whose curvature is at most kappa (it grows towards the centre)."""
+        if float(self.curvature(self.theta_max)) <= kappa:
+            return self.theta_max
+        if float(self.curvature(0.0)) > kappa:
+            return 0.0
+        lo, hi = 0.0, self.theta_max
+        for _ in range(60):
+            mid = (lo + hi) / 2.0
+            lo, hi = (mid, hi) if float(self.curvature(mid)) <= kappa else (lo, mid)
+        return lo
+
+    def track(self, limits: Limits, step: float = 3.0, theta_end: float | None = None) -> Track:
+        """Dense points with the curvature speed limit v <= sqrt(a_lat / kappa) (7.67-7.69), to the
+        centre or to theta_end."""
+        end = self.theta_max if theta_end is None else min(theta_end, self.theta_max)
         thetas = [0.0]
-        while thetas[-1] < self.theta_max:
+        while thetas[-1] < end:
             r = float(self.radius(thetas[-1]))
-            thetas.append(min(self.theta_max, thetas[-1] + step / math.hypot(r, self.b)))
+            thetas.append(min(end, thetas[-1] + step / math.hypot(r, self.b)))
         th = np.asarray(thetas)
         v = np.minimum(limits.v_max, np.sqrt(limits.lateral / self.curvature(th)))
         return Track(self.point(th), v)
@@ -101,6 +125,75 @@ class Spiral:
             chord = math.sqrt(8.0 * tolerance / kappa)
             thetas.append(min(self.theta_max, th + chord / math.hypot(r, self.b)))
         return [tuple(map(float, p)) for p in self.point(np.asarray(thetas))]
+
+
+@dataclass(frozen=True)
+class FlyableEnd:
+    theta_end: float  # rad, where the spiral is left (theta_max when it is flown to the centre)
+    end_radius_m: float  # distance of that point from the centre
+    centre_passes: int  # straight passes through the centre flown after it
+    unseen_m2: float  # of the disc inside the last lap, what its camera missed before the passes
+
+
+def flyable_track(sp: Spiral, limits: Limits, r_cam: float, step: float = 3.0) -> tuple[Track, FlyableEnd]:
+    """The spiral as far as its curvature allows v_min, then passes through the centre if the
+    camera has not yet seen it (module docstring)."""
+    if limits.v_min <= 0:
+        return sp.track(limits, step), FlyableEnd(sp.theta_max, 0.0, 0, 0.0)
+    turn = TURN_MARGIN * limits.turn_radius(limits.v_min)
+    theta_end = sp.theta_for_curvature(1.0 / turn)
+    trk = sp.track(limits, step, theta_end)
+    if theta_end >= sp.theta_max:
+        return trk, FlyableEnd(theta_end, 0.0, 0, 0.0)
+    r_end = float(sp.radius(theta_end))
+    spacing = 2 * math.pi * sp.b
+    c = np.asarray(sp.centre)
+    near = np.hypot(*(trk.xy - c).T) <= r_end + 2 * spacing
+    inner = ShapelyPoint(*sp.centre).buffer(r_end + spacing, quad_segs=32)
+    miss = inner.difference(footprint(trk.xy[near], r_cam, quad_segs=16))
+    if miss.area <= 1e-3 * inner.area:
+        return trk, FlyableEnd(theta_end, r_end, 0, float(miss.area))
+    reach = max(math.dist(sp.centre, p) for g in getattr(miss, "geoms", [miss])
+                for p in g.exterior.coords) + step
+    n = max(1, math.ceil(math.pi / (2 * math.asin(min(1.0, 0.95 * r_cam / reach)))))
+    d = trk.xy[-1] - trk.xy[-2]
+    pose = (tuple(map(float, trk.xy[-1])), math.atan2(d[1], d[0]))
+    best: tuple[float, list[np.ndarray]] | None = None
+    for k0 in range(8):  # the star's first heading: the one that makes the shortest manoeuvre
+        pieces, total = _star(pose, c, reach, n, math.pi * k0 / (8 * n), turn, step)
+        if best is None or total < best[0]:
+            best = (total, pieces)
+    assert best is not None
+    xy = [trk.xy]
+    v = [trk.v_limit]
+    for kind, pts in best[1]:
+        xy.append(pts)
+        v.append(np.full(len(pts), limits.v_max if kind == "pass" else limits.speed_for_radius(turn)))
+    return Track(np.vstack(xy), np.concatenate(v)), FlyableEnd(theta_end, r_end, n, float(miss.area))
+
+
+def _star(pose: tuple[tuple[float, float], float], c: np.ndarray, reach: float, n: int, phi0: float,
+          turn: float, step: float) -> tuple[list[tuple[str, np.ndarray]], float]:
+    """n passes of half-length `reach` through c at headings phi0 + k pi / n, each flown in the
+    direction its Dubins turn from the previous pose makes shorter; pieces and total length."""
+    pieces: list[tuple[str, np.ndarray]] = []
+    total = 0.0
+    here, h = pose
+    for k in range(n):
+        phi = phi0 + math.pi * k / n
+        options = []
+        for sign in (1.0, -1.0):
+            u = np.array([math.cos(phi), math.sin(phi)]) * sign
+            a, b = c - reach * u, c + reach * u
+            ways = dubins.paths(here, h, tuple(map(float, a)), math.atan2(u[1], u[0]), turn, step)
+            if ways:
+                options.append((ways[0][0], ways[0][2], a, b, math.atan2(u[1], u[0])))
+        length, way, a, b, hd = min(options, key=lambda o: o[0])
+        line_pts = densify([tuple(a), tuple(b)], step)[1:]
+        pieces += [("turn", way), ("pass", line_pts)]
+        total += length + 2 * reach
+        here, h = tuple(map(float, b)), hd
+    return pieces, total
 
 
 def lap_overlap(target_speed: float, r_cam: float, radius: float, v_lap: float) -> float:
