@@ -67,6 +67,7 @@ class Upload(Operation):
         self._pushed_to = -1  # highest seq sent ahead of its request (upload_window > 1)
         self._vehicle_resend_s = self.config.vehicle_resend_s or DEFAULT_VEHICLE_RESEND_S
         self._charged_at = 0.0  # last progress, or the last retry spent waiting for the vehicle
+        self._stopped_at: float | None = None  # a "not receiving" answer with no progress since
 
     def _start(self, now: float) -> None:
         try:
@@ -98,7 +99,11 @@ class Upload(Operation):
                 return  # left over from an earlier transfer: a new upload always starts at item 0
             if not self._count_resent:
                 # Round trip of COUNT -> first request, measured only when COUNT went once (Karn).
-                self._resend_s = max(self.config.item_timeout_s, 2.0 * (now - self._count_sent_at))
+                # Capped at the vehicle's own re-request interval: a first round trip slowed by a
+                # queue on the radio (2.4 s measured) made our re-sends so rare that ArduPilot's 8 s
+                # upload timeout ran out at 30 % loss; a duplicate costs only bandwidth.
+                self._resend_s = max(self.config.item_timeout_s,
+                                     min(2.0 * (now - self._count_sent_at), self._vehicle_resend_s))
             self.step = Step.SEND_ITEMS
         self._last_requested = seq
         fresh = seq > self._highest
@@ -108,6 +113,7 @@ class Upload(Operation):
         for ahead in range(max(self._pushed_to + 1, seq + 1), window_end):
             self._send_item(ahead, now)
             self._pushed_to = ahead
+        self._stopped_at = None  # asking for anything means it is still receiving
         if fresh:
             self._highest = seq
             self._charged_at = now
@@ -145,6 +151,8 @@ class Upload(Operation):
             self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))
         if result in POSSIBLY_STALE:
             self.odd_ack = result
+            if result in NOT_RECEIVING and self.step == Step.SEND_ITEMS and self._stopped_at is None:
+                self._stopped_at = now
             return
         if result == MISSION_NO_SPACE and self.step != Step.SEND_ITEMS and self._booting(now):
             self.step = Step.NO_SPACE_WAIT
@@ -206,7 +214,22 @@ class Upload(Operation):
     def _booting(self, now: float) -> bool:
         return self.started_at is not None and now - self.started_at < self.config.no_space_grace_s
 
+    def _gave_up_on_us(self, now: float) -> bool:
+        """ERROR or OPERATION_CANCELLED mid-upload may be stale, but a vehicle still receiving asks
+        again within its re-request interval: two of those without progress mean its upload ended
+        (ArduPilot's own timeout), and waiting out every retry would only delay the next attempt."""
+        return (self._stopped_at is not None and self.step == Step.SEND_ITEMS
+                and now - self._stopped_at > 2 * self._vehicle_resend_s + self._resend_s)
+
     def _on_timeout(self, now: float) -> None:
+        if self._gave_up_on_us(now):
+            self.step = Step.DONE
+            self._finish(TransferError(
+                f"The vehicle stopped receiving the upload of the {self._type_name} after "
+                f"{max(self._highest, 0)} of {len(self.items)} items (it answered "
+                f"MAV_MISSION_{RESULT_NAME[self.odd_ack or MISSION_ERROR]} and asked for nothing since).",
+                kind="timeout"))
+            return
         if self.step == Step.NO_SPACE_WAIT:
             self._retries_left += 1  # waiting out the boot is not a lost message
             self._send_count(now)

@@ -343,3 +343,32 @@ def test_pipelined_loss_is_repaired_on_the_first_invalid_sequence():
     # 2 arrived without 1 and was thrown away: send 1 and the window behind it again now
     assert [m.seq for m in h.feed(ack(13))] == [1, 2, 3, 4]
     assert h.feed(ack(13)) == []  # 3 arrived too: the same loss, already repaired
+
+
+def test_a_slow_first_round_trip_does_not_make_re_sends_rarer_than_the_vehicles_own_requests():
+    """The COUNT's round trip sets the re-send interval, but a radio queue made it 2.4 s and at 30 %
+    loss ArduPilot's 8 s upload timeout ran out between our re-sends: capped at its 1 s interval."""
+    h = Harness(Upload, items=items(20), config=PUSH)
+    h.advance(1.2)  # the first request takes 1.2 s (COUNT went once: its round trip is measured)
+    h.feed(request(0))
+    quiet = 0.0
+    while not h.advance(0.05):
+        quiet += 0.05
+    assert quiet == pytest.approx(0.95, abs=0.06)  # re-sent after 1 s of silence, not 2.4 s
+
+
+def test_a_vehicle_that_stopped_receiving_mid_upload_is_given_up_at_once_not_after_every_retry():
+    many = TransferConfig(push_ahead=8, retries=40)
+    h = Harness(Upload, items=items(20), config=many)
+    for seq in range(6):
+        h.feed(request(seq))
+    h.feed(ack(1))  # ERROR: may be stale, so not fatal by itself ...
+    h.advance(0.9)
+    assert not h.op.finished
+    h.feed(request(6))  # ... and it was: the vehicle still asks
+    h.feed(ack(1))  # this time its upload timed out; it asks for nothing more
+    stopped = h.now
+    run_out(h, step=0.25, limit=400)
+    assert h.op.error is not None and h.op.error.kind == "timeout"
+    assert "stopped receiving the upload" in str(h.op.error) and "after 6 of 20 items" in str(h.op.error)
+    assert h.now - stopped < 3.5  # two of its 1 s re-request intervals and one re-send, not 40 retries
