@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -59,49 +60,56 @@ def _words(d: float, a: float, b: float) -> Iterator[tuple[str, float, float, fl
         yield "LRL", t, p, _mod(_mod(b) - a - t + p)
 
 
-def _sample(x: float, y: float, h: float, word: str, lengths: tuple[float, ...], radius: float,
-            step: float) -> tuple[np.ndarray, float]:
-    """Points every <= step metres along the path (the start pose not included) and the end heading."""
-    pts = []
-    for kind, seg in zip(word, lengths, strict=True):
-        length = seg * radius
-        n = max(1, math.ceil(length / step)) if length > 1e-9 else 0
-        for k in range(1, n + 1):
-            s = length * k / n
-            if kind == "S":
-                pts.append((x + s * math.cos(h), y + s * math.sin(h)))
-            else:
-                sign = 1.0 if kind == "L" else -1.0
-                dh = sign * s / radius
-                pts.append((x + sign * radius * (math.sin(h + dh) - math.sin(h)),
-                            y - sign * radius * (math.cos(h + dh) - math.cos(h))))
-        if kind == "S":
-            x, y = x + length * math.cos(h), y + length * math.sin(h)
-        else:
-            sign = 1.0 if kind == "L" else -1.0
-            dh = sign * length / radius
-            x, y = (x + sign * radius * (math.sin(h + dh) - math.sin(h)),
-                    y - sign * radius * (math.cos(h + dh) - math.cos(h)))
-            h += dh
-    return np.asarray(pts, dtype=float).reshape(-1, 2), h
+def _advance(x: float, y: float, h: float, kind: str, length: np.ndarray | float, radius: float):
+    """Pose after `length` metres of one piece (L, S or R) from (x, y, h); vectorised in length."""
+    if kind == "S":
+        return x + length * np.cos(h), y + length * np.sin(h), h + 0.0 * length
+    sign = 1.0 if kind == "L" else -1.0
+    dh = sign * np.asarray(length) / radius
+    return (x + sign * radius * (np.sin(h + dh) - math.sin(h)),
+            y - sign * radius * (np.cos(h + dh) - math.cos(h)), h + dh)
 
 
-def paths(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: float, radius: float,
-          step: float = 5.0) -> list[tuple[float, str, np.ndarray]]:
-    """Every Dubins path from pose (p0, h0) to (p1, h1) with turns of `radius`, shortest first, as
-    (length m, word, points after p0 up to and including p1)."""
+@dataclass(frozen=True)
+class Path:
+    length: float  # m
+    word: str
+    pieces: tuple[float, float, float]  # lengths of the three pieces, in radii
+    start: tuple[float, float, float]  # x, y, heading
+    radius: float
+
+    def points(self, step: float = 5.0) -> np.ndarray:
+        """Points every <= step metres after the start, the last one the end point."""
+        x, y, h = self.start
+        out = []
+        for kind, seg in zip(self.word, self.pieces, strict=True):
+            length = seg * self.radius
+            if length <= 1e-9:
+                continue
+            n = max(1, math.ceil(length / step))
+            px, py, _ = _advance(x, y, h, kind, length * np.arange(1, n + 1) / n, self.radius)
+            out.append(np.column_stack([px, py]))
+            x, y, h = (float(v) for v in _advance(x, y, h, kind, length, self.radius))
+        return np.vstack(out) if out else np.zeros((0, 2))
+
+
+def paths(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: float,
+          radius: float) -> list[Path]:
+    """Every Dubins path from pose (p0, h0) to (p1, h1) with turns of `radius`, shortest first
+    (each word's end pose checked)."""
     dx, dy = p1[0] - p0[0], p1[1] - p0[1]
     d = math.hypot(dx, dy) / radius
     th = math.atan2(dy, dx) if d > 0 else 0.0
     out = []
     for word, t, p, q in _words(d, _mod(h0 - th), _mod(h1 - th)):
-        xy, h_end = _sample(p0[0], p0[1], h0, word, (t, p, q), radius, step)
-        if not len(xy):
+        if t + p + q <= 1e-12:
             continue
-        miss = math.hypot(xy[-1, 0] - p1[0], xy[-1, 1] - p1[1])
-        turn_miss = abs((h_end - h1 + math.pi) % TWO_PI - math.pi)
+        x, y, h = p0[0], p0[1], h0
+        for kind, seg in zip(word, (t, p, q), strict=True):
+            x, y, h = (float(v) for v in _advance(x, y, h, kind, seg * radius, radius))
+        miss = math.hypot(x - p1[0], y - p1[1])
+        turn_miss = abs((h - h1 + math.pi) % TWO_PI - math.pi)
         if miss <= 1e-3 * radius + 1e-6 and turn_miss <= 1e-4:
-            xy[-1] = p1
-            out.append(((t + p + q) * radius, word, xy))
-    out.sort(key=lambda c: c[0])
+            out.append(Path((t + p + q) * radius, word, (t, p, q), (p0[0], p0[1], h0), radius))
+    out.sort(key=lambda c: c.length)
     return out

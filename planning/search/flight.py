@@ -40,7 +40,6 @@ TURN_MARGIN = 1.25
 # How far before and after a too-sharp stretch a replacement may start and end, in r_min: 0 gives
 # loops at the corner itself, about 1 the fly-by arc of a right-angle corner.
 WINDOW_STEPS = (0.0, 0.5, 1.0, 1.5, 2.5, 4.0)
-MAX_TURN_REPAIRS = 400
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -240,57 +239,76 @@ def airborne(track: Track, limits: Limits, dt: float, *, avoid: BaseGeometry | N
         return track
     radius = TURN_MARGIN * limits.turn_radius(limits.v_min)
     v_turn = limits.speed_for_radius(radius)
-    floor = 1  # stretches before this index are done (replaced or left)
-    for _ in range(MAX_TURN_REPAIRS):
+    slow_below = limits.v_min - 1e-7  # what the plan's below-v_min measure counts (1e-6) and a margin
+    for _ in range(3):  # a replacement's joins are smooth, so a second pass rarely finds more
         cap = ceilings(xy, v, limits, dt)
-        slow = np.flatnonzero(cap[floor:-1] < limits.v_min * (1 - 1e-3)) + floor
-        if not len(slow):
+        runs = _runs_below(cap, slow_below)
+        if not runs:
             break
-        lo = int(slow[0])
-        hi = lo
-        while hi + 1 < len(xy) - 1 and cap[hi + 1] < limits.v_min * (1 - 1e-3):
-            hi += 1
-        best = _replacement(xy, lo - 1, hi + 1, floor, radius, avoid, keep_within + 1.0)
-        if best is None:
-            floor = hi + 1
-            continue
-        i, j, pts = best
-        xy = np.vstack([xy[:i + 1], pts[:-1], xy[j:]])
-        v = np.concatenate([v[:i + 1], np.full(len(pts) - 1, v_turn), v[j:]])
-        floor = i + len(pts)
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+        changed = False
+        upper = len(xy) - 2  # from the last stretch back, so earlier indices stay valid
+        for k in range(len(runs) - 1, -1, -1):
+            lo, hi = runs[k]
+            lower = runs[k - 1][1] + 1 if k else 1
+            best = _replacement(xy, s, lo - 1, hi + 1, lower, upper, radius, avoid, keep_within + 1.0)
+            if best is None:
+                upper = lo - 1
+                continue
+            i, j, pts = best
+            xy = np.vstack([xy[:i + 1], pts[:-1], xy[j:]])
+            v = np.concatenate([v[:i + 1], np.full(len(pts) - 1, v_turn), v[j:]])
+            upper, changed = i, True
+        if not changed:
+            break
     return Track(xy, v)
 
 
-def _replacement(xy: np.ndarray, i0: int, j0: int, floor: int, radius: float,
+def _runs_below(cap: np.ndarray, floor: float) -> list[tuple[int, int]]:
+    """[lo, hi] of each run of interior points whose ceiling is below `floor`, runs less than three
+    points apart joined (the poses between them would be too close to turn from)."""
+    bad = np.flatnonzero(cap[1:-1] < floor) + 1
+    runs: list[tuple[int, int]] = []
+    for k in bad:
+        if runs and k - runs[-1][1] <= 3:
+            runs[-1] = (runs[-1][0], int(k))
+        else:
+            runs.append((int(k), int(k)))
+    return runs
+
+
+def _replacement(xy: np.ndarray, s: np.ndarray, i0: int, j0: int, lower: int, upper: int, radius: float,
                  avoid: BaseGeometry | None, keep_within: float) -> tuple[int, int, np.ndarray] | None:
-    """(i, j, points after xy[i] up to xy[j]) of the cheapest clear Dubins path replacing xy[i:j]."""
-    n = len(xy)
-    if i0 < 1 or j0 > n - 2:
+    """(i, j, points after xy[i] up to xy[j]) of the cheapest clear Dubins path replacing xy[i:j],
+    lower <= i and j <= upper (s: arc length at each point)."""
+    if i0 < max(lower, 1) or j0 > upper:
         return None
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     step = max(1.0, min(5.0, radius / 8.0))
     best: tuple[float, int, int, np.ndarray] | None = None
     tried: set[tuple[int, int]] = set()
     for ext in WINDOW_STEPS:
-        i = max(floor, 1, int(np.searchsorted(s, s[i0] - ext * radius / TURN_MARGIN, side="right")) - 1)
+        i = max(lower, 1, int(np.searchsorted(s, s[i0] - ext * radius / TURN_MARGIN, side="right")) - 1)
         i = min(i, i0)
-        j = min(n - 2, max(j0, int(np.searchsorted(s, s[j0] + ext * radius / TURN_MARGIN))))
+        j = min(upper, max(j0, int(np.searchsorted(s, s[j0] + ext * radius / TURN_MARGIN))))
         if (i, j) in tried:
             continue
         tried.add((i, j))
         h0 = math.atan2(xy[i, 1] - xy[i - 1, 1], xy[i, 0] - xy[i - 1, 0])
         h1 = math.atan2(xy[j + 1, 1] - xy[j, 1], xy[j + 1, 0] - xy[j, 0])
-        for length, _word, pts in dubins.paths(tuple(xy[i]), h0, tuple(xy[j]), h1, radius, step):
-            cost = length - (s[j] - s[i])
+        for way in dubins.paths(tuple(xy[i]), h0, tuple(xy[j]), h1, radius):
+            cost = way.length - (s[j] - s[i])
             if best is not None and cost >= best[0]:
                 break  # shortest first: the rest of this window's words cost more
-            path = LineString([xy[i], *pts])
-            if avoid is not None and path.intersects(avoid):
+            pts = way.points(step)
+            pts[-1] = xy[j]
+            path = shapely.linestrings(np.vstack([xy[i:i + 1], pts]))
+            if avoid is not None and shapely.intersects(path, avoid):
                 continue
-            dropped = np.vstack([xy[i:i0 + 1], xy[j0:j + 1]])
             widened = i < i0 or j > j0
-            if widened and float(shapely.distance(shapely.points(dropped), path).max()) > keep_within:
-                continue
+            if widened:
+                dropped = shapely.points(np.vstack([xy[i:i0 + 1], xy[j0:j + 1]]))
+                if float(shapely.distance(dropped, path).max()) > keep_within:
+                    continue
             best = (cost, i, j, pts)
             break
     return None if best is None else best[1:]
@@ -369,7 +387,10 @@ def flyover_polyline(points: Sequence[tuple[float, float]], limits: Limits, step
             elif abs(theta) > math.pi / 2:
                 radius = min(radius, 0.45 * d)  # behind: a tight turn back, slowly
             arc = _turn_arc(here, heading, target, sign, radius, step)
-            tightest = min(radius, limits.turn_radius(limits.v_min)) if limits.v_min > 0 else radius / 16
+            # 1 % over the v_min radius: the sampled arc's chords bend it a hair tighter than drawn.
+            tightest = radius / 16.0
+            if limits.v_min > 0:
+                tightest = min(radius, 1.01 * limits.turn_radius(limits.v_min))
             while avoid is not None and radius > tightest and \
                     LineString([here, *arc, target]).intersects(avoid):
                 radius = max(radius / 2.0, tightest)

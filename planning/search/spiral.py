@@ -185,9 +185,9 @@ def _star(pose: tuple[tuple[float, float], float], c: np.ndarray, reach: float, 
         for sign in (1.0, -1.0):
             u = np.array([math.cos(phi), math.sin(phi)]) * sign
             a, b = c - reach * u, c + reach * u
-            ways = dubins.paths(here, h, tuple(map(float, a)), math.atan2(u[1], u[0]), turn, step)
+            ways = dubins.paths(here, h, tuple(map(float, a)), math.atan2(u[1], u[0]), turn)
             if ways:
-                options.append((ways[0][0], ways[0][2], a, b, math.atan2(u[1], u[0])))
+                options.append((ways[0].length, ways[0].points(step), a, b, math.atan2(u[1], u[0])))
         length, way, a, b, hd = min(options, key=lambda o: o[0])
         line_pts = densify([tuple(a), tuple(b)], step)[1:]
         pieces += [("turn", way), ("pass", line_pts)]
