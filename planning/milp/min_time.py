@@ -70,9 +70,10 @@ def stay_steps(pr: Problem) -> int:
     return math.ceil(veh.v_max_outer / (veh.a_max_outer * pr.planner.dt) - 1e-9) + 1
 
 
-def _probe(pr: Problem, f: Formulation, n: int, stay: int) -> Model:
+def _probe(pr: Problem, f: Formulation, n: int, stay: int, orders: list[list[int]] | None) -> Model:
     """The model "every UAV home by step n" (and, with bases, still there `stay` steps later)."""
     m = build(pr, n + stay, f)
+    m.orders = orders
     if stay:
         for p, a in enumerate(m.arrival):
             late = [col for k, col in a.items() if k > n]
@@ -92,8 +93,11 @@ def _answer(m: Model, f: Formulation, budget: Budget, share: float) -> RunResult
         x = mip_start(m, budget.sub(budget.slice(WARM_CAP_S, share)), polish=0.0)
         if x is not None:
             return RunResult("feasible", x, None, None, None, 0.0, None, "warm start")
+    # Without the sub-MIP heuristics and the restart after the root: on the lawnmower's hardest
+    # probes (one step either side of the optimum, thesis 6.10) 2.1-8.9 s instead of 5.8-11 s, the
+    # heuristics spending most LP iterations on probes that are infeasible anyway.
     return run(m.b, time_limit=budget.slice(share=share), mip_gap=1.0, feasibility_only=True,
-               clock=budget.clock, sub_mip_heuristics=True)
+               clock=budget.clock, sub_mip_heuristics=False, restart=False)
 
 
 def _polished(m: Model, x: np.ndarray, budget: Budget) -> np.ndarray:
@@ -119,7 +123,7 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
     probes = budget.sub(budget.left() - min(POLISH_CAP_S, POLISH_SHARE * budget.left()))  # rest: polish
     while lo <= hi and not probes.expired():
         mid = (lo + hi) // 2
-        m = _probe(pr, f, mid, stay)
+        m = _probe(pr, f, mid, stay, m0.orders)
         r = _answer(m, f, probes, 1.0 if lo == hi else PROBE_SHARE)  # the last one decides: all of it
         nodes += r.nodes
         if r.status == "infeasible":

@@ -50,6 +50,9 @@ class Model:
     routes: dict = field(default_factory=dict)
     # The warm start's disjunction tables (columns of this model: never shared).
     side_tables: dict = field(default_factory=dict)
+    # Waypoint indices per UAV in a visiting order known to be good (a caller's heuristic tour): the
+    # warm start's first reference. Every waypoint in exactly one list; None: the warm start's own.
+    orders: list[list[int]] | None = None
 
     @property
     def dt(self) -> float:

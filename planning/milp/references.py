@@ -154,6 +154,9 @@ def assign_orders(m: Model) -> list[list[list[int]]]:
             return sum(math.dist(pts[i], pts[i + 1]) for i in range(len(pts) - 1))
 
         out.append([list(q) for q in sorted(itertools.permutations(s), key=length)[:2]])
+    if m.orders is not None and pr.planner.order != "fixed":
+        # the caller's tour first; each UAV's own options stay behind it
+        out = [[list(h)] + [o for o in opts if o != list(h)] for h, opts in zip(m.orders, out, strict=True)]
     return out
 
 

@@ -58,11 +58,14 @@ MIN_RUN_S = 0.01  # below this a HiGHS run cannot even read the model: not start
 def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.ndarray | None = None,
         progress: Callable[[SolveProgress], None] | None = None, feasibility_only: bool = False,
         threads: int | None = None, clock_offset: float = 0.0,
-        clock: Callable[[], float] = time.monotonic, sub_mip_heuristics: bool = True) -> RunResult:
+        clock: Callable[[], float] = time.monotonic, sub_mip_heuristics: bool = True,
+        restart: bool = True) -> RunResult:
     """Solve; times in progress reports and first_feasible_s are offset by `clock_offset` seconds.
 
     sub_mip_heuristics=False switches off HiGHS's RINS/RENS-type heuristics, which spend most of
     the root's time on these models and rarely beat a good MIP start (fig. 4.9: 3.9 s instead of 9.8 s).
+    restart=False keeps HiGHS from restarting the search after the root's reductions fix a few
+    binaries: on the small feasibility probes of min_time the second root costs more than it saves.
     """
     if time_limit < MIN_RUN_S:
         return RunResult("no_solution", None, None, None, None, 0.0, None, "not started: no time left")
@@ -74,6 +77,8 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
         h.setOptionValue("threads", int(threads))
     if feasibility_only:
         h.setOptionValue("mip_max_improving_sols", 1)
+    if not restart:
+        h.setOptionValue("mip_allow_restart", False)
     if not sub_mip_heuristics:
         for name in ("rins", "rens", "root_reduced_cost", "zi_round", "shifting"):
             h.setOptionValue(f"mip_heuristic_run_{name}", False)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -47,14 +47,18 @@ TOUR_SHARE, TOUR_CAP_S = 0.3, 6.0  # the tour bound's LPs (cuts.tour_bound); cut
 def solve(problem: Problem, *, time_limit: float | None = None,
           progress: Callable[[SolveProgress], None] | None = None, warm_start: bool = True,
           formulation: Formulation | None = None, horizon_steps_override: int | None = None,
-          explain: bool = True, clock: Callable[[], float] = time.monotonic) -> Plan:
+          explain: bool = True, clock: Callable[[], float] = time.monotonic,
+          orders: Sequence[Sequence[int]] | None = None) -> Plan:
     """Optimal plan for `problem` (status optimal / feasible with gap / infeasible / no_solution).
 
     Every HiGHS run (warm start, improvement, search, and the diagnosis of an infeasible model)
     takes its time from one budget of `time_limit` seconds, so the call returns within about that
     plus the model build. explain=False leaves the diagnosis of an infeasible plan to `explain()`.
+    `orders` (waypoint indices per UAV, each waypoint once: a heuristic tour) is the warm start's
+    first route.
     """
     _check(problem)
+    hint = _orders(problem, orders)
     f = formulation or Formulation()
     if not warm_start and f.warm_start:
         f = dataclasses.replace(f, warm_start=False)
@@ -71,7 +75,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         # the horizon they fit in, from the thesis's estimate, instead of flying the plain route
         # first for auto_horizon_s (a third of a second of a one-second re-plan, on two UAVs).
         n = horizon_steps(problem, auto_horizon_s(problem, fly=False))
-        sizing = Model(problem=problem, n_steps=n, formulation=f)
+        sizing = Model(problem=problem, n_steps=n, formulation=f, orders=hint)
         # (a tour that doubles back flies two to three times the estimate; 60 steps more at least)
         n = reference_steps(sizing, cap=max(3 * n, n + 60)) or horizon_steps(problem, auto_horizon_s(problem))
         routes = sizing.routes
@@ -83,6 +87,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         t_build = clock()
         m = build(problem, n, f, with_cuts=False)
         m.routes = routes  # the same problem's routes, whatever the horizon
+        m.orders = hint
         build_s += clock() - t_build
         start = None
         warm_s = 0.0
@@ -123,6 +128,17 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     plan = make_plan(m, status=r.status, x=r.x, objective=r.objective, bound=r.bound, gap=r.gap,
                      solve_time_s=round(budget.elapsed(), 4), extra=extra)
     return verify(problem, plan)
+
+
+def _orders(problem: Problem, orders: Sequence[Sequence[int]] | None) -> list[list[int]] | None:
+    if orders is None:
+        return None
+    out = [[int(c) for c in o] for o in orders]
+    listed = sorted(c for o in out for c in o)
+    if len(out) != len(problem.uavs) or listed != list(range(len(problem.waypoints))):
+        raise ProblemError("orders", f"must list every one of the {len(problem.waypoints)} waypoints exactly "
+                           f"once, in one list per UAV ({len(problem.uavs)})")
+    return out
 
 
 def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,

@@ -236,6 +236,19 @@ def _merge(plans: Sequence[Plan], ids: Sequence[Sequence[int]]) -> Plan:
                           "per_uav": [p.extra for p in plans]})
 
 
+def _orders(wps: Sequence[Point], shares: Sequence[Sequence[Point]]) -> list[list[int]]:
+    """The heuristic's tour as waypoint indices per UAV, the MILP's first warm start: a lane the
+    previous UAV left unfinished lists its joint waypoint in both shares, it counts for the first."""
+    index = {p: i for i, p in enumerate(wps)}
+    seen: set[int] = set()
+    out = []
+    for share in shares:
+        mine = [index[p] for p in share if index[p] not in seen]
+        seen.update(mine)
+        out.append(mine)
+    return out
+
+
 def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequence[UavPath],
                 shares: list[list[Point]],
                 limits: Limits, solver: Solver, limit: float,
@@ -261,13 +274,14 @@ def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequ
                              samples=(Sample(t=0.0, x=u.start[0], y=u.start[1], vx=0.0, vy=0.0),))
                      for u in problem.uavs if u.name not in named)
         return replace(merged, uavs=merged.uavs + idle), horizon  # idle: no share, stays on its base
+    orders = _orders(wps, shares)
     plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=limit,
-                  progress=progress)
+                  progress=progress, orders=orders)
     left = limit - plan.solve_time_s
     if plan.status == "infeasible" and left > 1.0:  # proven too short: one longer try (6.26's margin)
         horizon *= problem.planner.horizon_factor
         plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=left,
-                      progress=progress)
+                      progress=progress, orders=orders)
     return plan, horizon
 
 

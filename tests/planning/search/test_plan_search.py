@@ -92,7 +92,7 @@ def _fake_solver(clock: _Clock, solve_s: float, slow: float, status: str = "opti
 
     calls = []
 
-    def solve(problem, *, time_limit, progress):
+    def solve(problem, *, time_limit, progress, **_):
         calls.append((problem, time_limit))
         clock.now += min(solve_s, time_limit)
         inner = plan_search(problem, parse_search({**THESIS, "planner": "heuristic"}))
