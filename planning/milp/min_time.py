@@ -84,12 +84,12 @@ def _probe(pr: Problem, f: Formulation, n: int, stay: int, orders: list[list[int
     return m
 
 
-def _answer(m: Model, f: Formulation, budget: Budget, share: float) -> RunResult:
-    """Has the probe model a plan? Its warm start first (milliseconds when the route fits), then
-    HiGHS on the feasibility problem with a share of the time left."""
+def _answer(m: Model, f: Formulation, budget: Budget, share: float, warm: bool = True) -> RunResult:
+    """Has the probe model a plan? Its warm start first (milliseconds when the route fits; not
+    tried when `warm` is False), then HiGHS on the feasibility problem with a share of the time left."""
     if m.blocked:
         return RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
-    if f.warm_start:
+    if f.warm_start and warm:
         x = mip_start(m, budget.sub(budget.slice(WARM_CAP_S, share)), polish=0.0)
         if x is not None:
             return RunResult("feasible", x, None, None, None, 0.0, None, "warm start")
@@ -121,10 +121,17 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
     nodes, first = 0, (budget.elapsed() if start is not None else None)
     stay = stay_steps(pr) if any(u.base is not None for u in pr.uavs) else 0
     probes = budget.sub(budget.left() - min(POLISH_CAP_S, POLISH_SHARE * budget.left()))  # rest: polish
+    # Largest horizon whose warm start found nothing: a reference that does not fit in n steps fits
+    # in fewer even less, so probes at or below it go straight to HiGHS (each failed warm start
+    # costs its WARM_CAP_S; on the thesis's lawnmower cases none of them ever fit).
+    no_warm = 0
     while lo <= hi and not probes.expired():
         mid = (lo + hi) // 2
         m = _probe(pr, f, mid, stay, m0.orders)
-        r = _answer(m, f, probes, 1.0 if lo == hi else PROBE_SHARE)  # the last one decides: all of it
+        warm = mid > no_warm
+        r = _answer(m, f, probes, 1.0 if lo == hi else PROBE_SHARE, warm)  # the last one decides: all of it
+        if warm and not m.blocked and r.model_status != "warm start":
+            no_warm = mid
         nodes += r.nodes
         if r.status == "infeasible":
             lo = mid + 1
