@@ -41,7 +41,7 @@ from planning.safety import check_plan
 from planning.scenario_spec import parse_scenario
 from planning.search.coverage import certify
 from planning.search.plan_search import below_v_min
-from planning.search.routing import SearchPlanError, limits_of, route_margin
+from planning.search.routing import SearchPlanError, flight_time, limits_of, route_margin
 from planning.search.separation import closest_approach
 from planning.search.spec import PATTERNS
 
@@ -218,6 +218,7 @@ class Result:
     force_n: float | None = None
     slow_s: float | None = None  # airborne seconds below v_min (reported, not a failure)
     v_low: float | None = None  # lowest airborne speed, m/s
+    flight_s: float | None = None  # until the last UAV is home
     planner: str = ""
     detail: str = ""
 
@@ -284,6 +285,7 @@ def run(case: Case) -> Result:
         problems.append(("force", f"implied force {res.force_n:.2f} N > 1.25 f_max ({f_max:g} N)"))
     # Measured on the samples, not taken from the plan's own note.
     res.slow_s, res.v_low = below_v_min(list(plan.uavs), problem.vehicle.v_min)
+    res.flight_s = flight_time(plan.uavs)
     if len(plan.uavs) > 1:
         res.sep_m = closest_approach(plan.uavs)
         if res.sep_m < problem.planner.separation - 1e-6:
@@ -317,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
         print(scenario(args.show, milp=milp).toml)
         return 0
     print(f"{'seed':>4} {'scenario':52s} {'outcome':10s} {'plan s':>7} {'cov %':>7} {'max %':>7} "
-          f"{'ovl %':>6} {'sep m':>6} {'F/fmax':>6} {'<vmin s':>7} {'v low':>5} planner")
+          f"{'ovl %':>6} {'sep m':>6} {'F/fmax':>6} {'<vmin s':>7} {'v low':>5} {'flight s':>8} planner")
     results = []
     for s in seeds:
         case = scenario(s, milp=milp)
@@ -330,6 +332,7 @@ def main(argv: list[str] | None = None) -> int:
         frc = f"{r.force_n / case_fmax(case):6.2f}" if r.force_n is not None else "     -"
         slow = f"{r.slow_s:7.0f}" if r.slow_s is not None else "      -"
         slow += f" {r.v_low:5.2f}" if r.v_low is not None else "     -"
+        slow += f" {r.flight_s:8.0f}" if r.flight_s is not None else "        -"
         print(f"{s:4d} {r.label:52s} {r.outcome:10s} {r.plan_s:7.2f} {cov} {mx} {ovl} {sep} {frc} {slow} "
               f"{r.planner}")
         if r.outcome != "ok":
@@ -356,7 +359,8 @@ def main(argv: list[str] | None = None) -> int:
     if done:
         print(f"  coverage mean {100 * sum(r.coverage for r in done) / len(done):.2f} %, "
               f"{sum(r.coverage < COVERAGE_OK for r in done)} of {len(done)} plans below "
-              f"{100 * COVERAGE_OK:.0f} %; plan time total {sum(r.plan_s for r in results):.1f} s")
+              f"{100 * COVERAGE_OK:.0f} %; plan time total {sum(r.plan_s for r in results):.1f} s, "
+              f"flight time total {sum(r.flight_s or 0.0 for r in done):.0f} s")
     bad = sum(counts.get(k, 0) for k in ("crash", "unsafe", "low_cov", "base", "sep", "force"))
     return 1 if bad else 0
 

@@ -40,6 +40,7 @@ TURN_MARGIN = 1.25
 # How far before and after a too-sharp stretch a replacement may start and end, in r_min: 0 gives
 # loops at the corner itself, about 1 the fly-by arc of a right-angle corner.
 WINDOW_STEPS = (0.0, 0.5, 1.0, 1.5, 2.5, 4.0)
+FALLBACK_KEEP = 1.0  # in replacement radii, see airborne
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -230,7 +231,8 @@ def airborne(track: Track, limits: Limits, dt: float, *, avoid: BaseGeometry | N
     replaces flyable track; it is only taken if every point it drops lies within `keep_within`
     (+1 m) of the new path, so that a camera sweeping the track still sees what they saw: with 0
     a reversal gets its loop beyond the lane end instead of a loop that cuts the lane short, and a
-    search pattern may allow a fraction of its camera range. Stretches touching the track's ends
+    search pattern may allow a fraction of its camera range. Where no such path is clear of `avoid`,
+    one dropping points up to FALLBACK_KEEP turn radii away is taken. Stretches touching the track's ends
     are left alone (take-off and landing, v_min = 0), so are those no clear replacement exists for."""
     if limits.v_min <= 0:
         return track
@@ -252,6 +254,11 @@ def airborne(track: Track, limits: Limits, dt: float, *, avoid: BaseGeometry | N
             lo, hi = runs[k]
             lower = runs[k - 1][1] + 1 if k else 1
             best = _replacement(xy, s, lo - 1, hi + 1, lower, upper, radius, avoid, keep_within + 1.0)
+            if best is None and keep_within < FALLBACK_KEEP * radius:
+                # Nothing clear without dropping more: a turn that cuts up to FALLBACK_KEEP radii off
+                # the track (the coverage certificate shows what that costs) beats one below v_min.
+                best = _replacement(xy, s, lo - 1, hi + 1, lower, upper, radius, avoid,
+                                    FALLBACK_KEEP * radius)
             if best is None:
                 upper = lo - 1
                 continue
