@@ -156,8 +156,8 @@ def flyable_track(sp: Spiral, limits: Limits, r_cam: float, step: float = 3.0) -
     reach = max(math.dist(sp.centre, p) for g in getattr(miss, "geoms", [miss])
                 for p in g.exterior.coords) + step
     n = max(1, math.ceil(math.pi / (2 * math.asin(min(1.0, 0.95 * r_cam / reach)))))
-    d = trk.xy[-1] - trk.xy[-2]
-    pose = (tuple(map(float, trk.xy[-1])), math.atan2(d[1], d[0]))
+    t_end = sp.tangent(theta_end)  # also when not even the first point is flyable (theta_end 0)
+    pose = (tuple(map(float, trk.xy[-1])), math.atan2(t_end[1], t_end[0]))
     best: tuple[float, list[np.ndarray]] | None = None
     for k0 in range(8):  # the star's first heading: the one that makes the shortest manoeuvre
         pieces, total = _star(pose, c, reach, n, math.pi * k0 / (8 * n), turn, step)

@@ -126,3 +126,13 @@ def test_parallel_tracks_closer_than_two_turn_radii_are_flown_above_v_min_and_ke
     assert plan.extra["below_v_min_s"] == 0
     assert plan.extra["coverage"]["fraction"] >= 0.99
     assert plan.safe
+
+
+def test_a_spiral_too_tight_everywhere_for_v_min_is_searched_by_centre_passes_alone():
+    # Search radius 40 m at 1.5 N: even the first lap (60 m) is tighter than the 73 m v_min turn.
+    sp = spiral.design((0.0, 0.0), 40.0, 20.0, (-900.0, 0.0))
+    trk, end = spiral.flyable_track(sp, THESIS, 20.0)
+    assert end.theta_end == 0.0 and end.centre_passes >= 2
+    disc = Point(0.0, 0.0).buffer(40.0)
+    assert LineString(trk.xy).buffer(20.0).intersection(disc).area >= 0.99 * disc.area
+    assert slow_seconds(timed(trk, THESIS, 1.0, v_start=20.0, v_end=20.0, mass=2.8))[0] == 0
