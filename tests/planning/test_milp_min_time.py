@@ -52,3 +52,48 @@ def test_two_uavs_home_no_later_than_with_the_long_model():
     assert max(short.extra["arrival_time_s"]) <= max(long.extra["arrival_time_s"]) + 1e-9
     assert short.bound <= short.objective + 1e-9
     assert sorted(v.waypoint for u in short.uavs for v in u.visits) == [0, 1]
+
+
+def test_probes_at_or_below_a_failed_warm_start_go_straight_to_highs(monkeypatch):
+    from planning.milp import min_time
+
+    tried = []
+
+    def no_start(m, budget, **kw):  # every warm start fails: what the lawnmower's probes see
+        tried.append(m.n_steps)
+        return None
+
+    monkeypatch.setattr(min_time, "mip_start", no_start)
+    pr = _one_uav_tour()
+    plan = solve(pr, warm_start=True)
+    assert plan.status == "optimal"
+    probes = tried[1:]  # tried[0]: the full model's own start in solve()
+    assert probes, "the horizon search tried no warm start at all"
+    # after a failure at n, no later warm start at a horizon <= n
+    assert all(b > max(probes[:i + 1]) for i, b in enumerate(probes[1:]))
+
+
+def test_the_orders_given_are_the_warm_starts_first_route():
+    from planning.milp.references import assign_orders
+
+    uavs = (Uav(name="a", start=(0.0, 0.0, 0.0, 0.0), base=(0.0, 0.0)),
+            Uav(name="b", start=(0.0, 200.0, 0.0, 0.0), base=(0.0, 200.0)))
+    pr = problem(uavs=uavs, waypoints=(Waypoint(at=(120.0, 20.0)), Waypoint(at=(120.0, 180.0))),
+                 vehicle=Vehicle(v_min=3.0, f_max=15.0), planner={"cost": "time", "horizon": 60.0})
+    m = build(pr, 20, Formulation())
+    assert [o[0] for o in assign_orders(m)] == [[0], [1]]  # nearest start shares them out
+    m.orders = [[1], [0]]  # the far one each: a caller's choice comes first, the own ones after
+    options = assign_orders(m)
+    assert [o[0] for o in options] == [[1], [0]] and [o[1] for o in options] == [[0], [1]]
+
+
+def test_orders_that_miss_or_repeat_a_waypoint_are_refused_naming_the_field():
+    from planning.problem import ProblemError
+
+    uavs = (Uav(name="a", start=(0.0, 0.0, 0.0, 0.0), base=(0.0, 0.0)),
+            Uav(name="b", start=(0.0, 200.0, 0.0, 0.0), base=(0.0, 200.0)))
+    pr = problem(uavs=uavs, waypoints=(Waypoint(at=(120.0, 20.0)), Waypoint(at=(120.0, 180.0))),
+                 planner={"cost": "time", "horizon": 60.0})
+    for bad in ([[0, 1]], [[0], [0]], [[0], [2]]):
+        with pytest.raises(ProblemError, match="orders"):
+            solve(pr, orders=bad)

@@ -27,3 +27,21 @@ def test_two_uav_milp_visits_every_waypoint_returns_home_and_keeps_apart():
     assert prob.planner.horizon is None
     assert plan.extra["milp"]["horizon_s"] > plan.extra["flight_time_s"] * 0.9
     assert plan.extra["coverage"]["fraction"] >= 0.99
+
+
+def test_the_milp_is_given_the_heuristic_tour_as_its_first_warm_start_route():
+    prob = make_problem((0.0, 0.0), (400.0, 0.0))
+    spec = parse_search({"area": [0.0, 100.0, 400.0, 250.0], "camera_range": 150.0, "planner": "milp"})
+    heur = plan_search(prob, parse_search({"area": [0.0, 100.0, 400.0, 250.0], "camera_range": 150.0,
+                                           "planner": "heuristic"}))
+    seen = {}
+
+    def spy(problem, **kw):
+        seen.update(kw, problem=problem)
+        return solve(problem, **kw)
+
+    plan_search(prob, spec, solver=spy, time_limit=30.0)
+    orders = seen["orders"]
+    assert sorted(c for o in orders for c in o) == list(range(len(seen["problem"].waypoints)))
+    # the same waypoints per UAV as the heuristic tour visits
+    assert [sorted(v.waypoint for v in u.visits) for u in heur.uavs] == [sorted(o) for o in orders]
