@@ -156,7 +156,10 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
     start = None
     if f.warm_start:
         warm = budget.sub(budget.slice(WARM_CAP_S, WARM_SHARE))
-        start = mip_start(m, warm, on_found=on_found)
+        # The horizon search only needs the start's arrival as its first upper bound (its probes
+        # soon beat it): not worth the 1.5 s of trying every other reference for a cheaper one.
+        polish = 0.0 if min_time.applies(m) else 1.5
+        start = mip_start(m, warm, on_found=on_found, polish=polish)
         capping = f.fuel_cap and m.problem.planner.cost == "fuel" and budget.left() > CAP_MIN_S
         if start is not None and capping:
             m, start = _capped(m, start, warm)
