@@ -80,8 +80,12 @@ class Path:
 
     def points(self, step: float = 5.0) -> np.ndarray:
         """Points every <= step metres after the start, the last one the end point."""
+        return self.sampled(step)[0]
+
+    def sampled(self, step: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
+        """The points of `points` and, for each, whether it lies on a turn (or ends one)."""
         x, y, h = self.start
-        out = []
+        out, on_arc = [], []
         for kind, seg in zip(self.word, self.pieces, strict=True):
             length = seg * self.radius
             if length <= 1e-9:
@@ -89,8 +93,11 @@ class Path:
             n = max(1, math.ceil(length / step))
             px, py, _ = _advance(x, y, h, kind, length * np.arange(1, n + 1) / n, self.radius)
             out.append(np.column_stack([px, py]))
+            on_arc.append(np.full(n, kind != "S"))
             x, y, h = (float(v) for v in _advance(x, y, h, kind, length, self.radius))
-        return np.vstack(out) if out else np.zeros((0, 2))
+        if not out:
+            return np.zeros((0, 2)), np.zeros(0, dtype=bool)
+        return np.vstack(out), np.concatenate(on_arc)
 
 
 def paths(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: float,

@@ -262,9 +262,11 @@ def airborne(track: Track, limits: Limits, dt: float, *, avoid: BaseGeometry | N
             if best is None:
                 upper = lo - 1
                 continue
-            i, j, pts = best
+            i, j, pts, on_arc = best
             xy = np.vstack([xy[:i + 1], pts[:-1], xy[j:]])
-            v = np.concatenate([v[:i + 1], np.full(len(pts) - 1, v_turn), v[j:]])
+            # Straight pieces at full speed: the bend ceilings slow down into the turns.
+            v_new = np.where(on_arc[:-1], v_turn, limits.v_max)
+            v = np.concatenate([v[:i + 1], v_new, v[j:]])
             upper, changed = i, True
         if not changed:
             break
@@ -285,13 +287,14 @@ def _runs_below(cap: np.ndarray, floor: float) -> list[tuple[int, int]]:
 
 
 def _replacement(xy: np.ndarray, s: np.ndarray, i0: int, j0: int, lower: int, upper: int, radius: float,
-                 avoid: BaseGeometry | None, keep_within: float) -> tuple[int, int, np.ndarray] | None:
-    """(i, j, points after xy[i] up to xy[j]) of the cheapest clear Dubins path replacing xy[i:j],
-    lower <= i and j <= upper (s: arc length at each point)."""
+                 avoid: BaseGeometry | None,
+                 keep_within: float) -> tuple[int, int, np.ndarray, np.ndarray] | None:
+    """(i, j, points after xy[i] up to xy[j], which of them lie on its turns) of the cheapest clear
+    Dubins path replacing xy[i:j], lower <= i and j <= upper (s: arc length at each point)."""
     if i0 < max(lower, 1) or j0 > upper:
         return None
     step = max(1.0, min(5.0, radius / 8.0))
-    best: tuple[float, int, int, np.ndarray] | None = None
+    best: tuple[float, int, int, np.ndarray, np.ndarray] | None = None
     tried: set[tuple[int, int]] = set()
     for ext in WINDOW_STEPS:
         i = max(lower, 1, int(np.searchsorted(s, s[i0] - ext * radius / TURN_MARGIN, side="right")) - 1)
@@ -306,7 +309,7 @@ def _replacement(xy: np.ndarray, s: np.ndarray, i0: int, j0: int, lower: int, up
             cost = way.length - (s[j] - s[i])
             if best is not None and cost >= best[0]:
                 break  # shortest first: the rest of this window's words cost more
-            pts = way.points(step)
+            pts, on_arc = way.sampled(step)
             pts[-1] = xy[j]
             path = shapely.linestrings(np.vstack([xy[i:i + 1], pts]))
             if avoid is not None and shapely.intersects(path, avoid):
@@ -316,7 +319,7 @@ def _replacement(xy: np.ndarray, s: np.ndarray, i0: int, j0: int, lower: int, up
                 dropped = shapely.points(np.vstack([xy[i:i0 + 1], xy[j0:j + 1]]))
                 if float(shapely.distance(dropped, path).max()) > keep_within:
                     continue
-            best = (cost, i, j, pts)
+            best = (cost, i, j, pts, on_arc)
             break
     return None if best is None else best[1:]
 

@@ -24,7 +24,7 @@ from shapely.ops import unary_union
 
 from planning.geometry import enlarge
 from planning.problem import Problem
-from planning.search import lawnmower
+from planning.search import dubins, lawnmower
 from planning.search.coverage import footprint
 from planning.search.flight import Limits
 from planning.search.routing import Point, route_margin
@@ -115,17 +115,45 @@ def patch_stops(miss: BaseGeometry, problem: Problem, spec: SearchSpec,
     return runs
 
 
-def chain(runs: list[list[Point]], start: Point) -> list[list[Point]]:
-    """The runs in nearest-first order from `start`, each turned to be flown from its nearer end."""
+def chain(runs: list[list[Point]], start: Point, *, heading: float | None = None,
+          turn_radius: float = 0.0) -> list[list[Point]]:
+    """The runs in nearest-first order from `start`, each turned to be flown from its nearer end.
+
+    With a `heading` at `start` and a `turn_radius` (the vehicle's at v_min), "nearest" is the
+    shortest Dubins path onto the run's first leg: a wide-turning vehicle then takes a lane it can
+    turn into rather than the neighbouring one behind it, which would need a loop."""
     left = [list(r) for r in runs]
     here: Point = start
     out: list[list[Point]] = []
+    h = heading
     while left:
-        k, flip = min(((i, f) for i in range(len(left)) for f in (False, True)),
-                      key=lambda kf: math.dist(here, left[kf[0]][-1 if kf[1] else 0]))
+        if h is None or turn_radius <= 0:
+            k, flip = min(((i, f) for i in range(len(left)) for f in (False, True)),
+                          key=lambda kf: math.dist(here, left[kf[0]][-1 if kf[1] else 0]))
+        else:
+            k, flip = min(((i, f) for i in range(len(left)) for f in (False, True)),
+                          key=lambda kf: _turn_cost(here, h, left[kf[0]][::-1] if kf[1] else left[kf[0]],
+                                                    turn_radius))
         run = left.pop(k)
         if flip:
             run.reverse()
+        prev = out[-1][-1] if out else here
         out.append(run)
+        a, b = (run[-2], run[-1]) if len(run) > 1 else (prev, run[-1])
+        h = math.atan2(b[1] - a[1], b[0] - a[0]) if math.dist(a, b) > 1e-9 else h
         here = run[-1]
     return out
+
+
+def _turn_cost(here: Point, heading: float, run: list[Point], radius: float) -> float:
+    """Length of the shortest Dubins path from (here, heading) onto the run's first leg."""
+    first = run[0]
+    if math.dist(here, first) < 1e-9:
+        return 0.0
+    nxt = run[1] if len(run) > 1 else None
+    if nxt is None or math.dist(first, nxt) < 1e-9:
+        h1 = math.atan2(first[1] - here[1], first[0] - here[0])
+    else:
+        h1 = math.atan2(nxt[1] - first[1], nxt[0] - first[0])
+    ways = dubins.paths(here, heading, first, h1, radius)
+    return ways[0].length if ways else math.inf

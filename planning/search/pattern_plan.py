@@ -16,7 +16,16 @@ from planning.search import iamsar, patch, spiral, tour
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
 from planning.search.detour import detour
-from planning.search.flight import Limits, Track, airborne, flyover_polyline, line, rounded_polyline, timed
+from planning.search.flight import (
+    TURN_MARGIN,
+    Limits,
+    Track,
+    airborne,
+    flyover_polyline,
+    line,
+    rounded_polyline,
+    timed,
+)
 from planning.search.routing import SAMPLE_DT, ends, known_region, route
 from planning.search.spec import SearchSpec
 
@@ -168,7 +177,26 @@ def with_patches(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits)
     if not runs or len(trk.xy) < 2:
         return trk, 0
     end = tuple(map(float, trk.xy[-1]))
-    stops = [p for run in patch.chain(runs, end) for p in run]
+    d = trk.xy[-1] - trk.xy[-2]
+    # Stops in nearest-first order, and (for a vehicle that turns wide at v_min) nearest by the
+    # turn it takes to reach them: whichever flies shorter once its turns are flyable.
+    orders = [patch.chain(runs, end)]
+    if limits.v_min > 0:
+        turn = TURN_MARGIN * limits.turn_radius(limits.v_min)
+        orders.append(patch.chain(runs, end, heading=math.atan2(d[1], d[0]), turn_radius=turn))
+    best: tuple[float, Track] | None = None
+    for order in orders:
+        out = _patched(trk, [p for run in order for p in run], problem, spec, limits)
+        t = timed(out, limits, SAMPLE_DT)[-1].t if len(orders) > 1 else 0.0
+        if best is None or t < best[0]:
+            best = (t, out)
+    assert best is not None
+    return best[1], sum(len(run) for run in runs)
+
+
+def _patched(trk: Track, stops: list, problem: Problem, spec: SearchSpec, limits: Limits) -> Track:
+    """The track flown on from its end through `stops`, flyable (see with_patches)."""
+    end = tuple(map(float, trk.xy[-1]))
     way = [end]
     for p in stops:
         way.extend(route(way[-1], p, problem, limits)[1:])
@@ -180,4 +208,4 @@ def with_patches(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits)
     more = next((t for t in tries if not _blocked(t, problem)), None)
     if more is None:
         more, _ = detour(tries[0], problem, limits)
-    return flyable(trk + Track(more.xy[1:], more.v_limit[1:]), problem, spec, limits), len(stops)
+    return flyable(trk + Track(more.xy[1:], more.v_limit[1:]), problem, spec, limits)
