@@ -28,6 +28,7 @@ import numpy as np
 from planning.milp.budget import Budget
 from planning.milp.model import Model, build
 from planning.milp.options import Formulation
+from planning.milp.references import earliest_reference_step
 from planning.milp.run import RunResult, SolveProgress, run
 from planning.milp.warmstart import mip_start
 from planning.problem import Problem
@@ -123,8 +124,9 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
     probes = budget.sub(budget.left() - min(POLISH_CAP_S, POLISH_SHARE * budget.left()))  # rest: polish
     # Largest horizon whose warm start found nothing: a reference that does not fit in n steps fits
     # in fewer even less, so probes at or below it go straight to HiGHS (each failed warm start
-    # costs its WARM_CAP_S; on the thesis's lawnmower cases none of them ever fit).
-    no_warm = 0
+    # costs its WARM_CAP_S; on the thesis's lawnmower cases none of them ever fit). Nor does any
+    # below the step its route at top speed needs.
+    no_warm = earliest_reference_step(m0) - 1 if f.warm_start else 0
     while lo <= hi and not probes.expired():
         mid = (lo + hi) // 2
         m = _probe(pr, f, mid, stay, m0.orders)

@@ -160,6 +160,29 @@ def assign_orders(m: Model) -> list[list[list[int]]]:
     return out
 
 
+def earliest_reference_step(m: Model) -> int:
+    """No warm-start reference arrives before this step: each flies its UAV's stops (start, its
+    share of the waypoints, target) in one of the orders of assign_orders, and the straight lines
+    between them at top speed are a floor on that flight."""
+    pr = m.problem
+    options = assign_orders(m)
+    variants = [[opts[min(i, len(opts) - 1)] for opts in options] for i in range(max(map(len, options)))]
+    v, a = pr.vehicle.v_max_outer, pr.vehicle.a_max_outer
+    best = math.inf
+    for orders in variants:
+        need = 0.0
+        for u, order in zip(pr.uavs, orders, strict=True):
+            pts = [u.start[:2]] + [pr.waypoints[c].at for c in order] + ([u.target] if u.target else [])
+            length, s0 = _length(pts), min(math.hypot(*u.start[2:]), v)
+            stop = v if u.base is not None else 0.0  # a base: at rest there
+            t = length / v
+            if length >= (v * v - s0 * s0 + stop * stop) / (2 * a):  # room to reach top speed and brake
+                t += ((v - s0) ** 2 + stop * stop) / (2 * a * v)
+            need = max(need, t / pr.planner.dt)
+        best = min(best, need)
+    return int(best) if math.isfinite(best) else 0
+
+
 _A_TURN = 0.9  # share of the force a reference turn plans for, leaving the rest for corrections
 Reference = tuple[np.ndarray, dict[int, int], int | None]
 

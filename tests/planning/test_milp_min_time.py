@@ -97,3 +97,19 @@ def test_orders_that_miss_or_repeat_a_waypoint_are_refused_naming_the_field():
     for bad in ([[0, 1]], [[0], [0]], [[0], [2]]):
         with pytest.raises(ProblemError, match="orders"):
             solve(pr, orders=bad)
+
+
+def test_no_reference_arrives_before_its_route_flown_at_top_speed_from_rest_to_rest():
+    import math
+
+    from planning.milp.references import earliest_reference_step
+
+    pr = problem(uavs=(Uav(name="a", start=(0.0, 0.0, 0.0, 0.0), base=(0.0, 0.0)),),
+                 waypoints=(Waypoint(at=(600.0, 0.0)),), vehicle=Vehicle(v_min=3.0, f_max=15.0),
+                 planner={"cost": "time", "horizon": 150.0})
+    m = build(pr, 50, Formulation())
+    v, a = pr.vehicle.v_max_outer, pr.vehicle.a_max_outer
+    t = 1200.0 / v + v / a  # out and back; speeding up from rest and braking to rest at the base
+    assert earliest_reference_step(m) == math.floor(t / pr.planner.dt)
+    plan = solve(pr)
+    assert plan.status == "optimal" and plan.uavs[0].arrival_index >= earliest_reference_step(m)
