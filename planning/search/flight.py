@@ -101,14 +101,16 @@ def line(a: tuple[float, float], b: tuple[float, float], limits: Limits, step: f
     return Track(xy, np.full(len(xy), limits.v_max))
 
 
-def rounded_polyline(points: Sequence[tuple[float, float]], limits: Limits, step: float = 5.0) -> Track:
-    """Legs joined by arcs of the largest radius (up to the v_max turn radius) that fits."""
+def rounded_polyline(points: Sequence[tuple[float, float]], limits: Limits, step: float = 5.0,
+                     max_radius: float | None = None) -> Track:
+    """Legs joined by arcs of the largest radius (up to the v_max turn radius, or max_radius) that
+    fits."""
     pts = [np.asarray(p, dtype=float) for i, p in enumerate(points)
            if i == 0 or math.dist(p, points[i - 1]) > 1e-6]
     if len(pts) < 2:
         xy = np.asarray(pts[:1] or [(0.0, 0.0)], dtype=float)
         return Track(xy, np.full(len(xy), limits.v_max))
-    r_want = limits.turn_radius()
+    r_want = limits.turn_radius() if max_radius is None else min(max_radius, limits.turn_radius())
     # Tangent points of each corner's arc, trimmed so neighbouring arcs never overlap.
     corners = []
     for i in range(1, len(pts) - 1):

@@ -104,12 +104,26 @@ def _major_axis_deg(area: Polygon) -> float:
     return math.degrees(math.atan2(major[1], major[0]))
 
 
-def parallel_tracks(area: Polygon, r_cam: float, gamma: float, *, along_major: bool) -> list[Point]:
-    """Turn points of PS (tracks along the major axis) or CS (tracks along the minor axis)."""
+def parallel_tracks(area: Polygon, r_cam: float, gamma: float, *, along_major: bool,
+                    skip: int = 1) -> list[Point]:
+    """Turn points of PS (tracks along the major axis) or CS (tracks along the minor axis).
+
+    With `skip` > 1 the tracks are flown in that many passes, each taking every skip-th track
+    (lawnmower.skip_order), for a vehicle that cannot turn into the neighbouring one above v_min."""
     axis = _major_axis_deg(area) + (0.0 if along_major else 90.0)
     offsets = (r_cam * gamma, r_cam * math.sqrt(max(0.0, 1.0 - gamma * gamma)))
     # lanes() draws columns along its frame's y axis; turning by axis - 90 puts them along `axis`.
-    runs = lawnmower.lanes(area, r_cam, gamma, angle_deg=axis - 90.0, offsets=offsets, even=True)
+    angle = axis - 90.0
+    if skip > 1:  # ordered in the lanes' own frame, where a column has one x
+        centre = area.centroid
+        work = affinity.rotate(area, -angle, origin=centre)
+        local = lawnmower.skip_order(lawnmower.lanes(work, r_cam, gamma, offsets=offsets, even=True), skip)
+        a = math.radians(angle)
+        ca, sa = math.cos(a), math.sin(a)
+        runs = [[(centre.x + ca * (x - centre.x) - sa * (y - centre.y),
+                  centre.y + sa * (x - centre.x) + ca * (y - centre.y)) for x, y in lane] for lane in local]
+    else:
+        runs = lawnmower.lanes(area, r_cam, gamma, angle_deg=angle, offsets=offsets, even=True)
     pts: list[Point] = []
     for run in runs:
         pts.extend([run[0], run[-1]] if len(run) > 1 else run)

@@ -84,6 +84,7 @@ def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[T
         info["search_waypoints"] = [list(p) for p in sp.waypoints(spec.tolerance)]
         return trk, info
     heading = math.radians(spec.heading_deg) if spec.heading_deg is not None else None
+    pts: list[tuple[float, float]] = []
     if spec.pattern in ("expanding_square", "sector"):
         assert centre is not None and spec.radius is not None
         h = heading if heading is not None else math.atan2(centre[1] - base[1], centre[0] - base[0])
@@ -91,18 +92,39 @@ def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[T
             pts = iamsar.expanding_square(centre, spec.area, r, g, h)
         else:
             pts = iamsar.sector(centre, spec.radius, h, iamsar.sector_passes(spec.radius, r))
+    orders = {}
+    if spec.pattern in ("expanding_square", "sector"):
+        orders[""] = pts
     else:
-        pts = iamsar.parallel_tracks(spec.area, r, g, along_major=spec.pattern == "parallel_track")
+        along = spec.pattern == "parallel_track"
+        orders[""] = iamsar.parallel_tracks(spec.area, r, g, along_major=along)
+        # Tracks closer than a v_min turn takes (10 % to spare, as the lawnmower's passes): also
+        # flown in passes of every skip-th track, which a loop at each track end may beat or not.
+        step = iamsar.track_spacing(r, g)
+        skip = 1
+        if limits.v_min > 0:
+            skip = math.ceil(2.2 * TURN_MARGIN * limits.turn_radius(limits.v_min) / step)
+        if skip > 1:
+            orders[f", {skip} passes"] = iamsar.parallel_tracks(spec.area, r, g, along_major=along, skip=skip)
     # Turn points flown fly-by (corners cut by the turn arc) or fly-over (through each, turning
-    # after): the faster of the two that sees coverage_goal of the area on its own, else the one
-    # that sees more.
-    # Both judged as flown: with their too-sharp turns already replaced.
-    tracks = {"fly-by": flyable(rounded_polyline(pts, limits), problem, spec, limits),
-              "fly-over": flyable(flyover_polyline(pts, limits), problem, spec, limits)}
+    # after), each judged as flown (its too-sharp turns already replaced): the fastest that sees
+    # coverage_goal of the area on its own, else the one that sees most.
+    tracks, way = {}, {}
+    for suffix, order in orders.items():
+        # Between passes the legs are long, so fly-by arcs would grow and cut the area's corners:
+        # they are kept to a little over the v_min turn radius.
+        cap = 1.1 * TURN_MARGIN * limits.turn_radius(limits.v_min) if suffix else None
+        tracks["fly-by" + suffix] = flyable(rounded_polyline(order, limits, max_radius=cap), problem, spec,
+                                            limits)
+        tracks["fly-over" + suffix] = flyable(flyover_polyline(order, limits), problem, spec, limits)
+        way["fly-by" + suffix] = way["fly-over" + suffix] = order
     seen = {k: _seen(t, spec) for k, t in tracks.items()}
     good = [k for k in tracks if seen[k] >= spec.coverage_goal] or [max(seen, key=seen.get)]
-    pick = min(good, key=lambda k: tracks[k].length)
-    return tracks[pick], {"search_waypoints": [list(p) for p in pts], "corners": pick}
+    if len(orders) > 1:
+        pick = min(good, key=lambda k: timed(tracks[k], limits, SAMPLE_DT)[-1].t)
+    else:
+        pick = min(good, key=lambda k: tracks[k].length)
+    return tracks[pick], {"search_waypoints": [list(p) for p in way[pick]], "corners": pick}
 
 
 def _seen(trk: Track, spec: SearchSpec) -> float:

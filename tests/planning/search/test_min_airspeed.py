@@ -5,10 +5,10 @@ import random
 
 import numpy as np
 import pytest
-from shapely.geometry import LineString, Point, box
+from shapely.geometry import LineString, Point, Polygon, box
 
 from planning.plan import UavPath
-from planning.search import dubins, spiral
+from planning.search import dubins, iamsar, spiral
 from planning.search.flight import TURN_MARGIN, Limits, airborne, flyover_polyline, rounded_polyline, timed
 from planning.search.plan_search import below_v_min, plan_search
 from planning.search.spec import parse_search
@@ -136,3 +136,15 @@ def test_a_spiral_too_tight_everywhere_for_v_min_is_searched_by_centre_passes_al
     disc = Point(0.0, 0.0).buffer(40.0)
     assert LineString(trk.xy).buffer(20.0).intersection(disc).area >= 0.99 * disc.area
     assert slow_seconds(timed(trk, THESIS, 1.0, v_start=20.0, v_end=20.0, mass=2.8))[0] == 0
+
+
+def test_parallel_tracks_in_passes_keep_every_track_and_join_only_distant_ones():
+    area = Polygon([(0, 0), (900, 300), (800, 600), (-100, 300)])  # rotated: tracks not along x
+    one = iamsar.parallel_tracks(area, 40.0, 0.9, along_major=True)
+    three = iamsar.parallel_tracks(area, 40.0, 0.9, along_major=True, skip=3)
+    assert sorted(np.round(one, 6).tolist()) == sorted(np.round(three, 6).tolist())
+    # Consecutive tracks (the legs between a track's end and the next one's start) are 3 spacings
+    # apart, except where one pass ends and the next begins again from the first side.
+    joins = [math.dist(three[k], three[k + 1]) for k in range(1, len(three) - 1, 2)]
+    spacing = iamsar.track_spacing(40.0, 0.9)
+    assert sum(d < 2.5 * spacing for d in joins) <= 2
