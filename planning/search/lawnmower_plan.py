@@ -35,6 +35,7 @@ from planning.search.routing import (
     path_with_visits,
     route,
     transit,
+    turn_region,
 )
 from planning.search.separation import closest_approach
 from planning.search.spec import SearchSpec
@@ -122,7 +123,7 @@ def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, 
             # One polyline from start to base, so every corner (also where a transit meets the
             # lanes) gets its turn arc instead of a jump in heading.
             trk = corners(_routed([start, *share, base], problem, limits), limits)
-        samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass)
+        samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem))
         mine = [p for p in share if p not in claimed]
         claimed.update(mine)
         # Samples are SAMPLE_DT apart, so a passed waypoint is up to half a step from the nearest.

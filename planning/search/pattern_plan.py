@@ -6,9 +6,6 @@ import math
 from typing import Any
 
 import numpy as np
-import shapely
-from shapely.geometry.base import BaseGeometry
-from shapely.ops import unary_union
 
 from planning.plan import UavPath
 from planning.problem import Problem
@@ -26,25 +23,12 @@ from planning.search.flight import (
     rounded_polyline,
     timed,
 )
-from planning.search.routing import SAMPLE_DT, ends, known_region, route
+from planning.search.routing import SAMPLE_DT, ends, known_region, route, turn_region
 from planning.search.spec import SearchSpec
 
-# Turns replaced for v_min keep this far from known obstacles (the chords between samples of a
-# v_min turn bulge by well under a metre).
-TURN_CLEARANCE_M = 3.0
 # A replaced turn may drop pattern points up to this share of the camera range from its path:
 # the camera still sees nearly all they saw, and the patch stops take care of the rest.
 KEEP_WITHIN_CAMERA = 0.5
-
-
-def turn_region(problem: Problem) -> BaseGeometry | None:
-    """What a turn replaced for v_min must keep out of: known obstacles and a few metres."""
-    shapes = [o.shape for o in problem.known_obstacles]
-    if not shapes:
-        return None
-    region = unary_union(shapes).buffer(TURN_CLEARANCE_M)
-    shapely.prepare(region)
-    return region
 
 
 def flyable(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits) -> Track:

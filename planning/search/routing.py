@@ -80,6 +80,21 @@ def leaving_margin(a: Point, b: Point, polys: tuple[tuple[Point, ...], ...], mar
     return 0.0
 
 
+# Turns replaced for v_min keep this far from known obstacles (the chords between samples of a
+# v_min turn bulge by well under a metre).
+TURN_CLEARANCE_M = 3.0
+
+
+def turn_region(problem: Problem) -> BaseGeometry | None:
+    """What a turn replaced for v_min must keep out of: known obstacles and a few metres."""
+    shapes = [o.shape for o in problem.known_obstacles]
+    if not shapes:
+        return None
+    region = unary_union(shapes).buffer(TURN_CLEARANCE_M)
+    shapely.prepare(region)
+    return region
+
+
 def known_region(problem: Problem) -> BaseGeometry | None:
     """The known obstacles as one region, grown by a metre (what turns must keep out of)."""
     shapes = [o.shape for o in problem.known_obstacles]
