@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from sitl.config import SitlConfig
 from sitl.sim import Sitl, SitlCrashed
@@ -110,9 +113,10 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
         why = _sentence(exc.strerror or str(exc))
         print(f"gcs sitl: cannot listen on {args.listen}: {why}", file=sys.stderr)
         return 2
+    own_signals = stop is None
     stop = stop or threading.Event()
     try:  # Ctrl-C may come at any moment, even while the banner is printed
-        with sim:
+        with _interruptible(own_signals), sim:
             scheme = config.listen.split(":", 1)[0]
             print(
                 f"sitl: {config.autopilot} sysid {config.sysid} listening on {scheme} "
@@ -127,6 +131,26 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
         print(f"gcs sitl: {exc}", file=sys.stderr)
         return 1
     return 0
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+@contextmanager
+def _interruptible(install: bool) -> Iterator[None]:
+    """SIGINT and SIGTERM end the server. A shell starts background jobs with SIGINT ignored and
+    Python then leaves it ignored, so `gcs sitl ... &` could not be stopped with kill -INT (and a
+    service manager stops with SIGTERM)."""
+    if not install or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -114,20 +114,25 @@ def test_config_can_shorten_the_vehicles_upload_timers():
         sim.stop()
 
 
-def test_python_m_sitl_runs_until_ctrl_c():
+@pytest.mark.parametrize("how", ["ctrl-c", "ctrl-c, started as a background job", "sigterm"])
+def test_python_m_sitl_runs_until_ctrl_c(how):
     import os
     import signal
+
+    def background_job() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # what a shell does to `cmd &`
 
     proc = subprocess.Popen(
         [sys.executable, "-m", "sitl", "--listen", "tcpin:127.0.0.1:0"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=background_job if "background" in how else None,
     )
     try:
         line = proc.stdout.readline()  # blocks until the server is up
         assert "listening on tcpin 127.0.0.1:" in line
-        os.kill(proc.pid, signal.SIGINT)
+        os.kill(proc.pid, signal.SIGTERM if how == "sigterm" else signal.SIGINT)
         out, err = proc.communicate(timeout=20)
     finally:
         if proc.poll() is None:
