@@ -12,7 +12,7 @@ from typing import Any
 
 from gcs.errors import GcsError
 from planning import choose
-from planning.plan import AreaBounds, Plan
+from planning.plan import Plan
 from planning.problem import Problem, ProblemError
 from planning.scenario import ScenarioError
 from planning.scenario_spec import ScenarioSpec, parse_scenario
@@ -50,10 +50,8 @@ def plan_scenario(scenario: ScenarioSpec, *, time_limit: float | None = None,
 def with_scenario_area(plan: Plan, problem: Problem) -> Plan:
     """The plan carrying the scenario's bounds, bases and waypoint tolerance, so a mission made from
     plan.json later has the same geofence, rally points and acceptance radii as one made now."""
-    b = problem.bounds
-    bounds = None if b is None else AreaBounds(x_min=b.x_min, y_min=b.y_min, x_max=b.x_max, y_max=b.y_max)
     return dataclasses.replace(
-        plan, bounds=bounds,
+        plan, bounds=problem.bounds,
         bases=tuple((float(u.base[0]), float(u.base[1])) for u in problem.uavs if u.base is not None),
         waypoint_tolerance=float(problem.planner.waypoint_tolerance))
 

@@ -19,7 +19,10 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from planning.problem import Bounds
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,29 +64,6 @@ class Home:
 
 
 @dataclass(frozen=True, kw_only=True)
-class AreaBounds:
-    """The scenario's operating area, a north/east rectangle in local metres."""
-
-    x_min: float
-    y_min: float
-    x_max: float
-    y_max: float
-
-    def __post_init__(self) -> None:
-        for name in ("x_min", "y_min", "x_max", "y_max"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-                raise ValueError(f"bounds.{name} must be a finite number, not {value!r}")
-        if self.x_min >= self.x_max or self.y_min >= self.y_max:
-            raise ValueError("bounds needs x_min < x_max and y_min < y_max")
-
-    def corners(self) -> tuple[tuple[float, float], ...]:
-        """The four corners, counter-clockwise in north/east order (as the scenario draws them)."""
-        return ((self.x_min, self.y_min), (self.x_max, self.y_min), (self.x_max, self.y_max),
-                (self.x_min, self.y_max))
-
-
-@dataclass(frozen=True, kw_only=True)
 class Plan:
     status: str  # "optimal" | "feasible" | "infeasible" | "no_solution" | ...
     objective: float | None
@@ -97,7 +77,7 @@ class Plan:
     obstacles: tuple[PlannedObstacle, ...] = ()
     safe: bool = False
     # From the scenario (see the module docstring); None: not known.
-    bounds: AreaBounds | None = None
+    bounds: Bounds | None = None
     bases: tuple[tuple[float, float], ...] | None = None
     waypoint_tolerance: float | None = None
     # Planner-specific results (search coverage, pattern name, reasons, ...), JSON-serialisable.
@@ -154,12 +134,14 @@ class Plan:
         return cls.from_dict(json.loads(text))
 
 
-def _bounds(value: Any) -> AreaBounds | None:
+def _bounds(value: Any) -> Bounds | None:
+    from planning.problem import Bounds  # problem.py builds on this module (Home)
+
     if value is None:
         return None
     if not isinstance(value, dict) or set(value) != {"x_min", "y_min", "x_max", "y_max"}:
         raise ValueError("bounds must be null or an object with exactly x_min, y_min, x_max and y_max")
-    return AreaBounds(**value)
+    return Bounds(**value)
 
 
 def _bases(value: Any) -> tuple[tuple[float, float], ...] | None:

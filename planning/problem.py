@@ -173,6 +173,8 @@ class Obstacle:
 
 @dataclass(frozen=True, kw_only=True)
 class Bounds:
+    """The operating area, a north/east rectangle in local metres (also carried by plans)."""
+
     x_min: float
     y_min: float
     x_max: float
@@ -186,6 +188,11 @@ class Bounds:
 
     def contains(self, p: Vec2) -> bool:
         return self.x_min <= p[0] <= self.x_max and self.y_min <= p[1] <= self.y_max
+
+    def corners(self) -> tuple[Vec2, ...]:
+        """The four corners, counter-clockwise in north/east order (as the scenario draws them)."""
+        return ((self.x_min, self.y_min), (self.x_max, self.y_min), (self.x_max, self.y_max),
+                (self.x_min, self.y_max))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -4,7 +4,8 @@ import re
 import pytest
 
 import planning.plan as plan_module
-from planning.plan import AreaBounds, Home, Plan, PlannedObstacle, Sample, UavPath, Visit
+from planning.plan import Home, Plan, PlannedObstacle, Sample, UavPath, Visit
+from planning.problem import Bounds
 
 
 def test_plan_json_round_trip_keeps_every_field_and_extras():
@@ -30,7 +31,7 @@ def _plan(**kw) -> Plan:
 
 
 def test_the_scenarios_bounds_bases_and_tolerance_round_trip_and_are_documented_fields():
-    plan = _plan(bounds=AreaBounds(x_min=-100.0, y_min=-50.0, x_max=900.0, y_max=400.0),
+    plan = _plan(bounds=Bounds(x_min=-100.0, y_min=-50.0, x_max=900.0, y_max=400.0),
                  bases=((0.0, 0.0), (400.0, 10.5)), waypoint_tolerance=4.0)
     d = json.loads(plan.to_json())
     assert d["bounds"] == {"x_min": -100.0, "y_min": -50.0, "x_max": 900.0, "y_max": 400.0}
@@ -54,7 +55,7 @@ def test_a_plan_json_written_before_the_scenario_fields_still_loads_as_not_known
 @pytest.mark.parametrize(("field", "value", "message"), [
     ("bounds", {"x_min": 0, "y_min": 0, "x_max": 10}, "exactly x_min, y_min, x_max and y_max"),
     ("bounds", {"x_min": 5, "y_min": 0, "x_max": 1, "y_max": 3}, "x_min < x_max"),
-    ("bounds", {"x_min": "a", "y_min": 0, "x_max": 1, "y_max": 3}, "bounds.x_min must be a finite number"),
+    ("bounds", {"x_min": "a", "y_min": 0, "x_max": 1, "y_max": 3}, "bounds.x_min: must be a finite number"),
     ("bases", [[0, 0], [1]], "bases must be null or a list of [x, y] pairs"),
     ("waypoint_tolerance", -1, "waypoint_tolerance must be null or a number"),
 ])
