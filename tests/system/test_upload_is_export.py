@@ -7,31 +7,17 @@ from __future__ import annotations
 from gcs.cli import main
 from gcs.transfer.compare import compare
 from missions.formats import read_mission_file
-from sitl import Sitl, SitlConfig
+from sitl import Sitl
+from tests.system.test_flight_upload import scenario, sim
 
-HOME = (63.4186, 10.4020, 50.0)
-HEAD = f"""
-[home]
-lat = {HOME[0]}
-lon = {HOME[1]}
-alt = {HOME[2]}
-[vehicle]
-v_min = 12.0
-f_max = 16.8
-altitude = 40.0
-[planner]
-dt = 3.0
-time_limit = 10.0
+# The flight tests' vehicle and home, inside bounds and beside one obstacle.
+AREA = """
 [bounds]
 corners = [-300.0, -200.0, 300.0, 500.0]
 [[obstacle]]
 at = [0.0, 150.0]
 half_size = 30.0
 """
-
-
-def sim() -> Sitl:
-    return Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", home=HOME, boot_no_space_s=0.0))
 
 
 def held(s: Sitl):
@@ -44,8 +30,7 @@ def same(exported, on_vehicle) -> None:
 
 
 def test_the_vehicle_holds_what_gcs_export_writes(tmp_path, capsys):
-    path = tmp_path / "s.toml"
-    path.write_text(HEAD + "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\nbase = [0.0, 300.0]\n")
+    path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\nbase = [0.0, 300.0]\n", AREA)
     assert main(["export", str(path), "--out", str(tmp_path / "m.plan")]) == 0
     exported = read_mission_file(tmp_path / "m.plan")
     with sim() as s:
@@ -72,8 +57,7 @@ base = [-100.0, 250.0]
 
 
 def test_two_uavs_for_one_vehicle_are_refused_naming_them_and_nothing_is_sent(tmp_path, capsys):
-    path = tmp_path / "s.toml"
-    path.write_text(HEAD + TWO)
+    path = scenario(tmp_path, TWO, AREA)
     with sim() as s:
         code = main(["plan-and-upload", str(path), "--connect", s.connect_url, "--state-dir", str(tmp_path)])
         on_vehicle = held(s)
@@ -84,8 +68,7 @@ def test_two_uavs_for_one_vehicle_are_refused_naming_them_and_nothing_is_sent(tm
 
 
 def test_uav_picks_the_mission_for_this_vehicle_as_export_uav_writes_it(tmp_path, capsys):
-    path = tmp_path / "s.toml"
-    path.write_text(HEAD + TWO)
+    path = scenario(tmp_path, TWO, AREA)
     assert main(["export", str(path), "--out", str(tmp_path / "south.plan"), "--uav", "south"]) == 0
     exported = read_mission_file(tmp_path / "south.plan")
     with sim() as s:
@@ -100,16 +83,14 @@ def test_uav_picks_the_mission_for_this_vehicle_as_export_uav_writes_it(tmp_path
 
 
 def test_an_unknown_uav_is_refused_naming_the_scenarios_uavs(tmp_path, capsys):
-    path = tmp_path / "s.toml"
-    path.write_text(HEAD + TWO)
+    path = scenario(tmp_path, TWO, AREA)
     assert main(["plan-and-upload", str(path), "--connect", "tcp:127.0.0.1:1", "--uav", "east"]) == 1
     assert "no UAV 'east'; its UAVs are north, south" in capsys.readouterr().err
 
 
 def test_fly_with_two_uavs_needs_uav_before_anything_is_sent(tmp_path, capsys):
-    path = tmp_path / "s.toml"
     own = 'base = [100.0, 250.0]\nconnect = "tcp:127.0.0.1:1"'  # north has its own vehicle
-    path.write_text(HEAD + TWO.replace("base = [100.0, 250.0]", own))
+    path = scenario(tmp_path, TWO.replace("base = [100.0, 250.0]", own), AREA)
     assert main(["fly", str(path), "--connect", "tcp:127.0.0.1:2", "--state-dir", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert "follows one UAV at a time" in err and "(north, south)" in err and "--uav NAME" in err
