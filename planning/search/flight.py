@@ -165,20 +165,15 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
     """Fastest speed profile within the track's ceilings and a, sampled every dt seconds (forces
     for a point of `mass` kg). Turns too sharp for v_min are first replaced (`airborne`, with
     `avoid` and `keep_within`)."""
-    track = airborne(track, limits, dt, avoid=avoid, keep_within=keep_within)
-    xy, cap = track.xy, track.v_limit.astype(float).copy()
+    # Repeated points (where pieces join) have no heading of their own; one point left means
+    # nowhere to go (e.g. a UAV with no share, already on its base).
+    xy, v = _dedup(airborne(track, limits, dt, avoid=avoid, keep_within=keep_within))
     if len(xy) < 2:
         return [Sample(t=t0, x=float(xy[0, 0]), y=float(xy[0, 1]), vx=0.0, vy=0.0)]
     ds = np.hypot(*np.diff(xy, axis=0).T)
-    if float(ds.sum()) < 1e-9:  # nowhere to go (e.g. a UAV with no share, already on its base)
-        return [Sample(t=t0, x=float(xy[0, 0]), y=float(xy[0, 1]), vx=0.0, vy=0.0)]
-    if np.any(ds <= 1e-9):  # repeated points (where pieces join) have no heading of their own
-        keep = np.concatenate([[True], ds > 1e-9])
-        xy, cap = xy[keep], cap[keep]
-        ds = ds[ds > 1e-9]
+    cap = ceilings(xy, v, limits, dt)
     cap[0] = min(cap[0], v_start)
     cap[-1] = min(cap[-1], v_end)
-    cap[1:-1] = np.minimum(cap[1:-1], _bend_speeds(xy, ds, limits.lateral, dt))
     s = np.concatenate([[0.0], np.cumsum(ds)])
     for _ in range(SAMPLE_REPAIRS):
         tq, sq, vx, vy = _profile(xy, ds, s, cap, limits, dt, t0)
