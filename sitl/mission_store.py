@@ -8,7 +8,8 @@ GLOBAL_RELATIVE_ALT / GLOBAL_TERRAIN_ALT (the non-INT variants). Fence and rally
 own stores (AC_PolyFence_loader, AP_Rally). A ground station verifying an upload must accept exactly
 these changes, so the simulator reproduces them rather than echoing items back.
 
-PX4 keeps items as sent (in its dataman), so `Px4Store` only checks frames.
+PX4 keeps items as sent (in its dataman), but for the take-off pitch a fixed-wing has no slot for,
+so `Px4Store` only checks frames and drops that.
 """
 
 from __future__ import annotations
@@ -95,17 +96,19 @@ def f32(value: float) -> float:
 
 
 def _c_uint(value: float, bits: int) -> int:
-    """C's float -> unsigned conversion as ArduPilot's ARM targets do it (truncate, saturate)."""
-    if math.isnan(value) or value <= 0:
+    """C's float -> uint8/uint16 as the x86-64 SITL build does it: truncate to int32, keep the low bits.
+
+    So -5.5 reads back 251 in a uint8 and 65531 in a uint16 (seen on ArduPlane 4.7 SITL).
+    """
+    if math.isnan(value) or not -2**31 <= value < 2**31:
         return 0
-    return min(int(value), (1 << bits) - 1)
+    return int(value) & ((1 << bits) - 1)
 
 
 def _c_int(value: float, bits: int) -> int:
-    if math.isnan(value):
-        return 0
-    limit = 1 << (bits - 1)
-    return max(-limit, min(int(value), limit - 1))
+    """C's float -> int8/int16 on x86-64: the low bits of the int32, signed (40000 -> -25536)."""
+    raw = _c_uint(value, bits)
+    return raw - (1 << bits) if raw >= 1 << (bits - 1) else raw
 
 
 def _ccw_sign(value: float) -> int:
@@ -120,9 +123,14 @@ def _mission_params(item: RawItem) -> tuple[float, float, float, float] | None:
     if c == CMD_NAV_LOITER_UNLIM:
         return 0.0, 0.0, float(_c_uint(abs(p3), 16) * _ccw_sign(p3)), 0.0
     if c == CMD_NAV_LOITER_TURNS:
-        turns = _c_uint(p1, 16) & 0xFF
-        radius = _c_uint(abs(p3), 16) & 0xFF
-        return float(turns), 0.0, float(radius * _ccw_sign(p3)), float(p4 > 0)
+        # one uint16: MIN(255, turns) in the low byte (a negative count wraps into the high byte
+        # too), the radius in the high byte, in tens of metres above 255 m
+        turns = _c_uint(min(255.0, p1), 16) if not math.isnan(p1) else 0
+        radius = abs(p3) if not math.isnan(p3) else 0.0
+        tens = radius > 255
+        word = (turns | ((int(min(255.0, radius * 0.1)) if tens else int(radius)) << 8)) & 0xFFFF
+        radius_back = (word >> 8) * (10 if tens else 1)
+        return float(word & 0xFF), 0.0, float(radius_back * _ccw_sign(p3)), float(p4 > 0)
     if c == CMD_NAV_LOITER_TIME:
         return float(_c_uint(p1, 16)), 0.0, float(_ccw_sign(p3)), float(p4 > 0)
     if c == CMD_NAV_RETURN_TO_LAUNCH or c == CMD_DO_LAND_START:
@@ -132,8 +140,6 @@ def _mission_params(item: RawItem) -> tuple[float, float, float, float] | None:
     if c in (
         CMD_NAV_TAKEOFF,
         CMD_NAV_CONTINUE_AND_CHANGE_ALT,
-        CMD_NAV_SPLINE_WAYPOINT,
-        CMD_DO_SET_MODE,
         CMD_DO_SET_HOME,
         CMD_DO_SET_ROI,
         CMD_DO_FENCE_ENABLE,
@@ -141,14 +147,16 @@ def _mission_params(item: RawItem) -> tuple[float, float, float, float] | None:
         return float(_c_uint(p1, 16)), 0.0, 0.0, 0.0
     if c == CMD_NAV_LOITER_TO_ALT:
         return 0.0, float(_c_uint(abs(p2), 16) * _ccw_sign(p2)), 0.0, float(p4 > 0)
-    if c in (CMD_CONDITION_DELAY, CMD_CONDITION_DISTANCE, CMD_DO_SET_CAM_TRIGG_DIST):
+    if c in (CMD_CONDITION_DELAY, CMD_CONDITION_DISTANCE):
         return f32(p1), 0.0, 0.0, 0.0
+    if c == CMD_DO_SET_CAM_TRIGG_DIST:  # distance, then "trigger now" as a uint8
+        return f32(p1), 0.0, float(_c_uint(p3, 8)), 0.0
     if c == CMD_DO_JUMP:
         return float(_c_uint(p1, 16)), float(_c_int(p2, 16)), 0.0, 0.0
     if c == CMD_DO_CHANGE_SPEED:
         return float(_c_uint(p1, 8)), f32(p2), f32(p3), 0.0
     if c == CMD_DO_SET_RELAY:
-        return float(_c_uint(p1, 8)), float(_c_int(p2, 8)), 0.0, 0.0
+        return float(_c_uint(p1, 8)), float(_c_uint(p2, 8)), 0.0, 0.0
     if c == CMD_DO_SET_SERVO:
         return float(_c_uint(p1, 8)), float(_c_uint(p2, 16)), 0.0, 0.0
     return None
@@ -214,8 +222,9 @@ class ArduPilotStore:
             frame = FRAME_GLOBAL_TERRAIN_ALT
         else:
             return UNSUPPORTED_FRAME, None
-        alt_cm = int(f32(item.z) * 100.0)  # float -> int32 truncates, as in C
-        return ACCEPTED, replace(stored, frame=frame, x=item.x, y=item.y, z=f32(alt_cm / 100.0))
+        # float32 z * 100.0f truncated to int32 cm; read back as cm * 0.01f (114.8 -> 114.79999542)
+        alt_cm = int(f32(f32(item.z) * 100.0))
+        return ACCEPTED, replace(stored, frame=frame, x=item.x, y=item.y, z=f32(f32(alt_cm) * f32(0.01)))
 
     def _fence(self, item: RawItem) -> tuple[int, RawItem | None]:
         if item.frame not in GLOBAL_FRAMES:
@@ -236,6 +245,7 @@ class ArduPilotStore:
             x=item.x,
             y=item.y,
             z=0.0,
+            autocontinue=0,  # fence and rally items read back with autocontinue 0 (ArduPlane 4.7)
             mission_type=MISSION_TYPE_FENCE,
         )
 
@@ -256,6 +266,7 @@ class ArduPilotStore:
             x=item.x,
             y=item.y,
             z=float(int(item.z)),
+            autocontinue=0,
             mission_type=MISSION_TYPE_RALLY,
         )
 
@@ -270,10 +281,12 @@ class Px4Store:
             result = _check_lat_lon(item)
             if result != ACCEPTED:
                 return result, None
+        # A fixed-wing's mission_item_s has no take-off pitch: NAV_TAKEOFF param1 reads back 0.
+        pitch = 0.0 if item.command == CMD_NAV_TAKEOFF else f32(item.param1)
         return ACCEPTED, replace(
             item,
             current=0,
-            param1=f32(item.param1),
+            param1=pitch,
             param2=f32(item.param2),
             param3=f32(item.param3),
             param4=f32(item.param4),

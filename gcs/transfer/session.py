@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Protocol
 
 from gcs.errors import GcsError
-from gcs.transfer.ardupilot_storage import for_restore
-from gcs.transfer.compare import compare, describe
+from gcs.transfer.compare import describe, describe_ignored, verify
 from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
+from gcs.transfer.storage import for_restore
 from gcs.transfer.validate import validate_items
 from missions.formats import write_mission_file
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, MissionSet, RawItem
@@ -53,6 +53,8 @@ class UploadReport:
     backup_files: list[Path] = field(default_factory=list)
     restored: bool = False
     problems: list[str] = field(default_factory=list)
+    # Fields the firmware does not store (verified without them), one sentence per kind.
+    ignored: list[str] = field(default_factory=list)
     counts: dict[str, int] = field(default_factory=dict)
 
 
@@ -172,8 +174,12 @@ class TransactionalUpload:
             except TransferError as exc:
                 self._attempt_failed(report, attempt, name, exc)
                 continue
-            differences = compare(items, readback, autopilot=self.backend.autopilot)
+            check = verify(items, readback, autopilot=self.backend.autopilot)
+            differences = check.differences
             if not differences:
+                for sentence in describe_ignored(check.ignored, self.backend.autopilot):
+                    report.ignored.append(sentence)
+                    self._say(sentence)
                 return True
             report.problems.append(f"attempt {attempt}: read back differs: {describe(differences)}")
             self._say(f"Upload attempt {attempt} of the {name} read back different: {describe(differences)}.")
@@ -223,7 +229,7 @@ class TransactionalUpload:
             except TransferError as exc:
                 self._say(f"Restore attempt {attempt} of the {name} could not be read back: {exc}")
                 continue
-            differences = compare(items, readback, autopilot=self.backend.autopilot)
+            differences = verify(items, readback, autopilot=self.backend.autopilot).differences
             if not differences:
                 return True
             self._say(f"Restored {name} read back different: {describe(differences)}.")

@@ -7,12 +7,12 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from gcs.link import Vehicle
-from gcs.transfer.ardupilot_storage import readback
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.compare import compare
 from gcs.transfer.native_backend import NativeBackend
 from gcs.transfer.results import TransferError
 from gcs.transfer.session import TransactionalUpload, UploadNotVerified
+from gcs.transfer.storage import readback
 from missions.formats import read_mission_file
 from missions.items import MissionSet, RawItem
 from sitl.autopilot import home_item

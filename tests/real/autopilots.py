@@ -1,0 +1,148 @@
+"""Start the real ArduPlane and PX4 SITL builds for tests, each in a scratch folder on ports of its own.
+
+The binaries come from the environment, so anyone with their own build runs the same tests:
+`GCS_ARDUPLANE` is the `arduplane` SITL binary (its `plane.parm` beside it, or `GCS_ARDUPLANE_PARM`),
+`GCS_PX4` the PX4 `run` script (`run [-i INSTANCE] WORKDIR`). Unset, the tier is skipped with that
+reason; with `GCS_REQUIRE_REAL=1` (CI) a missing binary is a failure instead.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+from pymavlink import mavutil
+
+HOME = (63.4305, 10.3951, 10.0, 0.0)  # lat, lon, alt AMSL, launch heading
+BOOT_TIMEOUT_S = 60.0
+
+
+@dataclass(frozen=True)
+class RealAutopilot:
+    autopilot: str  # "ardupilot" or "px4", as gcs/transfer names them
+    connect_url: str  # for gcs --connect
+    second_url: str  # another link to the same vehicle (a monitor, a radar)
+    sysid: int
+    workdir: Path
+    process: subprocess.Popen
+
+
+def binary(variable: str) -> Path:
+    """The binary named by `variable`, or skip (fail under GCS_REQUIRE_REAL) with the reason."""
+    value = os.environ.get(variable, "")
+    required = os.environ.get("GCS_REQUIRE_REAL", "") == "1"
+    reason = None
+    if not value:
+        reason = f"{variable} is not set: the real-autopilot tests need the SITL binary's path"
+    elif not Path(value).is_file() or not os.access(value, os.X_OK):
+        reason = f"{variable}={value} is not an executable file"
+    if reason is None:
+        return Path(value).resolve()
+    if required:
+        pytest.fail(f"{reason} (GCS_REQUIRE_REAL=1)", pytrace=False)
+    pytest.skip(reason)
+
+
+def _wait_port(port: int, process: subprocess.Popen, deadline: float) -> None:
+    """Until the autopilot's TCP server accepts (it is a separate process starting up)."""
+    while True:
+        if process.poll() is not None:
+            raise RuntimeError(f"the autopilot exited with status {process.returncode} before listening")
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
+            return
+        except OSError:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"nothing listening on TCP port {port}") from None
+            time.sleep(0.1)
+
+
+def _stop(process: subprocess.Popen) -> None:
+    if process.poll() is None:
+        process.send_signal(signal.SIGTERM)
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+def _mission_store_ready(url: str, deadline: float, *, source_system: int = 250) -> int:
+    """Wait until the vehicle takes a mission (ArduPlane answers NO_SPACE for its first seconds).
+
+    Uploads the one-item mission a wiped ArduPlane holds anyway (home), which is what answers the
+    question honestly: the store is ready when an upload is accepted. Returns the vehicle's sysid.
+    """
+    link = mavutil.mavlink_connection(url, source_system=source_system, source_component=191)
+    try:
+        hb = link.wait_heartbeat(timeout=max(1.0, deadline - time.monotonic()))
+        if hb is None:
+            raise TimeoutError(f"no heartbeat on {url}")
+        sysid, compid = link.target_system, link.target_component
+        while time.monotonic() < deadline:
+            link.mav.mission_count_send(sysid, compid, 1, 0)
+            reply = link.recv_match(type=["MISSION_ACK", "MISSION_REQUEST", "MISSION_REQUEST_INT"],
+                                    blocking=True, timeout=1.0)
+            if reply is None or reply.get_type() == "MISSION_ACK":
+                time.sleep(0.5)  # NO_SPACE: storage not up yet
+                continue
+            lat, lon = int(HOME[0] * 1e7), int(HOME[1] * 1e7)
+            link.mav.mission_item_int_send(sysid, compid, 0, 0, 16, 0, 1, 0, 0, 0, 0, lat, lon, 0.0, 0)
+            ack = link.recv_match(type="MISSION_ACK", blocking=True, timeout=2.0)
+            if ack is not None and ack.type == 0:
+                link.mav.mission_clear_all_send(sysid, compid, 0)  # leave it as wiped
+                link.recv_match(type="MISSION_ACK", blocking=True, timeout=2.0)
+                return sysid
+        raise TimeoutError("the mission store never accepted an upload")
+    finally:
+        link.close()
+
+
+@contextmanager
+def arduplane(instance: int, tmp: Path, *, speedup: int = 10) -> Iterator[RealAutopilot]:
+    exe = binary("GCS_ARDUPLANE")
+    parm = Path(os.environ.get("GCS_ARDUPLANE_PARM", exe.parent / "plane.parm")).resolve()
+    workdir = tmp / f"arduplane{instance}"
+    workdir.mkdir(parents=True, exist_ok=True)
+    home = ",".join(f"{v:g}" for v in HOME)
+    log = open(workdir / "console.log", "wb")  # noqa: SIM115 - open for the process's lifetime
+    process = subprocess.Popen(
+        [str(exe), "--model", "plane", "--speedup", str(speedup), "--defaults", str(parm),
+         "-I", str(instance), "--home", home, "--wipe"],
+        cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + BOOT_TIMEOUT_S
+        port = 5760 + 10 * instance
+        _wait_port(port, process, deadline)
+        sysid = _mission_store_ready(f"tcp:127.0.0.1:{port}", deadline)
+        yield RealAutopilot("ardupilot", f"tcp:127.0.0.1:{port}", f"tcp:127.0.0.1:{port + 2}",
+                            sysid, workdir, process)
+    finally:
+        _stop(process)
+        log.close()
+
+
+@contextmanager
+def px4(instance: int, tmp: Path) -> Iterator[RealAutopilot]:
+    """PX4 on its onboard link (UDP 14580+i in, 14540+i out), which is safe side by side."""
+    run = binary("GCS_PX4")
+    workdir = tmp / f"px4_{instance}"
+    log = open(tmp / f"px4_{instance}.log", "wb")  # noqa: SIM115
+    process = subprocess.Popen([str(run), "-i", str(instance), str(workdir)],
+                               stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                               start_new_session=True)
+    try:
+        url = f"udpin:127.0.0.1:{14540 + instance}"
+        sysid = _mission_store_ready(url, time.monotonic() + BOOT_TIMEOUT_S)
+        yield RealAutopilot("px4", url, url, sysid, workdir, process)
+    finally:
+        _stop(process)
+        log.close()

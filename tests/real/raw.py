@@ -1,0 +1,67 @@
+"""Mission upload and download with pymavlink alone, so that what a real autopilot stores is read
+without our own transfer code in the way (the storage-table and conformance tests rely on it)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pymavlink import mavutil
+
+from missions.items import RawItem
+
+
+@dataclass
+class RawLink:
+    url: str
+    timeout_s: float = 3.0
+
+    def __enter__(self) -> RawLink:
+        self.link = mavutil.mavlink_connection(self.url, source_system=246, source_component=190)
+        if self.link.wait_heartbeat(timeout=10) is None:
+            raise TimeoutError(f"no heartbeat on {self.url}")
+        self.sysid, self.compid = self.link.target_system, self.link.target_component
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.link.close()
+
+    def recv(self, types: list[str]) -> object:
+        msg = self.link.recv_match(type=types, blocking=True, timeout=self.timeout_s)
+        if msg is None:
+            raise TimeoutError(f"no {' or '.join(types)} within {self.timeout_s} s")
+        return msg
+
+    def upload(self, items: list[RawItem], mission_type: int = 0) -> int:
+        """Send `items`; the MAV_MISSION_RESULT of the vehicle's final MISSION_ACK."""
+        self.link.mav.mission_count_send(self.sysid, self.compid, len(items), mission_type)
+        while True:
+            msg = self.recv(["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"])
+            if msg.get_type() == "MISSION_ACK":
+                if msg.mission_type == mission_type:
+                    return msg.type
+                continue
+            it = items[msg.seq]
+            self.link.mav.mission_item_int_send(
+                self.sysid, self.compid, it.seq, it.frame, it.command, 0, it.autocontinue,
+                it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, mission_type)
+
+    def download(self, mission_type: int = 0) -> list[RawItem]:
+        self.link.mav.mission_request_list_send(self.sysid, self.compid, mission_type)
+        count = self.recv(["MISSION_COUNT"]).count
+        out = []
+        for seq in range(count):
+            self.link.mav.mission_request_int_send(self.sysid, self.compid, seq, mission_type)
+            while True:
+                m = self.recv(["MISSION_ITEM_INT"])
+                if m.seq == seq:
+                    break
+            out.append(RawItem(seq=m.seq, frame=m.frame, command=m.command, current=m.current,
+                               autocontinue=m.autocontinue, param1=m.param1, param2=m.param2,
+                               param3=m.param3, param4=m.param4, x=m.x, y=m.y, z=m.z,
+                               mission_type=m.mission_type))
+        self.link.mav.mission_ack_send(self.sysid, self.compid, 0, mission_type)
+        return out
+
+    def clear(self, mission_type: int = 0) -> int:
+        self.link.mav.mission_clear_all_send(self.sysid, self.compid, mission_type)
+        return self.recv(["MISSION_ACK"]).type
