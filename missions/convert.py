@@ -116,6 +116,11 @@ class ConvertOptions:
             raise ConversionError("glide_slope_deg must be below 45 degrees")
         if self.speed_type not in (0, 1):
             raise ConversionError("speed_type must be 0 (airspeed) or 1 (ground speed)")
+        loiter = self.loiter_at_visits
+        if self.autopilot == "px4" and loiter is not None and loiter.kind == "turns":
+            # PX4 refuses NAV_LOITER_TURNS in a mission (MAV_MISSION_UNSUPPORTED, seen on PX4 main)
+            raise ConversionError("PX4 has no loiter-turns mission item; loiter for a time instead "
+                                  "(--loiter-time)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -15,7 +15,7 @@ from gcs.errors import GcsError
 from gcs.transfer.backends import BACKENDS, ConnectOptions, open_backend
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.compare import compare
-from gcs.transfer.results import MISSION_TYPE_NAME
+from gcs.transfer.results import MISSION_TYPE_NAME, counted
 from gcs.transfer.session import TransactionalUpload
 from missions.formats import MissionFileError, qgc_plan, read_mission_file, wpl, write_mission_file
 from missions.items import MissionSet
@@ -125,7 +125,7 @@ def cmd_upload(args: argparse.Namespace) -> int:
             report = session.run(mission_set)
     finally:
         bars.close()
-    counts = ", ".join(f"{n} {name} items" for name, n in report.counts.items())
+    counts = counted(report.counts)
     print(f"Uploaded and verified {counts} in {time.monotonic() - started:.1f} s "
           f"(backend {args.backend}); previous mission backed up in {report.backup_files[0]}.")
     return 0
@@ -154,7 +154,7 @@ def cmd_download(args: argparse.Namespace) -> int:
         written = write_mission_file(args.out, mission_set)
     except (MissionFileError, OSError, ValueError) as exc:
         raise GcsError(f"Cannot write {args.out}: {str(exc).rstrip('.')}.") from exc
-    counts = ", ".join(f"{len(items)} {MISSION_TYPE_NAME[t]} items" for t, items in lists.items())
+    counts = counted({MISSION_TYPE_NAME[t]: len(items) for t, items in lists.items()})
     print(f"Downloaded {counts} to {', '.join(str(p) for p in written)}.")
     return 0
 

@@ -98,6 +98,9 @@ class Operation:
         self._retries_left = self.config.retries
         self._last_reported: tuple[int, int] | None = None
         self.odd_ack: int | None = None  # the last POSSIBLY_STALE result seen
+        # The vehicle's id of the list it holds (MAVLink 2 opaque_id: PX4's CRC32 of the items; 0,
+        # so None, where a firmware has none): from the ACK of an upload, the COUNT of a download.
+        self.opaque_id: int | None = None
 
     # -- driven by the caller ------------------------------------------------------------------
     def start(self, now: float) -> None:

@@ -31,7 +31,10 @@ class Difference:
     read: object
 
     def __str__(self) -> str:
-        where = "the item count" if self.field == "count" else f"item {self.seq} {self.field}"
+        if self.seq < 0:
+            where = "the item count" if self.field == "count" else f"the {self.field}"
+        else:
+            where = f"item {self.seq} {self.field}"
         return f"{where}: sent {self.sent!r}, read back {self.read!r}"
 
 

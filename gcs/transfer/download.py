@@ -55,6 +55,7 @@ class Download(Operation):
     def _handle(self, msg: Any, now: float) -> None:
         kind = msg.get_type()
         if kind == "MISSION_COUNT" and self.step == Step.REQUEST_LIST:
+            self.opaque_id = wire.opaque_id(msg)
             self._on_count(msg.count, now)
         elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.step == Step.REQUEST_ITEMS:
             self._on_item(msg, now)

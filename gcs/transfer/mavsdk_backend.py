@@ -63,6 +63,7 @@ def mavsdk_url(url: str) -> str:
 
 class MavsdkBackend:
     name = "mavsdk"
+    last_opaque_id: int | None = None  # MAVSDK's mission_raw does not pass the vehicle's id on
 
     def __init__(
         self,

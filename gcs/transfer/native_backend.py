@@ -48,15 +48,21 @@ class NativeBackend:
         if self.config.vehicle_resend_s is None and self.autopilot in VEHICLE_RESEND_S:
             self.config = dataclasses.replace(self.config, vehicle_resend_s=VEHICLE_RESEND_S[self.autopilot])
         self._download_config = dataclasses.replace(self.config, window=window)
+        self.last_opaque_id: int | None = None  # of the last upload or download (see Operation)
 
     def upload(
         self, items: Sequence[RawItem], mission_type: int = 0, progress: Progress | None = None
     ) -> None:
-        self._run(Upload(items, **self._common(mission_type, progress)))
+        op = Upload(items, **self._common(mission_type, progress))
+        self.last_opaque_id = None
+        self._run(op)
+        self.last_opaque_id = op.opaque_id
 
     def download(self, mission_type: int = 0, progress: Progress | None = None) -> list[RawItem]:
         op = Download(**self._common(mission_type, progress, self._download_config))
+        self.last_opaque_id = None
         self._run(op)
+        self.last_opaque_id = op.opaque_id
         return op.items
 
     def clear(self, mission_type: int = 0) -> None:

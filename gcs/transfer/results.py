@@ -39,6 +39,12 @@ RESULT_NAME: dict[int, str] = {
 }
 
 MISSION_TYPE_NAME = {0: "mission", 1: "fence", 2: "rally points"}
+_COUNTED = {"mission": "mission items", "fence": "fence items", "rally points": "rally points"}
+
+
+def counted(counts: dict[str, int]) -> str:
+    """'30 mission items, 4 fence items, 2 rally points' from counts keyed by MISSION_TYPE_NAME."""
+    return ", ".join(f"{n} {_COUNTED.get(name, name + ' items')}" for name, n in counts.items())
 
 
 class TransferError(GcsError):

@@ -14,13 +14,14 @@ from pathlib import Path
 from typing import Protocol
 
 from gcs.errors import GcsError
-from gcs.transfer.compare import describe, describe_ignored, verify
+from gcs.transfer.compare import Difference, describe, describe_ignored, verify
 from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
 from gcs.transfer.storage import for_restore
 from gcs.transfer.validate import validate_items
 from missions.formats import write_mission_file
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, MissionSet, RawItem
 
+SETTLE_READS = 5  # re-reads while the vehicle still reports the previous list (see _read_back)
 PhaseProgress = Callable[[str, int, int], None]  # (phase, done, total)
 Say = Callable[[str], None]
 
@@ -28,6 +29,7 @@ Say = Callable[[str], None]
 class Backend(Protocol):
     name: str
     autopilot: str
+    last_opaque_id: int | None  # the vehicle's id of the list last uploaded or downloaded, if any
 
     def upload(self, items: Sequence[RawItem], mission_type: int = 0,
                progress: Callable[[int, int], None] | None = None) -> None: ...
@@ -120,7 +122,7 @@ class TransactionalUpload:
         report = UploadReport()
         for mission_type, items in wanted.items():  # all lists, before any is sent
             try:
-                validate_items(items, mission_type)
+                validate_items(items, mission_type, self.backend.autopilot)
             except TransferError as exc:
                 raise UploadNotVerified(f"{exc} The {self.vehicle_name} still holds its previous mission, "
                                         "fence and rally points.", report) from exc
@@ -169,13 +171,17 @@ class TransactionalUpload:
                     self._attempt_failed(report, attempt, name, exc)
                     continue
                 self._say(f"{exc} Reading it back.")
+            uploaded_id = self.backend.last_opaque_id
             try:
-                readback = self._download(mission_type, "verify")
+                readback = self._read_back(mission_type, "verify", uploaded_id)
             except TransferError as exc:
                 self._attempt_failed(report, attempt, name, exc)
                 continue
             check = verify(items, readback, autopilot=self.backend.autopilot)
             differences = check.differences
+            if uploaded_id is not None and self.backend.last_opaque_id != uploaded_id:
+                differences = [*differences, Difference(-1, "mission id", uploaded_id,
+                                                        self.backend.last_opaque_id)]
             if not differences:
                 for sentence in describe_ignored(check.ignored, self.backend.autopilot):
                     report.ignored.append(sentence)
@@ -225,7 +231,7 @@ class TransactionalUpload:
                 if exc.kind != "unconfirmed":
                     continue
             try:
-                readback = self._download(mission_type, "verify restore")
+                readback = self._read_back(mission_type, "verify restore", self.backend.last_opaque_id)
             except TransferError as exc:
                 self._say(f"Restore attempt {attempt} of the {name} could not be read back: {exc}")
                 continue
@@ -234,6 +240,21 @@ class TransactionalUpload:
                 return True
             self._say(f"Restored {name} read back different: {describe(differences)}.")
         return False
+
+    def _read_back(self, mission_type: int, phase: str, uploaded_id: int | None) -> list[RawItem]:
+        """Download what the vehicle holds; where the upload's ACK named the list (PX4's CRC32),
+        read again while the vehicle still reports another list's id.
+
+        PX4 ACKs an upload, then for a few milliseconds may answer a download with the previous
+        mission, count and items both, until its mavlink task catches up with navigator's `mission`
+        topic (`check_active_mission`). Seen on about 1 in 20 uploads on PX4 SITL; the id tells.
+        """
+        readback = self._download(mission_type, phase)
+        for _ in range(SETTLE_READS):
+            if uploaded_id is None or self.backend.last_opaque_id == uploaded_id:
+                break
+            readback = self._download(mission_type, phase)
+        return readback
 
     def _download(self, mission_type: int, phase: str) -> list[RawItem]:
         name = MISSION_TYPE_NAME[mission_type]

@@ -257,8 +257,13 @@ PX4_PARAMS: dict[int, dict[int, tuple[Callable, str]]] = {
 # Commands PX4 (main, 2026) refuses with MAV_MISSION_UNSUPPORTED, or INVALID_PARAM1 for DO_SET_ROI.
 PX4_UNSUPPORTED = frozenset({18, 30, 179, 181, 183, 189, 201, 207})
 PX4_POSITION_COMMANDS = frozenset({16, 17, 19, 21, 22, 31, 84, 85})
-# MAV_FRAME to its *_INT twin, which is how PX4 answers a MISSION_REQUEST_INT for a rally point.
+# MAV_FRAME to its *_INT twin: how PX4 answers a MISSION_REQUEST_INT for an item with a position
+# (mission_item_s keeps only "relative altitude or not", the integer encoding is the reply's).
 INT_TWIN = {0: 5, 3: 6, 10: 11, 5: 5, 6: 6, 11: 11}
+
+
+def _int_twin(frame: float) -> float:
+    return float(INT_TWIN.get(int(frame), int(frame)))
 
 
 def _px4_rules() -> dict[Key, Rule]:
@@ -269,6 +274,8 @@ def _px4_rules() -> dict[Key, Rule]:
             angle = convert is _yaw_degrees
             rules[PX4, m, command, f"param{index}"] = (
                 Rule(Kept.DEGREES, convert, what) if angle else _param_rule(convert, what))
+    for command in PX4_POSITION_COMMANDS:
+        rules[PX4, m, command, "frame"] = Rule(Kept.PACKED, _int_twin, "frame")
     for command in (112, 114, 177, 178, 206, 20):  # no position: PX4 keeps x/y as a float
         for field in ("x", "y"):
             rules[PX4, m, command, field] = Rule(Kept.MEANINGLESS, _f32_int, field)
@@ -278,7 +285,7 @@ def _px4_rules() -> dict[Key, Rule]:
     rules[PX4, f, 5000, "param1"] = Rule(Kept.NOT_STORED, _zero, "param1")
     rules[PX4, r, ANY, "param1"] = Rule(Kept.NOT_STORED, _zero, "param1")
     rules[PX4, f, ANY, "frame"] = Rule(Kept.MEANINGLESS, lambda _v: 5.0, "frame")
-    rules[PX4, r, ANY, "frame"] = Rule(Kept.PACKED, lambda v: float(INT_TWIN.get(int(v), int(v))), "frame")
+    rules[PX4, r, ANY, "frame"] = Rule(Kept.PACKED, _int_twin, "frame")
     rules[PX4, f, ANY, "autocontinue"] = Rule(Kept.MEANINGLESS, _zero, "autocontinue")
     rules[PX4, r, ANY, "autocontinue"] = Rule(Kept.MEANINGLESS, _one, "autocontinue")
     return rules

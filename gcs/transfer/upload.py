@@ -89,6 +89,8 @@ class Upload(Operation):
         if kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT"):
             self._on_request(msg.seq, now)
         elif kind == "MISSION_ACK":
+            if msg.type == MISSION_ACCEPTED:
+                self.opaque_id = wire.opaque_id(msg)
             self._on_ack(msg.type, now)
 
     def _on_request(self, seq: int, now: float) -> None:

@@ -5,15 +5,21 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from gcs.transfer.results import TransferError
+from gcs.transfer.storage import AUTOPILOT_NAME, UNSUPPORTED
 from gcs.transfer.wire import GLOBAL_FRAMES
-from missions.items import RawItem
+from missions.commands import command_name
+from missions.items import MISSION_TYPE_MISSION, RawItem
 
 MAX_ITEMS = 65535  # MISSION_COUNT.count is uint16
 NAV_COMMAND_LIMIT = 100  # MAV_CMD_NAV_* are below 100; only they carry a position in x/y
 
 
-def validate_items(items: Sequence[RawItem], mission_type: int) -> None:
-    """Raise TransferError(kind="invalid") naming the first offending item and field."""
+def validate_items(items: Sequence[RawItem], mission_type: int, autopilot: str | None = None) -> None:
+    """Raise TransferError(kind="invalid") naming the first offending item and field.
+
+    With `autopilot`, also the commands that firmware refuses (gcs/transfer/storage.py), so the
+    operator hears which item before anything is sent instead of a refusal half-way.
+    """
     if len(items) > MAX_ITEMS:
         raise _invalid(f"{len(items)} items is more than MAVLink can transfer ({MAX_ITEMS}).")
     for index, item in enumerate(items):
@@ -39,6 +45,10 @@ def validate_items(items: Sequence[RawItem], mission_type: int) -> None:
                 raise _invalid(f"{where}: y (longitude) {item.y / 1e7:.7f} deg is outside -180..180.")
         if item.z != item.z:  # NaN is a legal "unset" for params, never for an altitude
             raise _invalid(f"{where}: z is NaN.")
+        if mission_type == MISSION_TYPE_MISSION and item.command in UNSUPPORTED.get(autopilot or "", ()):
+            raise _invalid(
+                f"{where}: {AUTOPILOT_NAME[autopilot]} does not support {command_name(item.command)} "
+                f"({item.command}) in a mission and would refuse the upload.")
 
 
 def _invalid(message: str) -> TransferError:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import struct
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -61,3 +62,25 @@ def set_current_command(target: Target, seq: int, confirmation: int) -> mavlink.
         target[0], target[1], mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, confirmation,
         float(seq), 0, 0, 0, 0, 0, 0,
     )
+
+
+# Byte offset of the uint32 `opaque_id` in each message's MAVLink 2 payload (after the base fields,
+# ordered by size, and the extensions before it). pymavlink's bundled definitions predate the field,
+# so it is read from the payload; a sender without it leaves it off (MAVLink 2 trims zero bytes).
+MAVLINK2_MAGIC, MAVLINK2_HEADER = 0xFD, 10  # payload length at byte 1, payload from byte 10
+_OPAQUE_ID_OFFSET = {"MISSION_ACK": 4, "MISSION_COUNT": 5, "MISSION_CURRENT": 6}
+
+
+def opaque_id(msg: Any) -> int | None:
+    """The vehicle's id of the mission it holds (PX4: a CRC32 of the items), or None (0 or absent).
+
+    MISSION_CURRENT carries the mission's; ACK and COUNT that of the list they are about.
+    """
+    offset = _OPAQUE_ID_OFFSET.get(msg.get_type())
+    buf = msg.get_msgbuf() if offset is not None else None
+    if not buf or buf[0] != MAVLINK2_MAGIC:
+        return None  # MAVLink 1 has no extension fields
+    payload = bytes(buf[MAVLINK2_HEADER:MAVLINK2_HEADER + buf[1]])
+    if len(payload) <= offset:
+        return None
+    return struct.unpack("<I", payload[offset:offset + 4].ljust(4, b"\0"))[0] or None

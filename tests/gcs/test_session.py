@@ -37,6 +37,13 @@ class FakeVehicle:
         self.corrupt_readbacks = 0  # next N downloads return a wrong altitude
         self.fail_downloads = 0
         self.log = []
+        # PX4-like: an upload's ACK names the list (a CRC); the N downloads after each upload still
+        # report the previous list and its id, as PX4 does for a few milliseconds after an upload.
+        self.ids = autopilot == "px4"
+        self.stale_reads = 0
+        self._stale_left = 0
+        self._previous = {0: [], 1: [], 2: []}
+        self.last_opaque_id = None
 
     def upload(self, new, mission_type=0, progress=None):
         self.log.append(("upload", mission_type, len(new)))
@@ -46,7 +53,10 @@ class FakeVehicle:
             half = len(new) // 2
             stored[:half] = [readback(item) for item in new[:half]]
             raise TransferError("The vehicle stopped answering during upload.", kind="timeout")
+        self._previous[mission_type] = list(stored)
         stored[:] = [readback(item) for item in new] if self.autopilot == "ardupilot" else list(new)
+        self.last_opaque_id = self._id(stored)
+        self._stale_left = self.stale_reads
         if self.autopilot == "ardupilot" and mission_type == 0:
             stored[:1] = [self.home]
         if progress:
@@ -57,12 +67,19 @@ class FakeVehicle:
             self.fail_downloads -= 1
             raise TransferError("The vehicle stopped answering during download.", kind="timeout")
         out = list(self.store[mission_type])
+        if self._stale_left:
+            self._stale_left -= 1
+            out = list(self._previous[mission_type])
+        self.last_opaque_id = self._id(out)
         if progress:
             progress(len(out), len(out))
         if self.corrupt_readbacks and self.log and len(out) > 1:
             self.corrupt_readbacks -= 1
             out[1] = replace(out[1], z=out[1].z + 1)
         return out
+
+    def _id(self, stored):
+        return (hash(tuple(stored)) & 0xFFFFFFFF) or 1 if self.ids else None
 
     def clear(self, mission_type=0):
         self.store[mission_type] = [self.home] if mission_type == 0 and self.autopilot == "ardupilot" else []
@@ -109,6 +126,33 @@ def test_broken_uploads_restore_the_backup(tmp_path):
         TransactionalUpload(vehicle, state_dir=tmp_path, attempts=2).run(NEW)
     assert vehicle.store[0] == OLD
     assert "restored and verified" in str(caught.value) and "backup is in" in str(caught.value)
+
+
+def test_px4_answering_with_its_previous_mission_for_a_moment_is_read_again(tmp_path):
+    vehicle = FakeVehicle("px4", old=[replace(i, seq=i.seq - 1) for i in survey_mission(5)[1:]])
+    vehicle.stale_reads = 2
+    new = [replace(i, seq=i.seq - 1) for i in survey_mission(9)[1:]]
+    said = []
+    report = TransactionalUpload(vehicle, state_dir=tmp_path, say=said.append).run(MissionSet(mission=new))
+    assert report.verified and report.attempts == 1 and not report.problems
+    assert not [s for s in said if "read back different" in s]
+    assert vehicle.store[0] == new
+
+
+def test_a_vehicle_that_keeps_reporting_another_mission_id_fails_the_attempt(tmp_path):
+    vehicle = FakeVehicle("px4", old=[replace(i, seq=i.seq - 1) for i in survey_mission(5)[1:]])
+    new = [replace(i, seq=i.seq - 1) for i in survey_mission(9)[1:]]
+    original_upload = vehicle.upload
+
+    def upload_acked_with_another_id(items, mission_type=0, progress=None):
+        original_upload(items, mission_type, progress)
+        if len(items) == len(new):
+            vehicle.last_opaque_id = 12345  # what the ACK named is not what the vehicle reports
+    vehicle.upload = upload_acked_with_another_id
+    with pytest.raises(UploadNotVerified) as caught:
+        TransactionalUpload(vehicle, state_dir=tmp_path, attempts=1).run(MissionSet(mission=new))
+    assert "the mission id: sent 12345" in str(caught.value)
+    assert caught.value.report.restored
 
 
 def test_failed_restore_says_the_vehicle_state_is_unknown(tmp_path):

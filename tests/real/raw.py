@@ -7,7 +7,10 @@ from dataclasses import dataclass
 
 from pymavlink import mavutil
 
+from gcs.transfer.wire import opaque_id
 from missions.items import RawItem
+
+SETTLE_READS = 10  # see _roundtrip: PX4 may answer with its previous list for a few ms
 
 
 @dataclass
@@ -20,6 +23,7 @@ class RawLink:
         if self.link.wait_heartbeat(timeout=10) is None:
             raise TimeoutError(f"no heartbeat on {self.url}")
         self.sysid, self.compid = self.link.target_system, self.link.target_component
+        self.acked_id: dict[int, int | None] = {}  # mission type -> opaque_id of its last upload
         return self
 
     def __exit__(self, *_exc: object) -> None:
@@ -38,6 +42,7 @@ class RawLink:
             msg = self.recv(["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"])
             if msg.get_type() == "MISSION_ACK":
                 if msg.mission_type == mission_type:
+                    self.acked_id[mission_type] = opaque_id(msg)
                     return msg.type
                 continue
             it = items[msg.seq]
@@ -46,13 +51,27 @@ class RawLink:
                 it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, mission_type)
 
     def download(self, mission_type: int = 0) -> list[RawItem]:
+        """What the vehicle holds. After an upload whose ACK named the list (PX4's CRC32), read
+        again while the vehicle still reports another id: PX4 answers with its previous mission
+        for a few milliseconds after the ACK (see gcs/transfer/session.py `_read_back`)."""
+        for _ in range(SETTLE_READS):
+            items, listed_id = self._download_once(mission_type)
+            wanted = self.acked_id.get(mission_type)
+            if wanted is None or listed_id == wanted:
+                break
+        return items
+
+    def _download_once(self, mission_type: int) -> tuple[list[RawItem], int | None]:
         self.link.mav.mission_request_list_send(self.sysid, self.compid, mission_type)
-        count = self.recv(["MISSION_COUNT"]).count
+        counted = self.recv(["MISSION_COUNT"])
+        count, listed_id = counted.count, opaque_id(counted)
         out = []
         for seq in range(count):
             self.link.mav.mission_request_int_send(self.sysid, self.compid, seq, mission_type)
             while True:
-                m = self.recv(["MISSION_ITEM_INT"])
+                m = self.recv(["MISSION_ITEM_INT", "MISSION_ACK"])
+                if m.get_type() == "MISSION_ACK":  # the list changed under us (seq past its end)
+                    return out, None
                 if m.seq == seq:
                     break
             out.append(RawItem(seq=m.seq, frame=m.frame, command=m.command, current=m.current,
@@ -60,7 +79,7 @@ class RawLink:
                                param3=m.param3, param4=m.param4, x=m.x, y=m.y, z=m.z,
                                mission_type=m.mission_type))
         self.link.mav.mission_ack_send(self.sysid, self.compid, 0, mission_type)
-        return out
+        return out, listed_id
 
     def clear(self, mission_type: int = 0) -> int:
         self.link.mav.mission_clear_all_send(self.sysid, self.compid, mission_type)

@@ -146,6 +146,16 @@ def test_px4_mission_items_read_back_as_the_table_says(px4_vehicle, values):
     assert problems == []
 
 
+def test_px4_answers_position_items_in_int_frames(px4_vehicle):
+    with RawLink(px4_vehicle.connect_url) as link:
+        for command in (16, 22, 21):
+            for frame in (0, 3, 5, 6):
+                sent = [_item(command, VALUES[2], 0, frame=frame)]
+                got = _roundtrip(link, sent)
+                assert _mismatches(sent[0], got[0], "px4") == [], (command, frame)
+                assert got[0].frame == {0: 5, 3: 6}.get(frame, frame)
+
+
 def test_px4_refuses_what_the_table_lists_as_unsupported(px4_vehicle):
     with RawLink(px4_vehicle.connect_url) as link:
         for command in sorted(PX4_UNSUPPORTED):

@@ -28,7 +28,7 @@ def test_an_exported_mission_uploads_with_its_fence_and_rally(tmp_path, capsys, 
         assert main(["upload", str(out), "--connect", sim.connect_url, "--state-dir", str(tmp_path / "state"),
                      *FAST]) == 0
         said = capsys.readouterr().out
-        assert f"{len(ms.mission)} mission items, 9 fence items, 1 rally points items" in said
+        assert f"{len(ms.mission)} mission items, 9 fence items, 1 rally points" in said
         for mission_type, items in ((0, ms.mission), (1, ms.fence), (2, ms.rally)):
             assert compare(items, sim.mission(mission_type), autopilot=autopilot) == [], mission_type
 
