@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "gcs.commands.plan",
     "gcs.commands.export",
     "gcs.commands.flight",
+    "gcs.commands.signing",
 )
 
 

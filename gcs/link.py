@@ -78,7 +78,10 @@ class Link:
         source_component: int = mavlink.MAV_COMP_ID_MISSIONPLANNER,
         signing_key: str | None = None,
         clock: Callable[[], float] = time.monotonic,
+        accept_unsigned: bool = False,
     ) -> None:
+        """`accept_unsigned`: with a signing key, still take unsigned messages (to see whether a
+        vehicle has stopped signing); everything we send is signed either way."""
         if not 1 <= source_system <= 255 or not 0 <= source_component <= 255:
             raise LinkError(f"Our system id must be 1..255 and component id 0..255, got "
                             f"{source_system}/{source_component}.")
@@ -111,7 +114,7 @@ class Link:
                 raise LinkError("The signing key must not be empty.")
             self._conn.setup_signing(
                 signing_secret(signing_key), sign_outgoing=True,
-                allow_unsigned_callback=lambda _mav, _msg_id: False, link_id=SIGNING_LINK_ID,
+                allow_unsigned_callback=lambda _mav, _msg_id: accept_unsigned, link_id=SIGNING_LINK_ID,
             )
 
     # -- sending -----------------------------------------------------------------------------
