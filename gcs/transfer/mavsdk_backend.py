@@ -130,9 +130,21 @@ class MavsdkBackend:
         return items
 
     def clear(self, mission_type: int = 0) -> None:
-        if mission_type != 0:
-            self.upload([], mission_type)  # MAVSDK clears only the mission; an empty list clears the rest
+        # mission_raw clears only the mission and refuses an empty upload (NO_MISSION_AVAILABLE,
+        # seen against PX4); the geofence plugin clears a fence; nothing in MAVSDK clears rally points.
+        if mission_type == 1:
+            from mavsdk.plugins.geofence import Geofence, GeofenceError
+
+            try:
+                Geofence(self._system).clear_geofence()
+            except GeofenceError as exc:
+                name = getattr(getattr(exc.result, "result", None), "name", exc.result)
+                raise TransferError(f"The vehicle refused to clear the fence [MAVSDK {name}].",
+                                    kind="rejected") from exc
             return
+        if mission_type == 2:
+            raise TransferError("MAVSDK has no way to clear rally points; use --backend native.",
+                                kind="invalid")
         self._blocking(self._mission.clear_mission, "clearing", mission_type)
 
     def close(self) -> None:

@@ -178,6 +178,15 @@ class TransactionalUpload:
                 self._attempt_failed(report, attempt, name, exc)
                 continue
             check = verify(items, readback, autopilot=self.backend.autopilot)
+            if check.differences and uploaded_id is None:
+                # No id to tell a moment-old answer from a wrong one (MAVSDK passes none on): read
+                # once more before calling the attempt failed.
+                try:
+                    check = verify(items, self._download(mission_type, "verify"),
+                                   autopilot=self.backend.autopilot)
+                except TransferError as exc:
+                    self._attempt_failed(report, attempt, name, exc)
+                    continue
             differences = check.differences
             if uploaded_id is not None and self.backend.last_opaque_id != uploaded_id:
                 differences = [*differences, Difference(-1, "mission id", uploaded_id,

@@ -110,13 +110,20 @@ def test_failed_attempt_is_retried(tmp_path):
 
 def test_readback_mismatch_is_not_reported_as_uploaded(tmp_path):
     vehicle = FakeVehicle(old=OLD)
-    vehicle.corrupt_readbacks = 2
+    vehicle.corrupt_readbacks = 4  # two attempts, each read back twice (no mission id to go by)
     with pytest.raises(UploadNotVerified) as caught:
         TransactionalUpload(vehicle, state_dir=tmp_path, attempts=2).run(NEW)
     message = str(caught.value)
     assert "item 1 z" in message and "previous mission (4 items, restored and verified)" in message
     assert caught.value.report.restored and not caught.value.report.verified
     assert vehicle.store[0] == OLD
+
+
+def test_one_odd_read_back_without_a_mission_id_is_read_again(tmp_path):
+    vehicle = FakeVehicle(old=OLD)
+    vehicle.corrupt_readbacks = 1
+    report = TransactionalUpload(vehicle, state_dir=tmp_path, attempts=1).run(NEW)
+    assert report.verified and report.attempts == 1 and not report.problems
 
 
 def test_broken_uploads_restore_the_backup(tmp_path):
