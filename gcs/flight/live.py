@@ -79,6 +79,7 @@ class LiveFlight:
     contacts: list[tuple[Contact, tuple[float, float]]] = field(default_factory=list)
     plans: list[Plan] = field(default_factory=list)  # every verified plan, in order
     mode: str | None = None  # as the vehicle's HEARTBEAT says
+    armed: bool | None = None  # likewise (base_mode's safety-armed flag)
     vehicle_time_s: float | None = None  # the vehicle's clock (time_boot_ms) at the last fix
     complete_vehicle_time_s: float | None = None
     _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
@@ -137,11 +138,17 @@ class LiveFlight:
             return self.on_contact(c)
         elif kind == "ADSB_VEHICLE":
             return self.on_contact(decode_adsb_vehicle(msg, now, self.to_local))
-        elif kind == "HEARTBEAT":
+        elif kind == "HEARTBEAT" and msg.autopilot != mavutil.mavlink.MAV_AUTOPILOT_INVALID:
             mode = mavutil.mode_string_v10(msg)
             if mode != self.mode:
                 self.mode = mode
                 self.log.write("mode", uav=self.vehicle.name, mode=mode, source="vehicle")
+            armed = bool(msg.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+            if armed != self.armed:
+                self.log.write("armed" if armed else "disarmed", uav=self.vehicle.name, source="vehicle")
+            if self.armed and not armed and progress.on_final_landing(self.missions, self.current_seq):
+                self._finish(f"landed: disarmed on item {self.current_seq}, the mission's landing")
+            self.armed = armed
         return None
 
     def _on_position(self, msg: Any, now: float) -> None:

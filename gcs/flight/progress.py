@@ -16,6 +16,8 @@ from planning.plan import Plan, Sample, UavPath
 MISSION_STATE_COMPLETE = 5  # MAVLink MISSION_STATE enum
 LOITER_COMMANDS = (17, 18, 19, 31)  # MAV_CMD_NAV_LOITER_UNLIM, _TURNS, _TIME, _TO_ALT
 MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_NAV_LAND = 21
+NAV_COMMAND_LIMIT = 100  # MAV_CMD_NAV_* are below 100
 
 XY = tuple[float, float]
 
@@ -66,6 +68,16 @@ def loitering_at_end(plan: Plan, uav_index: int, missions: MissionSet, index_map
     s = plan.uavs[uav_index].samples[index_map[current_seq]]
     radius = abs(item.param2 if item.command == 31 else item.param3) or 60.0
     return math.dist((pose.x, pose.y), (s.x, s.y)) <= 1.5 * radius + 10.0
+
+
+def on_final_landing(missions: MissionSet, current_seq: int) -> bool:
+    """The vehicle's current item is the mission's last navigation item and it is a landing.
+
+    ArduPlane never reports such an item reached nor the mission complete: it lands, disarms and
+    stays on the item. Together with the disarm, this is how the end of the flight shows.
+    """
+    nav = [i for i in missions.mission if i.command < NAV_COMMAND_LIMIT]
+    return bool(nav) and nav[-1].seq == current_seq and nav[-1].command == MAV_CMD_NAV_LAND
 
 
 def point_segment_distance(p: XY, a: XY, b: XY) -> float:

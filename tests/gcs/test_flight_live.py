@@ -681,3 +681,47 @@ def test_where_uploads_keep_the_items_flown_a_replan_ready_early_is_flown_from_i
     assert rec.status == "verified"
     # 0.2 s planning + 0.3 s upload; then current once a command's time (0.3 s) short of the start.
     assert flight.vehicle.current_at[-1] - fix == pytest.approx(0.7, abs=0.06)
+
+
+def _heartbeat(armed: bool, mode: int = 10):
+    flags = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+    return mav.MAVLink_heartbeat_message(mav.MAV_TYPE_FIXED_WING, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                         flags, mode, mav.MAV_STATE_ACTIVE, 3)
+
+
+def _ending_in_a_landing(flight):
+    last = flight.missions.mission[-1]
+    land = dataclasses.replace(last, command=21, frame=3, param1=0.0, param2=0.0, param3=0.0, param4=0.0)
+    flight.missions = dataclasses.replace(flight.missions, mission=(*flight.missions.mission[:-1], land))
+    return land.seq
+
+
+def test_a_landing_ends_the_flight_when_the_vehicle_disarms_on_it():
+    """ArduPlane never reports its landing item reached nor the mission complete: it lands, disarms
+    and stays on the item (seen on ArduPlane 4.7 SITL)."""
+    flight, *_ = make()
+    land = _ending_in_a_landing(flight)
+    flight.handle(_heartbeat(armed=False))  # on the ground before the flight
+    flight.handle(_heartbeat(armed=True))
+    flight.handle(current(land))
+    assert not flight.complete  # still descending
+    flight.handle(_heartbeat(armed=False))
+    assert flight.complete and flight.armed is False
+
+
+def test_a_disarm_anywhere_but_the_landing_is_not_the_end():
+    flight, *_ = make()
+    _ending_in_a_landing(flight)
+    flight.handle(_heartbeat(armed=True))
+    flight.handle(current(3))
+    flight.handle(_heartbeat(armed=False))
+    assert not flight.complete
+
+
+def test_a_ground_stations_heartbeat_says_nothing_about_the_vehicle():
+    flight, *_ = make()
+    land = _ending_in_a_landing(flight)
+    flight.handle(_heartbeat(armed=True))
+    flight.handle(current(land))
+    flight.handle(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
+    assert not flight.complete and flight.armed is True

@@ -75,7 +75,8 @@ def _stop(process: subprocess.Popen) -> None:
             process.wait()
 
 
-def _mission_store_ready(url: str, deadline: float, *, source_system: int = 250) -> int:
+def _mission_store_ready(url: str, deadline: float, *, source_system: int = 250,
+                         home: tuple[float, ...] = HOME) -> int:
     """Wait until the vehicle takes a mission (ArduPlane answers NO_SPACE for its first seconds).
 
     Uploads the one-item mission a wiped ArduPlane holds anyway (home), which is what answers the
@@ -94,7 +95,7 @@ def _mission_store_ready(url: str, deadline: float, *, source_system: int = 250)
             if reply is None or reply.get_type() == "MISSION_ACK":
                 time.sleep(0.5)  # NO_SPACE: storage not up yet
                 continue
-            lat, lon = int(HOME[0] * 1e7), int(HOME[1] * 1e7)
+            lat, lon = int(home[0] * 1e7), int(home[1] * 1e7)
             link.mav.mission_item_int_send(sysid, compid, 0, 0, 16, 0, 1, 0, 0, 0, 0, lat, lon, 0.0, 0)
             ack = link.recv_match(type="MISSION_ACK", blocking=True, timeout=2.0)
             if ack is not None and ack.type == 0:
@@ -107,22 +108,24 @@ def _mission_store_ready(url: str, deadline: float, *, source_system: int = 250)
 
 
 @contextmanager
-def arduplane(instance: int, tmp: Path, *, speedup: int = 10) -> Iterator[RealAutopilot]:
+def arduplane(instance: int, tmp: Path, *, speedup: int = 10,
+              home: tuple[float, float, float, float] = HOME) -> Iterator[RealAutopilot]:
+    """`home`: lat, lon, alt AMSL, heading (where the plane stands, pointing that way)."""
     exe = binary("GCS_ARDUPLANE")
     parm = Path(os.environ.get("GCS_ARDUPLANE_PARM", exe.parent / "plane.parm")).resolve()
     workdir = tmp / f"arduplane{instance}"
     workdir.mkdir(parents=True, exist_ok=True)
-    home = ",".join(f"{v:g}" for v in HOME)
+    at = ",".join(f"{v:g}" for v in home)
     log = open(workdir / "console.log", "wb")  # noqa: SIM115 - open for the process's lifetime
     process = subprocess.Popen(
         [str(exe), "--model", "plane", "--speedup", str(speedup), "--defaults", str(parm),
-         "-I", str(instance), "--home", home, "--wipe"],
+         "-I", str(instance), "--home", at, "--wipe"],
         cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + BOOT_TIMEOUT_S
         port = 5760 + 10 * instance
         _wait_port(port, process, deadline)
-        sysid = _mission_store_ready(f"tcp:127.0.0.1:{port}", deadline)
+        sysid = _mission_store_ready(f"tcp:127.0.0.1:{port}", deadline, home=home)
         yield RealAutopilot("ardupilot", f"tcp:127.0.0.1:{port}", f"tcp:127.0.0.1:{port + 2}",
                             sysid, workdir, process)
     finally:
