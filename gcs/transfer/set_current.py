@@ -1,4 +1,9 @@
-"""Set current item: COMMAND_LONG DO_SET_MISSION_CURRENT, finished by its COMMAND_ACK."""
+"""Set current item: COMMAND_LONG DO_SET_MISSION_CURRENT, finished by its COMMAND_ACK.
+
+PX4 (main, 2026) answers that command UNSUPPORTED but takes the older MISSION_SET_CURRENT message,
+which has no ACK: there the operation switches to the message and is finished by a MISSION_CURRENT
+naming the item (seen on PX4 SITL; ArduPlane takes the command).
+"""
 
 from __future__ import annotations
 
@@ -25,15 +30,26 @@ class SetCurrent(Operation):
             raise ValueError(f"the current item must be 0 or more, not {seq}")
         self.seq = seq
         self._confirmation = 0
+        self._by_message = False  # the command was UNSUPPORTED: MISSION_SET_CURRENT instead
 
     def _start(self, now: float) -> None:
-        self._emit(wire.set_current_command(self.target, self.seq, self._confirmation))
+        if self._by_message:
+            self._emit(wire.mission_set_current(self.target, self.seq))
+        else:
+            self._emit(wire.set_current_command(self.target, self.seq, self._confirmation))
         self._wait(now, self.config.timeout_s)
 
     def _handle(self, msg: Any, now: float) -> None:
+        if self._by_message:
+            if msg.get_type() == "MISSION_CURRENT" and msg.seq == self.seq:
+                self._finish()
+            return
         if msg.get_type() != "COMMAND_ACK" or msg.command != mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
             return
-        if msg.result == mavlink.MAV_RESULT_IN_PROGRESS:
+        if msg.result == mavlink.MAV_RESULT_UNSUPPORTED:
+            self._by_message = True
+            self._start(now)
+        elif msg.result == mavlink.MAV_RESULT_IN_PROGRESS:
             self._wait(now, self.config.timeout_s)
         elif msg.result == mavlink.MAV_RESULT_ACCEPTED:
             self._finish()

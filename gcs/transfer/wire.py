@@ -64,6 +64,10 @@ def set_current_command(target: Target, seq: int, confirmation: int) -> mavlink.
     )
 
 
+def mission_set_current(target: Target, seq: int) -> mavlink.MAVLink_mission_set_current_message:
+    return mavlink.MAVLink_mission_set_current_message(target[0], target[1], seq)
+
+
 # Byte offset of the uint32 `opaque_id` in each message's MAVLink 2 payload (after the base fields,
 # ordered by size, and the extensions before it). pymavlink's bundled definitions predate the field,
 # so it is read from the payload; a sender without it leaves it off (MAVLink 2 trims zero bytes).

@@ -59,3 +59,24 @@ def test_set_current_denied():
     h = Harness(SetCurrent, seq=99)
     h.feed(command_ack(2))
     assert "refused" in str(h.op.error) and "DENIED" in str(h.op.error)
+
+
+def test_set_current_falls_back_to_the_message_when_the_command_is_unsupported():
+    """PX4 answers DO_SET_MISSION_CURRENT with UNSUPPORTED and takes MISSION_SET_CURRENT instead."""
+    h = Harness(SetCurrent, seq=3)
+    h.take()
+    sent = h.feed(command_ack(3))
+    assert types(sent) == ["MISSION_SET_CURRENT"] and sent[0].seq == 3
+    assert not h.op.finished
+    assert types(h.advance(1.5)) == ["MISSION_SET_CURRENT"]  # no answer yet: sent again
+    h.feed(mavlink.MAVLink_mission_current_message(seq=2))  # still the old item
+    assert not h.op.finished
+    h.feed(mavlink.MAVLink_mission_current_message(seq=3))
+    assert h.op.ok
+
+
+def test_set_current_by_message_times_out_when_the_item_never_becomes_current():
+    h = Harness(SetCurrent, seq=3)
+    h.feed(command_ack(3))
+    run_out(h, 1.5)
+    assert h.op.error.kind == "timeout"
