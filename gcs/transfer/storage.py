@@ -254,8 +254,19 @@ PX4_PARAMS: dict[int, dict[int, tuple[Callable, str]]] = {
     31: {1: (_flag, "heading required"), 3: (_zero, "param3"), 4: (_flag, "exit crosstrack")},
     177: {2: (_U16, "repeat count")},
 }
-# Commands PX4 (main, 2026) refuses with MAV_MISSION_UNSUPPORTED, or INVALID_PARAM1 for DO_SET_ROI.
-PX4_UNSUPPORTED = frozenset({18, 30, 179, 181, 183, 189, 201, 207})
+# What PX4 (main, 2026; parse_mavlink_mission_item) takes, by frame class: a global frame
+# (0, 3, 5, 6) or MAV_FRAME_MISSION (2). Anything else is MAV_MISSION_UNSUPPORTED, so DO_LAND_START
+# and DO_SET_HOME go up in frame 2 (as QGroundControl sends them) and are refused with a position
+# frame; terrain frames (10, 11) are UNSUPPORTED_FRAME. Fence vertices and circles (5001-5004) and
+# rally points (5100) are refused in a mission, the fence return point (5000) is not (seen on SITL).
+PX4_GLOBAL_COMMANDS = frozenset({16, 17, 19, 21, 22, 31, 80, 84, 85, 195, 201, 4501, 5000})
+PX4_MISSION_FRAME_COMMANDS = frozenset({
+    20, 80, 93, 112, 114, 177, 178, 179, 187, 189, 196, 197, 200, 201, 203, 204, 205, 206, 211,
+    214, 260, 530, 532, 534, 1000, 1001, 2000, 2001, 2003, 2500, 2501, 3000, 42600})
+PX4_GLOBAL_FRAMES = frozenset({0, 3, 5, 6})
+FRAME_MISSION = 2
+# DO_SET_ROI's param1 (MAV_ROI) PX4 takes: LOCATION or NONE with a position, else WPNEXT/WPINDEX too.
+PX4_ROI_MODES = {True: frozenset({0, 3}), False: frozenset({0, 1, 2})}
 PX4_POSITION_COMMANDS = frozenset({16, 17, 19, 21, 22, 31, 84, 85})
 # MAV_FRAME to its *_INT twin: how PX4 answers a MISSION_REQUEST_INT for an item with a position
 # (mission_item_s keeps only "relative altitude or not", the integer encoding is the reply's).
@@ -292,7 +303,30 @@ def _px4_rules() -> dict[Key, Rule]:
 
 
 TABLE: dict[Key, Rule] = {**_arduplane_rules(), **_px4_rules()}
-UNSUPPORTED = {ARDUPILOT: ARDUPLANE_UNSUPPORTED, PX4: PX4_UNSUPPORTED}
+
+
+def refusal(autopilot: str, item: RawItem) -> str | None:
+    """Why `autopilot` would refuse this mission item on upload, as the end of "does not support
+    COMMAND ...", or None if it takes it."""
+    if autopilot == ARDUPILOT:
+        return "in a mission" if item.command in ARDUPLANE_UNSUPPORTED else None
+    if autopilot != PX4:
+        return None
+    positioned = item.frame in PX4_GLOBAL_FRAMES
+    if not positioned and item.frame != FRAME_MISSION:
+        return f"in frame {item.frame} (only 0, 2, 3, 5 and 6)"
+    if item.command not in PX4_GLOBAL_COMMANDS | PX4_MISSION_FRAME_COMMANDS:
+        return "in a mission"
+    if positioned and item.command not in PX4_GLOBAL_COMMANDS:
+        return f"in frame {item.frame}, only in MAV_FRAME_MISSION (2)"
+    if not positioned and item.command not in PX4_MISSION_FRAME_COMMANDS:
+        return "in MAV_FRAME_MISSION (2), only with a position (frame 0, 3, 5 or 6)"
+    roi_mode = int(item.param1) if math.isfinite(item.param1) else -1
+    if item.command in (80, 201) and roi_mode not in PX4_ROI_MODES[positioned]:
+        return f"with ROI mode (param1) {item.param1:g} in frame {item.frame}"
+    return None
+
+
 _AS_SENT = Rule(Kept.AS_SENT)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from gcs.transfer.results import TransferError
-from gcs.transfer.storage import AUTOPILOT_NAME, UNSUPPORTED
+from gcs.transfer.storage import AUTOPILOT_NAME, refusal
 from gcs.transfer.wire import GLOBAL_FRAMES
 from missions.commands import command_name
 from missions.items import MISSION_TYPE_MISSION, RawItem
@@ -45,10 +45,11 @@ def validate_items(items: Sequence[RawItem], mission_type: int, autopilot: str |
                 raise _invalid(f"{where}: y (longitude) {item.y / 1e7:.7f} deg is outside -180..180.")
         if item.z != item.z:  # NaN is a legal "unset" for params, never for an altitude
             raise _invalid(f"{where}: z is NaN.")
-        if mission_type == MISSION_TYPE_MISSION and item.command in UNSUPPORTED.get(autopilot or "", ()):
+        why = refusal(autopilot, item) if autopilot and mission_type == MISSION_TYPE_MISSION else None
+        if why is not None:
             raise _invalid(
                 f"{where}: {AUTOPILOT_NAME[autopilot]} does not support {command_name(item.command)} "
-                f"({item.command}) in a mission and would refuse the upload.")
+                f"({item.command}) {why} and would refuse the upload.")
 
 
 def _invalid(message: str) -> TransferError:

@@ -17,10 +17,12 @@ from gcs.transfer.storage import (
     FENCE_PARAM1,
     FIELDS,
     LOCATION_COMMANDS,
-    PX4_UNSUPPORTED,
+    PX4_GLOBAL_COMMANDS,
+    PX4_MISSION_FRAME_COMMANDS,
     Kept,
     f32,
     readback,
+    refusal,
     rule,
 )
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, RawItem
@@ -35,8 +37,6 @@ VALUES = [  # param1..4, z: fractions, negatives, past a byte, past a uint16
 ]
 MISSION_ACCEPTED, MISSION_UNSUPPORTED = 0, 3
 HOME_ITEM = RawItem(seq=0, frame=0, command=16, x=int(HOME[0] * 1e7), y=int(HOME[1] * 1e7))
-# Commands our exports and the ordinary operator use, and the rest PX4 is asked to keep.
-PX4_COMMANDS = (16, 17, 19, 20, 21, 22, 31, 112, 177, 178, 189, 206)
 
 
 def _item(command: int, values: tuple[float, ...], seq: int, frame: int = 6, **kw: object) -> RawItem:
@@ -137,8 +137,10 @@ def test_fence_and_rally_read_back_as_the_table_says(vehicle):
 def test_px4_mission_items_read_back_as_the_table_says(px4_vehicle, values):
     problems = []
     with RawLink(px4_vehicle.connect_url) as link:
-        for command in sorted(set(ARDUPLANE_PARAMS) - PX4_UNSUPPORTED):
+        for command in sorted(ARDUPLANE_PARAMS):
             sent = [_item(16, values, 0), _item(command, values, 1)]
+            if refusal("px4", sent[1]) is not None:
+                continue
             got = _roundtrip(link, sent)
             for s, g in zip(sent, got, strict=True):
                 problems += _mismatches(s, g, "px4")
@@ -156,7 +158,22 @@ def test_px4_answers_position_items_in_int_frames(px4_vehicle):
                 assert got[0].frame == {0: 5, 3: 6}.get(frame, frame)
 
 
-def test_px4_refuses_what_the_table_lists_as_unsupported(px4_vehicle):
+def test_px4_takes_exactly_the_commands_and_frames_refusal_allows(px4_vehicle):
+    """DO_LAND_START in MAV_FRAME_MISSION (how QGroundControl sends a fixed-wing landing) must pass
+    our pre-upload check, DO_LAND_START with a position must not, and so on for every command."""
+    commands = sorted(set(ARDUPLANE_PARAMS) | PX4_GLOBAL_COMMANDS | PX4_MISSION_FRAME_COMMANDS
+                      | {18, 30, 181, 183, 207})
+    wrong = []
     with RawLink(px4_vehicle.connect_url) as link:
-        for command in sorted(PX4_UNSUPPORTED):
-            assert link.upload([_item(command, VALUES[2], 0)]) != MISSION_ACCEPTED, command
+        for command in commands:
+            for frame, p1 in ((2, 0.0), (6, 0.0), (2, 3.0), (6, 1.0)):
+                if p1 and command not in (80, 201):
+                    continue  # only DO_SET_ROI's param1 decides
+                item = RawItem(seq=0, frame=frame, command=command, param1=p1, x=LAT, y=LON, z=50.0)
+                accepted = link.upload([item]) == MISSION_ACCEPTED
+                if accepted != (refusal("px4", item) is None):
+                    wrong.append((command, frame, p1, "accepted" if accepted else "refused"))
+        for frame in (1, 10, 11):
+            item = RawItem(seq=0, frame=frame, command=16, x=LAT, y=LON, z=50.0)
+            assert link.upload([item]) != MISSION_ACCEPTED and refusal("px4", item) is not None, frame
+    assert wrong == [], wrong
