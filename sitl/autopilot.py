@@ -18,7 +18,8 @@ from missions.items import MISSION_TYPE_MISSION, RawItem
 from sitl.mission_server import MissionServer, Peer, Send
 from sitl.vehicle import MISSION_ACTIVE, MISSION_NO_MISSION, MODES, Vehicle
 
-BROADCAST = -1  # Send.link for "every connection"
+BROADCAST = -1
+DO_LAND_START = 189  # Send.link for "every connection"
 
 # PX4 encodes its modes as main_mode << 16 | sub_mode << 24 (px4_custom_mode.h).
 PX4_MODES = {
@@ -144,8 +145,19 @@ class Autopilot:
         p = (msg.param1, msg.param2, msg.param3, msg.param4)
         extra: list[Any] = []
         if c == mav.MAV_CMD_COMPONENT_ARM_DISARM:
+            action = round(p[0]) if math.isfinite(p[0]) else -1
+            if action not in (0, 1):
+                # ArduPlane answers UNSUPPORTED; PX4 logs "Unsupported ARM_DISARM param" and does
+                # not answer at all (both seen on SITL).
+                if self._px4:
+                    return []
+                return [Send(peer.link, self._ack(c, mav.MAV_RESULT_UNSUPPORTED, peer))]
             forced = int(p[1]) == 21196  # MAV_CMD_COMPONENT_ARM_DISARM's magic "force" value
-            ok = self.vehicle.arm() if p[0] >= 0.5 else self.vehicle.disarm(force=forced)
+            if action == 1 and not self._px4 and self._land_start_without_autoland():
+                return [Send(peer.link, self._ack(c, mav.MAV_RESULT_FAILED, peer)),
+                        Send(peer.link, self._text("Arm: DO_LAND_START set and RTL_AUTOLAND disabled",
+                                                   mav.MAV_SEVERITY_CRITICAL))]
+            ok = self.vehicle.arm() if action == 1 else self.vehicle.disarm(force=forced)
             result = mav.MAV_RESULT_ACCEPTED if ok else mav.MAV_RESULT_FAILED
         elif c == mav.MAV_CMD_DO_SET_MODE:
             if not int(p[0]) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
@@ -153,6 +165,8 @@ class Autopilot:
             else:
                 custom = (int(p[1]) << 16) | (int(p[2]) << 24) if self._px4 else int(p[1])
                 result = self._set_mode_custom(custom)
+        elif c == mav.MAV_CMD_DO_SET_MISSION_CURRENT and self._px4:
+            result = mav.MAV_RESULT_UNSUPPORTED  # PX4 main takes MISSION_SET_CURRENT only (seen on SITL)
         elif c == mav.MAV_CMD_DO_SET_MISSION_CURRENT:
             result = mav.MAV_RESULT_ACCEPTED if self.vehicle.set_current(int(p[0])) else mav.MAV_RESULT_FAILED
         elif c == mav.MAV_CMD_MISSION_START:
@@ -187,9 +201,22 @@ class Autopilot:
         # The ACK goes first: clients wait for it before expecting the requested message.
         return [Send(peer.link, self._ack(c, result, peer))] + [Send(peer.link, m) for m in extra]
 
+    def _land_start_without_autoland(self) -> bool:
+        """ArduPlane 4.7's arming check: a mission with DO_LAND_START needs RTL_AUTOLAND set, which
+        is 0 by default and not settable here (seen on SITL: "Arm: DO_LAND_START set and
+        RTL_AUTOLAND disabled")."""
+        return any(item.command == DO_LAND_START for item in self.missions.stored(MISSION_TYPE_MISSION))
+
     def _set_mode_custom(self, custom_mode: int) -> int:
         table = PX4_MODES if self._px4 else MODES
+        if not self._px4:
+            # ArduPlane keeps its mode number in a uint8: 9999 arrives as 15, GUIDED (seen on 4.7 SITL).
+            custom_mode &= 0xFF
         names = [name for name, value in table.items() if value == custom_mode]
+        known_main = {v >> 16 & 0xFF for v in table.values()}
+        if not names and self._px4 and (custom_mode >> 16) & 0xFF not in known_main:
+            # PX4's commander leaves the mode alone and ACCEPTs a main mode it does not know.
+            return mav.MAV_RESULT_ACCEPTED
         if not names:
             return mav.MAV_RESULT_FAILED
         return mav.MAV_RESULT_ACCEPTED if self.vehicle.set_mode(names[0]) else mav.MAV_RESULT_FAILED
@@ -332,7 +359,11 @@ class Autopilot:
 
     def _mission_current(self) -> Any:
         seq, total, state = self._current_tuple()
-        mode = 1 if self.vehicle.state.mode == "AUTO" else (2 if state == MISSION_ACTIVE else 0)
+        in_auto = self.vehicle.state.mode == "AUTO"
+        if self._px4:  # PX4 says SUSPENDED (2) whenever it is not in mission mode (seen on SITL)
+            mode = 1 if in_auto else 2
+        else:
+            mode = 1 if in_auto else (2 if state == MISSION_ACTIVE else 0)
         return mav.MAVLink_mission_current_message(seq, total, state, mode)
 
     def _home_position(self) -> Any:

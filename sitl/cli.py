@@ -46,9 +46,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="radio throughput each way (a SiK radio at 57600 baud: about 5700)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the link faults and radar noise")
-    p.add_argument("--write-mode", choices=("in-place", "atomic"), default="in-place",
+    p.add_argument("--write-mode", choices=("in-place", "atomic"), default=None,
                    help="in-place: each uploaded item overwrites its slot as it arrives (ArduPilot); "
-                        "atomic: the new mission replaces the old only when complete (PX4)")
+                        "atomic: the new mission replaces the old only when complete (PX4); "
+                        "default: as the chosen autopilot does")
     p.add_argument("--signing-key", default=None, help="MAVLink 2 signing passphrase")
     p.add_argument("--world", default=None, help="scenario TOML: home, obstacles and [radar]")
     p.add_argument("--log", default=None, help="JSON lines file of true state and events")

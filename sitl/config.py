@@ -17,7 +17,9 @@ class SitlConfig:
     latency_ms: float = 0.0
     bandwidth: float | None = None  # bytes/s each way, None: unlimited
     seed: int = 0
-    write_mode: str = "in-place"  # or "atomic"
+    # "in-place" (ArduPilot: a failed upload leaves the old mission truncated) or "atomic" (PX4
+    # writes the other dataman slot); None: as the autopilot does.
+    write_mode: str | None = None
     signing_key: str | None = None  # passphrase; the secret is its SHA-256, as in MAVProxy
     world: str | None = None  # scenario TOML: home, obstacles and [radar]
     log: str | None = None  # JSON lines file of true state and events
@@ -39,6 +41,8 @@ class SitlConfig:
             raise ValueError(f"listen port must be a number from 0 to 65535 (0: any free port), not {port!r}")
         if self.autopilot not in ("ardupilot", "px4"):
             raise ValueError(f"autopilot must be 'ardupilot' or 'px4', not {self.autopilot!r}")
+        if self.write_mode is None:
+            object.__setattr__(self, "write_mode", "in-place" if self.autopilot == "ardupilot" else "atomic")
         if self.write_mode not in ("in-place", "atomic"):
             raise ValueError(f"write_mode must be 'in-place' or 'atomic', not {self.write_mode!r}")
         if not 1 <= self.sysid <= 255:

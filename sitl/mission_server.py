@@ -32,7 +32,7 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, RawItem
-from sitl.mission_store import ACCEPTED, ERROR, ArduPilotStore, Px4Store, f32
+from sitl.mission_store import ACCEPTED, ERROR, ArduPilotStore, Px4Store, f32, px4_reply_frame
 
 MISSION_TYPES = (MISSION_TYPE_MISSION, MISSION_TYPE_FENCE, MISSION_TYPE_RALLY)
 _TYPE_NAMES = {MISSION_TYPE_MISSION: "Mission", MISSION_TYPE_FENCE: "Fence", MISSION_TYPE_RALLY: "Rally"}
@@ -70,6 +70,7 @@ class ProtocolTiming:
 # A MISSION_COUNT above max_items gets NO_SPACE; the real limit depends on the board's storage.
 ARDUPILOT_TIMING = ProtocolTiming(request_resend_s=1.0, upload_timeout_s=8.0, max_items=5000)
 PX4_TIMING = ProtocolTiming(request_resend_s=0.25, upload_timeout_s=5.0, max_items=5000)
+HOME_REWRITE_S = 1.0  # ArduPilot: CLEAR_ALL to home written back as item 0
 
 
 @dataclass
@@ -163,6 +164,7 @@ class MissionServer:
         # PX4: who completed the last upload of each type and its count, to re-ACK a repeated last item.
         self._completed: dict[int, tuple[int, int, int]] = {}
         self._boot_time = clock()
+        self._home_due: float | None = None  # ArduPilot: when home is written back after CLEAR_ALL
 
     # ----- queries -----
     def items(self, mission_type: int = MISSION_TYPE_MISSION, flag_current: bool = True) -> list[RawItem]:
@@ -229,6 +231,11 @@ class MissionServer:
     def tick(self) -> list[Send]:
         now = self._clock()
         out: list[Send] = []
+        if self._home_due is not None and now >= self._home_due:
+            self._home_due = None
+            if not self._stored[MISSION_TYPE_MISSION]:
+                self._stored[MISSION_TYPE_MISSION] = [self._home()]
+                self._on_change(MISSION_TYPE_MISSION)
         for mission_type, upload in self._uploads.items():
             if upload is None:
                 continue
@@ -248,6 +255,8 @@ class MissionServer:
             for u in self._uploads.values()
             if u is not None
         ]
+        if self._home_due is not None:
+            times.append(self._home_due)
         return min(times) if times else None
 
     def _on_count(self, msg: Any, peer: Peer, mission_type: int) -> list[Send]:
@@ -406,8 +415,9 @@ class MissionServer:
         legacy = msg.get_type() == "MISSION_REQUEST"
         message = mav.MAVLink_mission_item_message if legacy else mav.MAVLink_mission_item_int_message
         scale = 1e-7 if legacy else 1
+        frame = item.frame if self.ardupilot else px4_reply_frame(item.frame, not legacy)
         reply = message(
-            peer.sysid, peer.compid, seq, item.frame, item.command, item.current, item.autocontinue,
+            peer.sysid, peer.compid, seq, frame, item.command, item.current, item.autocontinue,
             item.param1, item.param2, item.param3, item.param4,
             item.x * scale, item.y * scale, item.z, mission_type,
         )
@@ -422,6 +432,10 @@ class MissionServer:
         if busy or flying:
             return [self._ack(peer, mission_type, mav.MAV_MISSION_ERROR)]
         self._stored[mission_type] = []
+        if self.ardupilot and mission_type == MISSION_TYPE_MISSION:
+            # ArduPlane truncates to 0 items and its next home update writes home back as item 0
+            # (about a second later on 4.7 SITL): a download in between sees an empty mission.
+            self._home_due = self._clock() + HOME_REWRITE_S
         self._on_change(mission_type)
         return [self._ack(peer, mission_type, mav.MAV_MISSION_ACCEPTED)]
 

@@ -8,8 +8,8 @@ GLOBAL_RELATIVE_ALT / GLOBAL_TERRAIN_ALT (the non-INT variants). Fence and rally
 own stores (AC_PolyFence_loader, AP_Rally). A ground station verifying an upload must accept exactly
 these changes, so the simulator reproduces them rather than echoing items back.
 
-PX4 keeps items as sent (in its dataman), but for the take-off pitch a fixed-wing has no slot for,
-so `Px4Store` only checks frames and drops that.
+PX4 parses each item into a mission_item_s and formats it back on download, so `Px4Store` keeps
+what that struct has a field for and refuses the commands and frames PX4 has no case for.
 """
 
 from __future__ import annotations
@@ -271,24 +271,87 @@ class ArduPilotStore:
         )
 
 
+# What PX4's parse_mavlink_mission_item (src/modules/mavlink/mavlink_mission.cpp) takes, by frame
+# class; anything else is MAV_MISSION_UNSUPPORTED. Terrain frames are UNSUPPORTED_FRAME.
+PX4_GLOBAL_COMMANDS = frozenset({16, 17, 19, 21, 22, 31, 80, 84, 85, 195, 201, 4501,
+                                 5000, 5001, 5002, 5003, 5004, 5100})
+PX4_MISSION_FRAME_COMMANDS = frozenset({
+    20, 80, 93, 112, 114, 177, 178, 179, 187, 189, 196, 197, 200, 201, 203, 204, 205, 206, 211,
+    214, 260, 530, 532, 534, 1000, 1001, 2000, 2001, 2003, 2500, 2501, 3000, 42600})
+PX4_FRAMES = (FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_INT, FRAME_GLOBAL_RELATIVE_ALT_INT)
+_INT_TWIN = {FRAME_GLOBAL: FRAME_GLOBAL_INT, FRAME_GLOBAL_RELATIVE_ALT: FRAME_GLOBAL_RELATIVE_ALT_INT}
+_FENCE_OR_RALLY = frozenset({5001, 5002, 5003, 5004, 5100})
+_ROI = (80, 201)
+_ROI_LOCATION, _ROI_NONE = 3, 0
+
+
+def px4_reply_frame(frame: int, int_reply: bool) -> int:
+    """PX4 keeps only "relative altitude or not" (mission_item_s); the reply's encoding picks the
+    INT or float twin of the frame."""
+    if frame == FRAME_MISSION:
+        return frame
+    relative = frame in (FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT)
+    if int_reply:
+        return FRAME_GLOBAL_RELATIVE_ALT_INT if relative else FRAME_GLOBAL_INT
+    return FRAME_GLOBAL_RELATIVE_ALT if relative else FRAME_GLOBAL
+
+
+def _yaw(param4: float) -> float:
+    """PX4 keeps yaw in radians wrapped to [0, 2pi) and answers in degrees."""
+    return f32(math.degrees(math.radians(param4) % (2 * math.pi))) if math.isfinite(param4) else param4
+
+
+def _flag(value: float) -> float:
+    return 1.0 if value > 0 else 0.0
+
+
 class Px4Store:
-    """PX4 keeps what it was sent; it only refuses frames it cannot fly."""
+    """PX4 parses an item into its mission_item_s and formats it back on download: a position
+    item keeps only the params its command has a field for (the rest read back 0), yaw comes back
+    wrapped to 0..360, and commands or frames it has no case for are refused."""
 
     def convert(self, item: RawItem) -> tuple[int, RawItem | None]:
-        if item.frame not in GLOBAL_FRAMES + (FRAME_MISSION,):
+        if item.frame == FRAME_MISSION:
+            return self._mission_frame(item)
+        if item.frame not in PX4_FRAMES:
             return UNSUPPORTED_FRAME, None
-        if item.frame != FRAME_MISSION:
-            result = _check_lat_lon(item)
-            if result != ACCEPTED:
-                return result, None
-        # A fixed-wing's mission_item_s has no take-off pitch: NAV_TAKEOFF param1 reads back 0.
-        pitch = 0.0 if item.command == CMD_NAV_TAKEOFF else f32(item.param1)
-        return ACCEPTED, replace(
-            item,
-            current=0,
-            param1=pitch,
-            param2=f32(item.param2),
-            param3=f32(item.param3),
-            param4=f32(item.param4),
-            z=f32(item.z),
-        )
+        if item.command not in PX4_GLOBAL_COMMANDS:
+            return UNSUPPORTED, None
+        if item.mission_type == MISSION_TYPE_MISSION and item.command in _FENCE_OR_RALLY:
+            return UNSUPPORTED, None  # the fence return point (5000) alone is taken in a mission
+        if item.command in _ROI and int(item.param1) not in (_ROI_LOCATION, _ROI_NONE):
+            return INVALID_PARAM1, None
+        result = _check_lat_lon(item)
+        if result != ACCEPTED:
+            return result, None
+        p1, p2, p3, p4 = (f32(v) for v in (item.param1, item.param2, item.param3, item.param4))
+        kept = {
+            CMD_NAV_WAYPOINT: (p1, p2, 0.0, _yaw(p4)),
+            CMD_NAV_LOITER_UNLIM: (0.0, 0.0, p3, _yaw(p4)),
+            CMD_NAV_LOITER_TIME: (p1, _flag(p2), p3, _flag(p4)),
+            CMD_NAV_LAND: (0.0, float(int(p2) & 0xFF), 0.0, _yaw(p4)),
+            # A fixed-wing's mission_item_s has no take-off pitch: param1 reads back 0.
+            CMD_NAV_TAKEOFF: (0.0, 0.0, 0.0, _yaw(p4)),
+            CMD_NAV_LOITER_TO_ALT: (_flag(p1), p2, 0.0, _flag(p4)),
+            84: (0.0, 0.0, 0.0, _yaw(p4)),
+            85: (0.0, 0.0, 0.0, _yaw(p4)),
+            CMD_FENCE_POLYGON_VERTEX_INCLUSION: (float(int(p1 + 0.5) & 0xFFFF), 0.0, 0.0, 0.0),
+            CMD_FENCE_POLYGON_VERTEX_EXCLUSION: (float(int(p1 + 0.5) & 0xFFFF), 0.0, 0.0, 0.0),
+            CMD_FENCE_CIRCLE_INCLUSION: (p1, 0.0, 0.0, 0.0),
+            CMD_FENCE_CIRCLE_EXCLUSION: (p1, 0.0, 0.0, 0.0),
+        }.get(item.command, (0.0, 0.0, 0.0, 0.0))
+        return ACCEPTED, replace(item, current=0, frame=_INT_TWIN.get(item.frame, item.frame),
+                                 param1=kept[0], param2=kept[1], param3=kept[2], param4=kept[3],
+                                 z=f32(item.z))
+
+    @staticmethod
+    def _mission_frame(item: RawItem) -> tuple[int, RawItem | None]:
+        if item.command not in PX4_MISSION_FRAME_COMMANDS:
+            return UNSUPPORTED, None
+        if item.command in _ROI and int(item.param1) not in (0, 1, 2):  # NONE, WPNEXT, WPINDEX
+            return INVALID_PARAM1, None
+        p1, p2 = f32(item.param1), f32(item.param2)
+        if item.command == CMD_DO_JUMP:
+            p2 = float(int(p2) & 0xFFFF)  # do_jump_repeat_count is a uint16
+        return ACCEPTED, replace(item, current=0, param1=p1, param2=p2, param3=f32(item.param3),
+                                 param4=f32(item.param4), z=f32(item.z))
