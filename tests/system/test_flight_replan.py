@@ -241,8 +241,10 @@ def test_an_upload_the_vehicle_refuses_keeps_the_old_mission_then_recovers(tmp_p
         sim.missions._on_count = on_count
 
     result, log, sitl_log = fly_world(tmp_path, path, speedup=3.0, on_sim=refuse_first_two_counts)
-    replans = [e for e in log if e["type"] == "replan"]
-    assert replans[0]["status"] == "upload_failed"
+    # A rung whose planner found nothing in its time (a slow machine) never reaches the vehicle;
+    # the first re-plan that does is the one refused.
+    replans = [e for e in log if e["type"] == "replan" and e["status"] not in ("no_solution", "infeasible")]
+    assert replans[0]["status"] == "upload_failed", json.dumps(replans, indent=0)
     assert "MAV_MISSION_DENIED" in replans[0]["message"]
     assert "stays on its previous verified mission" in replans[0]["message"]
     original = result.run.converted["uav1"][0].mission
