@@ -41,6 +41,8 @@ from gcs.flight.settings import ReplanSettings
 from missions.items import MissionSet
 from planning.plan import Plan
 
+NO_ORIGIN_E7 = 100_000  # degE7: within 0.01 deg of 0, 0 a position is "no origin yet"
+
 
 @dataclass(kw_only=True)
 class LiveFlight:
@@ -152,6 +154,11 @@ class LiveFlight:
         return None
 
     def _on_position(self, msg: Any, now: float) -> None:
+        if abs(msg.lat) < NO_ORIGIN_E7 and abs(msg.lon) < NO_ORIGIN_E7:
+            # Until its EKF has an origin ArduPlane streams GLOBAL_POSITION_INT within metres of
+            # 0, 0 (its dead-reckoned offset, seen on 4.7 SITL): no fix, and taken as one it would
+            # put the vehicle thousands of km away.
+            return
         x, y = self.to_local(msg.lat / 1e7, msg.lon / 1e7)
         vx, vy = msg.vx / 100.0, msg.vy / 100.0
         if math.hypot(vx, vy) > 0.5:

@@ -725,3 +725,13 @@ def test_a_ground_stations_heartbeat_says_nothing_about_the_vehicle():
     flight.handle(current(land))
     flight.handle(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
     assert not flight.complete and flight.armed is True
+
+
+def test_a_position_at_0_0_before_the_ekf_has_an_origin_is_no_fix():
+    flight, _vehicle, _planner, _clock = make()
+    for lat, lon in ((0, 0), (-44, 2197)):  # ArduPlane's first reports, before GPS and origin
+        flight.handle(mav.MAVLink_global_position_int_message(
+            time_boot_ms=500, lat=lat, lon=lon, alt=0, relative_alt=0, vx=0, vy=0, vz=0, hdg=0))
+    assert flight.pose is None and flight.track == [] and flight.vehicle_time_s is None
+    flight.handle(position(0.0, 30.0, t_ms=1000))
+    assert flight.pose is not None and abs(flight.pose.y - 30.0) < 1.0 and len(flight.track) == 1
