@@ -5,6 +5,11 @@ its radar sees the obstacles the planner is not told about); the ground station 
 arms, flies it at a speed-up and re-plans on each radar contact in the way. The result is a
 summary and a PNG like figure 4.11: planned, re-planned and flown paths, obstacles, and where
 each contact was made.
+
+With `arduplane` (`gcs demo --arduplane [PATH]`) the vehicle is ArduPilot's own ArduPlane SITL
+instead, standing at the scenario's home pointed at the goal. It has no radar, so the simulator's
+radar model is swept from the position the vehicle reports (OnboardRadar), and the flown track
+is the vehicle's own telemetry.
 """
 
 from __future__ import annotations
@@ -19,12 +24,15 @@ from typing import Any
 
 from shapely.geometry import Point, Polygon
 
+from gcs.arduplane_sitl import arduplane_sitl, find_binary
+from gcs.contacts import Contact
 from gcs.flight import EventLog, LiveFlight, ReplanSettings
 from gcs.pipeline import FlightResult, FlyOptions, fly, load
 from gcs.transfer.base import TransferConfig
 from planning.plot import Contact as PlotContact
 from planning.plot import render_plan
 from sitl import Sitl, SitlConfig
+from sitl.radar import Radar
 
 DEMO_SCENARIO = "demo_fig4_10.toml"
 DEMO_SPEEDUP = 3.0
@@ -39,8 +47,10 @@ class DemoResult:
     out_dir: Path
     png: Path
     flight_log: Path
-    sitl_log: Path
-    true_track: list[tuple[float, float]]  # from the simulator's log, until the goal was reached
+    sitl_log: Path | None  # the simulator's truth; None on a real autopilot
+    true_track: list[tuple[float, float]]  # until the goal was reached: the simulator's truth, or
+    # on a real autopilot the position it reported
+    vehicle: str = "the simulator"
     min_clearance_m: float  # of the true track from every true obstacle (negative: inside one)
     goal_miss_m: float  # closest the true track came to the goal
 
@@ -92,39 +102,78 @@ def clearance(track: list[tuple[float, float]], polygons: list[tuple[tuple[float
     return worst
 
 
+class OnboardRadar:
+    """The simulator's radar model (sitl/radar.py) swept from where the vehicle reports it is, at
+    the world's rate in vehicle time: for an autopilot that has no radar of its own."""
+
+    def __init__(self, world: Path, seed: int = 0) -> None:
+        self.radar = Radar.from_file(world, seed=seed)
+        self.next_sweep = 0.0
+
+    def __call__(self, f: LiveFlight) -> list[Contact]:
+        now = f.vehicle_now()
+        if f.pose is None or now < self.next_sweep:
+            return []
+        self.next_sweep = max(self.next_sweep + 1.0 / self.radar.settings.rate_hz, now)
+        return [Contact(id=f"radar:{ob.index}", x=cx, y=cy, t=f.clock(), source="radar",
+                        half_size=ob.half_extent)
+                for ob, _distance, (cx, cy) in self.radar.sweep(f.pose.x, f.pose.y)]
+
+
 def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scenario: Path | None = None,
              options: FlyOptions | None = None, loss: float = 0.0, seed: int = 1,
-             status: Any = None, transfer: TransferConfig | None = None) -> DemoResult:
+             status: Any = None, transfer: TransferConfig | None = None,
+             arduplane: Path | str | None = None) -> DemoResult:
+    """`arduplane`: fly ArduPilot's ArduPlane SITL at that path ("" : $GCS_ARDUPLANE) instead of
+    the simulator (`loss` and `seed` are then the simulator's alone and unused)."""
     scenario = scenario or bundled_scenario()
     options = options or FlyOptions()
     if options.settings.margin == ReplanSettings().margin:  # not chosen by the caller
         options = replace(options, settings=replace(options.settings, margin=DEMO_MARGIN_M))
+    exe = find_binary(arduplane or None) if arduplane is not None else None
     out = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix="gcs-demo-"))
     out.mkdir(parents=True, exist_ok=True)
     sitl_log, flight_log = out / "sitl.jsonl", out / "flight.jsonl"
     sc = load(scenario)
-    config = SitlConfig(listen="tcpin:127.0.0.1:0", world=str(scenario), log=str(sitl_log), speedup=speedup,
-                        loss=loss, seed=seed, boot_no_space_s=0.0)
     log = EventLog(flight_log)
     try:
-        with Sitl(config) as sim:
-            result = fly(scenario, connect=sim.connect_url, options=options, log=log,
-                         timeout_s=10.0, state_dir=out / "backups", status=status,
-                         takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer, scenario=sc)
+        if exe is None:
+            config = SitlConfig(listen="tcpin:127.0.0.1:0", world=str(scenario), log=str(sitl_log),
+                                speedup=speedup, loss=loss, seed=seed, boot_no_space_s=0.0)
+            with Sitl(config) as sim:
+                result = fly(scenario, connect=sim.connect_url, options=options, log=log,
+                             timeout_s=10.0, state_dir=out / "backups", status=status,
+                             takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer, scenario=sc)
+        else:
+            home = sc.problem.home
+            goal = sc.problem.uavs[0].target or (1.0, 0.0)
+            # On the runway pointed at the goal: a plane takes off the way it points.
+            heading = math.degrees(math.atan2(goal[1], goal[0])) % 360.0
+            options = replace(options, contact_source=OnboardRadar(scenario, seed=seed))
+            with arduplane_sitl(exe, out / "arduplane", home=(home.lat, home.lon, home.alt, heading),
+                                speedup=max(1, round(speedup))) as ap:
+                result = fly(scenario, connect=ap.connect_url, options=options, log=log,
+                             timeout_s=60.0, state_dir=out / "backups", status=status,
+                             takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer, scenario=sc)
     finally:
         log.close()
     f = result.flight
-    # After its last planned item the vehicle does what the mission's end says (RTL), which no
-    # plan covers: judge the flight up to the goal (plus one state record).
-    until = goal_time(sitl_log, max(f.index_map)) if f.complete else None
-    track = true_track(sitl_log, until)
+    if exe is None:
+        # After its last planned item the vehicle does what the mission's end says (RTL), which no
+        # plan covers: judge the flight up to the goal (plus one state record).
+        until = goal_time(sitl_log, max(f.index_map)) if f.complete else None
+        track = true_track(sitl_log, until)
+    else:
+        track = list(f.track)  # the follow loop ends when the plan is flown
     truth = [o.polygon for o in sc.problem.obstacles]
     goal = sc.problem.uavs[0].target or (0.0, 0.0)
     miss = min((math.dist(p, goal) for p in track), default=math.inf)
     png = out / "demo.png"
     _plot(result, sc.problem, track, png)
-    return DemoResult(flight=result, out_dir=out, png=png, flight_log=flight_log, sitl_log=sitl_log,
-                      true_track=track, min_clearance_m=clearance(track, truth), goal_miss_m=miss)
+    return DemoResult(flight=result, out_dir=out, png=png, flight_log=flight_log,
+                      sitl_log=sitl_log if exe is None else None, true_track=track,
+                      min_clearance_m=clearance(track, truth), goal_miss_m=miss,
+                      vehicle="the simulator" if exe is None else "real ArduPlane SITL")
 
 
 def _plot(result: FlightResult, problem: Any, track: list[tuple[float, float]], png: Path) -> None:
@@ -143,7 +192,7 @@ def summary(d: DemoResult) -> str:
     done = "goal reached" if d.flight.complete else "NOT complete"
     inside = "clear" if d.min_clearance_m > 0 else "INSIDE AN OBSTACLE"
     lines = [
-        f"Flew the thesis figure 4.10 case in the simulator ({done}, {d.flight.wall_s:.1f} s wall).",
+        f"Flew the thesis figure 4.10 case on {d.vehicle} ({done}, {d.flight.wall_s:.1f} s wall).",
         f"A-priori plan: {f.plans[0].status}, solved in {f.plans[0].solve_time_s:.2f} s.",
         f"Radar contacts: {len(f.contacts)}; re-plans: {len(f.replans)} "
         f"({sum(r.status == 'verified' for r in f.replans)} verified on the vehicle).",
@@ -158,9 +207,10 @@ def summary(d: DemoResult) -> str:
         if e["type"] in ("hold", "stuck"):
             lines.append(f"  {e['type']}: {e['message']}")
     lines += [
-        f"True track: closest approach to any obstacle {d.min_clearance_m:.1f} m "
-        f"({inside}); goal missed by {d.goal_miss_m:.1f} m.",
-        f"Logs: {d.flight_log} (flight), {d.sitl_log} (simulator truth).",
+        f"{'True' if d.sitl_log else 'Reported'} track: closest approach to any obstacle "
+        f"{d.min_clearance_m:.1f} m ({inside}); goal missed by {d.goal_miss_m:.1f} m.",
+        f"Logs: {d.flight_log} (flight), "
+        + (f"{d.sitl_log} (simulator truth)." if d.sitl_log else f"{d.out_dir / 'arduplane'} (ArduPlane)."),
         f"Picture: {d.png}",
     ]
     return "\n".join(lines)

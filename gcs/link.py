@@ -289,3 +289,18 @@ def open_line_port(url: str) -> LinePort:
     if kind != "udpin" or not host or not port.isdigit() or not 0 <= int(port) < 65536:
         raise LinkError(f"The radar input {url!r} needs the form udpin:HOST:PORT.")
     return LinePort(host, int(port))
+
+
+def wait_for_tcp(host: str, port: int, deadline: float, *, alive: Callable[[], bool] = lambda: True,
+                 clock: Callable[[], float] = time.monotonic) -> bool:
+    """Until something accepts TCP connections at host:port (a process starting up); False once
+    `deadline` (on `clock`) passes or `alive()` says the process is gone."""
+    while alive():
+        try:
+            socket.create_connection((host, port), timeout=0.5).close()
+            return True
+        except OSError:
+            if clock() > deadline:
+                return False
+            time.sleep(0.1)  # polling a port that is not open yet: nothing to wait on instead
+    return False

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from gcs.contacts import ContactError, ContactTracker, Policy, decode_json_line
+from gcs.contacts import Contact, ContactError, ContactTracker, Policy, decode_json_line
 from gcs.errors import GcsError
 from gcs.fallback import NoPathError, detour_plan
 from gcs.flight import (
@@ -334,6 +334,9 @@ class FlyOptions:
     replan_time_limit: float = 0.4  # wall s for the first MILP re-plan (its incumbent is taken)
     fallback: bool = True  # the ladder after a failed re-plan (full bank, detour, hold)
     radar_udp: str | None = None  # udpin:HOST:PORT for external JSON-line contacts
+    # In-process contacts, asked on every turn of the follow loop (the demo's simulated radar
+    # aboard a real autopilot's SITL)
+    contact_source: Callable[[LiveFlight], Sequence[Contact]] | None = None
     timeout_s: float | None = None  # wall seconds for the whole flight; None: from the plan
 
 
@@ -437,6 +440,8 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
             radar = open_line_port(options.radar_udp)
             log.write("radar_port", address=list(radar.address))
             poll = _line_poller(radar, flight, frame)
+        if options.contact_source is not None:
+            poll = _with_source(poll, options.contact_source, flight)
         if options.arm:
             vehicle.arm(on_message=flight.handle, wait_s=options.arm_wait_s)
             log.write("arm", uav=name)
@@ -456,6 +461,13 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
 def _default_timeout(plan: Plan) -> float:
     duration = max((u.samples[-1].t for u in plan.uavs if u.samples), default=60.0)
     return 3.0 * duration + 60.0
+
+
+def _with_source(poll: Callable[[], list] | None, source: Callable[[LiveFlight], Sequence[Contact]],
+                 flight: LiveFlight) -> Callable[[], list]:
+    def both() -> list:
+        return [*(poll() if poll else ()), *source(flight)]
+    return both
 
 
 def _line_poller(port: LinePort, flight: LiveFlight, frame: LocalFrame) -> Callable[[], list]:

@@ -25,3 +25,11 @@ def test_every_command_has_help_that_exits_cleanly(command, capsys):
     assert done.value.code == 0
     out = capsys.readouterr().out
     assert out.startswith(f"usage: gcs {command}") and len(out.splitlines()) > 3
+
+
+def test_demo_on_arduplane_without_a_binary_says_so(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("GCS_ARDUPLANE", raising=False)
+    assert main(["demo", "--arduplane", "--out-dir", str(tmp_path)]) != 0
+    assert "No ArduPlane SITL binary given: pass its path or set GCS_ARDUPLANE." in capsys.readouterr().err
+    assert main(["demo", "--arduplane", str(tmp_path / "nope"), "--out-dir", str(tmp_path)]) != 0
+    assert "is not an executable file" in capsys.readouterr().err

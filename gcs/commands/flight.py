@@ -156,7 +156,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     status = StatusLine()
     try:
         result = run_demo(out_dir=Path(args.out_dir) if args.out_dir else None, speedup=args.speedup,
-                          options=FlyOptions(policy=Policy(args.policy)), status=status)
+                          options=FlyOptions(policy=Policy(args.policy)), status=status,
+                          arduplane=args.arduplane)
     finally:
         status.done()
     print(summary(result))
@@ -197,4 +198,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speedup", type=float, default=3.0, help="simulated seconds per wall second")
     p.add_argument("--out-dir", help="where logs and the PNG go (default: a new temporary folder)")
     p.add_argument("--policy", choices=[x.value for x in Policy], default="remember")
+    p.add_argument("--arduplane", nargs="?", const="", default=None, metavar="PATH",
+                   help="fly ArduPilot's ArduPlane SITL binary at PATH (alone: $GCS_ARDUPLANE) instead "
+                        "of the simulator; the simulator's radar is swept from its reported position")
     p.set_defaults(func=cmd_demo)

@@ -9,8 +9,6 @@ reason; with `GCS_REQUIRE_REAL=1` (CI) a missing binary is a failure instead.
 from __future__ import annotations
 
 import os
-import signal
-import socket
 import subprocess
 import time
 from collections.abc import Iterator
@@ -20,6 +18,8 @@ from pathlib import Path
 
 import pytest
 from pymavlink import mavutil
+
+from gcs.arduplane_sitl import arduplane_sitl, stop
 
 HOME = (63.4305, 10.3951, 10.0, 0.0)  # lat, lon, alt AMSL, launch heading
 BOOT_TIMEOUT_S = 60.0
@@ -49,30 +49,6 @@ def binary(variable: str) -> Path:
     if required:
         pytest.fail(f"{reason} (GCS_REQUIRE_REAL=1)", pytrace=False)
     pytest.skip(reason)
-
-
-def _wait_port(port: int, process: subprocess.Popen, deadline: float) -> None:
-    """Until the autopilot's TCP server accepts (it is a separate process starting up)."""
-    while True:
-        if process.poll() is not None:
-            raise RuntimeError(f"the autopilot exited with status {process.returncode} before listening")
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
-            return
-        except OSError:
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"nothing listening on TCP port {port}") from None
-            time.sleep(0.1)
-
-
-def _stop(process: subprocess.Popen) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGTERM)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
 
 
 def _mission_store_ready(url: str, deadline: float, *, source_system: int = 250,
@@ -112,25 +88,10 @@ def arduplane(instance: int, tmp: Path, *, speedup: int = 10,
               home: tuple[float, float, float, float] = HOME) -> Iterator[RealAutopilot]:
     """`home`: lat, lon, alt AMSL, heading (where the plane stands, pointing that way)."""
     exe = binary("GCS_ARDUPLANE")
-    parm = Path(os.environ.get("GCS_ARDUPLANE_PARM", exe.parent / "plane.parm")).resolve()
-    workdir = tmp / f"arduplane{instance}"
-    workdir.mkdir(parents=True, exist_ok=True)
-    at = ",".join(f"{v:g}" for v in home)
-    log = open(workdir / "console.log", "wb")  # noqa: SIM115 - open for the process's lifetime
-    process = subprocess.Popen(
-        [str(exe), "--model", "plane", "--speedup", str(speedup), "--defaults", str(parm),
-         "-I", str(instance), "--home", at, "--wipe"],
-        cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + BOOT_TIMEOUT_S
-        port = 5760 + 10 * instance
-        _wait_port(port, process, deadline)
-        sysid = _mission_store_ready(f"tcp:127.0.0.1:{port}", deadline, home=home)
-        yield RealAutopilot("ardupilot", f"tcp:127.0.0.1:{port}", f"tcp:127.0.0.1:{port + 2}",
-                            sysid, workdir, process)
-    finally:
-        _stop(process)
-        log.close()
+    with arduplane_sitl(exe, tmp / f"arduplane{instance}", home=home, instance=instance,
+                        speedup=speedup, boot_timeout_s=BOOT_TIMEOUT_S) as ap:
+        sysid = _mission_store_ready(ap.connect_url, time.monotonic() + BOOT_TIMEOUT_S, home=home)
+        yield RealAutopilot("ardupilot", ap.connect_url, ap.second_url, sysid, ap.workdir, ap.process)
 
 
 @contextmanager
@@ -147,5 +108,5 @@ def px4(instance: int, tmp: Path) -> Iterator[RealAutopilot]:
         sysid = _mission_store_ready(url, time.monotonic() + BOOT_TIMEOUT_S)
         yield RealAutopilot("px4", url, url, sysid, workdir, process)
     finally:
-        _stop(process)
+        stop(process)
         log.close()
