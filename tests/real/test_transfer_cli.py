@@ -15,7 +15,7 @@ import pytest
 from gcs.cli import main
 from gcs.transfer.compare import verify
 from missions.formats import read_mission_file, write_mission_file
-from missions.items import MissionSet, RawItem
+from missions.items import MISSION_TYPE_FENCE, MissionSet, RawItem
 from sitl.sample_missions import rally_points, square_fence, survey_mission
 from tests.real.autopilots import HOME, RealAutopilot
 
@@ -85,7 +85,7 @@ def test_upload_download_clear_mission_fence_rally(vehicle, tmp_path, capsys):
 def test_a_refused_upload_keeps_the_previous_mission(vehicle, tmp_path, capsys):
     """A mission the vehicle refuses half-way ends with the previous mission still there, and the
     operator is told so. ArduPlane refuses a DO_JUMP to an item that does not exist (PX4 takes it);
-    PX4 refuses a DO_CHANGE_SPEED in a global frame (ArduPlane ignores the frame)."""
+    PX4 refuses a fence polygon with fewer than 3 vertices."""
     previous = _operator_set(vehicle.autopilot)
     path = tmp_path / "previous.waypoints"
     write_mission_file(path, MissionSet(mission=previous.mission))
@@ -94,12 +94,17 @@ def test_a_refused_upload_keeps_the_previous_mission(vehicle, tmp_path, capsys):
 
     bad = list(previous.mission)
     last = bad[-1]
+    fence: tuple[RawItem, ...] = ()
     if vehicle.autopilot == "ardupilot":
         bad.append(RawItem(seq=last.seq + 1, frame=2, command=177, param1=500.0, param2=1.0))
     else:
-        bad.append(RawItem(seq=last.seq + 1, frame=3, command=178, param2=15.0, param3=-1.0))
+        # Every mission item PX4 refuses is caught before sending (validate_items), so it refuses
+        # a fence polygon whose vertices say it has 2 (PX4 answers MAV_MISSION_ERROR).
+        corners = ((-5000, -9000), (-5000, 9000), (5000, 9000), (5000, -9000))
+        fence = tuple(RawItem(seq=i, frame=6, command=5001, param1=2.0, x=LAT7 + dx, y=LON7 + dy,
+                              mission_type=MISSION_TYPE_FENCE) for i, (dx, dy) in enumerate(corners))
     bad_path = tmp_path / "bad.waypoints"
-    write_mission_file(bad_path, MissionSet(mission=tuple(bad)))
+    write_mission_file(bad_path, MissionSet(mission=tuple(bad), fence=fence))
     assert main(["upload", str(bad_path), *_connect(vehicle, tmp_path), *FAST, "--attempts", "1"]) != 0
     err = capsys.readouterr().err
     assert "refused" in err and "now holds its previous mission" in err and "restored and verified" in err
