@@ -162,6 +162,46 @@ def mode_params(autopilot: str, mav_type: int, mode: str) -> tuple[float, float,
     return (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mapping[name], 0)
 
 
+def custom_mode(autopilot: str, mav_type: int, mode: str) -> int:
+    """HEARTBEAT.custom_mode of a mode name (PX4: main mode in bits 16-23, sub mode in 24-31)."""
+    _base, main, sub = mode_params(autopilot, mav_type, mode)
+    return (int(main) << 16 | int(sub) << 24) if autopilot == "px4" else int(main)
+
+
+def confirm_mode(link: CommandLink, mode: str, *, within_s: float = 5.0,
+                 on_message: Callable[[Any], None] | None = None) -> None:
+    """Until the vehicle's heartbeat shows `mode`; CommandError with what it said otherwise.
+
+    An ACCEPTED DO_SET_MODE is not yet the mode: PX4 accepts MISSION, then finds its mission
+    check failed and stays where it was ("Switching to Mission is currently not available")."""
+    vehicle = link.vehicle
+    if vehicle is None:
+        raise CommandError(f"Cannot confirm {mode}: no vehicle has been found on the link yet.")
+    want = custom_mode(vehicle.autopilot, vehicle.mav_type, mode)
+    said: list[str] = []
+    last = None
+    end = link.clock() + within_s
+    while (left := end - link.clock()) > 0:
+        msg = link.recv(left)
+        if msg is None:
+            continue
+        mine = msg.get_srcSystem() == vehicle.sysid
+        if mine and msg.get_type() == "STATUSTEXT":
+            text = str(msg.text).strip("\x00 ")
+            if text and text not in said:
+                said.append(text)
+        if on_message is not None:
+            on_message(msg)
+        if mine and msg.get_type() == "HEARTBEAT" and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
+            last = mavutil.mode_string_v10(msg)
+            if msg.custom_mode == want:
+                return
+    where = f"stayed in {last}" if last else "sent no heartbeat"
+    why = f"; it said: {' / '.join(said[-4:])}" if said else ""
+    raise CommandError(f"The vehicle accepted the switch to {mode.upper()} but {where} for "
+                       f"{within_s:.0f} s{why}.")
+
+
 def set_mode(link: CommandLink, mode: str, **kw: Any) -> None:
     if link.vehicle is None:
         raise CommandError(f"Cannot switch to {mode}: no vehicle has been found on the link yet.")

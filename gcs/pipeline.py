@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from gcs.commands_mav import CommandError
 from gcs.contacts import Contact, ContactError, ContactTracker, Policy, decode_json_line
 from gcs.errors import GcsError
 from gcs.fallback import NoPathError, detour_plan
@@ -35,6 +36,7 @@ from gcs.flight import (
     uav_targets,
     upload_all,
 )
+from gcs.flight.progress import MISSION_STATE_NO_MISSION
 from gcs.link import LinePort, open_line_port, open_link
 from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
@@ -446,6 +448,21 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
             vehicle.arm(on_message=flight.handle, wait_s=options.arm_wait_s)
             log.write("arm", uav=name)
             vehicle.set_mode("AUTO", on_message=flight.handle)
+            try:
+                vehicle.confirm_mode("AUTO", on_message=flight.handle)
+            except CommandError as exc:
+                vehicle.disarm(on_message=flight.handle)  # armed on the ground a moment ago
+                log.write("mode_refused", uav=name, mode="AUTO", message=str(exc))
+                said = [t for t in flight.said if t not in str(exc)][-4:]
+                why = f" Before that it said: {' / '.join(said)}." if said else ""
+                if flight.mission_state == MISSION_STATE_NO_MISSION:
+                    # PX4 reports its feasibility check's verdict only here (the reason goes out
+                    # as a MAVLink EVENT, not a STATUSTEXT).
+                    why += (" It reports the uploaded mission as no mission: its own mission check "
+                            "refused it (PX4 fixed-wing: a mission without a landing, when "
+                            "MIS_TKO_LAND_REQ asks for one; or a waypoint outside the geofence).")
+                raise FlightError(f"{exc}{why} It was disarmed again and holds the verified mission; "
+                                  "nothing was flown.") from None
             log.write("mode", uav=name, mode="AUTO")
         flight_timeout = options.timeout_s or _default_timeout(p)
         complete = follow(flight, timeout_s=flight_timeout, poll=poll, status=status)

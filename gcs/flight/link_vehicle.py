@@ -63,6 +63,14 @@ class LinkVehicle:
     def set_mode(self, mode: str, on_message: Callable[[Any], None] | None = None) -> None:
         commands_mav.set_mode(self.link, mode, on_message=on_message)
 
+    def confirm_mode(self, mode: str, on_message: Callable[[Any], None] | None = None,
+                     within_s: float = 5.0) -> None:
+        """Until the vehicle reports `mode` (commands_mav.confirm_mode); CommandError otherwise."""
+        commands_mav.confirm_mode(self.link, mode, within_s=within_s, on_message=on_message)
+
+    def disarm(self, on_message: Callable[[Any], None] | None = None) -> None:
+        commands_mav.disarm(self.link, on_message=on_message)
+
     def recv(self, timeout: float) -> Any | None:
         return self.link.recv(timeout)
 

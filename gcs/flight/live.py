@@ -41,6 +41,7 @@ from gcs.flight.settings import ReplanSettings
 from missions.items import MissionSet
 from planning.plan import Plan
 
+AUTO_MODES = frozenset({"AUTO", "MISSION"})  # ArduPilot's and PX4's names (pymavlink mode_string_v10)
 NO_ORIGIN_E7 = 100_000  # degE7: within 0.01 deg of 0, 0 a position is "no origin yet"
 
 
@@ -77,6 +78,8 @@ class LiveFlight:
     reached: set[int] = field(default_factory=set)
     complete: bool = False
     track: list[tuple[float, float]] = field(default_factory=list)
+    said: list[str] = field(default_factory=list)  # the vehicle's STATUSTEXTs, in order
+    mission_state: int = 0  # MISSION_CURRENT.mission_state last reported (0: unknown)
     replans: list[ReplanRecord] = field(default_factory=list)
     contacts: list[tuple[Contact, tuple[float, float]]] = field(default_factory=list)
     plans: list[Plan] = field(default_factory=list)  # every verified plan, in order
@@ -115,6 +118,7 @@ class LiveFlight:
             if self.holding is not None and self.stuck is None and not self._draining:
                 return ladder.resume(self)
         elif kind == "MISSION_CURRENT":
+            self.mission_state = int(getattr(msg, "mission_state", 0))
             if msg.seq != self.current_seq:
                 self.current_seq = int(msg.seq)
                 self.log.write("progress", uav=self.vehicle.name, current=self.current_seq)
@@ -138,13 +142,25 @@ class LiveFlight:
                 self.log.write("contact_error", message=str(exc))
                 return None
             return self.on_contact(c)
+        elif kind == "STATUSTEXT":
+            text = str(msg.text).strip("\x00 ")
+            if text:
+                self.said.append(text)
+                self.log.write("statustext", uav=self.vehicle.name, severity=int(msg.severity), text=text)
         elif kind == "ADSB_VEHICLE":
             return self.on_contact(decode_adsb_vehicle(msg, now, self.to_local))
         elif kind == "HEARTBEAT" and msg.autopilot != mavutil.mavlink.MAV_AUTOPILOT_INVALID:
             mode = mavutil.mode_string_v10(msg)
             if mode != self.mode:
+                left_auto, before = self._left_auto_on_its_own(mode), self.mode
                 self.mode = mode
                 self.log.write("mode", uav=self.vehicle.name, mode=mode, source="vehicle")
+                if left_auto:
+                    said = f" (it said: {' / '.join(self.said[-3:])})" if self.said else ""
+                    self.stuck = (f"the vehicle left {before} for {mode} on its own at "
+                                  f"item {self.current_seq}, before the plan's end: a failsafe (geofence, "
+                                  f"battery, RC or link loss) or the pilot{said}")
+                    self.log.write("stuck", uav=self.vehicle.name, message=self.stuck)
             armed = bool(msg.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
             if armed != self.armed:
                 self.log.write("armed" if armed else "disarmed", uav=self.vehicle.name, source="vehicle")
@@ -152,6 +168,15 @@ class LiveFlight:
                 self._finish(f"landed: disarmed on item {self.current_seq}, the mission's landing")
             self.armed = armed
         return None
+
+    def _left_auto_on_its_own(self, mode: str) -> bool:
+        """A change out of AUTO that no hold of ours asked for, with plan items still to fly."""
+        if self.mode not in AUTO_MODES or mode in AUTO_MODES or self.holding is not None:
+            return False
+        if self.complete or self.stuck is not None or not self.index_map:
+            return False
+        # (at the plan's last item ArduPlane may switch to RTL for the mission's closing item)
+        return self.current_seq < max(self.index_map)
 
     def _on_position(self, msg: Any, now: float) -> None:
         if abs(msg.lat) < NO_ORIGIN_E7 and abs(msg.lon) < NO_ORIGIN_E7:

@@ -13,7 +13,8 @@ from gcs.contacts import VehiclePose
 from missions.items import MissionSet
 from planning.plan import Plan, Sample, UavPath
 
-MISSION_STATE_COMPLETE = 5  # MAVLink MISSION_STATE enum
+MISSION_STATE_NO_MISSION = 1  # MAVLink MISSION_STATE enum: none, or (PX4) one its check refused
+MISSION_STATE_COMPLETE = 5
 LOITER_COMMANDS = (17, 18, 19, 31)  # MAV_CMD_NAV_LOITER_UNLIM, _TURNS, _TIME, _TO_ALT
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_CMD_NAV_LAND = 21

@@ -735,3 +735,30 @@ def test_a_position_at_0_0_before_the_ekf_has_an_origin_is_no_fix():
     assert flight.pose is None and flight.track == [] and flight.vehicle_time_s is None
     flight.handle(position(0.0, 30.0, t_ms=1000))
     assert flight.pose is not None and abs(flight.pose.y - 30.0) < 1.0 and len(flight.track) == 1
+
+
+def test_leaving_auto_on_its_own_before_the_end_stops_the_flight_with_the_reason():
+    """PX4's geofence failsafe switched a take-off to LOITER (seen on PX4 SITL): waiting for the
+    plan's end would wait for the whole timeout."""
+    flight, *_ = make()
+    flight.handle(_heartbeat(armed=True, mode=10))  # AUTO
+    flight.handle(current(2))
+    flight.handle(mav.MAVLink_statustext_message(severity=4, text=b"Geofence breached"))
+    flight.handle(_heartbeat(armed=True, mode=11))  # RTL
+    assert flight.stuck is not None and "left AUTO for RTL on its own at item 2" in flight.stuck
+    assert "Geofence breached" in flight.stuck
+    assert any(e["type"] == "stuck" for e in flight.log.events)
+
+
+def test_leaving_auto_at_the_plans_last_item_or_for_our_own_hold_is_not_a_failsafe():
+    flight, *_ = make()
+    flight.handle(_heartbeat(armed=True, mode=10))
+    flight.handle(current(max(flight.index_map)))  # ArduPlane's closing RTL item comes next
+    flight.handle(_heartbeat(armed=True, mode=11))
+    assert flight.stuck is None
+    flight, *_ = make()
+    flight.handle(_heartbeat(armed=True, mode=10))
+    flight.handle(current(1))
+    flight.holding = object()  # a hold of ours, commanded: GUIDED is expected
+    flight.handle(_heartbeat(armed=True, mode=15))
+    assert flight.stuck is None
