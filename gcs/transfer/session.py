@@ -171,6 +171,14 @@ class TransactionalUpload:
                     self._attempt_failed(report, attempt, name, exc)
                     continue
                 self._say(f"{exc} Reading it back.")
+            except GcsError:
+                raise  # the link itself is gone: a restore could not be sent either
+            except Exception as exc:  # noqa: BLE001 - a fault of ours mid-transfer (a bug)
+                # The vehicle may hold half of the new list (in place), so restore at once rather
+                # than send the same again.
+                report.problems.append(f"attempt {attempt}: {type(exc).__name__}: {exc}")
+                self._say(f"Upload attempt {attempt} of the {name} broke off: {type(exc).__name__}: {exc}")
+                return False
             uploaded_id = self.backend.last_opaque_id
             try:
                 readback = self._read_back(mission_type, "verify", uploaded_id)

@@ -11,6 +11,7 @@ from missions.commands import command_name
 from missions.items import MISSION_TYPE_MISSION, RawItem
 
 MAX_ITEMS = 65535  # MISSION_COUNT.count is uint16
+FLOAT32_MAX = 3.4028234663852886e38  # params and z go out as float32: beyond this they cannot be packed
 NAV_COMMAND_LIMIT = 100  # MAV_CMD_NAV_* are below 100; only they carry a position in x/y
 
 
@@ -45,6 +46,11 @@ def validate_items(items: Sequence[RawItem], mission_type: int, autopilot: str |
                 raise _invalid(f"{where}: y (longitude) {item.y / 1e7:.7f} deg is outside -180..180.")
         if item.z != item.z:  # NaN is a legal "unset" for params, never for an altitude
             raise _invalid(f"{where}: z is NaN.")
+        for field in ("param1", "param2", "param3", "param4", "z"):
+            value = getattr(item, field)
+            if value == value and not abs(value) <= FLOAT32_MAX:  # NaN passes, inf and 1e39 do not
+                raise _invalid(f"{where}: {field} = {value:g} does not fit the float32 MAVLink sends "
+                               f"(at most {FLOAT32_MAX:.4g} in size).")
         why = refusal(autopilot, item) if autopilot and mission_type == MISSION_TYPE_MISSION else None
         if why is not None:
             raise _invalid(

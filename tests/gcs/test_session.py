@@ -316,3 +316,27 @@ def test_mission_fence_and_rally_survive_ten_percent_loss_on_a_late_vehicle(tmp_
     for mission_type, sent in ((0, wanted.mission), (1, wanted.fence), (2, wanted.rally)):
         stored = radio.server.items(mission_type, flag_current=False)
         assert compare(sent, stored, autopilot=autopilot) == [], mission_type
+
+
+class BreaksHalfWay(FakeVehicle):
+    """Writes half of the new list in place, then a fault of ours (not a TransferError) escapes."""
+
+    broke = False
+
+    def upload(self, new, mission_type=0, progress=None):
+        if self.broke:  # the restore of the backup goes through
+            return super().upload(new, mission_type, progress)
+        self.broke = True
+        half = len(new) // 2
+        self.store[mission_type][:half] = [readback(item) for item in new[:half]]
+        raise OverflowError("float too large to pack with f format")
+
+
+def test_a_fault_of_ours_mid_upload_restores_at_once_and_says_so(tmp_path):
+    vehicle = BreaksHalfWay(old=OLD)
+    with pytest.raises(UploadNotVerified) as caught:
+        TransactionalUpload(vehicle, state_dir=tmp_path, attempts=3).run(NEW)
+    message = str(caught.value)
+    assert "OverflowError" in message and "previous mission (4 items, restored and verified)" in message
+    assert caught.value.report.attempts == 1  # not sent again: it would break the same way
+    assert vehicle.store[0] == OLD
