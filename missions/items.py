@@ -15,6 +15,8 @@ from missions.commands import GLOBAL_FRAMES, command_name, xy_scale
 MISSION_TYPE_MISSION = 0
 MISSION_TYPE_FENCE = 1
 MISSION_TYPE_RALLY = 2
+# Params and z travel as float32 in MISSION_ITEM_INT: a larger value cannot be packed at all.
+FLOAT32_MAX = 3.4028234663852886e38
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -8,10 +8,9 @@ from gcs.transfer.results import TransferError
 from gcs.transfer.storage import AUTOPILOT_NAME, refusal
 from gcs.transfer.wire import GLOBAL_FRAMES
 from missions.commands import command_name
-from missions.items import MISSION_TYPE_MISSION, RawItem
+from missions.items import FLOAT32_MAX, MISSION_TYPE_MISSION, RawItem
 
 MAX_ITEMS = 65535  # MISSION_COUNT.count is uint16
-FLOAT32_MAX = 3.4028234663852886e38  # params and z go out as float32: beyond this they cannot be packed
 NAV_COMMAND_LIMIT = 100  # MAV_CMD_NAV_* are below 100; only they carry a position in x/y
 
 

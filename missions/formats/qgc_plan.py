@@ -44,6 +44,7 @@ from missions.commands import (
 from missions.formats._json_lines import BadConstant, LinedDict, LinedList, loads_with_lines
 from missions.formats.errors import MissionFileError
 from missions.items import (
+    FLOAT32_MAX,
     MISSION_TYPE_FENCE,
     MISSION_TYPE_MISSION,
     MISSION_TYPE_RALLY,
@@ -338,6 +339,8 @@ def _simple_item(item: _Obj, seq: int) -> RawItem:
         v = item.value(p, float, name)
         if not math.isfinite(v):
             raise item.error(name, "not a finite number")
+        if k in (0, 1, 2, 3, 6) and abs(v) > FLOAT32_MAX:  # sent as float32 (4 and 5 as degE7)
+            raise item.error(name, f"{v:g} is too large for the float32 MAVLink sends it as")
         values.append(v)
     lat, lon = values[4], values[5]
     if frame in GLOBAL_FRAMES:

@@ -29,7 +29,7 @@ from missions.commands import (
     xy_scale,
 )
 from missions.formats.errors import MissionFileError
-from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, RawItem
+from missions.items import FLOAT32_MAX, MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, RawItem
 
 HEADER = "QGC WPL 110"
 COLUMNS = ("INDEX", "CURRENT_WP", "COORD_FRAME", "COMMAND", "PARAM1", "PARAM2", "PARAM3", "PARAM4",
@@ -167,6 +167,9 @@ def _float(number: int, row: dict[str, str], name: str, *, nan_ok: bool) -> floa
     value = float(row[name])
     if math.isinf(value) or (math.isnan(value) and not nan_ok):
         raise MissionFileError(f"{row[name]!r} is not a finite number", line=number, field=name)
+    if name not in ("LAT", "LON") and abs(value) > FLOAT32_MAX:  # params and ALT go out as float32
+        raise MissionFileError(f"{row[name]!r} is too large for the float32 MAVLink sends it as",
+                               line=number, field=name)
     return value
 
 

@@ -46,6 +46,24 @@ def test_a_plan_position_beyond_int32_is_refused_not_overflowed(value):
     assert err.field == "mission.items[0].params[4]" and err.line is not None, str(err)
 
 
+@pytest.mark.parametrize(("column", "field"), [(4, "PARAM1"), (7, "PARAM4"), (10, "ALT")])
+@pytest.mark.parametrize("value", ["1e39", "-1e308"])
+def test_a_waypoints_value_too_large_for_float32_names_line_and_field(column, field, value):
+    cells = "1\t0\t3\t16\t0\t0\t0\t0\t67.281\t14.4\t50\t1".split("\t")
+    cells[column] = value
+    err = _error(wpl.parse, f"QGC WPL 110\n{HOME}\n" + "\t".join(cells) + "\n")
+    assert (err.line, err.field) == (3, field) and "float32" in str(err), str(err)
+
+
+@pytest.mark.parametrize("index", [0, 3, 6])
+def test_a_plan_param_too_large_for_float32_names_its_field(index):
+    doc = json.loads(qgc_plan.dump(MissionSet(mission=tuple(plan_mission()))))
+    doc["mission"]["items"][0]["params"][index] = 1e308
+    err = _error(qgc_plan.parse, json.dumps(doc, indent=4))
+    assert err.field == f"mission.items[0].params[{index}]" and err.line is not None, str(err)
+    assert "float32" in str(err)
+
+
 @pytest.mark.parametrize("text", ["1_000", "\u0661", "0x10", "1e", "--1", "1,5"])
 def test_numbers_are_read_as_c_reads_them(text):
     # Python's float() takes "1_000" and Arabic-Indic digits; Mission Planner and MAVProxy do not.
