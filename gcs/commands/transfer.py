@@ -93,6 +93,16 @@ def _options(args: argparse.Namespace) -> ConnectOptions:
     )
 
 
+def _at_least_one(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} attempts would send nothing; give at least 1")
+    return value
+
+
 def cmd_upload(args: argparse.Namespace) -> int:
     document = None
     try:
@@ -118,6 +128,12 @@ def cmd_upload(args: argparse.Namespace) -> int:
                     raise GcsError(f"Cannot upload {args.file}: {exc.message}.") from exc
                 if note:
                     print(f"Note: {note}.", file=sys.stderr)
+            home_line = 1 if backend.autopilot == "ardupilot" and mission_set.mission else 0
+            if (len(mission_set.mission) <= home_line and not mission_set.fence and not mission_set.rally
+                    and not args.allow_empty):
+                raise GcsError(f"{args.file} holds no mission items, fence or rally points: uploading it "
+                               "would wipe the vehicle's mission. Nothing was sent. To wipe it, use "
+                               "gcs clear, or upload with --allow-empty.")
             session = TransactionalUpload(
                 backend, state_dir=Path(args.state_dir), attempts=args.attempts, progress=bars,
                 say=lambda text: print(text, file=sys.stderr),
@@ -178,8 +194,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("upload", help="upload a mission file transactionally (backup, verify, restore)")
     p.add_argument("file", help="mission file: .waypoints (with .fence/.rally side files) or QGC .plan")
     _connection_args(p)
-    p.add_argument("--attempts", type=int, default=2, help="upload attempts before restoring the backup")
+    p.add_argument("--attempts", type=_at_least_one, default=2,
+                   help="upload attempts before restoring the backup")
     p.add_argument("--state-dir", default=str(default_state_dir()), help="where backups are kept")
+    p.add_argument("--allow-empty", action="store_true",
+                   help="upload a file with no items even though that wipes the vehicle's mission")
     p.set_defaults(func=cmd_upload)
 
     p = sub.add_parser("download", help="download the vehicle's mission to a file")

@@ -74,3 +74,28 @@ def test_strict_protocol_upload_is_verified_on_ardupilot(sim, tmp_path, capsys):
                  "--state-dir", str(tmp_path / "state"), "--no-progress"]) == 0
     assert "Uploaded and verified 30 mission items" in capsys.readouterr().out
     assert compare(survey_mission(30), sim.mission(0), autopilot="ardupilot") == []
+
+
+def test_a_file_with_nothing_in_it_is_not_uploaded_unless_asked(sim, tmp_path, capsys):
+    mission = survey_mission(12)
+    path = tmp_path / "survey.waypoints"
+    write_mission_file(path, MissionSet(mission=mission))
+    url, state = sim.connect_url, ["--state-dir", str(tmp_path / "state"), *FAST]
+    assert main(["upload", str(path), "--connect", url, *state]) == 0
+    empty = tmp_path / "empty.waypoints"
+    empty.write_text("QGC WPL 110\n")
+    capsys.readouterr()
+    assert main(["upload", str(empty), "--connect", url, *state]) != 0
+    err = capsys.readouterr().err
+    assert "holds no mission items" in err and "Nothing was sent" in err and "gcs clear" in err
+    assert len(sim.mission(0)) == 12  # the vehicle's mission is untouched
+    assert main(["upload", str(empty), "--connect", url, *state, "--allow-empty"]) == 0
+    assert len(sim.mission(0)) <= 1  # wiped, as asked (ArduPilot keeps its home)
+
+
+def test_zero_attempts_is_refused_as_a_sentence(sim, tmp_path, capsys):
+    path = tmp_path / "survey.waypoints"
+    write_mission_file(path, MissionSet(mission=survey_mission(5)))
+    with pytest.raises(SystemExit):
+        main(["upload", str(path), "--connect", sim.connect_url, "--attempts", "0"])
+    assert "0 attempts would send nothing; give at least 1" in capsys.readouterr().err
