@@ -33,3 +33,11 @@ def test_demo_on_arduplane_without_a_binary_says_so(tmp_path, capsys, monkeypatc
     assert "No ArduPlane SITL binary given: pass its path or set GCS_ARDUPLANE." in capsys.readouterr().err
     assert main(["demo", "--arduplane", str(tmp_path / "nope"), "--out-dir", str(tmp_path)]) != 0
     assert "is not an executable file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])
+def test_a_time_limit_that_is_not_a_positive_number_is_refused(tmp_path, capsys, value):
+    with pytest.raises(SystemExit):
+        main(["plan", "any.toml", "--out", str(tmp_path / "p.json"), "--time-limit", value])
+    said = capsys.readouterr().err
+    assert f"argument --time-limit: {value} must be a finite number of seconds above 0" in said

@@ -26,6 +26,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from gcs.commands.argtypes import SECONDS
 from gcs.errors import GcsError
 from gcs.scenario import plan_scenario, read_scenario
 from missions.convert import (
@@ -90,7 +91,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fence-margin", type=float, default=100.0, metavar="M",
                    help="a search plan's inclusion fence lies M metres outside its area and paths "
                         "(default 100)")
-    p.add_argument("--time-limit", type=float, metavar="S", help="solver time limit when planning a scenario")
+    p.add_argument("--time-limit", type=SECONDS, metavar="S",
+                   help="solver time limit when planning a scenario")
     p.add_argument("--allow-unsafe", action="store_true",
                    help="export a plan that is not marked safe (for inspection only, never to fly)")
     p.set_defaults(func=run_export)

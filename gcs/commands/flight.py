@@ -15,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from gcs.commands.argtypes import MILLISECONDS, SECONDS, non_negative, positive, whole
 from gcs.contacts import Policy
 from gcs.errors import GcsError
 from gcs.flight import EventLog, ReplanSettings
@@ -36,20 +37,23 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--uav", metavar="NAME",
                    help="only this UAV's mission, to its own connect or else --connect; needed when "
                         "several UAVs would share one vehicle")
-    p.add_argument("--fence-margin", type=float, default=100.0, metavar="M",
+    p.add_argument("--fence-margin", type=non_negative("metres"), default=100.0, metavar="M",
                    help="a search plan's inclusion fence lies M metres outside its area and paths "
                         "(default 100, as gcs export)")
-    p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+    p.add_argument("--connect-timeout", type=SECONDS, default=10.0, metavar="S",
                    help="seconds to wait for each vehicle's heartbeat")
     p.add_argument("--signing-key", metavar="PASSPHRASE", help="MAVLink 2 signing passphrase")
-    p.add_argument("--time-limit", type=float, metavar="S", help="solver time for the a-priori plan")
+    p.add_argument("--time-limit", type=SECONDS, metavar="S", help="solver time for the a-priori plan")
     p.add_argument("--takeoff-alt", type=float, metavar="M", help="NAV_TAKEOFF altitude (default: mission's)")
     p.add_argument("--state-dir", default=None, help="where mission backups are kept")
     p.add_argument("--out", metavar="plan.json", help="also write the plan")
     p.add_argument("--plot", metavar="plan.png", help="also draw the uploaded plan as a PNG")
-    p.add_argument("--timeout-ms", type=float, default=1500, help="transfer: wait for COUNT/LIST/ACK replies")
-    p.add_argument("--item-timeout-ms", type=float, default=250, help="transfer: wait to re-send an item")
-    p.add_argument("--retries", type=int, default=5, help="transfer: re-sends of one step before giving up")
+    p.add_argument("--timeout-ms", type=MILLISECONDS, default=1500,
+                   help="transfer: wait for COUNT/LIST/ACK replies")
+    p.add_argument("--item-timeout-ms", type=MILLISECONDS, default=250,
+                   help="transfer: wait to re-send an item")
+    p.add_argument("--retries", type=whole(0, "retries"), default=5,
+                   help="transfer: re-sends of one step before giving up")
 
 
 def _transfer(args: argparse.Namespace) -> TransferConfig:
@@ -151,8 +155,6 @@ def cmd_fly(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from gcs.demo import run_demo, summary
 
-    if args.speedup <= 0:
-        raise GcsError("--speedup must be positive.")
     status = StatusLine()
     try:
         result = run_demo(out_dir=Path(args.out_dir) if args.out_dir else None, speedup=args.speedup,
@@ -191,11 +193,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-fallback", action="store_true",
                    help="after a failed re-plan only hold (no full-bank MILP or detour rungs)")
     p.add_argument("--radar-udp", metavar="udpin:HOST:PORT", help="also take JSON-line contacts from here")
-    p.add_argument("--timeout", type=float, metavar="S", help="give up on the flight after this long")
+    p.add_argument("--timeout", type=SECONDS, metavar="S", help="give up on the flight after this long")
     p.set_defaults(func=cmd_fly)
 
     p = sub.add_parser("demo", help="fly the thesis's radar re-planning case (fig. 4.10) in the simulator")
-    p.add_argument("--speedup", type=float, default=3.0, help="simulated seconds per wall second")
+    p.add_argument("--speedup", type=positive("times real time"), default=3.0,
+                   help="simulated seconds per wall second")
     p.add_argument("--out-dir", help="where logs and the PNG go (default: a new temporary folder)")
     p.add_argument("--policy", choices=[x.value for x in Policy], default="remember")
     p.add_argument("--arduplane", nargs="?", const="", default=None, metavar="PATH",

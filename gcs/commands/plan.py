@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from gcs.commands.argtypes import SECONDS
 from gcs.errors import GcsError
 from gcs.scenario import plan_scenario, read_scenario
 from planning.milp import SolveProgress
@@ -23,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="where to write plan.json")
     p.add_argument("--plot", type=Path, help="also draw the plan as a PNG")
-    p.add_argument("--time-limit", type=float, help="solver time limit in seconds (default: the scenario's)")
+    p.add_argument("--time-limit", type=SECONDS,
+                   help="solver time limit in seconds (default: the scenario's)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=run_plan)
 

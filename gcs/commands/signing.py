@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 
+from gcs.commands.argtypes import SECONDS
 from gcs.vehicle_signing import install_key, remove_key
 
 
@@ -39,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         q.add_argument("--connect", required=True, metavar="URL", help="tcp:HOST:PORT, udpin:HOST:PORT, ...")
         q.add_argument("--signing-key", required=True, metavar="PASSPHRASE",
                        help="the passphrase (its SHA-256 is the key, as MAVProxy's `signing setup`)")
-        q.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+        q.add_argument("--connect-timeout", type=SECONDS, default=10.0, metavar="S",
                        help="seconds to wait for the vehicle's heartbeat")
         if name == "setup":
             q.add_argument("--old-key", metavar="PASSPHRASE",

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+from gcs.commands.argtypes import MILLISECONDS, SECONDS, whole
 from gcs.errors import GcsError
 from gcs.transfer.backends import BACKENDS, ConnectOptions, open_backend
 from gcs.transfer.base import TransferConfig
@@ -66,12 +67,15 @@ def _connection_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sysid", type=int, default=255, help="our system id (default 255)")
     p.add_argument("--compid", type=int, default=190, help="our component id (default 190)")
     p.add_argument("--target-sysid", type=int, help="talk only to the vehicle with this system id")
-    p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+    p.add_argument("--connect-timeout", type=SECONDS, default=10.0, metavar="S",
                    help="seconds to wait for the vehicle's heartbeat")
-    p.add_argument("--timeout-ms", type=float, default=1500, help="wait for a reply to COUNT/LIST/CLEAR")
-    p.add_argument("--item-timeout-ms", type=float, default=250, help="wait before re-sending an item step")
-    p.add_argument("--retries", type=int, default=5, help="re-sends of one step before giving up")
-    p.add_argument("--window", type=int,
+    p.add_argument("--timeout-ms", type=MILLISECONDS, default=1500,
+                   help="wait for a reply to COUNT/LIST/CLEAR")
+    p.add_argument("--item-timeout-ms", type=MILLISECONDS, default=250,
+                   help="wait before re-sending an item step")
+    p.add_argument("--retries", type=whole(0, "retries"), default=5,
+                   help="re-sends of one step before giving up")
+    p.add_argument("--window", type=whole(1, "requests in flight"),
                    help="download requests in flight (default: 32 on ArduPilot, else 1)")
     p.add_argument("--strict-protocol", action="store_true",
                    help="answer the vehicle's requests only and ask for one item at a time, as the mission "
@@ -91,16 +95,6 @@ def _options(args: argparse.Namespace) -> ConnectOptions:
         connect_timeout_s=args.connect_timeout, config=config, window=args.window,
         strict=args.strict_protocol,
     )
-
-
-def _at_least_one(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} attempts would send nothing; give at least 1")
-    return value
 
 
 def cmd_upload(args: argparse.Namespace) -> int:
@@ -194,7 +188,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("upload", help="upload a mission file transactionally (backup, verify, restore)")
     p.add_argument("file", help="mission file: .waypoints (with .fence/.rally side files) or QGC .plan")
     _connection_args(p)
-    p.add_argument("--attempts", type=_at_least_one, default=2,
+    p.add_argument("--attempts", type=whole(1, "attempts"), default=2,
                    help="upload attempts before restoring the backup")
     p.add_argument("--state-dir", default=str(default_state_dir()), help="where backups are kept")
     p.add_argument("--allow-empty", action="store_true",

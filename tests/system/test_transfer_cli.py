@@ -93,9 +93,16 @@ def test_a_file_with_nothing_in_it_is_not_uploaded_unless_asked(sim, tmp_path, c
     assert len(sim.mission(0)) <= 1  # wiped, as asked (ArduPilot keeps its home)
 
 
-def test_zero_attempts_is_refused_as_a_sentence(sim, tmp_path, capsys):
+@pytest.mark.parametrize(("option", "value", "said"), [
+    ("--attempts", "0", "0 attempts is too few; give at least 1"),
+    ("--connect-timeout", "nan", "nan must be a finite number of seconds above 0"),
+    ("--timeout-ms", "-1", "-1 must be a finite number of milliseconds above 0"),
+    ("--window", "0", "0 requests in flight is too few; give at least 1"),
+    ("--retries", "x", "'x' is not a whole number"),
+])
+def test_bad_numbers_are_refused_by_the_parser_with_a_sentence(tmp_path, capsys, option, value, said):
     path = tmp_path / "survey.waypoints"
     write_mission_file(path, MissionSet(mission=survey_mission(5)))
     with pytest.raises(SystemExit):
-        main(["upload", str(path), "--connect", sim.connect_url, "--attempts", "0"])
-    assert "0 attempts would send nothing; give at least 1" in capsys.readouterr().err
+        main(["upload", str(path), "--connect", "tcp:127.0.0.1:9", option, value])
+    assert f"argument {option}: {said}" in capsys.readouterr().err
