@@ -49,3 +49,13 @@ def whole(low: int, what: str) -> Callable[[str], int]:
 
 SECONDS = positive("seconds")
 MILLISECONDS = positive("milliseconds")
+
+
+def add_transfer_timing(p: argparse.ArgumentParser, prefix: str = "") -> None:
+    """The mission-transfer timing options every vehicle-facing command has."""
+    p.add_argument("--timeout-ms", type=MILLISECONDS, default=1500,
+                   help=f"{prefix}wait for a reply to COUNT/LIST/CLEAR")
+    p.add_argument("--item-timeout-ms", type=MILLISECONDS, default=250,
+                   help=f"{prefix}wait before re-sending an item step")
+    p.add_argument("--retries", type=whole(0, "retries"), default=5,
+                   help=f"{prefix}re-sends of one step before giving up")

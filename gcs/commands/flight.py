@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from gcs.commands.argtypes import MILLISECONDS, SECONDS, non_negative, positive, whole
+from gcs.commands.argtypes import SECONDS, add_transfer_timing, non_negative, positive
 from gcs.contacts import Policy
 from gcs.errors import GcsError
 from gcs.flight import EventLog, ReplanSettings
@@ -48,12 +48,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--state-dir", default=None, help="where mission backups are kept")
     p.add_argument("--out", metavar="plan.json", help="also write the plan")
     p.add_argument("--plot", metavar="plan.png", help="also draw the uploaded plan as a PNG")
-    p.add_argument("--timeout-ms", type=MILLISECONDS, default=1500,
-                   help="transfer: wait for COUNT/LIST/ACK replies")
-    p.add_argument("--item-timeout-ms", type=MILLISECONDS, default=250,
-                   help="transfer: wait to re-send an item")
-    p.add_argument("--retries", type=whole(0, "retries"), default=5,
-                   help="transfer: re-sends of one step before giving up")
+    add_transfer_timing(p, "transfer: ")
 
 
 def _transfer(args: argparse.Namespace) -> TransferConfig:

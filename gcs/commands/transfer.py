@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from gcs.commands.argtypes import MILLISECONDS, SECONDS, whole
+from gcs.commands.argtypes import SECONDS, add_transfer_timing, whole
 from gcs.errors import GcsError
 from gcs.transfer.backends import BACKENDS, ConnectOptions, open_backend
 from gcs.transfer.base import TransferConfig
@@ -69,12 +69,7 @@ def _connection_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--target-sysid", type=int, help="talk only to the vehicle with this system id")
     p.add_argument("--connect-timeout", type=SECONDS, default=10.0, metavar="S",
                    help="seconds to wait for the vehicle's heartbeat")
-    p.add_argument("--timeout-ms", type=MILLISECONDS, default=1500,
-                   help="wait for a reply to COUNT/LIST/CLEAR")
-    p.add_argument("--item-timeout-ms", type=MILLISECONDS, default=250,
-                   help="wait before re-sending an item step")
-    p.add_argument("--retries", type=whole(0, "retries"), default=5,
-                   help="re-sends of one step before giving up")
+    add_transfer_timing(p)
     p.add_argument("--window", type=whole(1, "requests in flight"),
                    help="download requests in flight (default: 32 on ArduPilot, else 1)")
     p.add_argument("--strict-protocol", action="store_true",
