@@ -26,6 +26,10 @@ def read_scenario(path: str | Path) -> ScenarioSpec:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise GcsError(f"cannot read the scenario file {p}: {exc.strerror or exc}.") from None
+    except UnicodeDecodeError as exc:
+        line = p.read_bytes()[:exc.start].count(b"\n") + 1
+        raise GcsError(f"{p}: line {line} is not UTF-8 text (byte {exc.object[exc.start]:#04x}); "
+                       "a scenario is a TOML file in UTF-8.") from None
     try:
         return parse_scenario(text, str(p))
     except (ScenarioError, ProblemError) as exc:

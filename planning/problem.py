@@ -69,7 +69,10 @@ class Vehicle:
         if isinstance(self.polygon_sides, bool) or not isinstance(self.polygon_sides, int) \
                 or self.polygon_sides < 4:
             raise ProblemError("vehicle.polygon_sides", "must be an integer >= 4")
-        _finite("vehicle.altitude", self.altitude)
+        if _finite("vehicle.altitude", self.altitude) <= 0:
+            # the mission flies this far above home: at or below it is into the ground
+            raise ProblemError("vehicle.altitude", "must be above 0 m (metres above home); at or below "
+                               "home the mission would fly into the ground")
 
     @property
     def v_max_outer(self) -> float:

@@ -26,7 +26,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from gcs.commands.argtypes import SECONDS
+from gcs.commands.argtypes import SECONDS, positive
 from gcs.errors import GcsError
 from gcs.scenario import plan_scenario, read_scenario
 from missions.convert import (
@@ -71,9 +71,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="ardupilot: home at seq 0 (default); px4: no home item")
     p.add_argument("--terrain", action="store_true",
                    help="altitudes above terrain (frame 11) instead of above home")
-    p.add_argument("--altitude", type=float, metavar="M",
+    p.add_argument("--altitude", type=positive("metres above home"), metavar="M",
                    help="mission altitude above home (default: the plan's)")
-    p.add_argument("--takeoff-alt", type=float, metavar="M", help="NAV_TAKEOFF altitude (default: mission's)")
+    p.add_argument("--takeoff-alt", type=positive("metres above home"), metavar="M",
+                   help="NAV_TAKEOFF altitude (default: mission's)")
     p.add_argument("--end", choices=ENDS, default="auto",
                    help="after the last sample: auto (land at a base, else RTL), rtl, land, loiter, none")
     p.add_argument("--loiter-turns", type=int, metavar="N", help="loiter N turns at each visited waypoint")

@@ -44,7 +44,8 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="seconds to wait for each vehicle's heartbeat")
     p.add_argument("--signing-key", metavar="PASSPHRASE", help="MAVLink 2 signing passphrase")
     p.add_argument("--time-limit", type=SECONDS, metavar="S", help="solver time for the a-priori plan")
-    p.add_argument("--takeoff-alt", type=float, metavar="M", help="NAV_TAKEOFF altitude (default: mission's)")
+    p.add_argument("--takeoff-alt", type=positive("metres above home"), metavar="M",
+                   help="NAV_TAKEOFF altitude (default: mission's)")
     p.add_argument("--state-dir", default=None, help="where mission backups are kept")
     p.add_argument("--out", metavar="plan.json", help="also write the plan")
     p.add_argument("--plot", metavar="plan.png", help="also draw the uploaded plan as a PNG")

@@ -25,6 +25,24 @@ def test_broken_toml_names_the_file_and_line(tmp_path):
     assert str(info.value).endswith(".") and not str(info.value).endswith("..")
 
 
+def test_a_file_that_is_not_utf8_names_its_line(tmp_path):
+    bad = tmp_path / "latin1.toml"
+    bad.write_bytes("[home]\nlat = 67.0\n# Troms\xf8\nlon = 14.0\n".encode("latin-1"))
+    with pytest.raises(GcsError, match=r"latin1\.toml: line 3 is not UTF-8 text \(byte 0xf8\)"):
+        read_scenario(bad)
+
+
+@pytest.mark.parametrize("altitude", ["-100.0", "0.0"])
+def test_an_altitude_at_or_below_home_is_refused_with_its_line(tmp_path, altitude):
+    text = (SCENARIOS / "thesis_fig4_1.toml").read_text()
+    text = text.replace("altitude = 100.0", f"altitude = {altitude}")
+    bad = tmp_path / "low.toml"
+    bad.write_text(text)
+    line = next(n for n, ln in enumerate(text.splitlines(), 1) if ln.startswith("altitude"))
+    with pytest.raises(GcsError, match=rf"low\.toml:{line}: vehicle\.altitude: must be above 0 m"):
+        read_scenario(bad)
+
+
 def test_a_bad_search_field_is_refused_when_read_not_when_planned(tmp_path):
     text = (SCENARIOS / "search_spiral.toml").read_text().replace("radius = 400.0", "radius = 0.0")
     bad = tmp_path / "s.toml"
