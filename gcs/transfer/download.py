@@ -10,11 +10,18 @@ from __future__ import annotations
 
 import enum
 import itertools
+import math
 from typing import Any
 
 from gcs.transfer import wire
 from gcs.transfer.base import POSSIBLY_STALE, Operation
-from gcs.transfer.results import MISSION_ACCEPTED, MISSION_OPERATION_CANCELLED, TransferError, rejected
+from gcs.transfer.results import (
+    MISSION_ACCEPTED,
+    MISSION_OPERATION_CANCELLED,
+    MISSION_TYPE_NAME,
+    TransferError,
+    rejected,
+)
 from missions.items import RawItem
 
 
@@ -84,7 +91,17 @@ class Download(Operation):
             return  # duplicate or stray
         if seq not in self._outstanding:
             return  # an answer to nobody's request
-        self._received[seq] = wire.item_from_message(msg)
+        item = wire.item_from_message(msg)
+        if not math.isfinite(item.z):
+            # NaN is "unset" for a param, never for an altitude: a list holding one cannot be
+            # flown, backed up or restored, so it is refused here rather than when written out.
+            self.step = Step.DONE
+            self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))
+            self._finish(TransferError(
+                f"The vehicle sent {MISSION_TYPE_NAME.get(self.mission_type, 'list')} item {seq} with "
+                f"altitude (z) {item.z}, which is not a number; the download was stopped.", kind="invalid"))
+            return
+        self._received[seq] = item
         answered = self._outstanding.pop(seq)
         for lost in [s for s, order in self._outstanding.items() if order < answered]:
             self._request(lost)

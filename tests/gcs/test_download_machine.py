@@ -2,7 +2,7 @@ import pytest
 
 from gcs.transfer.base import POSSIBLY_STALE, TransferConfig
 from gcs.transfer.download import Download, Step
-from gcs.transfer.results import RESULT_NAME
+from gcs.transfer.results import MISSION_OPERATION_CANCELLED, RESULT_NAME
 from tests.gcs.fakes import Harness, ack, count, item_msg, items, run_out, types
 
 MISSION = items(5)
@@ -106,3 +106,16 @@ def test_fence_download_ignores_mission_traffic():
     h.take()
     assert h.feed(count(3, mission_type=0)) == []
     assert [m.mission_type for m in h.feed(count(1, mission_type=1))] == [1]
+
+
+@pytest.mark.parametrize("z", [float("nan"), float("inf")])
+def test_an_item_with_no_altitude_stops_the_download_as_it_arrives(z):
+    from dataclasses import replace
+
+    h = Harness(Download)
+    h.feed(count(5))
+    h.feed(item_msg(MISSION[0]))
+    sent = h.feed(item_msg(replace(MISSION[1], z=z)))
+    assert types(sent) == ["MISSION_ACK"] and sent[0].type == MISSION_OPERATION_CANCELLED
+    assert h.op.finished and h.op.error.kind == "invalid"
+    assert "mission item 1 with altitude (z)" in str(h.op.error) and "not a number" in str(h.op.error)
