@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import pytest
 
 from gcs.cli import build_parser, main
@@ -41,3 +43,14 @@ def test_a_time_limit_that_is_not_a_positive_number_is_refused(tmp_path, capsys,
         main(["plan", "any.toml", "--out", str(tmp_path / "p.json"), "--time-limit", value])
     said = capsys.readouterr().err
     assert f"argument --time-limit: {value} must be a finite number of seconds above 0" in said
+
+
+def test_plan_writes_both_files_or_neither(tmp_path, capsys):
+    out = tmp_path / "p.json"
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "thesis_fig4_1.toml"
+    code = main(["plan", str(scenario), "--out", str(out), "--plot", str(blocked / "p.png"),
+                 "--time-limit", "2", "--quiet"])
+    assert code != 0 and not out.exists() and list(tmp_path.iterdir()) == [blocked]
+    assert f"cannot write {blocked / 'p.png'}: the folder {blocked} does not exist" in capsys.readouterr().err

@@ -7,6 +7,7 @@ exits non-zero with a sentence when the plan is infeasible, missing or unsafe.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -32,23 +33,51 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run_plan(args: argparse.Namespace) -> int:
     scenario = read_scenario(args.scenario)
+    outputs = [args.out] + ([args.plot] if args.plot else [])
+    for path in outputs:  # before minutes of planning, not after
+        writable(path)
     line = None if args.quiet else _Line()
     try:
         plan = plan_scenario(scenario, time_limit=args.time_limit, progress=line)
     finally:
         if line is not None:
             line.done()
-    write(plan, args.out)
-    if args.plot:
-        _plot(plan, scenario.problem, args.plot)
+    # Both files or neither: each is written beside its target, then both are moved into place.
+    staged = [_staging(path) for path in outputs]
+    try:
+        _write(staged[0], plan.to_json() + "\n", args.out)
+        if args.plot:
+            try:
+                _plot(plan, scenario.problem, staged[1])
+            except OSError as exc:
+                why = exc.strerror or exc
+                raise GcsError(f"cannot write {args.plot}: {why}; nothing was written.") from exc
+        for tmp, path in zip(staged, outputs, strict=True):
+            tmp.replace(path)
+    finally:
+        for tmp in staged:
+            tmp.unlink(missing_ok=True)
     return verdict(plan)
 
 
-def write(plan: Plan, out: Path) -> None:
+def writable(path: Path) -> None:
+    """GcsError unless a file can be created at `path` (its folder exists and takes new files)."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise GcsError(f"cannot write {path}: the folder {folder} does not exist.")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise GcsError(f"cannot write {path}: the folder {folder} does not take new files.")
+
+
+def _staging(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp{path.suffix}")
+
+
+def _write(tmp: Path, text: str, shown: Path) -> None:
     try:
-        out.write_text(plan.to_json() + "\n", encoding="utf-8")
+        tmp.write_text(text, encoding="utf-8")
     except OSError as exc:
-        raise GcsError(f"cannot write {out}: {exc.strerror}.") from exc
+        raise GcsError(f"cannot write {shown}: {exc.strerror}; nothing was written.") from exc
 
 
 def verdict(plan: Plan) -> int:

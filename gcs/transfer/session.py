@@ -150,10 +150,17 @@ class TransactionalUpload:
                     f"Nothing was changed on the {self.vehicle_name}: its current "
                     f"{MISSION_TYPE_NAME[mission_type]} could not be read for a backup ({exc})", report,
                 ) from exc
-        self.state_dir.mkdir(parents=True, exist_ok=True)
         stamp = time.strftime("%Y%m%d-%H%M%S")
         path = self.state_dir / f"backup-{stamp}-{time.monotonic_ns() % 1000000:06d}.waypoints"
-        report.backup_files = write_mission_file(path, _as_set(backup))
+        try:
+            self.state_dir.mkdir(parents=True, exist_ok=True)
+            report.backup_files = write_mission_file(path, _as_set(backup))
+        except OSError as exc:
+            # Without a backup on disk a failed upload could not be undone: send nothing.
+            raise UploadNotVerified(
+                f"Nothing was changed on the {self.vehicle_name}: its backup could not be saved in "
+                f"{self.state_dir} ({exc.strerror or exc}); give a writable --state-dir.", report,
+            ) from exc
         self._say(f"Backup of the {self.vehicle_name}'s mission saved to {report.backup_files[0]}.")
         return backup
 

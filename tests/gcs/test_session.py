@@ -340,3 +340,13 @@ def test_a_fault_of_ours_mid_upload_restores_at_once_and_says_so(tmp_path):
     assert "OverflowError" in message and "previous mission (4 items, restored and verified)" in message
     assert caught.value.report.attempts == 1  # not sent again: it would break the same way
     assert vehicle.store[0] == OLD
+
+
+def test_a_state_dir_that_cannot_hold_the_backup_changes_nothing(tmp_path):
+    vehicle = FakeVehicle(old=OLD)
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    with pytest.raises(UploadNotVerified) as caught:
+        TransactionalUpload(vehicle, state_dir=blocked / "state").run(NEW)
+    assert "Nothing was changed" in str(caught.value) and "writable --state-dir" in str(caught.value)
+    assert vehicle.store[0] == OLD and not [e for e in vehicle.log if e[0] == "upload"]
