@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from planning.problem import Problem
+from planning.radar_spec import RadarSpec, RadarSpecError, parse_radar
 from planning.scenario import field_error, load_scenario_tables, problem_from_tables
 from planning.search.spec import SearchSpec, SearchSpecError, parse_search
 
@@ -19,6 +20,7 @@ from planning.search.spec import SearchSpec, SearchSpecError, parse_search
 class ScenarioSpec:
     problem: Problem
     search: SearchSpec | None = None  # a [search] table: the search planner flies it
+    radar: RadarSpec | None = None  # a [radar] table: the simulator's sensor
     tables: dict[str, Any] = field(default_factory=dict)  # the TOML as parsed
     source: str = "<scenario>"  # the file it came from, for messages
 
@@ -34,4 +36,10 @@ def parse_scenario(text: str, source: str = "<scenario>") -> ScenarioSpec:
             search = parse_search(tables["search"])
         except SearchSpecError as exc:
             raise field_error(text, source, "search", exc.field or None, exc.message) from exc
-    return ScenarioSpec(problem=problem, search=search, tables=tables, source=source)
+    radar = None
+    if "radar" in tables:
+        try:
+            radar = parse_radar(tables["radar"])
+        except RadarSpecError as exc:
+            raise field_error(text, source, "radar", exc.field or None, exc.message) from exc
+    return ScenarioSpec(problem=problem, search=search, radar=radar, tables=tables, source=source)

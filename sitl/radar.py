@@ -28,7 +28,6 @@ A receiver rebuilds the contact as the square centre (x, y), half size min_dista
 
 from __future__ import annotations
 
-import math
 import random
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,21 +37,15 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mav
 from shapely.geometry import Point, Polygon
 
+from planning.radar_spec import RadarSpec, RadarSpecError, parse_radar
 from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
-
-_RADAR_KEYS = {"range", "rate_hz", "noise_m", "miss_rate"}
 
 
 class WorldError(ValueError):
     """The world file is wrong; the message names the file and field."""
 
 
-@dataclass(frozen=True)
-class RadarSettings:
-    range_m: float = 130.0
-    rate_hz: float = 1.0
-    noise_m: float = 0.0
-    miss_rate: float = 0.0
+RadarSettings = RadarSpec  # the world file's [radar], as planning/radar_spec.py reads it
 
 
 @dataclass(frozen=True)
@@ -63,32 +56,11 @@ class WorldObstacle:
     half_extent: float
 
 
-def _settings(source: str, table: dict[str, Any]) -> RadarSettings:
-    unknown = set(table) - _RADAR_KEYS
-    if unknown:
-        raise WorldError(
-            f"{source}: [radar] has unknown key {sorted(unknown)[0]!r} "
-            f"(expected {', '.join(sorted(_RADAR_KEYS))})"
-        )
-    values = {}
-    for key, attr, lo, hi in (
-        ("range", "range_m", 0.0, math.inf),
-        ("rate_hz", "rate_hz", 0.0, math.inf),
-        ("noise_m", "noise_m", 0.0, math.inf),
-        ("miss_rate", "miss_rate", 0.0, 1.0),
-    ):
-        if key not in table:
-            continue
-        v = table[key]
-        if (
-            isinstance(v, bool)
-            or not isinstance(v, int | float)
-            or not lo <= v <= hi
-            or (key in ("range", "rate_hz") and v <= 0)
-        ):
-            raise WorldError(f"{source}: [radar] {key} must be a number in [{lo}, {hi}], not {v!r}")
-        values[attr] = float(v)
-    return RadarSettings(**values)
+def _settings(source: str, table: Any) -> RadarSettings:
+    try:
+        return parse_radar(table)
+    except RadarSpecError as exc:
+        raise WorldError(f"{source}: {exc}") from exc
 
 
 class Radar:
@@ -120,8 +92,6 @@ class Radar:
         except ScenarioError as exc:
             raise WorldError(str(exc)) from exc
         radar_table = tables.get("radar", {})
-        if not isinstance(radar_table, dict):
-            raise WorldError(f"{p}: [radar] must be a table")
         obstacles = []
         for i, ob in enumerate(problem.obstacles):
             shape = Polygon(ob.polygon)

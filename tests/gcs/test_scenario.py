@@ -76,3 +76,18 @@ def test_plan_and_upload_and_fly_use_a_scenario_already_read(tmp_path):
     with pytest.raises(FlightError, match="Live re-planning of search patterns is not built yet"):
         fly(gone, connect=None, options=FlyOptions(replan=True), log=EventLog(None),
             timeout_s=1.0, state_dir=tmp_path, scenario=spiral)
+
+
+@pytest.mark.parametrize(("entry", "said"), [('foo = "bar"', "unknown key 'foo'"),
+                                             ("range = -5.0", "range must be a number above 0")])
+def test_a_bad_radar_table_is_refused_by_plan_as_by_the_simulator(tmp_path, entry, said):
+    from sitl.radar import Radar, WorldError
+
+    text = (SCENARIOS / "thesis_fig4_1.toml").read_text() + f"\n[radar]\n{entry}\n"
+    bad = tmp_path / "r.toml"
+    bad.write_text(text)
+    line = len(text.splitlines())
+    with pytest.raises(GcsError, match=rf"r\.toml:{line}: radar\..*{said}"):
+        read_scenario(bad)
+    with pytest.raises(WorldError, match=said):
+        Radar.from_file(bad)
