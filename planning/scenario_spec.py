@@ -30,16 +30,13 @@ def parse_scenario(text: str, source: str = "<scenario>") -> ScenarioSpec:
     field (`source:line: table[index].field: message`)."""
     tables = load_scenario_tables(text, source)
     problem = problem_from_tables(tables, text=text, source=source)
-    search = None
-    if "search" in tables:
-        try:
-            search = parse_search(tables["search"])
-        except SearchSpecError as exc:
-            raise field_error(text, source, "search", exc.field or None, exc.message) from exc
-    radar = None
-    if "radar" in tables:
-        try:
-            radar = parse_radar(tables["radar"])
-        except RadarSpecError as exc:
-            raise field_error(text, source, "radar", exc.field or None, exc.message) from exc
+    parsed: dict[str, Any] = {}
+    readers = (("search", parse_search, SearchSpecError), ("radar", parse_radar, RadarSpecError))
+    for name, parse, error in readers:
+        if name in tables:
+            try:
+                parsed[name] = parse(tables[name])
+            except error as exc:
+                raise field_error(text, source, name, exc.field or None, exc.message) from exc
+    search, radar = parsed.get("search"), parsed.get("radar")
     return ScenarioSpec(problem=problem, search=search, radar=radar, tables=tables, source=source)
