@@ -79,8 +79,14 @@ class _Where:
                 if index is None or seen == index:
                     start = n
                     break
+        if start is None and index is None:
+            # an array of tables ([[wayponit]]) named where a table is expected, or a key
+            first = re.compile(r"^\s*\[\[\s*" + re.escape(table) + r"\s*\]\]")
+            start = next((n for n, line in enumerate(self.lines) if first.match(line)), None)
+            if start is None:
+                return self._top_level_line(table)
         if start is None:
-            return self._top_level_line(table) if index is None else None
+            return None
         if key is None:
             return start + 1
         key_re = re.compile(r"^\s*" + re.escape(key) + r"\s*=")

@@ -91,3 +91,12 @@ def test_a_bad_radar_table_is_refused_by_plan_as_by_the_simulator(tmp_path, entr
         read_scenario(bad)
     with pytest.raises(WorldError, match=said):
         Radar.from_file(bad)
+
+
+def test_a_misspelt_array_of_tables_is_named_with_its_line(tmp_path):
+    text = (SCENARIOS / "thesis_fig4_1.toml").read_text() + "\n[[wayponit]]\nat = [1.0, 2.0]\n"
+    bad = tmp_path / "w.toml"
+    bad.write_text(text)
+    line = text.splitlines().index("[[wayponit]]") + 1
+    with pytest.raises(GcsError, match=rf"w\.toml:{line}: wayponit: unknown table or key"):
+        read_scenario(bad)
