@@ -99,6 +99,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_export)
 
 
+def _plan_only_options(args: argparse.Namespace) -> list[tuple[str, object, object]]:
+    """(flag, given, default) of the options that only a plan-to-mission conversion uses."""
+    return [("--altitude", args.altitude, None), ("--takeoff-alt", args.takeoff_alt, None),
+            ("--terrain", args.terrain, False), ("--end", args.end, "auto"),
+            ("--loiter-turns", args.loiter_turns, None), ("--loiter-time", args.loiter_time, None),
+            ("--no-thin", args.no_thin, False), ("--uav", args.uav, None),
+            ("--time-limit", args.time_limit, None)]
+
+
 def run_export(args: argparse.Namespace) -> int:
     fmt = args.format or _SUFFIX_FORMAT.get(args.out.suffix.lower())
     if fmt is None:
@@ -108,6 +117,11 @@ def run_export(args: argparse.Namespace) -> int:
         raise GcsError(f"a {fmt} file must be named *{FORMATS[fmt]} (other tools go by the suffix), "
                        f"not {args.out.name}.")
     if args.source.suffix.lower() in SUFFIXES:
+        ignored = [flag for flag, value, default in _plan_only_options(args) if value != default]
+        if ignored:
+            raise GcsError(f"{', '.join(ignored)} shape a mission made from a plan; {args.source.name} is a "
+                           "mission file already, converted as it is. Nothing was written; leave "
+                           f"{'them' if len(ignored) > 1 else 'it'} out, or export the plan or scenario.")
         return _convert_file(args.source, args.out, fmt)
     plan = _load(args)
     _check_plan(plan, args.allow_unsafe)

@@ -253,3 +253,15 @@ def test_exported_waypoints_are_accepted_within_the_planners_tolerance(tmp_path)
     assert max(i.param2 for i in raw if i.command == 16) > 3.0  # half a step's travel, as converted
     assert [(i.command, i.x, i.y, i.z) for i in back] == [(i.command, i.x, i.y, i.z) for i in raw]
     assert all(0 < i.param2 <= 3.0 for i in back[1:] if i.command == 16)
+
+
+def test_plan_only_options_on_a_mission_file_are_refused_not_ignored(plan_json, tmp_path, capsys):
+    mission = tmp_path / "m.waypoints"
+    assert main(["export", str(plan_json), "--out", str(mission)]) == 0
+    capsys.readouterr()
+    out = tmp_path / "again.plan"
+    assert main(["export", str(mission), "--out", str(out), "--altitude", "50", "--no-thin"]) != 0
+    err = capsys.readouterr().err
+    assert "--altitude, --no-thin shape a mission made from a plan" in err and "Nothing was written" in err
+    assert not out.exists()
+    assert main(["export", str(mission), "--out", str(out)]) == 0 and out.exists()
