@@ -62,12 +62,32 @@ def write_mission_file(
     else:
         raise MissionFileError(f"unknown mission file type {suffix!r}; expected one of {', '.join(SUFFIXES)}",
                                field="suffix", source=str(path))
-    for target, text in written:
-        write_text_atomic(target, text)
+    # All files or none: every one is staged beside its target before any is moved into place.
+    staged: list[tuple[str, Path]] = []
+    try:
+        for target, text in written:
+            staged.append((_stage(target, text), target))
+        for tmp, target in staged:
+            os.replace(tmp, target)
+    except BaseException:
+        for tmp, _target in staged:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        raise
     return [target for target, _ in written]
 
 
 def write_text_atomic(path: Path, text: str) -> None:
+    tmp = _stage(path, text)
+    try:
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def _stage(path: Path, text: str) -> str:
+    """`text` in a temporary file beside `path` (same folder, so the rename is atomic)."""
     fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
@@ -76,10 +96,10 @@ def write_text_atomic(path: Path, text: str) -> None:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)
         raise
+    return tmp
 
 
 def _read_wpl_set(path: Path) -> MissionSet:

@@ -110,3 +110,18 @@ def test_written_mission_files_get_the_usual_mode_not_a_private_one(tmp_path):
         assert target.read_text() == "QGC WPL 110\n"
     finally:
         os.umask(umask)
+
+
+def test_a_mission_set_is_written_whole_or_not_at_all(tmp_path):
+    """A side file that cannot be written leaves none of the set behind (issue 15: a download
+    of --type all left half the set on disk). Here the fence file's temporary name is past the
+    255-byte name limit while the mission's is not."""
+    from missions.formats import write_mission_file
+    from missions.items import MissionSet
+    from sitl.sample_missions import rally_points, square_fence, survey_mission
+
+    target = tmp_path / ("a" * 230 + ".waypoints")  # 240 bytes: its temporary name fits, the fence's not
+    with pytest.raises(OSError):
+        write_mission_file(target, MissionSet(mission=survey_mission(5), fence=square_fence(),
+                                              rally=rally_points(1)))
+    assert list(tmp_path.iterdir()) == []  # neither the mission nor any temporary file
