@@ -3,6 +3,7 @@ without our own transfer code in the way (the storage-table and conformance test
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 from pymavlink import mavutil
@@ -59,7 +60,23 @@ class RawLink:
             wanted = self.acked_id.get(mission_type)
             if wanted is None or listed_id == wanted:
                 break
+            self.drain(0.05)  # the vehicle's stream keeps coming meanwhile: read it, do not sleep
         return items
+
+    def download_expecting(self, commands: list[int], mission_type: int = 0) -> list[RawItem]:
+        """A download read again while its commands are not `commands`: under load PX4 was seen to
+        name the new list's id in MISSION_COUNT and still answer an item of the previous list."""
+        for _ in range(SETTLE_READS):
+            items = self.download(mission_type)
+            if [i.command for i in items] == commands:
+                break
+            self.drain(0.05)
+        return items
+
+    def drain(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self.link.recv_match(blocking=True, timeout=left)
 
     def _download_once(self, mission_type: int) -> tuple[list[RawItem], int | None]:
         self.link.mav.mission_request_list_send(self.sysid, self.compid, mission_type)

@@ -66,7 +66,7 @@ def _mismatches(sent: RawItem, got: RawItem, autopilot: str) -> list[str]:
 
 def _roundtrip(link: RawLink, items: list[RawItem], mission_type: int = 0) -> list[RawItem]:
     assert link.upload(items, mission_type) == MISSION_ACCEPTED, [i.command for i in items]
-    return link.download(mission_type)
+    return link.download_expecting([i.command for i in items], mission_type)
 
 
 @pytest.mark.parametrize("values", VALUES, ids=["fractions", "past-uint", "ordinary"])
