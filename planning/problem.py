@@ -22,6 +22,9 @@ CORNER_CUTTING = ("inter_sample", "margin")
 OBSTACLE_KINDS = ("obstacle", "no_fly")
 
 
+MAX_POLYGON_SIDES = 64  # M in (3.54)-(3.55); cos(pi / 64) = 0.9988
+
+
 class ProblemError(ValueError):
     """A problem field is invalid; the message starts with the field's name."""
 
@@ -67,8 +70,9 @@ class Vehicle:
         if _finite("vehicle.v_min", self.v_min) < 0 or self.v_min >= self.v_max:
             raise ProblemError("vehicle.v_min", "must be >= 0 and below v_max")
         if isinstance(self.polygon_sides, bool) or not isinstance(self.polygon_sides, int) \
-                or self.polygon_sides < 4:
-            raise ProblemError("vehicle.polygon_sides", "must be an integer >= 4")
+                or not 4 <= self.polygon_sides <= MAX_POLYGON_SIDES:
+            raise ProblemError("vehicle.polygon_sides", f"must be an integer from 4 to {MAX_POLYGON_SIDES} "
+                               "(64 sides are within 0.12 % of the circle; more only grow the model)")
         if _finite("vehicle.altitude", self.altitude) <= 0:
             # the mission flies this far above home: at or below it is into the ground
             raise ProblemError("vehicle.altitude", "must be above 0 m (metres above home); at or below "

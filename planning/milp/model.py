@@ -11,7 +11,7 @@ from planning.milp.builder import ModelBuilder
 from planning.milp.geometry import Piece, pieces
 from planning.milp.options import Formulation
 from planning.milp.reach import UavReach, axis_range, uav_reach
-from planning.problem import Problem
+from planning.problem import Problem, ProblemError
 
 THESIS_BIG_M = 1000.0
 
@@ -148,5 +148,19 @@ def build(problem: Problem, n_steps: int, formulation: Formulation, *, with_cuts
     return m
 
 
+# Steps per UAV the MILP is built with at most: the thesis's horizons are 20-100 steps, and a model
+# past this size takes gigabytes and minutes before the solver even starts.
+MAX_STEPS = 1000
+
+
 def horizon_steps(problem: Problem, seconds: float) -> int:
-    return max(1, int(math.ceil(seconds / problem.planner.dt - 1e-9)))
+    """Steps of `seconds` at the planner's dt; ProblemError beyond MAX_STEPS (checked before any
+    model is built, so a tiny dt or a huge horizon fails at once with a sentence)."""
+    dt = problem.planner.dt
+    steps = seconds / dt
+    if not steps <= MAX_STEPS:
+        given = "planner.horizon" if problem.planner.horizon is not None else "planner.dt"
+        raise ProblemError(given, f"a horizon of {seconds:g} s at dt = {dt:g} s is {steps:.3g} steps; the "
+                           f"MILP is built with at most {MAX_STEPS} steps per UAV: raise dt or shorten "
+                           "the horizon")
+    return max(1, int(math.ceil(steps - 1e-9)))

@@ -1,5 +1,6 @@
 """Scenario files as the gcs commands read and plan them: one reader, errors worded for the operator."""
 
+import re
 from pathlib import Path
 
 import pytest
@@ -100,3 +101,26 @@ def test_a_misspelt_array_of_tables_is_named_with_its_line(tmp_path):
     line = text.splitlines().index("[[wayponit]]") + 1
     with pytest.raises(GcsError, match=rf"w\.toml:{line}: wayponit: unknown table or key"):
         read_scenario(bad)
+
+
+@pytest.mark.parametrize(("old", "new", "said"), [
+    ("dt = 3.0", "dt = 0.001", "planner.horizon: a horizon of 150 s at dt = 0.001 s is 1.5e+05 steps"),
+    ("horizon = 150.0", "horizon = 1000000.0", "planner.horizon: a horizon of 1e+06 s at dt = 3 s"),
+])
+def test_a_model_too_large_to_build_is_refused_before_building(tmp_path, old, new, said):
+    text = (SCENARIOS / "thesis_fig4_1.toml").read_text()
+    assert old in text
+    big = tmp_path / "big.toml"
+    big.write_text(text.replace(old, new))
+    scenario = read_scenario(big)
+    with pytest.raises(GcsError, match=re.escape(said) + r".*at most 1000 steps per UAV"):
+        plan_scenario(scenario, time_limit=5.0)
+
+
+def test_a_polygon_of_100000_sides_is_refused_when_read(tmp_path):
+    text = (SCENARIOS / "thesis_fig4_1.toml").read_text()
+    text = text.replace("polygon_sides = 10", "polygon_sides = 100000")
+    big = tmp_path / "sides.toml"
+    big.write_text(text)
+    with pytest.raises(GcsError, match=r"vehicle\.polygon_sides: must be an integer from 4 to 64"):
+        read_scenario(big)
