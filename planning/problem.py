@@ -23,6 +23,11 @@ OBSTACLE_KINDS = ("obstacle", "no_fly")
 
 
 MAX_POLYGON_SIDES = 64  # M in (3.54)-(3.55); cos(pi / 64) = 0.9988
+# The local frame is flat (north, east of home): beyond this its error and the models' sizes grow
+# past use, and a fixed-wing UAV is no faster than sound.
+MAX_FROM_HOME_M = 100_000.0
+MAX_SPEED = 340.0
+MAX_ACCELERATION = 1000.0  # m/s^2, about 100 g: f_max / mass beyond it is a typo, not an airframe
 
 
 class ProblemError(ValueError):
@@ -47,9 +52,16 @@ def _positive(name: str, value: object) -> float:
 
 
 def _vector(name: str, value: object, n: int) -> tuple[float, ...]:
+    """A position (x, y) or a state (x, y, vx, vy), within MAX_FROM_HOME_M and MAX_SPEED."""
     if not isinstance(value, tuple | list) or len(value) != n:
         raise ProblemError(name, f"must be a list of {n} numbers")
-    return tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(value))
+    out = tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(value))
+    for i, v in enumerate(out):
+        limit, what = (MAX_FROM_HOME_M, "m from home") if i < 2 else (MAX_SPEED, "m/s")
+        if abs(v) > limit:
+            raise ProblemError(f"{name}[{i}]", f"{v:g} is beyond {limit:g} {what}: plans are made in a flat "
+                               f"frame around home, for a vehicle no faster than {MAX_SPEED:g} m/s")
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -67,6 +79,12 @@ class Vehicle:
         _positive("vehicle.mass", self.mass)
         _positive("vehicle.v_max", self.v_max)
         _positive("vehicle.f_max", self.f_max)
+        if self.v_max > MAX_SPEED:
+            raise ProblemError("vehicle.v_max", f"must be at most {MAX_SPEED:g} m/s (the speed of sound)")
+        accel = self.f_max / self.mass
+        if not accel <= MAX_ACCELERATION:
+            raise ProblemError("vehicle.f_max", f"f_max / mass = {accel:.3g} m/s^2 is beyond "
+                               f"{MAX_ACCELERATION:g} m/s^2 (about 100 g); check f_max and mass")
         if _finite("vehicle.v_min", self.v_min) < 0 or self.v_min >= self.v_max:
             raise ProblemError("vehicle.v_min", "must be >= 0 and below v_max")
         if isinstance(self.polygon_sides, bool) or not isinstance(self.polygon_sides, int) \

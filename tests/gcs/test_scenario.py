@@ -124,3 +124,18 @@ def test_a_polygon_of_100000_sides_is_refused_when_read(tmp_path):
     big.write_text(text)
     with pytest.raises(GcsError, match=r"vehicle\.polygon_sides: must be an integer from 4 to 64"):
         read_scenario(big)
+
+
+@pytest.mark.parametrize(("old", "new", "said"), [
+    ("at = [400.0, 100.0]", "lat_lon = [-67.28, -165.6]", r"waypoint\[0\]\.lat_lon: lies 20015 km from home"),
+    ("at = [400.0, 100.0]", "at = [1e308, 100.0]", r"waypoint\[0\]\.at: .*beyond 100000 m from home"),
+    ("f_max = 1.5", "f_max = 1e308", r"vehicle\.f_max: f_max / mass = .* is beyond 1000 m/s\^2"),
+    ("mass = 2.8", "mass = 1e-308", r"vehicle\.f_max: f_max / mass = .* is beyond 1000 m/s\^2"),
+])
+def test_positions_and_limits_past_what_a_flat_frame_and_a_uav_allow_are_refused(tmp_path, old, new, said):
+    text = (SCENARIOS / "thesis_fig4_1.toml").read_text()
+    assert old in text
+    bad = tmp_path / "far.toml"
+    bad.write_text(text.replace(old, new, 1))
+    with pytest.raises(GcsError, match=said):
+        read_scenario(bad)
