@@ -172,6 +172,11 @@ def problem_from_tables(tables: dict[str, Any], *, text: str = "", source: str =
     uavs = []
     for i, t in enumerate(_array(w, tables, "uav", required=True)):
         _check_keys(w, "uav", i, t, _UAV_KEYS)
+        # which vehicle flies it: not the planners' business, but checked here so that a wrong
+        # value is named with its line by `gcs plan`, not found later by `gcs fly`
+        _string(w, "uav", i, t, "connect")
+        if "sysid" in t and not 1 <= _integer(w, "uav", i, t, "sysid") <= 255:
+            raise w.error("uav", i, "sysid", "must be a MAVLink system id, 1 to 255")
         name = _string(w, "uav", i, t, "name", default=f"uav{i + 1}")
         kw: dict[str, Any] = {"name": name, "start": _vec(w, "uav", i, t, "start", 4, required=True)}
         if "final" in t:

@@ -79,6 +79,9 @@ def parse_document(text: str) -> QgcPlan:
         root = loads_with_lines(text)
     except json.JSONDecodeError as exc:
         raise MissionFileError(f"not JSON: {exc.msg}", line=exc.lineno, field="json") from None
+    except RecursionError:
+        # a .plan is four levels deep; tens of thousands of nested brackets are not one
+        raise MissionFileError("nested too deeply to be a .plan file", line=1, field="json") from None
     top = _Obj(root, "")
     if top.get("fileType", str) != "Plan":
         raise top.error("fileType", 'must be "Plan"')

@@ -139,3 +139,15 @@ def test_positions_and_limits_past_what_a_flat_frame_and_a_uav_allow_are_refused
     bad.write_text(text.replace(old, new, 1))
     with pytest.raises(GcsError, match=said):
         read_scenario(bad)
+
+
+@pytest.mark.parametrize(("entry", "said"), [('sysid = "abc"', r"uav\[0\]\.sysid: must be an integer"),
+                                             ("sysid = 300", r"uav\[0\]\.sysid: must be a MAVLink system id"),
+                                             ("connect = 5", r"uav\[0\]\.connect: must be a string")])
+def test_which_vehicle_flies_a_uav_is_checked_when_read(tmp_path, entry, said):
+    text = (SCENARIOS / "thesis_fig4_1.toml").read_text().replace('name = "uav1"', f'name = "uav1"\n{entry}')
+    bad = tmp_path / "v.toml"
+    bad.write_text(text)
+    line = text.splitlines().index(entry) + 1
+    with pytest.raises(GcsError, match=rf"v\.toml:{line}: {said}"):
+        read_scenario(bad)

@@ -243,3 +243,8 @@ def test_corrupted_files_raise_the_typed_error_with_line_and_field(seed):
             for item in items:
                 assert math.isfinite(item.z) and -2**31 <= item.x < 2**31 and -2**31 <= item.y < 2**31
                 MissionItem.from_raw(item)
+
+
+def test_a_plan_nested_a_hundred_thousand_deep_is_a_sentence_not_a_recursion_error():
+    err = _error(qgc_plan.parse, "[" * 100_000 + "]" * 100_000)
+    assert err.field == "json" and "nested too deeply" in str(err)
