@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+STORE_MAX_ITEMS = 5000  # what the simulated mission store holds; a larger MISSION_COUNT gets NO_SPACE
+
 
 @dataclass(frozen=True, kw_only=True)
 class SitlConfig:
@@ -47,8 +49,9 @@ class SitlConfig:
             raise ValueError(f"write_mode must be 'in-place' or 'atomic', not {self.write_mode!r}")
         if not 1 <= self.sysid <= 255:
             raise ValueError(f"sysid must be between 1 and 255, not {self.sysid}")
-        if self.preload != 0 and self.preload < 3:
-            raise ValueError(f"preload must be 0 or a mission of at least 3 items, not {self.preload}")
+        if self.preload != 0 and not 3 <= self.preload <= STORE_MAX_ITEMS:
+            raise ValueError(f"preload must be 0 or a mission of 3 to {STORE_MAX_ITEMS} items, "
+                             f"not {self.preload}")
         if self.speedup <= 0:
             raise ValueError(f"speedup must be > 0, not {self.speedup}")
         if len(self.home) != 3 or abs(self.home[0]) > 90 or abs(self.home[1]) > 180:

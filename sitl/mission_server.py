@@ -32,6 +32,7 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, RawItem
+from sitl.config import STORE_MAX_ITEMS
 from sitl.mission_store import ACCEPTED, ERROR, ArduPilotStore, Px4Store, f32, px4_reply_frame
 
 MISSION_TYPES = (MISSION_TYPE_MISSION, MISSION_TYPE_FENCE, MISSION_TYPE_RALLY)
@@ -68,8 +69,8 @@ class ProtocolTiming:
 
 
 # A MISSION_COUNT above max_items gets NO_SPACE; the real limit depends on the board's storage.
-ARDUPILOT_TIMING = ProtocolTiming(request_resend_s=1.0, upload_timeout_s=8.0, max_items=5000)
-PX4_TIMING = ProtocolTiming(request_resend_s=0.25, upload_timeout_s=5.0, max_items=5000)
+ARDUPILOT_TIMING = ProtocolTiming(request_resend_s=1.0, upload_timeout_s=8.0, max_items=STORE_MAX_ITEMS)
+PX4_TIMING = ProtocolTiming(request_resend_s=0.25, upload_timeout_s=5.0, max_items=STORE_MAX_ITEMS)
 HOME_REWRITE_S = 1.0  # ArduPilot: CLEAR_ALL to home written back as item 0
 
 

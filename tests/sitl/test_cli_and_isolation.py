@@ -76,6 +76,12 @@ def test_bad_value_is_reported_without_traceback(capsys):
     assert "loss must be a probability" in capsys.readouterr().err
 
 
+def test_a_preload_past_what_the_store_holds_is_refused(capsys):
+    # 100000 items used to kill the loop on the first download (MISSION_COUNT is a uint16)
+    assert run(parse("--preload", "100000")) == 2
+    assert "preload must be 0 or a mission of 3 to 5000 items, not 100000" in capsys.readouterr().err
+
+
 def test_bad_listen_port_is_a_sentence_not_a_traceback(capsys):
     assert run(parse("--listen", "tcpin:127.0.0.1:99999")) == 2
     err = capsys.readouterr().err
