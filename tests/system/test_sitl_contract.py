@@ -138,5 +138,5 @@ def test_preloaded_survey_reads_back_at_boot(autopilot):
     want = survey_mission(12, lat=sim.home[0], lon=sim.home[1])
     assert len(got) == 12 and [g.command for g in got] == [w.command for w in want]
     assert [(g.x, g.y) for g in got[1:]] == [(w.x, w.y) for w in want[1:]]
-    with pytest.raises(ValueError, match="preload must be 0 or a mission of at least 3 items"):
+    with pytest.raises(ValueError, match="preload must be 0 or a mission of 3 to 5000 items, not 2"):
         config(preload=2)
