@@ -27,7 +27,7 @@ def read_scenario(path: str | Path) -> ScenarioSpec:
     except OSError as exc:
         raise GcsError(f"cannot read the scenario file {p}: {exc.strerror or exc}.") from None
     except UnicodeDecodeError as exc:
-        line = p.read_bytes()[:exc.start].count(b"\n") + 1
+        line = exc.object[:exc.start].count(b"\n") + 1
         raise GcsError(f"{p}: line {line} is not UTF-8 text (byte {exc.object[exc.start]:#04x}); "
                        "a scenario is a TOML file in UTF-8.") from None
     try:

@@ -18,8 +18,8 @@ from missions.items import MISSION_TYPE_MISSION, RawItem
 from sitl.mission_server import MissionServer, Peer, Send
 from sitl.vehicle import MISSION_ACTIVE, MISSION_NO_MISSION, MODES, Vehicle
 
-BROADCAST = -1
-DO_LAND_START = 189  # Send.link for "every connection"
+BROADCAST = -1  # Send.link for "every connection"
+DO_LAND_START = 189
 
 # PX4 encodes its modes as main_mode << 16 | sub_mode << 24 (px4_custom_mode.h).
 PX4_MODES = {
