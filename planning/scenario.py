@@ -26,6 +26,7 @@ import tomllib
 from typing import Any
 
 import pymap3d
+from pymap3d.haversine import anglesep
 
 from planning.plan import Home
 from planning.problem import (
@@ -39,6 +40,8 @@ from planning.problem import (
     Vehicle,
     Waypoint,
 )
+
+EARTH_RADIUS_M = 6_371_008.8  # mean: enough to tell 100 km from home from the antipode
 
 # Tables other planners own; this loader passes them through untouched.
 FOREIGN_TABLES = ("search", "radar")  # [radar]: the simulator's sensor and the flight's re-planning
@@ -231,21 +234,13 @@ class _Geo:
         lat, lon = lat_lon
         if not (-90 <= lat <= 90 and -180 <= lon <= 180):
             raise w.error(table, index, key, "latitude must be in [-90, 90] and longitude in [-180, 180]")
-        away = _great_circle_m(self.home.lat, self.home.lon, lat, lon)
+        away = EARTH_RADIUS_M * math.radians(anglesep(self.home.lon, self.home.lat, lon, lat))
         if away > MAX_FROM_HOME_M:
             # far points fold back into the flat frame (the antipode lands 30 km from home)
             raise w.error(table, index, key, f"lies {away / 1000:.0f} km from home; positions are planned "
                           f"in a flat frame around home and must lie within {MAX_FROM_HOME_M / 1000:.0f} km")
         n, e, _ = pymap3d.geodetic2ned(lat, lon, self.home.alt, self.home.lat, self.home.lon, self.home.alt)
         return (float(n), float(e))
-
-
-def _great_circle_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
-    """Haversine distance on a sphere of the Earth's mean radius: enough to tell 100 km from 10 000."""
-    p1, p2 = math.radians(lat1), math.radians(lat2)
-    dlon = math.radians(lon2 - lon1)
-    h = math.sin((p2 - p1) / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dlon / 2) ** 2
-    return 2 * 6_371_008.8 * math.asin(min(1.0, math.sqrt(h)))
 
 
 def _obstacle(w: _Where, geo: _Geo, i: int, t: dict[str, Any]) -> Obstacle:
