@@ -17,6 +17,8 @@ from __future__ import annotations
 import json
 import math
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
@@ -31,6 +33,8 @@ from gcs.pipeline import FlightResult, FlyOptions, fly, load
 from gcs.transfer.base import TransferConfig
 from planning.plot import Contact as PlotContact
 from planning.plot import render_plan
+from planning.radar_spec import RadarSpec
+from planning.scenario_spec import ScenarioSpec
 from sitl import Sitl, SitlConfig
 from sitl.radar import Radar
 
@@ -106,15 +110,12 @@ class OnboardRadar:
     """The simulator's radar model (sitl/radar.py) swept from where the vehicle reports it is, at
     the world's rate in vehicle time: for an autopilot that has no radar of its own."""
 
-    def __init__(self, world: Path, seed: int = 0) -> None:
-        self.radar = Radar.from_file(world, seed=seed)
-        self.next_sweep = 0.0
+    def __init__(self, scenario: ScenarioSpec, seed: int = 0) -> None:
+        self.radar = Radar.from_problem(scenario.problem, scenario.radar or RadarSpec(), seed=seed)
 
     def __call__(self, f: LiveFlight) -> list[Contact]:
-        now = f.vehicle_now()
-        if f.pose is None or now < self.next_sweep:
+        if f.pose is None or not self.radar.due(f.vehicle_now()):
             return []
-        self.next_sweep = max(self.next_sweep + 1.0 / self.radar.settings.rate_hz, now)
         return [Contact(id=f"radar:{ob.index}", x=cx, y=cy, t=f.clock(), source="radar",
                         half_size=ob.half_extent)
                 for ob, _distance, (cx, cy) in self.radar.sweep(f.pose.x, f.pose.y)]
@@ -125,7 +126,7 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
              status: Any = None, transfer: TransferConfig | None = None,
              arduplane: Path | str | None = None) -> DemoResult:
     """`arduplane`: fly ArduPilot's ArduPlane SITL at that path ("" : $GCS_ARDUPLANE) instead of
-    the simulator (`loss` and `seed` are then the simulator's alone and unused)."""
+    the simulator (`loss` is then unused; `seed` still seeds the radar model)."""
     scenario = scenario or bundled_scenario()
     options = options or FlyOptions()
     if options.settings.margin == ReplanSettings().margin:  # not chosen by the caller
@@ -137,24 +138,13 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
     sc = load(scenario)
     log = EventLog(flight_log)
     try:
-        if exe is None:
-            config = SitlConfig(listen="tcpin:127.0.0.1:0", world=str(scenario), log=str(sitl_log),
-                                speedup=speedup, loss=loss, seed=seed, boot_no_space_s=0.0)
-            with Sitl(config) as sim:
-                result = fly(scenario, connect=sim.connect_url, options=options, log=log,
-                             timeout_s=10.0, state_dir=out / "backups", status=status,
-                             takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer, scenario=sc)
-        else:
-            home = sc.problem.home
-            goal = sc.problem.uavs[0].target or (1.0, 0.0)
-            # On the runway pointed at the goal: a plane takes off the way it points.
-            heading = math.degrees(math.atan2(goal[1], goal[0])) % 360.0
-            options = replace(options, contact_source=OnboardRadar(scenario, seed=seed))
-            with arduplane_sitl(exe, out / "arduplane", home=(home.lat, home.lon, home.alt, heading),
-                                speedup=max(1, round(speedup))) as ap:
-                result = fly(scenario, connect=ap.connect_url, options=options, log=log,
-                             timeout_s=60.0, state_dir=out / "backups", status=status,
-                             takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer, scenario=sc)
+        with _vehicle(exe, scenario, sc, out, speedup=speedup, loss=loss, seed=seed,
+                      sitl_log=sitl_log) as (url, connect_s):
+            if exe is not None:
+                options = replace(options, contact_source=OnboardRadar(sc, seed=seed))
+            result = fly(scenario, connect=url, options=options, log=log, timeout_s=connect_s,
+                         state_dir=out / "backups", status=status, takeoff_alt=DEMO_TAKEOFF_ALT_M,
+                         transfer=transfer, scenario=sc)
     finally:
         log.close()
     f = result.flight
@@ -174,6 +164,25 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
                       sitl_log=sitl_log if exe is None else None, true_track=track,
                       min_clearance_m=clearance(track, truth), goal_miss_m=miss,
                       vehicle="the simulator" if exe is None else "real ArduPlane SITL")
+
+
+@contextmanager
+def _vehicle(exe: Path | None, scenario: Path, sc: ScenarioSpec, out: Path, *, speedup: float,
+             loss: float, seed: int, sitl_log: Path) -> Iterator[tuple[str, float]]:
+    """(connect URL, seconds to wait for its heartbeat) of the simulator with `scenario` as its
+    world, or of ArduPlane SITL at `exe` on the runway at home, pointed at the goal."""
+    if exe is None:
+        config = SitlConfig(listen="tcpin:127.0.0.1:0", world=str(scenario), log=str(sitl_log),
+                            speedup=speedup, loss=loss, seed=seed, boot_no_space_s=0.0)
+        with Sitl(config) as sim:
+            yield sim.connect_url, 10.0
+        return
+    home = sc.problem.home
+    goal = sc.problem.uavs[0].target or (1.0, 0.0)
+    heading = math.degrees(math.atan2(goal[1], goal[0])) % 360.0  # a plane takes off the way it points
+    with arduplane_sitl(exe, out / "arduplane", home=(home.lat, home.lon, home.alt, heading),
+                        speedup=max(1, round(speedup))) as ap:
+        yield ap.connect_url, 60.0  # a real autopilot boots slower
 
 
 def _plot(result: FlightResult, problem: Any, track: list[tuple[float, float]], png: Path) -> None:

@@ -91,7 +91,11 @@ class Radar:
             problem = problem_from_tables(tables, text=text, source=str(p))
         except ScenarioError as exc:
             raise WorldError(str(exc)) from exc
-        radar_table = tables.get("radar", {})
+        return cls.from_problem(problem, _settings(str(p), tables.get("radar", {})), seed=seed)
+
+    @classmethod
+    def from_problem(cls, problem: Any, settings: RadarSettings, seed: int = 0) -> Radar:
+        """The radar over `problem`'s obstacles, known or not (a scenario already read)."""
         obstacles = []
         for i, ob in enumerate(problem.obstacles):
             shape = Polygon(ob.polygon)
@@ -105,7 +109,7 @@ class Radar:
                 )
             )
         home = (problem.home.lat, problem.home.lon, problem.home.alt)
-        return cls(obstacles, _settings(str(p), radar_table), home=home, seed=seed)
+        return cls(obstacles, settings, home=home, seed=seed)
 
     def inside(self, x: float, y: float) -> list[int]:
         """Indices of the obstacles containing the point (for checking flights against the truth)."""
@@ -127,12 +131,18 @@ class Radar:
                 found.append((ob, distance, (ob.centre[0] + nx, ob.centre[1] + ny)))
         return found
 
+    def due(self, t: float) -> bool:
+        """Whether a sweep is due at time `t` (the vehicle's seconds); if so, the next one is
+        scheduled a period later (or at `t`, when the caller fell behind)."""
+        if t < self._next_sweep:
+            return False
+        self._next_sweep = max(self._next_sweep + 1.0 / self.settings.rate_hz, t)
+        return True
+
     def contacts(self, sim_s: float, vehicle: Any, event: Callable[..., None]) -> list[Any]:
         """OBSTACLE_DISTANCE_3D messages due at simulated time sim_s (at most one sweep per call)."""
-        if sim_s < self._next_sweep:
+        if not self.due(sim_s):
             return []
-        period = 1.0 / self.settings.rate_hz
-        self._next_sweep = max(self._next_sweep + period, sim_s)
         state = vehicle.state
         out = []
         for ob, distance, (cx, cy) in self.sweep(state.x, state.y):
