@@ -448,12 +448,13 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
             vehicle.arm(on_message=flight.handle, wait_s=options.arm_wait_s)
             log.write("arm", uav=name)
             vehicle.set_mode("AUTO", on_message=flight.handle)
+            heard = len(flight.said)  # what it says while confirming goes into the error itself
             try:
                 vehicle.confirm_mode("AUTO", on_message=flight.handle)
             except CommandError as exc:
                 vehicle.disarm(on_message=flight.handle)  # armed on the ground a moment ago
                 log.write("mode_refused", uav=name, mode="AUTO", message=str(exc))
-                said = [t for t in flight.said if t not in str(exc)][-4:]
+                said = flight.said[:heard][-4:]
                 why = f" Before that it said: {' / '.join(said)}." if said else ""
                 if flight.mission_state == MISSION_STATE_NO_MISSION:
                     # PX4 reports its feasibility check's verdict only here (the reason goes out
