@@ -62,10 +62,19 @@ def write_mission_file(
     else:
         raise MissionFileError(f"unknown mission file type {suffix!r}; expected one of {', '.join(SUFFIXES)}",
                                field="suffix", source=str(path))
-    # All files or none: every one is staged beside its target before any is moved into place.
+    _write_all(written)
+    return [target for target, _ in written]
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    _write_all([(path, text)])
+
+
+def _write_all(files: list[tuple[Path, str]]) -> None:
+    """All files or none: every one is staged beside its target before any is moved into place."""
     staged: list[tuple[str, Path]] = []
     try:
-        for target, text in written:
+        for target, text in files:
             staged.append((_stage(target, text), target))
         for tmp, target in staged:
             os.replace(tmp, target)
@@ -73,16 +82,6 @@ def write_mission_file(
         for tmp, _target in staged:
             if os.path.exists(tmp):
                 os.unlink(tmp)
-        raise
-    return [target for target, _ in written]
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    tmp = _stage(path, text)
-    try:
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
         raise
 
 
