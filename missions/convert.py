@@ -172,7 +172,15 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
     visits = {v.index for v in path.visits if 0 < v.index <= last}
 
     commanded, speed_points = _speed_commands(speed, options)
-    must_keep = {last} | visits | speed_points
+    launch = launch_of(plan, path.name)
+    # The climb-out's end is where the take-off hands over to the plan: a waypoint straight ahead,
+    # so a take-off that ends early still flies the checked line to it before the first turn.
+    climb_end = min(launch[0], last) if launch is not None else None
+    if climb_end:
+        # the take-off item flies the climb-out at the autopilot's own take-off speed
+        speed_points = {k for k in speed_points if k >= climb_end}
+        commanded = [None if k < climb_end else c for k, c in enumerate(commanded)]
+    must_keep = {last} | visits | speed_points | ({climb_end} if climb_end else set())
     guards = _guards([o.polygon for o in plan.obstacles], options.clearance_m)
     kept = _thin(xy, must_keep, guards, options) if options.thin else list(range(1, last + 1))
     previous = dict(zip(kept, [0, *kept[:-1]], strict=True))
@@ -225,8 +233,13 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
                         acceptance_radius_m=0.0, pass_radius_m=0.0, yaw_deg=0.0), None)
     if options.takeoff:
         takeoff_alt = altitude if options.takeoff_altitude_m is None else options.takeoff_altitude_m
+        if launch is not None and options.takeoff_altitude_m is None:
+            takeoff_alt = min(launch[1], altitude)
+        # At the climb-out's end: PX4 climbs along the line to it; ArduPlane holds its take-off
+        # course whatever the position.
+        at = climb_end or 0
         add(MissionItem(command=MAV_CMD_NAV_TAKEOFF, frame=nav_frame, alt_m=takeoff_alt, takeoff_flags=0,
-                        pitch_deg=float(options.takeoff_pitch_deg), yaw_deg=0.0, **where(0)), 0)
+                        pitch_deg=float(options.takeoff_pitch_deg), yaw_deg=0.0, **where(at)), at)
     last_speed: float | None = None
     for k in kept:
         if commanded[k] is not None and commanded[k] != last_speed:
@@ -260,6 +273,19 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
 
 def plan_to_all_missions(plan: Plan, *, options: ConvertOptions | None = None) -> dict[str, ConvertedMission]:
     return {u.name: plan_to_missions(plan, uav=u.name, options=options) for u in plan.uavs}
+
+
+def launch_of(plan: Plan, uav: str) -> tuple[int, float] | None:
+    """(sample where the climb-out ends, take-off altitude) of `uav`'s planned launch, if it has one
+    (planning/launch.py puts it in plan.extra["launch"])."""
+    for entry in plan.extra.get("launch", ()):
+        if isinstance(entry, dict) and entry.get("uav") == uav:
+            steps, altitude = entry.get("steps"), entry.get("altitude_m")
+            if isinstance(steps, int) and steps > 0 and isinstance(altitude, int | float) and altitude > 0:
+                return steps, float(altitude)
+            raise ConversionError(f"the plan's launch entry for {uav!r} needs a whole number of steps > 0 "
+                                  f"and an altitude_m > 0, not {entry!r}")
+    return None
 
 
 def ends_at_rest(path: UavPath) -> bool:

@@ -61,6 +61,7 @@ class Home:
     lat: float
     lon: float
     alt: float  # metres AMSL
+    heading: float | None = None  # degrees true a vehicle on the ground here takes off along
 
 
 @dataclass(frozen=True, kw_only=True)

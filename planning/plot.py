@@ -110,6 +110,7 @@ def plan_figure(
         _draw_replan(ax, r, drawn)
     for i, u in enumerate(plan.uavs):
         _draw_path(ax, u, _COLOURS[i % len(_COLOURS)])
+    _draw_launches(ax, plan)
     _draw_flown(ax, flown)
     _draw_contacts(ax, contacts)
 
@@ -231,6 +232,18 @@ def _draw_path(ax, u: UavPath, colour: str) -> None:
         if 0 <= v.index < len(p):
             ax.annotate(str(n), (p[v.index, 1], p[v.index, 0]), textcoords="offset points", xytext=(5, 5),
                         fontsize=8, color=colour, zorder=7)
+
+
+def _draw_launches(ax, plan: Plan) -> None:
+    """The take-off's climb-out (planning/launch.py): where the first turn may start, how high."""
+    for entry in plan.extra.get("launch", ()):
+        (x0, y0), (x1, y1) = entry["start"], entry["end"]
+        ax.plot([y0, y1], [x0, x1], "-", color="#8c564b", lw=4.0, alpha=0.5, solid_capstyle="butt",
+                label="take-off climb-out", zorder=3)
+        ax.plot([y1], [x1], marker="^", ms=8, color="#8c564b", mec="black", ls="none",
+                label="take-off altitude reached", zorder=6)
+        ax.annotate(f"{entry['altitude_m']:g} m, {entry['heading_deg']:03.0f} deg", (y1, x1),
+                    textcoords="offset points", xytext=(6, -10), fontsize=8, color="#8c564b", zorder=7)
 
 
 def _draw_replan(ax, r, drawn: set) -> None:

@@ -44,6 +44,18 @@ def _finite(name: str, value: object) -> float:
     return float(value)
 
 
+def _is_number(value: object) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
+
+
+def check_heading(name: str, value: object) -> float:
+    """Degrees true, 0 (north) to below 360."""
+    v = _finite(name, value)
+    if not 0.0 <= v < 360.0:
+        raise ProblemError(name, "must be a heading in degrees true, from 0 (north) to below 360")
+    return v
+
+
 def _positive(name: str, value: object) -> float:
     v = _finite(name, value)
     if v <= 0:
@@ -108,17 +120,56 @@ class Vehicle:
 
 
 @dataclass(frozen=True, kw_only=True)
+class LaunchModel:
+    """How far and how long a fixed-wing's take-off runs before it can turn (scenario [launch]);
+    planning/launch.py plans with it. Defaults as measured on ArduPlane 4.7 SITL (plane.parm)."""
+
+    ground_roll: float = 55.0  # m from standstill to lift-off (measured 45-49)
+    climb_gradient: float = 0.36  # m climbed per m of ground track, tan 20 deg (measured 0.37-0.41)
+    climb_speed: float = 22.0  # m/s over the ground while climbing (measured about 25)
+    roll_time: float = 3.0  # s from standstill to lift-off (measured 3)
+    min_altitude: float = 20.0  # m above home: the lowest take-off altitude the planner may choose
+    lateral: float = 5.0  # m either side of the line kept clear (measured under 0.2)
+
+    def __post_init__(self) -> None:
+        for name in ("ground_roll", "lateral"):
+            value = getattr(self, name)
+            if not _is_number(value) or value < 0:
+                raise ProblemError(f"launch.{name}", "must be a number of metres >= 0")
+        for name in ("climb_gradient", "climb_speed", "min_altitude"):
+            value = getattr(self, name)
+            if not _is_number(value) or value <= 0:
+                raise ProblemError(f"launch.{name}", "must be a positive number")
+        if not _is_number(self.roll_time) or self.roll_time < 0:
+            raise ProblemError("launch.roll_time", "must be a number of seconds >= 0")
+        if self.climb_gradient > 1.0:
+            raise ProblemError("launch.climb_gradient", "must be at most 1 (a 45 degree climb); a "
+                               "fixed-wing climbs along a gentler line")
+
+    def length(self, altitude: float) -> float:
+        """Ground track from standstill to the take-off altitude."""
+        return self.ground_roll + altitude / self.climb_gradient
+
+    def duration(self, altitude: float) -> float:
+        return self.roll_time + altitude / self.climb_gradient / self.climb_speed
+
+
+@dataclass(frozen=True, kw_only=True)
 class Uav:
     name: str
     start: State
     final: State | None = None  # full state to reach (at the last step for fuel cost)
     goal: Vec2 | None = None  # position to reach (as early as possible for time cost)
     base: Vec2 | None = None  # return here, land and stay (6.19-6.20)
+    # degrees true it takes off along, when it starts on the ground (None: the home's heading)
+    heading: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
             raise ProblemError("uav.name", "must be a non-empty string")
         n = f"uav '{self.name}'"
+        if self.heading is not None:
+            object.__setattr__(self, "heading", check_heading(f"{n}.heading", self.heading))
         object.__setattr__(self, "start", _vector(f"{n}.start", self.start, 4))
         if self.final is not None:
             object.__setattr__(self, "final", _vector(f"{n}.final", self.final, 4))
@@ -278,8 +329,11 @@ class Problem:
     waypoints: tuple[Waypoint, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
     bounds: Bounds | None = None
+    launch: LaunchModel = field(default_factory=LaunchModel)
 
     def __post_init__(self) -> None:
+        if self.home.heading is not None:
+            check_heading("home.heading", self.home.heading)
         object.__setattr__(self, "uavs", tuple(self.uavs))
         object.__setattr__(self, "waypoints", tuple(self.waypoints))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))

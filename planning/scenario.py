@@ -1,13 +1,18 @@
 """TOML scenario file -> Problem, with errors that name the table, index, field and line.
 
 Tables and keys (x north, y east of home, metres; defaults in planning/problem.py):
-  [home] lat, lon, alt            [vehicle] mass, v_max, v_min, f_max, polygon_sides, altitude
+  [home] lat, lon, alt, heading (degrees true a vehicle on the ground takes off along; omit: the
+         plan starts airborne where the UAV stands, unless the vehicle's own heading is given)
+  [vehicle] mass, v_max, v_min, f_max, polygon_sides, altitude
+  [launch] ground_roll, climb_gradient, climb_speed, roll_time, min_altitude, lateral (how the
+           take-off runs before the first turn: planning/launch.py)
   [planner] dt, horizon (omit: sized from the route), cost ("fuel" | "time" | "mixed"),
             fuel_weight, time_weight, waypoint_tolerance, time_limit, mip_gap, order ("free" |
             "fixed"), corner_cutting ("inter_sample" | "margin"), separation, clearance,
             takeoff_steps, landing_steps, horizon_factor
   [bounds] corners = [x_min, y_min, x_max, y_max]
-  [[uav]] name, start = [x, y, vx, vy], and at most one of final = [x, y, vx, vy],
+  [[uav]] name, start = [x, y, vx, vy], heading (its own launch heading), and at most one of
+          final = [x, y, vx, vy],
           goal = [x, y] (or goal_lat_lon), base = [x, y] (or base_lat_lon: return and stay)
   [[waypoint]] at = [x, y] or lat_lon = [lat, lon], tolerance, name
   [[obstacle]] at/lat_lon + half_size | corners = [x_min, y_min, x_max, y_max] | polygon =
@@ -32,6 +37,7 @@ from planning.plan import Home
 from planning.problem import (
     MAX_FROM_HOME_M,
     Bounds,
+    LaunchModel,
     Obstacle,
     PlannerSettings,
     Problem,
@@ -46,7 +52,8 @@ EARTH_RADIUS_M = 6_371_008.8  # mean: enough to tell 100 km from home from the a
 # Tables other planners own; this loader passes them through untouched.
 FOREIGN_TABLES = ("search", "radar")  # [radar]: the simulator's sensor and the flight's re-planning
 
-_HOME_KEYS = {"lat", "lon", "alt"}
+_HOME_KEYS = {"lat", "lon", "alt", "heading"}
+_LAUNCH_KEYS = {"ground_roll", "climb_gradient", "climb_speed", "roll_time", "min_altitude", "lateral"}
 _VEHICLE_KEYS = {"mass", "v_max", "v_min", "f_max", "polygon_sides", "altitude"}
 _PLANNER_KEYS = {
     "dt", "horizon", "cost", "fuel_weight", "time_weight", "waypoint_tolerance", "time_limit", "mip_gap",
@@ -54,11 +61,12 @@ _PLANNER_KEYS = {
 }
 _BOUNDS_KEYS = {"corners"}
 # connect/sysid: which vehicle flies this UAV (read by gcs.flight, ignored by the planners)
-_UAV_KEYS = {"name", "start", "final", "goal", "goal_lat_lon", "base", "base_lat_lon", "connect", "sysid"}
+_UAV_KEYS = {"name", "start", "heading", "final", "goal", "goal_lat_lon", "base", "base_lat_lon", "connect",
+             "sysid"}
 _WAYPOINT_KEYS = {"at", "lat_lon", "tolerance", "name"}
 _OBSTACLE_KEYS = {"at", "lat_lon", "half_size", "corners", "polygon", "polygon_lat_lon", "known", "kind",
                   "name"}
-_TOP_KEYS = {"home", "vehicle", "planner", "bounds", "uav", "waypoint", "obstacle", *FOREIGN_TABLES}
+_TOP_KEYS = {"home", "vehicle", "launch", "planner", "bounds", "uav", "waypoint", "obstacle", *FOREIGN_TABLES}
 
 
 class ScenarioError(ValueError):
@@ -146,6 +154,7 @@ def problem_from_tables(tables: dict[str, Any], *, text: str = "", source: str =
         lat=_number(w, "home", None, home_t, "lat", required=True, lo=-90, hi=90),
         lon=_number(w, "home", None, home_t, "lon", required=True, lo=-180, hi=180),
         alt=_number(w, "home", None, home_t, "alt", default=0.0),
+        heading=_heading(w, "home", None, home_t),
     )
     geo = _Geo(home)
     vehicle_t = _table(w, tables, "vehicle")
@@ -153,6 +162,10 @@ def problem_from_tables(tables: dict[str, Any], *, text: str = "", source: str =
     vehicle = _build(w, "vehicle", None, Vehicle, {
         k: (_integer(w, "vehicle", None, vehicle_t, k) if k == "polygon_sides"
             else _number(w, "vehicle", None, vehicle_t, k)) for k in vehicle_t})
+    launch_t = _table(w, tables, "launch")
+    _check_keys(w, "launch", None, launch_t, _LAUNCH_KEYS)
+    launch = _build(w, "launch", None, LaunchModel,
+                    {k: _number(w, "launch", None, launch_t, k) for k in launch_t})
     planner_t = _table(w, tables, "planner")
     _check_keys(w, "planner", None, planner_t, _PLANNER_KEYS)
     pkw: dict[str, Any] = {}
@@ -181,7 +194,8 @@ def problem_from_tables(tables: dict[str, Any], *, text: str = "", source: str =
         if "sysid" in t and not 1 <= _integer(w, "uav", i, t, "sysid") <= 255:
             raise w.error("uav", i, "sysid", "must be a MAVLink system id, 1 to 255")
         name = _string(w, "uav", i, t, "name", default=f"uav{i + 1}")
-        kw: dict[str, Any] = {"name": name, "start": _vec(w, "uav", i, t, "start", 4, required=True)}
+        kw: dict[str, Any] = {"name": name, "start": _vec(w, "uav", i, t, "start", 4, required=True),
+                              "heading": _heading(w, "uav", i, t)}
         if "final" in t:
             kw["final"] = _vec(w, "uav", i, t, "final", 4)
         for key in ("goal", "base"):
@@ -212,7 +226,7 @@ def problem_from_tables(tables: dict[str, Any], *, text: str = "", source: str =
                 raise w.error("uav", i, "start", f"lies inside obstacle[{j}]")
     try:
         return Problem(home=home, vehicle=vehicle, planner=planner, uavs=tuple(uavs),
-                       waypoints=tuple(waypoints), obstacles=tuple(obstacles), bounds=bounds)
+                       waypoints=tuple(waypoints), obstacles=tuple(obstacles), bounds=bounds, launch=launch)
     except ProblemError as exc:
         m = re.match(r"(\w+)\[(\d+)\]\.(\w+)", exc.field)
         if m:
@@ -351,6 +365,16 @@ def _number(w: _Where, table: str, index: int | None, t: dict[str, Any], key: st
     if (lo is not None and v < lo) or (hi is not None and v > hi):
         raise w.error(table, index, key, f"must be between {lo} and {hi}")
     return float(v)
+
+
+def _heading(w: _Where, table: str, index: int | None, t: dict[str, Any]) -> float | None:
+    if "heading" not in t:
+        return None
+    v = _number(w, table, index, t, "heading")
+    if not 0.0 <= v < 360.0:
+        raise w.error(table, index, "heading", f"must be in degrees true, from 0 (north) to below 360, "
+                      f"not {v:g}")
+    return v
 
 
 def _integer(w: _Where, table: str, index: int | None, t: dict[str, Any], key: str) -> int:
