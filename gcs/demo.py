@@ -170,16 +170,19 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
 def _vehicle(exe: Path | None, scenario: Path, sc: ScenarioSpec, out: Path, *, speedup: float,
              loss: float, seed: int, sitl_log: Path) -> Iterator[tuple[str, float]]:
     """(connect URL, seconds to wait for its heartbeat) of the simulator with `scenario` as its
-    world, or of ArduPlane SITL at `exe` on the runway at home, pointed at the goal."""
+    world, or of ArduPlane SITL at `exe`, on the runway at home: along the scenario's [home]
+    heading, else pointed at the goal."""
+    goal = sc.problem.uavs[0].target or (1.0, 0.0)
+    heading = sc.problem.home.heading  # a plane takes off the way it points: its runway
+    if heading is None:
+        heading = math.degrees(math.atan2(goal[1], goal[0])) % 360.0
     if exe is None:
         config = SitlConfig(listen="tcpin:127.0.0.1:0", world=str(scenario), log=str(sitl_log),
-                            speedup=speedup, loss=loss, seed=seed, boot_no_space_s=0.0)
+                            speedup=speedup, loss=loss, seed=seed, boot_no_space_s=0.0, heading_deg=heading)
         with Sitl(config) as sim:
             yield sim.connect_url, 10.0
         return
     home = sc.problem.home
-    goal = sc.problem.uavs[0].target or (1.0, 0.0)
-    heading = math.degrees(math.atan2(goal[1], goal[0])) % 360.0  # a plane takes off the way it points
     with arduplane_sitl(exe, out / "arduplane", home=(home.lat, home.lon, home.alt, heading),
                         speedup=max(1, round(speedup))) as ap:
         yield ap.connect_url, 60.0  # a real autopilot boots slower

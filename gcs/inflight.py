@@ -16,17 +16,19 @@ from dataclasses import replace
 from missions.items import MissionSet
 
 
-def keep_flown_prefix(old: MissionSet, current_seq: int, new: MissionSet,
-                      index_map: Mapping[int, int]) -> tuple[MissionSet, dict[int, int]]:
+def keep_flown_prefix(old: MissionSet, current_seq: int, new: MissionSet, index_map: Mapping[int, int], *,
+                      home: bool = True) -> tuple[MissionSet, dict[int, int]]:
     """The new mission behind old items 0..current_seq, and its seq -> plan sample map shifted to match.
 
-    `new` is a converted re-plan whose seq 0 is home (as ArduPilot's missions are); that home is
-    dropped, since the old seq 0 already holds it."""
+    `home`: `new`'s seq 0 is home (as ArduPilot's missions are) and is dropped, since the old seq 0
+    already holds it. Also used on PX4 (home=False) to keep a take-off being flown ahead of a re-plan
+    that starts where its climb-out ends."""
+    first = 1 if home else 0
     keep = max(0, min(current_seq, len(old.mission) - 1)) + 1 if old.mission else 0
-    if keep <= 1:
+    if keep <= first:
         return new, dict(index_map)  # nothing flown beyond home: the new mission as it is
-    route = new.mission[1:]
-    shift = keep - 1
+    route = new.mission[first:]
+    shift = keep - first
     items = list(old.mission[:keep]) + [replace(item, seq=item.seq + shift, current=0) for item in route]
-    shifted = {seq + shift: sample for seq, sample in index_map.items() if seq >= 1}
+    shifted = {seq + shift: sample for seq, sample in index_map.items() if seq >= first}
     return replace(new, mission=tuple(items)), shifted

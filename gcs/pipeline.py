@@ -37,6 +37,7 @@ from gcs.flight import (
     upload_all,
 )
 from gcs.flight.progress import MISSION_STATE_NO_MISSION
+from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
 from gcs.link import LinePort, open_line_port, open_link
 from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
@@ -292,9 +293,28 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
     returned run's vehicles. `scenario`: `path` already loaded."""
     scenario = scenario or read_scenario(path)
     targets = select_targets(scenario, connect, uav)
+    ports_seen: dict[str, LinkVehicle] = {}
+
+    def opener(target: UavTarget) -> LinkVehicle:
+        if target.name not in ports_seen:
+            ports_seen[target.name] = open_vehicle(target, timeout_s=timeout_s, state_dir=state_dir,
+                                                   signing_key=signing_key, say=say, transfer=transfer)
+        return ports_seen[target.name]
+
+    airborne: frozenset[str] = frozenset()
     if plan is None:
-        plan = plan_problem(scenario.problem, time_limit=time_limit, progress=progress,
+        # The vehicles first: which way each points on the ground, or where it already flies,
+        # is part of the problem (planning/launch.py).
+        problem = scenario.problem
+        if takeoff_alt is not None:  # the climb-out the plan checks is the one the mission flies
+            launch = dataclasses.replace(problem.launch, altitude=takeoff_alt)
+            problem = dataclasses.replace(problem, launch=launch)
+        prepared = _prepared(problem, targets, opener, say)
+        plan = plan_problem(prepared.problem, time_limit=time_limit, progress=progress,
                             search=scenario.search)
+        airborne = prepared.airborne
+        if prepared.notes:
+            plan = dataclasses.replace(plan, extra={**plan.extra, "vehicle_notes": list(prepared.notes)})
     elif plan.waypoint_tolerance is None:  # a plan made elsewhere: the scenario's fence and bases
         plan = with_scenario_area(plan, scenario.problem)
     converted: dict[str, tuple[MissionSet, dict[int, int]]] = {}
@@ -304,16 +324,9 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         autopilot = port.link.vehicle.autopilot if port.link.vehicle else "ardupilot"
         converted[target.name] = convert(plan, plan.uavs[target.index].name, autopilot=autopilot,
                                          tolerance=scenario.problem.planner.waypoint_tolerance,
+                                         takeoff=target.name not in airborne,
                                          takeoff_alt=takeoff_alt, fence_margin_m=fence_margin_m)
         return converted[target.name][0]
-
-    ports_seen: dict[str, LinkVehicle] = {}
-
-    def opener(target: UavTarget) -> LinkVehicle:
-        port = open_vehicle(target, timeout_s=timeout_s, state_dir=state_dir, signing_key=signing_key,
-                            say=say, transfer=transfer)
-        ports_seen[target.name] = port
-        return port
 
     outcomes, _ = upload_all(targets, missions_for, opener)
     run = UploadRun(scenario=scenario, plan=plan, outcomes=outcomes, ports=ports_seen, converted=converted)
@@ -323,6 +336,25 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         run.close()
         raise
     return run
+
+
+def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[UavTarget], LinkVehicle],
+              say: Callable[[str], None] | None) -> Prepared:
+    """The problem with what each vehicle reports (gcs.flight.vehicle_state); a vehicle that
+    cannot be opened is left to the upload, which names the failure."""
+    frame = LocalFrame(problem.home.lat, problem.home.lon, problem.home.alt)
+    states: dict[int, VehicleState | None] = {}
+    for t in targets:
+        try:
+            port = opener(t)
+        except GcsError:
+            continue
+        states[t.index] = read_state(port.recv, port.link.clock)
+    prepared = with_vehicle_states(problem, states, frame.point_to_local)
+    for note in prepared.notes:
+        if say is not None:
+            say(note)
+    return prepared
 
 
 @dataclass(kw_only=True)

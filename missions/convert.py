@@ -235,6 +235,12 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
         takeoff_alt = altitude if options.takeoff_altitude_m is None else options.takeoff_altitude_m
         if launch is not None and options.takeoff_altitude_m is None:
             takeoff_alt = min(launch[1], altitude)
+        elif launch is not None and abs(options.takeoff_altitude_m - launch[1]) > 0.5:
+            # a higher take-off runs further before its first turn than the checked climb-out
+            raise ConversionError(f"the plan's take-off for {path.name!r} climbs to {launch[1]:g} m, and "
+                                  f"only that climb-out was checked against the obstacles; a take-off "
+                                  f"altitude of {options.takeoff_altitude_m:g} m would turn elsewhere: "
+                                  "plan again with that take-off altitude ([launch] altitude)")
         # At the climb-out's end: PX4 climbs along the line to it; ArduPlane holds its take-off
         # course whatever the position.
         at = climb_end or 0

@@ -16,7 +16,6 @@ line. Pure: problems in, plans out.
 from __future__ import annotations
 
 import dataclasses
-import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,18 +30,12 @@ HEADING_STEP_DEG = 5.0  # the headings tried when the given one is blocked, for 
 ALTITUDE_TRIES = 8  # take-off altitudes tried between the mission's and the lowest allowed
 
 
-class HeadingSource(enum.Enum):
-    SCENARIO = "scenario"  # [home] heading or the [[uav]]'s own
-    VEHICLE = "vehicle"  # the heading the vehicle reported standing on the ground
-
-
 @dataclass(frozen=True, kw_only=True)
 class Launch:
     """One UAV's planned climb-out: the plan's samples 0..steps fly it."""
 
     uav: str
     heading_deg: float  # degrees true
-    heading_source: HeadingSource
     altitude: float  # m above home where the take-off ends and the first turn may start
     start: Vec2
     end: Vec2
@@ -53,8 +46,8 @@ class Launch:
         return math.dist(self.start, self.end)
 
     def to_dict(self) -> dict[str, object]:
-        return {"uav": self.uav, "heading_deg": self.heading_deg, "heading_source": self.heading_source.value,
-                "altitude_m": self.altitude, "start": list(self.start), "end": list(self.end),
+        return {"uav": self.uav, "heading_deg": self.heading_deg, "altitude_m": self.altitude,
+                "start": list(self.start), "end": list(self.end),
                 "length_m": round(self.length, 1), "steps": self.steps}
 
 
@@ -131,6 +124,8 @@ def launch_altitudes(problem: Problem, uav: Uav, heading_deg: float, model: Laun
     top = problem.vehicle.altitude
     low = min(model.min_altitude, top)
     tries = sorted({round(float(a), 1) for a in np.linspace(top, low, ALTITUDE_TRIES)}, reverse=True)
+    if model.altitude is not None:  # the operator's: only that one
+        tries = [low := model.altitude]
     start = (uav.start[0], uav.start[1])
     lines = {a: climb_out(start, heading_deg, model.length(a)) for a in tries}
     clear = [a for a in tries if blocking_obstacle(problem, lines[a], model.lateral) is None]
@@ -145,16 +140,17 @@ def launch_altitudes(problem: Problem, uav: Uav, heading_deg: float, model: Laun
     hint = (f"headings that clear it: {' or '.join(f'{h:03.0f} deg' for h in near)}" if near
             else "no heading clears it from this start")
     raise LaunchError(f"uav '{uav.name}'.heading",
-                      f"the take-off along {heading_deg:03.0f} deg {what} even at the lowest take-off "
-                      f"altitude ({low:g} m, {model.length(low):.0f} m of climb-out); {hint}. Turn the "
-                      "vehicle (or its runway) before arming, or move its start")
+                      f"the take-off along {heading_deg:03.0f} deg {what} even at the "
+                      f"{'given' if model.altitude is not None else 'lowest'} take-off altitude ({low:g} m, "
+                      f"{model.length(low):.0f} m of climb-out); {hint}. Turn the vehicle (or its runway) "
+                      "before arming, or move its start")
 
 
 def _name(o: Obstacle, i: int) -> str:
     return f"obstacle '{o.name}'" if o.name else f"obstacle[{i}]"
 
 
-def make_launch(problem: Problem, uav: Uav, heading_deg: float, source: HeadingSource, altitude: float,
+def make_launch(problem: Problem, uav: Uav, heading_deg: float, altitude: float,
                 model: LaunchModel) -> tuple[Launch, Uav]:
     """The launch to `altitude`, and the UAV starting airborne where it ends: at the climb speed
     (within the planner's speed limits) along the heading."""
@@ -166,7 +162,7 @@ def make_launch(problem: Problem, uav: Uav, heading_deg: float, source: HeadingS
     steps = max(1, math.ceil(max(model.duration(altitude), length / speed) / dt - 1e-9))
     h = math.radians(heading_deg)
     airborne = dataclasses.replace(uav, start=(end[0], end[1], speed * math.cos(h), speed * math.sin(h)))
-    return Launch(uav=uav.name, heading_deg=heading_deg, heading_source=source, altitude=altitude,
+    return Launch(uav=uav.name, heading_deg=heading_deg, altitude=altitude,
                   start=start, end=(float(end[0]), float(end[1])), steps=steps), airborne
 
 
@@ -213,8 +209,7 @@ def launches_needed(problem: Problem) -> list[tuple[int, float]]:
 
 
 def plan_with_launch(problem: Problem, solver: Callable[[Problem], Plan],
-                     verify: Callable[[Problem, Plan], Plan],
-                     source: HeadingSource = HeadingSource.SCENARIO) -> Plan:
+                     verify: Callable[[Problem, Plan], Plan]) -> Plan:
     """Solve `problem` with every UAV on the ground launched first: the climb-out to the highest
     clear take-off altitude; when the plan from its end is infeasible, once more from the lowest
     clear one. `verify` re-checks the whole plan, climb-out included, against `problem`."""
@@ -230,7 +225,7 @@ def plan_with_launch(problem: Problem, solver: Callable[[Problem], Plan],
         launches: dict[str, Launch] = {}
         for i, h in needed:
             altitude = options[i][min(attempt, len(options[i]) - 1)]
-            launches[uavs[i].name], uavs[i] = make_launch(problem, uavs[i], h, source, altitude, model)
+            launches[uavs[i].name], uavs[i] = make_launch(problem, uavs[i], h, altitude, model)
         plan = solver(dataclasses.replace(problem, uavs=tuple(uavs)))
         if plan.status in ("optimal", "feasible") and plan.uavs:
             break

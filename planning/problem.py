@@ -130,6 +130,7 @@ class LaunchModel:
     roll_time: float = 3.0  # s from standstill to lift-off (measured 3)
     min_altitude: float = 20.0  # m above home: the lowest take-off altitude the planner may choose
     lateral: float = 5.0  # m either side of the line kept clear (measured under 0.2)
+    altitude: float | None = None  # m above home the take-off climbs to; None: the planner chooses
 
     def __post_init__(self) -> None:
         for name in ("ground_roll", "lateral"):
@@ -140,6 +141,8 @@ class LaunchModel:
             value = getattr(self, name)
             if not _is_number(value) or value <= 0:
                 raise ProblemError(f"launch.{name}", "must be a positive number")
+        if self.altitude is not None and (not _is_number(self.altitude) or self.altitude <= 0):
+            raise ProblemError("launch.altitude", "must be a positive number of metres above home")
         if not _is_number(self.roll_time) or self.roll_time < 0:
             raise ProblemError("launch.roll_time", "must be a number of seconds >= 0")
         if self.climb_gradient > 1.0:

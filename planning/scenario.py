@@ -5,7 +5,8 @@ Tables and keys (x north, y east of home, metres; defaults in planning/problem.p
          plan starts airborne where the UAV stands, unless the vehicle's own heading is given)
   [vehicle] mass, v_max, v_min, f_max, polygon_sides, altitude
   [launch] ground_roll, climb_gradient, climb_speed, roll_time, min_altitude, lateral (how the
-           take-off runs before the first turn: planning/launch.py)
+           take-off runs before the first turn: planning/launch.py), altitude (the take-off's;
+           omit: the planner chooses)
   [planner] dt, horizon (omit: sized from the route), cost ("fuel" | "time" | "mixed"),
             fuel_weight, time_weight, waypoint_tolerance, time_limit, mip_gap, order ("free" |
             "fixed"), corner_cutting ("inter_sample" | "margin"), separation, clearance,
@@ -53,7 +54,8 @@ EARTH_RADIUS_M = 6_371_008.8  # mean: enough to tell 100 km from home from the a
 FOREIGN_TABLES = ("search", "radar")  # [radar]: the simulator's sensor and the flight's re-planning
 
 _HOME_KEYS = {"lat", "lon", "alt", "heading"}
-_LAUNCH_KEYS = {"ground_roll", "climb_gradient", "climb_speed", "roll_time", "min_altitude", "lateral"}
+_LAUNCH_KEYS = {"ground_roll", "climb_gradient", "climb_speed", "roll_time", "min_altitude", "lateral",
+                "altitude"}
 _VEHICLE_KEYS = {"mass", "v_max", "v_min", "f_max", "polygon_sides", "altitude"}
 _PLANNER_KEYS = {
     "dt", "horizon", "cost", "fuel_weight", "time_weight", "waypoint_tolerance", "time_limit", "mip_gap",

@@ -34,6 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot",
                    help="whose mission protocol and heartbeat to simulate (ArduPlane or PX4)")
     p.add_argument("--home", type=_home, default=None, help="LAT,LON,ALT (deg, deg, m AMSL)")
+    p.add_argument("--heading", type=float, default=None, metavar="DEG",
+                   help="where the plane points on the ground, degrees true (it takes off that way; "
+                   "default 0, or the world's [home] heading)")
     p.add_argument("--loss", type=float, default=0.0, help="probability a packet is lost, each way")
     p.add_argument("--duplicate", type=float, default=0.0, help="probability a packet is duplicated")
     p.add_argument("--reorder", type=float, default=0.0, help="probability a packet is delayed past others")
@@ -92,6 +95,8 @@ def config_from_args(args: argparse.Namespace) -> SitlConfig:
     )
     if args.home is not None:
         kwargs["home"] = args.home
+    if args.heading is not None:
+        kwargs["heading_deg"] = args.heading
     try:
         return SitlConfig(**kwargs)
     except ValueError as exc:

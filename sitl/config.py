@@ -13,6 +13,8 @@ class SitlConfig:
     sysid: int = 1
     autopilot: str = "ardupilot"  # or "px4"
     home: tuple[float, float, float] = (67.28, 14.40, 0.0)  # lat deg, lon deg, alt m AMSL
+    heading_deg: float = 0.0  # where the plane points on the ground (it takes off that way); a
+    # world's [home] heading, if it has one, wins, as ArduPlane's --home LAT,LON,ALT,HEADING
     loss: float = 0.0
     duplicate: float = 0.0
     reorder: float = 0.0
@@ -54,6 +56,8 @@ class SitlConfig:
                              f"not {self.preload}")
         if self.speedup <= 0:
             raise ValueError(f"speedup must be > 0, not {self.speedup}")
+        if not 0.0 <= self.heading_deg < 360.0:
+            raise ValueError(f"heading_deg must be from 0 to below 360 degrees true, not {self.heading_deg}")
         if len(self.home) != 3 or abs(self.home[0]) > 90 or abs(self.home[1]) > 180:
             raise ValueError(
                 f"home must be (lat, lon, alt) with |lat| <= 90 and |lon| <= 180, not {self.home}"

@@ -76,6 +76,7 @@ class Radar:
         self.obstacles = obstacles
         self.settings = settings
         self.home = home
+        self.heading_deg: float | None = None  # the world's [home] heading, if it gives one
         self._rng = random.Random(f"{seed}:radar")
         self._next_sweep = 0.0
 
@@ -109,7 +110,9 @@ class Radar:
                 )
             )
         home = (problem.home.lat, problem.home.lon, problem.home.alt)
-        return cls(obstacles, settings, home=home, seed=seed)
+        radar = cls(obstacles, settings, home=home, seed=seed)
+        radar.heading_deg = problem.home.heading
+        return radar
 
     def inside(self, x: float, y: float) -> list[int]:
         """Indices of the obstacles containing the point (for checking flights against the truth)."""

@@ -105,6 +105,10 @@ class Sitl:
             first_item=1 if ardupilot else 0,
             end_in_rtl=ardupilot,
         )
+        heading = self._radar.heading_deg if self._radar and self._radar.heading_deg is not None \
+            else config.heading_deg
+        r = math.radians(heading)
+        self.vehicle.state.heading = math.atan2(math.sin(r), math.cos(r))  # -pi..pi, as it flies
         self.autopilot = Autopilot(
             Identity(sysid=config.sysid, autopilot=config.autopilot),
             self.vehicle,

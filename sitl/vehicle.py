@@ -43,6 +43,9 @@ class Airframe:
     max_airspeed: float = 32.0
     max_bank_deg: float = 45.0
     max_climb: float = 5.0
+    # NAV_TAKEOFF climbs at full throttle: ArduPlane 4.7 SITL (plane.parm) climbed about 9 m/s at
+    # 25 m/s over the ground, 0.37-0.41 m up per m along; 8 m/s at cruise gives 0.39
+    takeoff_climb: float = 8.0
     max_sink: float = 4.0
     accel: float = 2.0
     waypoint_radius: float = 30.0
@@ -389,7 +392,8 @@ class Vehicle:
         rate = max(-max_rate, min(max_rate, error / max(dt, 1.0)))
         s.heading = _wrap(s.heading + rate * dt)
         s.bank = math.atan(s.airspeed * rate / G)
-        climb = max(-af.max_sink, min(af.max_climb, (alt - s.alt) / 2.0))
+        taking_off = s.mode == "AUTO" and self._target is not None and self._target.command == CMD_TAKEOFF
+        climb = max(-af.max_sink, min(af.takeoff_climb if taking_off else af.max_climb, (alt - s.alt) / 2.0))
         s.climb = climb
         s.alt += climb * dt
         horizontal = math.sqrt(max(s.airspeed**2 - climb**2, 0.0))

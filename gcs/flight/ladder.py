@@ -100,6 +100,8 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
         # early, from a vehicle still short of that point, would cut the corner onto it). Only
         # where an upload keeps the items being flown (ArduPilot): elsewhere it is flown at once.
         start, commit_at = start_state(f), (f.vehicle_now() + lead(f) if f.in_place else None)
+        if f.climb_out_end() is not None and not resume:
+            commit_at = None  # the new route follows the take-off being flown: nothing to wait for
         if resume:
             # From the hold: plan from where the circling vehicle will be once this rung has had its
             # whole time, the upload and the commands; a plan ready sooner waits there for it.
@@ -160,8 +162,11 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
                     f"flying its items from ({start[0]:.0f}, {start[1]:.0f}) at {speed:.0f} m/s with a "
                     f"{f.settings.max_bank_deg:.0f}-degree bank limit would enter an obstacle at "
                     f"({hit[0]:.0f}, {hit[1]:.0f}); {KEPT}")
-    if f.in_place:
-        missions, index_map = keep_flown_prefix(f.missions, f.current_seq, missions, index_map)
+    climbing = f.climb_out_end()
+    if f.in_place or climbing is not None:
+        # (on PX4 only the take-off being flown is kept: the route after it is the new plan's)
+        missions, index_map = keep_flown_prefix(f.missions, f.current_seq, missions, index_map,
+                                                home=f.in_place)
     try:
         upload_s = f.vehicle.upload(missions, backup=f.missions)
     except GcsError as exc:
@@ -188,7 +193,8 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
         if f.holding is None:
             command_hold(f, c, f"the vehicle is not where the re-plan starts ({late})")
         return done("stale", plan_time, f"new mission verified but {late}; the vehicle holds", plan)
-    seq = f._first_item_ahead()
+    # A take-off being flown stays current: the new route begins where its climb-out ends.
+    seq = climbing[0] if climbing is not None else f._first_item_ahead()
     c0 = f.clock()
     try:
         f.vehicle.set_current(seq)

@@ -36,13 +36,15 @@ from gcs.flight.contact_regions import way_region
 from gcs.flight.event_log import EventLog
 from gcs.flight.hold import command_hold, hold_ring
 from gcs.flight.ladder import ReplanRecord, Rung
-from gcs.flight.ports import Converter, Polygon, Replanner, SafetyCheck, ToGlobal, VehiclePort
+from gcs.flight.ports import Converter, Polygon, Replanner, SafetyCheck, State, ToGlobal, VehiclePort
+from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
 from gcs.flight.settings import ReplanSettings
+from gcs.flight.vehicle_state import NO_ORIGIN_E7
+from missions.convert import launch_of
 from missions.items import MissionSet
 from planning.plan import Plan
 
 AUTO_MODES = frozenset({"AUTO", "MISSION"})  # ArduPilot's and PX4's names (pymavlink mode_string_v10)
-NO_ORIGIN_E7 = 100_000  # degE7: within 0.01 deg of 0, 0 a position is "no origin yet"
 
 
 @dataclass(kw_only=True)
@@ -283,6 +285,22 @@ class LiveFlight:
                 self.handle(msg)
         finally:
             self._draining = False
+
+    def climb_out_end(self) -> tuple[int, State] | None:
+        """While the vehicle flies the first plan's take-off: its item's seq, and the state where
+        the climb-out ends (planning/launch.py). A plane holds its take-off course until then, so a
+        re-plan starts there and keeps the take-off."""
+        item = next((i for i in self.missions.mission if i.seq == self.current_seq), None)
+        if item is None or item.command != MAV_CMD_NAV_TAKEOFF:
+            return None
+        first = self.plans[0]
+        name = first.uavs[self.uav_index].name
+        launch = launch_of(first, name)
+        if launch is None:
+            return None
+        samples = first.uavs[self.uav_index].samples
+        s = samples[min(launch[0], len(samples) - 1)]
+        return item.seq, (s.x, s.y, s.vx, s.vy)
 
     def _first_item_ahead(self, plan: Plan | None = None, index_map: Mapping[int, int] | None = None,
                           at: tuple[float, float] | None = None) -> int:

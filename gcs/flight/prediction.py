@@ -33,6 +33,9 @@ def start_state(f: LiveFlight, lead_s: float | None = None) -> State:
     away from the path (just after take-off, or swinging wide of a corner) is predicted where it
     really goes, not on the path."""
     assert f.pose is not None
+    climbing = f.climb_out_end()
+    if climbing is not None and f.holding is None:
+        return climbing[1]  # the take-off is flown to its end before any turn: the plan starts there
     ahead = lead(f) if lead_s is None else lead_s
     # The last fix is older than now when messages queued behind a re-plan: fly that too.
     stale = max(0.0, f.clock() - f._fix_wall) * f._clock_rate() if f._fix_wall is not None else 0.0

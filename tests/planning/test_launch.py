@@ -12,7 +12,7 @@ from missions.convert import ConvertOptions, plan_to_missions
 from missions.geodesy import LocalFrame
 from missions.items import MissionItem
 from planning.choose import plan
-from planning.launch import HeadingSource, LaunchError, climb_samples, make_launch
+from planning.launch import LaunchError, climb_samples, make_launch
 from planning.problem import LaunchModel, ProblemError
 from planning.scenario import ScenarioError
 from planning.scenario_spec import parse_scenario
@@ -61,7 +61,7 @@ def test_climb_out_is_the_plans_first_leg_and_is_lowered_to_clear_the_runway_obs
     (launch,) = p.extra["launch"]
     # The mission altitude's climb-out (55 m + 100 / 0.36 = 333 m) would run into the mast at 250 m.
     assert LaunchModel().length(100.0) > 250.0
-    assert launch["altitude_m"] < 100.0 and launch["heading_source"] == "scenario"
+    assert launch["altitude_m"] < 100.0
     assert launch["length_m"] < 250.0 - 5.0
     mast = Polygon(sc.problem.obstacles[0].polygon)
     assert climb_line(p, launch).distance(mast) >= 5.0
@@ -152,8 +152,7 @@ def test_two_take_offs_from_one_runway_are_refused_not_planned_into_each_other()
 def test_climb_samples_start_at_rest_and_end_at_the_climb_out_end_with_the_plans_speed():
     sc = scenario(obstacles="")
     for altitude in (20.0, 55.0, 100.0):
-        launch, airborne = make_launch(sc.problem, sc.problem.uavs[0], 30.0, HeadingSource.SCENARIO, altitude,
-                                       LaunchModel())
+        launch, airborne = make_launch(sc.problem, sc.problem.uavs[0], 30.0, altitude, LaunchModel())
         speed = math.hypot(airborne.start[2], airborne.start[3])
         samples = climb_samples(launch, speed, 3.0)
         assert len(samples) == launch.steps and samples[0].x == 0.0 and samples[0].vx == 0.0

@@ -65,6 +65,7 @@ WORLD = """
 lat = 63.4186
 lon = 10.4020
 alt = 50.0
+heading = {heading}
 [vehicle]
 v_min = 12.0
 f_max = 16.8
@@ -83,9 +84,10 @@ rate_hz = 2.0
 """
 
 
-def world(tmp_path: Path, obstacles: str) -> Path:
+def world(tmp_path: Path, obstacles: str, heading: float = 0.0) -> Path:
+    """The simulator stands at home pointing `heading` (the world's [home] heading)."""
     p = tmp_path / "world.toml"
-    p.write_text(WORLD.format(obstacles=obstacles), encoding="utf-8")
+    p.write_text(WORLD.format(obstacles=obstacles, heading=heading), encoding="utf-8")
     return p
 
 
@@ -107,7 +109,8 @@ def fly_world(tmp_path: Path, path: Path, speedup: float, sims: list | None = No
 
 
 def test_a_contact_off_the_path_causes_no_replan(tmp_path):
-    path = world(tmp_path, "[[obstacle]]\nat = [150.0, 150.0]\nhalf_size = 30.0\nknown = false")
+    # taking off towards the goal, the way passes the obstacle 90 m off
+    path = world(tmp_path, "[[obstacle]]\nat = [150.0, 150.0]\nhalf_size = 30.0\nknown = false", heading=90.0)
     result, log, sitl_log = fly_world(tmp_path, path, speedup=6.0)
     assert result.complete
     contacts = [e for e in log if e["type"] == "contact"]

@@ -21,6 +21,7 @@ def scenario(tmp_path: Path, uavs: str, obstacles: str = "", extra: str = "") ->
 lat = {HOME[0]}
 lon = {HOME[1]}
 alt = {HOME[2]}
+heading = 0.0
 [vehicle]
 v_min = 12.0
 f_max = 16.8
@@ -36,7 +37,8 @@ time_limit = 10.0
 
 
 def sim(**kw) -> Sitl:
-    return Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", home=HOME, boot_no_space_s=0.0, **kw))
+    """Standing at HOME pointed north, as the scenarios' [home] heading says."""
+    return Sitl(SitlConfig(listen="tcpin:127.0.0.1:0", home=HOME, boot_no_space_s=0.0, heading_deg=0.0, **kw))
 
 
 def test_plan_and_upload_verifies_the_mission_on_the_vehicle(tmp_path, capsys):

@@ -1,0 +1,139 @@
+"""What a vehicle says about itself before a plan is made for it: on the ground or flying, where,
+and which way it points; and the problem that follows from it.
+
+A plane on the ground takes off the way it points, so a scenario without a launch heading takes
+the vehicle's; a plane already flying is planned from where it is, at its speed, with no
+take-off (planning/launch.py plans the climb-out of the first kind).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from planning.launch import on_ground
+from planning.problem import Problem
+
+NO_ORIGIN_E7 = 100_000  # degE7: within 0.01 deg of 0, 0 a position is "no origin yet" (ArduPlane)
+AIRBORNE_ALT_M = 5.0  # above home: flying, not rolling
+HEADING_DISAGREES_DEG = 15.0
+START_DISAGREES_M = 50.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleState:
+    armed: bool
+    lat: float | None = None  # deg
+    lon: float | None = None
+    relative_alt: float | None = None  # m above home
+    vn: float = 0.0  # m/s north
+    ve: float = 0.0
+    heading_deg: float | None = None  # degrees true, where the nose points
+
+    @property
+    def airborne(self) -> bool:
+        return self.armed and self.relative_alt is not None and self.relative_alt > AIRBORNE_ALT_M
+
+
+class StateReader:
+    """Collects a VehicleState from the messages passing by."""
+
+    def __init__(self) -> None:
+        self.armed: bool | None = None
+        self.position: tuple[float, float, float, float, float] | None = None  # lat, lon, alt, vn, ve
+        self.heading: float | None = None
+
+    def feed(self, msg: Any) -> None:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT" and getattr(msg, "autopilot", 0) != 8:  # 8: MAV_AUTOPILOT_INVALID (a GCS)
+            self.armed = bool(msg.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
+        elif kind == "GLOBAL_POSITION_INT" and (abs(msg.lat) >= NO_ORIGIN_E7 or abs(msg.lon) >= NO_ORIGIN_E7):
+            self.position = (msg.lat / 1e7, msg.lon / 1e7, msg.relative_alt / 1000.0, msg.vx / 100.0,
+                             msg.vy / 100.0)
+            if self.heading is None and msg.hdg != 65535:
+                self.heading = msg.hdg / 100.0 % 360.0
+        elif kind == "ATTITUDE":
+            self.heading = math.degrees(msg.yaw) % 360.0
+        elif kind == "VFR_HUD" and self.heading is None:
+            self.heading = float(msg.heading) % 360.0
+
+    @property
+    def complete(self) -> bool:
+        return self.armed is not None and self.position is not None and self.heading is not None
+
+    def state(self) -> VehicleState | None:
+        if self.armed is None:
+            return None
+        lat = lon = alt = None
+        vn = ve = 0.0
+        if self.position is not None:
+            lat, lon, alt, vn, ve = self.position
+        return VehicleState(armed=self.armed, lat=lat, lon=lon, relative_alt=alt, vn=vn, ve=ve,
+                            heading_deg=self.heading)
+
+
+def read_state(recv: Callable[[float], Any | None], clock: Callable[[], float], *, within_s: float = 3.0,
+               on_message: Callable[[Any], None] | None = None) -> VehicleState | None:
+    """Listen up to `within_s` for the armed flag, a position fix and a heading (None: not one
+    heartbeat heard); what was missing stays None in the state."""
+    reader = StateReader()
+    end = clock() + within_s
+    while not reader.complete and (left := end - clock()) > 0:
+        msg = recv(min(left, 0.2))
+        if msg is None:
+            continue
+        reader.feed(msg)
+        if on_message is not None:
+            on_message(msg)
+    return reader.state()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Prepared:
+    """The problem as the vehicles found it, and what was learnt on the way (one sentence each)."""
+
+    problem: Problem
+    airborne: frozenset[str]  # UAVs planned from their flight: their missions have no take-off
+    notes: tuple[str, ...]
+
+
+def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | None],
+                        to_local: Callable[[float, float], tuple[float, float]]) -> Prepared:
+    """Each UAV's start as its vehicle reports it: flying, from where it flies; on the ground,
+    with the vehicle's heading when the scenario gives none (and a note where the two disagree,
+    or where it does not stand at the scenario's start)."""
+    uavs = list(problem.uavs)
+    airborne: set[str] = set()
+    notes: list[str] = []
+    for i, state in states.items():
+        u = uavs[i]
+        if state is None:
+            notes.append(f"{u.name}: its vehicle sent no state, so the scenario's start is planned as given")
+            continue
+        here = to_local(state.lat, state.lon) if state.lat is not None and state.lon is not None else None
+        if state.airborne and here is not None:
+            uavs[i] = dataclasses.replace(u, start=(here[0], here[1], state.vn, state.ve))
+            airborne.add(u.name)
+            speed = math.hypot(state.vn, state.ve)
+            notes.append(f"{u.name}: flying at ({here[0]:.0f}, {here[1]:.0f}) m, {speed:.1f} m/s, "
+                         f"{state.relative_alt:.0f} m up: planned from there, with no take-off")
+            continue
+        if here is not None and math.dist(here, u.start[:2]) > START_DISAGREES_M:
+            notes.append(f"{u.name}: its vehicle stands {math.dist(here, u.start[:2]):.0f} m from the "
+                         f"scenario's start ({u.start[0]:.0f}, {u.start[1]:.0f}); the plan starts where "
+                         "the scenario says")
+        if not on_ground(u, problem) or state.heading_deg is None:
+            continue
+        given = u.heading if u.heading is not None else problem.home.heading
+        if given is None:
+            uavs[i] = dataclasses.replace(u, heading=round(state.heading_deg, 1))
+            notes.append(f"{u.name}: takes off along its vehicle's heading, {state.heading_deg:03.0f} deg")
+        elif abs((state.heading_deg - given + 180.0) % 360.0 - 180.0) > HEADING_DISAGREES_DEG:
+            notes.append(f"{u.name}: the scenario's launch heading is {given:03.0f} deg but its vehicle "
+                         f"points {state.heading_deg:03.0f} deg; it takes off the way it points, so turn "
+                         "it (or leave the heading out of the scenario) before arming")
+    return Prepared(problem=dataclasses.replace(problem, uavs=tuple(uavs)),
+                    airborne=frozenset(airborne), notes=tuple(notes))

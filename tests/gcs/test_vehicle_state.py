@@ -1,0 +1,105 @@
+"""What a vehicle reports before planning becomes part of the problem: its heading on the ground,
+its state in the air."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from gcs.flight.vehicle_state import StateReader, VehicleState, read_state, with_vehicle_states
+from missions.geodesy import LocalFrame
+from planning.plan import Home
+from planning.problem import Problem, Uav
+
+HOME = Home(lat=63.43, lon=10.39, alt=10.0)
+FRAME = LocalFrame(HOME.lat, HOME.lon, HOME.alt)
+
+
+def heartbeat(armed: bool):
+    return mav.MAVLink_heartbeat_message(mav.MAV_TYPE_FIXED_WING, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                         mav.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0, 0, 3, 3)
+
+
+def position(n: float, e: float, rel_alt: float, vn: float = 0.0, ve: float = 0.0, hdg: int = 65535):
+    lat, lon = FRAME.point_to_geodetic(n, e)
+    return mav.MAVLink_global_position_int_message(0, round(lat * 1e7), round(lon * 1e7), 0,
+                                                   round(rel_alt * 1000),
+                                                   round(vn * 100), round(ve * 100), 0, hdg)
+
+
+def problem(**uav) -> Problem:
+    return Problem(home=HOME, uavs=(Uav(name="u", start=(0.0, 0.0, 0.0, 0.0), goal=(0.0, 500.0), **uav),))
+
+
+def test_reader_takes_attitude_yaw_as_the_heading_and_ignores_a_ground_stations_heartbeat():
+    r = StateReader()
+    gcs_beat = mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 128, 0, 0, 3)
+    r.feed(gcs_beat)
+    assert r.armed is None
+    r.feed(heartbeat(False))
+    r.feed(position(0.0, 0.0, 0.0, hdg=4500))
+    assert r.heading == pytest.approx(45.0)
+    r.feed(mav.MAVLink_attitude_message(0, 0.0, 0.0, math.radians(-90.0), 0, 0, 0))
+    assert r.complete and r.heading == pytest.approx(270.0)
+    state = r.state()
+    assert state is not None and not state.armed and not state.airborne
+
+
+def test_reader_skips_arduplanes_position_before_its_ekf_has_an_origin():
+    r = StateReader()
+    r.feed(mav.MAVLink_global_position_int_message(0, 12, -40, 0, 0, 0, 0, 0, 65535))
+    assert r.position is None
+
+
+def test_read_state_gives_up_at_its_deadline_with_what_it_heard():
+    now = [0.0]
+    queue = [heartbeat(True)]
+
+    def recv(timeout: float):
+        now[0] += timeout
+        return queue.pop() if queue else None
+
+    state = read_state(recv, lambda: now[0], within_s=1.0)
+    assert state == VehicleState(armed=True)
+    assert 1.0 <= now[0] < 1.3
+    assert read_state(recv, lambda: now[0], within_s=0.5) is None  # not one heartbeat
+
+
+def test_a_grounded_vehicle_lends_its_heading_when_the_scenario_has_none():
+    prepared = with_vehicle_states(problem(), {0: VehicleState(armed=False, lat=HOME.lat, lon=HOME.lon,
+                                                               relative_alt=0.0, heading_deg=123.4)},
+                                   FRAME.point_to_local)
+    assert prepared.problem.uavs[0].heading == pytest.approx(123.4)
+    assert prepared.airborne == frozenset()
+    assert prepared.notes == ("u: takes off along its vehicle's heading, 123 deg",)
+
+
+def test_a_scenario_heading_is_kept_but_a_disagreeing_vehicle_is_named():
+    state = VehicleState(armed=False, lat=HOME.lat, lon=HOME.lon, relative_alt=0.0, heading_deg=200.0)
+    prepared = with_vehicle_states(problem(heading=90.0), {0: state}, FRAME.point_to_local)
+    assert prepared.problem.uavs[0].heading == 90.0
+    (note,) = prepared.notes
+    assert "launch heading is 090 deg but its vehicle points 200 deg" in note
+    close = VehicleState(armed=False, lat=HOME.lat, lon=HOME.lon, relative_alt=0.0, heading_deg=100.0)
+    assert with_vehicle_states(problem(heading=90.0), {0: close}, FRAME.point_to_local).notes == ()
+
+
+def test_a_flying_vehicle_is_planned_from_where_it_flies_with_no_take_off():
+    lat, lon = FRAME.point_to_geodetic(300.0, -50.0)
+    state = VehicleState(armed=True, lat=lat, lon=lon, relative_alt=80.0, vn=3.0, ve=21.0, heading_deg=80.0)
+    prepared = with_vehicle_states(problem(), {0: state}, FRAME.point_to_local)
+    start = prepared.problem.uavs[0].start
+    assert start == pytest.approx((300.0, -50.0, 3.0, 21.0), abs=0.01)
+    assert prepared.airborne == frozenset({"u"})
+    assert prepared.problem.uavs[0].heading is None
+
+
+def test_a_vehicle_far_from_the_scenario_start_is_named_and_a_silent_one_too():
+    lat, lon = FRAME.point_to_geodetic(0.0, 900.0)
+    far = VehicleState(armed=False, lat=lat, lon=lon, relative_alt=0.0, heading_deg=0.0)
+    notes = with_vehicle_states(problem(), {0: far}, FRAME.point_to_local).notes
+    assert any("stands 900 m from the scenario's start" in n for n in notes)
+    assert with_vehicle_states(problem(), {0: None}, FRAME.point_to_local).notes == (
+        "u: its vehicle sent no state, so the scenario's start is planned as given",)
