@@ -499,6 +499,8 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
             log.write("mode", uav=name, mode="AUTO")
         flight_timeout = options.timeout_s or _default_timeout(p)
         complete = follow(flight, timeout_s=flight_timeout, poll=poll, status=status)
+        # the track as the vehicle reported it, local metres: what was flown against what was planned
+        log.write("track", uav=name, points=[[round(x, 1), round(y, 1)] for x, y in flight.track])
         log.write("end", uav=name, complete=complete, replans=len(flight.replans),
                   verified=sum(r.status == "verified" for r in flight.replans))
         return FlightResult(run=run, flight=flight, complete=complete, wall_s=time.monotonic() - t0)

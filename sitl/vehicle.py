@@ -9,8 +9,10 @@ simulated seconds, so tests drive it directly without any clock.
 Mission execution follows ArduPlane: a waypoint is reached inside its acceptance radius (param2, or
 `Airframe.waypoint_radius`) or when the aircraft passes the line through it perpendicular to the
 leg; DO_ commands between nav commands run when the next nav command is loaded; at the end of the
-mission ArduPlane changes to RTL (PX4 holds in a loiter). Starting AUTO on the ground takes off
-towards the first item even without a NAV_TAKEOFF (real ArduPlane would wait; the demo should fly).
+mission ArduPlane changes to RTL (PX4 holds in a loiter). Starting AUTO on the ground rolls along
+the heading, lifts off and takes off towards the first item even without a NAV_TAKEOFF (real
+ArduPlane would wait; the demo should fly); a NAV_TAKEOFF climbs straight ahead, as steeply as
+the real plane does (tests/real/test_launch.py holds the two together).
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ class Airframe:
     # NAV_TAKEOFF climbs at full throttle: ArduPlane 4.7 SITL (plane.parm) climbed about 9 m/s at
     # 25 m/s over the ground, 0.37-0.41 m up per m along; 8 m/s at cruise gives 0.39
     takeoff_climb: float = 8.0
+    takeoff_roll_m: float = 45.0  # ground run before lift-off, steadily up to cruise (real: 45-49 m)
     max_sink: float = 4.0
     accel: float = 2.0
     waypoint_radius: float = 30.0
@@ -119,6 +122,7 @@ class Vehicle:
         self._loiter: _Loiter | None = None
         self._guided: _Loiter | None = None
         self._speed = self.airframe.cruise_airspeed
+        self._rolled = 0.0  # m of take-off run so far
         self._jumps: dict[int, int] = {}
         self._events: list[dict] = []
         self.mission_changed()
@@ -317,6 +321,8 @@ class Vehicle:
             if not s.on_ground:
                 self._fly(dt, s.heading, s.alt, af.cruise_airspeed)
             return
+        if s.on_ground and self._roll(dt):
+            return
         course, alt, speed = self._guidance(dt)
         if s.on_ground:
             s.on_ground = False
@@ -324,6 +330,17 @@ class Vehicle:
         self._fly(dt, course, alt, speed)
         if s.mode == "AUTO" and self._target is not None:
             self._check_reached(self._target, dt)
+
+    def _roll(self, dt: float) -> bool:
+        """The take-off run along the heading, wheels on the ground; True while it lasts."""
+        s, af = self.state, self.airframe
+        accel = af.cruise_airspeed ** 2 / (2.0 * max(af.takeoff_roll_m, 1e-6))
+        s.airspeed = min(s.airspeed + accel * dt, af.cruise_airspeed)
+        step = s.airspeed * dt
+        s.x += step * math.cos(s.heading)
+        s.y += step * math.sin(s.heading)
+        self._rolled += step
+        return self._rolled < af.takeoff_roll_m
 
     def _wants_takeoff(self) -> bool:
         return self.state.mode == "AUTO" and self._target is not None
@@ -393,7 +410,10 @@ class Vehicle:
         s.heading = _wrap(s.heading + rate * dt)
         s.bank = math.atan(s.airspeed * rate / G)
         taking_off = s.mode == "AUTO" and self._target is not None and self._target.command == CMD_TAKEOFF
-        climb = max(-af.max_sink, min(af.takeoff_climb if taking_off else af.max_climb, (alt - s.alt) / 2.0))
+        if taking_off:  # full throttle until the altitude, as ArduPlane (not easing in)
+            climb = max(0.0, min(af.takeoff_climb, (alt - s.alt) / dt))
+        else:
+            climb = max(-af.max_sink, min(af.max_climb, (alt - s.alt) / 2.0))
         s.climb = climb
         s.alt += climb * dt
         horizontal = math.sqrt(max(s.airspeed**2 - climb**2, 0.0))
@@ -404,7 +424,7 @@ class Vehicle:
         s = self.state
         dist = math.hypot(t.x - s.x, t.y - s.y)
         if t.command == CMD_TAKEOFF:
-            if s.alt >= t.alt - 2.0:
+            if s.alt >= t.alt - 0.01:
                 self._reached(t)
         elif t.command == CMD_LAND:
             if s.alt <= self.home[2] + 0.5 and dist < max(t.radius, 50.0):
@@ -442,6 +462,7 @@ class Vehicle:
         s.airspeed = 0.0
         s.climb = 0.0
         s.alt = self.home[2]
+        self._rolled = 0.0
         self._event("landed", seq=self._target.seq if self._target else s.current_seq)
         target = self._target
         self._target = None
