@@ -14,11 +14,12 @@ from shapely.geometry import LineString, Polygon
 from gcs.cli import main
 from planning.problem import LaunchModel
 from sitl import Sitl, SitlConfig
+from tests.planning.test_launch import BASE
 from tests.real.autopilots import arduplane
 from tests.real.climb import fly_take_off
 
 INSTANCE = 5
-HOME = (63.4305, 10.3951, 10.0)
+HOME = (63.43, 10.39, 0.0)  # as tests/planning/test_launch.py's scenarios
 HEADING = 30.0
 ALTITUDES = (20.0, 40.0, 60.0)
 
@@ -48,28 +49,6 @@ def test_the_launch_model_climb_out_is_never_shorter_than_the_flown_one(climb):
     assert climb.max_across() < model.lateral
 
 
-RUNWAY = """
-[home]
-lat = {lat}
-lon = {lon}
-alt = {alt}
-[vehicle]
-altitude = 100.0
-f_max = 16.0
-v_max = 22.0
-[planner]
-cost = "time"
-time_limit = 20
-[[uav]]
-name = "u"
-start = [0, 0, 0, 0]
-goal = [{goal_n}, {goal_e}]
-[[obstacle]]
-name = "mast"
-polygon = {mast}
-"""
-
-
 def test_a_mast_up_the_runway_is_cleared_taking_off_along_the_vehicles_heading(tmp_path, capsys):
     # The mast stands 250-350 m up the runway (030 deg): a take-off to the mission's 100 m would
     # climb 333 m along it. No heading in the scenario: the plane's own is taken.
@@ -82,8 +61,11 @@ def test_a_mast_up_the_runway_is_cleared_taking_off_along_the_vehicles_heading(t
     mast = [at(250, -60), at(350, -60), at(350, 60), at(250, 60)]
     goal = at(200, 700)
     path = tmp_path / "runway.toml"
-    path.write_text(RUNWAY.format(lat=HOME[0], lon=HOME[1], alt=HOME[2], goal_n=goal[0], goal_e=goal[1],
-                                  mast=json.dumps(mast)), encoding="utf-8")
+    obstacle = f"[[obstacle]]\nname = \"mast\"\npolygon = {json.dumps(mast)}\n"
+    # ArduPlane's L1 guidance overshoots the plan's first turn by up to about 35 m here (issue 16,
+    # part 4: margins from measured tracking are not built yet), so the scenario gives the room.
+    text = BASE.format(home_extra="", goal=json.dumps(goal), obstacles=obstacle, uav_extra="")
+    path.write_text(text.replace("[planner]", "[planner]\nclearance = 20.0"), encoding="utf-8")
     log = tmp_path / "flight.jsonl"
     with arduplane(INSTANCE, tmp_path, home=(*HOME, HEADING)) as v:
         code = main(["fly", str(path), "--connect", v.connect_url, "--arm", "--timeout", "180",
