@@ -37,6 +37,7 @@ from gcs.flight import (
     upload_all,
 )
 from gcs.flight.progress import MISSION_STATE_NO_MISSION
+from gcs.flight.vehicle_limits import LimitsError, fit_to_vehicle, read_limits, read_param
 from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
 from gcs.link import LinePort, open_line_port, open_link
 from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
@@ -344,13 +345,29 @@ def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[
     cannot be opened is left to the upload, which names the failure."""
     frame = LocalFrame(problem.home.lat, problem.home.lon, problem.home.alt)
     states: dict[int, VehicleState | None] = {}
+    notes: list[str] = []
     for t in targets:
         try:
             port = opener(t)
         except GcsError:
             continue
         states[t.index] = read_state(port.recv, port.link.clock)
+        vehicle = port.link.vehicle
+        if vehicle is None:
+            continue
+        link = port.link
+
+        def read(name: str, link: Any = link, vehicle: Any = vehicle) -> float | None:
+            return read_param(link.send, link.recv, link.clock, (vehicle.sysid, vehicle.compid), name)
+
+        try:
+            fitted = fit_to_vehicle(problem, read_limits(read, vehicle.autopilot), t.name)
+        except LimitsError as exc:
+            raise FlightError(f"{exc}.") from None
+        problem = fitted.problem
+        notes += fitted.notes
     prepared = with_vehicle_states(problem, states, frame.point_to_local)
+    prepared = dataclasses.replace(prepared, notes=(*notes, *prepared.notes))
     for note in prepared.notes:
         if say is not None:
             say(note)

@@ -110,6 +110,8 @@ class Autopilot:
                 msg.lat_int / 1e7, msg.lon_int / 1e7, self._alt_amsl(msg.alt, msg.coordinate_frame)
             )
             return []
+        if kind == "PARAM_REQUEST_READ":
+            return self._param(msg, peer)
         if kind == "TIMESYNC" and msg.tc1 == 0:
             return [
                 Send(
@@ -117,6 +119,26 @@ class Autopilot:
                 )
             ]
         return []
+
+    def _params(self) -> dict[str, float]:
+        """The airframe's limits under the autopilot's own names (gcs/flight/vehicle_limits.py reads
+        them); only these few: a name it does not know gets no answer, as on both autopilots."""
+        af = self.vehicle.airframe
+        if self._px4:
+            return {"FW_AIRSPD_TRIM": af.cruise_airspeed, "FW_AIRSPD_MIN": af.min_airspeed,
+                    "FW_AIRSPD_MAX": af.max_airspeed, "FW_R_LIM": af.max_bank_deg}
+        return {"AIRSPEED_CRUISE": af.cruise_airspeed, "AIRSPEED_MIN": af.min_airspeed,
+                "AIRSPEED_MAX": af.max_airspeed, "ROLL_LIMIT_DEG": af.max_bank_deg}
+
+    def _param(self, msg: Any, peer: Peer) -> list[Send]:
+        params = self._params()
+        name = msg.param_id if msg.param_index < 0 else next(
+            (n for i, n in enumerate(params) if i == msg.param_index), "")
+        if name not in params:
+            return []
+        index = list(params).index(name)
+        return [Send(peer.link, mav.MAVLink_param_value_message(
+            name.encode(), float(params[name]), mav.MAV_PARAM_TYPE_REAL32, len(params), index))]
 
     def _alt_amsl(self, alt: float, frame: int) -> float:
         relative = frame in (

@@ -1,5 +1,7 @@
 """`gcs plan-and-upload` and `gcs fly` against the simulated autopilot over real loopback TCP."""
 
+import json
+import math
 import socket
 import time
 from pathlib import Path
@@ -219,3 +221,31 @@ def test_negative_sizes_are_refused(tmp_path, capsys, flag):
     path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]")
     assert main(["fly", str(path), "--connect", "tcp:127.0.0.1:1", flag, "-1"]) == 1
     assert f"{flag} must not be negative" in capsys.readouterr().err
+
+
+def test_a_scenario_slower_than_the_vehicle_flies_is_refused_before_anything_is_sent(tmp_path, capsys):
+    # the simulated airframe flies 12-32 m/s airspeed (AIRSPEED_MIN / AIRSPEED_MAX)
+    path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]")
+    path.write_text(path.read_text().replace("v_min = 12.0", "v_min = 5.0\nv_max = 10.0"))
+    with sim() as s:
+        code = main(["plan-and-upload", str(path), "--connect", s.connect_url, "--state-dir", str(tmp_path)])
+        held = s.mission()
+    err = capsys.readouterr().err
+    assert code == 1 and "Traceback" not in err
+    assert "plans 5 to 10 m/s, but the vehicle flies 12 to 32 m/s" in err and "Nothing was uploaded" in err
+    assert len(held) == 1  # home only
+
+
+def test_the_planner_takes_the_vehicles_minimum_airspeed_and_says_so(tmp_path, capsys):
+    path = scenario(tmp_path, "[[uav]]\nstart = [0.0, 0.0, 0.0, 0.0]\ngoal = [0.0, 300.0]")
+    path.write_text(path.read_text().replace("v_min = 12.0", "v_min = 5.0"))
+    with sim() as s:
+        code = main(["plan-and-upload", str(path), "--connect", s.connect_url, "--state-dir", str(tmp_path),
+                     "--out", str(tmp_path / "p.json")])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "flies no slower than 12 m/s (its minimum airspeed); the planner's v_min 5 is raised to it" in err
+    plan = json.loads((tmp_path / "p.json").read_text())
+    speeds = [math.hypot(p["vx"], p["vy"]) for p in plan["uavs"][0]["samples"]]
+    launch = plan["launch"][0]["steps"]
+    assert min(speeds[launch:-1]) >= 12.0 - 1e-3  # airborne, never slower than the vehicle flies
