@@ -110,3 +110,19 @@ def px4(instance: int, tmp: Path) -> Iterator[RealAutopilot]:
     finally:
         stop(process)
         log.close()
+
+
+# The thesis's point mass turns with 1.5 N (a radius of about 700 m at 20 m/s) and may slow to a
+# standstill in the air; the SITL planes bank 45-65 deg and fly no slower than 10 m/s, and gcs
+# plans within what the vehicle reports. A chapter-4 case flown on them gets a vehicle like theirs.
+LIKE_THE_SITL_PLANES = {"f_max = 1.5": "f_max = 16.0", "v_min = 5.0": "v_min = 10.0",
+                        "v_min = 0.0": "v_min = 10.0"}
+
+
+def scenario_copy(source: Path, out: Path, replace: dict[str, str]) -> Path:
+    """`source` with each of `replace`'s texts that it holds swapped, written to `out`."""
+    text = source.read_text()
+    for a, b in replace.items():
+        text = text.replace(a, b)
+    out.write_text(text)
+    return out

@@ -13,19 +13,15 @@ from pathlib import Path
 from pymavlink import mavutil
 
 from gcs.cli import main
-from tests.real.autopilots import px4
+from tests.real.autopilots import LIKE_THE_SITL_PLANES, px4, scenario_copy
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 PX4_HOME = {"lat = 67.28": "lat = 47.397742", "lon = 14.40": "lon = 8.545594", "alt = 0.0": "alt = 488.0"}
 
 
 def _at_px4_home(source: Path, out: Path) -> Path:
-    text = source.read_text()
-    for a, b in PX4_HOME.items():
-        assert a in text
-        text = text.replace(a, b)
-    out.write_text(text)
-    return out
+    assert all(a in source.read_text() for a in PX4_HOME)
+    return scenario_copy(source, out, {**PX4_HOME, **LIKE_THE_SITL_PLANES})
 
 
 def test_fly_of_a_mission_px4_refuses_stops_at_once_and_disarms(tmp_path, capsys):
@@ -33,7 +29,7 @@ def test_fly_of_a_mission_px4_refuses_stops_at_once_and_disarms(tmp_path, capsys
     log = tmp_path / "flight.jsonl"
     with px4(9, tmp_path) as vehicle:
         code = main(["fly", str(scenario), "--connect", vehicle.connect_url, "--arm", "--timeout", "120",
-                     "--time-limit", "5", "--log", str(log), "--state-dir", str(tmp_path / "s")])
+                     "--time-limit", "10", "--log", str(log), "--state-dir", str(tmp_path / "s")])
         watch = mavutil.mavlink_connection(vehicle.connect_url, source_system=244)
         try:
             beats = [watch.recv_match(type="HEARTBEAT", blocking=True, timeout=3) for _ in range(3)]

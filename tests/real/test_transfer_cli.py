@@ -17,7 +17,7 @@ from gcs.transfer.compare import verify
 from missions.formats import read_mission_file, write_mission_file
 from missions.items import MISSION_TYPE_FENCE, MissionSet, RawItem
 from sitl.sample_missions import rally_points, square_fence, survey_mission
-from tests.real.autopilots import HOME, RealAutopilot
+from tests.real.autopilots import HOME, LIKE_THE_SITL_PLANES, RealAutopilot, scenario_copy
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 FAST = ["--no-progress", "--timeout-ms", "1500", "--item-timeout-ms", "250"]
@@ -127,9 +127,10 @@ def test_a_command_px4_does_not_support_is_refused_before_sending(px4_vehicle, t
     _assert_holds(px4_vehicle, tmp_path, MissionSet(mission=previous.mission), "kept")
 
 
-@pytest.mark.parametrize("scenario", ["thesis_fig4_9", "search_spiral"])
+@pytest.mark.parametrize("scenario", ["thesis_fig4_1", "search_spiral"])
 def test_plan_and_upload(vehicle, tmp_path, capsys, scenario):
-    argv = ["plan-and-upload", str(SCENARIOS / f"{scenario}.toml"), *_connect(vehicle, tmp_path),
+    path = scenario_copy(SCENARIOS / f"{scenario}.toml", tmp_path / "s.toml", LIKE_THE_SITL_PLANES)
+    argv = ["plan-and-upload", str(path), *_connect(vehicle, tmp_path), "--time-limit", "10",
             "--out", str(tmp_path / "plan.json")]
     assert main(argv) == 0, capsys.readouterr().err
     out, err = capsys.readouterr()
