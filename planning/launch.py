@@ -51,6 +51,13 @@ class Launch:
                 "length_m": round(self.length, 1), "steps": self.steps}
 
 
+def launch_lines(plan: Plan) -> list[str]:
+    """One sentence per planned take-off, for the operator."""
+    return [f"{e['uav']}: takes off along {e['heading_deg']:03.0f} deg to {e['altitude_m']:g} m, "
+            f"{e['length_m']:.0f} m of climb-out before its first turn"
+            for e in plan.extra.get("launch", ()) if isinstance(e, dict)]
+
+
 class LaunchError(ProblemError):
     """No take-off along the given heading clears the obstacles; the message says which and what would."""
 

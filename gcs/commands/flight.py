@@ -22,6 +22,7 @@ from gcs.flight import EventLog, ReplanSettings
 from gcs.pipeline import FlyOptions, StatusLine, UploadRun, fly, plan_and_upload
 from gcs.scenario import with_scenario_area
 from gcs.transfer.base import TransferConfig
+from planning.launch import launch_lines
 
 
 def _default_state_dir() -> Path:
@@ -68,6 +69,8 @@ def _print_upload(run: UploadRun) -> None:
     p = run.plan
     gap = "" if p.mip_gap is None else f", gap {100 * p.mip_gap:.1f} %"
     print(f"Plan: {p.status}{gap}, objective {p.objective:.3f}, solved in {p.solve_time_s:.2f} s, safe.")
+    for line in launch_lines(p):
+        print(f"{line}.")
     for o in run.outcomes:
         c = o.counts
         print(f"{o.target.name} ({o.target.connect}): uploaded and verified {c.get('mission', 0)} mission, "

@@ -14,6 +14,7 @@ from pathlib import Path
 from gcs.commands.argtypes import SECONDS
 from gcs.errors import GcsError
 from gcs.scenario import plan_scenario, read_scenario
+from planning.launch import launch_lines
 from planning.milp import SolveProgress
 from planning.plan import Plan
 from planning.problem import Problem
@@ -91,6 +92,8 @@ def verdict(plan: Plan) -> int:
     gap = "" if plan.mip_gap is None else f", gap {100 * plan.mip_gap:.1f} %"
     print(f"{plan.status} plan, objective {plan.objective:.3f}{gap}, {plan.solve_time_s:.1f} s, safe",
           file=sys.stderr)
+    for line in launch_lines(plan):
+        print(line, file=sys.stderr)
     return 0
 
 

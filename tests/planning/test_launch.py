@@ -12,7 +12,7 @@ from missions.convert import ConvertOptions, plan_to_missions
 from missions.geodesy import LocalFrame
 from missions.items import MissionItem
 from planning.choose import plan
-from planning.launch import LaunchError, climb_samples, make_launch
+from planning.launch import LaunchError, climb_samples, launch_lines, make_launch
 from planning.problem import LaunchModel, ProblemError
 from planning.scenario import ScenarioError
 from planning.scenario_spec import parse_scenario
@@ -76,6 +76,8 @@ def test_climb_out_is_the_plans_first_leg_and_is_lowered_to_clear_the_runway_obs
     # the arrival time counts from standstill on the runway
     assert p.extra["arrival_time_s"][0] == p.uavs[0].arrival_index * p.dt
     assert p.uavs[0].arrival_index > launch["steps"]
+    assert launch_lines(p) == [f"u: takes off along 000 deg to {launch['altitude_m']:g} m, "
+                               f"{launch['length_m']:.0f} m of climb-out before its first turn"]
 
 
 def test_a_climb_out_that_no_altitude_clears_is_refused_with_the_obstacle_and_a_heading_that_works():
