@@ -24,6 +24,8 @@ from gcs.transfer.results import (
 )
 from missions.items import RawItem
 
+UINT16_MAX = 65535  # MISSION_COUNT.count is a uint16
+
 
 class Step(enum.Enum):
     REQUEST_LIST = "request list"
@@ -73,6 +75,16 @@ class Download(Operation):
             self._finish(rejected("download", self.mission_type, msg.type))
 
     def _on_count(self, count: int, now: float) -> None:
+        if count >= UINT16_MAX:
+            # The largest count MAVLink carries, and no autopilot's store (ArduPilot's and PX4's
+            # hold a few thousand items at most): a corrupt count, which would take hours to read.
+            self.step = Step.DONE
+            self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))
+            self._finish(TransferError(
+                f"The vehicle reported {count} {MISSION_TYPE_NAME.get(self.mission_type, 'list')} items, "
+                "the largest count MAVLink can carry and more than any autopilot stores; taken as a "
+                "corrupt count, the download was stopped.", kind="invalid"))
+            return
         if not self._list_resent:
             self._resend_s = max(self.config.item_timeout_s, 2.0 * (now - self._list_sent_at))
         self.count = count

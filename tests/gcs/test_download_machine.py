@@ -119,3 +119,15 @@ def test_an_item_with_no_altitude_stops_the_download_as_it_arrives(z):
     assert types(sent) == ["MISSION_ACK"] and sent[0].type == MISSION_OPERATION_CANCELLED
     assert h.op.finished and h.op.error.kind == "invalid"
     assert "mission item 1 with altitude (z)" in str(h.op.error) and "not a number" in str(h.op.error)
+
+
+def test_a_count_of_65535_items_is_refused_as_it_arrives():
+    h = Harness(Download)
+    h.take()
+    sent = h.feed(count(65535))
+    assert types(sent) == ["MISSION_ACK"] and sent[0].type == MISSION_OPERATION_CANCELLED
+    assert h.op.finished and h.op.error.kind == "invalid"
+    assert "reported 65535 mission items" in str(h.op.error) and "stopped" in str(h.op.error)
+    h = Harness(Download)
+    h.take()
+    assert types(h.feed(count(65534))) == ["MISSION_REQUEST_INT"]  # large, but a count
