@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,11 +51,12 @@ class Launch:
                 "length_m": round(self.length, 1), "steps": self.steps}
 
 
-def launch_lines(plan: Plan) -> list[str]:
-    """One sentence per planned take-off, for the operator."""
+def launch_lines(plan: Plan, only: Collection[str] | None = None) -> list[str]:
+    """One sentence per planned take-off (of the UAVs named in `only`), for the operator."""
     return [f"{e['uav']}: takes off along {e['heading_deg']:03.0f} deg to {e['altitude_m']:g} m, "
             f"{e['length_m']:.0f} m of climb-out before its first turn"
-            for e in plan.extra.get("launch", ()) if isinstance(e, dict)]
+            for e in plan.extra.get("launch", ())
+            if isinstance(e, dict) and (only is None or e["uav"] in only)]
 
 
 class LaunchError(ProblemError):

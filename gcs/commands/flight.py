@@ -69,7 +69,7 @@ def _print_upload(run: UploadRun) -> None:
     p = run.plan
     gap = "" if p.mip_gap is None else f", gap {100 * p.mip_gap:.1f} %"
     print(f"Plan: {p.status}{gap}, objective {p.objective:.3f}, solved in {p.solve_time_s:.2f} s, safe.")
-    for line in launch_lines(p):
+    for line in launch_lines(p, only={o.target.name for o in run.outcomes}):
         print(f"{line}.")
     for o in run.outcomes:
         c = o.counts

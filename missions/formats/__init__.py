@@ -2,7 +2,8 @@
 
 A `.plan` holds mission, geofence and rally points in one file. WPL holds one list per file, so
 fence and rally travel next to the mission as `NAME.fence.waypoints` and `NAME.rally.waypoints`
-(the files MAVProxy's `fence save` / `rally save` write); reading `NAME.waypoints` picks them up.
+(the files MAVProxy's `fence save` / `rally save` write); reading `NAME.waypoints` picks them up,
+and writing a set without one removes a side file left from an earlier set.
 """
 
 from __future__ import annotations
@@ -52,9 +53,14 @@ def write_mission_file(
         if options:
             raise TypeError(f".waypoints takes no options, got {', '.join(options)}")
         written = [(path, wpl.dump(mission_set.mission))]
+        stale = []
         for kind, items in (("fence", mission_set.fence), ("rally", mission_set.rally)):
             if items:
                 written.append((_side_file(path, kind), wpl.dump(items)))
+            elif _side_file(path, kind).exists():
+                # reading NAME.waypoints picks its side files up: one left from an earlier set
+                # would join this mission
+                stale.append(_side_file(path, kind))
     elif suffix == ".plan":
         from missions.formats import qgc_plan
 
@@ -62,7 +68,7 @@ def write_mission_file(
     else:
         raise MissionFileError(f"unknown mission file type {suffix!r}; expected one of {', '.join(SUFFIXES)}",
                                field="suffix", source=str(path))
-    _write_all(written)
+    _write_all(written, remove=stale if suffix == ".waypoints" else [])
     return [target for target, _ in written]
 
 
@@ -70,19 +76,29 @@ def write_text_atomic(path: Path, text: str) -> None:
     _write_all([(path, text)])
 
 
-def _write_all(files: list[tuple[Path, str]]) -> None:
-    """All files or none: every one is staged beside its target before any is moved into place."""
+def _write_all(files: list[tuple[Path, str]], remove: list[Path] | None = None) -> None:
+    """All files or none: every one is staged beside its target before any is moved into place;
+    the files in `remove` are moved aside first and only deleted once all the rest is in place."""
     staged: list[tuple[str, Path]] = []
+    aside: list[tuple[str, Path]] = []
     try:
         for target, text in files:
             staged.append((_stage(target, text), target))
+        for old in remove or []:
+            parked = f"{old.parent / ('.' + old.name)}.{os.getpid()}.old"
+            os.replace(old, parked)
+            aside.append((parked, old))
         for tmp, target in staged:
             os.replace(tmp, target)
     except BaseException:
         for tmp, _target in staged:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+        for parked, old in aside:
+            os.replace(parked, old)
         raise
+    for parked, _old in aside:
+        os.unlink(parked)
 
 
 def _stage(path: Path, text: str) -> str:

@@ -79,6 +79,39 @@ def test_fence_and_rally_go_to_side_files_that_pymavlink_reads_as_fence(tmp_path
         (5002, 1, i.x) for i in fence]
 
 
+def test_a_set_written_without_a_fence_removes_the_side_file_of_an_earlier_one(tmp_path):
+    fence = tuple(RawItem(seq=k, frame=0, command=5002, param1=3, x=672800000 + k * 1000, y=144000000,
+                          mission_type=MISSION_TYPE_FENCE) for k in range(3))
+    path = tmp_path / "m.waypoints"
+    write_mission_file(path, MissionSet(mission=tuple(sample_mission()), fence=fence))
+    assert (tmp_path / "m.fence.waypoints").exists()
+    assert write_mission_file(path, MissionSet(mission=tuple(sample_mission()))) == [path]
+    assert not (tmp_path / "m.fence.waypoints").exists()
+    assert read_mission_file(path).fence == ()  # the old fence does not join the new mission
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.waypoints"]  # nothing parked is left
+
+
+def test_a_failed_write_puts_the_earlier_side_file_back(tmp_path, monkeypatch):
+    import missions.formats as formats
+
+    fence = tuple(RawItem(seq=k, frame=0, command=5002, param1=3, x=672800000 + k * 1000, y=144000000,
+                          mission_type=MISSION_TYPE_FENCE) for k in range(3))
+    path = tmp_path / "m.waypoints"
+    write_mission_file(path, MissionSet(mission=tuple(sample_mission()), fence=fence))
+    before = {p.name: p.read_text() for p in tmp_path.iterdir()}
+    real_replace = formats.os.replace
+
+    def failing(src, dst):
+        if str(dst) == str(path):
+            raise OSError(28, "No space left on device")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(formats.os, "replace", failing)
+    with pytest.raises(OSError):
+        write_mission_file(path, MissionSet(mission=tuple(sample_mission()[:2])))
+    assert {p.name: p.read_text() for p in tmp_path.iterdir()} == before  # the old set, whole
+
+
 def _error(text: str) -> MissionFileError:
     with pytest.raises(MissionFileError) as info:
         wpl.parse(text)
