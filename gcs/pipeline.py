@@ -160,7 +160,7 @@ class MilpReplanner:
         v = self.problem.vehicle
         # The autopilot may fly faster than the planner's model allows (its own cruise speed);
         # the MILP's speed polygon must contain the start, so scale into it.
-        inner = v.v_max * math.cos(math.pi / v.polygon_sides) * 0.98
+        inner = 0.98 * v.v_max_inner
         speed = math.hypot(vx, vy)
         if speed > inner:
             vx, vy = vx * inner / speed, vy * inner / speed

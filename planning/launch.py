@@ -106,15 +106,14 @@ def turn_radius(problem: Problem, model: LaunchModel) -> float:
 def launch_speed(problem: Problem, model: LaunchModel) -> float:
     """The climb speed, within the planner's speed limits (inside its M-sided polygon)."""
     v = problem.vehicle
-    inner = v.v_max * math.cos(math.pi / v.polygon_sides) * 0.98
-    return min(max(model.climb_speed, v.v_min * 1.02), inner)
+    return min(max(model.climb_speed, v.v_min * 1.02), 0.98 * v.v_max_inner)
 
 
 def room_to_turn(problem: Problem, line: LineString, heading_deg: float, model: LaunchModel) -> bool:
     """A quarter turn to the left or the right at the model's turn radius from the climb-out's
     end stays clear: the plan from there can at least turn away from what lies ahead."""
     r = turn_radius(problem, model)
-    (x0, y0), (x1, y1) = line.coords
+    x1, y1 = line.coords[-1]
     h = math.radians(heading_deg)
     fwd, right = (math.cos(h), math.sin(h)), (-math.sin(h), math.cos(h))
     theta = np.linspace(0.0, math.pi / 2, 12)
@@ -130,10 +129,12 @@ def launch_altitudes(problem: Problem, uav: Uav, heading_deg: float, model: Laun
     """Take-off altitudes to try, best first: the highest whose climb-out is clear and leaves room
     to turn, then the lowest clear one (the most room). LaunchError when no climb-out is clear."""
     top = problem.vehicle.altitude
-    low = min(model.min_altitude, top)
-    tries = sorted({round(float(a), 1) for a in np.linspace(top, low, ALTITUDE_TRIES)}, reverse=True)
     if model.altitude is not None:  # the operator's: only that one
-        tries = [low := model.altitude]
+        low = model.altitude
+        tries = [low]
+    else:
+        low = min(model.min_altitude, top)
+        tries = sorted({round(float(a), 1) for a in np.linspace(top, low, ALTITUDE_TRIES)}, reverse=True)
     start = (uav.start[0], uav.start[1])
     lines = {a: climb_out(start, heading_deg, model.length(a)) for a in tries}
     clear = [a for a in tries if blocking_obstacle(problem, lines[a], model.lateral) is None]

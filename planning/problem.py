@@ -22,6 +22,7 @@ CORNER_CUTTING = ("inter_sample", "margin")
 OBSTACLE_KINDS = ("obstacle", "no_fly")
 
 
+G = 9.80665  # m/s^2, standard gravity
 MAX_POLYGON_SIDES = 64  # M in (3.54)-(3.55); cos(pi / 64) = 0.9988
 # The local frame is flat (north, east of home): beyond this its error and the models' sizes grow
 # past use, and a fixed-wing UAV is no faster than sound.
@@ -112,6 +113,18 @@ class Vehicle:
     def v_max_outer(self) -> float:
         """Largest speed the M-sided polygon admits (its corners)."""
         return self.v_max / math.cos(math.pi / self.polygon_sides)
+
+    @property
+    def v_max_inner(self) -> float:
+        """v_max times cos(pi / M): a speed the M-sided polygon holds in every direction."""
+        return self.v_max * math.cos(math.pi / self.polygon_sides)
+
+    def bank_deg(self, force: float | None = None) -> float:
+        """Bank of a level turn with `force` (default f_max) sideways: tan(bank) = a / g."""
+        return math.degrees(math.atan((self.f_max if force is None else force) / self.mass / G))
+
+    def force_for_bank(self, bank_deg: float) -> float:
+        return self.mass * G * math.tan(math.radians(bank_deg))
 
     @property
     def a_max_outer(self) -> float:

@@ -132,11 +132,12 @@ class Autopilot:
 
     def _param(self, msg: Any, peer: Peer) -> list[Send]:
         params = self._params()
-        name = msg.param_id if msg.param_index < 0 else next(
-            (n for i, n in enumerate(params) if i == msg.param_index), "")
-        if name not in params:
+        names = list(params)
+        index = msg.param_index if msg.param_index >= 0 else (
+            names.index(msg.param_id) if msg.param_id in params else len(names))
+        if index >= len(names):
             return []
-        index = list(params).index(name)
+        name = names[index]
         return [Send(peer.link, mav.MAVLink_param_value_message(
             name.encode(), float(params[name]), mav.MAV_PARAM_TYPE_REAL32, len(params), index))]
 

@@ -20,7 +20,6 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from planning.problem import Problem
 
-G = 9.80665
 # (name, scale to SI) in the order tried: the first one the vehicle knows is taken
 NAMES: dict[str, dict[str, Sequence[tuple[str, float]]]] = {
     "ardupilot": {
@@ -112,10 +111,9 @@ def fit_to_vehicle(problem: Problem, limits: VehicleLimits, who: str) -> Fitted:
                           f"{lo} to {hi} m/s (airspeed); no speed is in both. Nothing was uploaded; fit "
                           "[vehicle] v_min and v_max to the vehicle")
     if limits.bank_deg is not None and 0 < limits.bank_deg < 89:
-        # a level turn with the planner's whole force sideways (tan(bank) = a / g, at any speed)
-        bank = math.degrees(math.atan(f_max / v.mass / G))
+        bank = v.bank_deg()  # a level turn with the planner's whole force sideways
         if bank > limits.bank_deg:
-            f_max = v.mass * G * math.tan(math.radians(limits.bank_deg))
+            f_max = v.force_for_bank(limits.bank_deg)
             notes.append(f"{who}: the planner's f_max {v.f_max:g} N asks for {bank:.0f} deg of bank, beyond "
                          f"the vehicle's limit of {limits.bank_deg:g} deg; f_max is lowered to {f_max:.1f} N")
     if limits.cruise is not None and not v_min <= limits.cruise <= v_max:
