@@ -415,7 +415,7 @@ class Vehicle:
         else:
             climb = max(-af.max_sink, min(af.max_climb, (alt - s.alt) / 2.0))
         s.climb = climb
-        s.alt += climb * dt
+        s.alt = alt if taking_off and climb * dt >= alt - s.alt else s.alt + climb * dt  # on it, exactly
         horizontal = math.sqrt(max(s.airspeed**2 - climb**2, 0.0))
         s.x += horizontal * math.cos(s.heading) * dt
         s.y += horizontal * math.sin(s.heading) * dt

@@ -15,6 +15,7 @@ from tests.real.raw import RawLink
 
 AHEAD_M = 1500.0  # the waypoint after the take-off, straight ahead: nothing to turn for
 ARDUPLANE_AUTO = 10
+REACHED_M = 0.5
 
 
 @dataclass(frozen=True)
@@ -23,8 +24,10 @@ class Climb:
     done_along: float  # along the heading where the take-off item ended
 
     def along_at(self, altitude: float) -> float:
-        """Ground track along the heading when the climb first reached `altitude`."""
-        return next(a for a, _, h in self.heights if h >= altitude)
+        """Ground track along the heading when the climb first reached `altitude` (within the
+        0.5 m an autopilot calls reached: a climb that levels off exactly on it may report
+        59.999 m for a while)."""
+        return next(a for a, _, h in self.heights if h >= altitude - REACHED_M)
 
     def max_across(self) -> float:
         return max(abs(c) for a, c, _ in self.heights if a <= self.done_along)

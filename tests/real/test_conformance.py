@@ -20,15 +20,24 @@ INSTANCE = 8  # ports of its own (see tests/real/conftest.py)
 
 def _where_it_stands(url: str) -> tuple[float, float, float]:
     """The vehicle's own position (lat, lon, alt AMSL): PX4 SIH boots where its build says.
-    Waiting for it also lets the estimator settle: until then PX4's heartbeat says UNINIT."""
+    Waiting for it also lets the estimator settle: until then PX4's heartbeat says UNINIT, and
+    on a loaded machine it can still say so a while after the first position fix."""
     link = mavutil.mavlink_connection(url, source_system=246)
     try:
-        end = time.monotonic() + 30.0
-        while time.monotonic() < end:
-            msg = link.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=1.0)
-            if msg is not None and (msg.lat, msg.lon) != (0, 0):
-                return msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
-        raise TimeoutError(f"no position from {url}")
+        end = time.monotonic() + 60.0
+        where, ready = None, False
+        while time.monotonic() < end and (where is None or not ready):
+            msg = link.recv_match(type=["GLOBAL_POSITION_INT", "HEARTBEAT"], blocking=True, timeout=1.0)
+            if msg is None:
+                continue
+            if msg.get_type() == "HEARTBEAT":
+                if msg.autopilot != mavutil.mavlink.MAV_AUTOPILOT_INVALID:
+                    ready = msg.system_status != mavutil.mavlink.MAV_STATE_UNINIT
+            elif (msg.lat, msg.lon) != (0, 0):
+                where = (msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3)
+        if where is None or not ready:
+            raise TimeoutError(f"no position from {url}, or its heartbeat still says UNINIT")
+        return where
     finally:
         link.close()
 
