@@ -265,7 +265,8 @@ def open_vehicle(target: UavTarget, *, timeout_s: float, state_dir: Path, signin
                  transfer: TransferConfig | None = None) -> LinkVehicle:
     link = open_link(target.connect, timeout_s=timeout_s, sysid=target.sysid, signing_key=signing_key)
     return LinkVehicle(link, name=target.name, state_dir=state_dir, say=say,
-                       backend=NativeBackend(link, transfer) if transfer else None)
+                       backend=NativeBackend(link, transfer) if transfer else None,
+                       deadline_s=transfer.deadline_s if transfer else None)
 
 
 @dataclass(kw_only=True)

@@ -59,3 +59,7 @@ def add_transfer_timing(p: argparse.ArgumentParser, prefix: str = "") -> None:
                    help=f"{prefix}wait before re-sending an item step")
     p.add_argument("--retries", type=whole(0, "retries"), default=5,
                    help=f"{prefix}re-sends of one step before giving up")
+    p.add_argument("--deadline", type=SECONDS, metavar="S",
+                   help=f"{prefix}no single transfer, and no upload with its read-backs, takes longer; "
+                        "a failed upload then restores the backup (default: from the item count, the "
+                        "measured round trip and the retries)")

@@ -56,7 +56,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 def _transfer(args: argparse.Namespace) -> TransferConfig:
     try:
         return TransferConfig(timeout_s=args.timeout_ms / 1000, item_timeout_s=args.item_timeout_ms / 1000,
-                              retries=args.retries)
+                              retries=args.retries, deadline_s=args.deadline)
     except ValueError as exc:
         raise GcsError(f"Bad transfer settings: {exc}.") from None
 

@@ -81,7 +81,7 @@ def _connection_args(p: argparse.ArgumentParser) -> None:
 def _options(args: argparse.Namespace) -> ConnectOptions:
     try:
         config = TransferConfig(timeout_s=args.timeout_ms / 1000, item_timeout_s=args.item_timeout_ms / 1000,
-                                retries=args.retries)
+                                retries=args.retries, deadline_s=args.deadline)
     except ValueError as exc:
         raise GcsError(f"Bad transfer settings: {exc}.") from exc
     return ConnectOptions(
@@ -125,7 +125,7 @@ def cmd_upload(args: argparse.Namespace) -> int:
                                "gcs clear, or upload with --allow-empty.")
             session = TransactionalUpload(
                 backend, state_dir=Path(args.state_dir), attempts=args.attempts, progress=bars,
-                say=lambda text: print(text, file=sys.stderr),
+                say=lambda text: print(text, file=sys.stderr), deadline_s=args.deadline,
             )
             report = session.run(mission_set)
     finally:

@@ -22,8 +22,9 @@ class LinkVehicle:
     """VehiclePort over a gcs.link.Link: transactional upload, set-current, arm and mode commands."""
 
     def __init__(self, link: Link, *, name: str, state_dir: Path, say: Callable[[str], None] | None = None,
-                 backend: Any | None = None) -> None:
+                 backend: Any | None = None, deadline_s: float | None = None) -> None:
         self.link = link
+        self.deadline_s = deadline_s  # of each upload transaction (None: derived)
         self.name = name
         self.backend = backend or NativeBackend(link)
         self.state_dir = Path(state_dir)
@@ -38,7 +39,8 @@ class LinkVehicle:
         # an earlier mission that this plan does not have. In flight only the mission changes.
         session = TransactionalUpload(self.backend, state_dir=self.state_dir, say=self.say,
                                       vehicle_name=self.name, known_backup=backup,
-                                      replace_all=backup is None)
+                                      replace_all=backup is None,
+                                      deadline_s=self.deadline_s)
         self.last_report = session.run(missions)
         return self.link.clock() - t0
 

@@ -27,6 +27,14 @@ from gcs.transfer.wire import Target
 # if the vehicle then goes quiet the timeout error names them.
 POSSIBLY_STALE = frozenset({MISSION_ERROR, MISSION_INVALID_SEQUENCE, MISSION_OPERATION_CANCELLED})
 
+# Each item's share of an operation's overall deadline, in round trips (the measured one, or the
+# item timeout while none is measured): an item lost both ways at 30 % loss, twice, still fits.
+ITEM_ROUND_TRIPS = 4.0
+# Mission-protocol answers that prove the vehicle is taking part; MISSION_CURRENT and
+# MISSION_ITEM_REACHED are streamed whether or not anyone is transferring.
+ANSWERS = frozenset({"MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK", "MISSION_COUNT",
+                     "MISSION_ITEM", "MISSION_ITEM_INT"})
+
 Send = Callable[[Any], None]
 Progress = Callable[[int, int], None]
 
@@ -54,6 +62,9 @@ class TransferConfig:
     # when the vehicle's request was lost only the vehicle can repeat it, so a retry is spent once
     # per such interval, never faster.
     vehicle_resend_s: float | None = None
+    # Overall deadline of one operation, from its start (None: derived from the item count, the
+    # measured round trip and the retries; see budget_s). When it passes the operation stops.
+    deadline_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.timeout_s <= 0 or self.item_timeout_s <= 0:
@@ -68,6 +79,17 @@ class TransferConfig:
             raise ValueError("the download window must be at least one request")
         if self.vehicle_resend_s is not None and self.vehicle_resend_s <= 0:
             raise ValueError("vehicle_resend_s must be positive")
+        if self.deadline_s is not None and not self.deadline_s > 0:
+            raise ValueError("the transfer deadline must be positive")
+
+    def budget_s(self, n_items: int, rtt_s: float | None = None) -> float:
+        """The longest an operation on n items may take: every retry of the opening exchange and of
+        the vehicle's own re-request interval, then ITEM_ROUND_TRIPS round trips per item."""
+        if self.deadline_s is not None:
+            return self.deadline_s
+        resend = self.vehicle_resend_s or 1.0
+        per_item = ITEM_ROUND_TRIPS * max(self.item_timeout_s, rtt_s or 0.0)
+        return (self.retries + 1) * (self.timeout_s + resend) + n_items * per_item
 
 
 class Operation:
@@ -93,7 +115,11 @@ class Operation:
         self._progress = progress
         self.error: TransferError | None = None
         self.finished = False
-        self.deadline = math.inf
+        self.deadline = math.inf  # the next re-send or retry
+        self.give_up_at = math.inf  # the whole operation's deadline (set at start)
+        self.cutoff = math.inf  # a caller's deadline (a transaction's), if earlier
+        self.rtt_s: float | None = None  # the opening exchange's round trip, where measured
+        self.heard = False  # whether the vehicle answered anything of the mission protocol
         self.started_at: float | None = None
         self._retries_left = self.config.retries
         self._last_reported: tuple[int, int] | None = None
@@ -106,16 +132,29 @@ class Operation:
     def start(self, now: float) -> None:
         self.started_at = now
         self._start(now)
+        if not self.finished:
+            self._set_budget(self._items_expected())
+
+    @property
+    def wake_at(self) -> float:
+        """When on_tick next has something to do: a re-send, a retry or the overall deadline."""
+        return min(self.deadline, self.give_up_at, self.cutoff)
 
     def on_message(self, msg: Any, now: float) -> None:
         if self.finished:
             return
         if getattr(msg, "mission_type", self.mission_type) != self.mission_type:
             return  # another mission type's traffic (e.g. a fence transfer by someone else)
+        self.heard |= msg.get_type() in ANSWERS
         self._handle(msg, now)
 
     def on_tick(self, now: float) -> None:
-        if self.finished or now < self.deadline:
+        if self.finished:
+            return
+        if now >= min(self.give_up_at, self.cutoff):
+            self._fail_deadline(now)
+            return
+        if now < self.deadline:
             return
         if self._spend_retry(now):
             if self._retries_left <= 0:
@@ -151,6 +190,26 @@ class Operation:
         """Whether this timeout counts against the retries (a subclass may re-send for free)."""
         return True
 
+    def _items_expected(self) -> int:
+        """Items this operation moves, as far as known (a download learns its count later)."""
+        return 0
+
+    def _set_budget(self, n_items: int, rtt_s: float | None = None) -> None:
+        self.rtt_s = rtt_s if rtt_s is not None else self.rtt_s
+        if self.started_at is not None:
+            self.give_up_at = self.started_at + self.config.budget_s(n_items, self.rtt_s)
+
+    def _fail_deadline(self, now: float) -> None:
+        waited = now - (self.started_at if self.started_at is not None else now)
+        whose = "the transaction's" if self.cutoff <= self.give_up_at else "its"
+        self._finish(TransferError(
+            f"The {self.name} of the {self._type_name} was stopped at {whose} deadline, "
+            f"{waited:.1f} s in{self._where()}.", kind="deadline", silent=not self.heard))
+
+    def _where(self) -> str:
+        """Where the operation stood, for its error message (a subclass says more)."""
+        return ""
+
     def _fail_timeout(self, now: float) -> None:
         waited = now - (self.started_at if self.started_at is not None else now)
         last = ""
@@ -159,7 +218,7 @@ class Operation:
         self._finish(TransferError(
             f"The vehicle stopped answering during {self.name} of the {self._type_name} "
             f"({self.config.retries} retries without an answer, {waited:.1f} s in{last}).",
-            kind="timeout",
+            kind="timeout", silent=not self.heard,
         ))
 
     @property

@@ -85,9 +85,12 @@ class Download(Operation):
                 "the largest count MAVLink can carry and more than any autopilot stores; taken as a "
                 "corrupt count, the download was stopped.", kind="invalid"))
             return
+        rtt = None
         if not self._list_resent:
-            self._resend_s = max(self.config.item_timeout_s, 2.0 * (now - self._list_sent_at))
+            rtt = now - self._list_sent_at
+            self._resend_s = max(self.config.item_timeout_s, 2.0 * rtt)
         self.count = count
+        self._set_budget(count, rtt)
         self._made_progress()
         self._report(0, count)
         if count == 0:
@@ -159,3 +162,6 @@ class Download(Operation):
             self.error = TransferError(
                 f"{self.error} Got {len(self._received)} of {self.count} items.", kind="timeout"
             )
+
+    def _where(self) -> str:
+        return f" (got {len(self._received)} of {self.count} items)" if self.count else ""

@@ -103,8 +103,19 @@ class MavsdkBackend:
         if self.autopilot not in ("ardupilot", "px4"):
             self.autopilot = "other"
         self._mission = MissionRaw(system)
+        self._cutoff: float | None = None
 
     # -- Backend -------------------------------------------------------------------------------
+    def clock(self) -> float:
+        return time.monotonic()
+
+    def budget_s(self, n_items: int) -> float:
+        return CALLBACK_DEADLINE_S + CALLBACK_DEADLINE_PER_ITEM_S * n_items
+
+    def limit_to(self, at: float | None) -> None:
+        """Uploads stop at `at`; MAVSDK's downloads run on its own timeouts, which cannot be cut."""
+        self._cutoff = at
+
     def upload(self, items: Sequence[RawItem], mission_type: int = 0,
                progress: Callable[[int, int], None] | None = None) -> None:
         converted = [self._to_mavsdk(item) for item in items]
@@ -169,6 +180,8 @@ class MavsdkBackend:
         # MAVSDK times its own retries; this deadline only guards against it never calling back.
         allowed = CALLBACK_DEADLINE_S + CALLBACK_DEADLINE_PER_ITEM_S * total
         deadline = time.monotonic() + allowed
+        if self._cutoff is not None and self._cutoff < deadline:
+            deadline, allowed = self._cutoff, max(0.0, self._cutoff - time.monotonic())
         while not done.wait(0.5):  # woken by MAVSDK's own thread; the timeout keeps Ctrl-C working
             if time.monotonic() > deadline:
                 self._mission.cancel_mission_upload()

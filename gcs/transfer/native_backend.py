@@ -49,6 +49,17 @@ class NativeBackend:
             self.config = dataclasses.replace(self.config, vehicle_resend_s=VEHICLE_RESEND_S[self.autopilot])
         self._download_config = dataclasses.replace(self.config, window=window)
         self.last_opaque_id: int | None = None  # of the last upload or download (see Operation)
+        self.rtt_s: float | None = None  # the last measured round trip of an opening exchange
+        self._cutoff: float | None = None
+
+    def clock(self) -> float:
+        return self.link.clock()
+
+    def budget_s(self, n_items: int) -> float:
+        return self.config.budget_s(n_items, self.rtt_s)
+
+    def limit_to(self, at: float | None) -> None:
+        self._cutoff = at
 
     def upload(
         self, items: Sequence[RawItem], mission_type: int = 0, progress: Progress | None = None
@@ -82,10 +93,12 @@ class NativeBackend:
     def _run(self, op: Operation) -> None:
         """Feed the operation every message and tick until it finishes; the wait is the link's select."""
         clock = self.link.clock
+        if self._cutoff is not None:
+            op.cutoff = self._cutoff
         op.start(clock())
         try:
             while not op.finished:
-                msg = self.link.recv(max(0.0, op.deadline - clock()))
+                msg = self.link.recv(max(0.0, op.wake_at - clock()))
                 if msg is not None:
                     op.on_message(msg, clock())
                 op.on_tick(clock())
@@ -95,6 +108,7 @@ class NativeBackend:
         except BaseException:
             _cancel_quietly(op)  # Ctrl-C: tell the vehicle so it does not wait for us
             raise
+        self.rtt_s = op.rtt_s if op.rtt_s is not None else self.rtt_s
         if op.error is not None:
             raise op.error
 

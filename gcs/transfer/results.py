@@ -50,12 +50,16 @@ def counted(counts: dict[str, int]) -> str:
 class TransferError(GcsError):
     """A mission transfer that did not complete; `kind` says why in one word."""
 
-    def __init__(self, message: str, *, kind: str, result: int | None = None) -> None:
+    def __init__(self, message: str, *, kind: str, result: int | None = None, silent: bool = False) -> None:
         super().__init__(message)
-        # "rejected", "timeout", "cancelled", "invalid", "link", or "unconfirmed" (all items went
-        # out but the vehicle's final ACK did not come: a read-back decides)
+        # "rejected", "timeout", "deadline", "stalled", "cancelled", "invalid", "link", or
+        # "unconfirmed" (all items went out but the vehicle's final ACK did not come: a read-back
+        # decides)
         self.kind = kind
         self.result = result
+        # The vehicle answered nothing of the mission protocol at all: trying again at once is
+        # unlikely to fare better.
+        self.silent = silent
 
 
 def rejected(operation: str, mission_type: int, result: int, seq: int | None = None) -> TransferError:

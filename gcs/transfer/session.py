@@ -1,8 +1,12 @@
 """Transactional upload: back up what the vehicle holds, upload, verify by reading back, else restore.
 
 Nothing is called uploaded until a fresh download compares equal (gcs/transfer/compare.py). If the
-new mission cannot be verified after `attempts` tries, the backup goes back on and is itself
-verified, and the error says which of the two the vehicle now holds.
+new mission cannot be verified after `attempts` tries, or before the transaction's deadline, the
+backup goes back on and is itself verified, and the error says which of the two the vehicle now
+holds. The deadline covers the new lists' uploads and read-backs: given (`deadline_s`), or derived
+from the item counts and the link's measured round trip (`Backend.budget_s`). A vehicle that
+answers nothing at all is not sent the same again: one silent attempt goes straight to the
+restore, and a silent restore after it ends there.
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 from gcs.errors import GcsError
 from gcs.transfer.compare import Difference, describe, describe_ignored, verify
@@ -22,6 +26,7 @@ from missions.formats import write_mission_file
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, MissionSet, RawItem
 
 SETTLE_READS = 5  # re-reads while the vehicle still reports the previous list (see _read_back)
+T = TypeVar("T")
 PhaseProgress = Callable[[str, int, int], None]  # (phase, done, total)
 Say = Callable[[str], None]
 
@@ -38,6 +43,16 @@ class Backend(Protocol):
                  progress: Callable[[int, int], None] | None = None) -> list[RawItem]: ...
 
     def clear(self, mission_type: int = 0) -> None: ...
+
+    def clock(self) -> float: ...
+
+    def budget_s(self, n_items: int) -> float:
+        """The longest one transfer of n items may take on this link."""
+        ...
+
+    def limit_to(self, at: float | None) -> None:
+        """Stop every transfer from now on at `at` (on `clock`) at the latest; None: no limit."""
+        ...
 
 
 class UploadNotVerified(GcsError):
@@ -99,9 +114,12 @@ class TransactionalUpload:
         vehicle_name: str = "vehicle",
         known_backup: MissionSet | None = None,
         replace_all: bool = False,
+        deadline_s: float | None = None,
     ) -> None:
         if attempts < 1 or restore_attempts < 1:
             raise ValueError("attempts and restore_attempts must be at least 1")
+        if deadline_s is not None and not deadline_s > 0:
+            raise ValueError("the transaction deadline must be positive")
         self.backend = backend
         self.state_dir = Path(state_dir)
         self.attempts = attempts
@@ -115,6 +133,10 @@ class TransactionalUpload:
         # A planned MissionSet is the whole truth (plan-and-upload): a fence left from an earlier
         # mission must not stay armed around a new one because the new plan needs none.
         self.replace_all = replace_all
+        self.deadline_s = deadline_s
+        self._until: float | None = None  # the upload phase's deadline, on the backend's clock
+        self._silent = False  # the last transfer heard nothing at all from the vehicle
+        self._tried = 0  # upload attempts of the list being uploaded
 
     def run(self, mission_set: MissionSet) -> UploadReport:
         """Upload and verify; UploadNotVerified (saying what is on the vehicle now) otherwise."""
@@ -127,11 +149,19 @@ class TransactionalUpload:
                 raise UploadNotVerified(f"{exc} The {self.vehicle_name} still holds its previous mission, "
                                         "fence and rally points.", report) from exc
         backup = self._backup(wanted, report)
+        allowed = self.deadline_s
+        if allowed is None:  # every attempt's upload and read-back, at the link's own pace
+            allowed = sum(2 * self.attempts * self.backend.budget_s(len(items)) for items in wanted.values())
+        self._until = self.backend.clock() + allowed
         touched: list[int] = []
-        for mission_type, items in wanted.items():
-            touched.append(mission_type)
-            if not self._upload_verified(mission_type, items, report):
-                self._restore(backup, touched, report, failed=mission_type)
+        try:
+            for mission_type, items in wanted.items():
+                touched.append(mission_type)
+                if not self._upload_verified(mission_type, items, report):
+                    self._limit(None)  # the restore gets its own retries, whatever the time
+                    self._restore(backup, touched, report, failed=mission_type)
+        finally:
+            self._limit(None)
         report.verified = True
         report.counts = {MISSION_TYPE_NAME[t]: len(items) for t, items in wanted.items()}
         return report
@@ -167,9 +197,13 @@ class TransactionalUpload:
     def _upload_verified(self, mission_type: int, items: Sequence[RawItem], report: UploadReport) -> bool:
         name = MISSION_TYPE_NAME[mission_type]
         for attempt in range(1, self.attempts + 1):
+            if attempt > 1 and self._stop_trying(report, name):
+                return False
+            self._tried = attempt
             report.attempts += 1
+            self._limit(self._until)
             try:
-                self.backend.upload(items, mission_type, self._phase(f"upload {name}"))
+                self._track(lambda: self.backend.upload(items, mission_type, self._phase(f"upload {name}")))
             except TransferError as exc:
                 if exc.kind == "invalid":
                     raise UploadNotVerified(f"{exc} The {self.vehicle_name} still holds its previous "
@@ -215,13 +249,40 @@ class TransactionalUpload:
             self._say(f"Upload attempt {attempt} of the {name} read back different: {describe(differences)}.")
         return False
 
+    def _stop_trying(self, report: UploadReport, name: str) -> bool:
+        """Whether another attempt is pointless: the deadline passed, or the vehicle is silent."""
+        if self._until is not None and self.backend.clock() >= self._until:
+            report.problems.append(f"the transaction's deadline ({self._allowed_text()}) passed")
+            self._say(f"No more upload attempts of the {name}: the transaction's deadline passed.")
+            return True
+        if self._silent:
+            self._say(f"No more upload attempts of the {name}: the vehicle answered nothing at all.")
+            return True
+        return False
+
+    def _allowed_text(self) -> str:
+        return f"{self.deadline_s:.1f} s" if self.deadline_s is not None else "derived from the item count"
+
+    def _limit(self, at: float | None) -> None:
+        self.backend.limit_to(at)
+
+    def _track(self, transfer: Callable[[], T]) -> T:
+        """Run one transfer, noting whether the vehicle said nothing at all during it."""
+        try:
+            result = transfer()
+        except TransferError as exc:
+            self._silent = exc.silent
+            raise
+        self._silent = False
+        return result
+
     def _attempt_failed(self, report: UploadReport, attempt: int, name: str, exc: TransferError) -> None:
         report.problems.append(f"attempt {attempt}: {exc}")
         self._say(f"Upload attempt {attempt} of the {name} failed: {exc}")
 
     def _restore(self, backup: dict[int, list[RawItem]], touched: list[int], report: UploadReport,
                  failed: int) -> None:
-        why = report.problems[-1] if report.problems else "unknown failure"
+        why = (report.problems[-1] if report.problems else "unknown failure").rstrip(".")
         failed_name = MISSION_TYPE_NAME[failed]
         states = []
         all_restored = True
@@ -236,7 +297,7 @@ class TransactionalUpload:
         report.restored = all_restored
         backup_note = f" The backup is in {report.backup_files[0]}." if report.backup_files else ""
         raise UploadNotVerified(
-            f"The new {failed_name} could not be uploaded and verified after {self.attempts} attempt(s) "
+            f"The new {failed_name} could not be uploaded and verified after {self._tried} attempt(s) "
             f"({why}). The {self.vehicle_name} now holds {' and '.join(states)}.{backup_note}",
             report,
         )
@@ -246,12 +307,17 @@ class TransactionalUpload:
         if self.backend.autopilot == "ardupilot":
             items = [for_restore(item) for item in items]  # so it stores what it gave us, to the cm
         for attempt in range(1, self.restore_attempts + 1):
+            was_silent = self._silent
             try:
                 # An empty backup goes back as an empty upload rather than CLEAR_ALL: a new COUNT
                 # from us also ends an upload the vehicle may still think is in progress.
-                self.backend.upload(items, mission_type, self._phase(f"restore {name}"))
+                self._track(lambda: self.backend.upload(items, mission_type, self._phase(f"restore {name}")))
             except TransferError as exc:
                 self._say(f"Restore attempt {attempt} of the {name}: {exc}")
+                if exc.silent and was_silent:
+                    self._say(f"The vehicle answered nothing to two transfers in a row; no more "
+                              f"restore attempts of the {name}.")
+                    return False
                 if exc.kind != "unconfirmed":
                     continue
             try:
@@ -282,7 +348,7 @@ class TransactionalUpload:
 
     def _download(self, mission_type: int, phase: str) -> list[RawItem]:
         name = MISSION_TYPE_NAME[mission_type]
-        return self.backend.download(mission_type, self._phase(f"{phase} {name}"))
+        return self._track(lambda: self.backend.download(mission_type, self._phase(f"{phase} {name}")))
 
     def _phase(self, phase: str) -> Callable[[int, int], None] | None:
         if self._progress is None:

@@ -38,6 +38,11 @@ from missions.items import RawItem
 
 DEFAULT_VEHICLE_RESEND_S = 1.0  # ArduPilot's re-request interval, the slowest known
 
+# Requests for an item already sent, with no progress since, before the vehicle is taken to be stuck
+# (asking for the same item every 0.2 s forever kept an upload going past 90 s). Each repeat means
+# our item was lost; twenty in a row at 50 % loss happens once in a million items.
+STALLED_REQUESTS = 20
+
 # Answers, once the last item went out, that may mean "I am no longer receiving": the ACK was lost.
 NOT_RECEIVING = (MISSION_ERROR, MISSION_OPERATION_CANCELLED)
 
@@ -68,6 +73,7 @@ class Upload(Operation):
         self._vehicle_resend_s = self.config.vehicle_resend_s or DEFAULT_VEHICLE_RESEND_S
         self._charged_at = 0.0  # last progress, or the last retry spent waiting for the vehicle
         self._stopped_at: float | None = None  # a "not receiving" answer with no progress since
+        self._repeats = 0  # requests for items already sent, since the last progress
 
     def _start(self, now: float) -> None:
         try:
@@ -104,11 +110,21 @@ class Upload(Operation):
                 # Capped at the vehicle's own re-request interval: a first round trip slowed by a
                 # queue on the radio (2.4 s measured) made our re-sends so rare that ArduPilot's 8 s
                 # upload timeout ran out at 30 % loss; a duplicate costs only bandwidth.
-                self._resend_s = max(self.config.item_timeout_s,
-                                     min(2.0 * (now - self._count_sent_at), self._vehicle_resend_s))
+                rtt = now - self._count_sent_at
+                self._resend_s = max(self.config.item_timeout_s, min(2.0 * rtt, self._vehicle_resend_s))
+                self._set_budget(len(self.items), rtt)
             self.step = Step.SEND_ITEMS
         self._last_requested = seq
         fresh = seq > self._highest
+        if not fresh:
+            self._repeats += 1
+            if self._repeats >= STALLED_REQUESTS:
+                self.step = Step.DONE
+                self._finish(TransferError(
+                    f"The vehicle asked for {self._type_name} item {seq} {self._repeats} times without "
+                    f"taking it or asking for the next one (after {max(self._highest, 0)} of "
+                    f"{len(self.items)} items); the upload was stopped.", kind="stalled"))
+                return
         if not (fresh and now - self._sent_at.get(seq, -1e18) < self._resend_s):
             self._send_item(seq, now)  # unless we pushed it moments ago and it is still on its way
         window_end = min(len(self.items), seq + self.config.upload_window)
@@ -120,6 +136,7 @@ class Upload(Operation):
             self._highest = seq
             self._charged_at = now
             self._silent_rounds = 0
+            self._repeats = 0
             self._made_progress()
             self._report(seq, len(self.items))
         self._wait(now, self._resend_s)
@@ -166,7 +183,7 @@ class Upload(Operation):
         self._finish(rejected("upload", self.mission_type, result, at))
 
     def _finish(self, error: TransferError | None = None) -> None:
-        if error is not None and error.kind == "timeout" and not self.finished:
+        if error is not None and error.kind in ("timeout", "deadline", "stalled") and not self.finished:
             # Tell the vehicle to stop waiting for items: ArduPilot refuses downloads and clears
             # (DENIED) while it thinks an upload is still coming.
             self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))
@@ -198,6 +215,18 @@ class Upload(Operation):
             self._finish(self._unconfirmed("it went quiet"))
         else:
             super()._fail_timeout(now)
+
+    def _fail_deadline(self, now: float) -> None:
+        if self._sent_last:
+            self._finish(self._unconfirmed("the deadline passed"))
+        else:
+            super()._fail_deadline(now)
+
+    def _items_expected(self) -> int:
+        return len(self.items)
+
+    def _where(self) -> str:
+        return f" (after {max(self._highest, 0)} of {len(self.items)} items)"
 
     def _spend_retry(self, now: float) -> bool:
         # While items flow, the vehicle asks again on its own timer however many of our re-sends

@@ -18,6 +18,7 @@ class Harness:
     def __init__(self, op_class: type, **kwargs: Any) -> None:
         self.now = 100.0
         self.sent: list[Any] = []
+        self.history: list[Any] = []  # everything ever sent, kept by take()
         self.progress: list[tuple[int, int]] = []
         self.op = op_class(
             target=TARGET, send=self.sent.append, progress=lambda d, t: self.progress.append((d, t)), **kwargs
@@ -26,6 +27,7 @@ class Harness:
 
     def take(self) -> list[Any]:
         out, self.sent[:] = list(self.sent), []
+        self.history.extend(out)
         return out
 
     def feed(self, msg: Any) -> list[Any]:

@@ -44,10 +44,27 @@ class FakeVehicle:
         self._stale_left = 0
         self._previous = {0: [], 1: [], 2: []}
         self.last_opaque_id = None
+        self.now = 0.0  # its clock: each upload takes upload_s of it
+        self.upload_s = 0.0
+        self.silent_uploads = 0  # next N uploads hear nothing at all from the vehicle
+        self.limits = []  # every limit_to, with the upload count when it came
+
+    def clock(self):
+        return self.now
+
+    def budget_s(self, n_items):
+        return 10.0 + n_items
+
+    def limit_to(self, at):
+        self.limits.append((len([e for e in self.log if e[0] == "upload"]), at))
 
     def upload(self, new, mission_type=0, progress=None):
         self.log.append(("upload", mission_type, len(new)))
+        self.now += self.upload_s
         stored = self.store[mission_type]
+        if self.silent_uploads:
+            self.silent_uploads -= 1
+            raise TransferError("The vehicle stopped answering during upload.", kind="timeout", silent=True)
         if self.fail_uploads:
             self.fail_uploads -= 1
             half = len(new) // 2
@@ -350,3 +367,49 @@ def test_a_state_dir_that_cannot_hold_the_backup_changes_nothing(tmp_path):
         TransactionalUpload(vehicle, state_dir=blocked / "state").run(NEW)
     assert "Nothing was changed" in str(caught.value) and "writable --state-dir" in str(caught.value)
     assert vehicle.store[0] == OLD and not [e for e in vehicle.log if e[0] == "upload"]
+
+
+def test_no_attempt_starts_after_the_transactions_deadline_and_the_restore_still_runs(tmp_path):
+    vehicle = FakeVehicle(old=OLD)
+    vehicle.fail_uploads, vehicle.upload_s = 2, 30.0
+    with pytest.raises(UploadNotVerified) as caught:
+        TransactionalUpload(vehicle, state_dir=tmp_path, attempts=3, deadline_s=40.0).run(NEW)
+    uploads = [e for e in vehicle.log if e[0] == "upload"]
+    assert len(uploads) == 3  # attempts at 0 s and 30 s, none at 60 s; then the restore
+    message = str(caught.value)
+    assert "after 2 attempt(s)" in message and "deadline" in message
+    assert "previous mission (4 items, restored and verified)" in message
+    assert vehicle.store[0] == OLD
+    # the uploads ran under the cutoff; the restore without one
+    assert vehicle.limits[0] == (0, 40.0) and (2, None) in vehicle.limits
+
+
+def test_the_derived_deadline_comes_from_the_backends_budget(tmp_path):
+    vehicle = FakeVehicle(old=OLD)
+    TransactionalUpload(vehicle, state_dir=tmp_path, attempts=2).run(NEW)
+    assert vehicle.limits[0] == (0, 2 * 2 * vehicle.budget_s(len(NEW.mission)))
+    assert vehicle.limits[-1][1] is None  # nothing left limited after the transaction
+    with pytest.raises(ValueError):
+        TransactionalUpload(vehicle, state_dir=tmp_path, deadline_s=0.0)
+
+
+def test_a_vehicle_that_answers_nothing_is_not_sent_the_same_again(tmp_path):
+    # The frozen vehicle: one silent upload, one silent restore, then a sentence; before, two
+    # uploads and three restores took 42 s.
+    vehicle = FakeVehicle(old=OLD)
+    vehicle.silent_uploads = 10
+    said = []
+    with pytest.raises(UploadNotVerified) as caught:
+        TransactionalUpload(vehicle, state_dir=tmp_path, attempts=2, say=said.append).run(NEW)
+    assert [e[0] for e in vehicle.log].count("upload") == 2
+    assert "UNKNOWN mission" in str(caught.value)
+    assert any("answered nothing at all" in s for s in said)
+
+
+def test_a_silent_attempt_followed_by_an_answering_restore_restores(tmp_path):
+    vehicle = FakeVehicle(old=OLD)
+    vehicle.silent_uploads = 1
+    with pytest.raises(UploadNotVerified) as caught:
+        TransactionalUpload(vehicle, state_dir=tmp_path, attempts=3).run(NEW)
+    assert [e[0] for e in vehicle.log].count("upload") == 2
+    assert "restored and verified" in str(caught.value) and vehicle.store[0] == OLD
