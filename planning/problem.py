@@ -359,6 +359,7 @@ class Problem:
         for i, n in enumerate(names):
             if n in names[:i]:
                 raise ProblemError(f"uav[{i}].name", f"'{n}' is used twice")
+        self._check_starts_apart()
         if self.bounds is not None:
             for i, u in enumerate(self.uavs):
                 if not self.bounds.contains(u.start[:2]):
@@ -366,6 +367,20 @@ class Problem:
             for i, w in enumerate(self.waypoints):
                 if not self.bounds.contains(w.at):
                     raise ProblemError(f"waypoint[{i}].at", "lies outside the area bounds")
+
+    def _check_starts_apart(self) -> None:
+        """Two UAVs inside each other's separation at the start break it at step 0: no plan can be
+        safe, so this is refused here, with both names, rather than planned as an unsafe plan."""
+        d = self.planner.separation
+        for i, u in enumerate(self.uavs):
+            for j, other in enumerate(self.uavs[:i]):
+                dx, dy = abs(u.start[0] - other.start[0]), abs(u.start[1] - other.start[1])
+                if d > 0 and max(dx, dy) < d:
+                    raise ProblemError(
+                        f"uav[{i}].start",
+                        f"is {math.hypot(dx, dy):.1f} m from the start of {other.name!r} (uav[{j}]), inside "
+                        f"the planner's separation of {d:g} m: two UAVs cannot start there together; give "
+                        f"each its own start, at least {d:g} m apart north or east")
 
     def tolerance(self, waypoint: Waypoint) -> float:
         return self.planner.waypoint_tolerance if waypoint.tolerance is None else waypoint.tolerance

@@ -85,6 +85,9 @@ def verdict(plan: Plan) -> int:
     """Exit status and a sentence for the operator on anything short of a safe plan."""
     if plan.status == "infeasible":
         raise GcsError(f"no plan exists: {plan.extra.get('infeasible_reason', 'the problem is infeasible')}.")
+    if plan.extra.get("stopped"):
+        raise GcsError(f"no plan: {plan.extra['stopped']}; allow more with --time-limit, or make the "
+                       "model smaller (a larger planner.dt, a shorter horizon, fewer obstacles or UAVs).")
     if plan.status not in ("optimal", "feasible"):
         raise GcsError(f"no plan found within the time limit ({plan.status}); allow more with --time-limit.")
     if not plan.safe:

@@ -57,6 +57,7 @@ def add_obstacles(m: Model) -> None:
     for piece in m.pieces:
         fam = f"obstacle[{piece.obstacle}]"
         for p in range(len(m.problem.uavs)):
+            m.check_time(f"avoiding obstacle {piece.obstacle} of {len(m.problem.obstacles)}")
             spans = [(k, k + 1) for k in range(n)] if inter else [(k, k) for k in range(1, n + 1)]
             for k0, k1 in spans:
                 ends = sorted({k0, k1})
@@ -118,12 +119,10 @@ def add_separation(m: Model) -> None:
     axes = [np.array([1.0, 0.0]), np.array([-1.0, 0.0]), np.array([0.0, 1.0]), np.array([0.0, -1.0])]
     for p in range(len(pr.uavs)):
         for q in range(p + 1, len(pr.uavs)):
+            m.check_time(f"separating {pr.uavs[p].name} and {pr.uavs[q].name}")
             sp, sq = np.array(pr.uavs[p].start[:2]), np.array(pr.uavs[q].start[:2])
-            shared_start = float(np.max(np.abs(sp - sq))) < d
             spans = [(k, k + 1) for k in range(n)] if inter else [(k, k) for k in range(1, n + 1)]
             for k0, k1 in spans:
-                if shared_start and k1 <= pr.planner.takeoff_steps + 1:
-                    continue  # leaving a shared base: the thesis staggers take-offs instead
                 sides = []
                 side_axes = []
                 always = False

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,6 +16,10 @@ from planning.milp.reach import UavReach, axis_range, uav_reach
 from planning.problem import Problem, ProblemError
 
 THESIS_BIG_M = 1000.0
+
+
+class BuildTimeout(Exception):
+    """The time limit ran out while the model was still being built; the message says how far."""
 
 
 @dataclass
@@ -53,6 +59,16 @@ class Model:
     # Waypoint indices per UAV in a visiting order known to be good (a caller's heuristic tour): the
     # warm start's first reference. Every waypoint in exactly one list; None: the warm start's own.
     orders: list[list[int]] | None = None
+    # When building must stop (the solve's deadline on `clock`), None: never. Building is the one
+    # stage HiGHS cannot time: 40 obstacles over 1000 steps took 75 s under a 5 s limit.
+    build_deadline: float | None = None
+    clock: Callable[[], float] = time.monotonic
+
+    def check_time(self, where: str) -> None:
+        """BuildTimeout if the build deadline has passed; `where` names what was being added."""
+        if self.build_deadline is not None and self.clock() > self.build_deadline:
+            raise BuildTimeout(f"the time limit ran out while the model was being built ({where}, "
+                               f"{self.n_steps} steps per UAV, {len(self.b.integer)} binaries so far)")
 
     @property
     def dt(self) -> float:
@@ -111,20 +127,23 @@ class Model:
 
 
 def build(problem: Problem, n_steps: int, formulation: Formulation, *, with_cuts: bool = True,
-          fuel_cap: float | None = None) -> Model:
+          fuel_cap: float | None = None, deadline: float | None = None,
+          clock: Callable[[], float] = time.monotonic) -> Model:
     """The whole model; with_cuts=False leaves the cuts to a later `add_cuts` (after a warm start).
 
     fuel_cap (min-fuel only): only plans using at most this much fuel are wanted (an incumbent's
     fuel). Total velocity change is then at most dt * cap / mass, which shrinks the reachable sets,
     the big-M values and the velocity bounds; a row keeps the fuel under the cap.
+    deadline (on `clock`): BuildTimeout once it passes.
     """
     from planning.milp import avoidance, cuts, motion, targets
 
-    m = Model(problem=problem, n_steps=n_steps, formulation=formulation)
+    m = Model(problem=problem, n_steps=n_steps, formulation=formulation, build_deadline=deadline, clock=clock)
     m.pieces = pieces(problem)
     if fuel_cap is not None and problem.planner.cost == "fuel":
         m.dv_max = problem.planner.dt * fuel_cap / problem.vehicle.mass
     for p, u in enumerate(problem.uavs):
+        m.check_time(f"reachable sets of {u.name}")
         m.reach.append(uav_reach(problem, u, n_steps, target_at_end=m.arrival_kind(p) is not None,
                                  dv_max=m.dv_max))
         out = [k for k, r in enumerate(m.reach[p].forward) if r.is_empty]

@@ -15,7 +15,7 @@ from planning.milp.diagnose import UNEXPLAINED, diagnose, quick_reason
 from planning.milp.extract import fuel_used, make_plan
 from planning.milp.horizon import auto_horizon_s
 from planning.milp.improve import improve
-from planning.milp.model import Model, build, horizon_steps
+from planning.milp.model import BuildTimeout, Model, build, horizon_steps
 from planning.milp.options import Formulation
 from planning.milp.references import reference_steps
 from planning.milp.run import RunResult, SolveProgress, run
@@ -52,8 +52,10 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     """Optimal plan for `problem` (status optimal / feasible with gap / infeasible / no_solution).
 
     Every HiGHS run (warm start, improvement, search, and the diagnosis of an infeasible model)
-    takes its time from one budget of `time_limit` seconds, so the call returns within about that
-    plus the model build. explain=False leaves the diagnosis of an infeasible plan to `explain()`.
+    takes its time from one budget of `time_limit` seconds, and so does building the model, so the
+    call returns within about that (a build the limit cuts short is a no_solution plan whose
+    extra["stopped"] says how far it got). explain=False leaves the diagnosis of an infeasible plan
+    to `explain()`.
     `orders` (waypoint indices per UAV, each waypoint once: a heuristic tour) is the warm start's
     first route.
     """
@@ -85,7 +87,10 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     build_s = 0.0
     for attempt in range(tries):
         t_build = clock()
-        m = build(problem, n, f, with_cuts=False)
+        try:
+            m = build(problem, n, f, with_cuts=False, deadline=budget.deadline, clock=clock)
+        except BuildTimeout as exc:
+            return _out_of_time(problem, n, f, str(exc), limit, budget)
         m.routes = routes  # the same problem's routes, whatever the horizon
         m.orders = hint
         build_s += clock() - t_build
@@ -128,6 +133,15 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     plan = make_plan(m, status=r.status, x=r.x, objective=r.objective, bound=r.bound, gap=r.gap,
                      solve_time_s=round(budget.elapsed(), 4), extra=extra)
     return verify(problem, plan)
+
+
+def _out_of_time(problem: Problem, n: int, f: Formulation, why: str, limit: float, budget: Budget) -> Plan:
+    """No plan: the time limit ran out before the model was built (nothing was solved)."""
+    empty = Model(problem=problem, n_steps=n, formulation=f)
+    extra = {"planner": "milp", "horizon_steps": n, "formulation": f.describe(), "time_limit_s": limit,
+             "model_status": "build time limit", "stopped": why}
+    return make_plan(empty, status="no_solution", x=None, objective=None, bound=None, gap=None,
+                     solve_time_s=round(budget.elapsed(), 4), extra=extra)
 
 
 def _orders(problem: Problem, orders: Sequence[Sequence[int]] | None) -> list[list[int]] | None:
@@ -192,7 +206,11 @@ def _capped(m: Model, start: np.ndarray, budget: Budget) -> tuple[Model, np.ndar
     """
     cap = float(np.dot(m.b.cost, start))
     cap = cap * (1 + 1e-6) + 1e-9
-    capped = build(m.problem, m.n_steps, m.formulation, with_cuts=False, fuel_cap=cap)
+    try:
+        capped = build(m.problem, m.n_steps, m.formulation, with_cuts=False, fuel_cap=cap,
+                       deadline=budget.deadline, clock=budget.clock)
+    except BuildTimeout:
+        return m, start
     if capped.blocked:
         return m, start
     capped.routes = m.routes  # same problem, same routes

@@ -14,7 +14,7 @@ lon = 10.4
 
 
 def uavs(*tables: str):
-    text = HEAD + "".join(f"[[uav]]\nstart = [{10.0 * i}, 0.0, 0.0, 0.0]\ngoal = [{10.0 * i}, 300.0]\n{t}\n"
+    text = HEAD + "".join(f"[[uav]]\nstart = [{30.0 * i}, 0.0, 0.0, 0.0]\ngoal = [{30.0 * i}, 300.0]\n{t}\n"
                           for i, t in enumerate(tables))
     return parse_scenario(text, "s.toml")
 

@@ -105,3 +105,16 @@ def test_obstacle_polygon_in_lat_lon_becomes_local_corners():
                        "polygon_lat_lon = [[67.28, 14.40], [95.0, 1.0], [1, 2]]")
     with pytest.raises(ScenarioError, match=r"obstacle\[0\]\.polygon_lat_lon: latitude must be in"):
         _problem(bad)
+
+
+def test_two_uavs_starting_inside_their_separation_are_refused_naming_both():
+    second = '[[uav]]\nname = "uav2"\nstart = [5.0, 3.0, 4.0, 4.0]\ngoal = [300.0, 100.0]\n'
+    text = BASE + second
+    line = text.splitlines().index("start = [5.0, 3.0, 4.0, 4.0]") + 1
+    with pytest.raises(ScenarioError) as err:
+        _problem(text, "s.toml")
+    message = str(err.value)
+    assert message.startswith(f"s.toml:{line}: uav[1].start") and "'uav1' (uav[0])" in message
+    assert "separation of 20 m" in message
+    # 25 m apart along east is outside the separation (per axis): accepted
+    assert len(_problem(BASE + second.replace("[5.0, 3.0,", "[5.0, 25.0,")).uavs) == 2
