@@ -43,6 +43,7 @@ from gcs.link import LinePort, open_line_port, open_link
 from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.native_backend import NativeBackend
+from missions.as_flown import MODEL_ERROR_M, as_flown
 from missions.convert import ConversionError, ConvertOptions
 from missions.geodesy import LocalFrame
 from missions.items import MissionSet
@@ -54,6 +55,7 @@ from planning.receding import replan_from_state
 from planning.safety import check_plan
 from planning.scenario_spec import ScenarioSpec
 from planning.search.spec import SearchSpec
+from planning.tracking import Guidance
 
 USABLE = ("optimal", "feasible")
 
@@ -328,6 +330,9 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                                          tolerance=scenario.problem.planner.waypoint_tolerance,
                                          takeoff=target.name not in airborne,
                                          takeoff_alt=takeoff_alt, fence_margin_m=fence_margin_m)
+        if autopilot == "ardupilot":
+            check_as_flown(plan, plan.uavs[target.index].name, converted[target.name][0], say,
+                           scenario.problem.planner.clearance)
         return converted[target.name][0]
 
     outcomes, _ = upload_all(targets, missions_for, opener)
@@ -338,6 +343,22 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         run.close()
         raise
     return run
+
+
+def check_as_flown(plan: Plan, uav: str, missions: MissionSet, say: Callable[[str], None] | None,
+                   clearance: float) -> None:
+    """Say how close the mission comes to the true obstacles as ArduPlane's L1 guidance flies it;
+    FlightError, before anything is sent, where that track enters one (the plan's straight
+    lines clear it, but the plane swings wide of the corners)."""
+    flown = as_flown(plan, uav, missions.mission, Guidance.arduplane())
+    if flown.entry is None:
+        if say is not None:
+            say(f"{flown.sentence()}.")
+        return
+    _, depth = flown.entry
+    room = math.ceil(clearance + depth + MODEL_ERROR_M)
+    raise FlightError(f"{flown.sentence()}. Nothing was uploaded to {uav}. Plan with more room around "
+                      f"the obstacles, e.g. [planner] clearance = {room} (now {clearance:g}).")
 
 
 def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[UavTarget], LinkVehicle],

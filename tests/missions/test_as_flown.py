@@ -1,0 +1,63 @@
+"""A mission checked as ArduPlane's guidance flies it: an obstacle just past a sharp corner, clear
+of the plan's straight lines, is entered by the predicted track; one farther out is not."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from gcs.flight import FlightError
+from gcs.pipeline import check_as_flown
+from missions.as_flown import as_flown
+from missions.geodesy import LocalFrame
+from missions.items import MissionSet, RawItem
+from planning.plan import Home, Plan, PlannedObstacle, Sample, UavPath
+
+HOME = Home(lat=63.43, lon=10.39, alt=0.0)
+CORNER, AFTER = (800.0, 0.0), (800.0, 800.0)  # north, then a right angle east
+
+
+def _plan(obstacle_north: float) -> Plan:
+    samples = tuple(Sample(t=3.0 * k, x=min(66.0 * k, 800.0), y=max(0.0, 66.0 * k - 800.0), vx=22.0 if
+                           66.0 * k < 800 else 0.0, vy=0.0 if 66.0 * k < 800 else 22.0) for k in range(25))
+    # a square 60 m wide straddling the line of the first leg, beyond the corner
+    n = obstacle_north
+    square = ((n, -30.0), (n + 60.0, -30.0), (n + 60.0, 30.0), (n, 30.0))
+    return Plan(status="optimal", objective=0.0, bound=0.0, mip_gap=0.0, solve_time_s=0.0, dt=3.0,
+                home=HOME, altitude=100.0, uavs=(UavPath(name="uav1", samples=samples),),
+                obstacles=(PlannedObstacle(polygon=square, planned_polygon=square),), safe=True)
+
+
+def _mission() -> tuple[RawItem, ...]:
+    frame = LocalFrame(HOME.lat, HOME.lon, HOME.alt)
+    out = [RawItem(seq=0, frame=0, command=16, x=int(HOME.lat * 1e7), y=int(HOME.lon * 1e7), z=0.0)]
+    for seq, (n, e) in enumerate((CORNER, AFTER), start=1):
+        lat, lon = frame.point_to_geodetic(n, e)
+        out.append(RawItem(seq=seq, frame=3, command=16, x=round(lat * 1e7), y=round(lon * 1e7), z=100.0,
+                           param2=5.0))
+    return tuple(out)
+
+
+def test_an_obstacle_in_the_corners_overshoot_is_entered_as_flown():
+    flown = as_flown(_plan(obstacle_north=815.0), "uav1", _mission())
+    assert flown.entry is not None and flown.entry[0] == 0 and flown.entry[1] > 5.0
+    assert "would enter obstacle 0" in flown.sentence()
+    # the straight lines the plan certifies never reach it: it lies beyond the corner
+    assert max(CORNER[0], AFTER[0]) < 815.0
+
+
+def test_an_obstacle_beyond_the_overshoot_is_clear_and_the_clearance_is_said():
+    flown = as_flown(_plan(obstacle_north=1000.0), "uav1", _mission())
+    assert flown.entry is None and 50.0 < flown.clearance_m < 200.0
+    assert math.isfinite(flown.clearance_m) and "keeps" in flown.sentence()
+
+
+def test_plan_and_upload_refuses_a_mission_entering_an_obstacle_as_flown_and_suggests_room():
+    said: list[str] = []
+    with pytest.raises(FlightError) as caught:
+        check_as_flown(_plan(815.0), "uav1", MissionSet(mission=_mission()), said.append, clearance=0.0)
+    message = str(caught.value)
+    assert "Nothing was uploaded to uav1" in message and "[planner] clearance = " in message
+    check_as_flown(_plan(1000.0), "uav1", MissionSet(mission=_mission()), said.append, clearance=0.0)
+    assert said and "keeps" in said[-1]
