@@ -12,9 +12,9 @@ from missions.commands import MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT
 from missions.geodesy import LocalFrame
 from missions.items import MissionItem
 from tests.real.raw import RawLink
+from tests.real.waypoint_flight import arm_and_auto
 
 AHEAD_M = 1500.0  # the waypoint after the take-off, straight ahead: nothing to turn for
-ARDUPLANE_AUTO = 10
 REACHED_M = 0.5
 
 
@@ -50,14 +50,7 @@ def fly_take_off(url: str, home: tuple[float, float, float], heading_deg: float,
         assert r.upload([it.to_raw(seq) for seq, it in enumerate(items)]) == 0
         m = r.link
         end = time.monotonic() + timeout_s
-        while True:  # pre-arm checks settle some seconds after boot
-            m.mav.command_long_send(r.sysid, r.compid, 400, 0, 1, 0, 0, 0, 0, 0, 0)
-            ack = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=1.0)
-            if ack is not None and ack.command == 400 and ack.result == 0:
-                break
-            assert time.monotonic() < end, "the vehicle never armed"
-            r.drain(1.0)
-        m.mav.command_long_send(r.sysid, r.compid, 176, 0, 1, ARDUPLANE_AUTO, 0, 0, 0, 0, 0)
+        arm_and_auto(r, end)
         heights: list[tuple[float, float, float]] = []
         done: float | None = None
         current = None

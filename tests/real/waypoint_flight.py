@@ -24,6 +24,19 @@ class Flown:
         return self.fixes[self.started[seq]:] if seq < len(self.started) else []
 
 
+def arm_and_auto(r: RawLink, end: float) -> None:
+    """Arm (retrying while the pre-arm checks settle after boot) and switch ArduPlane to AUTO."""
+    m = r.link
+    while True:
+        m.mav.command_long_send(r.sysid, r.compid, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+        ack = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=1.0)
+        if ack is not None and ack.command == 400 and ack.result == 0:
+            break
+        assert time.monotonic() < end, "the vehicle never armed"
+        r.drain(1.0)
+    m.mav.command_long_send(r.sysid, r.compid, 176, 0, 1, ARDUPLANE_AUTO, 0, 0, 0, 0, 0)
+
+
 def fly_waypoints(url: str, home: tuple[float, float, float], heading_deg: float, altitude: float,
                   waypoints: list[tuple[float, float, float]], *, timeout_s: float = 240.0) -> Flown:
     """Take off along `heading_deg` to `altitude`, then fly (north, east, acceptance m) in turn.
@@ -45,14 +58,7 @@ def fly_waypoints(url: str, home: tuple[float, float, float], heading_deg: float
         assert r.upload([it.to_raw(seq) for seq, it in enumerate(items)]) == 0
         m = r.link
         end = time.monotonic() + timeout_s
-        while True:  # pre-arm checks settle some seconds after boot
-            m.mav.command_long_send(r.sysid, r.compid, 400, 0, 1, 0, 0, 0, 0, 0, 0)
-            ack = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=1.0)
-            if ack is not None and ack.command == 400 and ack.result == 0:
-                break
-            assert time.monotonic() < end, "the vehicle never armed"
-            r.drain(1.0)
-        m.mav.command_long_send(r.sysid, r.compid, 176, 0, 1, ARDUPLANE_AUTO, 0, 0, 0, 0, 0)
+        arm_and_auto(r, end)
         fixes: list[tuple[float, float, float, float, float]] = []
         started: list[int] = [0, 0]
         current = None
