@@ -317,6 +317,18 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         plan = plan_problem(prepared.problem, time_limit=time_limit, progress=progress,
                             search=scenario.search)
         airborne = prepared.airborne
+
+        def as_uploaded(p: Plan, target: UavTarget) -> MissionSet:
+            return convert(p, p.uavs[target.index].name, autopilot="ardupilot",
+                           tolerance=scenario.problem.planner.waypoint_tolerance,
+                           takeoff=target.name not in airborne, takeoff_alt=takeoff_alt,
+                           fence_margin_m=fence_margin_m)[0]
+
+        flown_by_l1 = [t for t in targets if ports_seen[t.name].link.vehicle is not None
+                       and ports_seen[t.name].link.vehicle.autopilot == "ardupilot"]
+        plan = room_to_fly(plan, prepared.problem, flown_by_l1, as_uploaded,
+                           lambda p: plan_problem(p, time_limit=time_limit, progress=progress,
+                                                  search=scenario.search), say)
         if prepared.notes:
             plan = dataclasses.replace(plan, extra={**plan.extra, "vehicle_notes": list(prepared.notes)})
     elif plan.waypoint_tolerance is None:  # a plan made elsewhere: the scenario's fence and bases
@@ -332,7 +344,7 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                                          takeoff_alt=takeoff_alt, fence_margin_m=fence_margin_m)
         if autopilot == "ardupilot":
             check_as_flown(plan, plan.uavs[target.index].name, converted[target.name][0], say,
-                           scenario.problem.planner.clearance)
+                           plan.extra.get("clearance_m", scenario.problem.planner.clearance))
         return converted[target.name][0]
 
     outcomes, _ = upload_all(targets, missions_for, opener)
@@ -343,6 +355,38 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         run.close()
         raise
     return run
+
+
+ROOM_REPLANS = 2  # re-plans with more clearance when the mission as flown enters an obstacle
+ROOM_STEP_M = 5.0  # beyond the depth of the entry, each time
+
+
+def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
+                as_uploaded: Callable[[Plan, UavTarget], MissionSet], replan: Callable[[Problem], Plan],
+                say: Callable[[str], None] | None) -> Plan:
+    """The plan again with more clearance while the mission, as ArduPlane's L1 guidance flies it
+    (missions/as_flown.py), enters a true obstacle: each time by the deepest entry and ROOM_STEP_M.
+    What still enters after ROOM_REPLANS is refused by check_as_flown before anything is sent."""
+    for _ in range(ROOM_REPLANS):
+        deepest = 0.0
+        for target in targets:
+            flown = as_flown(plan, plan.uavs[target.index].name, as_uploaded(plan, target).mission,
+                             Guidance.arduplane())
+            if flown.entry is not None:
+                deepest = max(deepest, flown.entry[1])
+                if say is not None:
+                    say(f"{flown.sentence()}.")
+        if deepest == 0.0:
+            return plan
+        clearance = problem.planner.clearance + deepest + ROOM_STEP_M
+        if say is not None:
+            say(f"Planning again with {clearance:.1f} m of clearance round the obstacles "
+                f"(was {problem.planner.clearance:g} m).")
+        planner = dataclasses.replace(problem.planner, clearance=clearance)
+        problem = dataclasses.replace(problem, planner=planner)
+        plan = replan(problem)
+        plan = dataclasses.replace(plan, extra={**plan.extra, "clearance_m": clearance})
+    return plan
 
 
 def check_as_flown(plan: Plan, uav: str, missions: MissionSet, say: Callable[[str], None] | None,

@@ -32,4 +32,8 @@ def plan(problem: Problem, search: SearchSpec | None = None, *, time_limit: floa
             plan = dataclasses.replace(plan, extra={**plan.extra, "notes": notes})
         return plan
     # The solver's defaults: the improvement pass measured slower to a proof (bench/milp_bench.py).
-    return plan_with_launch(problem, lambda p: solve(p, time_limit=time_limit, progress=progress), verify)
+    def trajectory(p: Problem) -> Plan:
+        p.check_starts_apart()  # after the launches: one runway for two gets its own sentence
+        return solve(p, time_limit=time_limit, progress=progress)
+
+    return plan_with_launch(problem, trajectory, verify)

@@ -359,7 +359,6 @@ class Problem:
         for i, n in enumerate(names):
             if n in names[:i]:
                 raise ProblemError(f"uav[{i}].name", f"'{n}' is used twice")
-        self._check_starts_apart()
         if self.bounds is not None:
             for i, u in enumerate(self.uavs):
                 if not self.bounds.contains(u.start[:2]):
@@ -368,9 +367,10 @@ class Problem:
                 if not self.bounds.contains(w.at):
                     raise ProblemError(f"waypoint[{i}].at", "lies outside the area bounds")
 
-    def _check_starts_apart(self) -> None:
-        """Two UAVs inside each other's separation at the start break it at step 0: no plan can be
-        safe, so this is refused here, with both names, rather than planned as an unsafe plan."""
+    def check_starts_apart(self) -> None:
+        """ProblemError if two UAVs start inside each other's separation: that breaks it at step 0,
+        so no trajectory plan can be safe, and it is refused with both names rather than planned
+        as an unsafe plan. (Search patterns from a shared base hold to stagger their departures.)"""
         d = self.planner.separation
         for i, u in enumerate(self.uavs):
             for j, other in enumerate(self.uavs[:i]):

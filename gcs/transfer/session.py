@@ -6,7 +6,8 @@ backup goes back on and is itself verified, and the error says which of the two 
 holds. The deadline covers the new lists' uploads and read-backs: given (`deadline_s`), or derived
 from the item counts and the link's measured round trip (`Backend.budget_s`). A vehicle that
 answers nothing at all is not sent the same again: one silent attempt goes straight to the
-restore, and a silent restore after it ends there.
+restore. The restore keeps all its attempts, silent or not: a radio that drops out for a few
+seconds must not leave a half-written mission on the vehicle.
 """
 
 from __future__ import annotations
@@ -307,17 +308,12 @@ class TransactionalUpload:
         if self.backend.autopilot == "ardupilot":
             items = [for_restore(item) for item in items]  # so it stores what it gave us, to the cm
         for attempt in range(1, self.restore_attempts + 1):
-            was_silent = self._silent
             try:
                 # An empty backup goes back as an empty upload rather than CLEAR_ALL: a new COUNT
                 # from us also ends an upload the vehicle may still think is in progress.
                 self._track(lambda: self.backend.upload(items, mission_type, self._phase(f"restore {name}")))
             except TransferError as exc:
                 self._say(f"Restore attempt {attempt} of the {name}: {exc}")
-                if exc.silent and was_silent:
-                    self._say(f"The vehicle answered nothing to two transfers in a row; no more "
-                              f"restore attempts of the {name}.")
-                    return False
                 if exc.kind != "unconfirmed":
                     continue
             try:

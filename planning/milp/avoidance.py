@@ -121,8 +121,13 @@ def add_separation(m: Model) -> None:
         for q in range(p + 1, len(pr.uavs)):
             m.check_time(f"separating {pr.uavs[p].name} and {pr.uavs[q].name}")
             sp, sq = np.array(pr.uavs[p].start[:2]), np.array(pr.uavs[q].start[:2])
+            # A shared base is the search planner's (its patterns hold to stagger the departures);
+            # trajectory plans refuse shared starts before solving (Problem.check_starts_apart).
+            shared_start = float(np.max(np.abs(sp - sq))) < d
             spans = [(k, k + 1) for k in range(n)] if inter else [(k, k) for k in range(1, n + 1)]
             for k0, k1 in spans:
+                if shared_start and k1 <= pr.planner.takeoff_steps + 1:
+                    continue  # leaving a shared base: the thesis staggers take-offs instead
                 sides = []
                 side_axes = []
                 always = False

@@ -394,14 +394,15 @@ def test_the_derived_deadline_comes_from_the_backends_budget(tmp_path):
 
 
 def test_a_vehicle_that_answers_nothing_is_not_sent_the_same_again(tmp_path):
-    # The frozen vehicle: one silent upload, one silent restore, then a sentence; before, two
-    # uploads and three restores took 42 s.
+    # The frozen vehicle: one silent upload, then the restore's attempts; before, two uploads and
+    # three restores took 42 s. The restore keeps every attempt (a radio may come back).
     vehicle = FakeVehicle(old=OLD)
     vehicle.silent_uploads = 10
     said = []
     with pytest.raises(UploadNotVerified) as caught:
-        TransactionalUpload(vehicle, state_dir=tmp_path, attempts=2, say=said.append).run(NEW)
-    assert [e[0] for e in vehicle.log].count("upload") == 2
+        TransactionalUpload(vehicle, state_dir=tmp_path, attempts=2, restore_attempts=3,
+                            say=said.append).run(NEW)
+    assert [e[0] for e in vehicle.log].count("upload") == 1 + 3
     assert "UNKNOWN mission" in str(caught.value)
     assert any("answered nothing at all" in s for s in said)
 

@@ -61,3 +61,38 @@ def test_plan_and_upload_refuses_a_mission_entering_an_obstacle_as_flown_and_sug
     assert "Nothing was uploaded to uav1" in message and "[planner] clearance = " in message
     check_as_flown(_plan(1000.0), "uav1", MissionSet(mission=_mission()), said.append, clearance=0.0)
     assert said and "keeps" in said[-1]
+
+
+def test_plan_and_upload_plans_again_with_room_until_the_mission_clears_as_flown():
+    from gcs.flight import UavTarget
+    from gcs.pipeline import room_to_fly
+    from planning.scenario_spec import parse_scenario
+
+    problem = parse_scenario(SCENARIO, "s.toml").problem
+    asked: list[float] = []
+
+    def replan(p):
+        asked.append(p.planner.clearance)
+        return _plan(obstacle_north=1000.0)  # with the room asked for, the corner clears
+
+    said: list[str] = []
+    target = UavTarget(index=0, name="uav1", connect="tcp:127.0.0.1:5760")
+    out = room_to_fly(_plan(815.0), problem, [target], lambda p, t: MissionSet(mission=_mission()),
+                      replan, said.append)
+    assert len(asked) == 1 and asked[0] > problem.planner.clearance + 5.0
+    assert out.extra["clearance_m"] == asked[0] and out.obstacles[0].polygon[0][0] == 1000.0
+    assert any("Planning again with" in s for s in said)
+    # a plan that clears at once is kept as it is
+    assert room_to_fly(_plan(1000.0), problem, [target], lambda p, t: MissionSet(mission=_mission()),
+                       replan, None).extra == {}
+
+
+SCENARIO = """
+[home]
+lat = 63.43
+lon = 10.39
+[[uav]]
+name = "uav1"
+start = [0.0, 0.0, 22.0, 0.0]
+goal = [800.0, 800.0]
+"""

@@ -108,13 +108,15 @@ def test_obstacle_polygon_in_lat_lon_becomes_local_corners():
 
 
 def test_two_uavs_starting_inside_their_separation_are_refused_naming_both():
+    from planning.choose import plan
+    from planning.problem import ProblemError
+
     second = '[[uav]]\nname = "uav2"\nstart = [5.0, 3.0, 4.0, 4.0]\ngoal = [300.0, 100.0]\n'
-    text = BASE + second
-    line = text.splitlines().index("start = [5.0, 3.0, 4.0, 4.0]") + 1
-    with pytest.raises(ScenarioError) as err:
-        _problem(text, "s.toml")
+    with pytest.raises(ProblemError) as err:
+        plan(_problem(BASE + second), time_limit=5.0)
     message = str(err.value)
-    assert message.startswith(f"s.toml:{line}: uav[1].start") and "'uav1' (uav[0])" in message
+    assert message.startswith("uav[1].start") and "'uav1' (uav[0])" in message
     assert "separation of 20 m" in message
-    # 25 m apart along east is outside the separation (per axis): accepted
-    assert len(_problem(BASE + second.replace("[5.0, 3.0,", "[5.0, 25.0,")).uavs) == 2
+    # 25 m apart along east is outside the separation (per axis): planned
+    far = plan(_problem(BASE + second.replace("[5.0, 3.0,", "[5.0, 25.0,")), time_limit=10.0)
+    assert len(far.uavs) == 2

@@ -99,7 +99,7 @@ def test_a_vehicle_that_freezes_mid_transaction_is_given_up_once(tmp_path, missi
                      "--no-progress"])
     err = capsys.readouterr().err
     assert code == 1 and "Traceback" not in err
-    # one upload attempt and one restore, both unanswered; not a second attempt and three restores
-    assert err.count("Upload attempt") == 1 and err.count("Restore attempt") == 1, err
+    # one upload attempt, not two, then the restore's three attempts, all unanswered
+    assert err.count("Upload attempt") == 1 and err.count("Restore attempt") == 3, err
     assert "No more upload attempts of the mission: the vehicle answered nothing at all" in err
     assert "UNKNOWN mission" in err
