@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from gcs.commands.argtypes import SECONDS
+from gcs.commands.status_line import StatusLine
 from gcs.errors import GcsError
 from gcs.scenario import plan_scenario, read_scenario
 from planning.launch import launch_lines
@@ -111,20 +112,16 @@ def _plot(plan: Plan, problem: Problem, path: Path) -> None:
 
 
 class _Line:
-    """One live stderr line: time, incumbent, bound, gap."""
+    """The solve's progress on stderr: time, incumbent, bound, gap (see StatusLine)."""
 
     def __init__(self) -> None:
-        self.shown = False
+        self.line = StatusLine(every_s=2.0)
 
     def __call__(self, p: SolveProgress) -> None:
         inc = "-" if p.incumbent is None else f"{p.incumbent:.3f}"
         bound = "-" if p.bound is None else f"{p.bound:.3f}"
         gap = "-" if p.gap is None or p.incumbent is None else f"{100 * p.gap:.1f} %"
-        sys.stderr.write(f"\r{p.elapsed_s:7.1f} s  incumbent {inc:>10}  bound {bound:>10}  gap {gap:>8}")
-        sys.stderr.flush()
-        self.shown = True
+        self.line.show(f"{p.elapsed_s:7.1f} s  incumbent {inc:>10}  bound {bound:>10}  gap {gap:>8}")
 
     def done(self) -> None:
-        if self.shown:
-            sys.stderr.write("\n")
-            self.shown = False
+        self.line.end()

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from gcs.commands.argtypes import SECONDS, add_transfer_timing, whole
+from gcs.commands.status_line import StatusLine
 from gcs.errors import GcsError
 from gcs.transfer.backends import BACKENDS, ConnectOptions, open_backend
 from gcs.transfer.base import TransferConfig
@@ -30,33 +31,42 @@ def default_state_dir() -> Path:
 
 
 class Bars:
-    """One tqdm bar per phase ("backup mission", "upload mission", ...), on stderr."""
+    """Transfer progress per phase ("backup mission", "upload mission", ...), on stderr: a tqdm bar
+    on a terminal; elsewhere a line every few seconds and each phase's last count once."""
 
     def __init__(self, enabled: bool = True) -> None:
         self.enabled = enabled
         self._bar = None
         self._phase = ""
+        self._line: StatusLine | None = None
 
     def __call__(self, phase: str, done: int, total: int) -> None:
         if not self.enabled:
             return
-        from tqdm import tqdm
-
-        if phase != self._phase or self._bar is None:
+        if phase != self._phase:
             self.close()
             self._phase = phase
-            # Into a log file rather than a terminal, a line every few seconds instead of a redraw
-            # on every item (a 1000-item upload wrote 300 kB of bars).
-            every = 0.1 if sys.stderr.isatty() else 5.0
+        if not sys.stderr.isatty():
+            if self._line is None:
+                self._line = StatusLine()
+            self._line.show(f"{phase}: {done}/{total} items")
+            return
+        from tqdm import tqdm
+
+        if self._bar is None:
             self._bar = tqdm(total=total, desc=phase, unit="item", file=sys.stderr, leave=True,
-                             mininterval=every, maxinterval=max(every, 10.0))
+                             mininterval=0.1)
         self._bar.total = total
-        self._bar.update(done - self._bar.n)  # drawn at most every `every` seconds
+        self._bar.update(done - self._bar.n)
 
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
+        if self._line is not None:
+            self._line.end()
+            self._line = None
+        self._phase = ""
 
 
 def _connection_args(p: argparse.ArgumentParser) -> None:
