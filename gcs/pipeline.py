@@ -324,11 +324,13 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                            takeoff=target.name not in airborne, takeoff_alt=takeoff_alt,
                            fence_margin_m=fence_margin_m)[0]
 
-        flown_by_l1 = [t for t in targets if ports_seen[t.name].link.vehicle is not None
-                       and ports_seen[t.name].link.vehicle.autopilot == "ardupilot"]
+        opened = [ports_seen[t.name].link.vehicle if t.name in ports_seen else None for t in targets]
+        flown_by_l1 = [t for t, v in zip(targets, opened, strict=True)
+                       if v is not None and v.autopilot == "ardupilot"]
         plan = room_to_fly(plan, prepared.problem, flown_by_l1, as_uploaded,
                            lambda p: plan_problem(p, time_limit=time_limit, progress=progress,
-                                                  search=scenario.search), say)
+                                                  search=scenario.search), say,
+                           lambda t: guidance_of(ports_seen[t.name]))
         if prepared.notes:
             plan = dataclasses.replace(plan, extra={**plan.extra, "vehicle_notes": list(prepared.notes)})
     elif plan.waypoint_tolerance is None:  # a plan made elsewhere: the scenario's fence and bases
@@ -344,7 +346,8 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                                          takeoff_alt=takeoff_alt, fence_margin_m=fence_margin_m)
         if autopilot == "ardupilot":
             check_as_flown(plan, plan.uavs[target.index].name, converted[target.name][0], say,
-                           plan.extra.get("clearance_m", scenario.problem.planner.clearance))
+                           plan.extra.get("clearance_m", scenario.problem.planner.clearance),
+                           guidance_of(port))
         return converted[target.name][0]
 
     outcomes, _ = upload_all(targets, missions_for, opener)
@@ -361,9 +364,18 @@ ROOM_REPLANS = 2  # re-plans with more clearance when the mission as flown enter
 ROOM_STEP_M = 5.0  # beyond the depth of the entry, each time
 
 
+def guidance_of(port: LinkVehicle) -> Guidance:
+    """ArduPlane's L1 tuning as its vehicle reported it (defaults where it did not)."""
+    limits = port.limits
+    period = limits.l1_period if limits is not None and limits.l1_period else 15.0
+    bank = limits.bank_deg if limits is not None and limits.bank_deg else 65.0
+    return Guidance.arduplane(navl1_period=period, roll_limit_deg=min(bank, 80.0))
+
+
 def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
                 as_uploaded: Callable[[Plan, UavTarget], MissionSet], replan: Callable[[Problem], Plan],
-                say: Callable[[str], None] | None) -> Plan:
+                say: Callable[[str], None] | None,
+                guidance: Callable[[UavTarget], Guidance] = lambda _t: Guidance.arduplane()) -> Plan:
     """The plan again with more clearance while the mission, as ArduPlane's L1 guidance flies it
     (missions/as_flown.py), enters a true obstacle: each time by the deepest entry and ROOM_STEP_M.
     What still enters after ROOM_REPLANS is refused by check_as_flown before anything is sent."""
@@ -371,7 +383,7 @@ def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
         deepest = 0.0
         for target in targets:
             flown = as_flown(plan, plan.uavs[target.index].name, as_uploaded(plan, target).mission,
-                             Guidance.arduplane())
+                             guidance(target))
             if flown.entry is not None:
                 deepest = max(deepest, flown.entry[1])
                 if say is not None:
@@ -390,11 +402,11 @@ def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
 
 
 def check_as_flown(plan: Plan, uav: str, missions: MissionSet, say: Callable[[str], None] | None,
-                   clearance: float) -> None:
+                   clearance: float, guidance: Guidance | None = None) -> None:
     """Say how close the mission comes to the true obstacles as ArduPlane's L1 guidance flies it;
     FlightError, before anything is sent, where that track enters one (the plan's straight
     lines clear it, but the plane swings wide of the corners)."""
-    flown = as_flown(plan, uav, missions.mission, Guidance.arduplane())
+    flown = as_flown(plan, uav, missions.mission, guidance or Guidance.arduplane())
     if flown.entry is None:
         if say is not None:
             say(f"{flown.sentence()}.")
@@ -426,8 +438,9 @@ def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[
         def read(name: str, link: Any = link, vehicle: Any = vehicle) -> float | None:
             return read_param(link.send, link.recv, link.clock, (vehicle.sysid, vehicle.compid), name)
 
+        port.limits = read_limits(read, vehicle.autopilot)
         try:
-            fitted = fit_to_vehicle(problem, read_limits(read, vehicle.autopilot), t.name)
+            fitted = fit_to_vehicle(problem, port.limits, t.name)
         except LimitsError as exc:
             raise FlightError(f"{exc}.") from None
         problem = fitted.problem

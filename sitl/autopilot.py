@@ -20,6 +20,8 @@ from sitl.vehicle import MISSION_ACTIVE, MISSION_NO_MISSION, MODES, Vehicle
 
 BROADCAST = -1  # Send.link for "every connection"
 DO_LAND_START = 189
+# Reported as ArduPlane's; sitl's own guidance is a look-ahead law, not L1 (see sitl/README.md)
+NAVL1_PERIOD = 15.0
 
 # PX4 encodes its modes as main_mode << 16 | sub_mode << 24 (px4_custom_mode.h).
 PX4_MODES = {
@@ -128,7 +130,8 @@ class Autopilot:
             return {"FW_AIRSPD_TRIM": af.cruise_airspeed, "FW_AIRSPD_MIN": af.min_airspeed,
                     "FW_AIRSPD_MAX": af.max_airspeed, "FW_R_LIM": af.max_bank_deg}
         return {"AIRSPEED_CRUISE": af.cruise_airspeed, "AIRSPEED_MIN": af.min_airspeed,
-                "AIRSPEED_MAX": af.max_airspeed, "ROLL_LIMIT_DEG": af.max_bank_deg}
+                "AIRSPEED_MAX": af.max_airspeed, "ROLL_LIMIT_DEG": af.max_bank_deg,
+                "NAVL1_PERIOD": NAVL1_PERIOD}
 
     def _param(self, msg: Any, peer: Peer) -> list[Send]:
         params = self._params()

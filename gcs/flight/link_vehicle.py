@@ -12,6 +12,7 @@ from pymavlink import mavutil
 from gcs import commands_mav
 from gcs.fallback import Hold
 from gcs.flight.ports import FlightError
+from gcs.flight.vehicle_limits import VehicleLimits
 from gcs.link import Link
 from gcs.transfer.native_backend import NativeBackend
 from gcs.transfer.session import TransactionalUpload
@@ -25,6 +26,7 @@ class LinkVehicle:
                  backend: Any | None = None, deadline_s: float | None = None) -> None:
         self.link = link
         self.deadline_s = deadline_s  # of each upload transaction (None: derived)
+        self.limits: VehicleLimits | None = None  # the vehicle's own limits and tuning, once read
         self.name = name
         self.backend = backend or NativeBackend(link)
         self.state_dir = Path(state_dir)

@@ -2,10 +2,10 @@
 them: a plan the autopilot cannot fly is worse than none.
 
 ArduPlane keeps its airspeeds in AIRSPEED_CRUISE / AIRSPEED_MIN / AIRSPEED_MAX (m/s; before 4.5:
-TRIM_ARSPD_CM in cm/s, ARSPD_FBW_MIN / ARSPD_FBW_MAX) and its bank limit in ROLL_LIMIT_DEG
-(LIM_ROLL_CD in centidegrees before); PX4 in FW_AIRSPD_TRIM / FW_AIRSPD_MIN / FW_AIRSPD_MAX and
-FW_R_LIM. The autopilot clamps a commanded speed into its own range and flies turns no tighter
-than its bank limit, whatever the mission says.
+TRIM_ARSPD_CM in cm/s, ARSPD_FBW_MIN / ARSPD_FBW_MAX), its bank limit in ROLL_LIMIT_DEG
+(LIM_ROLL_CD in centidegrees before) and its L1 guidance period in NAVL1_PERIOD; PX4 in
+FW_AIRSPD_TRIM / FW_AIRSPD_MIN / FW_AIRSPD_MAX and FW_R_LIM. The autopilot clamps a commanded
+speed into its own range and flies turns no tighter than its bank limit, whatever the mission says.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ NAMES: dict[str, dict[str, Sequence[tuple[str, float]]]] = {
         "v_min": (("AIRSPEED_MIN", 1.0), ("ARSPD_FBW_MIN", 1.0)),
         "v_max": (("AIRSPEED_MAX", 1.0), ("ARSPD_FBW_MAX", 1.0)),
         "bank_deg": (("ROLL_LIMIT_DEG", 1.0), ("LIM_ROLL_CD", 0.01)),
+        "l1_period": (("NAVL1_PERIOD", 1.0),),
     },
     "px4": {
         "cruise": (("FW_AIRSPD_TRIM", 1.0),),
@@ -43,6 +44,7 @@ class VehicleLimits:
     v_min: float | None = None
     v_max: float | None = None
     bank_deg: float | None = None
+    l1_period: float | None = None  # s, ArduPlane's L1 guidance (how wide it swings at corners)
 
     def describe(self) -> str:
         parts = [f"{k} {v:g}" for k, v in dataclasses.asdict(self).items() if v is not None]

@@ -65,3 +65,22 @@ def test_the_planner_is_fitted_into_the_vehicles_range_and_bank_with_a_note_each
 def test_a_scenario_slower_than_the_vehicle_can_fly_is_refused():
     with pytest.raises(LimitsError, match=r"plans 5 to 8 m/s, but the vehicle flies 10 to 30 m/s"):
         fit_to_vehicle(problem(v_min=5.0, v_max=8.0), VehicleLimits(v_min=10.0, v_max=30.0), "u")
+
+
+def test_the_l1_period_and_bank_limit_make_the_tracking_models_tuning():
+    from gcs.pipeline import guidance_of
+    from planning.tracking import ARDUPLANE_PERIOD_SCALE
+
+    values = {"AIRSPEED_CRUISE": 22.0, "ROLL_LIMIT_DEG": 45.0, "NAVL1_PERIOD": 18.0}
+    limits = read_limits(values.get, "ardupilot")
+    assert limits.l1_period == 18.0
+
+    class Port:
+        pass
+
+    port = Port()
+    port.limits = limits
+    g = guidance_of(port)
+    assert g.period_s == 18.0 * ARDUPLANE_PERIOD_SCALE and g.roll_limit_deg == 45.0
+    port.limits = None  # nothing read: ArduPlane's defaults
+    assert guidance_of(port).period_s == 15.0 * ARDUPLANE_PERIOD_SCALE

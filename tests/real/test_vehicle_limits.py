@@ -6,6 +6,7 @@ from __future__ import annotations
 from gcs.flight.vehicle_limits import VehicleLimits, read_limits, read_param
 from gcs.link import open_link
 from sitl import Sitl, SitlConfig
+from sitl.autopilot import NAVL1_PERIOD
 
 
 def limits_of(url: str, sysid: int | None = None) -> tuple[str, VehicleLimits]:
@@ -26,7 +27,7 @@ def test_each_autopilot_answers_its_speed_and_bank_limits(vehicle):
     autopilot, limits = limits_of(vehicle.connect_url, vehicle.sysid)
     assert autopilot == vehicle.autopilot
     if autopilot == "ardupilot":  # as ArduPilot's plane.parm sets them
-        assert limits == VehicleLimits(cruise=22.0, v_min=10.0, v_max=30.0, bank_deg=65.0)
+        assert limits == VehicleLimits(cruise=22.0, v_min=10.0, v_max=30.0, bank_deg=65.0, l1_period=15.0)
     else:
         assert None not in (limits.cruise, limits.v_min, limits.v_max, limits.bank_deg), limits
         assert limits.v_min < limits.cruise < limits.v_max and 0 < limits.bank_deg < 90
@@ -36,4 +37,5 @@ def test_each_autopilot_answers_its_speed_and_bank_limits(vehicle):
         _, simulated = limits_of(sim.connect_url)
     af = sim.vehicle.airframe
     assert simulated == VehicleLimits(cruise=af.cruise_airspeed, v_min=af.min_airspeed, v_max=af.max_airspeed,
-                                      bank_deg=af.max_bank_deg)
+                                      bank_deg=af.max_bank_deg,
+                                      l1_period=NAVL1_PERIOD if sim_autopilot == "ardupilot" else None)
