@@ -396,8 +396,13 @@ def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
                 f"(was {problem.planner.clearance:g} m).")
         planner = dataclasses.replace(problem.planner, clearance=clearance)
         problem = dataclasses.replace(problem, planner=planner)
-        plan = replan(problem)
-        plan = dataclasses.replace(plan, extra={**plan.extra, "clearance_m": clearance})
+        try:
+            wider = replan(problem)
+        except FlightError as exc:  # no plan with that much room: the last one is judged as it is
+            if say is not None:
+                say(f"With {clearance:.1f} m of clearance there is no plan ({exc}); keeping the last one.")
+            return plan
+        plan = dataclasses.replace(wider, extra={**wider.extra, "clearance_m": clearance})
     return plan
 
 

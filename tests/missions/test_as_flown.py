@@ -87,6 +87,27 @@ def test_plan_and_upload_plans_again_with_room_until_the_mission_clears_as_flown
                        replan, None).extra == {}
 
 
+
+def test_when_no_plan_has_the_room_the_last_one_is_kept_and_then_refused():
+    from gcs.flight import UavTarget
+    from gcs.pipeline import room_to_fly
+    from planning.scenario_spec import parse_scenario
+
+    problem = parse_scenario(SCENARIO, "s.toml").problem
+
+    def replan(p):
+        raise FlightError("No plan to fly: obstacle blocks the way.")
+
+    said: list[str] = []
+    target = UavTarget(index=0, name="uav1", connect="tcp:127.0.0.1:5760")
+    first = _plan(815.0)
+    out = room_to_fly(first, problem, [target], lambda p, t: MissionSet(mission=_mission()), replan,
+                      said.append)
+    assert out is first and any("there is no plan" in s for s in said)
+    with pytest.raises(FlightError, match="would enter obstacle 0"):
+        check_as_flown(out, "uav1", MissionSet(mission=_mission()), None, clearance=0.0)
+
+
 SCENARIO = """
 [home]
 lat = 63.43
