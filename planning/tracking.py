@@ -27,8 +27,9 @@ from planning.problem import G
 MAX_CAPTURE_SINE = math.sin(math.radians(45.0))  # Nu1's cap in AP_L1_Control
 # The real ArduPlane 4.7 SITL plane (NAVL1_PERIOD 15, damping 0.75, roll limit 65) turns as this
 # law does with a period 1.4 times its own: fitted on one flight (worst miss 41 m at 1.0, 14 m at
-# 1.4), then checked on another it was not fitted to (tests/real/test_tracking.py: worst 32 m at
-# 1.0, 18 m at 1.4). The roll and airspeed loops behind the L1 demand are what the factor stands for.
+# 1.4), then checked on another it was not fitted to (tests/real/test_tracking.py: worst 16.5 m
+# at 1.0, 10.5 m at 1.4; 32 / 18 m when its first leg came in from the side). The roll and
+# airspeed loops behind the L1 demand are what the factor stands for.
 ARDUPLANE_PERIOD_SCALE = 1.4
 
 

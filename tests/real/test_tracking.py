@@ -30,7 +30,7 @@ def _waypoints() -> list[tuple[float, float, float]]:
 
 @pytest.fixture(scope="module")
 def flight(tmp_path_factory):
-    with arduplane(INSTANCE, tmp_path_factory.mktemp("tracking")) as v:
+    with arduplane(INSTANCE, tmp_path_factory.mktemp("tracking"), home=(*HOME, 0.0)) as v:
         return fly_waypoints(v.connect_url, HOME, 0.0, ALTITUDE, _waypoints())
 
 
@@ -50,7 +50,8 @@ def _errors(flight, guidance: Guidance) -> tuple[np.ndarray, np.ndarray]:
 
 def test_the_model_follows_the_flown_track_far_closer_than_the_straight_legs(flight):
     model, legs = _errors(flight, Guidance.arduplane())
-    # measured: model p95 14 m, worst 18 m; straight legs p95 44 m, worst 53 m
+    # measured: model p95 7 m, worst 10.5 m; straight legs p95 40 m, worst 43 m (taking off from
+    # elsewhere, so that the first leg came in from the side: model 14 / 18 m, legs 44 / 53 m)
     assert legs.max() > 35.0  # the corners really are flown wide
     assert np.percentile(model, 95) < 22.0 and model.max() < 28.0, (model.max(), legs.max())
     assert model.max() < 0.6 * legs.max()
@@ -59,4 +60,4 @@ def test_the_model_follows_the_flown_track_far_closer_than_the_straight_legs(fli
 def test_the_calibrated_period_fits_better_than_the_nominal_one(flight):
     calibrated, _ = _errors(flight, Guidance.arduplane())
     nominal, _ = _errors(flight, Guidance(period_s=15.0))
-    assert calibrated.max() < nominal.max()  # measured: 18 m against 32 m
+    assert calibrated.max() < nominal.max()  # measured: 10.5 m against 16.5 m
