@@ -306,6 +306,14 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         return ports_seen[target.name]
 
     airborne: frozenset[str] = frozenset()
+
+    def uploaded(p: Plan, target: UavTarget, autopilot: str) -> tuple[MissionSet, dict[int, int]]:
+        """What `target`'s vehicle is sent for plan `p` (`airborne` as known when called)."""
+        return convert(p, p.uavs[target.index].name, autopilot=autopilot,
+                       tolerance=scenario.problem.planner.waypoint_tolerance,
+                       takeoff=target.name not in airborne, takeoff_alt=takeoff_alt,
+                       fence_margin_m=fence_margin_m)
+
     if plan is None:
         # The vehicles first: which way each points on the ground, or where it already flies,
         # is part of the problem (planning/launch.py).
@@ -318,16 +326,10 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                             search=scenario.search)
         airborne = prepared.airborne
 
-        def as_uploaded(p: Plan, target: UavTarget) -> MissionSet:
-            return convert(p, p.uavs[target.index].name, autopilot="ardupilot",
-                           tolerance=scenario.problem.planner.waypoint_tolerance,
-                           takeoff=target.name not in airborne, takeoff_alt=takeoff_alt,
-                           fence_margin_m=fence_margin_m)[0]
-
         opened = [ports_seen[t.name].link.vehicle if t.name in ports_seen else None for t in targets]
         flown_by_l1 = [t for t, v in zip(targets, opened, strict=True)
                        if v is not None and v.autopilot == "ardupilot"]
-        plan = room_to_fly(plan, prepared.problem, flown_by_l1, as_uploaded,
+        plan = room_to_fly(plan, prepared.problem, flown_by_l1, lambda p, t: uploaded(p, t, "ardupilot")[0],
                            lambda p: plan_problem(p, time_limit=time_limit, progress=progress,
                                                   search=scenario.search), say,
                            lambda t: guidance_of(ports_seen[t.name]))
@@ -340,10 +342,7 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
     def missions_for(target: UavTarget) -> MissionSet:
         port = ports_seen[target.name]
         autopilot = port.link.vehicle.autopilot if port.link.vehicle else "ardupilot"
-        converted[target.name] = convert(plan, plan.uavs[target.index].name, autopilot=autopilot,
-                                         tolerance=scenario.problem.planner.waypoint_tolerance,
-                                         takeoff=target.name not in airborne,
-                                         takeoff_alt=takeoff_alt, fence_margin_m=fence_margin_m)
+        converted[target.name] = uploaded(plan, target, autopilot)
         if autopilot == "ardupilot":
             check_as_flown(plan, plan.uavs[target.index].name, converted[target.name][0], say,
                            plan.extra.get("clearance_m", scenario.problem.planner.clearance),
