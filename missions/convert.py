@@ -202,8 +202,9 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
     final_loiter = None
     if end == "loiter":
         velocity = np.array([(s.vx, s.vy) for s in path.samples], dtype=float)
+        # joined from the goal's waypoint, which the mission flies first
         final_loiter = _end_loiter(xy, velocity, plan.dt, (options.loiter_at_visits or Loiter()).radius_m,
-                                   guards, xy[kept[-2] if len(kept) > 1 else 0])
+                                   guards, xy[last])
         if final_loiter is None:
             raise ConversionError(
                 f"no loiter circle at the end of the path of {path.name!r} keeps clear of the obstacles, "
@@ -256,6 +257,10 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
             nav = MissionItem(command=MAV_CMD_NAV_LAND, frame=nav_frame, alt_m=0.0, abort_alt_m=0.0,
                               land_mode=0, yaw_deg=0.0, **where(k))
         elif k == last and final_loiter is not None:
+            # The goal itself first: a loiter is joined wherever the circle is met, so without this
+            # waypoint the vehicle would be "there" up to a radius short of the goal.
+            add(_waypoint(xy, previous[k], k, following[k], speed, height, where(k), plan.dt, visits, guards,
+                          options), k)
             (cn, ce), radius = final_loiter
             c_lat, c_lon = frame.point_to_geodetic(cn, ce)
             nav = MissionItem(command=MAV_CMD_NAV_LOITER_UNLIM, frame=nav_frame, alt_m=altitude, yaw_deg=0.0,
@@ -263,18 +268,23 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
         elif k in visits and options.loiter_at_visits is not None:
             nav = _loiter(options.loiter_at_visits, nav_frame, float(height[k]), where(k))
         else:
-            nav = MissionItem(command=MAV_CMD_NAV_WAYPOINT, frame=nav_frame, alt_m=float(height[k]),
-                              hold_time_s=0.0,
-                              acceptance_radius_m=_acceptance(
-                                  xy, previous[k], k, following[k], speed[k], plan.dt, k in visits, guards,
-                                  options),
-                              pass_radius_m=0.0, yaw_deg=0.0, **where(k))
+            nav = _waypoint(xy, previous[k], k, following[k], speed, height, where(k), plan.dt, visits,
+                            guards, options)
         add(nav, k)
     if end == "rtl":
         add(MissionItem(command=MAV_CMD_NAV_RETURN_TO_LAUNCH, frame=MAV_FRAME_MISSION), last)
     raws = tuple(item.to_raw(seq) for seq, item in enumerate(items))
     return ConvertedMission(uav=path.name, items=raws, sample_of_seq=tuple(samples), kept_samples=tuple(kept),
                             frame=frame)
+
+
+def _waypoint(xy: np.ndarray, before: int, k: int, after: int | None, speed: np.ndarray, height: np.ndarray,
+              at: dict[str, float], dt: float, visits: set[int], guards: _Guards,
+              options: ConvertOptions) -> MissionItem:
+    nav_frame = MAV_FRAME_GLOBAL_TERRAIN_ALT_INT if options.terrain else MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    accept = _acceptance(xy, before, k, after, speed[k], dt, k in visits, guards, options)
+    return MissionItem(command=MAV_CMD_NAV_WAYPOINT, frame=nav_frame, alt_m=float(height[k]), hold_time_s=0.0,
+                       acceptance_radius_m=accept, pass_radius_m=0.0, yaw_deg=0.0, **at)
 
 
 def plan_to_all_missions(plan: Plan, *, options: ConvertOptions | None = None) -> dict[str, ConvertedMission]:

@@ -181,6 +181,7 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     f.expected_upload_s = max(upload_s, 0.5 * (f.expected_upload_s + upload_s))
     f.plan, f.index_map, f.missions = plan, index_map, missions
     f.plans.append(plan)
+    f.plan_times_s.append(f.vehicle_now())
     ready_s = f.clock() - t0  # planned and uploaded: what the next re-plan's lead is judged by
     if commit_at is not None:
         _wait_until(f, commit_at - command_s(f) * f._clock_rate())

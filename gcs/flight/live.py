@@ -80,11 +80,14 @@ class LiveFlight:
     reached: set[int] = field(default_factory=set)
     complete: bool = False
     track: list[tuple[float, float]] = field(default_factory=list)
+    track_times_s: list[float] = field(default_factory=list)  # the vehicle's clock at each track fix
+    speeds: list[float] = field(default_factory=list)  # ground speed at each track fix, m/s
     said: list[str] = field(default_factory=list)  # the vehicle's STATUSTEXTs, in order
     mission_state: int = 0  # MISSION_CURRENT.mission_state last reported (0: unknown)
     replans: list[ReplanRecord] = field(default_factory=list)
     contacts: list[tuple[Contact, tuple[float, float]]] = field(default_factory=list)
     plans: list[Plan] = field(default_factory=list)  # every verified plan, in order
+    plan_times_s: list[float] = field(default_factory=list)  # vehicle time each was verified (-inf: first)
     mode: str | None = None  # as the vehicle's HEARTBEAT says
     armed: bool | None = None  # likewise (base_mode's safety-armed flag)
     vehicle_time_s: float | None = None  # the vehicle's clock (time_boot_ms) at the last fix
@@ -104,6 +107,7 @@ class LiveFlight:
 
     def __post_init__(self) -> None:
         self.plans.append(self.plan)
+        self.plan_times_s.append(-math.inf)
 
 
     # ---- telemetry ------------------------------------------------------------------------
@@ -197,6 +201,8 @@ class LiveFlight:
         self.track.append((x, y))
         self._fix_wall = now
         vt = msg.time_boot_ms / 1000.0
+        self.track_times_s.append(vt)
+        self.speeds.append(math.hypot(vx, vy))
         self.vehicle_time_s = vt
         if self._last_fix is not None:
             dw, dv = now - self._last_fix[0], vt - self._last_fix[1]

@@ -351,16 +351,19 @@ def test_no_final_loiter_tighter_than_the_plan_turns_and_a_map_draws_it_without_
     assert main(["export", str(source), "--out", str(tmp_path / "arc.plan"), "--end", "none"]) == 0
 
 
-def test_the_way_into_a_final_loiter_is_clear_too():
-    # Ends at (600, 300) heading north. The 60 m circle around the end is clear of the obstacle, but
-    # the vehicle joins it from the previous waypoint along a tangent that grazes the obstacle; the
-    # circle on the right is blocked outright; the one on the left is reached clear of both.
+def test_a_final_loiter_is_joined_from_a_waypoint_at_the_goal():
+    # Ends at (600, 300) heading north. Joined from the previous waypoint, the vehicle's tangent
+    # onto the 60 m circle round the end would graze the obstacle, and it would count as arrived
+    # wherever it met the circle, up to 60 m short of the goal. A waypoint at the goal comes first:
+    # the vehicle flies the plan to the goal and joins the circle from there.
     path = path_along([(0, 0), (0, 300), (600, 300)])
     obstacle = square(540, 358, 4)
     end = (path.samples[-1].x, path.samples[-1].y)
-    assert Point(end).buffer(62.0).distance(Polygon(obstacle)) > 0  # the circle alone would do
+    assert Point(end).buffer(62.0).distance(Polygon(obstacle)) > 0  # the circle itself is clear
     m = plan_to_missions(plan_of(path, obstacles=[obstacle]), options=ConvertOptions(end="loiter"))
-    loiter = MissionItem.from_raw(m.items[-1])
-    assert loiter.loiter_radius_m == -60.0  # counter-clockwise: a left turn into it
-    centre = FRAME.point_to_local(loiter.lat_deg, loiter.lon_deg)
-    assert np.allclose(centre, (end[0], end[1] - 60.0), atol=0.05)
+    goal, loiter = (MissionItem.from_raw(it) for it in m.items[-2:])
+    assert goal.command == MAV_CMD_NAV_WAYPOINT
+    assert np.allclose(FRAME.point_to_local(goal.lat_deg, goal.lon_deg), end, atol=0.05)
+    assert loiter.command == MAV_CMD_NAV_LOITER_UNLIM and abs(loiter.loiter_radius_m) == 60.0
+    assert np.allclose(FRAME.point_to_local(loiter.lat_deg, loiter.lon_deg), end, atol=0.05)
+    assert m.sample_of_seq[-2:] == (len(path.samples) - 1,) * 2
