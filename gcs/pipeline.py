@@ -376,23 +376,24 @@ def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
                 say: Callable[[str], None] | None,
                 guidance: Callable[[UavTarget], Guidance] = lambda _t: Guidance.arduplane()) -> Plan:
     """The plan again with more clearance while the mission, as ArduPlane's L1 guidance flies it
-    (missions/as_flown.py), enters a true obstacle: each time by the deepest entry and ROOM_STEP_M.
-    What still enters after ROOM_REPLANS is refused by check_as_flown before anything is sent."""
+    (missions/as_flown.py), comes closer to a true obstacle than the model's error (or enters
+    one): each time by what it lacks and ROOM_STEP_M. What still lacks room after ROOM_REPLANS is
+    refused by check_as_flown before anything is sent."""
     for _ in range(ROOM_REPLANS):
-        deepest = 0.0
+        lacking = 0.0
         for target in targets:
             flown = as_flown(plan, plan.uavs[target.index].name, as_uploaded(plan, target).mission,
                              guidance(target))
-            if flown.entry is not None:
-                deepest = max(deepest, flown.entry[1])
+            if flown.shortfall() > 0.0:
+                lacking = max(lacking, flown.shortfall())
                 if say is not None:
                     say(f"{flown.sentence()}.")
-        if deepest == 0.0:
+        if lacking == 0.0:
             return plan
-        clearance = problem.planner.clearance + deepest + ROOM_STEP_M
+        clearance = problem.planner.clearance + lacking + ROOM_STEP_M
         if say is not None:
-            say(f"Planning again with {clearance:.1f} m of clearance round the obstacles "
-                f"(was {problem.planner.clearance:g} m).")
+            say(f"Planning again with {clearance:.1f} m of clearance round the obstacles, so that the "
+                f"track as flown keeps {MODEL_ERROR_M:g} m (was {problem.planner.clearance:g} m).")
         planner = dataclasses.replace(problem.planner, clearance=clearance)
         problem = dataclasses.replace(problem, planner=planner)
         try:
@@ -408,16 +409,19 @@ def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
 def check_as_flown(plan: Plan, uav: str, missions: MissionSet, say: Callable[[str], None] | None,
                    clearance: float, guidance: Guidance | None = None) -> None:
     """Say how close the mission comes to the true obstacles as ArduPlane's L1 guidance flies it;
-    FlightError, before anything is sent, where that track enters one (the plan's straight
-    lines clear it, but the plane swings wide of the corners)."""
+    FlightError, before anything is sent, where that track enters one or comes closer than the
+    model's error (the plan's straight lines clear it, but the plane swings wide of the corners)."""
     flown = as_flown(plan, uav, missions.mission, guidance or Guidance.arduplane())
-    if flown.entry is None:
+    lacking = flown.shortfall()
+    if lacking == 0.0:
         if say is not None:
             say(f"{flown.sentence()}.")
         return
-    _, depth = flown.entry
-    room = math.ceil(clearance + depth + MODEL_ERROR_M)
-    raise FlightError(f"{flown.sentence()}. Nothing was uploaded to {uav}. Plan with more room around "
+    room = math.ceil(clearance + lacking + ROOM_STEP_M)
+    why = "" if flown.entry is not None else (
+        f", closer than the {MODEL_ERROR_M:g} m the prediction may be off by, so the real track may "
+        "enter one")
+    raise FlightError(f"{flown.sentence()}{why}. Nothing was uploaded to {uav}. Plan with more room around "
                       f"the obstacles, e.g. [planner] clearance = {room} (now {clearance:g}).")
 
 

@@ -23,7 +23,7 @@ from planning.plan import Plan
 from planning.tracking import Guidance, Leg, fly
 
 # What the model missed on flights it was not fitted to (real ArduPlane 4.7: p95 14 m, worst 18 m
-# off the flown track); reported beside the predicted clearance, not added to it.
+# off the flown track): the predicted track must keep this far from every true obstacle.
 MODEL_ERROR_M = 18.0
 
 
@@ -34,6 +34,11 @@ class AsFlown:
     clearance_m: float  # least distance from the predicted track to a true obstacle (inf: none)
     entry: tuple[int, float] | None  # (obstacle index, metres inside) where the track enters one
 
+    def shortfall(self, required: float = MODEL_ERROR_M) -> float:
+        """Metres of clearance the predicted track lacks for `required` (an entry counts its depth)."""
+        have = -self.entry[1] if self.entry is not None else self.clearance_m
+        return max(0.0, required - have)
+
     def sentence(self) -> str:
         if self.entry is not None:
             index, depth = self.entry
@@ -42,7 +47,7 @@ class AsFlown:
         if math.isinf(self.clearance_m):
             return f"As its autopilot's guidance flies it, {self.uav}'s mission meets no obstacle"
         return (f"As its autopilot's guidance flies it, {self.uav}'s mission keeps {self.clearance_m:.1f} m "
-                f"from every obstacle (model error up to about {MODEL_ERROR_M:g} m)")
+                f"from every obstacle (the prediction is good to about {MODEL_ERROR_M:g} m)")
 
 
 def as_flown(plan: Plan, uav: str, mission: Sequence[RawItem], guidance: Guidance | None = None) -> AsFlown:

@@ -117,3 +117,29 @@ name = "uav1"
 start = [0.0, 0.0, 22.0, 0.0]
 goal = [800.0, 800.0]
 """
+
+
+def test_a_track_that_clears_by_less_than_the_model_error_is_planned_again_then_refused():
+    from gcs.flight import UavTarget
+    from gcs.pipeline import room_to_fly
+    from missions.as_flown import MODEL_ERROR_M
+    from planning.scenario_spec import parse_scenario
+
+    close = _plan(obstacle_north=870.0)  # predicted clear, by 16.9 m: the real track may be 18 m off
+    flown = as_flown(close, "uav1", _mission())
+    assert flown.entry is None and 0.0 < flown.clearance_m < MODEL_ERROR_M
+    assert flown.shortfall() == pytest.approx(MODEL_ERROR_M - flown.clearance_m)
+    problem = parse_scenario(SCENARIO, "s.toml").problem
+    asked: list[float] = []
+
+    def replan(p):
+        asked.append(p.planner.clearance)
+        return _plan(obstacle_north=880.0)
+
+    target = UavTarget(index=0, name="uav1", connect="tcp:127.0.0.1:5760")
+    out = room_to_fly(close, problem, [target], lambda p, t: MissionSet(mission=_mission()), replan, None)
+    assert asked == [pytest.approx(problem.planner.clearance + flown.shortfall() + 5.0)]
+    assert out.obstacles[0].polygon[0][0] == 880.0
+    with pytest.raises(FlightError, match="closer than the 18 m the prediction may be off by") as caught:
+        check_as_flown(close, "uav1", MissionSet(mission=_mission()), None, clearance=0.0)
+    assert "[planner] clearance = 7 " in str(caught.value)

@@ -11,6 +11,8 @@ import pytest
 from gcs.cli import main
 from gcs.pipeline import convert, load, plan_problem
 from gcs.transfer.compare import compare
+from missions.commands import MAV_CMD_NAV_WAYPOINT
+from missions.geodesy import LocalFrame
 from sitl import Sitl, SitlConfig
 
 HOME = (63.4186, 10.4020, 50.0)
@@ -130,11 +132,14 @@ sysid = 2
     assert code == 0
     assert f"north ({a.connect_url}): uploaded and verified" in out
     assert f"south ({b.connect_url}): uploaded and verified" in out
-    plan = plan_problem(load(path).problem)
-    for name, stored in (("north", ma), ("south", mb)):
-        missions, _ = convert(plan, name, autopilot="ardupilot", tolerance=5.0)
-        assert compare(missions.mission, stored, autopilot="ardupilot") == []
-    assert ma != mb
+    # Each vehicle holds its own UAV's path, to its goal, 200 m from the other's.
+    # (Not compared item by item with a second solve: under a time limit two solves of the same
+    # problem may end on different optimal plans.)
+    frame = LocalFrame(*HOME)
+    for stored, north in ((ma, 100.0), (mb, -100.0)):
+        points = [frame.point_to_local(i.x / 1e7, i.y / 1e7) for i in stored
+                  if i.command == MAV_CMD_NAV_WAYPOINT and i.seq > 0]
+        assert math.dist(points[-1], (north, 250.0)) < 10.0
 
 
 def closed_port() -> int:

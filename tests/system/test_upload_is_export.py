@@ -69,13 +69,16 @@ def test_two_uavs_for_one_vehicle_are_refused_naming_them_and_nothing_is_sent(tm
 
 def test_uav_picks_the_mission_for_this_vehicle_as_export_uav_writes_it(tmp_path, capsys):
     path = scenario(tmp_path, TWO, AREA)
-    assert main(["export", str(path), "--out", str(tmp_path / "south.plan"), "--uav", "south"]) == 0
-    exported = read_mission_file(tmp_path / "south.plan")
     with sim() as s:
         code = main(["plan-and-upload", str(path), "--connect", s.connect_url, "--uav", "south",
-                     "--state-dir", str(tmp_path)])
+                     "--state-dir", str(tmp_path), "--out", str(tmp_path / "uploaded.json")])
         on_vehicle = held(s)
     out = capsys.readouterr().out
+    # The plan it uploaded, exported: two UAVs solved under a time limit may end on a different
+    # plan each time, so the export is of this plan, not of a second solve.
+    assert main(["export", str(tmp_path / "uploaded.json"), "--out", str(tmp_path / "south.plan"),
+                 "--uav", "south"]) == 0
+    exported = read_mission_file(tmp_path / "south.plan")
     assert code == 0 and f"south ({s.connect_url}): uploaded and verified" in out and "north" not in out
     same(exported, on_vehicle)
     assert len(on_vehicle[2]) == 2  # both bases, south's first (its breach return point)
