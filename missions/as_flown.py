@@ -69,9 +69,11 @@ def as_flown(plan: Plan, uav: str, mission: Sequence[RawItem], guidance: Guidanc
             target = None
         elif it.seq > 0 and it.command != MAV_CMD_NAV_WAYPOINT and after_takeoff and legs:
             break  # a loiter, RTL or landing: the prediction ends at the last waypoint before it
+    wx, wy = plan.wind
     if speed is None:
-        speed = float(np.hypot(path.samples[0].vx, path.samples[0].vy)) or 15.0
-    track = fly(legs, start, heading, speed, guidance, origin=origin).points
+        s0 = path.samples[0]
+        speed = float(np.hypot(s0.vx - wx, s0.vy - wy)) or 15.0
+    track = fly(legs, start, heading, speed, guidance, origin=origin, wind=plan.wind).points
     clearance, entry = _clearance(track, [o.polygon for o in plan.obstacles])
     return AsFlown(uav, track, clearance, entry)
 
@@ -83,10 +85,12 @@ def _start(plan: Plan, uav: str) -> tuple[tuple[float, float], float, float | No
         if isinstance(entry, dict) and entry.get("uav") == uav:
             end = (float(entry["end"][0]), float(entry["end"][1]))
             at = samples[min(int(entry["steps"]), len(samples) - 1)]
-            return end, float(entry["heading_deg"]), math.hypot(at.vx, at.vy) or None, end
+            air = math.hypot(at.vx - plan.wind[0], at.vy - plan.wind[1])
+            return end, float(entry["heading_deg"]), air or None, end
     s = samples[0]
-    heading = math.degrees(math.atan2(s.vy, s.vx)) if math.hypot(s.vx, s.vy) > 0.5 else 0.0
-    return (s.x, s.y), heading, math.hypot(s.vx, s.vy) or None, (s.x, s.y)
+    ax, ay = s.vx - plan.wind[0], s.vy - plan.wind[1]  # the nose points along the airspeed
+    heading = math.degrees(math.atan2(ay, ax)) if math.hypot(ax, ay) > 0.5 else 0.0
+    return (s.x, s.y), heading, math.hypot(ax, ay) or None, (s.x, s.y)
 
 
 def _clearance(track: np.ndarray, polygons: Sequence[Sequence[tuple[float, float]]],

@@ -171,7 +171,10 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
     speed = np.array([math.hypot(s.vx, s.vy) for s in path.samples])
     visits = {v.index for v in path.visits if 0 < v.index <= last}
 
-    commanded, speed_points = _speed_commands(speed, options)
+    # DO_CHANGE_SPEED of type 0 sets the airspeed: the samples' ground velocity less the wind
+    wx, wy = plan.wind
+    air = np.array([math.hypot(s.vx - wx, s.vy - wy) for s in path.samples])
+    commanded, speed_points = _speed_commands(air if options.speed_type == 0 else speed, options)
     launch = launch_of(plan, path.name)
     # The climb-out's end is where the take-off hands over to the plan: a waypoint straight ahead,
     # so a take-off that ends early still flies the checked line to it before the first turn.

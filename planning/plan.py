@@ -81,6 +81,7 @@ class Plan:
     bounds: Bounds | None = None
     bases: tuple[tuple[float, float], ...] | None = None
     waypoint_tolerance: float | None = None
+    wind: tuple[float, float] = (0.0, 0.0)  # (north, east) m/s the air moves: samples are over the ground
     # Planner-specific results (search coverage, pattern name, reasons, ...), JSON-serialisable.
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -127,6 +128,7 @@ class Plan:
             bounds=_bounds(d.get("bounds")),
             bases=_bases(d.get("bases")),
             waypoint_tolerance=_tolerance(d.get("waypoint_tolerance")),
+            wind=_wind(d.get("wind")),
             extra={k: v for k, v in d.items() if k not in known},
         )
 
@@ -155,6 +157,15 @@ def _bases(value: Any) -> tuple[tuple[float, float], ...] | None:
     if not ok:
         raise ValueError("bases must be null or a list of [x, y] pairs of finite numbers")
     return tuple((float(b[0]), float(b[1])) for b in value)
+
+
+def _wind(value: Any) -> tuple[float, float]:
+    if value is None:
+        return (0.0, 0.0)
+    if not isinstance(value, list | tuple) or len(value) != 2 or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value):
+        raise ValueError(f"plan wind must be a (north, east) pair of m/s, not {value!r}")
+    return (float(value[0]), float(value[1]))
 
 
 def _tolerance(value: Any) -> float | None:

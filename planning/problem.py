@@ -133,6 +133,31 @@ class Vehicle:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Wind:
+    """A steady wind (scenario [wind]): the air mass moves, and the vehicle's speed limits hold for
+    its airspeed, so its ground velocity is airspeed plus this."""
+
+    speed: float = 0.0  # m/s
+    from_deg: float = 0.0  # degrees true it blows from, as forecasts and ArduPilot's WIND give it
+
+    def __post_init__(self) -> None:
+        if _finite("wind.speed", self.speed) < 0:
+            raise ProblemError("wind.speed", "must be a number of m/s >= 0")
+        if self.speed > MAX_SPEED:
+            raise ProblemError("wind.speed", f"must be at most {MAX_SPEED:g} m/s")
+        check_heading("wind.from_deg", self.from_deg)
+
+    @property
+    def velocity(self) -> Vec2:
+        """(north, east) m/s the air moves: towards from_deg + 180."""
+        a = math.radians(self.from_deg)
+        return (-self.speed * math.cos(a), -self.speed * math.sin(a))
+
+
+CALM = Wind()
+
+
+@dataclass(frozen=True, kw_only=True)
 class LaunchModel:
     """How far and how long a fixed-wing's take-off runs before it can turn (scenario [launch]);
     planning/launch.py plans with it. Defaults as measured on ArduPlane 4.7 SITL (plane.parm)."""
@@ -346,8 +371,12 @@ class Problem:
     obstacles: tuple[Obstacle, ...] = ()
     bounds: Bounds | None = None
     launch: LaunchModel = field(default_factory=LaunchModel)
+    wind: Wind = CALM
 
     def __post_init__(self) -> None:
+        if self.wind.speed >= self.vehicle.v_max:
+            raise ProblemError("wind.speed", f"{self.wind.speed:g} m/s is not below vehicle.v_max "
+                               f"{self.vehicle.v_max:g} m/s: the vehicle could not fly into it")
         if self.home.heading is not None:
             check_heading("home.heading", self.home.heading)
         object.__setattr__(self, "uavs", tuple(self.uavs))
@@ -366,6 +395,11 @@ class Problem:
             for i, w in enumerate(self.waypoints):
                 if not self.bounds.contains(w.at):
                     raise ProblemError(f"waypoint[{i}].at", "lies outside the area bounds")
+
+    @property
+    def ground_speed_max(self) -> float:
+        """Fastest the vehicle moves over the ground: its polygon's top airspeed with the wind behind."""
+        return self.vehicle.v_max_outer + self.wind.speed
 
     def check_starts_apart(self) -> None:
         """ProblemError if two UAVs start inside each other's separation: that breaks it at step 0,

@@ -263,7 +263,7 @@ def _finish(problem: Problem, samples, visits, arrival, t0, solves,
     plan = Plan(status="feasible", objective=fuel, bound=None, mip_gap=None,
                 solve_time_s=round(clock() - t0, 4), dt=problem.planner.dt, home=problem.home,
                 altitude=problem.vehicle.altitude, uavs=(path,), obstacles=_planned(problem),
-                extra={"planner": "receding", "solves": len(solves),
+                wind=problem.wind.velocity, extra={"planner": "receding", "solves": len(solves),
                        "solve_times_s": [round(s, 3) for s in solves]})
     return verify(problem, plan)
 

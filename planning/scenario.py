@@ -46,6 +46,7 @@ from planning.problem import (
     Uav,
     Vehicle,
     Waypoint,
+    Wind,
 )
 
 EARTH_RADIUS_M = 6_371_008.8  # mean: enough to tell 100 km from home from the antipode
@@ -68,7 +69,9 @@ _UAV_KEYS = {"name", "start", "heading", "final", "goal", "goal_lat_lon", "base"
 _WAYPOINT_KEYS = {"at", "lat_lon", "tolerance", "name"}
 _OBSTACLE_KEYS = {"at", "lat_lon", "half_size", "corners", "polygon", "polygon_lat_lon", "known", "kind",
                   "name"}
-_TOP_KEYS = {"home", "vehicle", "launch", "planner", "bounds", "uav", "waypoint", "obstacle", *FOREIGN_TABLES}
+_WIND_KEYS = {"speed", "from_deg"}
+_TOP_KEYS = {"home", "vehicle", "launch", "wind", "planner", "bounds", "uav", "waypoint", "obstacle",
+             *FOREIGN_TABLES}
 
 
 class ScenarioError(ValueError):
@@ -168,6 +171,9 @@ def problem_from_tables(tables: dict[str, Any], *, text: str = "", source: str =
     _check_keys(w, "launch", None, launch_t, _LAUNCH_KEYS)
     launch = _build(w, "launch", None, LaunchModel,
                     {k: _number(w, "launch", None, launch_t, k) for k in launch_t})
+    wind_t = _table(w, tables, "wind")
+    _check_keys(w, "wind", None, wind_t, _WIND_KEYS)
+    wind = _build(w, "wind", None, Wind, {k: _number(w, "wind", None, wind_t, k) for k in wind_t})
     planner_t = _table(w, tables, "planner")
     _check_keys(w, "planner", None, planner_t, _PLANNER_KEYS)
     pkw: dict[str, Any] = {}
@@ -228,11 +234,15 @@ def problem_from_tables(tables: dict[str, Any], *, text: str = "", source: str =
                 raise w.error("uav", i, "start", f"lies inside obstacle[{j}]")
     try:
         return Problem(home=home, vehicle=vehicle, planner=planner, uavs=tuple(uavs),
-                       waypoints=tuple(waypoints), obstacles=tuple(obstacles), bounds=bounds, launch=launch)
+                       waypoints=tuple(waypoints), obstacles=tuple(obstacles), bounds=bounds, launch=launch,
+                       wind=wind)
     except ProblemError as exc:
         m = re.match(r"(\w+)\[(\d+)\]\.(\w+)", exc.field)
         if m:
             raise w.error(m.group(1), int(m.group(2)), m.group(3), str(exc).split(": ", 1)[1]) from exc
+        m = re.match(r"(\w+)\.(\w+)$", exc.field)
+        if m and m.group(1) in tables:
+            raise w.error(m.group(1), None, m.group(2), str(exc).split(": ", 1)[1]) from exc
         raise ScenarioError(f"{source}: {exc}") from exc
 
 

@@ -11,7 +11,9 @@ acceleration K * v^2 / L1 * sin(Nu), K = 4 damping^2, Nu = Nu1 (cross-track, cap
 + Nu2 (heading error), with its capture branch when behind the leg's start. The bank follows the
 demand with a first-order lag, limited to the roll limit. A waypoint is passed within its
 acceptance radius or on crossing the line through it square to its leg (ArduPlane's
-verify_nav_waypoint), and the next leg then runs from that waypoint. Pure: no I/O.
+verify_nav_waypoint), and the next leg then runs from that waypoint. In wind the plane flies its
+heading at its airspeed and drifts with the air; L1 steers by the velocity over the ground, as
+ArduPlane's does (its AHRS ground-speed vector). Pure: no I/O.
 """
 
 from __future__ import annotations
@@ -78,8 +80,9 @@ class Track:
 
 def fly(legs: Sequence[Leg], start: tuple[float, float], heading_deg: float, speed: float,
         guidance: Guidance | None = None, *, origin: tuple[float, float] | None = None,
-        max_time_s: float | None = None) -> Track:
-    """The track flown from `start` (heading, airspeed; no wind) through every leg in turn.
+        max_time_s: float | None = None, wind: tuple[float, float] = (0.0, 0.0)) -> Track:
+    """The track flown from `start` (heading, airspeed) through every leg in turn, the air moving
+    at `wind` (north, east m/s).
 
     `origin`: where the first leg starts (its line runs from there to the first waypoint); by
     default the start. Stops at the last waypoint, or at max_time_s (default: four times the
@@ -116,13 +119,14 @@ def fly(legs: Sequence[Leg], start: tuple[float, float], heading_deg: float, spe
             if i < len(legs) and legs[i].speed is not None:
                 target_v = legs[i].speed
             continue
-        acc = _lateral_acceleration((x, y), psi, v, prev, (bx, by), g)
+        ground = np.array([v * math.cos(psi) + wind[0], v * math.sin(psi) + wind[1]])
+        acc = _lateral_acceleration((x, y), ground, prev, (bx, by), g)
         demand = max(-roll_max, min(roll_max, math.atan2(acc, G)))
         roll += (demand - roll) * min(1.0, g.step_s / g.roll_tau_s)
         psi += G * math.tan(roll) / v * g.step_s
         v += max(-g.accel * g.step_s, min(g.accel * g.step_s, target_v - v))
-        x += v * math.cos(psi) * g.step_s
-        y += v * math.sin(psi) * g.step_s
+        x += (v * math.cos(psi) + wind[0]) * g.step_s
+        y += (v * math.sin(psi) + wind[1]) * g.step_s
         t += g.step_s
         points.append((x, y))
         times.append(t)
@@ -141,12 +145,13 @@ def _passed(pos: tuple[float, float], prev: tuple[float, float], leg: Leg) -> bo
     return (pos[0] - bx) * lx + (pos[1] - by) * ly > 0.0
 
 
-def _lateral_acceleration(pos: tuple[float, float], psi: float, v: float, a: tuple[float, float],
+def _lateral_acceleration(pos: tuple[float, float], vel: np.ndarray, a: tuple[float, float],
                           b: tuple[float, float], g: Guidance) -> float:
-    """AP_L1_Control::update_waypoint's lateral acceleration demand (positive: to the right)."""
+    """AP_L1_Control::update_waypoint's lateral acceleration demand (positive: to the right), from
+    the velocity over the ground."""
+    v = max(float(np.hypot(*vel)), 1.0)
     l1 = g.l1_distance(v)
     k = 4.0 * g.damping ** 2
-    vel = np.array([v * math.cos(psi), v * math.sin(psi)])
     ab = np.array([b[0] - a[0], b[1] - a[1]])
     if np.hypot(*ab) < 1e-6:
         ab = np.array([b[0] - pos[0], b[1] - pos[1]])

@@ -80,12 +80,14 @@ def warm_start_trajectory(
     polygon_sides: int | None = None,
     arrival_tolerance: float | None = None,
     stop_at_end: bool = False,
+    wind: Sequence[float] = (0.0, 0.0),
 ) -> WarmStart:
     """Fly `path` from path[0] with `start_velocity` for `steps` steps of `dt`; see the module doc
     for what is guaranteed. `hit_vertices` index into `path` as given (repeated points allowed);
     the route's end is always a hit vertex, reported last. `stop_at_end`: brake below the minimum
     speed once braking to a stop at the end takes all that is left, and stay there (a landing at a
-    base; the speed guarantee then holds only up to that point)."""
+    base; the speed guarantee then holds only up to that point). `wind` (north, east m/s): the
+    speed limits hold for the airspeed v - wind; positions and velocities are over the ground."""
     for name, val in (("v_max", v_max), ("f_max", f_max), ("mass", mass), ("dt", dt)):
         if not (val > 0 and math.isfinite(val)):
             raise ValueError(f"{name} must be a positive number, got {val}")
@@ -108,6 +110,9 @@ def warm_start_trajectory(
     cruise = max(cruise, v_lo)
     acc = f_max / mass
     du = acc * dt * (1 - _SHRINK)
+    air = np.array(wind, dtype=float)
+    if air.shape != (2,) or not np.isfinite(air).all():
+        raise ValueError("wind must be a finite (north, east) pair")
     arrive_tol = corner_tolerance if arrival_tolerance is None else arrival_tolerance
 
     hits = sorted({h for h in given if 0 < h < len(pts) - 1} | {len(pts) - 1}) if len(pts) > 1 else []
@@ -130,11 +135,12 @@ def warm_start_trajectory(
         while hit_queue and s_here >= hit_queue[0] - 1e-9 and len(hit_queue) > 1:
             hit_queue.pop(0)
         w_stop = _stopping(p, v, end, ref.length - s_here, cruise, v_lo, a_stop, dt) if stop_at_end else None
+        # the speed ring is the airspeed's: centred on the wind in ground velocities
         if w_stop is not None:
-            w = _feasible(v, w_stop, du, 0.0, v_hi)
+            w = _feasible(v - air, w_stop - air, du, 0.0, v_hi) + air
         else:
             w_des = _desired_velocity(ref, p, v, s_here, hit_queue, dt, v_lo, cruise)
-            w = _feasible(v, w_des, du, v_lo, v_hi)
+            w = _feasible(v - air, w_des - air, du, v_lo, v_hi) + air
         f = (w - v) * mass / dt
         p = p + v * dt + f * (dt * dt / (2 * mass))
         v = v + f * (dt / mass)
@@ -147,7 +153,8 @@ def warm_start_trajectory(
     ff = np.array(fs).reshape(-1, 2)
     cuts = tuple(ref.cuts.get(i, 0.0) for i in range(1, len(pts) - 1))
     s_hits = [ref.s_hit[h] for h in hits]
-    ws = _result(x, vv, ff, pts, hits, s_hits, np.array(prog), v_max * dt, v_lo, v_max, arrive_tol, cuts)
+    reach = (v_max + float(np.hypot(*air))) * dt
+    ws = _result(x, vv, ff, pts, hits, s_hits, np.array(prog), reach, v_lo, v_max, arrive_tol, cuts, air)
     # report in the caller's terms: one entry per given hit vertex, in the order given, then the end
     found = {0: (0, float(np.hypot(*(x[0] - np.array(pts[0])))))}
     found.update({h: (k, e) for h, k, e in zip(hits, ws.hit_indices, ws.hit_errors, strict=True)})
@@ -431,8 +438,8 @@ def _circle_meet(c: np.ndarray, rc: float, r0: float) -> list[np.ndarray]:
     return out
 
 
-def _result(x, vv, ff, pts, hits, s_hits, prog, reach, v_lo, v_max, arrive_tol, cuts) -> WarmStart:
-    speed = np.hypot(vv[:, 0], vv[:, 1])
+def _result(x, vv, ff, pts, hits, s_hits, prog, reach, v_lo, v_max, arrive_tol, cuts, air) -> WarmStart:
+    speed = np.hypot(vv[:, 0] - air[0], vv[:, 1] - air[1])  # the airspeed
     bad = np.nonzero((speed < v_lo * (1 - 1e-12)) | (speed > v_max))[0]
     speed_ok_from = int(bad[-1]) + 1 if len(bad) else 0
     # each hit corner: the closest sample among those that have not yet got well past it along

@@ -32,14 +32,17 @@ def _free_lp(m: Model, p: int) -> tuple[QuietHighs, np.ndarray, ModelBuilder]:
     u = pr.uavs[p]
     b = ModelBuilder()
     vmax, fmax = veh.v_max_outer, veh.f_max / math.cos(math.pi / veh.polygon_sides)
+    wind = pr.wind.velocity
     s = np.zeros((n + 1, 4), dtype=np.int64)
     for k in range(n + 1):
         for i in range(4):
             if k == 0:
                 s[k, i] = b.var(u.start[i], u.start[i])
             else:
-                s[k, i] = b.var(-math.inf if i < 2 else -vmax, math.inf if i < 2 else vmax)
+                lo, hi = (-math.inf, math.inf) if i < 2 else (wind[i - 2] - vmax, wind[i - 2] + vmax)
+                s[k, i] = b.var(lo, hi)
     d = directions(veh.polygon_sides)
+    shift = d @ np.array(wind)  # the speed polygon bounds the airspeed (motion.add_motion_limits)
     c1, c2 = dt * dt / (2 * veh.mass), dt / veh.mass
     for k in range(n):
         f = [b.var(-fmax, fmax), b.var(-fmax, fmax)]
@@ -49,9 +52,9 @@ def _free_lp(m: Model, p: int) -> tuple[QuietHighs, np.ndarray, ModelBuilder]:
             b.ge([w, f[a]], [1.0, 1.0], 0.0, "fuel")
             b.eq([int(s[k + 1, a]), int(s[k, a]), int(s[k, 2 + a]), f[a]], [1.0, -1.0, -dt, -c1], 0.0, "dyn")
             b.eq([int(s[k + 1, 2 + a]), int(s[k, 2 + a]), f[a]], [1.0, -1.0, -c2], 0.0, "dyn")
-        for dx, dy in d:
+        for (dx, dy), dw in zip(d, shift, strict=True):
             b.le(f, [dx, dy], veh.f_max, "force")
-            b.le([int(s[k + 1, 2]), int(s[k + 1, 3])], [dx, dy], veh.v_max, "speed")
+            b.le([int(s[k + 1, 2]), int(s[k + 1, 3])], [dx, dy], veh.v_max + dw, "speed")
     if m.arrival_kind(p) == "end":
         if u.final is not None:
             for i in range(4):
@@ -166,7 +169,7 @@ def add_cuts(m: Model, budget: Budget | None = None) -> None:
             m.fuel_bound = tour_bound(m, single, budget)
             if math.isfinite(m.fuel_bound) and m.fuel_bound > 0:
                 m.b.ge(fuel_cols, [1.0] * len(fuel_cols), m.fuel_bound, "cuts")
-    step_len = pr.vehicle.v_max_outer * pr.planner.dt
+    step_len = pr.ground_speed_max * pr.planner.dt
     for p, u in enumerate(pr.uavs):
         if not m.arrival[p] or u.target is None:
             continue

@@ -57,4 +57,4 @@ def make_plan(m: Model, *, status: str, x: np.ndarray | None, objective: float |
     uavs = uav_paths(m, x) if x is not None else ()
     return Plan(status=status, objective=objective, bound=bound, mip_gap=gap, solve_time_s=solve_time_s,
                 dt=pr.planner.dt, home=pr.home, altitude=pr.vehicle.altitude, uavs=uavs,
-                obstacles=planned_obstacles(m), safe=False, extra=extra)
+                obstacles=planned_obstacles(m), safe=False, wind=pr.wind.velocity, extra=extra)

@@ -28,8 +28,9 @@ class Piece:
 
 
 def safety_margin(problem: Problem) -> float:
-    """Thesis (3.66): delta > v_max * dt / 2 * sin 45 deg (strictly: a small extra 1 %)."""
-    v = problem.vehicle.v_max_outer
+    """Thesis (3.66): delta > v_max * dt / 2 * sin 45 deg (strictly: a small extra 1 %), with v_max
+    the fastest ground speed: in wind a chord is as long as the ground speed makes it."""
+    v = problem.ground_speed_max
     return 1.01 * v * problem.planner.dt / 2.0 * math.sin(math.pi / 4)
 
 

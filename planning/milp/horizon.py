@@ -113,7 +113,8 @@ def flown_time_s(problem: Problem, uav_index: int, cap_s: float,
             ws = warm_start_trajectory(path, start_velocity=u.start[2:], v_max=veh.v_max, v_min=veh.v_min,
                                        f_max=veh.f_max, mass=veh.mass, dt=dt, steps=n, cruise_speed=cruise,
                                        corner_tolerance=max(1.0, tol), hit_vertices=hits[:-1],
-                                       polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol))
+                                       polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol),
+                                       wind=problem.wind.velocity)
             if ws.arrival_index is not None or n * dt >= cap_s:
                 break
             steps *= 2

@@ -57,7 +57,7 @@ def _lower_bound(m: Model) -> int:
     """Steps no plan can beat: each UAV's straight line to its target at top speed (waypoints and
     obstacles only add to it), at least one step."""
     pr = m.problem
-    step = pr.vehicle.v_max_outer * pr.planner.dt
+    step = pr.ground_speed_max * pr.planner.dt
     lb = 1
     for u in pr.uavs:
         d = max(0.0, math.dist(u.start[:2], u.target) - pr.planner.waypoint_tolerance * math.sqrt(2))
@@ -68,7 +68,7 @@ def _lower_bound(m: Model) -> int:
 def stay_steps(pr: Problem) -> int:
     """Steps a UAV home at its base must stay there in a probe: enough to brake from top speed."""
     veh = pr.vehicle
-    return math.ceil(veh.v_max_outer / (veh.a_max_outer * pr.planner.dt) - 1e-9) + 1
+    return math.ceil(pr.ground_speed_max / (veh.a_max_outer * pr.planner.dt) - 1e-9) + 1
 
 
 def _probe(pr: Problem, f: Formulation, n: int, stay: int, orders: list[list[int]] | None) -> Model:

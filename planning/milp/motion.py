@@ -22,6 +22,7 @@ def add_states(m: Model) -> None:
     pr, b, n = m.problem, m.b, m.n_steps
     veh, dt = pr.vehicle, pr.planner.dt
     vmax, fmax = veh.v_max_outer, veh.f_max / math.cos(math.pi / veh.polygon_sides)
+    wind = pr.wind.velocity
     fuel_cost = pr.planner.cost == "fuel" or (pr.planner.cost == "mixed" and pr.planner.fuel_weight > 0)
     w_fuel = 1.0 if pr.planner.cost == "fuel" else pr.planner.fuel_weight
     for p, u in enumerate(pr.uavs):
@@ -35,8 +36,9 @@ def add_states(m: Model) -> None:
             cols[k, 0] = b.var(x0, x1)
             cols[k, 1] = b.var(y0, y1)
             dv = math.inf if m.dv_max is None else m.dv_max
-            cols[k, 2] = b.var(max(-vmax, u.start[2] - dv), min(vmax, u.start[2] + dv))
-            cols[k, 3] = b.var(max(-vmax, u.start[3] - dv), min(vmax, u.start[3] + dv))
+            # ground velocity = airspeed (inside the polygon) + the wind
+            cols[k, 2] = b.var(max(wind[0] - vmax, u.start[2] - dv), min(wind[0] + vmax, u.start[2] + dv))
+            cols[k, 3] = b.var(max(wind[1] - vmax, u.start[3] - dv), min(wind[1] + vmax, u.start[3] + dv))
         f = np.array([[b.var(-fmax, fmax), b.var(-fmax, fmax)] for _ in range(n)], dtype=np.int64)
         m.state.append(cols)
         m.force.append(f)
@@ -69,9 +71,11 @@ def _position_box(m: Model, p: int, k: int) -> tuple[float, float, float, float]
 
 
 def add_motion_limits(m: Model) -> None:
-    """Force polygon (3.54) at steps 0..N-1 and speed polygon (3.55, upper side) at 1..N."""
+    """Force polygon (3.54) at steps 0..N-1 and speed polygon (3.55, upper side) at 1..N; the speed
+    polygon bounds the airspeed v - w: d·v <= v_max + d·w."""
     veh = m.problem.vehicle
     d = directions(veh.polygon_sides)
+    shift = d @ np.array(m.problem.wind.velocity)
     for p in range(len(m.problem.uavs)):
         for k in range(m.n_steps):
             fx, fy = (int(c) for c in m.force[p][k])
@@ -79,8 +83,8 @@ def add_motion_limits(m: Model) -> None:
                 m.b.le([fx, fy], [dx, dy], veh.f_max, "force")
         for k in range(1, m.n_steps + 1):
             vx, vy = int(m.state[p][k, 2]), int(m.state[p][k, 3])
-            for dx, dy in d:
-                m.b.le([vx, vy], [dx, dy], veh.v_max, "speed")
+            for (dx, dy), dw in zip(d, shift, strict=True):
+                m.b.le([vx, vy], [dx, dy], veh.v_max + dw, "speed")
 
 
 def min_speed_relax(m: Model, p: int, k: int) -> tuple[bool, int | None]:
@@ -113,6 +117,8 @@ def add_min_speed(m: Model) -> None:
     pr = m.problem
     v_min, sides = pr.vehicle.v_min, pr.vehicle.polygon_sides
     d = directions(sides)
+    shift = d @ np.array(pr.wind.velocity)  # the airspeed v - w carries v_min: d·v >= v_min + d·w
+    # d·(v - w) is at least -v_max_outer, so this big-M is as valid in wind as in calm air
     big = v_min + pr.vehicle.v_max_outer if m.formulation.tight_big_m else m.thesis_big_m
     n_bits = max(1, math.ceil(math.log2(sides)))
     for p in range(len(pr.uavs)):
@@ -128,7 +134,7 @@ def add_min_speed(m: Model) -> None:
                 m.speed_binaries[(p, k)] = z
                 m.b.ge(z + r_idx, [1.0] * sides + [1.0] * len(r_idx), 1.0, "min_speed")
                 for i, (dx, dy) in enumerate(d):
-                    m.b.ge([vx, vy, z[i]], [dx, dy, -big], v_min - big, "min_speed")
+                    m.b.ge([vx, vy, z[i]], [dx, dy, -big], v_min + shift[i] - big, "min_speed")
                 continue
             z = [m.b.binary("min_speed") for _ in range(n_bits)]
             m.speed_binaries[(p, k)] = z
@@ -138,4 +144,5 @@ def add_min_speed(m: Model) -> None:
                 dx, dy = d[code]
                 bits = [(code >> j) & 1 for j in range(n_bits)]
                 signs = [-big if bit else big for bit in bits]
-                m.b.ge([vx, vy, *z, *r_idx], [dx, dy, *signs, *r_val], v_min - big * sum(bits), "min_speed")
+                m.b.ge([vx, vy, *z, *r_idx], [dx, dy, *signs, *r_val], v_min + shift[code] - big * sum(bits),
+                       "min_speed")

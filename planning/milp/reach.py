@@ -78,12 +78,16 @@ def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool,
     a, vmax = v.a_max_outer, v.v_max_outer
     p0 = np.array(uav.start[:2])
     v0 = np.array(uav.start[2:])
-    s0 = float(np.hypot(*v0))
+    # In wind the position is p0 + w t plus how far the airspeed carries it: the travel discs are
+    # centred on the drifting p0 + w t and sized from the airspeed v - w. The coasting disc is the
+    # ground dynamics' own and needs no wind.
+    wind = np.array(problem.wind.velocity)
+    s0 = float(np.hypot(*(v0 - wind)))
     dv = math.inf if dv_max is None else max(0.0, dv_max)
     vmax = min(vmax, s0 + dv)
     if uav.final is not None and uav.base is None and uav.goal is None:
-        vmax = min(vmax, float(np.hypot(uav.final[2], uav.final[3])) + dv)
-    area = area_box(problem, pad=vmax * dt * n_steps + 10.0)
+        vmax = min(vmax, float(np.hypot(*(np.array(uav.final[2:]) - wind))) + dv)
+    area = area_box(problem, pad=(vmax + problem.wind.speed) * dt * n_steps + 10.0)
     target = uav.target
     tol = problem.planner.waypoint_tolerance
     forward, full = [], []
@@ -92,13 +96,13 @@ def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool,
         if k == 0:
             fwd = Point(p0).buffer(1e-3, quad_segs=2)
         else:
-            fwd = disc(p0, travel_bound(t, s0, a, vmax)).intersection(
+            fwd = disc(p0 + wind * t, travel_bound(t, s0, a, vmax)).intersection(
                 disc(p0 + v0 * t, min(0.5 * a * t * t, dv * t)))
             fwd = fwd.intersection(area)
         forward.append(fwd)
         if target_at_end and target is not None and k > 0:
             tau = (n_steps - k) * dt
-            back = disc(target, vmax * tau + tol * math.sqrt(2) + 1e-6)
+            back = disc(np.array(target) - wind * tau, vmax * tau + tol * math.sqrt(2) + 1e-6)
             if uav.final is not None and uav.base is None and uav.goal is None:
                 vf = np.array(uav.final[2:])
                 dev = min(0.5 * a * tau * tau, dv * tau)

@@ -212,7 +212,8 @@ def fly(m: Model, p: int, order: list[int], cruise: float, turn_radius: float, s
     return warm_start_trajectory(
         path, start_velocity=u.start[2:], v_max=veh.v_max, v_min=veh.v_min, f_max=veh.f_max, mass=veh.mass,
         dt=m.dt, steps=n, cruise_speed=cruise, corner_tolerance=max(1.0, tol), hit_vertices=hits[:-1],
-        polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol), stop_at_end=u.lands(veh.v_min))
+        polygon_sides=veh.polygon_sides, arrival_tolerance=max(1.0, tol), stop_at_end=u.lands(veh.v_min),
+        wind=pr.wind.velocity)
 
 
 def reference_steps(m: Model, cap: int) -> int | None:

@@ -39,7 +39,7 @@ def _box_rows(m: Model, p: int, k: int, at: tuple[float, float], tol: float, swi
 def add_targets(m: Model) -> None:
     pr, n = m.problem, m.n_steps
     tol = pr.planner.waypoint_tolerance
-    vmax = pr.vehicle.v_max_outer
+    vmax = pr.ground_speed_max  # |v - final| <= 2 vmax for any two ground velocities
     for p, u in enumerate(pr.uavs):
         fam = f"target[{u.name}]"
         kind = m.arrival_kind(p)
@@ -107,7 +107,7 @@ def _box_distance(a: tuple[float, float], ta: float, b: tuple[float, float], tb:
 def _fixed_order_windows(m: Model) -> list[tuple[int, int]]:
     """Earliest/latest visit step per waypoint when one UAV visits them in the given order."""
     pr, n = m.problem, m.n_steps
-    step_len = pr.vehicle.v_max_outer * pr.planner.dt  # a sample-to-sample chord is at most this
+    step_len = pr.ground_speed_max * pr.planner.dt  # a sample-to-sample chord is at most this
     ws = pr.waypoints
     tols = [pr.tolerance(w) for w in ws]
     lo = [1] * len(ws)

@@ -116,6 +116,7 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
         altitude=problem.vehicle.altitude,
         uavs=tuple(paths),
         obstacles=obstacles,
+        wind=problem.wind.velocity,
         extra=extra,
     )
     # Same continuous-time check as MILP plans get (against every obstacle, radar-only ones too);
