@@ -72,6 +72,27 @@ def heading_of(uav: Uav, problem: Problem) -> float | None:
     return uav.heading if uav.heading is not None else problem.home.heading
 
 
+def wind_parts(problem: Problem, heading_deg: float) -> tuple[float, float]:
+    """(tailwind, crosswind to the right) m/s along a heading."""
+    h = math.radians(heading_deg)
+    wn, we = problem.wind.velocity
+    return wn * math.cos(h) + we * math.sin(h), -wn * math.sin(h) + we * math.cos(h)
+
+
+def climb_length(problem: Problem, model: LaunchModel, altitude: float, heading_deg: float) -> float:
+    return model.length(altitude, wind_parts(problem, heading_deg)[0])
+
+
+def corridor(problem: Problem, model: LaunchModel, heading_deg: float) -> float:
+    """Half-width kept clear either side of the climb-out: its own, and what the wind may drift it."""
+    return model.lateral + model.drift(wind_parts(problem, heading_deg)[1])
+
+
+def _line(problem: Problem, model: LaunchModel, start: Vec2, heading_deg: float,
+          altitude: float) -> LineString:
+    return climb_out(start, heading_deg, climb_length(problem, model, altitude, heading_deg))
+
+
 def climb_out(start: Vec2, heading_deg: float, length: float) -> LineString:
     h = math.radians(heading_deg)
     return LineString([start, (start[0] + length * math.cos(h), start[1] + length * math.sin(h))])
@@ -92,9 +113,9 @@ def blocking_obstacle(problem: Problem, line: LineString, lateral: float) -> int
 
 def clear_headings(problem: Problem, start: Vec2, altitude: float, model: LaunchModel) -> list[float]:
     """Every HEADING_STEP_DEG heading whose climb-out to `altitude` is clear."""
-    length = model.length(altitude)
     return [h for h in np.arange(0.0, 360.0, HEADING_STEP_DEG)
-            if blocking_obstacle(problem, climb_out(start, float(h), length), model.lateral) is None]
+            if blocking_obstacle(problem, _line(problem, model, start, float(h), altitude),
+                                 corridor(problem, model, float(h))) is None]
 
 
 def turn_radius(problem: Problem, model: LaunchModel) -> float:
@@ -120,7 +141,7 @@ def room_to_turn(problem: Problem, line: LineString, heading_deg: float, model: 
     for side in (1.0, -1.0):
         pts = [(x1 + r * (math.sin(t) * fwd[0] + side * (1 - math.cos(t)) * right[0]),
                 y1 + r * (math.sin(t) * fwd[1] + side * (1 - math.cos(t)) * right[1])) for t in theta]
-        if blocking_obstacle(problem, LineString(pts), model.lateral) is None:
+        if blocking_obstacle(problem, LineString(pts), corridor(problem, model, heading_deg)) is None:
             return True
     return False
 
@@ -136,12 +157,13 @@ def launch_altitudes(problem: Problem, uav: Uav, heading_deg: float, model: Laun
         low = min(model.min_altitude, top)
         tries = sorted({round(float(a), 1) for a in np.linspace(top, low, ALTITUDE_TRIES)}, reverse=True)
     start = (uav.start[0], uav.start[1])
-    lines = {a: climb_out(start, heading_deg, model.length(a)) for a in tries}
-    clear = [a for a in tries if blocking_obstacle(problem, lines[a], model.lateral) is None]
+    lines = {a: _line(problem, model, start, heading_deg, a) for a in tries}
+    width = corridor(problem, model, heading_deg)
+    clear = [a for a in tries if blocking_obstacle(problem, lines[a], width) is None]
     if clear:
         roomy = [a for a in clear if room_to_turn(problem, lines[a], heading_deg, model)]
         return list(dict.fromkeys([*roomy[:1], clear[-1]]))
-    hit = blocking_obstacle(problem, lines[low], model.lateral)
+    hit = blocking_obstacle(problem, lines[low], width)
     what = ("leaves the operating area" if hit == -1 else
             f"crosses {_name(problem.obstacles[hit], hit)}")  # type: ignore[index]
     headings = clear_headings(problem, start, low, model)
@@ -151,8 +173,8 @@ def launch_altitudes(problem: Problem, uav: Uav, heading_deg: float, model: Laun
     raise LaunchError(f"uav '{uav.name}'.heading",
                       f"the take-off along {heading_deg:03.0f} deg {what} even at the "
                       f"{'given' if model.altitude is not None else 'lowest'} take-off altitude ({low:g} m, "
-                      f"{model.length(low):.0f} m of climb-out); {hint}. Turn the vehicle (or its runway) "
-                      "before arming, or move its start")
+                      f"{climb_length(problem, model, low, heading_deg):.0f} m of climb-out); {hint}. Turn "
+                      "the vehicle (or its runway) before arming, or move its start")
 
 
 def _name(o: Obstacle, i: int) -> str:
@@ -161,11 +183,13 @@ def _name(o: Obstacle, i: int) -> str:
 
 def make_launch(problem: Problem, uav: Uav, heading_deg: float, altitude: float,
                 model: LaunchModel) -> tuple[Launch, Uav]:
-    """The launch to `altitude`, and the UAV starting airborne where it ends: at the climb speed
-    (within the planner's speed limits) along the heading."""
-    speed = launch_speed(problem, model)
+    """The launch to `altitude`, and the UAV starting airborne where it ends: along the heading
+    over the ground at the climb airspeed (within the planner's speed limits) in the wind."""
+    tail, cross = wind_parts(problem, heading_deg)
+    air = launch_speed(problem, model)
+    speed = tail + math.sqrt(max(air * air - cross * cross, 1.0))  # the wind triangle: ground speed
     start = (uav.start[0], uav.start[1])
-    length = model.length(altitude)
+    length = climb_length(problem, model, altitude, heading_deg)
     (_, _), end = climb_out(start, heading_deg, length).coords
     dt = problem.planner.dt
     steps = max(1, math.ceil(max(model.duration(altitude), length / speed) / dt - 1e-9))

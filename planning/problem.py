@@ -169,9 +169,14 @@ class LaunchModel:
     min_altitude: float = 20.0  # m above home: the lowest take-off altitude the planner may choose
     lateral: float = 5.0  # m either side of the line kept clear (measured under 0.2)
     altitude: float | None = None  # m above home the take-off climbs to; None: the planner chooses
+    # Seconds of tailwind the climb-out lengthens by, and of crosswind it drifts sideways by:
+    # measured 3.3 s and 3.4 s (ArduPlane 4.7 to 60 m: 213 m calm, 239 m with 8 m/s behind, 158 m
+    # into it, 27 m off its line in 8 m/s across); twice that, since a climb-out planned too long
+    # costs a straight stretch and one too short puts its waypoint behind the plane.
+    wind_s: float = 7.0
 
     def __post_init__(self) -> None:
-        for name in ("ground_roll", "lateral"):
+        for name in ("ground_roll", "lateral", "wind_s"):
             value = getattr(self, name)
             if not _is_number(value) or value < 0:
                 raise ProblemError(f"launch.{name}", "must be a number of metres >= 0")
@@ -187,9 +192,14 @@ class LaunchModel:
             raise ProblemError("launch.climb_gradient", "must be at most 1 (a 45 degree climb); a "
                                "fixed-wing climbs along a gentler line")
 
-    def length(self, altitude: float) -> float:
-        """Ground track from standstill to the take-off altitude."""
-        return self.ground_roll + altitude / self.climb_gradient
+    def length(self, altitude: float, tailwind: float = 0.0) -> float:
+        """Ground track from standstill to the take-off altitude, with `tailwind` m/s behind (a
+        headwind shortens it, which is not counted: the plane then flies on straight)."""
+        return self.ground_roll + altitude / self.climb_gradient + max(0.0, tailwind) * self.wind_s
+
+    def drift(self, crosswind: float) -> float:
+        """How far the climb-out may be blown off its line, either way."""
+        return abs(crosswind) * self.wind_s
 
     def duration(self, altitude: float) -> float:
         return self.roll_time + altitude / self.climb_gradient / self.climb_speed

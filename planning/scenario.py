@@ -56,7 +56,7 @@ FOREIGN_TABLES = ("search", "radar")  # [radar]: the simulator's sensor and the 
 
 _HOME_KEYS = {"lat", "lon", "alt", "heading"}
 _LAUNCH_KEYS = {"ground_roll", "climb_gradient", "climb_speed", "roll_time", "min_altitude", "lateral",
-                "altitude"}
+                "wind_s", "altitude"}
 _VEHICLE_KEYS = {"mass", "v_max", "v_min", "f_max", "polygon_sides", "altitude"}
 _PLANNER_KEYS = {
     "dt", "horizon", "cost", "fuel_weight", "time_weight", "waypoint_tolerance", "time_limit", "mip_gap",

@@ -93,8 +93,9 @@ def min_speed_relax(m: Model, p: int, k: int) -> tuple[bool, int | None]:
     u, v_min, n = pr.uavs[p], pr.vehicle.v_min, m.n_steps
     if v_min <= 0:
         return False, None
-    if math.hypot(u.start[2], u.start[3]) < v_min and k <= pr.planner.takeoff_steps:
-        return False, None  # take-off phase (6.21)
+    wn, we = pr.wind.velocity
+    if math.hypot(u.start[2] - wn, u.start[3] - we) < v_min and k <= pr.planner.takeoff_steps:
+        return False, None  # take-off phase (6.21): slower through the air than v_min
     kind = m.arrival_kind(p)
     lands = u.lands(v_min)
     if kind == "end":

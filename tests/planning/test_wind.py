@@ -107,3 +107,29 @@ def test_the_tracking_model_crabs_into_a_crosswind_and_holds_the_leg():
     # a headwind makes the same leg take longer
     head = fly(legs, (0.0, 0.0), 0.0, 22.0, Guidance.arduplane(), wind=(-8.0, 0.0))
     assert head.times[-1] > calm.times[-1] * 1.4
+
+
+def test_a_tailwind_lengthens_the_planned_climb_out_and_a_crosswind_widens_its_corridor():
+    from planning.launch import climb_length, corridor, make_launch
+
+    text = SCENARIO.replace("start = [0.0, 0.0, 20.0, 0.0]", "start = [0.0, 0.0, 0.0, 0.0]")
+    text = text.replace("[planner]", "[launch]\naltitude = 60.0\n[planner]")
+    text = text.replace("[home]\n", "[home]\nheading = 0.0\n")
+    calm = parse_scenario(text.format(wind=""), "s.toml").problem
+    behind = parse_scenario(text.format(wind=wind_table(8.0, 180.0)), "s.toml").problem
+    across = parse_scenario(text.format(wind=wind_table(8.0, 90.0)), "s.toml").problem
+    into = parse_scenario(text.format(wind=wind_table(8.0, 0.0)), "s.toml").problem
+    model = calm.launch
+    base = climb_length(calm, model, 60.0, 0.0)
+    # measured on ArduPlane 4.7 to 60 m: 213 m calm, 239 m with 8 m/s behind; planned longer, so
+    # that the waypoint at its end is never behind the plane when the take-off ends
+    assert climb_length(behind, model, 60.0, 0.0) == pytest.approx(base + 8.0 * model.wind_s)
+    assert climb_length(behind, model, 60.0, 0.0) > 239.0
+    assert climb_length(into, model, 60.0, 0.0) == pytest.approx(base)  # shorter is flown on straight
+    assert climb_length(across, model, 60.0, 0.0) == pytest.approx(base, abs=1e-9)
+    assert corridor(across, model, 0.0) == pytest.approx(model.lateral + 8.0 * model.wind_s)  # 27 m measured
+    assert corridor(calm, model, 0.0) == model.lateral
+    # the plan leaves the climb-out at the ground speed the wind gives the climb airspeed
+    _, up = make_launch(into, into.uavs[0], 0.0, 60.0, model)
+    _, down = make_launch(behind, behind.uavs[0], 0.0, 60.0, model)
+    assert down.start[2] - up.start[2] == pytest.approx(16.0)
