@@ -321,7 +321,7 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         if takeoff_alt is not None:  # the climb-out the plan checks is the one the mission flies
             launch = dataclasses.replace(problem.launch, altitude=takeoff_alt)
             problem = dataclasses.replace(problem, launch=launch)
-        prepared = _prepared(problem, targets, opener, say)
+        prepared = _prepared(problem, targets, opener, say, wind_given="wind" in scenario.tables)
         plan = plan_problem(prepared.problem, time_limit=time_limit, progress=progress,
                             search=scenario.search)
         airborne = prepared.airborne
@@ -426,7 +426,7 @@ def check_as_flown(plan: Plan, uav: str, missions: MissionSet, say: Callable[[st
 
 
 def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[UavTarget], LinkVehicle],
-              say: Callable[[str], None] | None) -> Prepared:
+              say: Callable[[str], None] | None, wind_given: bool = True) -> Prepared:
     """The problem with what each vehicle reports (gcs.flight.vehicle_state); a vehicle that
     cannot be opened is left to the upload, which names the failure."""
     frame = LocalFrame(problem.home.lat, problem.home.lon, problem.home.alt)
@@ -453,7 +453,7 @@ def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[
             raise FlightError(f"{exc}.") from None
         problem = fitted.problem
         notes += fitted.notes
-    prepared = with_vehicle_states(problem, states, frame.point_to_local)
+    prepared = with_vehicle_states(problem, states, frame.point_to_local, wind_given=wind_given)
     prepared = dataclasses.replace(prepared, notes=(*notes, *prepared.notes))
     for note in prepared.notes:
         if say is not None:

@@ -39,7 +39,8 @@ from gcs.flight.ladder import ReplanRecord, Rung
 from gcs.flight.ports import Converter, Polygon, Replanner, SafetyCheck, State, ToGlobal, VehiclePort
 from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
 from gcs.flight.settings import ReplanSettings
-from gcs.flight.vehicle_state import NO_ORIGIN_E7
+from gcs.flight.vehicle_state import AIRBORNE_ALT_M, NO_ORIGIN_E7
+from gcs.flight.wind_watch import WindWatch
 from missions.convert import launch_of
 from missions.items import MissionSet
 from planning.plan import Plan
@@ -91,6 +92,7 @@ class LiveFlight:
     mode: str | None = None  # as the vehicle's HEARTBEAT says
     armed: bool | None = None  # likewise (base_mode's safety-armed flag)
     vehicle_time_s: float | None = None  # the vehicle's clock (time_boot_ms) at the last fix
+    relative_alt_m: float | None = None  # above home, at the last fix
     complete_vehicle_time_s: float | None = None
     _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
     _last_fix: tuple[float, float] | None = None  # (wall, vehicle time)
@@ -104,8 +106,10 @@ class LiveFlight:
     stuck: str | None = None  # why the flight was left holding (no more re-plans are tried)
     _hold_tries: int = 0
     _hold_last: float = -math.inf  # vehicle time of the last re-plan from the hold
+    wind: WindWatch | None = None  # the vehicle's wind estimate against the plan's
 
     def __post_init__(self) -> None:
+        self.wind = WindWatch(plan_wind=self.plan.wind)
         self.plans.append(self.plan)
         self.plan_times_s.append(-math.inf)
 
@@ -155,6 +159,13 @@ class LiveFlight:
                 self.log.write("statustext", uav=self.vehicle.name, severity=int(msg.severity), text=text)
         elif kind == "ADSB_VEHICLE":
             return self.on_contact(decode_adsb_vehicle(msg, now, self.to_local))
+        elif kind == "WIND" and self.wind is not None and self.vehicle_time_s is not None:
+            flying = bool(self.armed) and (self.relative_alt_m or 0.0) > AIRBORNE_ALT_M
+            sentence = self.wind.feed(self.vehicle_time_s, float(msg.speed), float(msg.direction), flying)
+            if sentence is not None:
+                self.log.write("wind", uav=self.vehicle.name, speed=round(float(msg.speed), 1),
+                               from_deg=round(float(msg.direction) % 360.0, 1), message=sentence)
+                self.say(sentence)
         elif kind == "HEARTBEAT" and msg.autopilot != mavutil.mavlink.MAV_AUTOPILOT_INVALID:
             mode = mavutil.mode_string_v10(msg)
             if mode != self.mode:
@@ -202,6 +213,7 @@ class LiveFlight:
         self._fix_wall = now
         vt = msg.time_boot_ms / 1000.0
         self.track_times_s.append(vt)
+        self.relative_alt_m = msg.relative_alt / 1000.0
         self.speeds.append(math.hypot(vx, vy))
         self.vehicle_time_s = vt
         if self._last_fix is not None:

@@ -15,12 +15,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from planning.launch import on_ground
-from planning.problem import Problem
+from planning.problem import CALM, Problem, Wind
 
 NO_ORIGIN_E7 = 100_000  # degE7: within 0.01 deg of 0, 0 a position is "no origin yet" (ArduPlane)
 AIRBORNE_ALT_M = 5.0  # above home: flying, not rolling
 HEADING_DISAGREES_DEG = 15.0
 START_DISAGREES_M = 50.0
+WIND_DISAGREES_MS = 3.0  # between the scenario's wind and the vehicle's estimate (ArduPlane: 7.2 for 8)
+WIND_CALM_MS = 1.0  # an estimate below this is taken as calm air
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -32,6 +34,7 @@ class VehicleState:
     vn: float = 0.0  # m/s north
     ve: float = 0.0
     heading_deg: float | None = None  # degrees true, where the nose points
+    wind: tuple[float, float] | None = None  # (m/s, degrees true it blows from): ArduPilot's WIND
 
     @property
     def airborne(self) -> bool:
@@ -45,6 +48,7 @@ class StateReader:
         self.armed: bool | None = None
         self.position: tuple[float, float, float, float, float] | None = None  # lat, lon, alt, vn, ve
         self.heading: float | None = None
+        self.wind: tuple[float, float] | None = None
 
     def feed(self, msg: Any) -> None:
         kind = msg.get_type()
@@ -59,10 +63,15 @@ class StateReader:
             self.heading = math.degrees(msg.yaw) % 360.0
         elif kind == "VFR_HUD" and self.heading is None:
             self.heading = float(msg.heading) % 360.0
+        elif kind == "WIND":  # ArduPilot's estimate: direction is where it blows from
+            self.wind = (float(msg.speed), float(msg.direction) % 360.0)
 
     @property
     def complete(self) -> bool:
-        return self.armed is not None and self.position is not None and self.heading is not None
+        if self.armed is None or self.position is None or self.heading is None:
+            return False
+        # flying, the wind estimate matters too (ArduPilot streams it as often as the position)
+        return self.wind is not None or not (self.armed and self.position[2] > AIRBORNE_ALT_M)
 
     def state(self) -> VehicleState | None:
         if self.armed is None:
@@ -72,7 +81,7 @@ class StateReader:
         if self.position is not None:
             lat, lon, alt, vn, ve = self.position
         return VehicleState(armed=self.armed, lat=lat, lon=lon, relative_alt=alt, vn=vn, ve=ve,
-                            heading_deg=self.heading)
+                            heading_deg=self.heading, wind=self.wind)
 
 
 def read_state(recv: Callable[[float], Any | None], clock: Callable[[], float], *, within_s: float = 3.0,
@@ -101,13 +110,36 @@ class Prepared:
 
 
 def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | None],
-                        to_local: Callable[[float, float], tuple[float, float]]) -> Prepared:
+                        to_local: Callable[[float, float], tuple[float, float]], *,
+                        wind_given: bool = True) -> Prepared:
     """Each UAV's start as its vehicle reports it: flying, from where it flies; on the ground,
     with the vehicle's heading when the scenario gives none (and a note where the two disagree,
-    or where it does not stand at the scenario's start)."""
+    or where it does not stand at the scenario's start). A flying vehicle's wind estimate is
+    planned with when the scenario has no [wind] (`wind_given`), and compared with it when it has."""
     uavs = list(problem.uavs)
     airborne: set[str] = set()
     notes: list[str] = []
+    wind = problem.wind
+    for i, state in states.items():
+        if state is None or not state.airborne or state.wind is None:
+            continue  # on the ground an estimate is not made from flight
+        speed, from_deg = state.wind
+        name = problem.uavs[i].name
+        said = f"{name}: its vehicle estimates the wind at {speed:.1f} m/s from {from_deg:03.0f} deg"
+        if not speed < problem.vehicle.v_max:
+            notes.append(f"{said}, not below the planner's v_max {problem.vehicle.v_max:g} m/s; "
+                         "not planned with")
+            continue
+        measured = CALM if speed < WIND_CALM_MS else Wind(speed=round(speed, 1),
+                                                          from_deg=round(from_deg, 1) % 360.0)
+        if not wind_given and wind == CALM and measured != CALM:
+            wind = measured
+            notes.append(f"{said}; planned with it (the scenario has no [wind])")
+        elif wind_given and math.dist(measured.velocity, problem.wind.velocity) > WIND_DISAGREES_MS:
+            notes.append(f"{said}, the scenario says {_wind_words(problem.wind)}; "
+                         "planned with the scenario's")
+    if wind != problem.wind:
+        problem = dataclasses.replace(problem, wind=wind)
     for i, state in states.items():
         u = uavs[i]
         if state is None:
@@ -137,3 +169,7 @@ def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | No
                          "it (or leave the heading out of the scenario) before arming")
     return Prepared(problem=dataclasses.replace(problem, uavs=tuple(uavs)),
                     airborne=frozenset(airborne), notes=tuple(notes))
+
+
+def _wind_words(wind: Wind) -> str:
+    return "calm air" if wind.speed == 0 else f"{wind.speed:g} m/s from {wind.from_deg:03.0f} deg"

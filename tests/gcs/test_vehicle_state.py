@@ -103,3 +103,36 @@ def test_a_vehicle_far_from_the_scenario_start_is_named_and_a_silent_one_too():
     assert any("stands 900 m from the scenario's start" in n for n in notes)
     assert with_vehicle_states(problem(), {0: None}, FRAME.point_to_local).notes == (
         "u: its vehicle sent no state, so the scenario's start is planned as given",)
+
+
+def test_a_flying_vehicles_wind_estimate_is_planned_with_when_the_scenario_has_none():
+    import dataclasses
+
+    from planning.problem import Wind
+
+    lat, lon = FRAME.point_to_geodetic(300.0, -50.0)
+    state = VehicleState(armed=True, lat=lat, lon=lon, relative_alt=80.0, vn=3.0, ve=21.0, heading_deg=80.0,
+                         wind=(7.2, 270.1))  # as real ArduPlane 4.7 SITL estimated SIM_WIND 8 m/s from 270
+    taken = with_vehicle_states(problem(), {0: state}, FRAME.point_to_local, wind_given=False)
+    assert taken.problem.wind == Wind(speed=7.2, from_deg=270.1)
+    assert any("estimates the wind at 7.2 m/s from 270 deg; planned with it" in n for n in taken.notes)
+    # a scenario's own wind is kept, and a different estimate named
+    given = dataclasses.replace(problem(), wind=Wind(speed=8.0, from_deg=90.0))
+    kept = with_vehicle_states(given, {0: state}, FRAME.point_to_local, wind_given=True)
+    assert kept.problem.wind == Wind(speed=8.0, from_deg=90.0)
+    assert any("the scenario says 8 m/s from 090 deg; planned with the scenario's" in n for n in kept.notes)
+    close = dataclasses.replace(problem(), wind=Wind(speed=8.0, from_deg=265.0))
+    assert not any("wind" in n for n in with_vehicle_states(close, {0: state}, FRAME.point_to_local).notes)
+    # on the ground there is no estimate worth the name
+    ground = dataclasses.replace(state, relative_alt=0.0, armed=False)
+    assert with_vehicle_states(problem(), {0: ground}, FRAME.point_to_local, wind_given=False).problem.wind \
+        == Wind()
+
+
+def test_the_reader_waits_for_the_wind_of_a_flying_vehicle():
+    r = StateReader()
+    r.feed(heartbeat(True))
+    r.feed(position(0.0, 0.0, 50.0, hdg=9000))
+    assert not r.complete
+    r.feed(mav.MAVLink_wind_message(-89.9, 7.2, 0.0))
+    assert r.complete and r.state().wind == pytest.approx((7.2, 270.1))
