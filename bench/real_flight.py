@@ -215,7 +215,7 @@ def take_off_and_circle(url: str, *, altitude_m: float = 50.0, timeout_s: float 
 
 
 def cross_track(track: list[tuple[float, float]], times: list[float], plans: list, plan_times: list[float],
-                uav: int) -> tuple[list[float], float | None]:
+                uav: int, since: float = -math.inf) -> tuple[list[float], float | None]:
     """Each fix's distance from the path of the plan the vehicle was flying at that fix, until the
     end of the last plan; and the vehicle time of the last such fix."""
     lines = []
@@ -226,6 +226,8 @@ def cross_track(track: list[tuple[float, float]], times: list[float], plans: lis
     last: float | None = None
     k = 0
     for (x, y), t in zip(track, times, strict=True):
+        if t < since:
+            continue  # before AUTO: on the ground, or circling to join the plan
         while k + 1 < len(plan_times) and plan_times[k + 1] <= t:
             k += 1
         line, here = lines[k], Point(x, y)
@@ -274,7 +276,8 @@ def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, o
         row.entries = sum(1 for poly in truth if LineString(track).intersects(Polygon(poly)))
     missions, _ = result.run.converted[f.plans[0].uavs[f.uav_index].name]
     row.predicted_m = as_flown(f.plans[0], f.plans[0].uavs[f.uav_index].name, missions.mission).clearance_m
-    xt, on_plan_until = cross_track(track, f.track_times_s, f.plans, f.plan_times_s, f.uav_index)
+    auto = f.auto_time_s if f.auto_time_s is not None else -math.inf
+    xt, on_plan_until = cross_track(track, f.track_times_s, f.plans, f.plan_times_s, f.uav_index, auto)
     if xt:
         row.xtrack_p95_m = float(sorted(xt)[int(0.95 * (len(xt) - 1))])
         row.xtrack_max_m = max(xt)
@@ -286,7 +289,7 @@ def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, o
         area = sc.search.area
         row.coverage = footprint(track, sc.search.camera_range).intersection(area).area / area.area
     row.latencies_s = [r.latency_s for r in f.replans if r.status == "verified"]
-    moving = [t for (t, v) in zip(f.track_times_s, f.speeds, strict=True) if v > 1.0]
+    moving = [t for (t, v) in zip(f.track_times_s, f.speeds, strict=True) if v > 1.0 and t >= auto]
     if moving and on_plan_until is not None and result.complete:
         row.flown_s = on_plan_until - moving[0]
     row.planned_s = f.plans[0].uavs[f.uav_index].samples[-1].t

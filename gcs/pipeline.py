@@ -36,6 +36,7 @@ from gcs.flight import (
     uav_targets,
     upload_all,
 )
+from gcs.flight.join import hold_for_plan, wait_for_start
 from gcs.flight.progress import MISSION_STATE_NO_MISSION
 from gcs.flight.vehicle_limits import LimitsError, fit_to_vehicle, read_limits, read_param
 from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
@@ -278,6 +279,7 @@ class UploadRun:
     outcomes: list[UploadOutcome]
     ports: dict[str, LinkVehicle]
     converted: dict[str, tuple[MissionSet, dict[int, int]]] = field(default_factory=dict)
+    airborne: frozenset[str] = frozenset()  # planned from their flight: AUTO waits for the start
 
     def close(self) -> None:
         for port in self.ports.values():
@@ -321,18 +323,38 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         if takeoff_alt is not None:  # the climb-out the plan checks is the one the mission flies
             launch = dataclasses.replace(problem.launch, altitude=takeoff_alt)
             problem = dataclasses.replace(problem, launch=launch)
-        prepared = _prepared(problem, targets, opener, say, wind_given="wind" in scenario.tables)
-        plan = plan_problem(prepared.problem, time_limit=time_limit, progress=progress,
-                            search=scenario.search)
-        airborne = prepared.airborne
+        lead = AIRBORNE_LEAD_S
+        wind_given = "wind" in scenario.tables
+        t0 = time.monotonic()
+        prepared = _prepared(problem, targets, opener, say, wind_given=wind_given, lead_wall_s=lead)
+        circles = _holds_for_plan(problem, targets, ports_seen, prepared, say) if prepared.airborne else {}
+        for attempt in range(AIRBORNE_TRIES):
+            if attempt > 0 or circles:  # from the loiter, or later: the state as it is now
+                t0 = time.monotonic()
+                prepared = _prepared(problem, targets, opener, None, wind_given=wind_given, lead_wall_s=lead,
+                                     circles=circles)
+            plan = plan_problem(prepared.problem, time_limit=time_limit, progress=progress,
+                                search=scenario.search)
+            airborne = prepared.airborne
 
-        opened = [ports_seen[t.name].link.vehicle if t.name in ports_seen else None for t in targets]
-        flown_by_l1 = [t for t, v in zip(targets, opened, strict=True)
-                       if v is not None and v.autopilot == "ardupilot"]
-        plan = room_to_fly(plan, prepared.problem, flown_by_l1, lambda p, t: uploaded(p, t, "ardupilot")[0],
-                           lambda p: plan_problem(p, time_limit=time_limit, progress=progress,
-                                                  search=scenario.search), say,
-                           lambda t: guidance_of(ports_seen[t.name]))
+            opened = [ports_seen[t.name].link.vehicle if t.name in ports_seen else None for t in targets]
+            flown_by_l1 = [t for t, v in zip(targets, opened, strict=True)
+                           if v is not None and v.autopilot == "ardupilot"]
+            plan = room_to_fly(plan, prepared.problem, flown_by_l1,
+                               lambda p, t: uploaded(p, t, "ardupilot")[0],
+                               lambda p: plan_problem(p, time_limit=time_limit, progress=progress,
+                                                      search=scenario.search), say,
+                               lambda t: guidance_of(ports_seen[t.name]))
+            took = time.monotonic() - t0 + UPLOAD_LEAD_S
+            # flying straight, a vehicle passed the start if planning took longer than allowed for
+            off = max((max(0.0, took - lead) * pace for pace in prepared.pace.values()), default=0.0)
+            if off <= AIRBORNE_START_TOLERANCE_M or attempt == AIRBORNE_TRIES - 1:
+                break
+            if say is not None:
+                say(f"Planning took {took:.1f} s, not the {lead:.1f} s allowed for, so the vehicle will "
+                    f"have flown {off:.0f} m past the plan's start; planning again from where it will be "
+                    f"after {took:.1f} s.")
+            lead = took
         if prepared.notes:
             plan = dataclasses.replace(plan, extra={**plan.extra, "vehicle_notes": list(prepared.notes)})
     elif plan.waypoint_tolerance is None:  # a plan made elsewhere: the scenario's fence and bases
@@ -350,7 +372,8 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         return converted[target.name][0]
 
     outcomes, _ = upload_all(targets, missions_for, opener)
-    run = UploadRun(scenario=scenario, plan=plan, outcomes=outcomes, ports=ports_seen, converted=converted)
+    run = UploadRun(scenario=scenario, plan=plan, outcomes=outcomes, ports=ports_seen, converted=converted,
+                    airborne=airborne)
     try:
         require_all(outcomes)
     except FlightError:
@@ -359,6 +382,12 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
     return run
 
 
+# A vehicle flying while it is planned for: the plan starts where it will be this long (wall s)
+# after its state was read, first as guessed, then as the first plan took (with the upload).
+AIRBORNE_LEAD_S = 2.0
+UPLOAD_LEAD_S = 1.0  # wall s from the plan to the mission flown: upload, read-back, AUTO
+AIRBORNE_TRIES = 2
+AIRBORNE_START_TOLERANCE_M = 20.0
 ROOM_REPLANS = 2  # re-plans with more clearance when the mission as flown enters an obstacle
 ROOM_STEP_M = 5.0  # beyond the depth of the entry, each time
 
@@ -426,9 +455,11 @@ def check_as_flown(plan: Plan, uav: str, missions: MissionSet, say: Callable[[st
 
 
 def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[UavTarget], LinkVehicle],
-              say: Callable[[str], None] | None, wind_given: bool = True) -> Prepared:
+              say: Callable[[str], None] | None, wind_given: bool = True, lead_wall_s: float = 0.0,
+              circles: dict[int, tuple[float, float]] | None = None) -> Prepared:
     """The problem with what each vehicle reports (gcs.flight.vehicle_state); a vehicle that
-    cannot be opened is left to the upload, which names the failure."""
+    cannot be opened is left to the upload, which names the failure. A flying vehicle is planned
+    from where it will be `lead_wall_s` after its state was read (the last thing read from it)."""
     frame = LocalFrame(problem.home.lat, problem.home.lon, problem.home.alt)
     states: dict[int, VehicleState | None] = {}
     notes: list[str] = []
@@ -437,23 +468,23 @@ def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[
             port = opener(t)
         except GcsError:
             continue
-        states[t.index] = read_state(port.recv, port.link.clock)
         vehicle = port.link.vehicle
-        if vehicle is None:
-            continue
-        link = port.link
+        if vehicle is not None:
+            link = port.link
 
-        def read(name: str, link: Any = link, vehicle: Any = vehicle) -> float | None:
-            return read_param(link.send, link.recv, link.clock, (vehicle.sysid, vehicle.compid), name)
+            def read(name: str, link: Any = link, vehicle: Any = vehicle) -> float | None:
+                return read_param(link.send, link.recv, link.clock, (vehicle.sysid, vehicle.compid), name)
 
-        port.limits = read_limits(read, vehicle.autopilot)
-        try:
-            fitted = fit_to_vehicle(problem, port.limits, t.name)
-        except LimitsError as exc:
-            raise FlightError(f"{exc}.") from None
-        problem = fitted.problem
-        notes += fitted.notes
-    prepared = with_vehicle_states(problem, states, frame.point_to_local, wind_given=wind_given)
+            port.limits = read_limits(read, vehicle.autopilot)
+            try:
+                fitted = fit_to_vehicle(problem, port.limits, t.name)
+            except LimitsError as exc:
+                raise FlightError(f"{exc}.") from None
+            problem = fitted.problem
+            notes += fitted.notes
+        states[t.index] = read_state(port.recv, port.link.clock)  # last: a flying vehicle moves on
+    prepared = with_vehicle_states(problem, states, frame.point_to_local, wind_given=wind_given,
+                                   lead_wall_s=lead_wall_s, circles=circles)
     prepared = dataclasses.replace(prepared, notes=(*notes, *prepared.notes))
     for note in prepared.notes:
         if say is not None:
@@ -583,6 +614,12 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         if options.arm:
             vehicle.arm(on_message=flight.handle, wait_s=options.arm_wait_s)
             log.write("arm", uav=name)
+            if name in run.airborne:
+                start = p.uavs[uav_index].samples[0]
+                wait_for_start(vehicle.recv, flight.handle, lambda: _where(flight),
+                               (start.x, start.y, start.vx, start.vy), clock=time.monotonic,
+                               timeout_s=JOIN_TIMEOUT_S, name=name)
+                log.write("join", uav=name, at=[start.x, start.y])
             vehicle.set_mode("AUTO", on_message=flight.handle)
             heard = len(flight.said)  # what it says while confirming goes into the error itself
             try:
@@ -612,6 +649,36 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         if radar is not None:
             radar.close()
         run.close()
+
+
+JOIN_TIMEOUT_S = 90.0  # wall s for a flying vehicle to come by its plan's start
+HOLD_RADIUS_M = 80.0  # the loiter a flying vehicle is planned from
+
+
+def _holds_for_plan(problem: Problem, targets: Sequence[UavTarget], ports: dict[str, LinkVehicle],
+                    found: Prepared, say: Callable[[str], None] | None) -> dict[int, tuple[float, float]]:
+    """Each flying vehicle put on a clear loiter (gcs.flight.join.hold_for_plan): its centre."""
+    frame = LocalFrame(problem.home.lat, problem.home.lon, problem.home.alt)
+    polygons = [o.polygon for o in problem.known_obstacles]
+    circles: dict[int, tuple[float, float]] = {}
+    for t in targets:
+        if t.name not in found.airborne or t.name not in ports:
+            continue
+        u = found.problem.uavs[t.index]
+        hold = hold_for_plan(ports[t.name], u.start[:2], u.start[2:], polygons, radius=HOLD_RADIUS_M,
+                             margin=max(problem.planner.clearance, 20.0), altitude=problem.vehicle.altitude,
+                             frame=frame, clock=time.monotonic, name=t.name)
+        circles[t.index] = hold.centre
+        if say is not None:
+            say(f"{t.name}: flying; put on a {HOLD_RADIUS_M:.0f} m loiter at ({hold.centre[0]:.0f}, "
+                f"{hold.centre[1]:.0f}) in GUIDED to be planned from ({hold.why})")
+    return circles
+
+
+def _where(f: LiveFlight) -> tuple[tuple[float, float], tuple[float, float], float, float] | None:
+    if f.pose is None or len(f.track) < 2:
+        return None
+    return (f.pose.x, f.pose.y), f.velocity, f.clock_rate(), math.dist(f.track[-1], f.track[-2])
 
 
 def _default_timeout(plan: Plan) -> float:

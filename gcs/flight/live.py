@@ -93,6 +93,7 @@ class LiveFlight:
     armed: bool | None = None  # likewise (base_mode's safety-armed flag)
     vehicle_time_s: float | None = None  # the vehicle's clock (time_boot_ms) at the last fix
     relative_alt_m: float | None = None  # above home, at the last fix
+    auto_time_s: float | None = None  # vehicle time it was first seen in AUTO: the mission flown from there
     complete_vehicle_time_s: float | None = None
     _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
     _last_fix: tuple[float, float] | None = None  # (wall, vehicle time)
@@ -172,6 +173,8 @@ class LiveFlight:
                 left_auto, before = self._left_auto_on_its_own(mode), self.mode
                 self.mode = mode
                 self.log.write("mode", uav=self.vehicle.name, mode=mode, source="vehicle")
+                if mode in AUTO_MODES and self.auto_time_s is None:
+                    self.auto_time_s = self.vehicle_time_s
                 if left_auto:
                     said = f" (it said: {' / '.join(self.said[-3:])})" if self.said else ""
                     self.stuck = (f"the vehicle left {before} for {mode} on its own at "
@@ -223,6 +226,10 @@ class LiveFlight:
                 self._rate = r if self._rate is None else 0.8 * self._rate + 0.2 * r
         if self._last_fix is None or now - self._last_fix[0] > 0.05:
             self._last_fix = (now, vt)
+
+    def clock_rate(self) -> float:
+        """Vehicle seconds per wall second, as measured (a SITL's speed-up; 1 for a real vehicle)."""
+        return self._clock_rate()
 
     def _clock_rate(self) -> float:
         return self._rate or self.settings.clock_rate or 1.0

@@ -14,6 +14,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from gcs.fallback import predict_on_circle
 from planning.launch import on_ground
 from planning.problem import CALM, Problem, Wind
 
@@ -23,6 +24,8 @@ HEADING_DISAGREES_DEG = 15.0
 START_DISAGREES_M = 50.0
 WIND_DISAGREES_MS = 3.0  # between the scenario's wind and the vehicle's estimate (ArduPlane: 7.2 for 8)
 WIND_CALM_MS = 1.0  # an estimate below this is taken as calm air
+CIRCLING_DPS = 3.0  # turning at least this steadily, a vehicle circles (a lap within 2 minutes)
+TURN_SPAN_S = 2.0  # vehicle seconds of track a flying vehicle's turn rate is measured over
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,6 +38,8 @@ class VehicleState:
     ve: float = 0.0
     heading_deg: float | None = None  # degrees true, where the nose points
     wind: tuple[float, float] | None = None  # (m/s, degrees true it blows from): ArduPilot's WIND
+    turn_rate_dps: float = 0.0  # of its track over the ground, degrees per vehicle second (+: right)
+    clock_rate: float = 1.0  # vehicle seconds per wall second (a SITL's speed-up)
 
     @property
     def airborne(self) -> bool:
@@ -49,8 +54,9 @@ class StateReader:
         self.position: tuple[float, float, float, float, float] | None = None  # lat, lon, alt, vn, ve
         self.heading: float | None = None
         self.wind: tuple[float, float] | None = None
+        self.fixes: list[tuple[float, float, float]] = []  # (wall s, vehicle s, track deg) while moving
 
-    def feed(self, msg: Any) -> None:
+    def feed(self, msg: Any, wall_s: float = 0.0) -> None:
         kind = msg.get_type()
         if kind == "HEARTBEAT" and getattr(msg, "autopilot", 0) != 8:  # 8: MAV_AUTOPILOT_INVALID (a GCS)
             self.armed = bool(msg.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
@@ -59,6 +65,9 @@ class StateReader:
                              msg.vy / 100.0)
             if self.heading is None and msg.hdg != 65535:
                 self.heading = msg.hdg / 100.0 % 360.0
+            if math.hypot(msg.vx, msg.vy) > 200:  # 2 m/s: a track worth the name
+                track = math.degrees(math.atan2(msg.vy, msg.vx))
+                self.fixes.append((wall_s, msg.time_boot_ms / 1000.0, track))
         elif kind == "ATTITUDE":
             self.heading = math.degrees(msg.yaw) % 360.0
         elif kind == "VFR_HUD" and self.heading is None:
@@ -70,8 +79,24 @@ class StateReader:
     def complete(self) -> bool:
         if self.armed is None or self.position is None or self.heading is None:
             return False
-        # flying, the wind estimate matters too (ArduPilot streams it as often as the position)
-        return self.wind is not None or not (self.armed and self.position[2] > AIRBORNE_ALT_M)
+        if not (self.armed and self.position[2] > AIRBORNE_ALT_M):
+            return True
+        # flying, the wind estimate matters too (ArduPilot streams it as often as the position),
+        # and how fast it turns: TURN_SPAN_S of track
+        return self.wind is not None and self._span() >= TURN_SPAN_S
+
+    def _span(self) -> float:
+        return self.fixes[-1][1] - self.fixes[0][1] if len(self.fixes) > 1 else 0.0
+
+    def _turn_and_rate(self) -> tuple[float, float]:
+        if self._span() <= 0:
+            return 0.0, 1.0
+        turned = 0.0
+        for (_, _, a), (_, _, b) in zip(self.fixes, self.fixes[1:], strict=False):
+            turned += (b - a + 180.0) % 360.0 - 180.0
+        (w0, v0, _), (w1, v1, _) = self.fixes[0], self.fixes[-1]
+        rate = (v1 - v0) / (w1 - w0) if w1 - w0 > 0.05 else 1.0
+        return turned / (v1 - v0), max(rate, 0.1)
 
     def state(self) -> VehicleState | None:
         if self.armed is None:
@@ -80,8 +105,9 @@ class StateReader:
         vn = ve = 0.0
         if self.position is not None:
             lat, lon, alt, vn, ve = self.position
+        turn, rate = self._turn_and_rate()
         return VehicleState(armed=self.armed, lat=lat, lon=lon, relative_alt=alt, vn=vn, ve=ve,
-                            heading_deg=self.heading, wind=self.wind)
+                            heading_deg=self.heading, wind=self.wind, turn_rate_dps=turn, clock_rate=rate)
 
 
 def read_state(recv: Callable[[float], Any | None], clock: Callable[[], float], *, within_s: float = 3.0,
@@ -94,7 +120,7 @@ def read_state(recv: Callable[[float], Any | None], clock: Callable[[], float], 
         msg = recv(min(left, 0.2))
         if msg is None:
             continue
-        reader.feed(msg)
+        reader.feed(msg, clock())
         if on_message is not None:
             on_message(msg)
     return reader.state()
@@ -107,18 +133,26 @@ class Prepared:
     problem: Problem
     airborne: frozenset[str]  # UAVs planned from their flight: their missions have no take-off
     notes: tuple[str, ...]
+    # per UAV planned from its flight: metres it flies per wall second (ground speed x clock rate),
+    # so that a latency guessed wrong is known in metres of start
+    pace: Mapping[str, float] = dataclasses.field(default_factory=dict)
 
 
 def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | None],
                         to_local: Callable[[float, float], tuple[float, float]], *,
-                        wind_given: bool = True) -> Prepared:
+                        wind_given: bool = True, lead_wall_s: float = 0.0,
+                        circles: Mapping[int, tuple[float, float]] | None = None) -> Prepared:
     """Each UAV's start as its vehicle reports it: flying, from where it flies; on the ground,
     with the vehicle's heading when the scenario gives none (and a note where the two disagree,
     or where it does not stand at the scenario's start). A flying vehicle's wind estimate is
-    planned with when the scenario has no [wind] (`wind_given`), and compared with it when it has."""
+    planned with when the scenario has no [wind] (`wind_given`), and compared with it when it has.
+    A flying vehicle keeps flying while the plan is made and sent: it is planned from where it
+    will be `lead_wall_s` wall seconds on (at its clock rate): round the loiter centre it was put
+    on (`circles`, per UAV index), else turning as it turns now."""
     uavs = list(problem.uavs)
     airborne: set[str] = set()
     notes: list[str] = []
+    pace: dict[str, float] = {}
     wind = problem.wind
     for i, state in states.items():
         if state is None or not state.airborne or state.wind is None:
@@ -147,11 +181,21 @@ def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | No
             continue
         here = to_local(state.lat, state.lon) if state.lat is not None and state.lon is not None else None
         if state.airborne and here is not None:
-            uavs[i] = dataclasses.replace(u, start=(here[0], here[1], state.vn, state.ve))
+            lead_s = lead_wall_s * state.clock_rate
+            if circles and i in circles:
+                start = predict_on_circle(here, (state.vn, state.ve), circles[i], lead_s)
+            else:
+                start = predict_turning((here[0], here[1], state.vn, state.ve), state.turn_rate_dps, lead_s)
+            uavs[i] = dataclasses.replace(u, start=start)
             airborne.add(u.name)
             speed = math.hypot(state.vn, state.ve)
+            if abs(state.turn_rate_dps) < CIRCLING_DPS:  # one circling comes by its start each lap
+                pace[u.name] = speed * state.clock_rate
+            ahead = (f"; planned from where it will be {lead_s:.0f} s on, ({start[0]:.0f}, {start[1]:.0f}) "
+                     f"m, turning {state.turn_rate_dps:+.0f} deg/s as now" if lead_s > 0 else
+                     ": planned from there")
             notes.append(f"{u.name}: flying at ({here[0]:.0f}, {here[1]:.0f}) m, {speed:.1f} m/s, "
-                         f"{state.relative_alt:.0f} m up: planned from there, with no take-off")
+                         f"{state.relative_alt:.0f} m up{ahead}, with no take-off")
             continue
         if here is not None and math.dist(here, u.start[:2]) > START_DISAGREES_M:
             notes.append(f"{u.name}: its vehicle stands {math.dist(here, u.start[:2]):.0f} m from the "
@@ -168,8 +212,26 @@ def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | No
                          f"points {state.heading_deg:03.0f} deg; it takes off the way it points, so turn "
                          "it (or leave the heading out of the scenario) before arming")
     return Prepared(problem=dataclasses.replace(problem, uavs=tuple(uavs)),
-                    airborne=frozenset(airborne), notes=tuple(notes))
+                    airborne=frozenset(airborne), notes=tuple(notes), pace=pace)
 
 
 def _wind_words(wind: Wind) -> str:
     return "calm air" if wind.speed == 0 else f"{wind.speed:g} m/s from {wind.from_deg:03.0f} deg"
+
+
+def predict_turning(state: tuple[float, float, float, float], turn_rate_dps: float,
+                    seconds: float) -> tuple[float, float, float, float]:
+    """(north, east, vn, ve) after `seconds` at constant ground speed and turn rate (+: right):
+    a circle for a vehicle circling, a straight line for one that is not."""
+    x, y, vn, ve = state
+    w = math.radians(turn_rate_dps)
+    if seconds <= 0:
+        return state
+    if abs(w) < 1e-4:
+        return (x + vn * seconds, y + ve * seconds, vn, ve)
+    a = w * seconds
+    c, s = math.cos(a), math.sin(a)
+    # the velocity turns by a; the position integrates it: (sin a, 1 - cos a) / w in the velocity's frame
+    dn = (vn * s - ve * (1.0 - c)) / w
+    de = (ve * s + vn * (1.0 - c)) / w
+    return (x + dn, y + de, vn * c - ve * s, ve * c + vn * s)

@@ -129,10 +129,44 @@ def test_a_flying_vehicles_wind_estimate_is_planned_with_when_the_scenario_has_n
         == Wind()
 
 
-def test_the_reader_waits_for_the_wind_of_a_flying_vehicle():
+def test_the_reader_waits_for_the_wind_and_the_turn_of_a_flying_vehicle():
     r = StateReader()
     r.feed(heartbeat(True))
-    r.feed(position(0.0, 0.0, 50.0, hdg=9000))
-    assert not r.complete
+    fix = position(0.0, 0.0, 50.0, vn=20.0, hdg=0)
+    fix.time_boot_ms = 100_000
+    r.feed(fix, wall_s=10.0)
     r.feed(mav.MAVLink_wind_message(-89.9, 7.2, 0.0))
-    assert r.complete and r.state().wind == pytest.approx((7.2, 270.1))
+    assert not r.complete  # one fix: no turn rate yet
+    later = position(10.0, 10.0, 50.0, vn=20.0 * math.cos(0.5), ve=20.0 * math.sin(0.5), hdg=0)
+    later.time_boot_ms = 103_000  # 3 vehicle s later, 0.3 wall s: a SITL at speed-up 10
+    r.feed(later, wall_s=10.3)
+    state = r.state()
+    assert r.complete and state.wind == pytest.approx((7.2, 270.1))
+    assert state.turn_rate_dps == pytest.approx(math.degrees(0.5) / 3.0, rel=1e-3)  # cm/s velocities
+    assert state.clock_rate == pytest.approx(10.0)
+
+
+def test_a_flying_vehicle_is_planned_from_where_it_will_be_when_its_mission_starts():
+    from gcs.flight.vehicle_state import predict_turning
+
+    # north at 20 m/s turning right at 10 deg/s (a 115 m circle): a quarter turn in 9 s
+    assert predict_turning((0.0, 0.0, 20.0, 0.0), 10.0, 9.0) == pytest.approx(
+        (114.59, 114.59, 0.0, 20.0), abs=0.01)
+    assert predict_turning((0.0, 0.0, 20.0, 5.0), 0.0, 2.0) == (40.0, 10.0, 20.0, 5.0)
+    lat, lon = FRAME.point_to_geodetic(0.0, 0.0)
+    state = VehicleState(armed=True, lat=lat, lon=lon, relative_alt=60.0, vn=20.0, ve=0.0, heading_deg=0.0,
+                         turn_rate_dps=10.0, clock_rate=3.0)
+    prepared = with_vehicle_states(problem(), {0: state}, FRAME.point_to_local, lead_wall_s=3.0)
+    assert prepared.problem.uavs[0].start == pytest.approx((114.59, 114.59, 0.0, 20.0), abs=0.05)
+    assert prepared.pace == {}  # circling: it comes by the start each lap, whenever the plan is ready
+    assert "planned from where it will be 9 s on" in prepared.notes[-1]
+    straight = with_vehicle_states(problem(), {0: VehicleState(**{**state.__dict__, "turn_rate_dps": 0.0})},
+                                   FRAME.point_to_local, lead_wall_s=3.0)
+    assert straight.problem.uavs[0].start == pytest.approx((180.0, 0.0, 20.0, 0.0))
+    assert straight.pace == {"u": pytest.approx(60.0)}  # metres per wall second it would overshoot by
+    # put on a loiter, it is predicted round that circle's centre
+    circled = with_vehicle_states(problem(), {0: state}, FRAME.point_to_local, lead_wall_s=3.0,
+                                  circles={0: (0.0, 100.0)})
+    x, y, vx, vy = circled.problem.uavs[0].start
+    assert math.dist((x, y), (0.0, 100.0)) == pytest.approx(100.0)
+    assert math.hypot(vx, vy) == pytest.approx(20.0)
