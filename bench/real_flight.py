@@ -35,7 +35,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pymavlink import mavutil  # noqa: E402
 from shapely.geometry import LineString, Point, Polygon  # noqa: E402
 
 from gcs.demo import OnboardRadar, clearance  # noqa: E402
@@ -45,11 +44,10 @@ from gcs.pipeline import FlyOptions, fly, load  # noqa: E402
 from missions.as_flown import as_flown  # noqa: E402
 from planning.search.coverage import footprint  # noqa: E402
 from tests.real.autopilots import arduplane  # noqa: E402
+from tests.real.in_flight import set_params, take_off_and_circle  # noqa: E402
 
 INSTANCE = 7  # tests/real use 0-5, 8 and 9
 HOME = (63.4305, 10.3951, 10.0)
-ARDUPLANE_TAKEOFF_MODE = 13
-ARDUPLANE_AUTO_MODE = 10
 GOAL_REACHED_M = 100.0
 
 VEHICLE = """[home]
@@ -167,51 +165,6 @@ class Row:
     flown_s: float = math.nan
     planned_s: float = math.nan
     notes: list[str] = field(default_factory=list)
-
-
-def set_params(url: str, values: dict[str, float]) -> None:
-    """PARAM_SET each over a link of its own, until the vehicle echoes the value."""
-    link = mavutil.mavlink_connection(url, source_system=247, source_component=190)
-    try:
-        if link.wait_heartbeat(timeout=20) is None:
-            raise TimeoutError(f"no heartbeat on {url}")
-        for name, value in values.items():
-            for _ in range(10):
-                link.mav.param_set_send(link.target_system, link.target_component, name.encode(), value,
-                                        mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
-                msg = link.recv_match(type="PARAM_VALUE", blocking=True, timeout=1.0)
-                if msg is not None and msg.param_id == name and abs(msg.param_value - value) < 1e-3:
-                    break
-            else:
-                raise TimeoutError(f"{name} was not set to {value:g}")
-    finally:
-        link.close()
-
-
-def take_off_and_circle(url: str, *, altitude_m: float = 50.0, timeout_s: float = 120.0) -> None:
-    """Arm and TAKEOFF mode: ArduPlane climbs along its heading to TKOFF_ALT and then circles."""
-    set_params(url, {"TKOFF_ALT": altitude_m})
-    link = mavutil.mavlink_connection(url, source_system=247, source_component=190)
-    try:
-        link.wait_heartbeat(timeout=20)
-        end = time.monotonic() + timeout_s
-        target = (link.target_system, link.target_component)
-        while True:
-            link.mav.command_long_send(*target, 400, 0, 1, 0, 0, 0, 0, 0, 0)
-            ack = link.recv_match(type="COMMAND_ACK", blocking=True, timeout=1.0)
-            if ack is not None and ack.command == 400 and ack.result == 0:
-                break
-            if time.monotonic() > end:
-                raise TimeoutError("the plane never armed")
-            time.sleep(0.5)  # pre-arm checks settle in vehicle time, not ours to drive
-        link.mav.command_long_send(*target, 176, 0, 1, ARDUPLANE_TAKEOFF_MODE, 0, 0, 0, 0, 0)
-        while time.monotonic() < end:
-            msg = link.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=1.0)
-            if msg is not None and msg.relative_alt / 1000.0 > altitude_m - 3.0:
-                return
-        raise TimeoutError(f"the plane did not reach {altitude_m:g} m in TAKEOFF mode")
-    finally:
-        link.close()
 
 
 def cross_track(track: list[tuple[float, float]], times: list[float], plans: list, plan_times: list[float],
