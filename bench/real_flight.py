@@ -208,8 +208,9 @@ def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, o
                 set_params(vehicle.second_url, {"SIM_WIND_SPD": wind.speed, "SIM_WIND_DIR": wind.from_deg})
             if airborne:
                 take_off_and_circle(vehicle.second_url)
-            options = FlyOptions(replan=kind == "radar",
-                                 contact_source=OnboardRadar(sc, seed=seed) if kind == "radar" else None)
+            radar = OnboardRadar(sc, seed=seed) if kind == "radar" else None
+            options = FlyOptions(replan=kind == "radar", contact_source=radar,
+                                 sighted=radar.seen_from if radar is not None else None)
             result = fly(path, connect=vehicle.connect_url, options=options, log=log, timeout_s=60.0,
                          state_dir=out / "backups", say=said.append, scenario=sc)
     except (GcsError, TimeoutError) as exc:

@@ -116,9 +116,15 @@ class OnboardRadar:
     def __call__(self, f: LiveFlight) -> list[Contact]:
         if f.pose is None or not self.radar.due(f.vehicle_now()):
             return []
-        return [Contact(id=f"radar:{ob.index}", x=cx, y=cy, t=f.clock(), source="radar",
-                        half_size=ob.half_extent)
-                for ob, _distance, (cx, cy) in self.radar.sweep(f.pose.x, f.pose.y)]
+        return self._sweep(f.pose.x, f.pose.y, f.clock())
+
+    def seen_from(self, at: tuple[float, float]) -> list[Contact]:
+        """One sweep from `at` (before the flight: FlyOptions.sighted)."""
+        return self._sweep(at[0], at[1], 0.0)
+
+    def _sweep(self, x: float, y: float, t: float) -> list[Contact]:
+        return [Contact(id=f"radar:{ob.index}", x=cx, y=cy, t=t, source="radar", half_size=ob.half_extent)
+                for ob, _distance, (cx, cy) in self.radar.sweep(x, y)]
 
 
 def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scenario: Path | None = None,
@@ -141,7 +147,8 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
         with _vehicle(exe, scenario, sc, out, speedup=speedup, loss=loss, seed=seed,
                       sitl_log=sitl_log) as (url, connect_s):
             if exe is not None:
-                options = replace(options, contact_source=OnboardRadar(sc, seed=seed))
+                radar = OnboardRadar(sc, seed=seed)
+                options = replace(options, contact_source=radar, sighted=radar.seen_from)
             result = fly(scenario, connect=url, options=options, log=log, timeout_s=connect_s,
                          state_dir=out / "backups", status=status, takeoff_alt=DEMO_TAKEOFF_ALT_M,
                          transfer=transfer, scenario=sc)

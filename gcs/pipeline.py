@@ -15,8 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from shapely.geometry import Point
+
 from gcs.commands_mav import CommandError
-from gcs.contacts import Contact, ContactError, ContactTracker, Policy, decode_json_line
+from gcs.contacts import Contact, ContactError, ContactTracker, Policy, decode_json_line, square
 from gcs.errors import GcsError
 from gcs.fallback import NoPathError, detour_plan
 from gcs.flight import (
@@ -292,11 +294,13 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                     plan: Plan | None = None, takeoff_alt: float | None = None,
                     transfer: TransferConfig | None = None,
                     scenario: ScenarioSpec | None = None, uav: str | None = None,
-                    fence_margin_m: float = FenceOptions().margin_m) -> UploadRun:
+                    fence_margin_m: float = FenceOptions().margin_m,
+                    sighted: Callable[[tuple[float, float]], Sequence[Contact]] | None = None) -> UploadRun:
     """Plan (unless given), check, convert and upload to every UAV's vehicle (`uav`: only that
     one); FlightError naming each UAV that failed. Each vehicle gets what `gcs export` writes for
     it: mission, fence (obstacles, the operating area) and rally points. The caller closes the
-    returned run's vehicles. `scenario`: `path` already loaded."""
+    returned run's vehicles. `scenario`: `path` already loaded. `sighted`: contacts a sensor
+    reports from a position; those seen from each start are planned round as obstacles."""
     scenario = scenario or read_scenario(path)
     targets = select_targets(scenario, connect, uav)
     ports_seen: dict[str, LinkVehicle] = {}
@@ -327,6 +331,9 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
         wind_given = "wind" in scenario.tables
         t0 = time.monotonic()
         prepared = _prepared(problem, targets, opener, say, wind_given=wind_given, lead_wall_s=lead)
+        if sighted is not None:
+            problem = with_sighted(problem, [prepared.problem.uavs[t.index].start[:2] for t in targets],
+                                   sighted, say)
         circles = _holds_for_plan(problem, targets, ports_seen, prepared, say) if prepared.airborne else {}
         for attempt in range(AIRBORNE_TRIES):
             if attempt > 0 or circles:  # from the loiter, or later: the state as it is now
@@ -506,6 +513,9 @@ class FlyOptions:
     # In-process contacts, asked on every turn of the follow loop (the demo's simulated radar
     # aboard a real autopilot's SITL)
     contact_source: Callable[[LiveFlight], Sequence[Contact]] | None = None
+    # What that sensor reports from a position before the flight: planned round from the start
+    # (a vehicle already flying circles near obstacles its radar sees before the mission begins)
+    sighted: Callable[[tuple[float, float]], Sequence[Contact]] | None = None
     timeout_s: float | None = None  # wall seconds for the whole flight; None: from the plan
 
 
@@ -565,7 +575,7 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
     run = plan_and_upload(path, connect=connect, timeout_s=timeout_s, state_dir=state_dir,
                           time_limit=time_limit, signing_key=signing_key, say=say, plan=plan,
                           takeoff_alt=takeoff_alt, transfer=transfer, scenario=scenario, uav=uav,
-                          fence_margin_m=fence_margin_m)
+                          fence_margin_m=fence_margin_m, sighted=options.sighted)
     radar: LinePort | None = None
     try:
         p = run.plan
@@ -653,6 +663,27 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
 
 JOIN_TIMEOUT_S = 90.0  # wall s for a flying vehicle to come by its plan's start
 HOLD_RADIUS_M = 80.0  # the loiter a flying vehicle is planned from
+
+
+def with_sighted(problem: Problem, starts: Sequence[tuple[float, float]],
+                 sighted: Callable[[tuple[float, float]], Sequence[Contact]],
+                 say: Callable[[str], None] | None) -> Problem:
+    """The problem with each contact seen from a start as a known square obstacle (thesis 3.9)."""
+    seen: dict[str, Contact] = {}
+    known = [o.shape for o in problem.known_obstacles]
+    for start in starts:
+        for c in sighted(start):
+            if not any(k.contains(Point(c.position)) for k in known):  # one it knows already
+                seen.setdefault(c.id, c)
+    if not seen:
+        return problem
+    default = ReplanSettings().contact_half_size
+    extra = tuple(Obstacle(polygon=square(c.position, c.half_size if c.half_size is not None else default),
+                           name=f"contact {c.id}") for c in seen.values())
+    if say is not None:
+        say(f"{len(seen)} contact(s) seen before the flight ({', '.join(seen)}) are planned round as "
+            "obstacles")
+    return dataclasses.replace(problem, obstacles=(*problem.obstacles, *extra))
 
 
 def _holds_for_plan(problem: Problem, targets: Sequence[UavTarget], ports: dict[str, LinkVehicle],
