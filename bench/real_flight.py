@@ -2,7 +2,7 @@
 
     GCS_ARDUPLANE=../shared/ardupilot/arduplane .venv/bin/python bench/real_flight.py \\
         [--fields N] [--kinds known,radar,search] [--speedup K] [--seed S] [--wind SPEED/FROM ...]
-        [--airborne] [--out DIR]
+        [--airborne | --starts ground,air] [--out DIR]
 
 For each seed and kind a field is drawn (never hand-picked) and flown with `gcs fly` on a fresh
 ArduPlane, standing at home on a runway whose heading is drawn too:
@@ -299,10 +299,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1, help="first seed")
     ap.add_argument("--wind", action="append", default=None, help="SPEED/FROM_DEG; repeat; 0 is calm")
     ap.add_argument("--airborne", action="store_true", help="also fly each field from the air")
+    ap.add_argument("--starts", default=None, help="ground,air: which starts to fly (default ground)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     winds = [Wind.parse(w) for w in (args.wind or ["0"])]
-    starts = [False, True] if args.airborne else [False]
+    names = args.starts.split(",") if args.starts else (["ground", "air"] if args.airborne else ["ground"])
+    starts = [name == "air" for name in names]
     out = args.out or Path(tempfile.mkdtemp(prefix="real-flight-"))
     rows: list[Row] = []
     for wind in winds:
