@@ -64,8 +64,10 @@ class LaunchError(ProblemError):
 
 
 def on_ground(uav: Uav, problem: Problem) -> bool:
-    """Starts at rest (slower than the minimum airspeed): it has to take off first."""
-    return math.hypot(uav.start[2], uav.start[3]) < problem.vehicle.v_min
+    """Starts slower through the air than the minimum airspeed: at rest, it has to take off first.
+    (In wind a plane flying upwind can be slower than that over the ground.)"""
+    wn, we = problem.wind.velocity
+    return math.hypot(uav.start[2] - wn, uav.start[3] - we) < problem.vehicle.v_min
 
 
 def heading_of(uav: Uav, problem: Problem) -> float | None:

@@ -3,6 +3,7 @@ mission commands airspeeds, and the tracking model drifts with the air."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -133,3 +134,14 @@ def test_a_tailwind_lengthens_the_planned_climb_out_and_a_crosswind_widens_its_c
     _, up = make_launch(into, into.uavs[0], 0.0, 60.0, model)
     _, down = make_launch(behind, behind.uavs[0], 0.0, 60.0, model)
     assert down.start[2] - up.start[2] == pytest.approx(16.0)
+
+
+def test_a_plane_flying_upwind_slower_than_v_min_over_the_ground_is_airborne_not_taking_off():
+    from planning.launch import launches_needed, on_ground
+
+    text = SCENARIO.replace("[home]\n", "[home]\nheading = 0.0\n")
+    problem = parse_scenario(text.format(wind=wind_table(8.0, 0.0)), "s.toml").problem
+    upwind = dataclasses.replace(problem.uavs[0], start=(0.0, 0.0, 14.0, 0.0))  # 22 m/s of airspeed
+    at_rest = dataclasses.replace(problem.uavs[0], start=(0.0, 0.0, 0.0, 0.0))  # 8 m/s of it
+    assert not on_ground(upwind, problem) and on_ground(at_rest, problem)
+    assert launches_needed(dataclasses.replace(problem, uavs=(upwind,))) == []
