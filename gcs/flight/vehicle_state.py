@@ -183,7 +183,11 @@ def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | No
         if state.airborne and here is not None:
             lead_s = lead_wall_s * state.clock_rate
             if circles and i in circles:
-                start = predict_on_circle(here, (state.vn, state.ve), circles[i], lead_s)
+                # round the circle the airspeed holds, not the ground speed: in wind that is fast
+                # on the downwind side and slow on the upwind one
+                ahead = predict_on_circle(here, (state.vn, state.ve), circles[i], lead_s)
+                air = math.hypot(state.vn - wind.velocity[0], state.ve - wind.velocity[1])
+                start = (ahead[0], ahead[1], *over_ground(ahead[2:], air, wind.velocity))
             else:
                 start = predict_turning((here[0], here[1], state.vn, state.ve), state.turn_rate_dps, lead_s)
             uavs[i] = dataclasses.replace(u, start=start)
@@ -235,3 +239,17 @@ def predict_turning(state: tuple[float, float, float, float], turn_rate_dps: flo
     dn = (vn * s - ve * (1.0 - c)) / w
     de = (ve * s + vn * (1.0 - c)) / w
     return (x + dn, y + de, vn * c - ve * s, ve * c + vn * s)
+
+
+def over_ground(direction: tuple[float, float], airspeed: float,
+                wind: tuple[float, float]) -> tuple[float, float]:
+    """The ground velocity along `direction` of a vehicle flying `airspeed` in `wind` (the wind
+    triangle; along the wind alone when it is stronger than the airspeed across the track)."""
+    n = math.hypot(*direction)
+    if n < 1e-9:
+        return (wind[0], wind[1])
+    tx, ty = direction[0] / n, direction[1] / n
+    along = wind[0] * tx + wind[1] * ty
+    across = -wind[0] * ty + wind[1] * tx
+    speed = along + math.sqrt(max(airspeed * airspeed - across * across, 0.0))
+    return (speed * tx, speed * ty)

@@ -170,3 +170,25 @@ def test_a_flying_vehicle_is_planned_from_where_it_will_be_when_its_mission_star
     x, y, vx, vy = circled.problem.uavs[0].start
     assert math.dist((x, y), (0.0, 100.0)) == pytest.approx(100.0)
     assert math.hypot(vx, vy) == pytest.approx(20.0)
+
+
+def test_round_its_loiter_in_wind_a_vehicle_keeps_its_airspeed_not_its_ground_speed():
+    import dataclasses
+
+    from gcs.flight.vehicle_state import over_ground
+    from planning.problem import Wind
+
+    assert over_ground((1.0, 0.0), 22.0, (-8.0, 0.0)) == pytest.approx((14.0, 0.0))  # into the wind
+    assert over_ground((0.0, -3.0), 22.0, (-8.0, 0.0)) == pytest.approx((0.0, -math.sqrt(22**2 - 64)))
+    # flying north into 8 m/s from the north (14 m/s over the ground), predicted half a lap on,
+    # heading south with the wind behind: 30 m/s over the ground, 22 through the air
+    lat, lon = FRAME.point_to_geodetic(0.0, 0.0)
+    state = VehicleState(armed=True, lat=lat, lon=lon, relative_alt=60.0, vn=14.0, ve=0.0, heading_deg=0.0,
+                         wind=(8.0, 0.0), clock_rate=1.0)
+    windy = dataclasses.replace(problem(), wind=Wind(speed=8.0, from_deg=0.0))
+    half_lap = math.pi * 80.0 / 14.0  # at its present ground speed
+    out = with_vehicle_states(windy, {0: state}, FRAME.point_to_local, lead_wall_s=half_lap,
+                              circles={0: (0.0, 80.0)})
+    x, y, vx, vy = out.problem.uavs[0].start
+    assert (x, y) == pytest.approx((0.0, 160.0), abs=0.5)
+    assert (vx, vy) == pytest.approx((-30.0, 0.0), abs=0.1)
