@@ -209,7 +209,7 @@ def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | No
             continue
         given = u.heading if u.heading is not None else problem.home.heading
         if given is None:
-            uavs[i] = dataclasses.replace(u, heading=round(state.heading_deg, 1))
+            uavs[i] = dataclasses.replace(u, heading=round(state.heading_deg, 1) % 360.0)  # 359.97 is 000
             notes.append(f"{u.name}: takes off along its vehicle's heading, {state.heading_deg:03.0f} deg")
         elif abs((state.heading_deg - given + 180.0) % 360.0 - 180.0) > HEADING_DISAGREES_DEG:
             notes.append(f"{u.name}: the scenario's launch heading is {given:03.0f} deg but its vehicle "

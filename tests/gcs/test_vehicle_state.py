@@ -192,3 +192,9 @@ def test_round_its_loiter_in_wind_a_vehicle_keeps_its_airspeed_not_its_ground_sp
     x, y, vx, vy = out.problem.uavs[0].start
     assert (x, y) == pytest.approx((0.0, 160.0), abs=0.5)
     assert (vx, vy) == pytest.approx((-30.0, 0.0), abs=0.1)
+
+
+def test_a_heading_just_west_of_north_is_lent_as_000_not_360():
+    state = VehicleState(armed=False, lat=HOME.lat, lon=HOME.lon, relative_alt=0.0, heading_deg=359.97)
+    prepared = with_vehicle_states(problem(), {0: state}, FRAME.point_to_local)
+    assert prepared.problem.uavs[0].heading == 0.0  # PX4 SIH pointing north reported 359.97
