@@ -340,6 +340,10 @@ def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, 
                 t0 = time.monotonic()
                 prepared = _prepared(problem, targets, opener, None, wind_given=wind_given, lead_wall_s=lead,
                                      circles=circles)
+                if sighted is not None and circles:  # what the sensor sees from the loiter too
+                    starts = [prepared.problem.uavs[i].start[:2] for i in circles]
+                    seen = with_sighted(prepared.problem, starts, sighted, say)
+                    prepared = dataclasses.replace(prepared, problem=seen)
             plan = plan_problem(prepared.problem, time_limit=time_limit, progress=progress,
                                 search=scenario.search)
             airborne = prepared.airborne
