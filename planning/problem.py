@@ -153,6 +153,16 @@ class Wind:
         a = math.radians(self.from_deg)
         return (-self.speed * math.cos(a), -self.speed * math.sin(a))
 
+    @classmethod
+    def from_velocity(cls, velocity: Vec2) -> Wind:
+        return cls(speed=math.hypot(*velocity),
+                   from_deg=math.degrees(math.atan2(-velocity[1], -velocity[0])) % 360.0)
+
+    def describe(self) -> str:
+        if self.speed < 0.05:
+            return "calm air"
+        return f"{round(self.speed, 1):g} m/s from {self.from_deg:03.0f} deg"
+
 
 CALM = Wind()
 

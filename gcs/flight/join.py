@@ -33,8 +33,13 @@ def at_start(pose: tuple[float, float], velocity: tuple[float, float],
         return False
     if math.hypot(*velocity) < 1.0 or math.hypot(start[2], start[3]) < 1.0:
         return True
+    return _heading_off(velocity, start) <= JOIN_HEADING_DEG
+
+
+def _heading_off(velocity: tuple[float, float], start: tuple[float, float, float, float]) -> float:
+    """Degrees between the vehicle's track and the plan's first velocity, 0 to 180."""
     turn = math.degrees(math.atan2(velocity[1], velocity[0]) - math.atan2(start[3], start[2]))
-    return abs((turn + 180.0) % 360.0 - 180.0) <= JOIN_HEADING_DEG
+    return abs((turn + 180.0) % 360.0 - 180.0)
 
 
 def wait_for_start(recv: Callable[[float], Any | None], on_message: Callable[[Any], None],
@@ -61,8 +66,7 @@ def wait_for_start(recv: Callable[[float], Any | None], on_message: Callable[[An
             return
         d = math.dist(pose, start[:2])
         if d < closest[0]:
-            off = math.degrees(math.atan2(velocity[1], velocity[0]) - math.atan2(start[3], start[2]))
-            closest = (d, abs((off + 180.0) % 360.0 - 180.0))
+            closest = (d, _heading_off(velocity, start))
     raise FlightError(f"{name} did not come by the plan's start ({start[0]:.0f}, {start[1]:.0f}) m within "
                       f"{timeout_s:.0f} s (nearest pass {closest[0]:.0f} m, heading {closest[1]:.0f} deg "
                       "off), so AUTO was not switched on: it holds the new mission and flies on as it was. "

@@ -107,7 +107,7 @@ class LiveFlight:
     stuck: str | None = None  # why the flight was left holding (no more re-plans are tried)
     _hold_tries: int = 0
     _hold_last: float = -math.inf  # vehicle time of the last re-plan from the hold
-    wind: WindWatch | None = None  # the vehicle's wind estimate against the plan's
+    wind: WindWatch = field(init=False)  # the vehicle's wind estimate against the plan's
 
     def __post_init__(self) -> None:
         self.wind = WindWatch(plan_wind=self.plan.wind)
@@ -160,7 +160,7 @@ class LiveFlight:
                 self.log.write("statustext", uav=self.vehicle.name, severity=int(msg.severity), text=text)
         elif kind == "ADSB_VEHICLE":
             return self.on_contact(decode_adsb_vehicle(msg, now, self.to_local))
-        elif kind == "WIND" and self.wind is not None and self.vehicle_time_s is not None:
+        elif kind == "WIND" and self.vehicle_time_s is not None:
             flying = bool(self.armed) and (self.relative_alt_m or 0.0) > AIRBORNE_ALT_M
             sentence = self.wind.feed(self.vehicle_time_s, float(msg.speed), float(msg.direction), flying)
             if sentence is not None:

@@ -170,7 +170,7 @@ def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | No
             wind = measured
             notes.append(f"{said}; planned with it (the scenario has no [wind])")
         elif wind_given and math.dist(measured.velocity, problem.wind.velocity) > WIND_DISAGREES_MS:
-            notes.append(f"{said}, the scenario says {_wind_words(problem.wind)}; "
+            notes.append(f"{said}, the scenario says {problem.wind.describe()}; "
                          "planned with the scenario's")
     if wind != problem.wind:
         problem = dataclasses.replace(problem, wind=wind)
@@ -217,10 +217,6 @@ def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | No
                          "it (or leave the heading out of the scenario) before arming")
     return Prepared(problem=dataclasses.replace(problem, uavs=tuple(uavs)),
                     airborne=frozenset(airborne), notes=tuple(notes), pace=pace)
-
-
-def _wind_words(wind: Wind) -> str:
-    return "calm air" if wind.speed == 0 else f"{wind.speed:g} m/s from {wind.from_deg:03.0f} deg"
 
 
 def predict_turning(state: tuple[float, float, float, float], turn_rate_dps: float,

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from planning.launch import on_ground
 from planning.milp.builder import INF
 from planning.milp.model import Model
 from planning.milp.reach import axis_range
@@ -93,8 +94,7 @@ def min_speed_relax(m: Model, p: int, k: int) -> tuple[bool, int | None]:
     u, v_min, n = pr.uavs[p], pr.vehicle.v_min, m.n_steps
     if v_min <= 0:
         return False, None
-    wn, we = pr.wind.velocity
-    if math.hypot(u.start[2] - wn, u.start[3] - we) < v_min and k <= pr.planner.takeoff_steps:
+    if on_ground(u, pr) and k <= pr.planner.takeoff_steps:
         return False, None  # take-off phase (6.21): slower through the air than v_min
     kind = m.arrival_kind(p)
     lands = u.lands(v_min)
