@@ -242,6 +242,17 @@ def choose_hold(pos: XY, velocity: XY, polygons: Sequence[Polygon], *, radius: f
             c = (end[0] + dx * k * radius, end[1] + dy * k * radius)
             way = LineString([*arc, (c[0] - dx * radius, c[1] - dy * radius)])
             cands.append((f"turn {deg:+d} deg", c, False, Point(c).buffer(radius).exterior.union(way)))
+    # Farther out, for a crowded field: after a turn (none, or up to about) a longer straight run.
+    for deg in (0, 45, -45, 90, -90, 135, -135, 180):
+        side, a = math.copysign(1.0, deg or 1), math.radians(abs(deg))
+        arc = _arc(pos, (hx, hy), side, turn_radius, a) if deg else [pos]
+        dx, dy = hx * math.cos(a) - side * hy * math.sin(a), hy * math.cos(a) + side * hx * math.sin(a)
+        for k in (6.0, 10.0):
+            end = arc[-1]
+            c = (end[0] + dx * k * radius, end[1] + dy * k * radius)
+            way = LineString([*arc, (c[0] - dx * radius, c[1] - dy * radius)])
+            cands.append((f"{'straight on' if not deg else f'turn {deg:+d} deg'}, {k:.0f} radii out", c,
+                          False, Point(c).buffer(radius).exterior.union(way)))
     scored = [(clearance(g), what, c, turn) for what, c, turn, g in cands]
     good = [s for s in scored if s[0] >= margin]
     if good:
@@ -262,6 +273,20 @@ def choose_hold(pos: XY, velocity: XY, polygons: Sequence[Polygon], *, radius: f
                     f"{max(best[0], 0.0):.0f} m of an obstacle")
 
 
+def turn_in_wind(velocity: XY, wind: XY, *, bank_deg: float, radius: float,
+                 gust: float = 0.0) -> tuple[float, float]:
+    """(turn radius, loiter widening), over the ground, of a bank-limited fixed-wing flying at
+    `velocity` (ground) in the steady `wind` (the air's velocity; `gust`: m/s more it may blow).
+    Round a turn its ground speed swings from airspeed - wind to airspeed + wind, and the ground
+    track is widest downwind: (airspeed + wind)^2 / (g tan bank). A loiter of `radius` asks for
+    more bank than the limit there when that radius is the larger, and the circle swells by the
+    difference; in calm air both are the present speed's turn and nothing."""
+    air = math.hypot(velocity[0] - wind[0], velocity[1] - wind[1])
+    fastest = max(air, 1.0) + math.hypot(*wind) + gust
+    turn = fastest ** 2 / (G * math.tan(math.radians(bank_deg)))
+    return turn, max(0.0, turn - radius)
+
+
 def predict_on_circle(pos: XY, velocity: XY, centre: XY, seconds: float) -> State:
     """Where a vehicle circling `centre` at its present speed will be after `seconds`."""
     rx, ry = pos[0] - centre[0], pos[1] - centre[1]
@@ -276,4 +301,4 @@ def predict_on_circle(pos: XY, velocity: XY, centre: XY, seconds: float) -> Stat
 
 
 __all__ = ["Hold", "NoPathError", "choose_hold", "detour_plan", "flown_conflict", "fly_track", "fly_towards",
-           "predict_on_circle", "time_to_entry"]
+           "predict_on_circle", "time_to_entry", "turn_in_wind"]

@@ -605,6 +605,8 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
             return MissionSet(mission=ms.mission), imap
 
         settings = dataclasses.replace(options.settings, enabled=options.replan)
+        if settings.loiter_bank_deg is None and vehicle.limits is not None and vehicle.limits.bank_deg:
+            settings = dataclasses.replace(settings, loiter_bank_deg=min(vehicle.limits.bank_deg, 80.0))
         flight = LiveFlight(
             vehicle=vehicle, plan=p, index_map=index_map, missions=missions,
             replanner=MilpReplanner(problem, uav_index, time_limit=options.replan_time_limit),
@@ -700,9 +702,12 @@ def _holds_for_plan(problem: Problem, targets: Sequence[UavTarget], ports: dict[
         if t.name not in found.airborne or t.name not in ports:
             continue
         u = found.problem.uavs[t.index]
+        limits = ports[t.name].limits
+        bank = limits.bank_deg if limits is not None and limits.bank_deg else 45.0
         hold = hold_for_plan(ports[t.name], u.start[:2], u.start[2:], polygons, radius=HOLD_RADIUS_M,
                              margin=max(problem.planner.clearance, 20.0), altitude=problem.vehicle.altitude,
-                             frame=frame, clock=time.monotonic, name=t.name)
+                             frame=frame, clock=time.monotonic, name=t.name, bank_deg=bank,
+                             wind=found.problem.wind.velocity)
         circles[t.index] = hold.centre
         if say is not None:
             say(f"{t.name}: flying; put on a {HOLD_RADIUS_M:.0f} m loiter at ({hold.centre[0]:.0f}, "

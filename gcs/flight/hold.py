@@ -8,28 +8,41 @@ from typing import TYPE_CHECKING
 
 from gcs.contacts import Contact
 from gcs.errors import GcsError
-from gcs.fallback import G, Hold, choose_hold
+from gcs.fallback import Hold, choose_hold, turn_in_wind
 from gcs.flight.contact_regions import true_squares
-from gcs.flight.ports import KEPT
-from gcs.flight.prediction import lead, start_state
+from gcs.flight.ports import KEPT, State
+from gcs.flight.prediction import command_s, start_state
 
 if TYPE_CHECKING:
     from gcs.flight.live import LiveFlight
 
-def command_hold(f: LiveFlight, c: Contact, why: str) -> None:
-    """Command the hold for contact `c` (in the way because `why`) and log and say it."""
+def pick_hold(f: LiveFlight, at: State | None = None) -> Hold:
+    """The hold the vehicle would fly from `at` (default: where it is once a hold command is
+    through), clear of the known obstacles and the active contacts' true squares by the margin
+    and by what the wind swells its loiter (gcs.fallback.turn_in_wind). Pure: nothing is sent."""
     assert f.pose is not None
+    if at is None:
+        # It flies on along its path while the command goes out: hold from that moment.
+        at = start_state(f, lead_s=command_s(f) * f._clock_rate(), capped=False)
     active = f.tracker.active(f.vehicle_now())
     polys = [*f.known_polygons, *true_squares(active, f.settings)]
-    speed = max(math.hypot(*f.velocity), 1.0)
-    pos = (f.pose.x, f.pose.y)
-    if f.holding is None:
-        # It flies on along its path while the command goes out: hold from a moment ahead.
-        ahead = start_state(f, lead_s=min(lead(f), 0.5 * f._clock_rate()))
-        pos = (ahead[0], ahead[1])
-    turn_radius = speed ** 2 / (G * math.tan(math.radians(f.settings.max_bank_deg)))
-    hold = choose_hold(pos, f.velocity, polys, radius=f.settings.loiter_radius,
-                       margin=f.settings.margin, turn_radius=turn_radius, ccw=f.settings.loiter_ccw)
+    wind = f.wind.plan_wind
+    gust = max(0.0, math.hypot(*f.wind.estimate) - math.hypot(*wind)) if f.wind.estimate else 0.0
+    velocity = (at[2], at[3]) if math.hypot(at[2], at[3]) > 0.5 else f.velocity
+    bank = f.settings.loiter_bank_deg or f.settings.max_bank_deg
+    turn_radius, widening = turn_in_wind(velocity, wind, bank_deg=bank, radius=f.settings.loiter_radius,
+                                         gust=gust)
+    return choose_hold((at[0], at[1]), velocity, polys, radius=f.settings.loiter_radius,
+                       margin=f.settings.margin + widening, turn_radius=turn_radius,
+                       ccw=f.settings.loiter_ccw)
+
+
+def command_hold(f: LiveFlight, c: Contact, why: str, hold: Hold | None = None) -> None:
+    """Command the hold for contact `c` (in the way because `why`; `hold`: as picked, else picked
+    now) and log and say it."""
+    assert f.pose is not None
+    hold = hold if hold is not None else pick_hold(f, None if f.holding is None else
+                                                   (f.pose.x, f.pose.y, *f.velocity))
     lat, lon = f.to_global(*hold.centre) if f.to_global else (math.nan, math.nan)
     try:
         f.vehicle.hold(hold, lat, lon, f.plan.altitude, f.settings.loiter_radius)

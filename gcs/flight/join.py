@@ -14,7 +14,7 @@ import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from gcs.fallback import G, Hold, choose_hold
+from gcs.fallback import Hold, choose_hold, turn_in_wind
 from gcs.flight.ports import FlightError
 
 JOIN_TOLERANCE_M = 25.0  # from the plan's start, at the least
@@ -81,13 +81,15 @@ HOLD_TIMEOUT_S = 90.0  # wall s
 def hold_for_plan(port: Any, here: tuple[float, float], velocity: tuple[float, float],
                   polygons: Sequence[Sequence[tuple[float, float]]], *, radius: float, margin: float,
                   altitude: float, frame: Any, clock: Callable[[], float], name: str,
-                  timeout_s: float = HOLD_TIMEOUT_S) -> Hold:
-    """Put a flying vehicle on a loiter circle clear of `polygons` (gcs.fallback.choose_hold) and
-    wait until it flies it: from a known circle the plan's start is one it comes by every lap.
-    FlightError, before any mission is sent, when no clear circle is near or it does not settle."""
-    speed = max(math.hypot(*velocity), 1.0)
-    turn_radius = speed ** 2 / (G * math.tan(math.radians(45.0)))
-    hold = choose_hold(here, velocity, polygons, radius=radius, margin=margin, turn_radius=turn_radius)
+                  timeout_s: float = HOLD_TIMEOUT_S, bank_deg: float = 45.0,
+                  wind: tuple[float, float] = (0.0, 0.0)) -> Hold:
+    """Put a flying vehicle on a loiter circle clear of `polygons` (gcs.fallback.choose_hold; its
+    turns at `bank_deg` in `wind`, the air's velocity) and wait until it flies it: from a known
+    circle the plan's start is one it comes by every lap. FlightError, before any mission is sent,
+    when no clear circle is near or it does not settle."""
+    turn_radius, widening = turn_in_wind(velocity, wind, bank_deg=bank_deg, radius=radius)
+    hold = choose_hold(here, velocity, polygons, radius=radius, margin=margin + widening,
+                       turn_radius=turn_radius)
     if hold.kind != "loiter" or not hold.clear:
         raise FlightError(f"{name} is flying, and no loiter near it is clear of the obstacles to start the "
                           f"plan from ({hold.why}); nothing was uploaded. Fly it clear of them and try "

@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING, Any
 from gcs.contacts import Contact
 from gcs.errors import GcsError
 from gcs.flight.contact_regions import avoid_square, true_squares
-from gcs.flight.hold import command_hold
+from gcs.flight.hold import command_hold, pick_hold
 from gcs.flight.ports import KEPT, Polygon, ReplanFailed, Replanner, State
-from gcs.flight.prediction import flown_entry, lead, start_state, time_to_conflict
+from gcs.flight.prediction import command_s, flown_entry, lead, start_state, time_to_conflict
 from gcs.flight.progress import passed_waypoints
 from gcs.inflight import keep_flown_prefix
 from planning.plan import Plan
@@ -107,6 +107,16 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
             # whole time, the upload and the commands; a plan ready sooner waits there for it.
             ahead = (limit + f.expected_upload_s + command_s(f)) * rate
             start, commit_at = start_state(f, lead_s=ahead), f.vehicle_now() + ahead
+        if not resume and f.holding is None and f.climb_out_end() is None:
+            why = _late(f, active, limit)
+            if why is not None:
+                escape = pick_hold(f)
+                if escape.clear:
+                    command_hold(f, c, why, hold=escape)
+                    return record(f, c, where, "escaped", t0, 0.0,
+                                  f"turned away first: {why}; re-planned from the hold", rung="escape")
+                f.log.write("fallback", uav=f.vehicle.name, id=c.id, rung="escape", status="unclear",
+                            reason=f"{why}, but no clear hold is left now either ({escape.why}): planning on")
         avoid = [*f.known_polygons, *(avoid_square(k, start, f.settings, rung.margin) for k in active)]
         rec = try_rung(f, rung, c, where, t0, start, avoid, truth, limit, resume, commit_at)
         if rec.status == "verified":
@@ -128,6 +138,23 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
         return rec
     command_hold(f, c, f"no re-plan was verified ({rec.status}: {rec.message})")
     return rec
+
+
+def _late(f: LiveFlight, active: Sequence[Contact], limit: float) -> str | None:
+    """Why a rung given `limit` wall seconds could leave the vehicle with no way out, or None: the
+    vehicle flies on for the rung, its upload and commands (thesis 4.2); if it could then be close
+    enough to the contact to need a hold, that hold must still be clear from where it will be.
+    Otherwise it turns away now, and plans from the hold while it circles (never late)."""
+    rate = f._clock_rate()
+    spend = (limit + f.settings.overrun_s + f.expected_upload_s + command_s(f)) * rate
+    ttc = time_to_conflict(f, active)
+    if ttc - spend > f.settings.retry_after_s + f.settings.reserve_s + lead(f) + f.settings.budget_s * rate:
+        return None  # time for this rung and another try before any hold is needed
+    later = pick_hold(f, start_state(f, lead_s=spend, capped=False))
+    if later.clear:
+        return None
+    return (f"it is {max(ttc, 0.0):.1f} s ahead, and after the {spend:.1f} s a re-plan may take (vehicle "
+            "time) no clear hold would be left")
 
 
 def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], t0: float, start: State,
@@ -219,11 +246,6 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
         # seconds, is the best guess for the next one.
         f._lead_s = (ready_s + took) * f._clock_rate()
     return rec
-
-
-def command_s(f: LiveFlight) -> float:
-    """Wall seconds the commands that make a new mission flown are expected to take."""
-    return f.settings.command_s if f.expected_command_s is None else f.expected_command_s
 
 
 def _wait_until(f: LiveFlight, vehicle_s: float) -> None:

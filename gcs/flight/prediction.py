@@ -26,12 +26,19 @@ def lead(f: LiveFlight) -> float:
     return min(f._lead_s if f._lead_s is not None else guess, f.settings.max_lead_s)
 
 
-def start_state(f: LiveFlight, lead_s: float | None = None) -> State:
+def command_s(f: LiveFlight) -> float:
+    """Wall seconds the commands that change what the vehicle flies (set-current and a mode, or a
+    hold) are expected to take: as measured, else the settings' guess."""
+    return f.settings.command_s if f.expected_command_s is None else f.expected_command_s
+
+
+def start_state(f: LiveFlight, lead_s: float | None = None, *, capped: bool = True) -> State:
     """Where the vehicle will be after the expected latency (vehicle seconds): flying its path
     (or its hold circle) from its present position, heading and speed, as a fixed-wing does --
     turning towards its next item no faster than its bank limit allows. So a vehicle heading
     away from the path (just after take-off, or swinging wide of a corner) is predicted where it
-    really goes, not on the path."""
+    really goes, not on the path. `capped`: no further ahead than the settings' max_lead_s (a
+    start to plan from); uncapped, where a way out must be judged however late it comes."""
     assert f.pose is not None
     climbing = f.climb_out_end()
     if climbing is not None and f.holding is None:
@@ -49,7 +56,7 @@ def start_state(f: LiveFlight, lead_s: float | None = None) -> State:
                                max_bank_deg=f.settings.max_bank_deg)
         # On its circle the vehicle's way is known however far ahead: no cap.
         return predict_on_circle((f.pose.x, f.pose.y), f.velocity, centre, ahead + stale)
-    ahead = min(ahead + stale, f.settings.max_lead_s)
+    ahead = min(ahead + stale, f.settings.max_lead_s) if capped else ahead + stale
     samples = f.plan.uavs[f.uav_index].samples
     seq = f._first_item_ahead()
     k = f.index_map.get(seq, len(samples) - 1)

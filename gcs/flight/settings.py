@@ -21,10 +21,14 @@ class ReplanSettings:
     # and for the whole ladder.
     hold_plan_s: float = 2.0
     hold_budget_s: float = 6.0
+    overrun_s: float = 0.1  # wall s a rung may run past its time limit (model build, checks, conversion)
     command_s: float = 0.3  # wall s set-current and a mode change are expected to take (then: measured)
     reserve_s: float = 1.5  # vehicle seconds before entering a contact by which a hold must be flown
     loiter_radius: float = 60.0  # m, the autopilot's loiter radius (ArduPlane WP_LOITER_RAD)
     max_bank_deg: float = 45.0  # the autopilot's bank limit (ArduPlane ROLL_LIMIT_DEG): hold turns
+    # The bank a loiter may use (the autopilot's roll limit, as it reports it; None: max_bank_deg):
+    # downwind a circle needs more of it, and swells where it has not enough.
+    loiter_bank_deg: float | None = None
     loiter_ccw: bool = False  # the autopilot can be told to loiter counter-clockwise
     max_resumes: int = 8  # failed re-plans from a hold before the flight is left holding
     clock_rate: float | None = None  # vehicle s per wall s if known (1: a real vehicle); else measured

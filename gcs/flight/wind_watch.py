@@ -18,13 +18,18 @@ SETTLE_S = 10.0  # vehicle seconds a difference must last
 
 @dataclass
 class WindWatch:
+    """The plan's wind against the vehicle's estimate (kept too: holds are sized by the stronger)."""
+
     plan_wind: tuple[float, float]  # (north, east) m/s the air moves, as planned
     since: float | None = None  # vehicle time the estimate started to differ
     said: bool = False
+    estimate: tuple[float, float] | None = None  # the vehicle's last estimate in flight, (north, east) m/s
 
     def feed(self, vehicle_time_s: float, speed: float, from_deg: float, flying: bool) -> str | None:
         """One estimate; the sentence to say, the first time a difference has lasted SETTLE_S."""
         estimate = Wind(speed=speed, from_deg=from_deg % 360.0).velocity
+        if flying:
+            self.estimate = estimate
         if not flying or math.dist(estimate, self.plan_wind) <= WIND_DISAGREES_MS:
             self.since = None
             return None

@@ -12,6 +12,7 @@ from gcs.fallback import (
     fly_towards,
     predict_on_circle,
     time_to_entry,
+    turn_in_wind,
 )
 from planning.plan import Home
 
@@ -72,3 +73,16 @@ def test_predictions_on_a_circle_and_towards_targets():
     assert (x, y) == pytest.approx((60 * math.sin(1.0), 60 - 60 * math.cos(1.0)))
     assert math.hypot(vx, vy) == pytest.approx(20.0)
     assert fly_towards((0.0, 0.0), (10.0, 0.0), [(100.0, 0.0)], 2.0) == pytest.approx((20.0, 0.0, 10.0, 0.0))
+
+
+def test_a_turn_in_wind_is_widest_downwind_and_swells_a_tight_loiter():
+    # Calm: the present speed's turn, and a 60-m loiter needs no more than a 45-deg bank at 20 m/s.
+    turn, widening = turn_in_wind((20.0, 0.0), (0.0, 0.0), bank_deg=45.0, radius=60.0)
+    assert turn == pytest.approx(20.0 ** 2 / 9.81) and widening == 0.0
+    # 22 m/s of airspeed in 8 m/s of wind, flying upwind (14 m/s over the ground): downwind it
+    # makes 30 m/s over the ground, a 91.7-m turn at 45 deg, so a 60-m loiter swells by 31.7 m.
+    turn, widening = turn_in_wind((14.0, 0.0), (-8.0, 0.0), bank_deg=45.0, radius=60.0)
+    assert turn == pytest.approx(30.0 ** 2 / 9.81) and widening == pytest.approx(turn - 60.0)
+    # The vehicle's own estimate may be stronger than the plan's wind: sized by that too.
+    assert turn_in_wind((14.0, 0.0), (-8.0, 0.0), bank_deg=45.0, radius=60.0, gust=2.0)[0] == \
+        pytest.approx(32.0 ** 2 / 9.81)

@@ -10,7 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from gcs.contacts import Contact, ContactTracker, Policy, square
 from gcs.errors import GcsError
 from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings, Rung, follow
-from gcs.flight.prediction import start_state
+from gcs.flight.prediction import lead, start_state
 from missions.items import MissionSet, RawItem
 from planning.plan import Home, Plan, Sample, UavPath, Visit
 from planning.safety import check_plan
@@ -243,19 +243,17 @@ def test_unsafe_replan_is_never_uploaded():
 
 def test_lead_follows_the_simulator_speedup_from_boot_time_and_is_capped():
     flight, _, planner, clock = make()
-    flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=50.0, margin=10.0, lead_s=0.3,
+    flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=20.0, margin=10.0, lead_s=0.3,
                                      max_lead_s=4.0)
     flight.handle(position(0.0, 60.0, t_ms=0))
     clock.t += 1.0
     flight.handle(position(0.0, 70.0, t_ms=10_000))  # 10 vehicle seconds per wall second
-    flight.handle(radar(0.0, 200.0))
+    flight.handle(radar(0.0, 250.0))  # 15 vehicle s ahead: time for a re-plan
     # 0.3 wall s expected = 3 vehicle s at 10 m/s along the path it flies.
     assert planner.calls[0][0] == pytest.approx((0.0, 100.0, 0.0, 10.0), abs=0.2)
     # That re-plan took 0.5 wall s = 5 vehicle s: the next one is capped at 4.
-    flight.handle(radar(-150.0, 140.0, oid=2))
-    flight.handle(position(70.0, 110.0, vx=0.0, vy=10.0, t_ms=11_000))
-    flight.handle(radar(70.0, 200.0, oid=3))
-    assert planner.calls[-1][0][1] == pytest.approx(150.0, abs=0.5)
+    assert flight.replans[-1].status == "verified"
+    assert lead(flight) == pytest.approx(4.0)
 
 
 def test_the_predicted_start_follows_a_turning_path():
@@ -576,19 +574,50 @@ def test_a_fallback_rung_plans_from_where_the_vehicle_is_once_the_rungs_before_i
     assert detour.calls[0][0][1] - planner.calls[0][0][1] == pytest.approx(2.0, abs=0.1)
 
 
-def test_the_planning_deadline_leaves_room_for_the_upload():
-    # 6.25 s from the contact's margin at 20 m/s, 1.5 s of it reserved: 4.75 s to plan and upload.
-    # A 4.6-s upload leaves no time for a second rung, which is skipped for the hold.
-    detour = Planner(Clock())
-    flight, vehicle, _, _ = make(planner_fail=ReplanFailed("no_solution", "no plan in 0.4 s"),
-                                 fallbacks=[Rung(name="milp_full_bank", planner=detour)])
+def test_a_contact_closer_than_a_replan_takes_is_turned_away_from_first(tmp_path):
+    # 6.25 s from the contact's margin at 20 m/s; the MILP may take 2.5 s and the upload 4.6 s: after
+    # them the vehicle would be in the contact, with no way out. It holds first, without planning.
+    flight, vehicle, planner, _ = make(log=tmp_path / "f.jsonl")
     flight.settings = dataclasses.replace(flight.settings, budget_s=5.0)
     flight.expected_upload_s = 4.6
     flight.handle(position(0.0, 20.0, vy=20.0))
     flight.handle(current(2))
     rec = flight.handle(radar(0.0, 200.0))
-    assert detour.calls == [] and rec.rung == "milp"
-    assert len(vehicle.holds) == 1
+    assert planner.calls == [] and rec.status == "escaped" and rec.rung == "escape"
+    assert len(vehicle.holds) == 1 and vehicle.holds[0][0].clear and vehicle.uploads == []
+    assert "no clear hold would be left" in rec.message
+    held = [json.loads(line) for line in (tmp_path / "f.jsonl").read_text().splitlines()]
+    assert [e["status"] for e in held if e["type"] == "hold"] == ["commanded"]
+    # From the hold it plans as usual, with all the time a circling vehicle gives.
+    flight.handle(position(-40.0, 110.0, vx=-15, vy=5, t_ms=2500))
+    assert len(planner.calls) == 1 and flight.replans[-1].status == "verified" and flight.replans[-1].resume
+
+
+def test_a_contact_far_enough_for_the_ladder_is_planned_round_without_a_hold():
+    flight, vehicle, planner, _ = make()
+    flight.settings = dataclasses.replace(flight.settings, budget_s=5.0)
+    flight.expected_upload_s = 0.3
+    flight.handle(position(0.0, 20.0, vy=20.0))
+    flight.handle(current(2))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert len(planner.calls) == 1 and rec.status == "verified" and vehicle.holds == []
+
+
+def test_a_rung_that_would_end_too_late_is_not_tried_the_vehicle_turns_away():
+    # The MILP fails after its 0.2 s; the second rung would take 2.5 s more and the upload 2 s,
+    # after which no hold would be clear: the vehicle holds instead of trying it.
+    second = Planner(Clock())
+    flight, vehicle, planner, _ = make(planner_fail=ReplanFailed("no_solution", "no plan in 0.4 s"),
+                                       fallbacks=[Rung(name="milp_full_bank", planner=second,
+                                                        time_cap_s=2.5)])
+    flight.settings = dataclasses.replace(flight.settings, budget_s=5.0)
+    flight.replanner.time_limit = 0.2
+    flight.expected_upload_s = 2.0
+    flight.handle(position(0.0, 0.0, vy=20.0))
+    flight.handle(current(1))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert len(planner.calls) == 1 and second.calls == []
+    assert rec.status == "escaped" and len(vehicle.holds) == 1 and vehicle.holds[0][0].clear
 
 
 class DriftingVehicle(FakeVehicle):
