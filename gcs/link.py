@@ -106,6 +106,9 @@ class Link:
         self.clock = clock
         self.vehicle: Vehicle | None = None
         self.rejected_signatures = 0
+        # Shown every message recv returns, when set: a caller busy with one exchange (an upload)
+        # keeps what else the vehicle said meanwhile rather than dropping it.
+        self.observer: Callable[[Any], None] | None = None
         self.sent_frames = 0
         self._last_heartbeat_sent = -1e9
         self.signed = signing_key is not None
@@ -149,6 +152,8 @@ class Link:
             self._heartbeat_if_due()
             msg = self._poll()
             if msg is not None:
+                if self.observer is not None:
+                    self.observer(msg)
                 return msg
             left = end - self.clock()
             if left <= 0:

@@ -122,7 +122,9 @@ class LiveFlight:
         kind = msg.get_type()
         now = self.clock()
         if kind == "GLOBAL_POSITION_INT":
-            self._on_position(msg, now)
+            # (a fix the link kept during an upload is as old as when it was read)
+            kept = getattr(self.vehicle, "received_at", None)
+            self._on_position(msg, now if kept is None else kept)
             if progress.loitering_at_end(self.plan, self.uav_index, self.missions, self.index_map,
                                          self.current_seq, self.pose):
                 self._finish(f"loitering at item {self.current_seq}, the plan's last")
@@ -312,11 +314,13 @@ class LiveFlight:
             self._draining = False
 
     def climb_out_end(self) -> tuple[int, State] | None:
-        """While the vehicle flies the first plan's take-off: its item's seq, and the state where
-        the climb-out ends (planning/launch.py). A plane holds its take-off course until then, so a
-        re-plan starts there and keeps the take-off."""
-        item = next((i for i in self.missions.mission if i.seq == self.current_seq), None)
-        if item is None or item.command != MAV_CMD_NAV_TAKEOFF:
+        """While the vehicle flies the first plan's take-off, or is still to: its item's seq, and
+        the state where the climb-out ends (planning/launch.py). A plane holds its take-off course
+        until then, so a re-plan starts there and keeps the take-off."""
+        # Still to come counts too: on its take-off roll ArduPlane may report the item before it
+        # (or none) as current, and a contact seen from the runway must not be planned from there.
+        item = next((i for i in self.missions.mission if i.command == MAV_CMD_NAV_TAKEOFF), None)
+        if item is None or self.current_seq > item.seq:
             return None
         first = self.plans[0]
         name = first.uavs[self.uav_index].name
