@@ -106,18 +106,20 @@ def detour_plan(start: State, goal: XY, polygons: Sequence[Polygon], *, dt: floa
 
 
 def fly_track(pos: XY, velocity: XY, targets: Sequence[XY], seconds: float, *, max_bank_deg: float = 45.0,
-              accept_m: float = 10.0, step_s: float = 0.1, stop_at_last: bool = False) -> list[State]:
-    """A fixed-wing's states every `step_s` for `seconds`, steering at constant speed towards each
-    target in turn (the next once within `accept_m` or past the line through it across the leg),
-    turning at most at the rate its bank limit gives; straight on after the last (or stopping
-    there). A stand-in for an autopilot's waypoint guidance, to predict where it really flies."""
+              accept_m: float = 10.0, step_s: float = 0.1, stop_at_last: bool = False,
+              wind: XY = (0.0, 0.0)) -> list[State]:
+    """A fixed-wing's states every `step_s` for `seconds`, steering its course over the ground
+    towards each target in turn (the next once within `accept_m` or past the line through it across
+    the leg), turning at most at the rate its bank limit gives at its airspeed, and drifting with
+    the `wind` (the air's velocity); straight on after the last (or stopping there). A stand-in for
+    an autopilot's waypoint guidance, to predict where it really flies."""
     x, y = pos
-    vx, vy = velocity
-    speed = math.hypot(vx, vy)
-    out: list[State] = [(x, y, vx, vy)]
-    if speed < 0.5:
+    wx, wy = wind
+    speed = math.hypot(velocity[0] - wx, velocity[1] - wy)  # airspeed: the turn rate's
+    out: list[State] = [(x, y, velocity[0], velocity[1])]
+    if math.hypot(*velocity) < 0.5 or speed < 0.5:
         return out
-    heading = math.atan2(vy, vx)
+    heading = math.atan2(velocity[1] - wy, velocity[0] - wx)
     rate = G * math.tan(math.radians(max_bank_deg)) / speed
     i, t = 0, 0.0
     prev = pos
@@ -134,30 +136,32 @@ def fly_track(pos: XY, velocity: XY, targets: Sequence[XY], seconds: float, *, m
         if i >= len(targets) and stop_at_last:
             break
         if i < len(targets):
+            course = math.atan2(speed * math.sin(heading) + wy, speed * math.cos(heading) + wx)
             want = math.atan2(targets[i][1] - y, targets[i][0] - x)
-            err = (want - heading + math.pi) % (2 * math.pi) - math.pi
+            err = (want - course + math.pi) % (2 * math.pi) - math.pi
             heading += max(-rate * h, min(rate * h, err))
-        x += speed * math.cos(heading) * h
-        y += speed * math.sin(heading) * h
+        vx, vy = speed * math.cos(heading) + wx, speed * math.sin(heading) + wy
+        x += vx * h
+        y += vy * h
         t += h
-        out.append((x, y, speed * math.cos(heading), speed * math.sin(heading)))
+        out.append((x, y, vx, vy))
     return out
 
 
 def fly_towards(pos: XY, velocity: XY, targets: Sequence[XY], seconds: float, *, max_bank_deg: float = 45.0,
-                accept_m: float = 10.0, step_s: float = 0.1) -> State:
+                accept_m: float = 10.0, step_s: float = 0.1, wind: XY = (0.0, 0.0)) -> State:
     """The last state of `fly_track`."""
     return fly_track(pos, velocity, targets, seconds, max_bank_deg=max_bank_deg, accept_m=accept_m,
-                     step_s=step_s)[-1]
+                     step_s=step_s, wind=wind)[-1]
 
 
 def flown_conflict(start: State, targets: Sequence[XY], polygons: Sequence[Polygon], *, seconds: float,
-                   max_bank_deg: float = 45.0, accept_m: float = 10.0) -> XY | None:
+                   max_bank_deg: float = 45.0, accept_m: float = 10.0, wind: XY = (0.0, 0.0)) -> XY | None:
     """Where a fixed-wing flying the items `targets` from `start` would first enter one of
     `polygons`, or None: the plan's samples may be clear while the turns the autopilot really
     flies between its items are not."""
     track = fly_track(start[:2], start[2:], targets, seconds, max_bank_deg=max_bank_deg, accept_m=accept_m,
-                      stop_at_last=True)
+                      stop_at_last=True, wind=wind)
     if len(track) < 2:
         return None
     line = LineString([(s[0], s[1]) for s in track])

@@ -33,7 +33,7 @@ def pick_hold(f: LiveFlight, at: State | None = None) -> Hold:
     turn_radius, widening = turn_in_wind(velocity, wind, bank_deg=bank, radius=f.settings.loiter_radius,
                                          gust=gust)
     return choose_hold((at[0], at[1]), velocity, polys, radius=f.settings.loiter_radius,
-                       margin=f.settings.margin + widening, turn_radius=turn_radius,
+                       margin=f.settings.margin + f.settings.hold_extra_m + widening, turn_radius=turn_radius,
                        ccw=f.settings.loiter_ccw)
 
 

@@ -192,8 +192,9 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     climbing = f.climb_out_end()
     if f.in_place or climbing is not None:
         # (on PX4 only the take-off being flown is kept: the route after it is the new plan's)
-        missions, index_map = keep_flown_prefix(f.missions, f.current_seq, missions, index_map,
-                                                home=f.in_place)
+        # (a take-off not begun yet is kept too: the new route starts where its climb-out ends)
+        kept = max(f.current_seq, climbing[0]) if climbing is not None else f.current_seq
+        missions, index_map = keep_flown_prefix(f.missions, kept, missions, index_map, home=f.in_place)
     try:
         upload_s = f.vehicle.upload(missions, backup=f.missions)
     except GcsError as exc:
@@ -212,7 +213,10 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     ready_s = f.clock() - t0  # planned and uploaded: what the next re-plan's lead is judged by
     if commit_at is not None:
         _wait_until(f, commit_at - command_s(f) * f._clock_rate())
-    late = _entered_from_now(f, plan, index_map, start, truth, flown_from)
+    # Judged against what is known now: contacts that arrived while it planned, uploaded and waited
+    # were remembered but not planned round, and once seen they cause no re-plan of their own.
+    now_truth = [*f.known_polygons, *true_squares(f.tracker.active(f.vehicle_now()), f.settings)]
+    late = _entered_from_now(f, plan, index_map, start, now_truth, flown_from)
     if late is not None:
         # Planning and upload took longer than predicted: from where the vehicle really is now its
         # turn onto the new route would cut into an obstacle. It holds instead (the new mission

@@ -53,7 +53,7 @@ def start_state(f: LiveFlight, lead_s: float | None = None, *, capped: bool = Tr
             # wide (predicted so, a start could land inside an obstacle the vehicle flies past).
             seconds = min(ahead + stale, f.settings.max_lead_s)
             return fly_towards((f.pose.x, f.pose.y), f.velocity, [centre], seconds,
-                               max_bank_deg=f.settings.max_bank_deg)
+                               max_bank_deg=f.settings.max_bank_deg, wind=f.wind.plan_wind)
         # On its circle the vehicle's way is known however far ahead: no cap.
         return predict_on_circle((f.pose.x, f.pose.y), f.velocity, centre, ahead + stale)
     ahead = min(ahead + stale, f.settings.max_lead_s) if capped else ahead + stale
@@ -64,7 +64,8 @@ def start_state(f: LiveFlight, lead_s: float | None = None, *, capped: bool = Tr
     item = next((i for i in f.missions.mission if i.seq == f.current_seq), None)
     if item is not None and item.command == MAV_CMD_NAV_TAKEOFF:
         targets = []  # a take-off climbs straight ahead until its altitude, turning for nothing
-    return fly_towards((f.pose.x, f.pose.y), f.velocity, targets, ahead, max_bank_deg=f.settings.max_bank_deg)
+    return fly_towards((f.pose.x, f.pose.y), f.velocity, targets, ahead, max_bank_deg=f.settings.max_bank_deg,
+                       wind=f.wind.plan_wind)
 
 
 def time_to_conflict(f: LiveFlight, active: Sequence[Contact]) -> float:
@@ -81,8 +82,9 @@ def time_to_conflict(f: LiveFlight, active: Sequence[Contact]) -> float:
 def flown_entry(f: LiveFlight, plan: Plan, index_map: Mapping[int, int], start: State,
                 truth: Sequence[Polygon]) -> tuple[float, float] | None:
     """Where the vehicle would enter an obstacle flying the new mission's items as a
-    fixed-wing does (`gcs.fallback.fly_track`) from the predicted start at its real speed; the
-    plan's own samples are checked by `safety`, this checks the turns between its items."""
+    fixed-wing does (`gcs.fallback.fly_track`: bank-limited, drifting in the plan's wind) from the
+    predicted start at its real speed; the plan's own samples are checked by `safety`, this checks
+    the turns between its items."""
     samples = plan.uavs[0].samples
     seq0 = f._first_item_ahead(plan, index_map, (start[0], start[1]))
     targets = [(samples[index_map[q]].x, samples[index_map[q]].y) for q in sorted(index_map) if q >= seq0]
@@ -90,4 +92,5 @@ def flown_entry(f: LiveFlight, plan: Plan, index_map: Mapping[int, int], start: 
     scale = speed / max(math.hypot(start[2], start[3]), 0.1)
     fly_from = (start[0], start[1], start[2] * scale, start[3] * scale)
     seconds = 1.5 * (samples[-1].t - samples[0].t) + 10.0
-    return flown_conflict(fly_from, targets, truth, seconds=seconds, max_bank_deg=f.settings.max_bank_deg)
+    return flown_conflict(fly_from, targets, truth, seconds=seconds, max_bank_deg=f.settings.max_bank_deg,
+                          wind=f.wind.plan_wind)

@@ -24,6 +24,9 @@ class ReplanSettings:
     overrun_s: float = 0.1  # wall s a rung may run past its time limit (model build, checks, conversion)
     command_s: float = 0.3  # wall s set-current and a mode change are expected to take (then: measured)
     reserve_s: float = 1.5  # vehicle seconds before entering a contact by which a hold must be flown
+    # m more a hold circle keeps clear (beyond the margin): a loiter is joined with an overshoot
+    # (the simulator's swung 10 m out of a tangent entry; ArduPlane settles within 15 m)
+    hold_extra_m: float = 10.0
     loiter_radius: float = 60.0  # m, the autopilot's loiter radius (ArduPlane WP_LOITER_RAD)
     max_bank_deg: float = 45.0  # the autopilot's bank limit (ArduPlane ROLL_LIMIT_DEG): hold turns
     # The bank a loiter may use (the autopilot's roll limit, as it reports it; None: max_bank_deg):
