@@ -252,7 +252,7 @@ def run(case: Case) -> Result:
     res.plan_s = time.perf_counter() - t0
     problem, search = spec.problem, spec.search
     res.planner = str(plan.extra.get("planner_used", "?"))
-    if plan.status not in ("optimal", "feasible"):
+    if not plan.status.usable:
         res.outcome, res.detail = "infeasible", f"status {plan.status}"
         return res
     problems = []

@@ -28,7 +28,7 @@ from shapely.geometry import Point, Polygon
 
 from gcs.arduplane_sitl import arduplane_sitl, find_binary
 from gcs.contacts import Contact
-from gcs.flight import EventLog, LiveFlight, ReplanSettings
+from gcs.flight import EventLog, LiveFlight, ReplanSettings, ReplanStatus
 from gcs.pipeline import FlightResult, FlyOptions, fly, load
 from gcs.transfer.base import TransferConfig
 from planning.plot import Contact as PlotContact
@@ -214,7 +214,7 @@ def summary(d: DemoResult) -> str:
         f"Flew the thesis figure 4.10 case on {d.vehicle} ({done}, {d.flight.wall_s:.1f} s wall).",
         f"A-priori plan: {f.plans[0].status}, solved in {f.plans[0].solve_time_s:.2f} s.",
         f"Radar contacts: {len(f.contacts)}; re-plans: {len(f.replans)} "
-        f"({sum(r.status == 'verified' for r in f.replans)} verified on the vehicle).",
+        f"({sum(r.status == ReplanStatus.VERIFIED for r in f.replans)} verified on the vehicle).",
     ]
     for r in f.replans:
         lines.append(f"  contact {r.contact.id} at ({r.contact.x:.0f}, {r.contact.y:.0f}) seen from "

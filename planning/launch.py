@@ -262,7 +262,7 @@ def plan_with_launch(problem: Problem, solver: Callable[[Problem], Plan],
             altitude = options[i][min(attempt, len(options[i]) - 1)]
             launches[uavs[i].name], uavs[i] = make_launch(problem, uavs[i], h, altitude, model)
         plan = solver(dataclasses.replace(problem, uavs=tuple(uavs)))
-        if plan.status in ("optimal", "feasible") and plan.uavs:
+        if plan.status.usable and plan.uavs:
             break
     assert plan is not None
     extra = dict(plan.extra)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import asdict, dataclass, field
+from enum import StrEnum
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -64,9 +65,24 @@ class Home:
     heading: float | None = None  # degrees true a vehicle on the ground here takes off along
 
 
+class PlanStatus(StrEnum):
+    """How a planner ended. A str: a plan's JSON keeps the value, and it compares with the text."""
+
+    OPTIMAL = "optimal"  # proven within the gap asked for
+    FEASIBLE = "feasible"  # a plan, not proven optimal (a time limit, a heuristic)
+    INFEASIBLE = "infeasible"  # proven: no plan exists for this model
+    NO_SOLUTION = "no_solution"  # none found in the time given; one may exist
+    ERROR = "error"  # the solver failed
+
+    @property
+    def usable(self) -> bool:
+        """A plan that may be flown (once checked)."""
+        return self in (PlanStatus.OPTIMAL, PlanStatus.FEASIBLE)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Plan:
-    status: str  # "optimal" | "feasible" | "infeasible" | "no_solution" | ...
+    status: PlanStatus  # a plain string is taken as its PlanStatus
     objective: float | None
     bound: float | None
     mip_gap: float | None
@@ -84,6 +100,9 @@ class Plan:
     wind: tuple[float, float] = (0.0, 0.0)  # (north, east) m/s the air moves: samples are over the ground
     # Planner-specific results (search coverage, pattern name, reasons, ...), JSON-serialisable.
     extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", PlanStatus(self.status))
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

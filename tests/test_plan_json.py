@@ -4,7 +4,7 @@ import re
 import pytest
 
 import planning.plan as plan_module
-from planning.plan import Home, Plan, PlannedObstacle, Sample, UavPath, Visit
+from planning.plan import Home, Plan, PlannedObstacle, PlanStatus, Sample, UavPath, Visit
 from planning.problem import Bounds
 
 
@@ -64,3 +64,14 @@ def test_a_bad_scenario_field_in_plan_json_is_refused_naming_it(field, value, me
     d[field] = value
     with pytest.raises(ValueError, match=re.escape(message)):
         Plan.from_dict(d)
+
+
+def test_a_plans_status_is_a_plan_status_kept_in_json_as_its_word():
+    plan = _plan()
+    assert plan.status is PlanStatus.OPTIMAL and plan.status.usable
+    assert json.loads(plan.to_json())["status"] == "optimal"
+    assert Plan.from_json(plan.to_json()).status is PlanStatus.OPTIMAL
+    assert not PlanStatus("no_solution").usable and not PlanStatus.INFEASIBLE.usable
+    assert PlanStatus.FEASIBLE.usable
+    with pytest.raises(ValueError, match="bogus"):
+        _plan().__class__(**{**_plan().__dict__, "status": "bogus"})

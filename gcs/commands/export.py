@@ -228,7 +228,7 @@ def _load(args: argparse.Namespace) -> Plan:
 
 
 def _check_plan(plan: Plan, allow_unsafe: bool) -> None:
-    if plan.status not in ("optimal", "feasible"):
+    if not plan.status.usable:
         reason = plan.extra.get("infeasible_reason")
         raise GcsError(f"the plan has no path to fly (status {plan.status}"
                        f"{': ' + str(reason) if reason else ''}).")

@@ -18,7 +18,7 @@ from pathlib import Path
 from gcs.commands.argtypes import SECONDS, add_transfer_timing, non_negative, positive
 from gcs.contacts import Policy
 from gcs.errors import GcsError
-from gcs.flight import EventLog, ReplanSettings
+from gcs.flight import EventLog, ReplanSettings, ReplanStatus
 from gcs.pipeline import FlyOptions, StatusLine, UploadRun, fly, plan_and_upload
 from gcs.scenario import with_scenario_area
 from gcs.transfer.base import TransferConfig
@@ -145,7 +145,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
     if not result.complete:
         raise GcsError(f"The flight did not reach the end of its plan within the timeout "
                        f"(last item {f.current_seq}); the vehicle holds its last verified mission.")
-    ok = sum(r.status == "verified" for r in f.replans)
+    ok = sum(r.status == ReplanStatus.VERIFIED for r in f.replans)
     print(f"Flight complete in {result.wall_s:.1f} s: {len(f.contacts)} contacts, {ok} of {len(f.replans)} "
           "re-plans verified on the vehicle.")
     return 0

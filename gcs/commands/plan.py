@@ -89,7 +89,7 @@ def verdict(plan: Plan) -> int:
     if plan.extra.get("stopped"):
         raise GcsError(f"no plan: {plan.extra['stopped']}; allow more with --time-limit, or make the "
                        "model smaller (a larger planner.dt, a shorter horizon, fewer obstacles or UAVs).")
-    if plan.status not in ("optimal", "feasible"):
+    if not plan.status.usable:
         raise GcsError(f"no plan found within the time limit ({plan.status}); allow more with --time-limit.")
     if not plan.safe:
         raise GcsError(f"the plan is unsafe and must not be flown: {plan.extra.get('safety', 'unchecked')}.")

@@ -42,6 +42,7 @@ from gcs.flight.ports import (
     Polygon,
     ReplanFailed,
     Replanner,
+    ReplanStatus,
     SafetyCheck,
     State,
     ToGlobal,
@@ -51,6 +52,6 @@ from gcs.flight.settings import ReplanSettings
 
 __all__ = [
     "Converter", "EventLog", "FlightError", "LinkVehicle", "LiveFlight", "Polygon", "ReplanFailed",
-    "ReplanRecord", "ReplanSettings", "Replanner", "Rung", "SafetyCheck", "State", "ToGlobal",
+    "ReplanRecord", "ReplanSettings", "ReplanStatus", "Replanner", "Rung", "SafetyCheck", "State", "ToGlobal",
     "UavTarget", "UploadOutcome", "VehiclePort", "follow", "require_all", "uav_targets", "upload_all",
 ]

@@ -18,7 +18,7 @@ from gcs.contacts import Contact
 from gcs.errors import GcsError
 from gcs.flight.contact_regions import avoid_square, true_squares
 from gcs.flight.hold import command_hold, pick_hold
-from gcs.flight.ports import KEPT, Polygon, ReplanFailed, Replanner, State
+from gcs.flight.ports import KEPT, Polygon, ReplanFailed, Replanner, ReplanStatus, State
 from gcs.flight.prediction import command_s, flown_entry, lead, start_state, time_to_conflict
 from gcs.flight.progress import passed_waypoints
 from gcs.inflight import keep_flown_prefix
@@ -27,7 +27,7 @@ from planning.plan import Plan
 if TYPE_CHECKING:
     from gcs.flight.live import LiveFlight
 
-UPLOAD_FAILURES = ("upload_failed", "upload_failed_unknown")
+UPLOAD_FAILURES = (ReplanStatus.UPLOAD_FAILED, ReplanStatus.UPLOAD_FAILED_UNKNOWN)
 JOIN_WAIT_S = 60.0  # vehicle s a hold waits for the vehicle to join its circle before re-planning anyway
 
 
@@ -47,7 +47,7 @@ class Rung:
 class ReplanRecord:
     contact: Contact
     vehicle_at: tuple[float, float]  # where the vehicle was when the contact arrived
-    status: str  # "verified" | "infeasible" | "unsafe" | "upload_failed" | ...
+    status: ReplanStatus
     latency_s: float
     plan_time_s: float
     message: str = ""
@@ -61,11 +61,12 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
     is verified before the vehicle would reach the contact."""
     t0 = f.clock() if resume else c.t
     if f.pose is None:
-        return record(f, c, where, "no_position", t0, 0.0, "no vehicle position yet; not re-planned")
+        return record(f, c, where, ReplanStatus.NO_POSITION, t0, 0.0,
+                      "no vehicle position yet; not re-planned")
     if f._rate is None and f.settings.clock_rate is None:
         # One fix gives no clock rate (a simulator may run faster than the wall), and the start
         # state predicted without it could be far off: wait for the next fix and sighting.
-        return record(f, c, where, "no_position", t0, 0.0,
+        return record(f, c, where, ReplanStatus.NO_POSITION, t0, 0.0,
                       "one vehicle position so far, not enough to predict its state; "
                       "re-planned at the next sighting")
     active = f.tracker.active(f.vehicle_now())
@@ -113,23 +114,23 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
                 escape = pick_hold(f)
                 if escape.clear:
                     command_hold(f, c, why, hold=escape)
-                    return record(f, c, where, "escaped", t0, 0.0,
+                    return record(f, c, where, ReplanStatus.ESCAPED, t0, 0.0,
                                   f"turned away first: {why}; re-planned from the hold", rung="escape")
                 f.log.write("fallback", uav=f.vehicle.name, id=c.id, rung="escape", status="unclear",
                             reason=f"{why}, but no clear hold is left now either ({escape.why}): planning on")
         avoid = [*f.known_polygons, *(avoid_square(k, start, f.settings, rung.margin) for k in active)]
         rec = try_rung(f, rung, c, where, t0, start, avoid, truth, limit, resume, commit_at)
-        if rec.status == "verified":
+        if rec.status == ReplanStatus.VERIFIED:
             return rec
         if i + 1 < len(rungs):
             f.log.write("fallback", uav=f.vehicle.name, id=c.id, rung=rung.name, status=rec.status,
                         reason=rec.message)
-        if rec.status in UPLOAD_FAILURES or rec.status == "set_current_failed":
+        if rec.status in UPLOAD_FAILURES or rec.status == ReplanStatus.SET_CURRENT_FAILED:
             break  # the link or the vehicle refuses missions: another plan would fare no better
-        if rec.status == "stale":
+        if rec.status == ReplanStatus.STALE:
             break  # the vehicle already holds: re-plans go on from there
     assert rec is not None
-    if resume or rec.status in ("upload_failed_unknown", "stale"):
+    if resume or rec.status in (ReplanStatus.UPLOAD_FAILED_UNKNOWN, ReplanStatus.STALE):
         return rec
     ttc = time_to_conflict(f, active)
     margin_s = f.settings.retry_after_s + f.settings.reserve_s + lead(f)
@@ -164,7 +165,8 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     vehicle time `commit_at`, when the vehicle reaches the predicted start, if given)."""
     flown_from: list[State] = []  # the state the new mission is judged flown from, once uploaded
 
-    def done(status: str, plan_time: float, message: str, plan: Plan | None = None) -> ReplanRecord:
+    def done(status: ReplanStatus | str, plan_time: float, message: str,
+             plan: Plan | None = None) -> ReplanRecord:
         return record(f, c, where, status, t0, plan_time, message, plan, rung=rung.name, resume=resume,
                       start=start, flown_from=flown_from[0] if flown_from else None)
 
@@ -177,15 +179,15 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     plan_time = f.clock() - p0
     unsafe = f.safety(plan, truth)
     if unsafe:
-        return done("unsafe", plan_time, f"re-plan is unsafe ({unsafe}); {KEPT}")
+        return done(ReplanStatus.UNSAFE, plan_time, f"re-plan is unsafe ({unsafe}); {KEPT}")
     try:
         missions, index_map = f.converter(plan)
     except GcsError as exc:
-        return done("convert_failed", plan_time, f"{exc}; {KEPT}")
+        return done(ReplanStatus.CONVERT_FAILED, plan_time, f"{exc}; {KEPT}")
     hit = flown_entry(f, plan, index_map, start, truth)
     if hit is not None:
         speed = math.hypot(*start[2:])
-        return done("unflyable", plan_time,
+        return done(ReplanStatus.UNFLYABLE, plan_time,
                     f"flying its items from ({start[0]:.0f}, {start[1]:.0f}) at {speed:.0f} m/s with a "
                     f"{f.settings.max_bank_deg:.0f}-degree bank limit would enter an obstacle at "
                     f"({hit[0]:.0f}, {hit[1]:.0f}); {KEPT}")
@@ -201,10 +203,10 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
         report = getattr(exc, "report", None)
         if report is not None and report.attempts > 0 and not report.restored:
             # The session could not put the previous mission back: say so, claim nothing.
-            return done("upload_failed_unknown", plan_time,
+            return done(ReplanStatus.UPLOAD_FAILED_UNKNOWN, plan_time,
                         f"upload failed and the vehicle's mission is not known to be either the "
                         f"old or the new one ({exc})")
-        return done("upload_failed", plan_time, f"upload failed ({exc}); {KEPT}")
+        return done(ReplanStatus.UPLOAD_FAILED, plan_time, f"upload failed ({exc}); {KEPT}")
     # The slower of this upload and the running mean: a lossy link's retries come in bursts.
     f.expected_upload_s = max(upload_s, 0.5 * (f.expected_upload_s + upload_s))
     f.plan, f.index_map, f.missions = plan, index_map, missions
@@ -224,7 +226,8 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
         # A vehicle already holding was not sent back to AUTO: it circles on.
         if f.holding is None:
             command_hold(f, c, f"the vehicle is not where the re-plan starts ({late})")
-        return done("stale", plan_time, f"new mission verified but {late}; the vehicle holds", plan)
+        return done(ReplanStatus.STALE, plan_time, f"new mission verified but {late}; the vehicle holds",
+                    plan)
     # A take-off being flown stays current: the new route begins where its climb-out ends.
     seq = climbing[0] if climbing is not None else f._first_item_ahead()
     c0 = f.clock()
@@ -233,7 +236,7 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
         if f.holding is not None:
             f.vehicle.set_mode("AUTO")
     except GcsError as exc:
-        return done("set_current_failed", plan_time,
+        return done(ReplanStatus.SET_CURRENT_FAILED, plan_time,
                     f"new mission verified but setting item {seq} (and AUTO) failed ({exc})", plan)
     took, was = f.clock() - c0, f.expected_command_s
     f.expected_command_s = took if was is None else max(took, 0.5 * (was + took))
@@ -243,8 +246,8 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
         f.log.write("mode", uav=f.vehicle.name, mode="AUTO", source="ground station")
         f.say(f"{f.vehicle.name}: new route verified; leaving the hold for the mission.")
     f.holding = None
-    rec = done("verified", plan_time, f"new mission verified ({upload_s:.2f} s upload, {rung.name}), "
-                                      f"current item {seq}{resumed}", plan)
+    what = f"new mission verified ({upload_s:.2f} s upload, {rung.name}), current item {seq}{resumed}"
+    rec = done(ReplanStatus.VERIFIED, plan_time, what, plan)
     if not resume:
         # What this re-plan took (without waiting for the vehicle to reach its start), in vehicle
         # seconds, is the best guess for the next one.
@@ -293,7 +296,7 @@ def resume(f: LiveFlight) -> ReplanRecord | None:
     f._hold_last = f.vehicle_now()
     f._hold_tries += 1
     rec = replan(f, f.hold_contact, (f.pose.x, f.pose.y), resume=True)
-    if rec.status != "verified" and f._hold_tries >= f.settings.max_resumes:
+    if rec.status != ReplanStatus.VERIFIED and f._hold_tries >= f.settings.max_resumes:
         assert f.holding is not None
         doing = "returning to launch" if f.holding.kind == "rtl" else "loitering"
         cx, cy = f.holding.centre
@@ -305,12 +308,12 @@ def resume(f: LiveFlight) -> ReplanRecord | None:
     return rec
 
 
-def record(f: LiveFlight, c: Contact, where: tuple[float, float], status: str, t0: float, plan_time: float,
-           message: str, plan: Plan | None = None, *, rung: str = "milp", resume: bool = False,
-           start: State | None = None, flown_from: State | None = None) -> ReplanRecord:
+def record(f: LiveFlight, c: Contact, where: tuple[float, float], status: ReplanStatus | str, t0: float,
+           plan_time: float, message: str, plan: Plan | None = None, *, rung: str = "milp",
+           resume: bool = False, start: State | None = None, flown_from: State | None = None) -> ReplanRecord:
     """Keep and log one attempt; latency runs from `t0` (the contact's arrival, or the attempt).
     `flown_from`: the state a verified plan was judged from when it was made current."""
-    rec = ReplanRecord(contact=c, vehicle_at=where, status=status, latency_s=f.clock() - t0,
+    rec = ReplanRecord(contact=c, vehicle_at=where, status=ReplanStatus(status), latency_s=f.clock() - t0,
                        plan_time_s=plan_time, message=message, plan=plan, rung=rung, resume=resume)
     f.replans.append(rec)
     extra: dict[str, Any] = {"start": [round(v, 2) for v in start]} if start is not None else {}

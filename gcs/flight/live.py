@@ -35,7 +35,7 @@ from gcs.flight import ladder, progress
 from gcs.flight.contact_regions import way_region
 from gcs.flight.event_log import EventLog
 from gcs.flight.hold import command_hold, hold_ring
-from gcs.flight.ladder import ReplanRecord, Rung
+from gcs.flight.ladder import ReplanRecord, ReplanStatus, Rung
 from gcs.flight.ports import Converter, Polygon, Replanner, SafetyCheck, State, ToGlobal, VehiclePort
 from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
 from gcs.flight.settings import ReplanSettings
@@ -291,13 +291,14 @@ class LiveFlight:
         self._first_conflict.setdefault(c.id, c.t)
         self._drain()
         rec = ladder.replan(self, c, where)
-        if rec.status == "verified" or self.holding is not None:
+        if rec.status == ReplanStatus.VERIFIED or self.holding is not None:
             self._unresolved.pop(c.id, None)
             self._first_conflict.pop(c.id, None)
         else:
             # Still in the way of the mission the vehicle flies: try again on a later sighting (at
             # once if there was no fix yet: then there is no vehicle clock to wait by either).
-            self._unresolved[c.id] = self.vehicle_now() if rec.status != "no_position" else -math.inf
+            no_clock = rec.status == ReplanStatus.NO_POSITION
+            self._unresolved[c.id] = -math.inf if no_clock else self.vehicle_now()
         return rec
 
     def _drain(self, limit: int = 64) -> None:

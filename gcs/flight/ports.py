@@ -7,6 +7,7 @@ and in the CLI on the real link (`gcs.flight.link_vehicle`).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from enum import StrEnum
 from typing import Any, Protocol
 
 from gcs.errors import GcsError
@@ -23,6 +24,24 @@ KEPT = "the vehicle stays on its previous verified mission"
 
 class FlightError(GcsError):
     """The flight could not go on (a verified mission is still on the vehicle unless said otherwise)."""
+
+
+class ReplanStatus(StrEnum):
+    """How one rung of a re-plan ended (gcs/flight/ladder.py). A str: logs keep the value."""
+
+    VERIFIED = "verified"  # uploaded, verified and made current
+    ESCAPED = "escaped"  # too close to plan first: the vehicle was sent to a clear hold
+    STALE = "stale"  # verified, but the vehicle flew past its start meanwhile: it holds instead
+    INFEASIBLE = "infeasible"  # the planner proved there is none (planning.plan.PlanStatus)
+    NO_SOLUTION = "no_solution"  # none found in its time
+    ERROR = "error"  # the solver failed
+    UNSAFE = "unsafe"  # its samples cross an obstacle
+    UNFLYABLE = "unflyable"  # its items, flown by a fixed-wing, enter an obstacle
+    CONVERT_FAILED = "convert_failed"  # could not become a mission
+    UPLOAD_FAILED = "upload_failed"  # refused or lost; the previous mission is back
+    UPLOAD_FAILED_UNKNOWN = "upload_failed_unknown"  # and what the vehicle holds is not known
+    SET_CURRENT_FAILED = "set_current_failed"  # verified, but the vehicle did not take it up
+    NO_POSITION = "no_position"  # no vehicle state to plan from yet
 
 
 class ReplanFailed(Exception):

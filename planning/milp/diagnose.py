@@ -121,7 +121,7 @@ def diagnose(m: Model, budget: Budget) -> tuple[str, str]:
         if longer.blocked:
             continue
         r = run(longer.b, time_limit=left(), mip_gap=1.0, feasibility_only=True, clock=budget.clock)
-        if r.status in ("optimal", "feasible"):
+        if r.status.usable:
             return "horizon", _horizon_sentence(m, blocked_here, m.n_steps * factor, budget)
     if blocked_here:
         return blocked_here[0], _sentence(m, blocked_here[0])
@@ -135,7 +135,7 @@ def diagnose(m: Model, budget: Budget) -> tuple[str, str]:
             break
         r = run(relaxed(m.b, [fam]), time_limit=left(), mip_gap=1.0, feasibility_only=True,
                 clock=budget.clock)
-        if r.status in ("optimal", "feasible"):
+        if r.status.usable:
             return fam, _sentence(m, fam)
         undecided |= r.status != "infeasible"
     if undecided:

@@ -11,6 +11,7 @@ import highspy
 import numpy as np
 
 from planning.milp.builder import ModelBuilder
+from planning.plan import PlanStatus
 
 
 @dataclass(frozen=True)
@@ -26,7 +27,7 @@ class SolveProgress:
 
 @dataclass
 class RunResult:
-    status: str  # "optimal" | "feasible" | "infeasible" | "no_solution" | "error"
+    status: PlanStatus
     x: np.ndarray | None
     objective: float | None
     bound: float | None
@@ -35,6 +36,9 @@ class RunResult:
     first_feasible_s: float | None
     model_status: str
     nodes: int = 0  # branch-and-bound nodes: the work, free of the machine's load
+
+    def __post_init__(self) -> None:
+        self.status = PlanStatus(self.status)
 
 
 def _num(v: float) -> float | None:
@@ -125,17 +129,17 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
     bound = _num(info.mip_dual_bound)
     gap = _num(info.mip_gap) if has_sol else None
     if ms == highspy.HighsModelStatus.kOptimal:
-        status = "optimal"
+        status = PlanStatus.OPTIMAL
         gap = gap if gap is not None else 0.0
     elif ms == highspy.HighsModelStatus.kInfeasible:
-        status = "infeasible"
+        status = PlanStatus.INFEASIBLE
     elif has_sol:
-        status = "feasible"
+        status = PlanStatus.FEASIBLE
     elif ms in (highspy.HighsModelStatus.kTimeLimit, highspy.HighsModelStatus.kInterrupt,
                 highspy.HighsModelStatus.kSolutionLimit):
-        status = "no_solution"
+        status = PlanStatus.NO_SOLUTION
     else:
-        status = "error"
+        status = PlanStatus.ERROR
     if has_sol and not first:
         first.append(elapsed + clock_offset)
     return RunResult(status=status, x=x, objective=obj, bound=bound, gap=gap, time_s=elapsed,

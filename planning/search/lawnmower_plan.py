@@ -346,7 +346,7 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
     milp_time = clock() - t1
     info["milp"] = {"status": plan.status, "plan_time_s": milp_time, "horizon_s": horizon,
                     "time_limit_s": limit}
-    if plan.status in ("optimal", "feasible") and plan.uavs:
+    if plan.status.usable and plan.uavs:
         milp_flight = flight_time(plan.uavs)
         info["milp"].update(flight_time_s=milp_flight, mip_gap=plan.mip_gap)
         gap = closest_approach(plan.uavs)
