@@ -2,7 +2,7 @@
 
     GCS_ARDUPLANE=../shared/ardupilot/arduplane .venv/bin/python bench/real_flight.py \\
         [--fields N] [--kinds known,radar,search] [--speedup K] [--seed S] [--wind SPEED/FROM ...]
-        [--airborne | --starts ground,air] [--out DIR]
+        [--airborne | --starts ground,air] [--radar-range M] [--out DIR]
 
 For each seed and kind a field is drawn (never hand-picked) and flown with `gcs fly` on a fresh
 ArduPlane, standing at home on a runway whose heading is drawn too:
@@ -93,7 +93,7 @@ def _header(wind: Wind, cost: str, heading: float) -> str:
                           wind=wind.table())
 
 
-def obstacle_field(seed: int, *, known: bool, wind: Wind) -> str:
+def obstacle_field(seed: int, *, known: bool, wind: Wind, radar_range: float = 400.0) -> str:
     """3-5 squares between (0, 0) and a goal 1.2-1.8 km away, none within 250 m of either end and
     with gaps a fixed-wing can use; the runway points within 60 deg of the goal."""
     rng = random.Random(seed)
@@ -121,7 +121,7 @@ def obstacle_field(seed: int, *, known: bool, wind: Wind) -> str:
         text += (f"\n[[obstacle]]\nat = [{x:.1f}, {y:.1f}]\nhalf_size = {h:.1f}\n"
                  f"known = {'true' if known else 'false'}\n")
     if not known:
-        text += "\n[radar]\nrange = 400.0\nrate_hz = 2.0\n"
+        text += f"\n[radar]\nrange = {radar_range:.1f}\nrate_hz = 2.0\n"
     return text
 
 
@@ -191,10 +191,13 @@ def cross_track(track: list[tuple[float, float]], times: list[float], plans: lis
     return out, last
 
 
-def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, out: Path) -> Row:
+def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, out: Path,
+            radar_range: float = 400.0) -> Row:
     row = Row(kind, seed, str(wind), "airborne" if airborne else "ground")
-    text = search_field(seed, wind=wind) if kind == "search" else obstacle_field(seed, known=kind == "known",
-                                                                                  wind=wind)
+    if kind == "search":
+        text = search_field(seed, wind=wind)
+    else:
+        text = obstacle_field(seed, known=kind == "known", wind=wind, radar_range=radar_range)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "scenario.toml"
     path.write_text(text, encoding="utf-8")
@@ -207,7 +210,9 @@ def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, o
             if wind.speed:
                 set_params(vehicle.second_url, {"SIM_WIND_SPD": wind.speed, "SIM_WIND_DIR": wind.from_deg})
             if airborne:
-                take_off_and_circle(vehicle.second_url)
+                # back over home, which every field keeps clear: ArduPlane's own take-off loiter is
+                # wherever its climb ended, inside an obstacle in 2 of 42 fields
+                take_off_and_circle(vehicle.second_url, loiter_at=HOME[:2])
             radar = OnboardRadar(sc, seed=seed) if kind == "radar" else None
             options = FlyOptions(replan=kind == "radar", contact_source=radar,
                                  sighted=radar.seen_from if radar is not None else None)
@@ -301,6 +306,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--airborne", action="store_true", help="also fly each field from the air")
     ap.add_argument("--starts", default=None, help="ground,air: which starts to fly (default ground)")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--radar-range", type=float, default=400.0,
+                    help="m the radar sees (short: contacts come later than a re-plan takes)")
     args = ap.parse_args(argv)
     winds = [Wind.parse(w) for w in (args.wind or ["0"])]
     names = args.starts.split(",") if args.starts else (["ground", "air"] if args.airborne else ["ground"])
@@ -314,12 +321,13 @@ def main(argv: list[str] | None = None) -> int:
                     t0 = time.monotonic()
                     name = f"{kind}_s{seed}_w{wind.speed:g}-{wind.from_deg:g}_{'air' if airborne else 'gnd'}"
                     row = fly_one(kind, seed, wind=wind, airborne=airborne, speedup=args.speedup,
-                                  out=out / name)
+                                  out=out / name, radar_range=args.radar_range)
                     rows.append(row)
                     print(f"# {name}: {row.outcome}, {row.entries} entries, clearance "
                           f"{fmt(row.clearance_m)} m, {time.monotonic() - t0:.0f} s wall",
                           file=sys.stderr, flush=True)
-    print(f"ArduPlane 4.7 SITL at speed-up {args.speedup}; logs in {out}\n")
+    print(f"ArduPlane 4.7 SITL at speed-up {args.speedup}, radar range {args.radar_range:g} m; "
+          f"logs in {out}\n")
     report(rows)
     return 0
 

@@ -29,6 +29,7 @@ from gcs.flight import (
     Polygon,
     ReplanFailed,
     ReplanSettings,
+    ReplanStatus,
     Rung,
     State,
     UavTarget,
@@ -60,8 +61,6 @@ from planning.scenario_spec import ScenarioSpec
 from planning.search.spec import SearchSpec
 from planning.tracking import Guidance
 
-USABLE = ("optimal", "feasible")
-
 
 def plan_problem(problem: Problem, *, time_limit: float | None = None,
                  progress: Callable[[Any], None] | None = None, search: SearchSpec | None = None) -> Plan:
@@ -69,7 +68,7 @@ def plan_problem(problem: Problem, *, time_limit: float | None = None,
     With a `search` spec (a [search] table) the search planner plans it, as in `gcs plan`."""
     plan = plan_scenario(ScenarioSpec(problem=problem, search=search), time_limit=time_limit,
                          progress=progress)
-    if plan.status not in USABLE or not plan.uavs:
+    if not plan.status.usable or not plan.uavs:
         why = plan.extra.get("infeasible_reason") or f"the solver ended with status {plan.status}"
         raise FlightError(f"No plan to fly: {why}.")
     if not plan.safe:
@@ -183,7 +182,7 @@ class MilpReplanner:
                                f"safety region of {obstacles[inside].name or 'an obstacle'}")
         # The incumbent at the time limit is taken: a feasible plan now beats an optimal one late.
         plan = solve(sub, time_limit=limit)
-        if plan.status not in USABLE or not plan.uavs:
+        if not plan.status.usable or not plan.uavs:
             why = plan.extra.get("infeasible_reason") or f"solver status {plan.status}"
             raise ReplanFailed(plan.status, why)
         return _with_scenario_ids(plan, ids)
@@ -243,7 +242,7 @@ class RecedingReplanner:
         plan = replan_from_state(problem, start, contacts, visited=sorted(visited),
                                  horizon_steps=self.horizon_steps, execute_steps=self.execute_steps,
                                  time_limit_per_solve=self.time_limit_per_solve)
-        if plan.status not in USABLE or not plan.uavs:
+        if not plan.status.usable or not plan.uavs:
             raise ReplanFailed(plan.status, plan.extra.get("infeasible_reason") or f"status {plan.status}")
         return _with_scenario_ids(plan, _remaining(self.problem, visited))
 
@@ -399,7 +398,7 @@ AIRBORNE_LEAD_S = 2.0
 UPLOAD_LEAD_S = 1.0  # wall s from the plan to the mission flown: upload, read-back, AUTO
 AIRBORNE_TRIES = 2
 AIRBORNE_START_TOLERANCE_M = 20.0
-ROOM_REPLANS = 2  # re-plans with more clearance when the mission as flown enters an obstacle
+ROOM_REPLANS = 3  # re-plans with more clearance when the mission as flown enters an obstacle
 ROOM_STEP_M = 5.0  # beyond the depth of the entry, each time
 
 
@@ -417,9 +416,12 @@ def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
                 guidance: Callable[[UavTarget], Guidance] = lambda _t: Guidance.arduplane()) -> Plan:
     """The plan again with more clearance while the mission, as ArduPlane's L1 guidance flies it
     (missions/as_flown.py), comes closer to a true obstacle than the model's error (or enters
-    one): each time by what it lacks and ROOM_STEP_M. What still lacks room after ROOM_REPLANS is
-    refused by check_as_flown before anything is sent."""
-    for _ in range(ROOM_REPLANS):
+    one): each time by what it lacks and ROOM_STEP_M, up to ROOM_REPLANS times. More clearance can
+    send the route another way with sharper turns (seen: 5.6 m as flown, then 0.4 m with 17 m more),
+    so the plan that lacks least is kept; what still lacks room is refused by check_as_flown
+    before anything is sent."""
+    best: tuple[float, Plan] | None = None
+    for attempt in range(ROOM_REPLANS + 1):
         lacking = 0.0
         for target in targets:
             flown = as_flown(plan, plan.uavs[target.index].name, as_uploaded(plan, target).mission,
@@ -428,22 +430,43 @@ def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
                 lacking = max(lacking, flown.shortfall())
                 if say is not None:
                     say(f"{flown.sentence()}.")
-        if lacking == 0.0:
-            return plan
-        clearance = problem.planner.clearance + lacking + ROOM_STEP_M
+        if best is None or lacking < best[0]:
+            best = (lacking, plan)
+        if lacking == 0.0 or attempt == ROOM_REPLANS:
+            break
+        was = problem.planner.clearance
+        clearance = was + lacking + ROOM_STEP_M
         if say is not None:
             say(f"Planning again with {clearance:.1f} m of clearance round the obstacles, so that the "
-                f"track as flown keeps {MODEL_ERROR_M:g} m (was {problem.planner.clearance:g} m).")
-        planner = dataclasses.replace(problem.planner, clearance=clearance)
-        problem = dataclasses.replace(problem, planner=planner)
-        try:
-            wider = replan(problem)
-        except FlightError as exc:  # no plan with that much room: the last one is judged as it is
-            if say is not None:
-                say(f"With {clearance:.1f} m of clearance there is no plan ({exc}); keeping the last one.")
-            return plan
+                f"track as flown keeps {MODEL_ERROR_M:g} m (was {was:g} m).")
+        wider = None
+        while wider is None:
+            try:
+                wider = replan(_with_clearance(problem, clearance))
+            except FlightError as exc:
+                if clearance - was <= 2 * ROOM_STEP_M:  # no plan with even a little more room
+                    if say is not None:
+                        say(f"With {clearance:.1f} m of clearance there is no plan ({exc}); keeping the best "
+                            "so far.")
+                    break
+                # That much room closes the way: half as much may not (a gap narrower than asked).
+                clearance = (was + clearance) / 2
+                if say is not None:
+                    say(f"With that much there is no plan; trying {clearance:.1f} m.")
+        if wider is None:
+            break
+        problem = _with_clearance(problem, clearance)
         plan = dataclasses.replace(wider, extra={**wider.extra, "clearance_m": clearance})
-    return plan
+    assert best is not None
+    if best[1] is not plan and say is not None:
+        say(f"Keeping the plan that comes nearest the {MODEL_ERROR_M:g} m as flown "
+            f"({best[0]:.1f} m short of it)." if best[0] > 0 else
+            f"Keeping the plan that keeps {MODEL_ERROR_M:g} m as flown.")
+    return best[1]
+
+
+def _with_clearance(problem: Problem, clearance: float) -> Problem:
+    return dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, clearance=clearance))
 
 
 def check_as_flown(plan: Plan, uav: str, missions: MissionSet, say: Callable[[str], None] | None,
@@ -547,7 +570,7 @@ class StatusLine:
             return
         self._last = now
         v = math.hypot(*f.velocity)
-        ok = sum(r.status == "verified" for r in f.replans)
+        ok = sum(r.status == ReplanStatus.VERIFIED for r in f.replans)
         self.stream.write(f"\r{f.vehicle.name}: item {f.current_seq}  at ({f.pose.x:7.1f}, {f.pose.y:7.1f}) "
                           f"m  {v:4.1f} m/s  contacts {len(f.contacts)}  re-plans {ok}/{len(f.replans)}   ")
         self.stream.flush()
@@ -659,7 +682,7 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         # the track as the vehicle reported it, local metres: what was flown against what was planned
         log.write("track", uav=name, points=[[round(x, 1), round(y, 1)] for x, y in flight.track])
         log.write("end", uav=name, complete=complete, replans=len(flight.replans),
-                  verified=sum(r.status == "verified" for r in flight.replans))
+                  verified=sum(r.status == ReplanStatus.VERIFIED for r in flight.replans))
         return FlightResult(run=run, flight=flight, complete=complete, wall_s=time.monotonic() - t0)
     finally:
         if radar is not None:

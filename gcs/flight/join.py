@@ -14,6 +14,9 @@ import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from shapely.geometry import Point
+from shapely.geometry import Polygon as ShapelyPolygon
+
 from gcs.fallback import Hold, choose_hold, turn_in_wind
 from gcs.flight.ports import FlightError
 
@@ -87,6 +90,11 @@ def hold_for_plan(port: Any, here: tuple[float, float], velocity: tuple[float, f
     turns at `bank_deg` in `wind`, the air's velocity) and wait until it flies it: from a known
     circle the plan's start is one it comes by every lap. FlightError, before any mission is sent,
     when no clear circle is near or it does not settle."""
+    inside = [i for i, p in enumerate(polygons) if ShapelyPolygon(p).contains(Point(here))]
+    if inside:
+        at = f"({here[0]:.0f}, {here[1]:.0f}) m"
+        raise FlightError(f"{name} is flying inside obstacle {inside[0]} at {at}, so no plan can start "
+                          "from it; nothing was uploaded. Fly it clear and try again.")
     turn_radius, widening = turn_in_wind(velocity, wind, bank_deg=bank_deg, radius=radius)
     hold = choose_hold(here, velocity, polygons, radius=radius, margin=margin + widening,
                        turn_radius=turn_radius)

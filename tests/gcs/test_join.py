@@ -71,8 +71,16 @@ def test_a_flying_vehicle_is_put_on_a_clear_loiter_and_counted_settled_only_once
     with pytest.raises(FlightError, match="did not settle on its 80 m loiter"):
         hold_for_plan(never, (0.0, 0.0), (20.0, 0.0), [], radius=80.0, margin=20.0, altitude=60.0,
                       frame=FRAME, clock=never.clock, name="uav1", timeout_s=2.0)
-    boxed = [((-300.0, -300.0), (-300.0, 300.0), (300.0, 300.0), (300.0, -300.0))]
+    # walled in: a 120-m cell, with walls 60 m off on every side, has room for no 80-m loiter
+    walls = [((60.0, -2000.0), (2000.0, -2000.0), (2000.0, 2000.0), (60.0, 2000.0)),
+             ((-2000.0, -2000.0), (-60.0, -2000.0), (-60.0, 2000.0), (-2000.0, 2000.0)),
+             ((-60.0, 60.0), (60.0, 60.0), (60.0, 2000.0), (-60.0, 2000.0)),
+             ((-60.0, -2000.0), (60.0, -2000.0), (60.0, -60.0), (-60.0, -60.0))]
     with pytest.raises(FlightError, match="no loiter near it is clear"):
+        hold_for_plan(Port([]), (0.0, 0.0), (20.0, 0.0), walls, radius=80.0, margin=20.0, altitude=60.0,
+                      frame=FRAME, clock=lambda: 0.0, name="uav1")
+    boxed = [((-300.0, -300.0), (-300.0, 300.0), (300.0, 300.0), (300.0, -300.0))]
+    with pytest.raises(FlightError, match="flying inside obstacle 0 at"):
         hold_for_plan(Port([]), (0.0, 0.0), (20.0, 0.0), boxed, radius=80.0, margin=20.0, altitude=60.0,
                       frame=FRAME, clock=lambda: 0.0, name="uav1")
 

@@ -143,3 +143,47 @@ def test_a_track_that_clears_by_less_than_the_model_error_is_planned_again_then_
     with pytest.raises(FlightError, match="closer than the 18 m the prediction may be off by") as caught:
         check_as_flown(close, "uav1", MissionSet(mission=_mission()), None, clearance=0.0)
     assert "[planner] clearance = 7 " in str(caught.value)
+
+
+def test_more_room_that_flies_worse_keeps_the_plan_that_lacks_least():
+    from gcs.flight import UavTarget
+    from gcs.pipeline import ROOM_REPLANS, room_to_fly
+    from planning.scenario_spec import parse_scenario
+
+    close = _plan(obstacle_north=870.0)  # 16.9 m as flown: 1.1 m short
+    problem = parse_scenario(SCENARIO, "s.toml").problem
+    asked: list[float] = []
+
+    def replan(p):
+        asked.append(p.planner.clearance)
+        return _plan(obstacle_north=845.0)  # another way round, with a sharper turn: closer still
+
+    said: list[str] = []
+    target = UavTarget(index=0, name="uav1", connect="tcp:127.0.0.1:5760")
+    out = room_to_fly(close, problem, [target], lambda p, t: MissionSet(mission=_mission()), replan,
+                      said.append)
+    assert len(asked) == ROOM_REPLANS and out is close
+    assert "Keeping the plan that comes nearest" in said[-1]
+
+
+def test_room_that_closes_the_way_is_halved_until_a_plan_exists():
+    from gcs.flight import UavTarget
+    from gcs.pipeline import room_to_fly
+    from planning.scenario_spec import parse_scenario
+
+    problem = parse_scenario(SCENARIO, "s.toml").problem
+    asked: list[float] = []
+
+    def replan(p):
+        asked.append(p.planner.clearance)
+        if p.planner.clearance > 30.0:  # a gap 30 m wide each side: more closes it
+            raise FlightError("No plan to fly: obstacle blocks the way.")
+        return _plan(obstacle_north=1000.0)
+
+    said: list[str] = []
+    target = UavTarget(index=0, name="uav1", connect="tcp:127.0.0.1:5760")
+    out = room_to_fly(_plan(815.0), problem, [target], lambda p, t: MissionSet(mission=_mission()), replan,
+                      said.append)
+    assert asked[0] > 30.0 and asked[-1] <= 30.0 and asked[1:] == sorted(asked[1:], reverse=True)
+    assert out.obstacles[0].polygon[0][0] == 1000.0 and out.extra["clearance_m"] == asked[-1]
+    assert any("trying" in s for s in said)

@@ -4,6 +4,7 @@ vehicle already flying. pymavlink alone, on a link of its own."""
 
 from __future__ import annotations
 
+import math
 import time
 
 from pymavlink import mavutil
@@ -30,8 +31,11 @@ def set_params(url: str, values: dict[str, float]) -> None:
         link.close()
 
 
-def take_off_and_circle(url: str, *, altitude_m: float = 50.0, timeout_s: float = 120.0) -> None:
-    """Arm and TAKEOFF mode: ArduPlane climbs along its heading to TKOFF_ALT and then circles."""
+def take_off_and_circle(url: str, *, altitude_m: float = 50.0, timeout_s: float = 120.0,
+                        loiter_at: tuple[float, float] | None = None, near_m: float = 200.0) -> None:
+    """Arm and TAKEOFF mode: ArduPlane climbs along its heading to TKOFF_ALT and then circles.
+    `loiter_at` (lat, lon): then it is sent there in GUIDED (DO_REPOSITION) and this returns once
+    it is within `near_m`, as an operator brings a launched plane back over the field."""
     set_params(url, {"TKOFF_ALT": altitude_m})
     link = mavutil.mavlink_connection(url, source_system=247, source_component=190)
     try:
@@ -50,7 +54,22 @@ def take_off_and_circle(url: str, *, altitude_m: float = 50.0, timeout_s: float 
         while time.monotonic() < end:
             msg = link.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=1.0)
             if msg is not None and msg.relative_alt / 1000.0 > altitude_m - 3.0:
+                break
+        else:
+            raise TimeoutError(f"the plane did not reach {altitude_m:g} m in TAKEOFF mode")
+        if loiter_at is None:
+            return
+        lat, lon = loiter_at
+        link.mav.command_int_send(*target, mavutil.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 192, 0, 0,
+                                  -1, 1, 0, math.nan, int(lat * 1e7), int(lon * 1e7), altitude_m)
+        while time.monotonic() < end:
+            msg = link.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=1.0)
+            if msg is None:
+                continue
+            north = (msg.lat / 1e7 - lat) * 111_320.0
+            east = (msg.lon / 1e7 - lon) * 111_320.0 * math.cos(math.radians(lat))
+            if math.hypot(north, east) < near_m:
                 return
-        raise TimeoutError(f"the plane did not reach {altitude_m:g} m in TAKEOFF mode")
+        raise TimeoutError(f"the plane did not come within {near_m:g} m of {lat:.5f}, {lon:.5f}")
     finally:
         link.close()
