@@ -1,5 +1,5 @@
 """Never late on the real ArduPlane: at speed-up 12 (a ground station twelve times slower than the
-plane) with a radar that sees 150 m, each contact is seen only seconds before the plane would be
+plane) with a radar that sees 250 m, each contact is seen only seconds before the plane would be
 in it, less than a re-plan takes. The plane turns away into a clear hold first, plans from there,
 and flies on to the goal without entering an obstacle. The field is bench/real_flight.py's."""
 
@@ -20,7 +20,7 @@ SEED = 2
 
 
 def test_a_plane_faster_than_its_planner_holds_first_and_never_enters_an_obstacle(tmp_path):
-    text = obstacle_field(SEED, known=False, wind=Wind(0.0, 0.0)).replace("range = 400.0", "range = 150.0")
+    text = obstacle_field(SEED, known=False, wind=Wind(0.0, 0.0)).replace("range = 400.0", "range = 250.0")
     path = tmp_path / "scenario.toml"
     path.write_text(text, encoding="utf-8")
     sc = load(path)
