@@ -237,26 +237,24 @@ def choose_hold(pos: XY, velocity: XY, polygons: Sequence[Polygon], *, radius: f
         c = (pos[0] - side * hy * radius, pos[1] + side * hx * radius)
         cands.append(("tangent " + ("right" if side > 0 else "left"), c, side < 0,
                       Point(c).buffer(radius).exterior))
-    for deg in (90, -90, 135, -135, 180, -180):
-        side, a = math.copysign(1.0, deg), math.radians(abs(deg))
-        arc = _arc(pos, (hx, hy), side, turn_radius, a)
-        dx, dy = hx * math.cos(a) - side * hy * math.sin(a), hy * math.cos(a) + side * hx * math.sin(a)
-        for k in (2.5, 4.0):
-            end = arc[-1]
-            c = (end[0] + dx * k * radius, end[1] + dy * k * radius)
-            way = LineString([*arc, (c[0] - dx * radius, c[1] - dy * radius)])
-            cands.append((f"turn {deg:+d} deg", c, False, Point(c).buffer(radius).exterior.union(way)))
-    # Farther out, for a crowded field: after a turn (none, or up to about) a longer straight run.
-    for deg in (0, 45, -45, 90, -90, 135, -135, 180):
+
+    def after_turn(deg: int, k: float, what: str) -> None:
+        """The circle `k` radii on from a hard turn of `deg` (+: right; 0: none), with the way there."""
         side, a = math.copysign(1.0, deg or 1), math.radians(abs(deg))
         arc = _arc(pos, (hx, hy), side, turn_radius, a) if deg else [pos]
         dx, dy = hx * math.cos(a) - side * hy * math.sin(a), hy * math.cos(a) + side * hx * math.sin(a)
+        end = arc[-1]
+        c = (end[0] + dx * k * radius, end[1] + dy * k * radius)
+        way = LineString([*arc, (c[0] - dx * radius, c[1] - dy * radius)])
+        cands.append((what, c, False, Point(c).buffer(radius).exterior.union(way)))
+
+    for deg in (90, -90, 135, -135, 180, -180):
+        for k in (2.5, 4.0):
+            after_turn(deg, k, f"turn {deg:+d} deg")
+    # Farther out, for a crowded field: straight on or after a turn, a longer run.
+    for deg in (0, 45, -45, 90, -90, 135, -135, 180):
         for k in (6.0, 10.0):
-            end = arc[-1]
-            c = (end[0] + dx * k * radius, end[1] + dy * k * radius)
-            way = LineString([*arc, (c[0] - dx * radius, c[1] - dy * radius)])
-            cands.append((f"{'straight on' if not deg else f'turn {deg:+d} deg'}, {k:.0f} radii out", c,
-                          False, Point(c).buffer(radius).exterior.union(way)))
+            after_turn(deg, k, f"{'straight on' if not deg else f'turn {deg:+d} deg'}, {k:.0f} radii out")
     scored = [(clearance(g), what, c, turn) for what, c, turn, g in cands]
     good = [s for s in scored if s[0] >= margin]
     if good:

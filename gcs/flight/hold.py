@@ -9,7 +9,6 @@ from typing import TYPE_CHECKING
 from gcs.contacts import Contact
 from gcs.errors import GcsError
 from gcs.fallback import Hold, choose_hold, turn_in_wind
-from gcs.flight.contact_regions import true_squares
 from gcs.flight.ports import KEPT, State
 from gcs.flight.prediction import command_s, start_state
 
@@ -24,8 +23,7 @@ def pick_hold(f: LiveFlight, at: State | None = None) -> Hold:
     if at is None:
         # It flies on along its path while the command goes out: hold from that moment.
         at = start_state(f, lead_s=command_s(f) * f._clock_rate(), capped=False)
-    active = f.tracker.active(f.vehicle_now())
-    polys = [*f.known_polygons, *true_squares(active, f.settings)]
+    polys = f.truth()
     wind = f.wind.plan_wind
     gust = max(0.0, math.hypot(*f.wind.estimate) - math.hypot(*wind)) if f.wind.estimate else 0.0
     velocity = (at[2], at[3]) if math.hypot(at[2], at[3]) > 0.5 else f.velocity

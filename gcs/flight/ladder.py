@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from gcs.contacts import Contact
 from gcs.errors import GcsError
-from gcs.flight.contact_regions import avoid_square, true_squares
+from gcs.flight.contact_regions import avoid_square
 from gcs.flight.hold import command_hold, pick_hold
 from gcs.flight.ports import KEPT, Polygon, ReplanFailed, Replanner, ReplanStatus, State
 from gcs.flight.prediction import command_s, flown_entry, lead, start_state, time_to_conflict
@@ -70,7 +70,7 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
                       "one vehicle position so far, not enough to predict its state; "
                       "re-planned at the next sighting")
     active = f.tracker.active(f.vehicle_now())
-    truth = [*f.known_polygons, *true_squares(active, f.settings)]
+    truth = f.truth()
     rate = f._clock_rate()
     path = f.plan.uavs[f.uav_index if f.plan is f.plans[0] else 0]
     f.visited_waypoints |= passed_waypoints(path, f.index_map, f.current_seq)
@@ -132,13 +132,17 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
     assert rec is not None
     if resume or rec.status in (ReplanStatus.UPLOAD_FAILED_UNKNOWN, ReplanStatus.STALE):
         return rec
-    ttc = time_to_conflict(f, active)
-    margin_s = f.settings.retry_after_s + f.settings.reserve_s + lead(f)
-    if ttc > margin_s + f.settings.budget_s * rate:
+    if time_to_conflict(f, active) > _another_try_s(f):
         # Time enough for another try on a later sighting before a hold is needed.
         return rec
     command_hold(f, c, f"no re-plan was verified ({rec.status}: {rec.message})")
     return rec
+
+
+def _another_try_s(f: LiveFlight) -> float:
+    """Vehicle seconds from a contact beyond which a failed ladder needs no hold yet: a later
+    sighting's retry, the whole ladder again and the hold's reserve still fit."""
+    return f.settings.retry_after_s + f.settings.reserve_s + lead(f) + f.settings.budget_s * f._clock_rate()
 
 
 def _late(f: LiveFlight, active: Sequence[Contact], limit: float) -> str | None:
@@ -149,7 +153,7 @@ def _late(f: LiveFlight, active: Sequence[Contact], limit: float) -> str | None:
     rate = f._clock_rate()
     spend = (limit + f.settings.overrun_s + f.expected_upload_s + command_s(f)) * rate
     ttc = time_to_conflict(f, active)
-    if ttc - spend > f.settings.retry_after_s + f.settings.reserve_s + lead(f) + f.settings.budget_s * rate:
+    if ttc - spend > _another_try_s(f):
         return None  # time for this rung and another try before any hold is needed
     later = pick_hold(f, start_state(f, lead_s=spend, capped=False))
     if later.clear:
@@ -217,8 +221,7 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
         _wait_until(f, commit_at - command_s(f) * f._clock_rate())
     # Judged against what is known now: contacts that arrived while it planned, uploaded and waited
     # were remembered but not planned round, and once seen they cause no re-plan of their own.
-    now_truth = [*f.known_polygons, *true_squares(f.tracker.active(f.vehicle_now()), f.settings)]
-    late = _entered_from_now(f, plan, index_map, start, now_truth, flown_from)
+    late = _entered_from_now(f, plan, index_map, start, f.truth(), flown_from)
     if late is not None:
         # Planning and upload took longer than predicted: from where the vehicle really is now its
         # turn onto the new route would cut into an obstacle. It holds instead (the new mission

@@ -32,7 +32,7 @@ from gcs.contacts import (
 )
 from gcs.fallback import Hold
 from gcs.flight import ladder, progress
-from gcs.flight.contact_regions import way_region
+from gcs.flight.contact_regions import true_squares, way_region
 from gcs.flight.event_log import EventLog
 from gcs.flight.hold import command_hold, hold_ring
 from gcs.flight.ladder import ReplanRecord, ReplanStatus, Rung
@@ -253,6 +253,11 @@ class LiveFlight:
             self.log.write("complete", uav=self.vehicle.name, why=why, vehicle_time_s=self.vehicle_time_s)
 
     # ---- path and contacts ----------------------------------------------------------------
+
+    def truth(self) -> list[Polygon]:
+        """What must not be entered now: the known obstacles and the true squares of the contacts
+        the tracker holds active (a contact's margin is the planners' business, not the truth's)."""
+        return [*self.known_polygons, *true_squares(self.tracker.active(self.vehicle_now()), self.settings)]
 
     def remaining_path(self) -> list[tuple[float, float]]:
         """What the vehicle will fly: from where it is straight to its current item, then the plan's
