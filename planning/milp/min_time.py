@@ -71,10 +71,11 @@ def stay_steps(pr: Problem) -> int:
     return math.ceil(pr.ground_speed_max / (veh.a_max_outer * pr.planner.dt) - 1e-9) + 1
 
 
-def _probe(pr: Problem, f: Formulation, n: int, stay: int, orders: list[list[int]] | None) -> Model:
-    """The model "every UAV home by step n" (and, with bases, still there `stay` steps later)."""
+def _probe(pr: Problem, f: Formulation, n: int, stay: int, like: Model) -> Model:
+    """The model "every UAV home by step n" (and, with bases, still there `stay` steps later), with
+    the warm-start hints of `like`."""
     m = build(pr, n + stay, f)
-    m.orders = orders
+    m.orders, m.tracks = like.orders, like.tracks
     if stay:
         for p, a in enumerate(m.arrival):
             late = [col for k, col in a.items() if k > n]
@@ -112,14 +113,17 @@ def _polished(m: Model, x: np.ndarray, budget: Budget) -> np.ndarray:
 
 
 def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_gap: float,
-                     progress: Callable[[SolveProgress], None] | None = None) -> tuple[RunResult, Model]:
-    """Best plan found and its model (whose horizon is that plan's), with the proven bound."""
+                     progress: Callable[[SolveProgress], None] | None = None,
+                     enough: Callable[[SolveProgress], str | None] | None = None) -> tuple[RunResult, Model]:
+    """Best plan found and its model (whose horizon is that plan's), with the proven bound; `enough`
+    may end the search after any probe with a sentence saying why."""
     pr, f, dt = m0.problem, m0.formulation, m0.problem.planner.dt
     best_m, best_x = m0, start
     ub = last_arrival(m0, start) if start is not None else None
     proven = lo = _lower_bound(m0)  # proven: no plan arrives earlier; lo: the lowest step to try
     hi = (ub - 1) if ub is not None else m0.n_steps
     nodes, first = 0, (budget.elapsed() if start is not None else None)
+    stopped: str | None = None
     stay = stay_steps(pr) if any(u.base is not None for u in pr.uavs) else 0
     probes = budget.sub(budget.left() - min(POLISH_CAP_S, POLISH_SHARE * budget.left()))  # rest: polish
     # Largest horizon whose warm start found nothing: a reference that does not fit in n steps fits
@@ -129,7 +133,7 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
     no_warm = earliest_reference_step(m0) - 1 if f.warm_start else 0
     while lo <= hi and not probes.expired():
         mid = (lo + hi) // 2
-        m = _probe(pr, f, mid, stay, m0.orders)
+        m = _probe(pr, f, mid, stay, m0)
         warm = mid > no_warm
         r = _answer(m, f, probes, 1.0 if lo == hi else PROBE_SHARE, warm)  # the last one decides: all of it
         if warm and not m.blocked and r.model_status != "warm start":
@@ -144,8 +148,14 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
             first = first if first is not None else budget.elapsed()
         else:
             lo = mid + 1  # no answer in its time: look for a better plan above it, bound unchanged
-        if progress and ub is not None:
-            progress(SolveProgress(budget.elapsed(), ub * dt, proven * dt, (ub - proven) / ub, "incumbent"))
+        if ub is not None:
+            now = SolveProgress(budget.elapsed(), ub * dt, proven * dt, (ub - proven) / ub, "incumbent")
+            if progress:
+                progress(now)
+            why = enough(now) if enough and lo <= hi else None
+            if why:
+                stopped = why
+                break
     if best_x is None:
         status = "infeasible" if proven > m0.n_steps else "no_solution"
         return RunResult(status, None, None, None, None, budget.elapsed(), None,
@@ -156,4 +166,4 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
     gap = (obj - bound) / max(abs(obj), 1e-9)
     status = "optimal" if gap <= max(mip_gap, 1e-9) or ub == proven else "feasible"
     return RunResult(status, best_x, obj, bound, gap, budget.elapsed(), first,
-                     f"horizon search: arrival step {ub}, none before step {proven}", nodes), best_m
+                     f"horizon search: arrival step {ub}, none before step {proven}", nodes, stopped), best_m

@@ -59,6 +59,9 @@ class Model:
     # Waypoint indices per UAV in a visiting order known to be good (a caller's heuristic tour): the
     # warm start's first reference. Every waypoint in exactly one list; None: the warm start's own.
     orders: list[list[int]] | None = None
+    # Per UAV, the path that tour flew (planning.milp.track_reference.FlownTrack): the warm start's
+    # first reference, at the tour's own timing. None: none given.
+    tracks: list | None = None
     # When building must stop (the solve's deadline on `clock`), None: never. Building is the one
     # stage HiGHS cannot time: 40 obstacles over 1000 steps took 75 s under a 5 s limit.
     build_deadline: float | None = None

@@ -36,6 +36,7 @@ class RunResult:
     first_feasible_s: float | None
     model_status: str
     nodes: int = 0  # branch-and-bound nodes: the work, free of the machine's load
+    stopped: str | None = None  # why the caller stopped the search before its bound met the plan
 
     def __post_init__(self) -> None:
         self.status = PlanStatus(self.status)

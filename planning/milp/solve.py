@@ -19,6 +19,7 @@ from planning.milp.model import BuildTimeout, Model, build, horizon_steps
 from planning.milp.options import Formulation
 from planning.milp.references import reference_steps
 from planning.milp.run import RunResult, SolveProgress, run
+from planning.milp.track_reference import FlownTrack
 from planning.milp.warmstart import mip_start
 from planning.plan import Plan
 from planning.problem import Problem, ProblemError
@@ -48,7 +49,9 @@ def solve(problem: Problem, *, time_limit: float | None = None,
           progress: Callable[[SolveProgress], None] | None = None, warm_start: bool = True,
           formulation: Formulation | None = None, horizon_steps_override: int | None = None,
           explain: bool = True, clock: Callable[[], float] = time.monotonic,
-          orders: Sequence[Sequence[int]] | None = None) -> Plan:
+          orders: Sequence[Sequence[int]] | None = None,
+          tracks: Sequence[FlownTrack] | None = None,
+          enough: Callable[[SolveProgress], str | None] | None = None) -> Plan:
     """Optimal plan for `problem` (status optimal / feasible with gap / infeasible / no_solution).
 
     Every HiGHS run (warm start, improvement, search, and the diagnosis of an infeasible model)
@@ -57,10 +60,16 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     extra["stopped"] says how far it got). explain=False leaves the diagnosis of an infeasible plan
     to `explain()`.
     `orders` (waypoint indices per UAV, each waypoint once: a heuristic tour) is the warm start's
-    first route.
+    first route; `tracks` (one per UAV: the path that tour flew, with its timing) its first
+    reference, so that the search starts next to the tour. `enough` is asked after each step of a
+    min-time search with its incumbent and proven bound: a sentence stops the search there (the
+    plan so far is returned, feasible, with the sentence as extra["stopped"]).
     """
     _check(problem)
     hint = _orders(problem, orders)
+    if tracks is not None and len(tracks) != len(problem.uavs):
+        raise ProblemError("tracks", f"must give one flown track per UAV ({len(problem.uavs)}), "
+                           f"not {len(tracks)}")
     f = formulation or Formulation()
     if not warm_start and f.warm_start:
         f = dataclasses.replace(f, warm_start=False)
@@ -93,6 +102,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
             return _out_of_time(problem, n, f, str(exc), limit, budget)
         m.routes = routes  # the same problem's routes, whatever the horizon
         m.orders = hint
+        m.tracks = list(tracks) if tracks is not None else None
         build_s += clock() - t_build
         start = None
         warm_s = 0.0
@@ -102,7 +112,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         if m.blocked:
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:
-            r, start, warm_s, m = _search(m, f, budget, problem.planner.mip_gap, progress)
+            r, start, warm_s, m = _search(m, f, budget, problem.planner.mip_gap, progress, enough)
         if r.status == "infeasible" and auto and attempt < tries - 1 and not budget.expired():
             n = int(n * 1.4) + 1
             continue
@@ -123,6 +133,8 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         "time_limit_s": limit,
         "nodes": r.nodes,
     }
+    if r.stopped:
+        extra["stopped"] = r.stopped
     if r.status == "infeasible":
         quick = quick_reason(m, budget)
         if quick is None and not explain:
@@ -157,6 +169,7 @@ def _orders(problem: Problem, orders: Sequence[Sequence[int]] | None) -> list[li
 
 def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
             progress: Callable[[SolveProgress], None] | None,
+            enough: Callable[[SolveProgress], str | None] | None = None,
             ) -> tuple[RunResult, np.ndarray | None, float, Model]:
     """Warm start, improvement and the full search of one built model, all within `budget`."""
     clock = budget.clock
@@ -179,7 +192,7 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
             m, start = _capped(m, start, warm)
     warm_s = found[0] if found else 0.0
     if min_time.applies(m):
-        r, m = min_time.earliest_arrival(m, start, budget, mip_gap, progress)
+        r, m = min_time.earliest_arrival(m, start, budget, mip_gap, progress, enough)
         return r, start, warm_s, m
     if f.cuts:
         # after the warm start, whose LPs do not need them

@@ -26,6 +26,7 @@ from planning.milp.references import (
     uniform,
 )
 from planning.milp.run import run
+from planning.milp.track_reference import from_track, stretches
 
 LP_SHARE = 0.25  # of the time left, for each LP of a dive: they take milliseconds, but on a slow or
 # loaded machine one must not take the whole budget
@@ -215,6 +216,32 @@ def relax_and_fix(m: Model, budget: Budget, *, window: int = 10,
     return x
 
 
+TRACK_MIP_CAP_S = 0.5  # a tour's restricted MIP, fixed to within a step of its visits: 0.06-0.1 s
+
+
+def _from_tracks(m: Model, fixings: dict, budget: Budget) -> np.ndarray | None:
+    """A start that flies the caller's tracks, at the least stretch of their timing that fits: at
+    each, the dive and then (its rounding failing where a fly-by tour passes a waypoint off its
+    tolerance) the restricted MIP, which the general stages below would only reach after slower
+    references had already been taken."""
+    tracks = m.tracks or []
+    for stretch in stretches(m):
+        if budget.expired():
+            return None
+        refs, visits, arrivals = zip(*(from_track(m, p, tracks[p], stretch)
+                                       for p in range(len(m.problem.uavs))), strict=True)
+        restricted = _restricted(m, refs, visits, arrivals, **fixings)
+        x = _dive(m, restricted, budget)
+        if x is False:
+            continue
+        if x is None:
+            x = run(restricted, time_limit=budget.slice(TRACK_MIP_CAP_S, LP_SHARE), mip_gap=0.05,
+                    clock=budget.clock).x
+        if x is not None:
+            return x
+    return None
+
+
 def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: float = 1.5,
               on_found: Callable[[np.ndarray], None] | None = None) -> np.ndarray | None:
     """A full solution vector feasible for `m`, or None if the staged fixings all fail in `budget`.
@@ -267,6 +294,10 @@ def mip_start(m: Model, budget: Budget, *, time_limit: float = 1.0, polish: floa
         if best is None or cost @ x < cost @ best:
             best = x
 
+    if m.tracks is not None:
+        x = _from_tracks(m, stages[0], budget)
+        if x is not None:
+            found(-1, x)
     for st in stages:
         pending = []
         for i, (orders, make, cruise, radius) in enumerate(refs_all):

@@ -15,13 +15,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import Any
 
+import numpy as np
 from shapely.geometry import LineString
 from shapely.geometry import Point as ShapelyPoint
 from shapely.ops import unary_union
 
+from planning.milp.track_reference import FlownTrack
 from planning.plan import Plan, Sample, UavPath
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
 from planning.search import lawnmower, patch, tour
+from planning.search.anytime import WorthWaiting
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
 from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline, timed
@@ -250,15 +253,28 @@ def _orders(wps: Sequence[Point], shares: Sequence[Sequence[Point]]) -> list[lis
     return out
 
 
+def _flown(path: UavPath, share: Sequence[int], wps: Sequence[Point]) -> FlownTrack:
+    """A heuristic path as the MILP warm start's reference, visiting the waypoints `share` (their
+    indices in the MILP's list, whose points are `wps`) where it passes nearest: a fly-by tour can
+    pass a waypoint tens of metres off, seeing round it, where the MILP must come within tolerance."""
+    t = np.array([s.t for s in path.samples])
+    xy = np.array([(s.x, s.y) for s in path.samples]).reshape(-1, 2)
+    visits = {c: float(t[int(np.argmin(np.hypot(*(xy - np.asarray(wps[c])).T)))]) for c in share}
+    arrival = path.samples[path.arrival_index].t if path.arrival_index is not None else None
+    return FlownTrack(t=t, xy=xy, visits=visits, arrival_s=arrival)
+
+
 def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequence[UavPath],
                 shares: list[list[Point]],
                 limits: Limits, solver: Solver, limit: float,
-                progress: Callable[..., Any] | None) -> tuple[Plan, float]:
+                progress: Callable[..., Any] | None, anytime: bool) -> tuple[Plan, float, list[WorthWaiting]]:
     """The centralised MILP of ch. 6 over all UAVs; with a fixed order and several UAVs (6.10.5)
-    each UAV gets its contiguous part of the list (as the heuristic split it) and its own MILP."""
+    each UAV gets its contiguous part of the list (as the heuristic split it) and its own MILP.
+    `anytime`: each MILP stops when its bound shows the rest is not worth the wait (anytime.py)."""
     uav_ends = ends(problem)
     routes = [[s, *sh, b] for (s, b), sh in zip(uav_ends, shares, strict=True)]
     horizon = horizon_for(problem, routes, limits, flight_time(heur))
+    rules: list[WorthWaiting] = []
     if spec.order == "fixed" and len(problem.uavs) > 1:
         index = {p: i for i, p in enumerate(wps)}
         plans, ids = [], []
@@ -266,24 +282,31 @@ def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequ
             if not share:
                 continue
             t_each = limit * len(share) / len(wps)
+            own = next(h for h in heur if h.name == u.name)
+            rule = WorthWaiting(flight_time([own]))
+            rules.append(rule)
             plans.append(solver(_milp_problem(problem, spec, [u], share, horizon), time_limit=t_each,
-                                progress=progress))
+                                progress=progress, tracks=[_flown(own, range(len(share)), share)],
+                                **({"enough": rule} if anytime else {})))
             ids.append([index[p] for p in share])
         merged = _merge(plans, ids)
         named = {u.name for u in merged.uavs}
         idle = tuple(UavPath(name=u.name, arrival_index=0,
                              samples=(Sample(t=0.0, x=u.start[0], y=u.start[1], vx=0.0, vy=0.0),))
                      for u in problem.uavs if u.name not in named)
-        return replace(merged, uavs=merged.uavs + idle), horizon  # idle: no share, stays on its base
+        return replace(merged, uavs=merged.uavs + idle), horizon, rules  # idle: no share, stays on its base
     orders = _orders(wps, shares)
+    tracks = [_flown(h, o, wps) for h, o in zip(heur, orders, strict=True)]
+    rules.append(WorthWaiting(flight_time(heur)))
+    stop = {"enough": rules[0]} if anytime else {}
     plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=limit,
-                  progress=progress, orders=orders)
+                  progress=progress, orders=orders, tracks=tracks, **stop)
     left = limit - plan.solve_time_s
     if plan.status == "infeasible" and left > 1.0:  # proven too short: one longer try (6.26's margin)
         horizon *= problem.planner.horizon_factor
         plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=left,
-                      progress=progress, orders=orders)
-    return plan, horizon
+                      progress=progress, orders=orders, tracks=tracks, **stop)
+    return plan, horizon, rules
 
 
 def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: Solver | None,
@@ -342,10 +365,15 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
                 f"{visits:.0f} visit binaries, beyond the {MILP_VISIT_LIMIT} that build and solve in seconds")
             return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
     t1 = clock()
-    plan, horizon = _solve_milp(problem, spec, wps, heur, shares, limits, solver, limit, progress)
+    plan, horizon, rules = _solve_milp(problem, spec, wps, heur, shares, limits, solver, limit, progress,
+                                       anytime=spec.planner == "auto")
     milp_time = clock() - t1
     info["milp"] = {"status": plan.status, "plan_time_s": milp_time, "horizon_s": horizon,
-                    "time_limit_s": limit}
+                    "time_limit_s": limit,
+                    "progress": [[r.elapsed_s, r.incumbent, r.bound] for rule in rules for r in rule.history]}
+    stops = [p.get("stopped") for p in plan.extra.get("per_uav", [plan.extra]) if p.get("stopped")]
+    if stops:
+        info["milp"]["stopped"] = stops[0]
     if plan.status.usable and plan.uavs:
         milp_flight = flight_time(plan.uavs)
         info["milp"].update(flight_time_s=milp_flight, mip_gap=plan.mip_gap)
@@ -353,13 +381,17 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
         if gap < problem.planner.separation:
             info["notes"].append(f"MILP plan discarded: UAVs come within {gap:.0f} m "
                                  f"(separation {problem.planner.separation:g} m)")
-        elif spec.planner == "milp" or milp_time + milp_flight < heur_time + heur_flight:
+        elif spec.planner == "milp" or milp_flight < heur_flight:
+            # The planning time is spent either way: the faster flight is the better plan now.
             used = {**info, "planner_used": "milp", "plan_time_s": heur_time + milp_time}
+            if stops:
+                info["notes"].append(f"MILP stopped after {milp_time:.1f} s: {stops[0]}")
             return list(plan.uavs), used, plan
         else:
+            why = f" (it stopped: {stops[0]})" if stops else ""
             info["notes"].append(
-                f"MILP plan kept the heuristic: {milp_time:.1f} s planning + {milp_flight:.0f} s flight "
-                f"is not less than {heur_time:.1f} s + {heur_flight:.0f} s")
+                f"heuristic tour kept: the MILP's best in {milp_time:.1f} s flies {milp_flight:.0f} s, "
+                f"not less than the tour's {heur_flight:.0f} s{why}")
     else:
         if spec.planner == "milp":
             why = plan.extra.get("infeasible_reason") or plan.status

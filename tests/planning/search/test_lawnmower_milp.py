@@ -45,3 +45,55 @@ def test_the_milp_is_given_the_heuristic_tour_as_its_first_warm_start_route():
     assert sorted(c for o in orders for c in o) == list(range(len(seen["problem"].waypoints)))
     # the same waypoints per UAV as the heuristic tour visits
     assert [sorted(v.waypoint for v in u.visits) for u in heur.uavs] == [sorted(o) for o in orders]
+
+
+def _thesis(case: int):
+    from pathlib import Path
+
+    from planning.scenario_spec import parse_scenario
+
+    root = Path(__file__).resolve().parents[3]
+    text = (root / f"scenarios/search_thesis_case{case}.toml").read_text(encoding="utf-8")
+    sc = parse_scenario(text, "case")
+    return sc.problem, sc.search
+
+
+def test_the_milp_starts_next_to_the_tour_it_was_given():
+    """Thesis 6.10.3: the warm start flies the tour's own track (126 s), not its order at 0.75 v_max."""
+    from dataclasses import replace
+
+    problem, spec = _thesis(3)
+    firsts: dict[bool, float] = {}
+
+    def solver(pr, *, keep_tracks: bool, **kw):
+        got: list[float] = []
+        if not keep_tracks:
+            kw.pop("tracks")
+        kw["progress"] = lambda p: got.append(p.incumbent)
+        kw["enough"] = lambda p: "the first answer is all this test needs"
+        plan = solve(pr, **kw)
+        firsts[keep_tracks] = got[0]
+        return plan
+
+    for keep in (True, False):
+        plan = plan_search(problem, replace(spec, planner="milp"), time_limit=20.0,
+                           solver=lambda pr, keep=keep, **kw: solver(pr, keep_tracks=keep, **kw))
+        tour = plan.extra["heuristic"]["flight_time_s"]
+    # The inscribed 10-gon costs 5 %; its own references start 25 % or more behind the tour.
+    assert firsts[True] <= 1.1 * tour < firsts[False]
+
+
+def test_auto_is_never_worse_than_the_tour_and_says_why_it_stopped():
+    from dataclasses import replace
+
+    for case in (1, 3):
+        problem, spec = _thesis(case)
+        plan = plan_search(problem, replace(spec, planner="auto"), solver=solve, time_limit=60.0)
+        e = plan.extra
+        assert e["flight_time_s"] <= e["heuristic"]["flight_time_s"] + 1e-9
+        assert e["plan_time_s"] < 60.0
+        if e["milp"].get("stopped"):
+            assert any(e["milp"]["stopped"] in n for n in e["notes"])
+        # Thesis 6.10.1: the MILP's bound rises above the tour's 118 s, and the search ends there.
+        if case == 1:
+            assert e["planner_used"] == "heuristic" and "bound" in e["milp"]["stopped"]

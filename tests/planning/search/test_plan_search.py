@@ -106,7 +106,7 @@ def _fake_solver(clock: _Clock, solve_s: float, slow: float, status: str = "opti
     return solve
 
 
-def test_auto_keeps_milp_only_when_total_time_is_lower(one_uav):
+def test_auto_keeps_the_faster_flight_and_caps_the_wait(one_uav):
     clock = _Clock()
     fast = _fake_solver(clock, solve_s=2.0, slow=0.9)  # 10 % shorter flight for 2 s of planning
     plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=fast, clock=clock)
@@ -118,10 +118,28 @@ def test_auto_keeps_milp_only_when_total_time_is_lower(one_uav):
     assert limit <= plan.extra["heuristic"]["flight_time_s"]
 
     clock = _Clock()
-    slow = _fake_solver(clock, solve_s=30.0, slow=0.95)  # saves ~6 s of flight for 30 s planning
-    plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=slow, clock=clock)
+    worse = _fake_solver(clock, solve_s=2.0, slow=1.1)  # its model flies the tour 10 % slower
+    plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=worse, clock=clock)
     assert plan.extra["planner_used"] == "heuristic"
-    assert any("kept the heuristic" in n or "no plan" in n for n in plan.extra["notes"])
+    assert plan.extra["flight_time_s"] == pytest.approx(plan.extra["heuristic"]["flight_time_s"])
+    assert any("heuristic tour kept" in n for n in plan.extra["notes"])
+
+
+def test_auto_hands_the_milp_the_tour_and_a_stop_rule(one_uav):
+    seen = []
+
+    def solver(problem, **kw):
+        seen.append(kw)
+        return plan_search(problem, parse_search({**THESIS, "planner": "heuristic"}))
+
+    plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=solver)
+    plan_search(one_uav, parse_search({**THESIS, "planner": "milp"}), solver=solver)
+    auto, milp = seen
+    assert callable(auto["enough"]) and "enough" not in milp  # asked for, the MILP runs its course
+    for kw in (auto, milp):
+        (track,) = kw["tracks"]
+        assert sorted(track.visits) == list(range(8))  # every waypoint, also those a fly-by passes off
+        assert track.duration_s > 0 and track.arrival_s == pytest.approx(track.t[-1])
 
 
 def test_milp_failure_is_explained(one_uav):
