@@ -86,7 +86,8 @@ def _probe(pr: Problem, f: Formulation, n: int, stay: int, like: Model) -> Model
     return m
 
 
-def _answer(m: Model, f: Formulation, budget: Budget, share: float, warm: bool = True) -> RunResult:
+def _answer(m: Model, f: Formulation, budget: Budget, share: float, warm: bool = True,
+            cap: float = math.inf) -> RunResult:
     """Has the probe model a plan? Its warm start first (milliseconds when the route fits; not
     tried when `warm` is False), then HiGHS on the feasibility problem with a share of the time left."""
     if m.blocked:
@@ -98,7 +99,7 @@ def _answer(m: Model, f: Formulation, budget: Budget, share: float, warm: bool =
     # Without the sub-MIP heuristics and the restart after the root: on the lawnmower's hardest
     # probes (one step either side of the optimum, thesis 6.10) 2.1-8.9 s instead of 5.8-11 s, the
     # heuristics spending most LP iterations on probes that are infeasible anyway.
-    return run(m.b, time_limit=budget.slice(share=share), mip_gap=1.0, feasibility_only=True,
+    return run(m.b, time_limit=budget.slice(cap, share), mip_gap=1.0, feasibility_only=True,
                clock=budget.clock, sub_mip_heuristics=False, restart=False)
 
 
@@ -114,9 +115,11 @@ def _polished(m: Model, x: np.ndarray, budget: Budget) -> np.ndarray:
 
 def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_gap: float,
                      progress: Callable[[SolveProgress], None] | None = None,
-                     enough: Callable[[SolveProgress], str | None] | None = None) -> tuple[RunResult, Model]:
+                     enough: Callable[[SolveProgress], str | None] | None = None,
+                     probe_cap_s: float = math.inf) -> tuple[RunResult, Model]:
     """Best plan found and its model (whose horizon is that plan's), with the proven bound; `enough`
-    may end the search after any probe with a sentence saying why."""
+    may end the search after any probe with a sentence saying why, and no probe's HiGHS run takes
+    more than `probe_cap_s` (one that runs out moves the search up without proving anything)."""
     pr, f, dt = m0.problem, m0.formulation, m0.problem.planner.dt
     best_m, best_x = m0, start
     ub = last_arrival(m0, start) if start is not None else None
@@ -135,7 +138,7 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
         mid = (lo + hi) // 2
         m = _probe(pr, f, mid, stay, m0)
         warm = mid > no_warm
-        r = _answer(m, f, probes, 1.0 if lo == hi else PROBE_SHARE, warm)  # the last one decides: all of it
+        r = _answer(m, f, probes, 1.0 if lo == hi else PROBE_SHARE, warm, probe_cap_s)  # the last: all of it
         if warm and not m.blocked and r.model_status != "warm start":
             no_warm = mid
         nodes += r.nodes

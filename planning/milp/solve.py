@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Sequence
 
@@ -51,7 +52,8 @@ def solve(problem: Problem, *, time_limit: float | None = None,
           explain: bool = True, clock: Callable[[], float] = time.monotonic,
           orders: Sequence[Sequence[int]] | None = None,
           tracks: Sequence[FlownTrack] | None = None,
-          enough: Callable[[SolveProgress], str | None] | None = None) -> Plan:
+          enough: Callable[[SolveProgress], str | None] | None = None,
+          probe_cap_s: float = math.inf) -> Plan:
     """Optimal plan for `problem` (status optimal / feasible with gap / infeasible / no_solution).
 
     Every HiGHS run (warm start, improvement, search, and the diagnosis of an infeasible model)
@@ -63,7 +65,8 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     first route; `tracks` (one per UAV: the path that tour flew, with its timing) its first
     reference, so that the search starts next to the tour. `enough` is asked after each step of a
     min-time search with its incumbent and proven bound: a sentence stops the search there (the
-    plan so far is returned, feasible, with the sentence as extra["stopped"]).
+    plan so far is returned, feasible, with the sentence as extra["stopped"]), and `probe_cap_s`
+    caps each of its probes, so that an anytime caller hears from it every few seconds.
     """
     _check(problem)
     hint = _orders(problem, orders)
@@ -112,7 +115,8 @@ def solve(problem: Problem, *, time_limit: float | None = None,
         if m.blocked:
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:
-            r, start, warm_s, m = _search(m, f, budget, problem.planner.mip_gap, progress, enough)
+            r, start, warm_s, m = _search(m, f, budget, problem.planner.mip_gap, progress, enough,
+                                              probe_cap_s)
         if r.status == "infeasible" and auto and attempt < tries - 1 and not budget.expired():
             n = int(n * 1.4) + 1
             continue
@@ -170,6 +174,7 @@ def _orders(problem: Problem, orders: Sequence[Sequence[int]] | None) -> list[li
 def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
             progress: Callable[[SolveProgress], None] | None,
             enough: Callable[[SolveProgress], str | None] | None = None,
+            probe_cap_s: float = math.inf,
             ) -> tuple[RunResult, np.ndarray | None, float, Model]:
     """Warm start, improvement and the full search of one built model, all within `budget`."""
     clock = budget.clock
@@ -192,7 +197,7 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
             m, start = _capped(m, start, warm)
     warm_s = found[0] if found else 0.0
     if min_time.applies(m):
-        r, m = min_time.earliest_arrival(m, start, budget, mip_gap, progress, enough)
+        r, m = min_time.earliest_arrival(m, start, budget, mip_gap, progress, enough, probe_cap_s)
         return r, start, warm_s, m
     if f.cuts:
         # after the warm start, whose LPs do not need them

@@ -4,7 +4,9 @@ The heuristic tour is the first answer, in milliseconds. Planning time counts ag
 (thesis 6.8), so the MILP that may improve on it runs only while the flight time it could still
 save is more than the wait it would cost: after each step of its horizon search the bound says how
 much faster any plan could be, and the last step's duration how long the next is likely to take
-(they get harder, not easier, near the optimum). The first sentence this returns stops the search.
+(they get harder, not easier, near the optimum). Each step is capped at PROBE_CAP_S, so the rule
+hears from the search every few seconds, and two steps in a row that moved neither the plan nor the
+bound end it too. The first sentence this returns stops the search.
 """
 
 from __future__ import annotations
@@ -13,12 +15,19 @@ from dataclasses import dataclass, field
 
 from planning.milp.run import SolveProgress
 
+# A probe of the thesis cases' horizon search takes 0.05-1.2 s with the camera's visit tolerance,
+# the hardest (proving the optimum) up to 4 s; one of a two-UAV polygon field ran 22 s for nothing.
+PROBE_CAP_S = 2.0
+FRUITLESS_STEPS = 2
+
 
 @dataclass
 class WorthWaiting:
-    """A stop rule for `planning.milp.solve(enough=...)`: `heuristic_s` is the tour's flight time."""
+    """A stop rule for `planning.milp.solve(enough=..., probe_cap_s=...)`: `heuristic_s` is the
+    tour's flight time."""
 
     heuristic_s: float
+    probe_cap_s: float = PROBE_CAP_S
     history: list[SolveProgress] = field(default_factory=list)
 
     def __call__(self, p: SolveProgress) -> str | None:
@@ -35,4 +44,10 @@ class WorthWaiting:
         if gain <= step:
             return (f"at most {gain:.0f} s of flight was left to gain over the {best:.0f} s in hand, "
                     f"less than the {step:.1f} s its last step took")
+        recent = self.history[-FRUITLESS_STEPS - 1:]
+        if len(recent) == FRUITLESS_STEPS + 1 and all((q.incumbent, q.bound) == (p.incumbent, p.bound)
+                                                      for q in recent):
+            spent = p.elapsed_s - recent[0].elapsed_s
+            return (f"its last {FRUITLESS_STEPS} steps ({spent:.1f} s) found neither a faster plan nor a "
+                    f"higher bound than {p.bound:.0f} s")
         return None

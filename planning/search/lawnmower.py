@@ -32,6 +32,15 @@ def spacing(r_cam: float, gamma: float) -> float:
     return 2.0 * r_cam * gamma
 
 
+def visit_tolerance(r_cam: float, gamma: float) -> float:
+    """How far off a waypoint the UAV may pass and still see all the waypoint stands for: the area's
+    corner is r_cam*sqrt(gamma) from the first waypoint (6.4), so a pass within r_cam*(1 - sqrt(gamma))
+    of it still sees the corner; lanes, 2*r_cam*gamma apart, keep r_cam*(1 - gamma) of overlap on
+    each side, which is more. Between samples the track may stray further: the coverage certificate
+    of the plan as flown has the last word."""
+    return r_cam * (1.0 - math.sqrt(gamma))
+
+
 def _positions(lo: float, hi: float, offset: float, step: float, even: bool = False) -> list[float]:
     """1-D run from lo+offset in steps of `step` until hi is within `offset` of the last one.
 

@@ -209,7 +209,12 @@ def _milp_problem(problem: Problem, spec: SearchSpec, uavs: Sequence[Uav], wps: 
                   horizon: float) -> Problem:
     uavs = tuple(Uav(name=u.name, start=u.start, base=u.target or (u.start[0], u.start[1])) for u in uavs)
     planner: PlannerSettings = replace(problem.planner, cost="time", order=spec.order, horizon=horizon)
-    return replace(problem, uavs=uavs, waypoints=tuple(Waypoint(at=p) for p in wps), planner=planner)
+    # The tour may pass a waypoint as far off as the camera allows (fly-by, certified by coverage);
+    # the MILP held to the planner's few metres solved another, slower problem (thesis 6.10.1: its
+    # proven 120 s against the tour's 118 s).
+    tol = max(problem.planner.waypoint_tolerance, lawnmower.visit_tolerance(spec.camera_range, spec.gamma))
+    return replace(problem, uavs=uavs, waypoints=tuple(Waypoint(at=p, tolerance=tol) for p in wps),
+                   planner=planner)
 
 
 def horizon_for(problem: Problem, routes: Sequence[Sequence[Point]], limits: Limits,
@@ -255,11 +260,18 @@ def _orders(wps: Sequence[Point], shares: Sequence[Sequence[Point]]) -> list[lis
 
 def _flown(path: UavPath, share: Sequence[int], wps: Sequence[Point]) -> FlownTrack:
     """A heuristic path as the MILP warm start's reference, visiting the waypoints `share` (their
-    indices in the MILP's list, whose points are `wps`) where it passes nearest: a fly-by tour can
-    pass a waypoint tens of metres off, seeing round it, where the MILP must come within tolerance."""
+    indices in the MILP's list, whose points are `wps`, in the tour's order) where it passes nearest,
+    each after the one before: a fly-by tour can pass a waypoint tens of metres off, seeing round it,
+    where the MILP must come within its tolerance, and its nearest sample overall may lie on a
+    neighbouring lane flown much earlier or later."""
     t = np.array([s.t for s in path.samples])
     xy = np.array([(s.x, s.y) for s in path.samples]).reshape(-1, 2)
-    visits = {c: float(t[int(np.argmin(np.hypot(*(xy - np.asarray(wps[c])).T)))]) for c in share}
+    visits: dict[int, float] = {}
+    k = 0
+    for c in share:
+        d = np.hypot(*(xy[k:] - np.asarray(wps[c])).T)
+        k += int(np.argmin(d)) if len(d) else 0
+        visits[c] = float(t[min(k, len(t) - 1)])
     arrival = path.samples[path.arrival_index].t if path.arrival_index is not None else None
     return FlownTrack(t=t, xy=xy, visits=visits, arrival_s=arrival)
 
@@ -283,11 +295,11 @@ def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequ
                 continue
             t_each = limit * len(share) / len(wps)
             own = next(h for h in heur if h.name == u.name)
-            rule = WorthWaiting(flight_time([own]))
+            rule = WorthWaiting(flight_time(heur))  # the makespan: the merged plan is all-MILP
             rules.append(rule)
             plans.append(solver(_milp_problem(problem, spec, [u], share, horizon), time_limit=t_each,
                                 progress=progress, tracks=[_flown(own, range(len(share)), share)],
-                                **({"enough": rule} if anytime else {})))
+                                **({"enough": rule, "probe_cap_s": rule.probe_cap_s} if anytime else {})))
             ids.append([index[p] for p in share])
         merged = _merge(plans, ids)
         named = {u.name for u in merged.uavs}
@@ -298,7 +310,7 @@ def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequ
     orders = _orders(wps, shares)
     tracks = [_flown(h, o, wps) for h, o in zip(heur, orders, strict=True)]
     rules.append(WorthWaiting(flight_time(heur)))
-    stop = {"enough": rules[0]} if anytime else {}
+    stop = {"enough": rules[0], "probe_cap_s": rules[0].probe_cap_s} if anytime else {}
     plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=limit,
                   progress=progress, orders=orders, tracks=tracks, **stop)
     left = limit - plan.solve_time_s
@@ -378,9 +390,14 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
         milp_flight = flight_time(plan.uavs)
         info["milp"].update(flight_time_s=milp_flight, mip_gap=plan.mip_gap)
         gap = closest_approach(plan.uavs)
+        seen, heur_seen = _seen_fraction(plan.uavs, spec), _seen_fraction(heur, spec)
+        info["milp"]["coverage"] = seen
         if gap < problem.planner.separation:
             info["notes"].append(f"MILP plan discarded: UAVs come within {gap:.0f} m "
                                  f"(separation {problem.planner.separation:g} m)")
+        elif seen < min(spec.coverage_goal, heur_seen) and spec.planner != "milp":
+            info["notes"].append(f"MILP plan ({milp_flight:.0f} s) discarded: its camera sees "
+                                 f"{100 * seen:.2f} % of the area, the tour {100 * heur_seen:.2f} %")
         elif spec.planner == "milp" or milp_flight < heur_flight:
             # The planning time is spent either way: the faster flight is the better plan now.
             used = {**info, "planner_used": "milp", "plan_time_s": heur_time + milp_time}

@@ -1,5 +1,7 @@
 """The search MILP's stop rule: its bound against the best plan in hand and the wait per step."""
 
+import pytest
+
 from planning.milp.run import SolveProgress
 from planning.search.anytime import WorthWaiting
 
@@ -35,3 +37,23 @@ def test_the_gain_is_counted_from_the_better_of_tour_and_incumbent():
     rule(_at(1.0, 140.0, 60.0))
     # The MILP's own plan is far worse than the tour: only 100 - 98 = 2 s is left to gain.
     assert rule(_at(4.0, 140.0, 98.0)) is not None
+
+
+def test_stops_after_steps_that_moved_neither_plan_nor_bound():
+    rule = WorthWaiting(heuristic_s=143.0)
+    assert rule(_at(2.2, 186.0, 96.0)) is None
+    assert rule(_at(4.7, 186.0, 96.0)) is None  # one step without news: it may still come
+    why = rule(_at(7.2, 186.0, 96.0))
+    assert why and "2 steps (5.0 s)" in why and "96 s" in why
+
+
+def test_the_camera_tolerance_keeps_the_corner_in_sight():
+    import math
+
+    from planning.search import lawnmower
+
+    r, gamma = 178.0, 0.8
+    tol = lawnmower.visit_tolerance(r, gamma)
+    corner = math.hypot(*(2 * [lawnmower.first_offset(r, gamma)]))  # 6.4: r sqrt(gamma)
+    assert corner + tol == pytest.approx(r)
+    assert tol < r * (1 - gamma)  # the lanes' own overlap on each side is more

@@ -86,7 +86,7 @@ def test_the_milp_starts_next_to_the_tour_it_was_given():
 def test_auto_is_never_worse_than_the_tour_and_says_why_it_stopped():
     from dataclasses import replace
 
-    for case in (1, 3):
+    for case in (2, 3):
         problem, spec = _thesis(case)
         plan = plan_search(problem, replace(spec, planner="auto"), solver=solve, time_limit=60.0)
         e = plan.extra
@@ -94,6 +94,8 @@ def test_auto_is_never_worse_than_the_tour_and_says_why_it_stopped():
         assert e["plan_time_s"] < 60.0
         if e["milp"].get("stopped"):
             assert any(e["milp"]["stopped"] in n for n in e["notes"])
-        # Thesis 6.10.1: the MILP's bound rises above the tour's 118 s, and the search ends there.
-        if case == 1:
+        if case == 2:  # fixed order: the MILP's bound rises above the tour's 128 s, and it ends there
             assert e["planner_used"] == "heuristic" and "bound" in e["milp"]["stopped"]
+        else:  # passing waypoints as far off as the camera allows, the MILP beats the tour (108 s, 126 s)
+            assert e["planner_used"] == "milp" and e["flight_time_s"] < 0.95 * e["heuristic"]["flight_time_s"]
+            assert e["milp"]["coverage"] >= spec.coverage_goal
