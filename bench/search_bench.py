@@ -1,12 +1,17 @@
-"""Search-mission benchmark: the thesis's chapter-6 cases, MILP against the heuristic tour.
+"""Search-mission benchmark: the anytime lawnmower planner on the thesis's chapter-6 cases.
 
-    .venv/bin/python bench/search_bench.py [--time-limit 60] [--no-milp]
+    .venv/bin/python bench/search_bench.py [--time-limit 60] [--long-limit 60] [--no-milp]
 
-For each case: plan time, flight time (last UAV home), their total, coverage and overlap from the
-certificate, against the thesis's Gurobi solve times. Then the ch. 7 spiral and the IAMSAR patterns
-(no MILP involved), and the 1.5 N vehicle of ch. 3 to show the turn-radius sentence. Goals from the
-issue: every case planned in under 5 s with coverage >= 99.5 %, and two UAVs finishing at least 40 %
-sooner than one.
+Per case (the thesis's 6.10.1-6.10.5 and a two-UAV polygon field):
+  * the first answer: the heuristic tour, its plan time and flight time;
+  * `auto` (the planner a user gets): planner used, plan time, flight time, why the MILP stopped,
+    and when its best plan in hand first came within 1 % of the long-run best;
+  * the long-run best: the better of the tour and the MILP given --long-limit seconds, and auto's
+    flight time against it.
+Then the speed-up of 1, 2 and 3 UAVs over one area (bases spread along its southern edge), the
+ch. 7 spiral and the IAMSAR patterns (no MILP involved), and the 1.5 N vehicle of ch. 3 to show the
+turn-radius sentence. Goals from the issue: the best plan in under 5 s and never worse than the
+tour; two UAVs at least 45 % sooner than one, three at least 60 %.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from planning.problem import Problem  # noqa: E402
+from planning.problem import Problem, Uav  # noqa: E402
 from planning.scenario_spec import parse_scenario  # noqa: E402
 from planning.search.plan_search import SearchPlanError, plan_search  # noqa: E402
 from planning.search.spec import SearchSpec  # noqa: E402
@@ -61,8 +66,8 @@ def _solver():
     return run
 
 
-def _run(path: Path, planner: str, time_limit: float) -> dict:
-    problem, spec = _search_scenario(path)
+def _run(path: Path | tuple[Problem, SearchSpec], planner: str, time_limit: float) -> dict:
+    problem, spec = _search_scenario(path) if isinstance(path, Path) else path
     spec = replace(spec, planner=planner)
     t0 = time.perf_counter()
     try:
@@ -75,8 +80,75 @@ def _run(path: Path, planner: str, time_limit: float) -> dict:
         "plan": e["plan_time_s"], "flight": e["flight_time_s"], "total": e["total_time_s"],
         "cov": e["coverage"]["fraction"], "ovl": e["coverage"]["overlap_fraction"],
         "used": e["planner_used"], "status": plan.status, "notes": e.get("notes", []),
-        "milp": e.get("milp"), "wall": time.perf_counter() - t0,
+        "milp": e.get("milp"), "heuristic": e["heuristic"], "wall": time.perf_counter() - t0,
     }
+
+
+def _within(r: dict, best: float, share: float = 0.01) -> float | None:
+    """Seconds until the plan in hand (the tour, then the MILP's incumbents as its progress reported
+    them) first flew within `share` of `best`; None if it never did."""
+    h = r["heuristic"]
+    if h["flight_time_s"] <= (1 + share) * best:
+        return h["plan_time_s"]
+    if r["used"] == "milp" and r["flight"] <= (1 + share) * best:
+        for t, incumbent, _ in (r["milp"] or {}).get("progress", []):
+            if incumbent is not None and incumbent <= (1 + share) * best:
+                return h["plan_time_s"] + t
+        return r["plan"]
+    return None
+
+
+def _anytime_rows(sc: Path, cases: list[tuple[str, str]], args: argparse.Namespace) -> list[dict]:
+    print("| case | first answer: s / flight s | auto: planner, s, flight s | within 1 % at s "
+          "| long-run best flight s (from) | auto / best | coverage % | stopped because |")
+    print("|---|---|---|---|---|---|---|---|")
+    out = []
+    for name, label in cases:
+        h = _run(sc / name, "heuristic", args.time_limit)
+        a = _run(sc / name, "auto", args.time_limit) if not args.no_milp else h
+        long = _run(sc / name, "milp", args.long_limit) if not args.no_milp else {"error": "skipped"}
+        best, source = h["flight"], "tour"
+        if "error" not in long and long["flight"] < best and long["cov"] >= 0.995:
+            best, source = long["flight"], f"MILP {args.long_limit:g} s"
+        within = _within(a, best) if "error" not in a else None
+        stopped = ((a.get("milp") or {}).get("stopped") or "-") if "error" not in a else a["error"]
+        print(f"| {label} | {h['plan']:.2f} / {h['flight']:.1f} | {a.get('used')}, {a.get('plan', 0):.2f}, "
+              f"{a.get('flight', float('nan')):.1f} | {'-' if within is None else f'{within:.2f}'} | "
+              f"{best:.1f} ({source}) | {a.get('flight', float('nan')) / best:.3f} | "
+              f"{100 * a.get('cov', 0):.2f} | {stopped} |", flush=True)
+        out.append({"name": name, "heuristic": h, "auto": a, "best": best, "within": within})
+    return out
+
+
+def _with_bases(problem: Problem, spec: SearchSpec, k: int) -> Problem:
+    """`problem` with k UAVs, their bases spread evenly along the southern edge of the area."""
+    x0, y0, x1, _ = spec.area.bounds
+    uavs = []
+    for i in range(k):
+        at = (x0 + (i + 0.5) * (x1 - x0) / k, y0 - 50.0)
+        uavs.append(Uav(name=f"uav{i + 1}", start=(at[0], at[1], 0.0, 0.0), base=at))
+    return replace(problem, uavs=tuple(uavs))
+
+
+def _speedups(sc: Path, names: list[str], args: argparse.Namespace) -> None:
+    print("\n| area | UAVs | planner | plan s | flight s | sooner than one UAV | goal |")
+    print("|---|---|---|---|---|---|---|")
+    for name in names:
+        problem, spec = _search_scenario(sc / name)
+        one = None
+        for k in (1, 2, 3):
+            r = _run((_with_bases(problem, spec, k), spec), "auto" if not args.no_milp else "heuristic",
+                     args.time_limit)
+            if "error" in r:
+                print(f"| {name} | {k} | no plan: {r['error']} | | | | |")
+                continue
+            one = r["flight"] if k == 1 else one
+            sooner = 1 - r["flight"] / one if one else float("nan")
+            goal = {1: "", 2: ">= 45 %", 3: ">= 60 %"}[k]
+            met = "" if k == 1 else (" met" if sooner >= {2: 0.45, 3: 0.60}[k] else " NOT met")
+            area = name.removeprefix("search_").removesuffix(".toml")
+            print(f"| {area} | {k} | {r['used']} | {r['plan']:.2f} | {r['flight']:.1f} "
+                  f"| {100 * sooner:.0f} % | {goal}{met} |", flush=True)
 
 
 def _row(label: str, how: str, r: dict, ref: str = "") -> str:
@@ -112,22 +184,19 @@ def _printed_spiral(path: Path) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--time-limit", type=float, default=60.0, help="MILP time limit per case, s")
+    ap.add_argument("--long-limit", type=float, default=60.0,
+                    help="the long MILP run that sets the best known, s")
     ap.add_argument("--no-milp", action="store_true")
     args = ap.parse_args()
     sc = ROOT / "scenarios"
-    print("| case | planner | plan s | flight s | total s | coverage % | overlap % "
-          "| thesis (solve s / flight s) |")
+    cases = [(name, label) for name, label, _, _ in THESIS] + [("search_polygon_lawnmower.toml",
+                                                               "polygon 2 UAV free")]
+    rows = _anytime_rows(sc, cases, args)
+    print("\nthesis (Gurobi, solve s / flight s): " + "; ".join(
+        f"{label.split()[0]} {t_solve:g} / {t_flight or '-'}" for _, label, t_solve, t_flight in THESIS))
+    _speedups(sc, ["search_thesis_case3.toml", "search_polygon_lawnmower.toml"], args)
+    print("\n| pattern | planner | plan s | flight s | total s | coverage % | overlap % | |")
     print("|---|---|---|---|---|---|---|---|")
-    results = {}
-    for name, label, t_solve, t_flight in THESIS:
-        ref = f"{t_solve:g} / {t_flight:g} = {t_solve + t_flight:g}" if t_flight else f"{t_solve:g} / -"
-        h = _run(sc / name, "heuristic", args.time_limit)
-        results[name] = h
-        print(_row(label, "heuristic", h, ref), flush=True)
-        if not args.no_milp:
-            m = _run(sc / name, "milp", args.time_limit)
-            print(_row(label, f"MILP <= {args.time_limit:g} s", m, ref), flush=True)
-            results[name + ":milp"] = m
     for name in PATTERNS:
         r = _run(sc / name, "heuristic", args.time_limit)
         print(_row(name.removeprefix("search_").removesuffix(".toml"), "pattern", r), flush=True)
@@ -142,14 +211,11 @@ def main() -> int:
     print(f"\nf_max = 1.5 N, case 1: {'; '.join(plan.extra['notes'])}; "
           f"flight {plan.extra['flight_time_s']:.0f} s")
 
-    ok_time = all(r.get("plan", 99) < 5.0 and r.get("cov", 0) >= 0.995 for k, r in results.items()
-                  if ":" not in k)
-    one = results["search_thesis_case3.toml"].get("flight")
-    two = results["search_thesis_case4.toml"].get("flight")
-    print(f"goal: heuristic plans < 5 s with coverage >= 99.5 %: {'met' if ok_time else 'NOT met'}")
-    if one and two:
-        print(f"goal: two UAVs {100 * (1 - two / one):.0f} % sooner than one (r_cam 178, >= 40 %): "
-              f"{'met' if two <= 0.6 * one else 'NOT met'}")
+    fast = [r for r in rows if r["within"] is not None and r["within"] < 5.0]
+    never_worse = all(r["auto"].get("flight", 1e9) <= r["heuristic"]["flight"] + 1e-6 for r in rows)
+    print(f"goal: best plan (within 1 %) in under 5 s: {len(fast)}/{len(rows)} cases; "
+          f"never worse than the tour: {'met' if never_worse else 'NOT met'}")
+    results = {r["name"]: r["auto"] for r in rows}
     for w in WARM_START_FAILURES:
         print(f"MILP warm start raised ({w}); that case was solved without a warm start")
     for k, r in results.items():
