@@ -8,7 +8,7 @@ Per case (the thesis's 6.10.1-6.10.5 and a two-UAV polygon field):
     and when its best plan in hand first came within 1 % of the long-run best;
   * the long-run best: the better of the tour and the MILP given --long-limit seconds, and auto's
     flight time against it.
-Then the speed-up of 1, 2 and 3 UAVs over one area (bases spread along its southern edge), the
+Then the speed-up of 1, 2 and 3 UAVs over one area (bases spread along its west edge), the
 ch. 7 spiral and the IAMSAR patterns (no MILP involved), and the 1.5 N vehicle of ch. 3 to show the
 turn-radius sentence. Goals from the issue: the best plan in under 5 s and never worse than the
 tour; two UAVs at least 45 % sooner than one, three at least 60 %.
@@ -80,7 +80,7 @@ def _run(path: Path | tuple[Problem, SearchSpec], planner: str, time_limit: floa
         "plan": e["plan_time_s"], "flight": e["flight_time_s"], "total": e["total_time_s"],
         "cov": e["coverage"]["fraction"], "ovl": e["coverage"]["overlap_fraction"],
         "used": e["planner_used"], "status": plan.status, "notes": e.get("notes", []),
-        "milp": e.get("milp"), "heuristic": e["heuristic"], "wall": time.perf_counter() - t0,
+        "milp": e.get("milp"), "heuristic": e.get("heuristic"), "wall": time.perf_counter() - t0,
     }
 
 
@@ -121,7 +121,7 @@ def _anytime_rows(sc: Path, cases: list[tuple[str, str]], args: argparse.Namespa
 
 
 def _with_bases(problem: Problem, spec: SearchSpec, k: int) -> Problem:
-    """`problem` with k UAVs, their bases spread evenly along the southern edge of the area."""
+    """`problem` with k UAVs, their bases spread evenly 50 m off the area, along its west edge."""
     x0, y0, x1, _ = spec.area.bounds
     uavs = []
     for i in range(k):

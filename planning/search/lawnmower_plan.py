@@ -146,6 +146,13 @@ def _clear_of_obstacles(paths: Sequence[UavPath], problem: Problem) -> bool:
     return not any(meets_obstacle([(s.x, s.y) for s in p.samples], shapes) for p in paths)
 
 
+def _crews(n: int) -> list[tuple[int, ...]]:
+    """The sets of UAVs (indices) the tour shares the work between: all of them, then every set of
+    one fewer (and, for up to three UAVs, every smaller set too)."""
+    sizes = range(n, 0, -1) if n <= 3 else (n, n - 1)
+    return [c for k in sizes for c in itertools.combinations(range(n), k)]
+
+
 def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]],
                     limits: Limits,
                     polish: bool = True) -> tuple[list[UavPath], list[list[Point]], dict[str, Any]]:
@@ -164,18 +171,22 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
     index = {p: i for i, p in enumerate(wps)}
     lane_starts = set(itertools.accumulate([0] + [len(run) for run in lanes]))
     orders = []
-    for cuts in (sorted(lane_starts), None):
-        ranges = tour.split(wps, uav_ends, cuts, lanes_from=lane_starts)
-        shares = []
-        for a, b in ranges:
-            share = list(wps[a:b])
-            if share and a not in lane_starts:
-                share.insert(0, wps[a - 1])  # finish the lane the previous UAV left
-            shares.append(share)
-        orders.append(shares)
-        if spec.order == "free" and polish:  # 2-opt would join neighbouring columns a skip order keeps apart
-            orders.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
-                           for (s, b), sh in zip(uav_ends, shares, strict=True)])
+    # The split balances straight-line lengths, not flight times: on a small area a third UAV's
+    # share can cost more in transit and a staggered take-off than it saves (thesis case-3 area,
+    # three bases: 73 s against two UAVs' 66 s). So fewer UAVs are candidates too, the rest idle.
+    for crew in _crews(len(uav_ends)):
+        for cuts in (sorted(lane_starts), None):
+            ranges = tour.split(wps, [uav_ends[p] for p in crew], cuts, lanes_from=lane_starts)
+            shares: list[list[Point]] = [[] for _ in uav_ends]
+            for p, (a, b) in zip(crew, ranges, strict=True):
+                share = list(wps[a:b])
+                if share and a not in lane_starts:
+                    share.insert(0, wps[a - 1])  # finish the lane the previous UAV left
+                shares[p] = share
+            orders.append(shares)
+            if spec.order == "free" and polish:  # 2-opt would join columns a skip order keeps apart
+                orders.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
+                               for (s, b), sh in zip(uav_ends, shares, strict=True)])
     styles = {"fly-over": functools.partial(flyover_polyline, avoid=known_region(problem)),
               "fly-by": rounded_polyline}
     flown, labels, used = [], [], []
@@ -189,13 +200,35 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
     seen = {k: _seen_fraction(flown[k], spec) for k in safe}
     good = [k for k in safe if seen[k] >= spec.coverage_goal] or [max(safe, key=lambda k: seen[k])]
     best = min(good, key=lambda k: flight_time(flown[k]))
+    by_crew: dict[str, float] = {}  # fastest candidate per number of UAVs with a share (JSON keys)
+    for k in good:
+        crew = str(sum(1 for sh in used[k] if sh))
+        by_crew[crew] = min(by_crew.get(crew, math.inf), flight_time(flown[k]))
     # A UAV given no share sits on its base: one sample, no line.
     track = unary_union([LineString([(s.x, s.y) for s in u.samples]) if len(u.samples) > 1
                          else ShapelyPoint(u.samples[0].x, u.samples[0].y) for u in flown[best]])
     miss = max(track.distance(ShapelyPoint(p)) for p in wps)
     return flown[best], used[best], {"corners": labels[best], "waypoint_miss_max_m": miss,
                          "waypoints_visited": sum(len(u.visits) for u in flown[best]),
-                         "candidates": len(flown)}
+                         "candidates": len(flown), "flight_by_crew_s": by_crew}
+
+
+def sharing_note(paths: Sequence[UavPath], heuristic: dict[str, Any]) -> str | None:
+    """How much sooner several UAVs finish than one alone would (by the tour), and what the area
+    allows: no plan ends before the farthest waypoint's out-and-back from its nearest base."""
+    one = heuristic.get("flight_by_crew_s", {}).get("1")
+    if len(paths) < 2 or not one:
+        return None
+    flight, floor = flight_time(paths), heuristic["floor_s"]
+    idle = [p.name for p in paths if not p.visits]
+    note = (f"{len(paths)} UAVs finish {100 * (1 - flight / one):.0f} % sooner than the best one alone "
+            f"would by the tour ({flight:.0f} s against {one:.0f} s); no plan can finish in under "
+            f"{floor:.0f} s, the farthest waypoint's out-and-back from its nearest base at top speed, so "
+            f"this area and these bases allow at most {100 * (1 - floor / one):.0f} %")
+    if idle:
+        verb = "stays on its base" if len(idle) == 1 else "stay on their bases"
+        note += f"; {', '.join(idle)} {verb}: a share of the work would have finished later"
+    return note
 
 
 def _lower_bound(problem: Problem, wps: Sequence[Point], limits: Limits) -> float:
@@ -354,6 +387,7 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
     heur, shares, how = _heuristic_tour(problem, spec, lanes, limits, polish=skip == 1)
     heur_time = clock() - t0
     heur_flight = flight_time(heur)
+    how["floor_s"] = _lower_bound(problem, wps, limits)
     info: dict[str, Any] = {"notes": notes, "search_waypoints": [list(p) for p in wps],
                             "search_waypoints_dropped": [list(p) for p in dropped],
                             "heuristic": {"plan_time_s": heur_time, "flight_time_s": heur_flight, **how}}

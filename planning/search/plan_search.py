@@ -22,7 +22,7 @@ from planning.search import patch, spiral
 from planning.search.coverage import certify
 from planning.search.detour import detour
 from planning.search.flight import Limits
-from planning.search.lawnmower_plan import Solver, plan_lawnmower
+from planning.search.lawnmower_plan import Solver, plan_lawnmower, sharing_note
 from planning.search.pattern_plan import fly_pattern, pattern_track, with_patches
 from planning.search.routing import SAMPLE_DT, SearchPlanError, flight_time, limits_of, route_margin
 from planning.search.separation import closest_approach, separate
@@ -82,6 +82,9 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
                 f"separation {problem.planner.separation:g} m, even with staggered take-offs")
     cov = certify(paths, spec.area, spec.camera_range)
     flight = flight_time(paths)
+    shared = sharing_note(paths, info["heuristic"]) if spec.pattern == "lawnmower" else None
+    if shared:
+        info.setdefault("notes", []).append(shared)
     blind = patch.blind_region(problem, spec, limits)
     out_of_reach = float(blind.area / spec.area.area) if blind is not None else 0.0
     extra: dict[str, Any] = {

@@ -171,3 +171,31 @@ def test_a_search_track_leaving_the_area_bounds_is_not_called_safe():
     assert "leaves the area bounds by" in tight.extra["safety"]
     roomy = _parallel_track_with_bounds("[-2000.0, -2000.0, 3200.0, 2700.0]")
     assert roomy.safe and "area bounds" not in roomy.extra["safety"]
+
+
+def test_a_third_uav_that_would_finish_later_stays_on_its_base():
+    """Thesis case-3 area (8 waypoints), three bases along its west edge: splitting the lanes three
+    ways put a 2-waypoint share on the middle UAV whose transit and staggered take-off made the
+    search end later (73 s) than sharing it between the outer two (68 s)."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from planning.problem import Uav
+    from planning.scenario_spec import parse_scenario
+
+    root = Path(__file__).resolve().parents[3]
+    sc = parse_scenario((root / "scenarios/search_thesis_case3.toml").read_text(encoding="utf-8"), "case3")
+    spec = replace(sc.search, planner="heuristic")
+    flights, crews = {}, {}
+    for k in (1, 2, 3):
+        bases = [(850.0 * (i + 0.5) / k, 0.0) for i in range(k)]
+        uavs = tuple(Uav(name=f"uav{i + 1}", start=(*b, 0.0, 0.0), base=b) for i, b in enumerate(bases))
+        plan = plan_search(replace(sc.problem, uavs=uavs), spec)
+        flights[k], crews[k] = plan.extra["flight_time_s"], plan.extra["heuristic"]["flight_by_crew_s"]
+        if k > 1:
+            note = next(n for n in plan.extra["notes"] if "sooner than the best one alone" in n)
+            assert f"against {plan.extra['heuristic']['flight_by_crew_s']['1']:.0f} s" in note
+    # With three: two of them share the lanes, sooner than all three do (68 s against 73 s).
+    assert flights[3] == pytest.approx(crews[3]["2"]) and crews[3]["2"] < crews[3]["3"]
+    assert flights[3] < flights[1] and flights[2] < flights[1]
+    assert "stays on its base" in note
