@@ -159,6 +159,9 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
             if why:
                 stopped = why
                 break
+    if stopped is None and ub is not None and proven < ub and lo > hi and math.isfinite(probe_cap_s):
+        stopped = (f"its probes between {proven * dt:.0f} and {ub * dt:.0f} s ran out of their "
+                   f"{probe_cap_s:g} s without an answer")
     if best_x is None:
         status = "infeasible" if proven > m0.n_steps else "no_solution"
         return RunResult(status, None, None, None, None, budget.elapsed(), None,

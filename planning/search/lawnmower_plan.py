@@ -146,6 +146,12 @@ def _clear_of_obstacles(paths: Sequence[UavPath], problem: Problem) -> bool:
     return not any(meets_obstacle([(s.x, s.y) for s in p.samples], shapes) for p in paths)
 
 
+# Waypoints per UAV up to which fewer UAVs are tried too. The split's straight-line lengths do not
+# tell: over the case-3 area (8 waypoints, three bases) two UAVs' longest route is 1.39x the three's
+# and still flies sooner, 68 s against 73 s.
+CREW_WAYPOINTS = 20
+
+
 def _crews(n: int) -> list[tuple[int, ...]]:
     """The sets of UAVs (indices) the tour shares the work between: all of them, then every set of
     one fewer (and, for up to three UAVs, every smaller set too)."""
@@ -174,7 +180,11 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
     # The split balances straight-line lengths, not flight times: on a small area a third UAV's
     # share can cost more in transit and a staggered take-off than it saves (thesis case-3 area,
     # three bases: 73 s against two UAVs' 66 s). So fewer UAVs are candidates too, the rest idle.
-    for crew in _crews(len(uav_ends)):
+    # Flying a candidate is most of the tour's time (0.6 s each on 500 waypoints), and a smaller
+    # crew only pays where transit and take-off weigh as much as the lanes: a few waypoints per UAV.
+    everyone = tuple(range(len(uav_ends)))
+    crews = _crews(len(uav_ends)) if len(wps) <= CREW_WAYPOINTS * len(uav_ends) else [everyone]
+    for crew in crews:
         for cuts in (sorted(lane_starts), None):
             ranges = tour.split(wps, [uav_ends[p] for p in crew], cuts, lanes_from=lane_starts)
             shares: list[list[Point]] = [[] for _ in uav_ends]
