@@ -116,15 +116,19 @@ def _polished(m: Model, x: np.ndarray, budget: Budget) -> np.ndarray:
 def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_gap: float,
                      progress: Callable[[SolveProgress], None] | None = None,
                      enough: Callable[[SolveProgress], str | None] | None = None,
-                     probe_cap_s: float = math.inf) -> tuple[RunResult, Model]:
+                     probe_cap_s: float = math.inf,
+                     useful_below_s: float | None = None) -> tuple[RunResult, Model]:
     """Best plan found and its model (whose horizon is that plan's), with the proven bound; `enough`
     may end the search after any probe with a sentence saying why, and no probe's HiGHS run takes
-    more than `probe_cap_s` (one that runs out moves the search up without proving anything)."""
+    more than `probe_cap_s` (one that runs out moves the search up without proving anything), and
+    no horizon of `useful_below_s` or more is tried."""
     pr, f, dt = m0.problem, m0.formulation, m0.problem.planner.dt
     best_m, best_x = m0, start
     ub = last_arrival(m0, start) if start is not None else None
     proven = lo = _lower_bound(m0)  # proven: no plan arrives earlier; lo: the lowest step to try
     hi = (ub - 1) if ub is not None else m0.n_steps
+    if useful_below_s is not None:
+        hi = min(hi, math.ceil(useful_below_s / dt - 1e-9) - 1)
     nodes, first = 0, (budget.elapsed() if start is not None else None)
     stopped: str | None = None
     stay = stay_steps(pr) if any(u.base is not None for u in pr.uavs) else 0
@@ -155,17 +159,22 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
             now = SolveProgress(budget.elapsed(), ub * dt, proven * dt, (ub - proven) / ub, "incumbent")
             if progress:
                 progress(now)
-            why = enough(now) if enough and lo <= hi else None
-            if why:
-                stopped = why
-                break
-    if stopped is None and ub is not None and proven < ub and lo > hi and math.isfinite(probe_cap_s):
-        stopped = (f"its probes between {proven * dt:.0f} and {ub * dt:.0f} s ran out of their "
+        else:  # no plan yet: the bound alone may already say there is none worth waiting for
+            now = SolveProgress(budget.elapsed(), None, proven * dt, None, "progress")
+        why = enough(now) if enough and lo <= hi else None
+        if why:
+            stopped = why
+            break
+    top = ub if ub is not None else hi + 1
+    if stopped is None and proven < top and lo > hi and math.isfinite(probe_cap_s):
+        stopped = (f"its probes between {proven * dt:.0f} and {top * dt:.0f} s ran out of their "
                    f"{probe_cap_s:g} s without an answer")
+    if best_x is None and useful_below_s is not None and stopped is None and proven > hi:
+        stopped = f"it proved that no plan of its model flies under {useful_below_s:.0f} s"
     if best_x is None:
         status = "infeasible" if proven > m0.n_steps else "no_solution"
         return RunResult(status, None, None, None, None, budget.elapsed(), None,
-                         f"horizon search: {status}", nodes), best_m
+                         f"horizon search: {status}", nodes, stopped), best_m
     best_x = _polished(best_m, best_x, budget)
     obj = float(np.dot(best_m.b.cost, best_x))
     bound = min(obj, proven * dt)  # the last UAV home takes at least `proven` steps; the rest is >= 0

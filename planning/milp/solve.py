@@ -53,7 +53,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
           orders: Sequence[Sequence[int]] | None = None,
           tracks: Sequence[FlownTrack] | None = None,
           enough: Callable[[SolveProgress], str | None] | None = None,
-          probe_cap_s: float = math.inf) -> Plan:
+          probe_cap_s: float = math.inf, useful_below_s: float | None = None) -> Plan:
     """Optimal plan for `problem` (status optimal / feasible with gap / infeasible / no_solution).
 
     Every HiGHS run (warm start, improvement, search, and the diagnosis of an infeasible model)
@@ -67,6 +67,8 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     min-time search with its incumbent and proven bound: a sentence stops the search there (the
     plan so far is returned, feasible, with the sentence as extra["stopped"]), and `probe_cap_s`
     caps each of its probes, so that an anytime caller hears from it every few seconds.
+    `useful_below_s`: a plan arriving later than that is of no use to the caller (it has a faster
+    one), so the min-time search neither looks for one nor starts from a warm start.
     """
     _check(problem)
     hint = _orders(problem, orders)
@@ -116,7 +118,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:
             r, start, warm_s, m = _search(m, f, budget, problem.planner.mip_gap, progress, enough,
-                                              probe_cap_s)
+                                              probe_cap_s, useful_below_s)
         if r.status == "infeasible" and auto and attempt < tries - 1 and not budget.expired():
             n = int(n * 1.4) + 1
             continue
@@ -174,7 +176,7 @@ def _orders(problem: Problem, orders: Sequence[Sequence[int]] | None) -> list[li
 def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
             progress: Callable[[SolveProgress], None] | None,
             enough: Callable[[SolveProgress], str | None] | None = None,
-            probe_cap_s: float = math.inf,
+            probe_cap_s: float = math.inf, useful_below_s: float | None = None,
             ) -> tuple[RunResult, np.ndarray | None, float, Model]:
     """Warm start, improvement and the full search of one built model, all within `budget`."""
     clock = budget.clock
@@ -186,7 +188,11 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
             progress(SolveProgress(found[0], float(np.dot(m.b.cost, x)), None, None, "incumbent"))
 
     start = None
-    if f.warm_start:
+    # A caller with a faster plan in hand (useful_below_s) gains nothing from a start: every warm
+    # start is slower than the tour it could fly (by the inscribed polygon's 5 % at least), and the
+    # horizon search is capped below the tour anyway. Skipping it saved 0.1-2.1 s on the thesis
+    # cases and the polygon field, and found 6.10.4's 69 s in 3.9 s instead of 72 s in 6 s.
+    if f.warm_start and not (useful_below_s is not None and min_time.applies(m)):
         warm = budget.sub(budget.slice(WARM_CAP_S, WARM_SHARE))
         # The horizon search only needs the start's arrival as its first upper bound (its probes
         # soon beat it): not worth the 1.5 s of trying every other reference for a cheaper one.
@@ -197,7 +203,8 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
             m, start = _capped(m, start, warm)
     warm_s = found[0] if found else 0.0
     if min_time.applies(m):
-        r, m = min_time.earliest_arrival(m, start, budget, mip_gap, progress, enough, probe_cap_s)
+        r, m = min_time.earliest_arrival(m, start, budget, mip_gap, progress, enough, probe_cap_s,
+                                         useful_below_s)
         return r, start, warm_s, m
     if f.cuts:
         # after the warm start, whose LPs do not need them

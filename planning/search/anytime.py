@@ -12,6 +12,7 @@ bound end it too. The first sentence this returns stops the search.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from planning.milp.run import SolveProgress
 
@@ -29,6 +30,11 @@ class WorthWaiting:
     heuristic_s: float
     probe_cap_s: float = PROBE_CAP_S
     history: list[SolveProgress] = field(default_factory=list)
+
+    def solve_options(self) -> dict[str, Any]:
+        """Keyword arguments for `planning.milp.solve`: this rule, the probe cap, and no search for
+        plans slower than the tour."""
+        return {"enough": self, "probe_cap_s": self.probe_cap_s, "useful_below_s": self.heuristic_s}
 
     def __call__(self, p: SolveProgress) -> str | None:
         last = self.history[-1].elapsed_s if self.history else 0.0

@@ -342,7 +342,7 @@ def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequ
             rules.append(rule)
             plans.append(solver(_milp_problem(problem, spec, [u], share, horizon), time_limit=t_each,
                                 progress=progress, tracks=[_flown(own, range(len(share)), share)],
-                                **({"enough": rule, "probe_cap_s": rule.probe_cap_s} if anytime else {})))
+                                **(rule.solve_options() if anytime else {})))
             ids.append([index[p] for p in share])
         merged = _merge(plans, ids)
         named = {u.name for u in merged.uavs}
@@ -353,7 +353,7 @@ def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequ
     orders = _orders(wps, shares)
     tracks = [_flown(h, o, wps) for h, o in zip(heur, orders, strict=True)]
     rules.append(WorthWaiting(flight_time(heur)))
-    stop = {"enough": rules[0], "probe_cap_s": rules[0].probe_cap_s} if anytime else {}
+    stop = rules[0].solve_options() if anytime else {}
     plan = solver(_milp_problem(problem, spec, problem.uavs, wps, horizon), time_limit=limit,
                   progress=progress, orders=orders, tracks=tracks, **stop)
     left = limit - plan.solve_time_s
@@ -459,6 +459,10 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
             hint = f"; {notes[0]}" if notes else ""
             raise SearchPlanError(f"the lawnmower MILP found no plan ({why}){hint}")
         why = plan.extra.get("infeasible_reason")
-        info["notes"].append(f"MILP gave no plan within {limit:.1f} s ({plan.status}"
-                             + (f": {why}" if why else "") + "); heuristic tour used")
+        if stops:
+            info["notes"].append(f"heuristic tour kept: the MILP stopped after {milp_time:.1f} s without a "
+                                 f"faster plan: {stops[0]}")
+        else:
+            info["notes"].append(f"MILP gave no plan within {limit:.1f} s ({plan.status}"
+                                 + (f": {why}" if why else "") + "); heuristic tour used")
     return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time + milp_time}, None

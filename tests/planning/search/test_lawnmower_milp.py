@@ -94,8 +94,9 @@ def test_auto_is_never_worse_than_the_tour_and_says_why_it_stopped():
         assert e["plan_time_s"] < 60.0
         if e["milp"].get("stopped"):
             assert any(e["milp"]["stopped"] in n for n in e["notes"])
-        if case == 2:  # fixed order: the MILP's bound rises above the tour's 128 s, and it ends there
-            assert e["planner_used"] == "heuristic" and "bound" in e["milp"]["stopped"]
+        if case == 2:  # fixed order: the MILP proves it cannot beat the tour's 128 s, and ends there
+            assert e["planner_used"] == "heuristic"
+            assert "no plan of its model flies under 128 s" in e["milp"]["stopped"]
         else:  # passing waypoints as far off as the camera allows, the MILP beats the tour (108 s, 126 s)
             assert e["planner_used"] == "milp" and e["flight_time_s"] < 0.95 * e["heuristic"]["flight_time_s"]
             assert e["milp"]["coverage"] >= spec.coverage_goal
