@@ -54,14 +54,22 @@ def last_arrival(m: Model, x: np.ndarray) -> int:
 
 
 def _lower_bound(m: Model) -> int:
-    """Steps no plan can beat: each UAV's straight line to its target at top speed (waypoints and
-    obstacles only add to it), at least one step."""
+    """Steps no plan can beat, at top speed in straight lines (obstacles only add to them), at least
+    one: each UAV's to its target, and for each waypoint the cheapest UAV's start -> waypoint ->
+    target, since some UAV must visit it before it arrives. Without the waypoints, a search whose
+    UAVs start on their bases had a bound of one step (3 s against a 1064 s tour) and the horizon
+    search began its bisection there."""
     pr = m.problem
     step = pr.ground_speed_max * pr.planner.dt
+    slack = pr.planner.waypoint_tolerance * math.sqrt(2)  # box tolerances: the corner is that far
     lb = 1
     for u in pr.uavs:
-        d = max(0.0, math.dist(u.start[:2], u.target) - pr.planner.waypoint_tolerance * math.sqrt(2))
+        d = max(0.0, math.dist(u.start[:2], u.target) - slack)
         lb = max(lb, math.ceil(d / step - 1e-9))
+    for w in pr.waypoints:
+        near = pr.tolerance(w) * math.sqrt(2) + slack
+        d = min(math.dist(u.start[:2], w.at) + math.dist(w.at, u.target) for u in pr.uavs)
+        lb = max(lb, math.ceil(max(0.0, d - near) / step - 1e-9))
     return lb
 
 

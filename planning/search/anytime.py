@@ -50,10 +50,18 @@ class WorthWaiting:
         if gain <= step:
             return (f"at most {gain:.0f} s of flight was left to gain over the {best:.0f} s in hand, "
                     f"less than the {step:.1f} s its last step took")
-        recent = self.history[-FRUITLESS_STEPS - 1:]
-        if len(recent) == FRUITLESS_STEPS + 1 and all((q.incumbent, q.bound) == (p.incumbent, p.bound)
-                                                      for q in recent):
-            spent = p.elapsed_s - recent[0].elapsed_s
-            return (f"its last {FRUITLESS_STEPS} steps ({spent:.1f} s) found neither a faster plan nor a "
-                    f"higher bound than {p.bound:.0f} s")
+        # A step is fruitless when it moved neither plan nor bound; the first one when it found no
+        # plan (the bound it reports may be the one the search started from).
+        states = [(q.incumbent, q.bound) for q in self.history]
+        fruitless = 0
+        for i in range(len(states) - 1, -1, -1):
+            if (i > 0 and states[i] == states[i - 1]) or (i == 0 and states[0][0] is None):
+                fruitless += 1
+            else:
+                break
+        if fruitless >= FRUITLESS_STEPS:
+            before = self.history[:-FRUITLESS_STEPS]
+            since = before[-1].elapsed_s if before else 0.0
+            return (f"its last {FRUITLESS_STEPS} steps ({p.elapsed_s - since:.1f} s) found neither a faster "
+                    f"plan nor a higher bound than {p.bound:.0f} s")
         return None

@@ -148,8 +148,9 @@ def _clear_of_obstacles(paths: Sequence[UavPath], problem: Problem) -> bool:
 
 # Waypoints per UAV up to which fewer UAVs are tried too. The split's straight-line lengths do not
 # tell: over the case-3 area (8 waypoints, three bases) two UAVs' longest route is 1.39x the three's
-# and still flies sooner, 68 s against 73 s.
-CREW_WAYPOINTS = 20
+# and still flies sooner, 68 s against 73 s. At 10 per UAV (robustness seed 0, the 1.5 N vehicle)
+# the extra candidates tripled the tour's time, to 1.25 s, and none of them won.
+CREW_WAYPOINTS = 4
 
 
 def _crews(n: int) -> list[tuple[int, ...]]:

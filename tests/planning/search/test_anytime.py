@@ -57,3 +57,10 @@ def test_the_camera_tolerance_keeps_the_corner_in_sight():
     corner = math.hypot(*(2 * [lawnmower.first_offset(r, gamma)]))  # 6.4: r sqrt(gamma)
     assert corner + tol == pytest.approx(r)
     assert tol < r * (1 - gamma)  # the lanes' own overlap on each side is more
+
+
+def test_a_first_step_without_a_plan_counts_as_fruitless():
+    rule = WorthWaiting(heuristic_s=1064.0)
+    assert rule(_at(1.9, None, 330.0)) is None
+    why = rule(_at(3.7, None, 330.0))
+    assert why and "2 steps (3.7 s)" in why
