@@ -36,6 +36,17 @@ class WorthWaiting:
         plans slower than the tour."""
         return {"enough": self, "probe_cap_s": self.probe_cap_s, "useful_below_s": self.heuristic_s}
 
+    def _fruitless_steps(self) -> int:
+        """How many of the last steps moved neither plan nor bound. Before the first there was no
+        plan, and its bound may be the one the search started from, so it counts if it found none."""
+        states = [(None, self.history[0].bound)] + [(q.incumbent, q.bound) for q in self.history]
+        run = 0
+        for before, after in zip(reversed(states[:-1]), reversed(states[1:]), strict=True):
+            if before != after:
+                break
+            run += 1
+        return run
+
     def __call__(self, p: SolveProgress) -> str | None:
         last = self.history[-1].elapsed_s if self.history else 0.0
         self.history.append(p)
@@ -50,16 +61,7 @@ class WorthWaiting:
         if gain <= step:
             return (f"at most {gain:.0f} s of flight was left to gain over the {best:.0f} s in hand, "
                     f"less than the {step:.1f} s its last step took")
-        # A step is fruitless when it moved neither plan nor bound; the first one when it found no
-        # plan (the bound it reports may be the one the search started from).
-        states = [(q.incumbent, q.bound) for q in self.history]
-        fruitless = 0
-        for i in range(len(states) - 1, -1, -1):
-            if (i > 0 and states[i] == states[i - 1]) or (i == 0 and states[0][0] is None):
-                fruitless += 1
-            else:
-                break
-        if fruitless >= FRUITLESS_STEPS:
+        if self._fruitless_steps() >= FRUITLESS_STEPS:
             before = self.history[:-FRUITLESS_STEPS]
             since = before[-1].elapsed_s if before else 0.0
             return (f"its last {FRUITLESS_STEPS} steps ({p.elapsed_s - since:.1f} s) found neither a faster "

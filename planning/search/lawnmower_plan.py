@@ -221,7 +221,7 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
     miss = max(track.distance(ShapelyPoint(p)) for p in wps)
     return flown[best], used[best], {"corners": labels[best], "waypoint_miss_max_m": miss,
                          "waypoints_visited": sum(len(u.visits) for u in flown[best]),
-                         "candidates": len(flown), "flight_by_crew_s": by_crew}
+                         "candidates": len(flown), "flight_by_crew_s": by_crew, "seen_fraction": seen[best]}
 
 
 def sharing_note(paths: Sequence[UavPath], heuristic: dict[str, Any]) -> str | None:
@@ -435,7 +435,7 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
         milp_flight = flight_time(plan.uavs)
         info["milp"].update(flight_time_s=milp_flight, mip_gap=plan.mip_gap)
         gap = closest_approach(plan.uavs)
-        seen, heur_seen = _seen_fraction(plan.uavs, spec), _seen_fraction(heur, spec)
+        seen, heur_seen = _seen_fraction(plan.uavs, spec), how["seen_fraction"]
         info["milp"]["coverage"] = seen
         if gap < problem.planner.separation:
             info["notes"].append(f"MILP plan discarded: UAVs come within {gap:.0f} m "
