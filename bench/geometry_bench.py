@@ -17,8 +17,9 @@ import numpy as np
 import shapely
 from shapely.strtree import STRtree
 
-from planning.plan import Home, Plan, Sample, UavPath
+from planning.plan import Plan, Sample, UavPath
 from planning.safety import check_plan
+from planning.site import Home
 from planning.trajectory import warm_start_trajectory
 from planning.visibility import _adjacency, build_graph, cost_to_go, shortest_path
 

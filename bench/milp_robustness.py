@@ -22,8 +22,8 @@ import sys
 import time
 
 from planning.milp import solve
-from planning.plan import Home
-from planning.problem import Bounds, Obstacle, PlannerSettings, Problem, Uav, Vehicle, Waypoint
+from planning.problem import Obstacle, PlannerSettings, Problem, Uav, Vehicle, Waypoint
+from planning.site import Bounds, Home
 
 SIZE = 800.0
 

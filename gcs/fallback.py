@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from shapely.geometry import LineString, Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
-from planning.plan import Home, Plan, Sample, UavPath
+from planning.plan import Plan, Sample, UavPath
+from planning.site import Home
 from planning.visibility import NoPathError, shortest_path
 
 XY = tuple[float, float]

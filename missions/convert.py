@@ -44,7 +44,8 @@ from missions.commands import (
 )
 from missions.geodesy import LocalFrame
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionItem, MissionSet, RawItem
-from planning.plan import Home, Plan, PlannedObstacle, UavPath
+from planning.plan import Plan, PlannedObstacle, UavPath
+from planning.site import Home
 
 XY = tuple[float, float]
 AUTOPILOTS = ("ardupilot", "px4")

@@ -20,10 +20,9 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from planning.problem import Bounds
+from planning.site import Bounds, Home
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -55,14 +54,6 @@ class UavPath:
 class PlannedObstacle:
     polygon: tuple[tuple[float, float], ...]  # the true obstacle
     planned_polygon: tuple[tuple[float, float], ...]  # what the planner avoided (with margin)
-
-
-@dataclass(frozen=True, kw_only=True)
-class Home:
-    lat: float
-    lon: float
-    alt: float  # metres AMSL
-    heading: float | None = None  # degrees true a vehicle on the ground here takes off along
 
 
 class PlanStatus(StrEnum):
@@ -157,8 +148,6 @@ class Plan:
 
 
 def _bounds(value: Any) -> Bounds | None:
-    from planning.problem import Bounds  # problem.py builds on this module (Home)
-
     if value is None:
         return None
     if not isinstance(value, dict) or set(value) != {"x_min", "y_min", "x_max", "y_max"}:

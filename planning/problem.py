@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from shapely.geometry import Point, Polygon
 
-from planning.plan import Home
+from planning.site import Bounds, Home, ProblemError, finite
 
 Vec2 = tuple[float, float]
 State = tuple[float, float, float, float]  # x, y, vx, vy
@@ -31,34 +31,20 @@ MAX_SPEED = 340.0
 MAX_ACCELERATION = 1000.0  # m/s^2, about 100 g: f_max / mass beyond it is a typo, not an airframe
 
 
-class ProblemError(ValueError):
-    """A problem field is invalid; the message starts with the field's name."""
-
-    def __init__(self, field_name: str, message: str):
-        super().__init__(f"{field_name}: {message}")
-        self.field = field_name
-
-
-def _finite(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ProblemError(name, "must be a finite number")
-    return float(value)
-
-
 def _is_number(value: object) -> bool:
     return not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
 
 
 def check_heading(name: str, value: object) -> float:
     """Degrees true, 0 (north) to below 360."""
-    v = _finite(name, value)
+    v = finite(name, value)
     if not 0.0 <= v < 360.0:
         raise ProblemError(name, "must be a heading in degrees true, from 0 (north) to below 360")
     return v
 
 
 def _positive(name: str, value: object) -> float:
-    v = _finite(name, value)
+    v = finite(name, value)
     if v <= 0:
         raise ProblemError(name, "must be a positive number")
     return v
@@ -68,7 +54,7 @@ def _vector(name: str, value: object, n: int) -> tuple[float, ...]:
     """A position (x, y) or a state (x, y, vx, vy), within MAX_FROM_HOME_M and MAX_SPEED."""
     if not isinstance(value, tuple | list) or len(value) != n:
         raise ProblemError(name, f"must be a list of {n} numbers")
-    out = tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(value))
+    out = tuple(finite(f"{name}[{i}]", v) for i, v in enumerate(value))
     for i, v in enumerate(out):
         limit, what = (MAX_FROM_HOME_M, "m from home") if i < 2 else (MAX_SPEED, "m/s")
         if abs(v) > limit:
@@ -98,13 +84,13 @@ class Vehicle:
         if not accel <= MAX_ACCELERATION:
             raise ProblemError("vehicle.f_max", f"f_max / mass = {accel:.3g} m/s^2 is beyond "
                                f"{MAX_ACCELERATION:g} m/s^2 (about 100 g); check f_max and mass")
-        if _finite("vehicle.v_min", self.v_min) < 0 or self.v_min >= self.v_max:
+        if finite("vehicle.v_min", self.v_min) < 0 or self.v_min >= self.v_max:
             raise ProblemError("vehicle.v_min", "must be >= 0 and below v_max")
         if isinstance(self.polygon_sides, bool) or not isinstance(self.polygon_sides, int) \
                 or not 4 <= self.polygon_sides <= MAX_POLYGON_SIDES:
             raise ProblemError("vehicle.polygon_sides", f"must be an integer from 4 to {MAX_POLYGON_SIDES} "
                                "(64 sides are within 0.12 % of the circle; more only grow the model)")
-        if _finite("vehicle.altitude", self.altitude) <= 0:
+        if finite("vehicle.altitude", self.altitude) <= 0:
             # the mission flies this far above home: at or below it is into the ground
             raise ProblemError("vehicle.altitude", "must be above 0 m (metres above home); at or below "
                                "home the mission would fly into the ground")
@@ -141,7 +127,7 @@ class Wind:
     from_deg: float = 0.0  # degrees true it blows from, as forecasts and ArduPilot's WIND give it
 
     def __post_init__(self) -> None:
-        if _finite("wind.speed", self.speed) < 0:
+        if finite("wind.speed", self.speed) < 0:
             raise ProblemError("wind.speed", "must be a number of m/s >= 0")
         if self.speed > MAX_SPEED:
             raise ProblemError("wind.speed", f"must be at most {MAX_SPEED:g} m/s")
@@ -267,7 +253,7 @@ class Waypoint:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "at", _vector("waypoint.at", self.at, 2))
-        if self.tolerance is not None and _finite("waypoint.tolerance", self.tolerance) < 0:
+        if self.tolerance is not None and finite("waypoint.tolerance", self.tolerance) < 0:
             raise ProblemError("waypoint.tolerance", "must be >= 0")
 
 
@@ -309,30 +295,6 @@ class Obstacle:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Bounds:
-    """The operating area, a north/east rectangle in local metres (also carried by plans)."""
-
-    x_min: float
-    y_min: float
-    x_max: float
-    y_max: float
-
-    def __post_init__(self) -> None:
-        for f in ("x_min", "y_min", "x_max", "y_max"):
-            _finite(f"bounds.{f}", getattr(self, f))
-        if self.x_min >= self.x_max or self.y_min >= self.y_max:
-            raise ProblemError("bounds", "needs x_min < x_max and y_min < y_max")
-
-    def contains(self, p: Vec2) -> bool:
-        return self.x_min <= p[0] <= self.x_max and self.y_min <= p[1] <= self.y_max
-
-    def corners(self) -> tuple[Vec2, ...]:
-        """The four corners, counter-clockwise in north/east order (as the scenario draws them)."""
-        return ((self.x_min, self.y_min), (self.x_max, self.y_min), (self.x_max, self.y_max),
-                (self.x_min, self.y_max))
-
-
-@dataclass(frozen=True, kw_only=True)
 class PlannerSettings:
     dt: float = 3.0  # s
     horizon: float | None = None  # s; None: sized from the route length (thesis 6.25)
@@ -356,28 +318,28 @@ class PlannerSettings:
             raise ProblemError("planner.horizon", "must be at least one step (dt)")
         if self.cost not in COSTS:
             raise ProblemError("planner.cost", f"must be one of {', '.join(COSTS)}")
-        if _finite("planner.fuel_weight", self.fuel_weight) < 0:
+        if finite("planner.fuel_weight", self.fuel_weight) < 0:
             raise ProblemError("planner.fuel_weight", "must be >= 0")
-        if _finite("planner.time_weight", self.time_weight) < 0:
+        if finite("planner.time_weight", self.time_weight) < 0:
             raise ProblemError("planner.time_weight", "must be >= 0")
-        if _finite("planner.waypoint_tolerance", self.waypoint_tolerance) < 0:
+        if finite("planner.waypoint_tolerance", self.waypoint_tolerance) < 0:
             raise ProblemError("planner.waypoint_tolerance", "must be >= 0")
         _positive("planner.time_limit", self.time_limit)
-        if not 0 <= _finite("planner.mip_gap", self.mip_gap) < 1:
+        if not 0 <= finite("planner.mip_gap", self.mip_gap) < 1:
             raise ProblemError("planner.mip_gap", "must be in [0, 1)")
         if self.order not in ORDERS:
             raise ProblemError("planner.order", f"must be one of {', '.join(ORDERS)}")
         if self.corner_cutting not in CORNER_CUTTING:
             raise ProblemError("planner.corner_cutting", f"must be one of {', '.join(CORNER_CUTTING)}")
-        if _finite("planner.separation", self.separation) < 0:
+        if finite("planner.separation", self.separation) < 0:
             raise ProblemError("planner.separation", "must be >= 0")
-        if _finite("planner.clearance", self.clearance) < 0:
+        if finite("planner.clearance", self.clearance) < 0:
             raise ProblemError("planner.clearance", "must be >= 0")
         for f in ("takeoff_steps", "landing_steps"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ProblemError(f"planner.{f}", "must be an integer >= 0")
-        if _finite("planner.horizon_factor", self.horizon_factor) < 1:
+        if finite("planner.horizon_factor", self.horizon_factor) < 1:
             raise ProblemError("planner.horizon_factor", "must be >= 1")
 
 

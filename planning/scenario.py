@@ -34,10 +34,8 @@ from typing import Any
 import pymap3d
 from pymap3d.haversine import anglesep
 
-from planning.plan import Home
 from planning.problem import (
     MAX_FROM_HOME_M,
-    Bounds,
     LaunchModel,
     Obstacle,
     PlannerSettings,
@@ -48,6 +46,7 @@ from planning.problem import (
     Waypoint,
     Wind,
 )
+from planning.site import Bounds, Home
 
 EARTH_RADIUS_M = 6_371_008.8  # mean: enough to tell 100 km from home from the antipode
 

@@ -4,8 +4,8 @@ import re
 import pytest
 
 import planning.plan as plan_module
-from planning.plan import Home, Plan, PlannedObstacle, PlanStatus, Sample, UavPath, Visit
-from planning.problem import Bounds
+from planning.plan import Plan, PlannedObstacle, PlanStatus, Sample, UavPath, Visit
+from planning.site import Bounds, Home
 
 
 def test_plan_json_round_trip_keeps_every_field_and_extras():

@@ -49,7 +49,8 @@ from missions.formats import (
 )
 from missions.items import MissionSet
 from missions.vehicle_missions import FenceOptions, all_uav_missions, inclusion_area
-from planning.plan import Home, Plan
+from planning.plan import Plan
+from planning.site import Home
 
 Area = list[tuple[float, float]] | None
 FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".geojson", "kml": ".kml"}

@@ -27,7 +27,8 @@ from missions.commands import (
 )
 from missions.geodesy import LocalFrame
 from missions.items import MissionItem, MissionSet, RawItem
-from planning.plan import Home, Plan
+from planning.plan import Plan
+from planning.site import Home
 
 ABSOLUTE_FRAMES = frozenset({0, 5})
 RELATIVE_FRAMES = frozenset({3, 6})

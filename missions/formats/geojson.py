@@ -15,7 +15,8 @@ from typing import Any
 
 from missions.formats.features import Feature, collect
 from missions.items import MissionSet
-from planning.plan import Home, Plan
+from planning.plan import Plan
+from planning.site import Home
 
 
 def dump(*, home: Home, plan: Plan | None = None, missions: Mapping[str, MissionSet] | None = None,

@@ -11,7 +11,8 @@ from collections.abc import Mapping, Sequence
 
 from missions.formats.features import Feature, collect
 from missions.items import MissionSet
-from planning.plan import Home, Plan
+from planning.plan import Plan
+from planning.site import Home
 
 NS = "http://www.opengis.net/kml/2.2"
 ALTITUDE_MODES = {"absolute": "absolute", "terrain": "relativeToGround", "ground": "clampToGround"}

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from planning.plan import Plan, PlannedObstacle, UavPath
-from planning.problem import Bounds, Problem
+from planning.problem import Problem
 from planning.safety import check_plan
 from planning.search import patch, spiral
 from planning.search.coverage import certify
@@ -27,6 +27,7 @@ from planning.search.pattern_plan import fly_pattern, pattern_track, with_patche
 from planning.search.routing import SAMPLE_DT, SearchPlanError, flight_time, limits_of, route_margin
 from planning.search.separation import closest_approach, separate
 from planning.search.spec import SearchSpec
+from planning.site import Bounds
 from planning.visibility import NoPathError
 
 __all__ = ["SearchPlanError", "closest_approach", "plan_search"]

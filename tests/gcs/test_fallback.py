@@ -14,7 +14,7 @@ from gcs.fallback import (
     time_to_entry,
     turn_in_wind,
 )
-from planning.plan import Home
+from planning.site import Home
 
 HOME = Home(lat=60.0, lon=10.0, alt=0.0)
 AHEAD = ((150.0, -40.0), (230.0, -40.0), (230.0, 40.0), (150.0, 40.0))  # 80-m square, x north

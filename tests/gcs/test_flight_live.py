@@ -12,8 +12,9 @@ from gcs.errors import GcsError
 from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings, Rung, follow
 from gcs.flight.prediction import lead, start_state
 from missions.items import MissionSet, RawItem
-from planning.plan import Home, Plan, Sample, UavPath, Visit
+from planning.plan import Plan, Sample, UavPath, Visit
 from planning.safety import check_plan
+from planning.site import Home
 
 HOME = Home(lat=60.0, lon=10.0, alt=0.0)
 

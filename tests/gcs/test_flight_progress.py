@@ -9,7 +9,8 @@ from gcs.flight.progress import (
     remaining_path,
 )
 from missions.items import MissionSet, RawItem
-from planning.plan import Home, Plan, Sample, UavPath, Visit
+from planning.plan import Plan, Sample, UavPath, Visit
+from planning.site import Home
 
 # An L: north 0..200 then east to 200; items 1..5 map to samples 0, 1, 2, 3, 4.
 POINTS = [(0.0, 0.0), (100.0, 0.0), (200.0, 0.0), (200.0, 100.0), (200.0, 200.0)]

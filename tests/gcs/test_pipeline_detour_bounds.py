@@ -4,8 +4,8 @@ import pytest
 
 from gcs.flight import ReplanFailed
 from gcs.pipeline import DetourPlanner
-from planning.plan import Home
-from planning.problem import Bounds, PlannerSettings, Problem, Uav, Vehicle
+from planning.problem import PlannerSettings, Problem, Uav, Vehicle
+from planning.site import Bounds, Home
 
 CONTACT = ((-60.0, 180.0), (60.0, 180.0), (60.0, 240.0), (-60.0, 240.0))
 

@@ -3,8 +3,8 @@
 from shapely.geometry import LineString, Polygon
 
 from gcs.pipeline import MilpReplanner, RecedingReplanner
-from planning.plan import Home
 from planning.problem import PlannerSettings, Problem, Uav, Vehicle, Waypoint
+from planning.site import Home
 
 
 def test_visited_waypoints_are_left_out_and_visits_keep_their_scenario_ids():

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from gcs.contacts import Contact, square
 from gcs.pipeline import with_sighted
-from planning.plan import Home
 from planning.problem import Obstacle, Problem, Uav
+from planning.site import Home
 
 
 def test_contacts_seen_from_the_start_become_obstacles_and_known_ones_are_not_doubled():

@@ -8,8 +8,8 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from gcs.flight.vehicle_limits import LimitsError, VehicleLimits, fit_to_vehicle, read_limits, read_param
-from planning.plan import Home
 from planning.problem import Problem, Uav, Vehicle
+from planning.site import Home
 
 
 def problem(**vehicle) -> Problem:

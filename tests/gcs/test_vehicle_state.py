@@ -10,8 +10,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from gcs.flight.vehicle_state import StateReader, VehicleState, read_state, with_vehicle_states
 from missions.geodesy import LocalFrame
-from planning.plan import Home
 from planning.problem import Problem, Uav
+from planning.site import Home
 
 HOME = Home(lat=63.43, lon=10.39, alt=10.0)
 FRAME = LocalFrame(HOME.lat, HOME.lon, HOME.alt)

@@ -8,7 +8,8 @@ from collections.abc import Sequence
 import numpy as np
 from shapely.geometry import LineString
 
-from planning.plan import Home, Plan, PlannedObstacle, Sample, UavPath, Visit
+from planning.plan import Plan, PlannedObstacle, Sample, UavPath, Visit
+from planning.site import Home
 
 HOME = Home(lat=63.4305, lon=10.3951, alt=40.0)  # Trondheim
 

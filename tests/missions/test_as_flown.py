@@ -12,7 +12,8 @@ from gcs.pipeline import check_as_flown
 from missions.as_flown import as_flown
 from missions.geodesy import LocalFrame
 from missions.items import MissionSet, RawItem
-from planning.plan import Home, Plan, PlannedObstacle, Sample, UavPath
+from planning.plan import Plan, PlannedObstacle, Sample, UavPath
+from planning.site import Home
 
 HOME = Home(lat=63.43, lon=10.39, alt=0.0)
 CORNER, AFTER = (800.0, 0.0), (800.0, 800.0)  # north, then a right angle east

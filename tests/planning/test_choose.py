@@ -3,9 +3,9 @@
 from pathlib import Path
 
 from planning import choose
-from planning.plan import Home
 from planning.problem import PlannerSettings, Problem, Uav, Vehicle
 from planning.scenario_spec import parse_scenario
+from planning.site import Home
 
 SCENARIOS = Path(__file__).parents[2] / "scenarios"
 # Straight to a goal 200 m north: a MILP of ten steps, solved in well under a second.

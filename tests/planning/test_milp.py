@@ -7,8 +7,8 @@ from shapely.geometry import LineString, Polygon
 
 from planning.milp import Formulation, solve
 from planning.milp.motion import directions
-from planning.plan import Home
-from planning.problem import Bounds, Obstacle, PlannerSettings, Problem, Uav, Vehicle, Waypoint
+from planning.problem import Obstacle, PlannerSettings, Problem, Uav, Vehicle, Waypoint
+from planning.site import Bounds, Home
 
 HOME = Home(lat=67.28, lon=14.40, alt=0.0)
 VEHICLE = Vehicle(mass=2.8, v_max=20.0, v_min=5.0, f_max=3.0, polygon_sides=10)

@@ -13,8 +13,8 @@ from planning.milp.model import build, horizon_steps
 from planning.milp.options import Formulation
 from planning.milp.references import assign_orders, reference_steps, uniform
 from planning.milp.warmstart import _restricted, mip_start
-from planning.plan import Home
-from planning.problem import Bounds, Obstacle, PlannerSettings, Problem, Uav, Vehicle, Waypoint
+from planning.problem import Obstacle, PlannerSettings, Problem, Uav, Vehicle, Waypoint
+from planning.site import Bounds, Home
 
 HOME = Home(lat=67.28, lon=14.40, alt=0.0)
 

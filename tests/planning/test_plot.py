@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from planning.plan import Home, Plan, PlannedObstacle, Sample, UavPath, Visit
+from planning.plan import Plan, PlannedObstacle, Sample, UavPath, Visit
 from planning.plot import Contact, plan_figure, render_plan
+from planning.site import Home
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -116,7 +117,8 @@ def test_unwritable_path_raises(tmp_path):
 
 
 def test_problem_fills_in_waypoints_limits_unknown_obstacles_and_bounds():
-    from planning.problem import Bounds, Obstacle, Problem, Uav, Vehicle, Waypoint
+    from planning.problem import Obstacle, Problem, Uav, Vehicle, Waypoint
+    from planning.site import Bounds
 
     problem = Problem(
         home=Home(lat=67.28, lon=14.4, alt=0.0),

@@ -1,8 +1,8 @@
 from shapely.geometry import LineString, Polygon
 
-from planning.plan import Home
 from planning.problem import Obstacle, PlannerSettings, Problem, Uav, Vehicle, Waypoint
 from planning.receding import _polys, _short_problem, _solve_leg, plan_receding, replan_from_state
+from planning.site import Home
 from planning.visibility import cost_to_go
 from tests.planning.test_milp import check_plan_physics
 

@@ -5,8 +5,9 @@ import pytest
 import shapely
 
 from planning.geometry import as_polygon, corner_cutting_margin, enlarge, thesis_margin
-from planning.plan import Home, Plan, Sample, UavPath
+from planning.plan import Plan, Sample, UavPath
 from planning.safety import check_plan
+from planning.site import Home
 
 SQUARE = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)]
 

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from planning.geometry import enlarge
-from planning.plan import Home, Plan, Sample, UavPath
+from planning.plan import Plan, Sample, UavPath
 from planning.safety import check_plan
+from planning.site import Home
 from planning.trajectory import warm_start_trajectory
 from planning.visibility import shortest_path
 from planning.visibility import warm_start_trajectory as announced

@@ -1,7 +1,7 @@
 import pytest
 
-from planning.plan import Home
 from planning.problem import Problem, Uav, Vehicle
+from planning.site import Home
 
 
 def make_problem(*bases: tuple[float, float], f_max: float = 15.0, **planner) -> Problem:
