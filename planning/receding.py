@@ -19,8 +19,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from planning.milp import solve
+from planning.milp.build import build
 from planning.milp.geometry import planned_polygon
-from planning.milp.model import build
 from planning.milp.motion import directions
 from planning.milp.options import Formulation
 from planning.milp.run import SolveProgress, run

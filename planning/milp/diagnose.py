@@ -12,8 +12,9 @@ import copy
 from shapely.geometry import Point, box
 
 from planning.milp.budget import Budget
+from planning.milp.build import build
 from planning.milp.builder import INF, ModelBuilder
-from planning.milp.model import Model, build
+from planning.milp.model import Model
 from planning.milp.run import run
 
 

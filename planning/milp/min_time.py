@@ -26,7 +26,8 @@ from collections.abc import Callable
 import numpy as np
 
 from planning.milp.budget import Budget
-from planning.milp.model import Model, build
+from planning.milp.build import build
+from planning.milp.model import Model
 from planning.milp.options import Formulation
 from planning.milp.references import earliest_reference_step
 from planning.milp.run import RunResult, SolveProgress, run

@@ -10,9 +10,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planning.milp.builder import ModelBuilder
-from planning.milp.geometry import Piece, pieces
+from planning.milp.geometry import Piece
 from planning.milp.options import Formulation
-from planning.milp.reach import UavReach, axis_range, uav_reach
+from planning.milp.reach import UavReach, axis_range
 from planning.problem import Problem, ProblemError
 
 THESIS_BIG_M = 1000.0
@@ -127,47 +127,6 @@ class Model:
         pts = [u.start[:2] for u in r.uavs] + [w.at for w in r.waypoints]
         span = max(max(abs(c) for c in p) for p in pts) if pts else 0.0
         return max(THESIS_BIG_M, 4 * span)
-
-
-def build(problem: Problem, n_steps: int, formulation: Formulation, *, with_cuts: bool = True,
-          fuel_cap: float | None = None, deadline: float | None = None,
-          clock: Callable[[], float] = time.monotonic) -> Model:
-    """The whole model; with_cuts=False leaves the cuts to a later `add_cuts` (after a warm start).
-
-    fuel_cap (min-fuel only): only plans using at most this much fuel are wanted (an incumbent's
-    fuel). Total velocity change is then at most dt * cap / mass, which shrinks the reachable sets,
-    the big-M values and the velocity bounds; a row keeps the fuel under the cap.
-    deadline (on `clock`): BuildTimeout once it passes.
-    """
-    from planning.milp import avoidance, cuts, motion, targets
-
-    m = Model(problem=problem, n_steps=n_steps, formulation=formulation, build_deadline=deadline, clock=clock)
-    m.pieces = pieces(problem)
-    if fuel_cap is not None and problem.planner.cost == "fuel":
-        m.dv_max = problem.planner.dt * fuel_cap / problem.vehicle.mass
-    for p, u in enumerate(problem.uavs):
-        m.check_time(f"reachable sets of {u.name}")
-        m.reach.append(uav_reach(problem, u, n_steps, target_at_end=m.arrival_kind(p) is not None,
-                                 dv_max=m.dv_max))
-        out = [k for k, r in enumerate(m.reach[p].forward) if r.is_empty]
-        if out:
-            m.blocked.append((f"area[{u.name}]", f"is carried out of the area bounds by step {out[0]}"))
-        elif m.arrival_kind(p) is not None and any(r.is_empty for r in m.reach[p].full[1:]):
-            m.blocked.append((f"target[{u.name}]", "cannot be reached within the horizon"))
-    motion.add_states(m)
-    targets.add_targets(m)  # before min speed and avoidance: they are relaxed after arrival
-    motion.add_motion_limits(m)
-    motion.add_min_speed(m)
-    targets.add_waypoints(m)
-    avoidance.add_obstacles(m)
-    avoidance.add_separation(m)
-    targets.add_cost(m)
-    if m.dv_max is not None:
-        cols = [int(c) for w in m.fuel for c in w.ravel()]
-        m.b.le(cols, [1.0] * len(cols), fuel_cap, "cost")
-    if formulation.cuts and with_cuts:
-        cuts.add_cuts(m)
-    return m
 
 
 # Steps per UAV the MILP is built with at most: the thesis's horizons are 20-100 steps, and a model

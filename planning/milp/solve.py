@@ -11,12 +11,13 @@ import numpy as np
 
 from planning.milp import min_time
 from planning.milp.budget import Budget
+from planning.milp.build import build
 from planning.milp.cuts import add_cuts
 from planning.milp.diagnose import UNEXPLAINED, diagnose, quick_reason
 from planning.milp.extract import fuel_used, make_plan
 from planning.milp.horizon import auto_horizon_s
 from planning.milp.improve import improve
-from planning.milp.model import BuildTimeout, Model, build, horizon_steps
+from planning.milp.model import BuildTimeout, Model, horizon_steps
 from planning.milp.options import Formulation
 from planning.milp.references import reference_steps
 from planning.milp.run import RunResult, SolveProgress, run

@@ -215,8 +215,8 @@ def test_horizon_is_sized_from_the_route_when_not_given():
 
 
 def test_tour_bound_is_the_obstacle_free_optimum_and_never_above_the_plan():
+    from planning.milp.build import build
     from planning.milp.cuts import _visit_fuel, tour_bound
-    from planning.milp.model import build
 
     wps = (Waypoint(at=(100.0, 40.0)), Waypoint(at=(180.0, -30.0)))
     uav = (Uav(name="u", start=(0.0, 0.0, 10.0, 0.0), final=(260.0, 0.0, 10.0, 0.0)),)

@@ -1,7 +1,7 @@
 import pytest
 
 from planning.milp import Formulation, solve
-from planning.milp.model import build
+from planning.milp.build import build
 from planning.milp.run import run
 from planning.problem import Obstacle, Uav, Vehicle, Waypoint
 from tests.planning.test_milp import check_plan_physics, problem

@@ -6,7 +6,7 @@ import pytest
 from shapely.geometry import LineString, box
 
 from planning.milp.budget import Budget
-from planning.milp.model import build
+from planning.milp.build import build
 from planning.milp.options import Formulation
 from planning.milp.references import stops_route
 from planning.milp.turns import clear_turn, loiter_circle, turn_to_face

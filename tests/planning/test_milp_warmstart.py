@@ -8,8 +8,9 @@ import pytest
 from shapely.geometry import LineString, Polygon
 
 from planning.milp.budget import Budget
+from planning.milp.build import build
 from planning.milp.horizon import auto_horizon_s
-from planning.milp.model import build, horizon_steps
+from planning.milp.model import horizon_steps
 from planning.milp.options import Formulation
 from planning.milp.references import assign_orders, reference_steps, uniform
 from planning.milp.warmstart import _restricted, mip_start
