@@ -22,7 +22,9 @@ Modules, one concern each:
   prediction.py      where the vehicle will be when a re-plan is ready, and how it flies the items
   ladder.py          the re-plan ladder: rungs, checks, upload, records
   hold.py            the last rung: hold clear of everything and tell the operator
-  ports.py           what a flight is given (vehicle port, planner, converter, safety check)
+  ports.py           what a flight is given (vehicle port, planner, converter, safety check), rungs, records
+  flight_view.py     FlightView: what ladder, hold and prediction read and set on a LiveFlight
+  vehicle_clock.py   the vehicle's clock (time_boot_ms run on at the measured rate)
   settings.py        ReplanSettings; event_log.py: the JSON-lines flight log
   fleet.py           which vehicle flies which UAV; the first upload to all of them
   link_vehicle.py    the real vehicle port over gcs.link
@@ -33,7 +35,6 @@ so a flight is driven in unit tests by fakes and in the CLI by the real link.
 
 from gcs.flight.event_log import EventLog
 from gcs.flight.fleet import UavTarget, UploadOutcome, require_all, uav_targets, upload_all
-from gcs.flight.ladder import ReplanRecord, Rung
 from gcs.flight.link_vehicle import LinkVehicle
 from gcs.flight.live import LiveFlight, follow
 from gcs.flight.ports import (
@@ -42,7 +43,9 @@ from gcs.flight.ports import (
     Polygon,
     ReplanFailed,
     Replanner,
+    ReplanRecord,
     ReplanStatus,
+    Rung,
     SafetyCheck,
     State,
     ToGlobal,

@@ -4,25 +4,23 @@ mission, and tell the operator. Re-plans from the hold (`gcs.flight.ladder.resum
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 from gcs.contacts import Contact
 from gcs.errors import GcsError
 from gcs.fallback import Hold, choose_hold, turn_in_wind
+from gcs.flight.flight_view import FlightView
 from gcs.flight.ports import KEPT, State
 from gcs.flight.prediction import command_s, start_state
 
-if TYPE_CHECKING:
-    from gcs.flight.live import LiveFlight
 
-def pick_hold(f: LiveFlight, at: State | None = None) -> Hold:
+def pick_hold(f: FlightView, at: State | None = None) -> Hold:
     """The hold the vehicle would fly from `at` (default: where it is once a hold command is
     through), clear of the known obstacles and the active contacts' true squares by the margin
     and by what the wind swells its loiter (gcs.fallback.turn_in_wind). Pure: nothing is sent."""
     assert f.pose is not None
     if at is None:
         # It flies on along its path while the command goes out: hold from that moment.
-        at = start_state(f, lead_s=command_s(f) * f._clock_rate(), capped=False)
+        at = start_state(f, lead_s=command_s(f) * f.clock_rate(), capped=False)
     polys = f.truth()
     wind = f.wind.plan_wind
     gust = max(0.0, math.hypot(*f.wind.estimate) - math.hypot(*wind)) if f.wind.estimate else 0.0
@@ -35,7 +33,7 @@ def pick_hold(f: LiveFlight, at: State | None = None) -> Hold:
                        ccw=f.settings.loiter_ccw)
 
 
-def command_hold(f: LiveFlight, c: Contact, why: str, hold: Hold | None = None) -> None:
+def command_hold(f: FlightView, c: Contact, why: str, hold: Hold | None = None) -> None:
     """Command the hold for contact `c` (in the way because `why`; `hold`: as picked, else picked
     now) and log and say it."""
     assert f.pose is not None
@@ -51,7 +49,7 @@ def command_hold(f: LiveFlight, c: Contact, why: str, hold: Hold | None = None) 
         f.say(f"{f.vehicle.name}: WARNING: {msg}. Take control.")
         return
     f.holding, f.hold_contact = hold, c
-    f._hold_last = f.vehicle_now()
+    f.hold_last_s = f.vehicle_now()
     what = ("returning to launch" if hold.kind == "rtl"
             else f"loitering at ({hold.centre[0]:.0f}, {hold.centre[1]:.0f}) in GUIDED")
     msg = f"{what}: {hold.why}"

@@ -11,59 +11,31 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from gcs.contacts import Contact
 from gcs.errors import GcsError
 from gcs.flight.contact_regions import avoid_square
+from gcs.flight.flight_view import FlightView
 from gcs.flight.hold import command_hold, pick_hold
-from gcs.flight.ports import KEPT, Polygon, ReplanFailed, Replanner, ReplanStatus, State
+from gcs.flight.ports import KEPT, Polygon, ReplanFailed, ReplanRecord, ReplanStatus, Rung, State
 from gcs.flight.prediction import command_s, flown_entry, lead, start_state, time_to_conflict
 from gcs.flight.progress import passed_waypoints
 from gcs.inflight import keep_flown_prefix
 from planning.plan import Plan
 
-if TYPE_CHECKING:
-    from gcs.flight.live import LiveFlight
-
 UPLOAD_FAILURES = (ReplanStatus.UPLOAD_FAILED, ReplanStatus.UPLOAD_FAILED_UNKNOWN)
 JOIN_WAIT_S = 60.0  # vehicle s a hold waits for the vehicle to join its circle before re-planning anyway
 
 
-@dataclass(frozen=True, kw_only=True)
-class Rung:
-    """One step of the re-plan ladder: a planner, the margin it plans with, its time cap (wall s)."""
-
-    name: str
-    planner: Replanner
-    margin: float | None = None  # None: the settings' margin
-    time_cap_s: float = 0.4
-    quick: bool = False  # takes milliseconds: tried even when the deadline has passed, before a hold
-    from_hold: bool = False  # only tried from a hold, where the vehicle waits safely for a slow planner
-
-
-@dataclass(kw_only=True)
-class ReplanRecord:
-    contact: Contact
-    vehicle_at: tuple[float, float]  # where the vehicle was when the contact arrived
-    status: ReplanStatus
-    latency_s: float
-    plan_time_s: float
-    message: str = ""
-    plan: Plan | None = None
-    rung: str = "milp"  # which step of the ladder
-    resume: bool = False  # a re-plan from a hold (latency counted from the attempt, not the contact)
-
-
-def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: bool = False) -> ReplanRecord:
+def replan(f: FlightView, c: Contact, where: tuple[float, float], *, resume: bool = False) -> ReplanRecord:
     """Climb the ladder for contact `c` (seen with the vehicle at `where`); hold if no rung's plan
     is verified before the vehicle would reach the contact."""
     t0 = f.clock() if resume else c.t
     if f.pose is None:
         return record(f, c, where, ReplanStatus.NO_POSITION, t0, 0.0,
                       "no vehicle position yet; not re-planned")
-    if f._rate is None and f.settings.clock_rate is None:
+    if f.vehicle_clock.rate_measured is None and f.settings.clock_rate is None:
         # One fix gives no clock rate (a simulator may run faster than the wall), and the start
         # state predicted without it could be far off: wait for the next fix and sighting.
         return record(f, c, where, ReplanStatus.NO_POSITION, t0, 0.0,
@@ -71,7 +43,7 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
                       "re-planned at the next sighting")
     active = f.tracker.active(f.vehicle_now())
     truth = f.truth()
-    rate = f._clock_rate()
+    rate = f.clock_rate()
     path = f.plan.uavs[f.uav_index if f.plan is f.plans[0] else 0]
     f.visited_waypoints |= passed_waypoints(path, f.index_map, f.current_seq)
     if resume:
@@ -139,18 +111,18 @@ def replan(f: LiveFlight, c: Contact, where: tuple[float, float], *, resume: boo
     return rec
 
 
-def _another_try_s(f: LiveFlight) -> float:
+def _another_try_s(f: FlightView) -> float:
     """Vehicle seconds from a contact beyond which a failed ladder needs no hold yet: a later
     sighting's retry, the whole ladder again and the hold's reserve still fit."""
-    return f.settings.retry_after_s + f.settings.reserve_s + lead(f) + f.settings.budget_s * f._clock_rate()
+    return f.settings.retry_after_s + f.settings.reserve_s + lead(f) + f.settings.budget_s * f.clock_rate()
 
 
-def _late(f: LiveFlight, active: Sequence[Contact], limit: float) -> str | None:
+def _late(f: FlightView, active: Sequence[Contact], limit: float) -> str | None:
     """Why a rung given `limit` wall seconds could leave the vehicle with no way out, or None: the
     vehicle flies on for the rung, its upload and commands (thesis 4.2); if it could then be close
     enough to the contact to need a hold, that hold must still be clear from where it will be.
     Otherwise it turns away now, and plans from the hold while it circles (never late)."""
-    rate = f._clock_rate()
+    rate = f.clock_rate()
     spend = (limit + f.settings.overrun_s + f.expected_upload_s + command_s(f)) * rate
     ttc = time_to_conflict(f, active)
     if ttc - spend > _another_try_s(f):
@@ -162,7 +134,7 @@ def _late(f: LiveFlight, active: Sequence[Contact], limit: float) -> str | None:
             "time) no clear hold would be left")
 
 
-def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], t0: float, start: State,
+def try_rung(f: FlightView, rung: Rung, c: Contact, where: tuple[float, float], t0: float, start: State,
              avoid: Sequence[Polygon], truth: Sequence[Polygon], limit: float, resume: bool,
              commit_at: float | None = None) -> ReplanRecord:
     """Plan with one rung, check, upload, verify and make the new mission current (not before the
@@ -218,7 +190,7 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     f.plan_times_s.append(f.vehicle_now())
     ready_s = f.clock() - t0  # planned and uploaded: what the next re-plan's lead is judged by
     if commit_at is not None:
-        _wait_until(f, commit_at - command_s(f) * f._clock_rate())
+        _wait_until(f, commit_at - command_s(f) * f.clock_rate())
     # Judged against what is known now: contacts that arrived while it planned, uploaded and waited
     # were remembered but not planned round, and once seen they cause no re-plan of their own.
     late = _entered_from_now(f, plan, index_map, start, f.truth(), flown_from)
@@ -232,7 +204,7 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
         return done(ReplanStatus.STALE, plan_time, f"new mission verified but {late}; the vehicle holds",
                     plan)
     # A take-off being flown stays current: the new route begins where its climb-out ends.
-    seq = climbing[0] if climbing is not None else f._first_item_ahead()
+    seq = climbing[0] if climbing is not None else f.first_item_ahead()
     c0 = f.clock()
     try:
         f.vehicle.set_current(seq)
@@ -254,30 +226,30 @@ def try_rung(f: LiveFlight, rung: Rung, c: Contact, where: tuple[float, float], 
     if not resume:
         # What this re-plan took (without waiting for the vehicle to reach its start), in vehicle
         # seconds, is the best guess for the next one.
-        f._lead_s = (ready_s + took) * f._clock_rate()
+        f.measured_lead_s = (ready_s + took) * f.clock_rate()
     return rec
 
 
-def _wait_until(f: LiveFlight, vehicle_s: float) -> None:
+def _wait_until(f: FlightView, vehicle_s: float) -> None:
     """Take the vehicle's messages (fixes, contacts to remember) until its clock reaches `vehicle_s`."""
-    wall_end = f.clock() + max(0.0, vehicle_s - f.vehicle_now()) / f._clock_rate() + 1.0
-    f._draining = True
+    wall_end = f.clock() + max(0.0, vehicle_s - f.vehicle_now()) / f.clock_rate() + 1.0
+    f.draining = True
     try:
         while f.vehicle_now() < vehicle_s and f.clock() < wall_end:
             msg = f.vehicle.recv(0.05)
             if msg is not None:
                 f.handle(msg)
     finally:
-        f._draining = False
+        f.draining = False
 
 
-def _entered_from_now(f: LiveFlight, plan: Plan, index_map: Any, start: State, truth: Sequence[Polygon],
+def _entered_from_now(f: FlightView, plan: Plan, index_map: Any, start: State, truth: Sequence[Polygon],
                       out: list[State]) -> str | None:
     """Why flying `plan`'s items from the vehicle's state once the commands are through (fresh
     telemetry taken; a holding vehicle circles on meanwhile) would enter an obstacle, or None.
     That state is appended to `out`, for the log."""
-    f._drain()
-    now = start_state(f, lead_s=command_s(f) * f._clock_rate())
+    f.drain()
+    now = start_state(f, lead_s=command_s(f) * f.clock_rate())
     out.append(now)
     hit = flown_entry(f, plan, index_map, now, truth)
     if hit is None:
@@ -286,24 +258,24 @@ def _entered_from_now(f: LiveFlight, plan: Plan, index_map: Any, start: State, t
             f"{start[1]:.0f})), its items would enter an obstacle at ({hit[0]:.0f}, {hit[1]:.0f})")
 
 
-def resume(f: LiveFlight) -> ReplanRecord | None:
+def resume(f: FlightView) -> ReplanRecord | None:
     """From the hold, try the ladder's plans again every retry interval (vehicle time)."""
-    if f.vehicle_now() - f._hold_last < f.settings.retry_after_s or f.pose is None:
+    if f.vehicle_now() - f.hold_last_s < f.settings.retry_after_s or f.pose is None:
         return None
     assert f.hold_contact is not None and f.holding is not None
-    if (f.holding.kind == "loiter" and f.vehicle_now() - f._hold_last < JOIN_WAIT_S
+    if (f.holding.kind == "loiter" and f.vehicle_now() - f.hold_last_s < JOIN_WAIT_S
             and math.dist((f.pose.x, f.pose.y), f.holding.centre) > 1.5 * f.settings.loiter_radius):
         # Not on its circle yet: where it joins it is a guess; once circling, its way is known and
         # a re-plan can start from a point on it however long the planner takes.
         return None
-    f._hold_last = f.vehicle_now()
-    f._hold_tries += 1
+    f.hold_last_s = f.vehicle_now()
+    f.hold_tries += 1
     rec = replan(f, f.hold_contact, (f.pose.x, f.pose.y), resume=True)
-    if rec.status != ReplanStatus.VERIFIED and f._hold_tries >= f.settings.max_resumes:
+    if rec.status != ReplanStatus.VERIFIED and f.hold_tries >= f.settings.max_resumes:
         assert f.holding is not None
         doing = "returning to launch" if f.holding.kind == "rtl" else "loitering"
         cx, cy = f.holding.centre
-        f.stuck = (f"no safe route from the hold was found in {f._hold_tries} tries (last: "
+        f.stuck = (f"no safe route from the hold was found in {f.hold_tries} tries (last: "
                    f"{rec.message}); the vehicle is left {doing} at ({cx:.0f}, {cy:.0f}) "
                    "for the operator")
         f.log.write("stuck", uav=f.vehicle.name, message=f.stuck)
@@ -311,7 +283,7 @@ def resume(f: LiveFlight) -> ReplanRecord | None:
     return rec
 
 
-def record(f: LiveFlight, c: Contact, where: tuple[float, float], status: ReplanStatus | str, t0: float,
+def record(f: FlightView, c: Contact, where: tuple[float, float], status: ReplanStatus | str, t0: float,
            plan_time: float, message: str, plan: Plan | None = None, *, rung: str = "milp",
            resume: bool = False, start: State | None = None, flown_from: State | None = None) -> ReplanRecord:
     """Keep and log one attempt; latency runs from `t0` (the contact's arrival, or the attempt).
@@ -322,9 +294,9 @@ def record(f: LiveFlight, c: Contact, where: tuple[float, float], status: Replan
     extra: dict[str, Any] = {"start": [round(v, 2) for v in start]} if start is not None else {}
     if flown_from is not None:
         extra["flown_from"] = [round(v, 2) for v in flown_from]
-    if c.id in f._first_conflict:
+    if c.id in f.first_conflict:
         # From the first sighting that was in the way: retries and rungs included.
-        extra["since_first_s"] = round(f.clock() - f._first_conflict[c.id], 4)
+        extra["since_first_s"] = round(f.clock() - f.first_conflict[c.id], 4)
     f.log.write("replan", uav=f.vehicle.name, latency_s=round(rec.latency_s, 4),
                 contact=[c.x, c.y], id=c.id, status=status, plan_time_s=round(plan_time, 4),
                 rung=rung, resume=resume, message=message, **extra)

@@ -6,8 +6,8 @@ is news *and* in the way climbs the re-plan ladder (`gcs.flight.ladder`). Until 
 verified the old one stays on the vehicle and stays the one we track. Timing policies run on the
 vehicle's clock (time_boot_ms), so a simulator's speed-up changes nothing.
 
-Fields with a leading underscore are the flight's own bookkeeping, shared with the modules of this
-package that act on it (ladder, hold, prediction) and with nobody else.
+The modules that act on a flight (ladder, hold, prediction) see it through
+`gcs.flight.flight_view.FlightView`, so they import that and not this module.
 """
 
 from __future__ import annotations
@@ -35,10 +35,21 @@ from gcs.flight import ladder, progress
 from gcs.flight.contact_regions import true_squares, way_region
 from gcs.flight.event_log import EventLog
 from gcs.flight.hold import command_hold, hold_ring
-from gcs.flight.ladder import ReplanRecord, ReplanStatus, Rung
-from gcs.flight.ports import Converter, Polygon, Replanner, SafetyCheck, State, ToGlobal, VehiclePort
+from gcs.flight.ports import (
+    Converter,
+    Polygon,
+    Replanner,
+    ReplanRecord,
+    ReplanStatus,
+    Rung,
+    SafetyCheck,
+    State,
+    ToGlobal,
+    VehiclePort,
+)
 from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
 from gcs.flight.settings import ReplanSettings
+from gcs.flight.vehicle_clock import VehicleClock
 from gcs.flight.vehicle_state import AIRBORNE_ALT_M, NO_ORIGIN_E7
 from gcs.flight.wind_watch import WindWatch
 from missions.convert import launch_of
@@ -95,18 +106,16 @@ class LiveFlight:
     relative_alt_m: float | None = None  # above home, at the last fix
     auto_time_s: float | None = None  # vehicle time it was first seen in AUTO: the mission flown from there
     complete_vehicle_time_s: float | None = None
-    _rate: float | None = None  # vehicle seconds per wall second (SITL speed-up; 1 for real)
-    _last_fix: tuple[float, float] | None = None  # (wall, vehicle time)
-    _fix_wall: float | None = None  # wall time of the last position
-    _draining: bool = False
-    _lead_s: float | None = None
+    vehicle_clock: VehicleClock = field(default_factory=VehicleClock)
+    draining: bool = False  # taking queued messages before a re-plan: contacts are only remembered
+    measured_lead_s: float | None = None  # vehicle s the last re-plan took, planning and upload
     _unresolved: dict[str, float] = field(default_factory=dict)  # contact id -> vehicle time of failure
-    _first_conflict: dict[str, float] = field(default_factory=dict)  # contact id -> wall time in the way
+    first_conflict: dict[str, float] = field(default_factory=dict)  # contact id -> wall time in the way
     holding: Hold | None = None  # the hold commanded because no re-plan was verified in time
     hold_contact: Contact | None = None
     stuck: str | None = None  # why the flight was left holding (no more re-plans are tried)
-    _hold_tries: int = 0
-    _hold_last: float = -math.inf  # vehicle time of the last re-plan from the hold
+    hold_tries: int = 0
+    hold_last_s: float = -math.inf  # vehicle time of the last re-plan from the hold
     wind: WindWatch = field(init=False)  # the vehicle's wind estimate against the plan's
 
     def __post_init__(self) -> None:
@@ -128,7 +137,7 @@ class LiveFlight:
             if progress.loitering_at_end(self.plan, self.uav_index, self.missions, self.index_map,
                                          self.current_seq, self.pose):
                 self._finish(f"loitering at item {self.current_seq}, the plan's last")
-            if self.holding is not None and self.stuck is None and not self._draining:
+            if self.holding is not None and self.stuck is None and not self.draining:
                 return ladder.resume(self)
         elif kind == "MISSION_CURRENT":
             self.mission_state = int(getattr(msg, "mission_state", 0))
@@ -215,34 +224,26 @@ class LiveFlight:
         self.pose = VehiclePose(x=x, y=y, heading_rad=heading)
         self.velocity = (vx, vy)
         self.track.append((x, y))
-        self._fix_wall = now
         vt = msg.time_boot_ms / 1000.0
         self.track_times_s.append(vt)
         self.relative_alt_m = msg.relative_alt / 1000.0
         self.speeds.append(math.hypot(vx, vy))
         self.vehicle_time_s = vt
-        if self._last_fix is not None:
-            dw, dv = now - self._last_fix[0], vt - self._last_fix[1]
-            if dw > 0.05 and dv > 0:
-                r = dv / dw
-                self._rate = r if self._rate is None else 0.8 * self._rate + 0.2 * r
-        if self._last_fix is None or now - self._last_fix[0] > 0.05:
-            self._last_fix = (now, vt)
+        self.vehicle_clock.on_fix(now, vt)
 
     def clock_rate(self) -> float:
         """Vehicle seconds per wall second, as measured (a SITL's speed-up; 1 for a real vehicle)."""
-        return self._clock_rate()
+        return self.vehicle_clock.rate(self.settings.clock_rate)
 
-    def _clock_rate(self) -> float:
-        return self._rate or self.settings.clock_rate or 1.0
+    def stale_s(self) -> float:
+        """Vehicle seconds since the last fix: how far the vehicle flew on since it was seen."""
+        return self.vehicle_clock.stale_s(self.clock(), self.settings.clock_rate)
 
     def vehicle_now(self) -> float:
         """The vehicle's clock now: its last fix's time_boot_ms, run on at the measured rate. Every
         policy that depends on time uses it, so a simulator's speed-up changes nothing. Before the
         first fix there is no vehicle clock: 0."""
-        if self.vehicle_time_s is None or self._last_fix is None:
-            return 0.0
-        return self.vehicle_time_s + (self.clock() - self._last_fix[0]) * self._clock_rate()
+        return self.vehicle_clock.now(self.clock(), self.settings.clock_rate)
 
     def _finish(self, why: str) -> None:
         if self.holding is not None:
@@ -288,17 +289,17 @@ class LiveFlight:
         in_way = conflicts(way_region(c, self.settings), self.remaining_path())
         self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y], event=event or "retry",
                        conflict=in_way, vehicle=seen_from)
-        if self._draining:
+        if self.draining:
             return None  # seen and remembered: the re-plan about to run avoids it too
         if not (in_way and self.settings.enabled) or self.complete:
             self._unresolved.pop(c.id, None)
             return None
-        self._first_conflict.setdefault(c.id, c.t)
-        self._drain()
+        self.first_conflict.setdefault(c.id, c.t)
+        self.drain()
         rec = ladder.replan(self, c, where)
         if rec.status == ReplanStatus.VERIFIED or self.holding is not None:
             self._unresolved.pop(c.id, None)
-            self._first_conflict.pop(c.id, None)
+            self.first_conflict.pop(c.id, None)
         else:
             # Still in the way of the mission the vehicle flies: try again on a later sighting (at
             # once if there was no fix yet: then there is no vehicle clock to wait by either).
@@ -306,10 +307,10 @@ class LiveFlight:
             self._unresolved[c.id] = -math.inf if no_clock else self.vehicle_now()
         return rec
 
-    def _drain(self, limit: int = 64) -> None:
+    def drain(self, limit: int = 64) -> None:
         """Take what the vehicle already sent before planning: the latest fix, and every contact
         of the same radar sweep, so one re-plan starts from fresh telemetry and avoids them all."""
-        self._draining = True
+        self.draining = True
         try:
             for _ in range(limit):
                 msg = self.vehicle.recv(0.0)
@@ -317,7 +318,7 @@ class LiveFlight:
                     break
                 self.handle(msg)
         finally:
-            self._draining = False
+            self.draining = False
 
     def climb_out_end(self) -> tuple[int, State] | None:
         """While the vehicle flies the first plan's take-off, or is still to: its item's seq, and
@@ -337,7 +338,7 @@ class LiveFlight:
         s = samples[min(launch[0], len(samples) - 1)]
         return item.seq, (s.x, s.y, s.vx, s.vy)
 
-    def _first_item_ahead(self, plan: Plan | None = None, index_map: Mapping[int, int] | None = None,
+    def first_item_ahead(self, plan: Plan | None = None, index_map: Mapping[int, int] | None = None,
                           at: tuple[float, float] | None = None) -> int:
         """The mapped item at the end of the plan leg nearest the vehicle now (or `at`)."""
         plan = plan or self.plan

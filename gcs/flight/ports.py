@@ -7,9 +7,11 @@ and in the CLI on the real link (`gcs.flight.link_vehicle`).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any, Protocol
 
+from gcs.contacts import Contact
 from gcs.errors import GcsError
 from gcs.fallback import Hold
 from missions.items import MissionSet
@@ -92,3 +94,28 @@ Converter = Callable[[Plan], tuple[MissionSet, Mapping[int, int]]]
 SafetyCheck = Callable[[Plan, Sequence[Polygon]], str | None]
 # (local x, y) -> (lat, lon)
 ToGlobal = Callable[[float, float], tuple[float, float]]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Rung:
+    """One step of the re-plan ladder: a planner, the margin it plans with, its time cap (wall s)."""
+
+    name: str
+    planner: Replanner
+    margin: float | None = None  # None: the settings' margin
+    time_cap_s: float = 0.4
+    quick: bool = False  # takes milliseconds: tried even when the deadline has passed, before a hold
+    from_hold: bool = False  # only tried from a hold, where the vehicle waits safely for a slow planner
+
+
+@dataclass(kw_only=True)
+class ReplanRecord:
+    contact: Contact
+    vehicle_at: tuple[float, float]  # where the vehicle was when the contact arrived
+    status: ReplanStatus
+    latency_s: float
+    plan_time_s: float
+    message: str = ""
+    plan: Plan | None = None
+    rung: str = "milp"  # which step of the ladder
+    resume: bool = False  # a re-plan from a hold (latency counted from the attempt, not the contact)

@@ -5,34 +5,31 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING
 
 from gcs.contacts import Contact
 from gcs.fallback import flown_conflict, fly_towards, predict_on_circle, time_to_entry
 from gcs.flight.contact_regions import way_region
+from gcs.flight.flight_view import FlightView
 from gcs.flight.ports import Polygon, State
 from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
 from planning.plan import Plan
 
-if TYPE_CHECKING:
-    from gcs.flight.live import LiveFlight
 
-
-def lead(f: LiveFlight) -> float:
+def lead(f: FlightView) -> float:
     """Vehicle seconds a re-plan is expected to take, planning and upload, so it starts where the
     vehicle will be: as the last re-plan took, else the planning guess plus the expected upload
     (over a lossy link the upload, not the planner, takes most of it: 1-2.5 s at 20 % loss)."""
-    guess = (f.settings.lead_s + f.expected_upload_s) * f._clock_rate()
-    return min(f._lead_s if f._lead_s is not None else guess, f.settings.max_lead_s)
+    guess = (f.settings.lead_s + f.expected_upload_s) * f.clock_rate()
+    return min(f.measured_lead_s if f.measured_lead_s is not None else guess, f.settings.max_lead_s)
 
 
-def command_s(f: LiveFlight) -> float:
+def command_s(f: FlightView) -> float:
     """Wall seconds the commands that change what the vehicle flies (set-current and a mode, or a
     hold) are expected to take: as measured, else the settings' guess."""
     return f.settings.command_s if f.expected_command_s is None else f.expected_command_s
 
 
-def start_state(f: LiveFlight, lead_s: float | None = None, *, capped: bool = True) -> State:
+def start_state(f: FlightView, lead_s: float | None = None, *, capped: bool = True) -> State:
     """Where the vehicle will be after the expected latency (vehicle seconds): flying its path
     (or its hold circle) from its present position, heading and speed, as a fixed-wing does --
     turning towards its next item no faster than its bank limit allows. So a vehicle heading
@@ -45,7 +42,7 @@ def start_state(f: LiveFlight, lead_s: float | None = None, *, capped: bool = Tr
         return climbing[1]  # the take-off is flown to its end before any turn: the plan starts there
     ahead = lead(f) if lead_s is None else lead_s
     # The last fix is older than now when messages queued behind a re-plan: fly that too.
-    stale = max(0.0, f.clock() - f._fix_wall) * f._clock_rate() if f._fix_wall is not None else 0.0
+    stale = f.stale_s()
     if f.holding is not None:
         centre = f.holding.centre
         if math.dist((f.pose.x, f.pose.y), centre) > 1.5 * f.settings.loiter_radius:
@@ -58,7 +55,7 @@ def start_state(f: LiveFlight, lead_s: float | None = None, *, capped: bool = Tr
         return predict_on_circle((f.pose.x, f.pose.y), f.velocity, centre, ahead + stale)
     ahead = min(ahead + stale, f.settings.max_lead_s) if capped else ahead + stale
     samples = f.plan.uavs[f.uav_index].samples
-    seq = f._first_item_ahead()
+    seq = f.first_item_ahead()
     k = f.index_map.get(seq, len(samples) - 1)
     targets = [(q.x, q.y) for q in samples[k:]]
     item = next((i for i in f.missions.mission if i.seq == f.current_seq), None)
@@ -68,25 +65,23 @@ def start_state(f: LiveFlight, lead_s: float | None = None, *, capped: bool = Tr
                        wind=f.wind.plan_wind)
 
 
-def time_to_conflict(f: LiveFlight, active: Sequence[Contact]) -> float:
+def time_to_conflict(f: FlightView, active: Sequence[Contact]) -> float:
     """Vehicle seconds from now until the path flown enters any active contact's in-the-way
     region (the vehicle flew on since its last fix, while we planned)."""
     speed = max(math.hypot(*f.velocity), 1.0)
     path = f.remaining_path()
     ttc = min((time_to_entry(path, way_region(k, f.settings), speed) for k in active), default=math.inf)
-    if f._fix_wall is None:
-        return ttc
-    return ttc - (f.clock() - f._fix_wall) * f._clock_rate()
+    return ttc - f.stale_s()
 
 
-def flown_entry(f: LiveFlight, plan: Plan, index_map: Mapping[int, int], start: State,
+def flown_entry(f: FlightView, plan: Plan, index_map: Mapping[int, int], start: State,
                 truth: Sequence[Polygon]) -> tuple[float, float] | None:
     """Where the vehicle would enter an obstacle flying the new mission's items as a
     fixed-wing does (`gcs.fallback.fly_track`: bank-limited, drifting in the plan's wind) from the
     predicted start at its real speed; the plan's own samples are checked by `safety`, this checks
     the turns between its items."""
     samples = plan.uavs[0].samples
-    seq0 = f._first_item_ahead(plan, index_map, (start[0], start[1]))
+    seq0 = f.first_item_ahead(plan, index_map, (start[0], start[1]))
     targets = [(samples[index_map[q]].x, samples[index_map[q]].y) for q in sorted(index_map) if q >= seq0]
     speed = max(math.hypot(*f.velocity), math.hypot(start[2], start[3]))
     scale = speed / max(math.hypot(start[2], start[3]), 0.1)

@@ -13,14 +13,14 @@ import numpy as np
 from planning.milp.budget import Budget
 from planning.milp.model import Model
 from planning.milp.run import run
-from planning.milp.warmstart import _binary_steps
+from planning.milp.warmstart import binary_steps
 
 
 def improve(m: Model, x: np.ndarray, budget: Budget, *, window: int = 14, stride: int = 7,
             sub_time: float = 1.5, min_pass_gain: float = 0.005) -> np.ndarray:
     """Another pass only while the last one gained at least `min_pass_gain` (relative): later passes
     mostly spend their windows' time limits for nothing, time the full search can use better."""
-    step = _binary_steps(m)
+    step = binary_steps(m)
     cost = np.array(m.b.cost)
     best, best_obj = x, float(cost @ x)
     n = m.n_steps

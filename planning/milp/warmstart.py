@@ -174,7 +174,7 @@ def _dive(m: Model, b: ModelBuilder, budget: Budget) -> np.ndarray | None | bool
     return x
 
 
-def _binary_steps(m: Model) -> dict[int, int]:
+def binary_steps(m: Model) -> dict[int, int]:
     """The step each binary decides about (for relax-and-fix over time)."""
     step: dict[int, int] = {}
     for cand in m.visits:
@@ -195,7 +195,7 @@ def _binary_steps(m: Model) -> dict[int, int]:
 def relax_and_fix(m: Model, budget: Budget, *, window: int = 10,
                   stage_time: float = 2.0) -> np.ndarray | None:
     """Integer binaries in one time window at a time, later ones relaxed, earlier ones fixed."""
-    step = _binary_steps(m)
+    step = binary_steps(m)
     n = m.n_steps
     fixed: dict[int, float] = {}
     x = None

@@ -1,0 +1,93 @@
+"""FlightView: the one flight that ladder.py, hold.py and prediction.py act on, as they see it.
+
+`LiveFlight` (live.py) is the flight and calls those modules; they take this protocol instead of
+importing it, so imports run one way (live -> ladder -> hold, prediction -> flight_view). Every name
+here is a public field or method of LiveFlight: what the ladder reads, and what it sets (the hold,
+the re-plans it recorded, the lead it measured).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Protocol
+
+from gcs.contacts import Contact, ContactTracker, VehiclePose
+from gcs.fallback import Hold
+from gcs.flight.event_log import EventLog
+from gcs.flight.ports import (
+    Converter,
+    Polygon,
+    Replanner,
+    ReplanRecord,
+    Rung,
+    SafetyCheck,
+    State,
+    ToGlobal,
+    VehiclePort,
+)
+from gcs.flight.settings import ReplanSettings
+from gcs.flight.vehicle_clock import VehicleClock
+from gcs.flight.wind_watch import WindWatch
+from missions.items import MissionSet
+from planning.plan import Plan
+
+
+class FlightView(Protocol):
+    # what the flight was given
+    vehicle: VehiclePort
+    replanner: Replanner
+    fallbacks: Sequence[Rung]
+    converter: Converter
+    safety: SafetyCheck
+    tracker: ContactTracker
+    to_global: ToGlobal | None
+    settings: ReplanSettings
+    log: EventLog
+    say: Callable[[str], None]
+    clock: Callable[[], float]
+    known_polygons: Sequence[Polygon]
+    uav_index: int
+    in_place: bool
+    # what it flies and has flown
+    plan: Plan
+    index_map: Mapping[int, int]
+    missions: MissionSet
+    plans: list[Plan]
+    plan_times_s: list[float]
+    replans: list[ReplanRecord]
+    visited_waypoints: set[int]
+    pose: VehiclePose | None
+    velocity: tuple[float, float]
+    current_seq: int
+    wind: WindWatch
+    vehicle_clock: VehicleClock
+    # what the ladder measures and decides
+    expected_upload_s: float
+    expected_command_s: float | None
+    measured_lead_s: float | None
+    first_conflict: dict[str, float]
+    draining: bool
+    holding: Hold | None
+    hold_contact: Contact | None
+    hold_tries: int
+    hold_last_s: float
+    stuck: str | None
+
+    def handle(self, msg: Any) -> ReplanRecord | None: ...
+
+    def drain(self, limit: int = 64) -> None: ...
+
+    def clock_rate(self) -> float: ...
+
+    def stale_s(self) -> float: ...
+
+    def vehicle_now(self) -> float: ...
+
+    def truth(self) -> list[Polygon]: ...
+
+    def remaining_path(self) -> list[tuple[float, float]]: ...
+
+    def climb_out_end(self) -> tuple[int, State] | None: ...
+
+    def first_item_ahead(self, plan: Plan | None = None, index_map: Mapping[int, int] | None = None,
+                         at: tuple[float, float] | None = None) -> int: ...
