@@ -5,11 +5,10 @@ Pure, like the planners it picks: a problem description in, a Plan out.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from planning.launch import launches_needed, plan_with_launch
+from planning.launch import plan_with_launch
 from planning.milp import solve
 from planning.milp.solve import verify
 from planning.plan import Plan
@@ -24,13 +23,8 @@ def plan(problem: Problem, search: SearchSpec | None = None, *, time_limit: floa
     cannot be flown); an infeasible or timed-out solve is a Plan with that status."""
     if search is not None:
         # The lawnmower's tour is a MILP too; the patterns around a datum need none.
-        plan = plan_search(problem, search, solver=solve, time_limit=time_limit, progress=progress)
-        if launches_needed(problem):
-            notes = [*plan.extra.get("notes", ()), "the take-off's climb-out along the launch heading is "
-                     "not part of search plans yet: the search starts airborne at its base, and the "
-                     "climb-out is not checked against the obstacles"]
-            plan = dataclasses.replace(plan, extra={**plan.extra, "notes": notes})
-        return plan
+        # A UAV on the ground flies its take-off's climb-out first (planning/search/takeoff.py).
+        return plan_search(problem, search, solver=solve, time_limit=time_limit, progress=progress)
     # The solver's defaults: the improvement pass measured slower to a proof (bench/milp_bench.py).
     def trajectory(p: Problem) -> Plan:
         p.check_starts_apart()  # after the launches: one runway for two gets its own sentence

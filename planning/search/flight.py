@@ -161,13 +161,14 @@ def rounded_polyline(points: Sequence[tuple[float, float]], limits: Limits, step
 
 def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_end: float = 0.0,
           t0: float = 0.0, mass: float = 1.0, avoid: BaseGeometry | None = None,
-          keep_within: float = 0.0) -> list[Sample]:
+          keep_within: float = 0.0, straight_until_m: float = 0.0) -> list[Sample]:
     """Fastest speed profile within the track's ceilings and a, sampled every dt seconds (forces
     for a point of `mass` kg). Turns too sharp for v_min are first replaced (`airborne`, with
-    `avoid` and `keep_within`)."""
+    `avoid`, `keep_within` and `straight_until_m`)."""
     # Repeated points (where pieces join) have no heading of their own; one point left means
     # nowhere to go (e.g. a UAV with no share, already on its base).
-    xy, v = _dedup(airborne(track, limits, dt, avoid=avoid, keep_within=keep_within))
+    xy, v = _dedup(airborne(track, limits, dt, avoid=avoid, keep_within=keep_within,
+                            straight_until_m=straight_until_m))
     if len(xy) < 2:
         return [Sample(t=t0, x=float(xy[0, 0]), y=float(xy[0, 1]), vx=0.0, vy=0.0)]
     ds = np.hypot(*np.diff(xy, axis=0).T)
@@ -219,7 +220,7 @@ def ceilings(xy: np.ndarray, v_limit: np.ndarray, limits: Limits, dt: float) -> 
 
 
 def airborne(track: Track, limits: Limits, dt: float, *, avoid: BaseGeometry | None = None,
-             keep_within: float = 0.0) -> Track:
+             keep_within: float = 0.0, straight_until_m: float = 0.0) -> Track:
     """The track with every interior stretch that needs less than v_min replaced by a Dubins path
     of radius TURN_MARGIN * r_min between the poses either side (see the module docstring).
 
@@ -230,7 +231,9 @@ def airborne(track: Track, limits: Limits, dt: float, *, avoid: BaseGeometry | N
     a reversal gets its loop beyond the lane end instead of a loop that cuts the lane short, and a
     search pattern may allow a fraction of its camera range. Where no such path is clear of `avoid`,
     one dropping points up to FALLBACK_KEEP turn radii away is taken. Stretches touching the track's ends
-    are left alone (take-off and landing, v_min = 0), so are those no clear replacement exists for."""
+    are left alone (take-off and landing, v_min = 0), so are those no clear replacement exists for.
+    No replacement starts within the first `straight_until_m` of track: a take-off's climb-out,
+    which the plane flies straight to its end before its first turn (planning/launch.py)."""
     if limits.v_min <= 0:
         return track
     xy, v = _dedup(track)
@@ -247,14 +250,19 @@ def airborne(track: Track, limits: Limits, dt: float, *, avoid: BaseGeometry | N
         s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
         changed = False
         upper = len(xy) - 2  # from the last stretch back, so earlier indices stay valid
+        straight = int(np.searchsorted(s, straight_until_m - 1e-6))  # 0 without a climb-out
         for k in range(len(runs) - 1, -1, -1):
             lo, hi = runs[k]
-            lower = runs[k - 1][1] + 1 if k else 1
-            best = _replacement(xy, s, lo - 1, hi + 1, lower, upper, radius, avoid, keep_within + 1.0)
+            if hi < straight:
+                continue
+            lower = runs[k - 1][1] + 1 if k else max(1, straight)
+            # A turn at the climb-out's end starts there, on the climb-out's heading.
+            i0 = max(lo - 1, straight) if straight else lo - 1
+            best = _replacement(xy, s, i0, hi + 1, lower, upper, radius, avoid, keep_within + 1.0)
             if best is None and keep_within < FALLBACK_KEEP * radius:
                 # Nothing clear without dropping more: a turn that cuts up to FALLBACK_KEEP radii off
                 # the track (the coverage certificate shows what that costs) beats one below v_min.
-                best = _replacement(xy, s, lo - 1, hi + 1, lower, upper, radius, avoid,
+                best = _replacement(xy, s, i0, hi + 1, lower, upper, radius, avoid,
                                     FALLBACK_KEEP * radius)
             if best is None:
                 upper = lo - 1

@@ -42,6 +42,7 @@ from planning.search.routing import (
 )
 from planning.search.separation import closest_approach
 from planning.search.spec import SearchSpec
+from planning.search.takeoff import departure, search_launches
 
 Solver = Callable[..., Plan]
 
@@ -119,14 +120,21 @@ def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, 
                 limits: Limits, corners: Callable[..., Track]) -> list[UavPath]:
     paths = []
     claimed: set[Point] = set()  # a lane shared by two UAVs: its joint waypoint counts for the first
+    launches, _ = search_launches(problem)
     for u, (start, base), share in zip(problem.uavs, ends(problem), shares, strict=True):
+        straight = 0.0
         if not share:
             trk = transit(start, base, problem, limits)
         else:
+            climb, origin, straight = departure(launches.get(u.name), start, limits)
             # One polyline from start to base, so every corner (also where a transit meets the
-            # lanes) gets its turn arc instead of a jump in heading.
-            trk = corners(_routed([start, *share, base], problem, limits), limits)
-        samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem))
+            # lanes) gets its turn arc instead of a jump in heading; after the climb-out, if any,
+            # whose end turns onto it.
+            trk = corners(_routed([origin, *share, base], problem, limits), limits)
+            if climb is not None:
+                trk = climb + trk
+        samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem),
+                        straight_until_m=straight)
         mine = [p for p in share if p not in claimed]
         claimed.update(mine)
         # Samples are SAMPLE_DT apart, so a passed waypoint is up to half a step from the nearest.
@@ -407,6 +415,10 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
         return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
     if solver is None:
         raise SearchPlanError("planner = 'milp' was asked for but the MILP solver is not available")
+    if search_launches(problem)[0]:
+        info["notes"].append("MILP skipped: it does not plan a search's take-off yet; the tour flies "
+                             "the climb-out from the ground")
+        return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
     budget = heur_flight - _lower_bound(problem, wps, limits)
     limit = time_limit if time_limit is not None else problem.planner.time_limit
     if spec.planner == "auto":

@@ -25,6 +25,7 @@ from planning.search.flight import (
 )
 from planning.search.routing import SAMPLE_DT, ends, known_region, route, turn_region
 from planning.search.spec import SearchSpec
+from planning.search.takeoff import departure, search_launches
 
 # A replaced turn may drop pattern points up to this share of the camera range from its path:
 # the camera still sees nearly all they saw, and the patch stops take care of the rest.
@@ -39,7 +40,9 @@ def flyable(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits) -> T
 
 def pattern_track(problem: Problem, spec: SearchSpec, limits: Limits) -> tuple[Track, dict[str, Any]]:
     r, g = spec.camera_range, spec.gamma
-    base = ends(problem)[0][0]
+    launch = search_launches(problem)[0].get(problem.uavs[0].name)
+    # The first UAV flies straight in: from its base, or from its climb-out's end.
+    base = ends(problem)[0][0] if launch is None else launch.end
     centre = spec.center
     if spec.pattern == "spiral":
         assert centre is not None and spec.radius is not None
@@ -130,6 +133,7 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
     stops = [tuple(map(float, trk.xy[i])) for i in idx]
     ranges = tour.split(stops, uav_ends) if len(uav_ends) > 1 else [(0, len(stops))]
     paths = []
+    launches, _ = search_launches(problem)
     for u, (start, base), (a, b) in zip(problem.uavs, uav_ends, ranges, strict=True):
         if b <= a:
             samples = timed(line(start, base, limits), limits, SAMPLE_DT, mass=problem.vehicle.mass,
@@ -154,8 +158,10 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
             back = Track(back.xy[1:], back.v_limit[1:]) if len(back.xy) > 1 else back
         d0 = piece.xy[1] - piece.xy[0] if len(piece.xy) > 1 else np.array([1.0, 0.0])
         h0 = math.atan2(d0[1], d0[0])
-        # Arrive on the pattern's heading: the last leg is steered in by line of sight.
-        corners = route(start, p0, problem, limits)
+        # Arrive on the pattern's heading: the last leg is steered in by line of sight (from the
+        # climb-out's end, for a UAV that takes off).
+        climb, origin, straight = departure(launches.get(u.name), start, limits)
+        corners = route(origin, p0, problem, limits)
         inbound = spiral.los_entry(corners[-2], p0, h0, limits)
         if len(corners) > 2:
             inbound = rounded_polyline(corners[:-1], limits) + inbound
@@ -168,7 +174,10 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
             else:
                 inbound = rounded_polyline(corners, limits)
         full = inbound + piece + back
-        samples = timed(full, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem))
+        if climb is not None:
+            full = climb + full
+        samples = timed(full, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem),
+                        straight_until_m=straight)
         paths.append(UavPath(name=u.name, samples=tuple(samples), arrival_index=len(samples) - 1))
     return paths
 

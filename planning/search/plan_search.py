@@ -27,6 +27,7 @@ from planning.search.pattern_plan import fly_pattern, pattern_track, with_patche
 from planning.search.routing import SAMPLE_DT, SearchPlanError, flight_time, limits_of, route_margin
 from planning.search.separation import closest_approach, separate
 from planning.search.spec import SearchSpec
+from planning.search.takeoff import launch_entries, search_launches, with_launch_notes
 from planning.site import Bounds
 from planning.visibility import NoPathError
 
@@ -81,6 +82,9 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
             raise SearchPlanError(
                 f"the UAVs come within {closest_approach(paths):.0f} m of each other, less than the "
                 f"separation {problem.planner.separation:g} m, even with staggered take-offs")
+    launches, why_not = search_launches(problem)
+    info.setdefault("notes", []).extend(why_not)
+    entries = launch_entries(paths, launches) if milp_plan is None else []
     cov = certify(paths, spec.area, spec.camera_range)
     flight = flight_time(paths)
     shared = sharing_note(paths, info["heuristic"]) if spec.pattern == "lawnmower" else None
@@ -89,7 +93,7 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
     blind = patch.blind_region(problem, spec, limits)
     out_of_reach = float(blind.area / spec.area.area) if blind is not None else 0.0
     extra: dict[str, Any] = {
-        **info,
+        **(with_launch_notes(info, entries) if entries else info),
         "pattern": spec.pattern,
         "camera_range": spec.camera_range,
         "search_area": [list(p) for p in spec.area.exterior.coords],
