@@ -178,13 +178,14 @@ class MilpReplanner:
                                   waypoints=tuple(self.problem.waypoints[i] for i in ids))
         inside = sub.obstacle_containing((x, y))
         if inside is not None:
-            raise ReplanFailed("infeasible", f"the vehicle at ({x:.0f}, {y:.0f}) is already inside the "
+            raise ReplanFailed(ReplanStatus.INFEASIBLE,
+                               f"the vehicle at ({x:.0f}, {y:.0f}) is already inside the "
                                f"safety region of {obstacles[inside].name or 'an obstacle'}")
         # The incumbent at the time limit is taken: a feasible plan now beats an optimal one late.
         plan = solve(sub, time_limit=limit)
         if not plan.status.usable or not plan.uavs:
             why = plan.extra.get("infeasible_reason") or f"solver status {plan.status}"
-            raise ReplanFailed(plan.status, why)
+            raise ReplanFailed(ReplanStatus(plan.status), why)
         return _with_scenario_ids(plan, ids)
 
 
@@ -202,21 +203,23 @@ class DetourPlanner:
                  visited: frozenset[int] = frozenset()) -> Plan:
         uav = self.problem.uavs[self.uav_index]
         if uav.target is None or len(visited) < len(self.problem.waypoints):
-            raise ReplanFailed("infeasible", "a detour needs a goal and no waypoints left to visit")
+            raise ReplanFailed(ReplanStatus.INFEASIBLE,
+                               "a detour needs a goal and no waypoints left to visit")
         polys = [*(o.polygon for o in self.problem.known_obstacles), *avoid]
         try:
             plan = detour_plan(start, uav.target, polys, dt=self.problem.planner.dt, home=self.problem.home,
                                altitude=self.problem.vehicle.altitude, name=uav.name,
                                max_bank_deg=self.max_bank_deg)
         except NoPathError as exc:
-            raise ReplanFailed("infeasible", f"no detour: {exc}") from None
+            raise ReplanFailed(ReplanStatus.INFEASIBLE, f"no detour: {exc}") from None
         # The operating area is the vehicle's inclusion fence: a detour out of it would end in a
         # fence breach (ArduPlane: RTL straight home, through whatever the radar found).
         b = self.problem.bounds
         samples = plan.uavs[0].samples if b is not None else ()
         outside = next((s for s in samples if not b.contains((s.x, s.y))), None)
         if outside is not None:
-            raise ReplanFailed("infeasible", f"the detour leaves the operating area (the inclusion fence) at "
+            raise ReplanFailed(ReplanStatus.INFEASIBLE,
+                               f"the detour leaves the operating area (the inclusion fence) at "
                                f"({outside.x:.0f}, {outside.y:.0f})")
         return plan
 
@@ -243,7 +246,8 @@ class RecedingReplanner:
                                  horizon_steps=self.horizon_steps, execute_steps=self.execute_steps,
                                  time_limit_per_solve=self.time_limit_per_solve)
         if not plan.status.usable or not plan.uavs:
-            raise ReplanFailed(plan.status, plan.extra.get("infeasible_reason") or f"status {plan.status}")
+            raise ReplanFailed(ReplanStatus(plan.status),
+                               plan.extra.get("infeasible_reason") or f"status {plan.status}")
         return _with_scenario_ids(plan, _remaining(self.problem, visited))
 
 

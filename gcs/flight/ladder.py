@@ -141,7 +141,7 @@ def try_rung(f: FlightView, rung: Rung, c: Contact, where: tuple[float, float], 
     vehicle time `commit_at`, when the vehicle reaches the predicted start, if given)."""
     flown_from: list[State] = []  # the state the new mission is judged flown from, once uploaded
 
-    def done(status: ReplanStatus | str, plan_time: float, message: str,
+    def done(status: ReplanStatus, plan_time: float, message: str,
              plan: Plan | None = None) -> ReplanRecord:
         return record(f, c, where, status, t0, plan_time, message, plan, rung=rung.name, resume=resume,
                       start=start, flown_from=flown_from[0] if flown_from else None)
@@ -283,12 +283,12 @@ def resume(f: FlightView) -> ReplanRecord | None:
     return rec
 
 
-def record(f: FlightView, c: Contact, where: tuple[float, float], status: ReplanStatus | str, t0: float,
+def record(f: FlightView, c: Contact, where: tuple[float, float], status: ReplanStatus, t0: float,
            plan_time: float, message: str, plan: Plan | None = None, *, rung: str = "milp",
            resume: bool = False, start: State | None = None, flown_from: State | None = None) -> ReplanRecord:
     """Keep and log one attempt; latency runs from `t0` (the contact's arrival, or the attempt).
     `flown_from`: the state a verified plan was judged from when it was made current."""
-    rec = ReplanRecord(contact=c, vehicle_at=where, status=ReplanStatus(status), latency_s=f.clock() - t0,
+    rec = ReplanRecord(contact=c, vehicle_at=where, status=status, latency_s=f.clock() - t0,
                        plan_time_s=plan_time, message=message, plan=plan, rung=rung, resume=resume)
     f.replans.append(rec)
     extra: dict[str, Any] = {"start": [round(v, 2) for v in start]} if start is not None else {}

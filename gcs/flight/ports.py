@@ -47,11 +47,13 @@ class ReplanStatus(StrEnum):
 
 
 class ReplanFailed(Exception):
-    """The planner found no usable plan; `reason` says why (e.g. which constraint family)."""
+    """The planner found no usable plan; `reason` says why (e.g. which constraint family).
+    `status` is a ReplanStatus, or a planner's status of the same name (PlanStatus: infeasible,
+    no_solution, error); ValueError for anything else."""
 
-    def __init__(self, status: str, reason: str):
+    def __init__(self, status: ReplanStatus | str, reason: str):
         super().__init__(reason)
-        self.status = status
+        self.status = ReplanStatus(status)
         self.reason = reason
 
 

@@ -19,6 +19,7 @@ from gcs.transfer.results import (
     MISSION_TYPE_NAME,
     RESULT_NAME,
     TransferError,
+    TransferErrorKind,
 )
 from gcs.transfer.wire import Target
 
@@ -167,7 +168,7 @@ class Operation:
         """Stop now; the vehicle is told so it does not wait for us."""
         if not self.finished:
             self._on_cancel()
-            self._finish(TransferError(f"The {self.name} was cancelled.", kind="cancelled"))
+            self._finish(TransferError(f"The {self.name} was cancelled.", kind=TransferErrorKind.CANCELLED))
 
     @property
     def ok(self) -> bool:
@@ -204,7 +205,7 @@ class Operation:
         whose = "the transaction's" if self.cutoff <= self.give_up_at else "its"
         self._finish(TransferError(
             f"The {self.name} of the {self._type_name} was stopped at {whose} deadline, "
-            f"{waited:.1f} s in{self._where()}.", kind="deadline", silent=not self.heard))
+            f"{waited:.1f} s in{self._where()}.", kind=TransferErrorKind.DEADLINE, silent=not self.heard))
 
     def _where(self) -> str:
         """Where the operation stood, for its error message (a subclass says more)."""
@@ -218,7 +219,7 @@ class Operation:
         self._finish(TransferError(
             f"The vehicle stopped answering during {self.name} of the {self._type_name} "
             f"({self.config.retries} retries without an answer, {waited:.1f} s in{last}).",
-            kind="timeout", silent=not self.heard,
+            kind=TransferErrorKind.TIMEOUT, silent=not self.heard,
         ))
 
     @property

@@ -20,6 +20,7 @@ from gcs.transfer.results import (
     MISSION_OPERATION_CANCELLED,
     MISSION_TYPE_NAME,
     TransferError,
+    TransferErrorKind,
     rejected,
 )
 from missions.items import RawItem
@@ -83,7 +84,7 @@ class Download(Operation):
             self._finish(TransferError(
                 f"The vehicle reported {count} {MISSION_TYPE_NAME.get(self.mission_type, 'list')} items, "
                 "the largest count MAVLink can carry and more than any autopilot stores; taken as a "
-                "corrupt count, the download was stopped.", kind="invalid"))
+                "corrupt count, the download was stopped.", kind=TransferErrorKind.INVALID))
             return
         rtt = None
         if not self._list_resent:
@@ -114,7 +115,8 @@ class Download(Operation):
             self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))
             self._finish(TransferError(
                 f"The vehicle sent {MISSION_TYPE_NAME.get(self.mission_type, 'list')} item {seq} with "
-                f"altitude (z) {item.z}, which is not a number; the download was stopped.", kind="invalid"))
+                f"altitude (z) {item.z}, which is not a number; the download was stopped.",
+                kind=TransferErrorKind.INVALID))
             return
         self._received[seq] = item
         answered = self._outstanding.pop(seq)
@@ -160,8 +162,8 @@ class Download(Operation):
         super()._fail_timeout(now)
         if self.error and self.count:
             self.error = TransferError(
-                f"{self.error} Got {len(self._received)} of {self.count} items.", kind="timeout"
-            )
+                f"{self.error} Got {len(self._received)} of {self.count} items.",
+                kind=TransferErrorKind.TIMEOUT)
 
     def _where(self) -> str:
         return f" (got {len(self._received)} of {self.count} items)" if self.count else ""

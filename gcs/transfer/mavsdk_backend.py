@@ -14,28 +14,28 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from gcs.link import LinkError, parse_url
-from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
+from gcs.transfer.results import MISSION_TYPE_NAME, TransferError, TransferErrorKind
 from missions.items import RawItem
 
 # MissionRawResult names -> (our error kind, sentence fragment)
 CALLBACK_DEADLINE_S = 60.0
 CALLBACK_DEADLINE_PER_ITEM_S = 1.0
 RESULT_TEXT = {
-    "ERROR": ("rejected", "reported an error"),
-    "TOO_MANY_MISSION_ITEMS": ("rejected", "has no space for that many items"),
-    "BUSY": ("rejected", "is busy with another transfer"),
-    "TIMEOUT": ("timeout", "stopped answering"),
-    "INVALID_ARGUMENT": ("invalid", "was given an invalid item"),
-    "UNSUPPORTED": ("rejected", "does not support this (MAVSDK got UNSUPPORTED)"),
-    "NO_MISSION_AVAILABLE": ("rejected", "has no mission"),
-    "TRANSFER_CANCELLED": ("cancelled", "cancelled the transfer"),
-    "NO_SYSTEM": ("link", "is not connected"),
-    "DENIED": ("rejected", "denied the transfer"),
-    "MISSION_TYPE_NOT_CONSISTENT": ("invalid", "got items of mixed mission types"),
-    "INVALID_SEQUENCE": ("invalid", "got items out of sequence"),
-    "CURRENT_INVALID": ("invalid", "got an invalid current item"),
-    "PROTOCOL_ERROR": ("protocol", "broke the mission protocol"),
-    "INT_MESSAGES_NOT_SUPPORTED": ("rejected", "does not support MISSION_ITEM_INT"),
+    "ERROR": (TransferErrorKind.REJECTED, "reported an error"),
+    "TOO_MANY_MISSION_ITEMS": (TransferErrorKind.REJECTED, "has no space for that many items"),
+    "BUSY": (TransferErrorKind.REJECTED, "is busy with another transfer"),
+    "TIMEOUT": (TransferErrorKind.TIMEOUT, "stopped answering"),
+    "INVALID_ARGUMENT": (TransferErrorKind.INVALID, "was given an invalid item"),
+    "UNSUPPORTED": (TransferErrorKind.REJECTED, "does not support this (MAVSDK got UNSUPPORTED)"),
+    "NO_MISSION_AVAILABLE": (TransferErrorKind.REJECTED, "has no mission"),
+    "TRANSFER_CANCELLED": (TransferErrorKind.CANCELLED, "cancelled the transfer"),
+    "NO_SYSTEM": (TransferErrorKind.LINK, "is not connected"),
+    "DENIED": (TransferErrorKind.REJECTED, "denied the transfer"),
+    "MISSION_TYPE_NOT_CONSISTENT": (TransferErrorKind.INVALID, "got items of mixed mission types"),
+    "INVALID_SEQUENCE": (TransferErrorKind.INVALID, "got items out of sequence"),
+    "CURRENT_INVALID": (TransferErrorKind.INVALID, "got an invalid current item"),
+    "PROTOCOL_ERROR": (TransferErrorKind.PROTOCOL, "broke the mission protocol"),
+    "INT_MESSAGES_NOT_SUPPORTED": (TransferErrorKind.REJECTED, "does not support MISSION_ITEM_INT"),
 }
 
 
@@ -151,11 +151,11 @@ class MavsdkBackend:
             except GeofenceError as exc:
                 name = getattr(getattr(exc.result, "result", None), "name", exc.result)
                 raise TransferError(f"The vehicle refused to clear the fence [MAVSDK {name}].",
-                                    kind="rejected") from exc
+                                    kind=TransferErrorKind.REJECTED) from exc
             return
         if mission_type == 2:
             raise TransferError("MAVSDK has no way to clear rally points; use --backend native.",
-                                kind="invalid")
+                                kind=TransferErrorKind.INVALID)
         self._blocking(self._mission.clear_mission, "clearing", mission_type)
 
     def close(self) -> None:
@@ -186,7 +186,7 @@ class MavsdkBackend:
             if time.monotonic() > deadline:
                 self._mission.cancel_mission_upload()
                 raise TransferError(f"MAVSDK never finished the upload of {total} items within "
-                                    f"{allowed:.0f} s; it was cancelled.", kind="timeout")
+                                    f"{allowed:.0f} s; it was cancelled.", kind=TransferErrorKind.TIMEOUT)
         if outcome["result"] != self._Result.SUCCESS:
             raise self._error(outcome["result"], "upload", 0)
         if progress:
@@ -201,7 +201,7 @@ class MavsdkBackend:
             raise self._error(exc.result, operation, mission_type) from exc
 
     def _error(self, result: Any, operation: str, mission_type: int) -> TransferError:
-        kind, text = RESULT_TEXT.get(result.name, ("rejected", f"answered {result.name}"))
+        kind, text = RESULT_TEXT.get(result.name, (TransferErrorKind.REJECTED, f"answered {result.name}"))
         return TransferError(
             f"The vehicle {text} during {operation} of the {MISSION_TYPE_NAME[mission_type]} "
             f"[MAVSDK {result.name}].", kind=kind,

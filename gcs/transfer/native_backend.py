@@ -9,7 +9,7 @@ from gcs.link import Link, LinkError
 from gcs.transfer.base import Operation, Progress, TransferConfig
 from gcs.transfer.clear import Clear
 from gcs.transfer.download import Download
-from gcs.transfer.results import TransferError
+from gcs.transfer.results import TransferError, TransferErrorKind
 from gcs.transfer.set_current import SetCurrent
 from gcs.transfer.upload import Upload
 from missions.items import RawItem
@@ -104,7 +104,7 @@ class NativeBackend:
                 op.on_tick(clock())
         except LinkError as exc:
             _cancel_quietly(op)
-            raise TransferError(f"{exc} The {op.name} did not finish.", kind="link") from exc
+            raise TransferError(f"{exc} The {op.name} did not finish.", kind=TransferErrorKind.LINK) from exc
         except BaseException:
             _cancel_quietly(op)  # Ctrl-C: tell the vehicle so it does not wait for us
             raise

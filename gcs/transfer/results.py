@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
+
 from gcs.errors import GcsError
 
 MISSION_ACCEPTED = 0
@@ -47,15 +49,27 @@ def counted(counts: dict[str, int]) -> str:
     return ", ".join(f"{n} {_COUNTED.get(name, name + ' items')}" for name, n in counts.items())
 
 
+class TransferErrorKind(StrEnum):
+    """Why a transfer did not complete, in one word. A str: logs and messages keep the value."""
+
+    REJECTED = "rejected"  # the vehicle answered with an error result
+    TIMEOUT = "timeout"  # it stopped answering, retries spent
+    DEADLINE = "deadline"  # the whole transfer ran past its deadline
+    STALLED = "stalled"  # it kept asking for the same items without progress
+    CANCELLED = "cancelled"
+    INVALID = "invalid"  # what was sent or received is not a valid mission
+    LINK = "link"  # the link itself failed
+    PROTOCOL = "protocol"  # the vehicle broke the mission protocol (as MAVSDK reports it)
+    UNCONFIRMED = "unconfirmed"  # every item went out but the final ACK did not come: a read-back decides
+
+
 class TransferError(GcsError):
     """A mission transfer that did not complete; `kind` says why in one word."""
 
-    def __init__(self, message: str, *, kind: str, result: int | None = None, silent: bool = False) -> None:
+    def __init__(self, message: str, *, kind: TransferErrorKind | str, result: int | None = None,
+                 silent: bool = False) -> None:
         super().__init__(message)
-        # "rejected", "timeout", "deadline", "stalled", "cancelled", "invalid", "link", or
-        # "unconfirmed" (all items went out but the vehicle's final ACK did not come: a read-back
-        # decides)
-        self.kind = kind
+        self.kind = TransferErrorKind(kind)
         self.result = result
         # The vehicle answered nothing of the mission protocol at all: trying again at once is
         # unlikely to fare better.
@@ -70,6 +84,6 @@ def rejected(operation: str, mission_type: int, result: int, seq: int | None = N
     return TransferError(
         f"The vehicle {what} during {operation} of the {MISSION_TYPE_NAME.get(mission_type, 'mission')}"
         f"{where} [MAV_MISSION_{name}].",
-        kind="rejected",
+        kind=TransferErrorKind.REJECTED,
         result=result,
     )

@@ -20,7 +20,7 @@ from typing import Protocol, TypeVar
 
 from gcs.errors import GcsError
 from gcs.transfer.compare import Difference, describe, describe_ignored, verify
-from gcs.transfer.results import MISSION_TYPE_NAME, TransferError
+from gcs.transfer.results import MISSION_TYPE_NAME, TransferError, TransferErrorKind
 from gcs.transfer.storage import for_restore
 from gcs.transfer.validate import validate_items
 from missions.formats import write_mission_file
@@ -206,10 +206,10 @@ class TransactionalUpload:
             try:
                 self._track(lambda: self.backend.upload(items, mission_type, self._phase(f"upload {name}")))
             except TransferError as exc:
-                if exc.kind == "invalid":
+                if exc.kind == TransferErrorKind.INVALID:
                     raise UploadNotVerified(f"{exc} The {self.vehicle_name} still holds its previous "
                                             f"{name}.", report) from exc
-                if exc.kind != "unconfirmed":
+                if exc.kind != TransferErrorKind.UNCONFIRMED:
                     self._attempt_failed(report, attempt, name, exc)
                     continue
                 self._say(f"{exc} Reading it back.")
@@ -314,7 +314,7 @@ class TransactionalUpload:
                 self._track(lambda: self.backend.upload(items, mission_type, self._phase(f"restore {name}")))
             except TransferError as exc:
                 self._say(f"Restore attempt {attempt} of the {name}: {exc}")
-                if exc.kind != "unconfirmed":
+                if exc.kind != TransferErrorKind.UNCONFIRMED:
                     continue
             try:
                 readback = self._read_back(mission_type, "verify restore", self.backend.last_opaque_id)

@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.transfer import wire
 from gcs.transfer.base import Operation
-from gcs.transfer.results import TransferError
+from gcs.transfer.results import TransferError, TransferErrorKind
 
 MAV_RESULT_NAME = {
     0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
@@ -57,7 +57,7 @@ class SetCurrent(Operation):
             name = MAV_RESULT_NAME.get(msg.result, str(msg.result))
             self._finish(TransferError(
                 f"The vehicle refused to make item {self.seq} current [MAV_RESULT_{name}].",
-                kind="rejected", result=msg.result,
+                kind=TransferErrorKind.REJECTED, result=msg.result,
             ))
 
     def _on_timeout(self, now: float) -> None:

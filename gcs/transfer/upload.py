@@ -31,6 +31,7 @@ from gcs.transfer.results import (
     MISSION_OPERATION_CANCELLED,
     RESULT_NAME,
     TransferError,
+    TransferErrorKind,
     rejected,
 )
 from gcs.transfer.validate import validate_items
@@ -45,6 +46,8 @@ STALLED_REQUESTS = 20
 
 # Answers, once the last item went out, that may mean "I am no longer receiving": the ACK was lost.
 NOT_RECEIVING = (MISSION_ERROR, MISSION_OPERATION_CANCELLED)
+# Ends where the vehicle may still be waiting for items: it is told the upload is off.
+OUT_OF_TIME = (TransferErrorKind.TIMEOUT, TransferErrorKind.DEADLINE, TransferErrorKind.STALLED)
 
 
 class Step(enum.Enum):
@@ -123,7 +126,7 @@ class Upload(Operation):
                 self._finish(TransferError(
                     f"The vehicle asked for {self._type_name} item {seq} {self._repeats} times without "
                     f"taking it or asking for the next one (after {max(self._highest, 0)} of "
-                    f"{len(self.items)} items); the upload was stopped.", kind="stalled"))
+                    f"{len(self.items)} items); the upload was stopped.", kind=TransferErrorKind.STALLED))
                 return
         if not (fresh and now - self._sent_at.get(seq, -1e18) < self._resend_s):
             self._send_item(seq, now)  # unless we pushed it moments ago and it is still on its way
@@ -183,7 +186,7 @@ class Upload(Operation):
         self._finish(rejected("upload", self.mission_type, result, at))
 
     def _finish(self, error: TransferError | None = None) -> None:
-        if error is not None and error.kind in ("timeout", "deadline", "stalled") and not self.finished:
+        if error is not None and error.kind in OUT_OF_TIME and not self.finished:
             # Tell the vehicle to stop waiting for items: ArduPilot refuses downloads and clears
             # (DENIED) while it thinks an upload is still coming.
             self._emit(wire.ack(self.target, MISSION_OPERATION_CANCELLED, self.mission_type))
@@ -207,7 +210,7 @@ class Upload(Operation):
         return TransferError(
             f"Every item went out but the vehicle's final ACK never arrived ({why} after the last "
             "item); only reading the mission back can tell whether it was stored.",
-            kind="unconfirmed",
+            kind=TransferErrorKind.UNCONFIRMED,
         )
 
     def _fail_timeout(self, now: float) -> None:
@@ -259,7 +262,7 @@ class Upload(Operation):
                 f"The vehicle stopped receiving the upload of the {self._type_name} after "
                 f"{max(self._highest, 0)} of {len(self.items)} items (it answered "
                 f"MAV_MISSION_{RESULT_NAME[self.odd_ack or MISSION_ERROR]} and asked for nothing since).",
-                kind="timeout"))
+                kind=TransferErrorKind.TIMEOUT))
             return
         if self.step == Step.NO_SPACE_WAIT:
             self._retries_left += 1  # waiting out the boot is not a lost message

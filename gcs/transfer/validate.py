@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from gcs.transfer.results import TransferError
+from gcs.transfer.results import TransferError, TransferErrorKind
 from gcs.transfer.storage import AUTOPILOT_NAME, refusal
 from gcs.transfer.wire import GLOBAL_FRAMES
 from missions.commands import command_name
@@ -15,7 +15,7 @@ NAV_COMMAND_LIMIT = 100  # MAV_CMD_NAV_* are below 100; only they carry a positi
 
 
 def validate_items(items: Sequence[RawItem], mission_type: int, autopilot: str | None = None) -> None:
-    """Raise TransferError(kind="invalid") naming the first offending item and field.
+    """Raise TransferError(kind=TransferErrorKind.INVALID) naming the first offending item and field.
 
     With `autopilot`, also the commands that firmware refuses (gcs/transfer/storage.py), so the
     operator hears which item before anything is sent instead of a refusal half-way.
@@ -58,4 +58,4 @@ def validate_items(items: Sequence[RawItem], mission_type: int, autopilot: str |
 
 
 def _invalid(message: str) -> TransferError:
-    return TransferError(message + " Nothing was sent.", kind="invalid")
+    return TransferError(message + " Nothing was sent.", kind=TransferErrorKind.INVALID)
