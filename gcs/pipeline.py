@@ -41,7 +41,7 @@ from gcs.flight import (
 )
 from gcs.flight.join import hold_for_plan, wait_for_start
 from gcs.flight.progress import MISSION_STATE_NO_MISSION
-from gcs.flight.vehicle_limits import LimitsError, fit_to_vehicle, read_limits, read_param
+from gcs.flight.vehicle_limits import LimitsError, bank_of, fit_to_vehicle, read_limits, read_param
 from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
 from gcs.link import LinePort, open_line_port, open_link
 from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
@@ -410,8 +410,8 @@ def guidance_of(port: LinkVehicle) -> Guidance:
     """ArduPlane's L1 tuning as its vehicle reported it (defaults where it did not)."""
     limits = port.limits
     period = limits.l1_period if limits is not None and limits.l1_period else 15.0
-    bank = limits.bank_deg if limits is not None and limits.bank_deg else 65.0
-    return Guidance.arduplane(navl1_period=period, roll_limit_deg=min(bank, 80.0))
+    # (unknown: ArduPlane SITL's plane.parm, which the L1 model was fitted on)
+    return Guidance.arduplane(navl1_period=period, roll_limit_deg=bank_of(limits, 65.0))
 
 
 def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
@@ -633,7 +633,7 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
 
         settings = dataclasses.replace(options.settings, enabled=options.replan)
         if settings.loiter_bank_deg is None and vehicle.limits is not None and vehicle.limits.bank_deg:
-            settings = dataclasses.replace(settings, loiter_bank_deg=min(vehicle.limits.bank_deg, 80.0))
+            settings = dataclasses.replace(settings, loiter_bank_deg=bank_of(vehicle.limits, 45.0))
         flight = LiveFlight(
             vehicle=vehicle, plan=p, index_map=index_map, missions=missions,
             replanner=MilpReplanner(problem, uav_index, time_limit=options.replan_time_limit),
@@ -729,8 +729,7 @@ def _holds_for_plan(problem: Problem, targets: Sequence[UavTarget], ports: dict[
         if t.name not in found.airborne or t.name not in ports:
             continue
         u = found.problem.uavs[t.index]
-        limits = ports[t.name].limits
-        bank = limits.bank_deg if limits is not None and limits.bank_deg else 45.0
+        bank = bank_of(ports[t.name].limits, 45.0)
         hold = hold_for_plan(ports[t.name], u.start[:2], u.start[2:], polygons, radius=HOLD_RADIUS_M,
                              margin=max(problem.planner.clearance, 20.0), altitude=problem.vehicle.altitude,
                              frame=frame, clock=time.monotonic, name=t.name, bank_deg=bank,

@@ -51,6 +51,18 @@ class VehicleLimits:
         return ", ".join(parts) if parts else "nothing"
 
 
+# A level turn past this bank pulls more than 5.8 g: a larger reported limit is not planned with.
+BANK_CAP_DEG = 80.0
+
+
+def bank_of(limits: VehicleLimits | None, unknown: float) -> float:
+    """The bank the vehicle reported it may fly (ROLL_LIMIT_DEG, FW_R_LIM), capped at
+    BANK_CAP_DEG; `unknown` when it reported none (each caller's own safe guess)."""
+    if limits is None or not limits.bank_deg:
+        return unknown
+    return min(limits.bank_deg, BANK_CAP_DEG)
+
+
 class LimitsError(ValueError):
     """The scenario asks for what the vehicle cannot fly; the message says what and by how much."""
 
