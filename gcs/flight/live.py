@@ -132,7 +132,7 @@ class LiveFlight:
         now = self.clock()
         if kind == "GLOBAL_POSITION_INT":
             # (a fix the link kept during an upload is as old as when it was read)
-            kept = getattr(self.vehicle, "received_at", None)
+            kept = self.vehicle.received_at
             self._on_position(msg, now if kept is None else kept)
             if progress.loitering_at_end(self.plan, self.uav_index, self.missions, self.index_map,
                                          self.current_seq, self.pose):

@@ -61,6 +61,9 @@ class VehiclePort(Protocol):
     """What a flight needs from one vehicle; the real one wraps gcs.link and gcs.transfer."""
 
     name: str
+    # Wall time the message recv() last returned was read off the link, when it was kept while a
+    # command ran (gcs.flight.link_vehicle); None: it was read just now.
+    received_at: float | None
 
     def upload(self, missions: MissionSet, backup: MissionSet | None = None) -> float:
         """Upload transactionally and verify; return seconds taken. Raise GcsError if unverified

@@ -52,6 +52,7 @@ def safety(plan, polygons):
 
 class FakeVehicle:
     name = "uav1"
+    received_at = None  # every message is read as it comes
 
     def __init__(self, clock: Clock, upload_s: float = 0.3, fail: bool = False):
         self.clock, self.upload_s, self.fail = clock, upload_s, fail
