@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -20,18 +19,14 @@ from shapely.geometry import Point
 from gcs.commands_mav import CommandError
 from gcs.contacts import Contact, ContactError, ContactTracker, Policy, decode_json_line, square
 from gcs.errors import GcsError
-from gcs.fallback import NoPathError, detour_plan
 from gcs.flight import (
     EventLog,
     FlightError,
     LinkVehicle,
     LiveFlight,
     Polygon,
-    ReplanFailed,
     ReplanSettings,
     ReplanStatus,
-    Rung,
-    State,
     UavTarget,
     UploadOutcome,
     follow,
@@ -39,27 +34,25 @@ from gcs.flight import (
     uav_targets,
     upload_all,
 )
+from gcs.flight.as_flown_check import check_as_flown, guidance_of, room_to_fly
 from gcs.flight.join import hold_for_plan, wait_for_start
 from gcs.flight.progress import MISSION_STATE_NO_MISSION
+from gcs.flight.replanners import MilpReplanner, rungs
 from gcs.flight.vehicle_limits import LimitsError, bank_of, fit_to_vehicle, read_limits, read_param
 from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
 from gcs.link import LinePort, open_line_port, open_link
 from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.native_backend import NativeBackend
-from missions.as_flown import MODEL_ERROR_M, as_flown
 from missions.convert import ConversionError, ConvertOptions
 from missions.geodesy import LocalFrame
 from missions.items import MissionSet
 from missions.vehicle_missions import FenceOptions, uav_missions
-from planning.milp import solve
 from planning.plan import Plan
-from planning.problem import Obstacle, PlannerSettings, Problem
-from planning.receding import replan_from_state
+from planning.problem import Obstacle, Problem
 from planning.safety import check_plan
 from planning.scenario_spec import ScenarioSpec
 from planning.search.spec import SearchSpec
-from planning.tracking import Guidance
 
 
 def plan_problem(problem: Problem, *, time_limit: float | None = None,
@@ -118,154 +111,6 @@ def select_targets(scenario: ScenarioSpec, connect: str | None, uav: str | None 
 def plan_safety(plan: Plan, polygons: Sequence[Polygon]) -> str | None:
     report = check_plan(plan, list(polygons))
     return None if report.safe else report.summary()
-
-
-def _for_start(planner: PlannerSettings, speed: float, v_min: float) -> PlannerSettings:
-    """Airborne the vehicle holds its minimum speed from the first step; still on the ground (a
-    contact before take-off) it gets the scenario's take-off phase."""
-    return dataclasses.replace(planner, takeoff_steps=0 if speed >= v_min else planner.takeoff_steps)
-
-
-def _remaining(problem: Problem, visited: frozenset[int]) -> list[int]:
-    """Scenario ids of the waypoints still to visit, in scenario order."""
-    return [i for i in range(len(problem.waypoints)) if i not in visited]
-
-
-def _with_scenario_ids(plan: Plan, ids: Sequence[int]) -> Plan:
-    """A one-UAV plan over the remaining waypoints, its visits renamed to scenario waypoint ids."""
-    (path,) = plan.uavs
-    visits = tuple(dataclasses.replace(v, waypoint=ids[v.waypoint]) for v in path.visits)
-    return dataclasses.replace(plan, uavs=(dataclasses.replace(path, visits=visits),))
-
-
-class MilpReplanner:
-    """Re-plan one UAV from a given state around extra polygons, as thesis 4.2 does: the same MILP,
-    the vehicle's state as the new start, and the detected obstacles added.
-
-    `bank_deg`: the emergency rung of the fallback ladder plans with the turn the autopilot can
-    really fly (its bank limit) instead of the scenario's f_max, which is a comfort limit: a
-    contact seen late may leave room only for the harder turn."""
-
-    def __init__(self, problem: Problem, uav_index: int, *, time_limit: float = 5.0,
-                 bank_deg: float | None = None) -> None:
-        self.problem = problem
-        self.uav_index = uav_index
-        self.time_limit = time_limit
-        if bank_deg is not None:
-            v = problem.vehicle
-            f = v.mass * 9.81 * math.tan(math.radians(bank_deg))
-            self.problem = dataclasses.replace(problem, vehicle=dataclasses.replace(v, f_max=max(v.f_max, f)))
-
-    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None,
-                 visited: frozenset[int] = frozenset()) -> Plan:
-        """`visited`: scenario waypoint ids already flown past; the plan's visits keep those ids."""
-        limit = self.time_limit if time_limit is None else time_limit
-        x, y, vx, vy = start
-        v = self.problem.vehicle
-        # The autopilot may fly faster than the planner's model allows (its own cruise speed);
-        # the MILP's speed polygon must contain the start, so scale into it.
-        inner = 0.98 * v.v_max_inner
-        speed = math.hypot(vx, vy)
-        if speed > inner:
-            vx, vy = vx * inner / speed, vy * inner / speed
-        uav = dataclasses.replace(self.problem.uavs[self.uav_index], start=(x, y, vx, vy))
-        obstacles = (*self.problem.known_obstacles,
-                     *(Obstacle(polygon=tuple(p), name=f"contact {i}") for i, p in enumerate(avoid)))
-        planner = dataclasses.replace(_for_start(self.problem.planner, speed, v.v_min),
-                                      time_limit=self.time_limit)
-        ids = _remaining(self.problem, visited)
-        sub = dataclasses.replace(self.problem, uavs=(uav,), obstacles=obstacles, planner=planner,
-                                  waypoints=tuple(self.problem.waypoints[i] for i in ids))
-        inside = sub.obstacle_containing((x, y))
-        if inside is not None:
-            raise ReplanFailed(ReplanStatus.INFEASIBLE,
-                               f"the vehicle at ({x:.0f}, {y:.0f}) is already inside the "
-                               f"safety region of {obstacles[inside].name or 'an obstacle'}")
-        # The incumbent at the time limit is taken: a feasible plan now beats an optimal one late.
-        plan = solve(sub, time_limit=limit)
-        if not plan.status.usable or not plan.uavs:
-            why = plan.extra.get("infeasible_reason") or f"solver status {plan.status}"
-            raise ReplanFailed(ReplanStatus(plan.status), why)
-        return _with_scenario_ids(plan, ids)
-
-
-class DetourPlanner:
-    """The geometric rung of the ladder: no MILP, the visibility-graph shortest route to the goal
-    around the (enlarged) polygons, entered by the hard turn the vehicle can fly now, at its
-    present speed; the autopilot turns the route's corners (away from the obstacles)."""
-
-    def __init__(self, problem: Problem, uav_index: int, *, max_bank_deg: float = 45.0) -> None:
-        self.problem = problem
-        self.uav_index = uav_index
-        self.max_bank_deg = max_bank_deg
-
-    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None,
-                 visited: frozenset[int] = frozenset()) -> Plan:
-        uav = self.problem.uavs[self.uav_index]
-        if uav.target is None or len(visited) < len(self.problem.waypoints):
-            raise ReplanFailed(ReplanStatus.INFEASIBLE,
-                               "a detour needs a goal and no waypoints left to visit")
-        polys = [*(o.polygon for o in self.problem.known_obstacles), *avoid]
-        try:
-            plan = detour_plan(start, uav.target, polys, dt=self.problem.planner.dt, home=self.problem.home,
-                               altitude=self.problem.vehicle.altitude, name=uav.name,
-                               max_bank_deg=self.max_bank_deg)
-        except NoPathError as exc:
-            raise ReplanFailed(ReplanStatus.INFEASIBLE, f"no detour: {exc}") from None
-        # The operating area is the vehicle's inclusion fence: a detour out of it would end in a
-        # fence breach (ArduPlane: RTL straight home, through whatever the radar found).
-        b = self.problem.bounds
-        samples = plan.uavs[0].samples if b is not None else ()
-        outside = next((s for s in samples if not b.contains((s.x, s.y))), None)
-        if outside is not None:
-            raise ReplanFailed(ReplanStatus.INFEASIBLE,
-                               f"the detour leaves the operating area (the inclusion fence) at "
-                               f"({outside.x:.0f}, {outside.y:.0f})")
-        return plan
-
-
-class RecedingReplanner:
-    """Chained short-horizon MILPs with a visibility-graph cost-to-go (thesis ch. 8,
-    planning/receding.py): a route to the goal of any length, where one MILP over the whole way
-    would need a longer horizon than it can solve in time. Too slow to race a contact, so the
-    ladder uses it from a hold."""
-
-    def __init__(self, problem: Problem, uav_index: int, *, horizon_steps: int = 12, execute_steps: int = 4,
-                 time_limit_per_solve: float = 1.0) -> None:
-        self.problem = dataclasses.replace(problem, uavs=(problem.uavs[uav_index],))
-        self.horizon_steps = horizon_steps
-        self.execute_steps = execute_steps
-        self.time_limit_per_solve = time_limit_per_solve
-
-    def __call__(self, start: State, avoid: Sequence[Polygon], time_limit: float | None = None,
-                 visited: frozenset[int] = frozenset()) -> Plan:
-        planner = _for_start(self.problem.planner, math.hypot(start[2], start[3]), self.problem.vehicle.v_min)
-        problem = dataclasses.replace(self.problem, planner=planner)
-        contacts = [Obstacle(polygon=tuple(p), name=f"contact {i}") for i, p in enumerate(avoid)]
-        plan = replan_from_state(problem, start, contacts, visited=sorted(visited),
-                                 horizon_steps=self.horizon_steps, execute_steps=self.execute_steps,
-                                 time_limit_per_solve=self.time_limit_per_solve)
-        if not plan.status.usable or not plan.uavs:
-            raise ReplanFailed(ReplanStatus(plan.status),
-                               plan.extra.get("infeasible_reason") or f"status {plan.status}")
-        return _with_scenario_ids(plan, _remaining(self.problem, visited))
-
-
-def ladder(problem: Problem, uav_index: int, settings: ReplanSettings) -> list[Rung]:
-    """The fallback rungs after the MILP re-plan: first the geometric detour with a wide margin
-    (milliseconds; the autopilot cuts no corner towards the obstacle, but its first turn needs
-    room), then the MILP again with the autopilot's full bank and only a metre of margin, for
-    the tight places where the wide margin leaves no way; from a hold, also the receding-horizon
-    chain."""
-    return [
-        Rung(name="detour", margin=max(3 * settings.margin, 15.0), time_cap_s=0.2, quick=True,
-             planner=DetourPlanner(problem, uav_index, max_bank_deg=settings.max_bank_deg)),
-        Rung(name="milp_full_bank", margin=1.0, time_cap_s=0.5 * settings.budget_s,
-             planner=MilpReplanner(problem, uav_index, bank_deg=settings.max_bank_deg)),
-        # From a hold only: routes longer than one horizon (or the MILP's time) can reach.
-        Rung(name="receding", time_cap_s=10.0, from_hold=True,
-             planner=RecedingReplanner(problem, uav_index)),
-    ]
 
 
 def open_vehicle(target: UavTarget, *, timeout_s: float, state_dir: Path, signing_key: str | None = None,
@@ -402,96 +247,6 @@ AIRBORNE_LEAD_S = 2.0
 UPLOAD_LEAD_S = 1.0  # wall s from the plan to the mission flown: upload, read-back, AUTO
 AIRBORNE_TRIES = 2
 AIRBORNE_START_TOLERANCE_M = 20.0
-ROOM_REPLANS = 3  # re-plans with more clearance when the mission as flown enters an obstacle
-ROOM_STEP_M = 5.0  # beyond the depth of the entry, each time
-
-
-def guidance_of(port: LinkVehicle) -> Guidance:
-    """ArduPlane's L1 tuning as its vehicle reported it (defaults where it did not)."""
-    limits = port.limits
-    period = limits.l1_period if limits is not None and limits.l1_period else 15.0
-    # (unknown: ArduPlane SITL's plane.parm, which the L1 model was fitted on)
-    return Guidance.arduplane(navl1_period=period, roll_limit_deg=bank_of(limits, 65.0))
-
-
-def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
-                as_uploaded: Callable[[Plan, UavTarget], MissionSet], replan: Callable[[Problem], Plan],
-                say: Callable[[str], None] | None,
-                guidance: Callable[[UavTarget], Guidance] = lambda _t: Guidance.arduplane()) -> Plan:
-    """The plan again with more clearance while the mission, as ArduPlane's L1 guidance flies it
-    (missions/as_flown.py), comes closer to a true obstacle than the model's error (or enters
-    one): each time by what it lacks and ROOM_STEP_M, up to ROOM_REPLANS times. More clearance can
-    send the route another way with sharper turns (seen: 5.6 m as flown, then 0.4 m with 17 m more),
-    so the plan that lacks least is kept; what still lacks room is refused by check_as_flown
-    before anything is sent."""
-    best: tuple[float, Plan] | None = None
-    for attempt in range(ROOM_REPLANS + 1):
-        lacking = 0.0
-        for target in targets:
-            flown = as_flown(plan, plan.uavs[target.index].name, as_uploaded(plan, target).mission,
-                             guidance(target))
-            if flown.shortfall() > 0.0:
-                lacking = max(lacking, flown.shortfall())
-                if say is not None:
-                    say(f"{flown.sentence()}.")
-        if best is None or lacking < best[0]:
-            best = (lacking, plan)
-        if lacking == 0.0 or attempt == ROOM_REPLANS:
-            break
-        was = problem.planner.clearance
-        clearance = was + lacking + ROOM_STEP_M
-        if say is not None:
-            say(f"Planning again with {clearance:.1f} m of clearance round the obstacles, so that the "
-                f"track as flown keeps {MODEL_ERROR_M:g} m (was {was:g} m).")
-        wider = None
-        while wider is None:
-            try:
-                wider = replan(_with_clearance(problem, clearance))
-            except FlightError as exc:
-                if clearance - was <= 2 * ROOM_STEP_M:  # no plan with even a little more room
-                    if say is not None:
-                        say(f"With {clearance:.1f} m of clearance there is no plan ({exc}); keeping the best "
-                            "so far.")
-                    break
-                # That much room closes the way: half as much may not (a gap narrower than asked).
-                clearance = (was + clearance) / 2
-                if say is not None:
-                    say(f"With that much there is no plan; trying {clearance:.1f} m.")
-        if wider is None:
-            break
-        problem = _with_clearance(problem, clearance)
-        plan = dataclasses.replace(wider, extra={**wider.extra, "clearance_m": clearance})
-    assert best is not None
-    if best[1] is not plan and say is not None:
-        say(f"Keeping the plan that comes nearest the {MODEL_ERROR_M:g} m as flown "
-            f"({best[0]:.1f} m short of it)." if best[0] > 0 else
-            f"Keeping the plan that keeps {MODEL_ERROR_M:g} m as flown.")
-    return best[1]
-
-
-def _with_clearance(problem: Problem, clearance: float) -> Problem:
-    return dataclasses.replace(problem, planner=dataclasses.replace(problem.planner, clearance=clearance))
-
-
-def check_as_flown(plan: Plan, uav: str, missions: MissionSet, say: Callable[[str], None] | None,
-                   clearance: float, guidance: Guidance | None = None) -> None:
-    """Say how close the mission comes to the true obstacles as ArduPlane's L1 guidance flies it;
-    FlightError, before anything is sent, where that track enters one or comes closer than the
-    model's error (the plan's straight lines clear it, but the plane swings wide of the corners)."""
-    flown = as_flown(plan, uav, missions.mission, guidance or Guidance.arduplane())
-    lacking = flown.shortfall()
-    if lacking == 0.0:
-        if say is not None:
-            say(f"{flown.sentence()}.")
-        return
-    room = math.ceil(clearance + lacking + ROOM_STEP_M)
-    why = "" if flown.entry is not None else (
-        f", closer than the {MODEL_ERROR_M:g} m the prediction may be off by, so the real track may "
-        "enter one")
-    raise FlightError(f"{flown.sentence()}{why}. Nothing was uploaded to {uav}. Plan with more room around "
-                      f"the obstacles, e.g. [planner] clearance = {room} (now {clearance:g}).")
-
-
 def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[UavTarget], LinkVehicle],
               say: Callable[[str], None] | None, wind_given: bool = True, lead_wall_s: float = 0.0,
               circles: dict[int, tuple[float, float]] | None = None) -> Prepared:
@@ -558,32 +313,6 @@ class FlightResult:
     wall_s: float
 
 
-class StatusLine:
-    """One self-overwriting line on stderr: item, position, speed, re-plans."""
-
-    def __init__(self, enabled: bool = True, stream: Any = None) -> None:
-        # sys.stderr when called, not when imported: a test's captured stream is closed after it
-        stream = sys.stderr if stream is None else stream
-        self.enabled = enabled and stream.isatty()
-        self.stream = stream
-        self._last = 0.0
-
-    def __call__(self, f: LiveFlight) -> None:
-        now = time.monotonic()
-        if not self.enabled or now - self._last < 0.25 or f.pose is None:
-            return
-        self._last = now
-        v = math.hypot(*f.velocity)
-        ok = sum(r.status == ReplanStatus.VERIFIED for r in f.replans)
-        self.stream.write(f"\r{f.vehicle.name}: item {f.current_seq}  at ({f.pose.x:7.1f}, {f.pose.y:7.1f}) "
-                          f"m  {v:4.1f} m/s  contacts {len(f.contacts)}  re-plans {ok}/{len(f.replans)}   ")
-        self.stream.flush()
-
-    def done(self) -> None:
-        if self.enabled:
-            self.stream.write("\n")
-
-
 def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: EventLog, timeout_s: float,
         state_dir: Path, time_limit: float | None = None, signing_key: str | None = None,
         status: Callable[[LiveFlight], None] | None = None, say: Callable[[str], None] | None = None,
@@ -637,7 +366,7 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         flight = LiveFlight(
             vehicle=vehicle, plan=p, index_map=index_map, missions=missions,
             replanner=MilpReplanner(problem, uav_index, time_limit=options.replan_time_limit),
-            fallbacks=ladder(problem, uav_index, settings) if options.fallback else (),
+            fallbacks=rungs(problem, uav_index, settings) if options.fallback else (),
             converter=converter, safety=plan_safety,
             tracker=ContactTracker(policy=options.policy, move_threshold_m=options.move_threshold_m),
             to_local=frame.point_to_local, to_global=frame.point_to_geodetic, settings=settings, log=log,
@@ -773,6 +502,6 @@ def _line_poller(port: LinePort, flight: LiveFlight, frame: LocalFrame) -> Calla
 
 load = read_scenario  # the name gcs.demo and bench/replan_bench.py import
 
-__all__ = ["FlyOptions", "FlightResult", "GcsError", "MilpReplanner", "ScenarioSpec", "StatusLine",
+__all__ = ["FlyOptions", "FlightResult", "GcsError", "MilpReplanner", "ScenarioSpec",
            "UploadRun", "convert", "fly", "load", "plan_and_upload", "plan_problem", "plan_safety",
            "select_targets"]

@@ -16,10 +16,11 @@ import sys
 from pathlib import Path
 
 from gcs.commands.argtypes import SECONDS, add_transfer_timing, non_negative, positive
+from gcs.commands.flight_status import FlightStatus
 from gcs.contacts import Policy
 from gcs.errors import GcsError
 from gcs.flight import EventLog, ReplanSettings, ReplanStatus
-from gcs.pipeline import FlyOptions, StatusLine, UploadRun, fly, plan_and_upload
+from gcs.pipeline import FlyOptions, UploadRun, fly, plan_and_upload
 from gcs.scenario import with_scenario_area
 from gcs.transfer.base import TransferConfig
 from planning.launch import launch_lines
@@ -113,7 +114,7 @@ def _fly_options(args: argparse.Namespace) -> FlyOptions:
 
 def cmd_fly(args: argparse.Namespace) -> int:
     log = EventLog(args.log)
-    status = StatusLine()
+    status = FlightStatus()
     try:
         result = fly(args.scenario, connect=args.connect, options=_fly_options(args), log=log,
                      timeout_s=args.connect_timeout,
@@ -154,7 +155,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from gcs.demo import run_demo, summary
 
-    status = StatusLine()
+    status = FlightStatus()
     try:
         result = run_demo(out_dir=Path(args.out_dir) if args.out_dir else None, speedup=args.speedup,
                           options=FlyOptions(policy=Policy(args.policy)), status=status,

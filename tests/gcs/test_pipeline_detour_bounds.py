@@ -3,7 +3,7 @@
 import pytest
 
 from gcs.flight import ReplanFailed
-from gcs.pipeline import DetourPlanner
+from gcs.flight.replanners import DetourPlanner
 from planning.problem import PlannerSettings, Problem, Uav, Vehicle
 from planning.site import Bounds, Home
 

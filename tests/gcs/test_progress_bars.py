@@ -2,7 +2,9 @@
 returns), a few per phase, and each phase's last state exactly once; on a terminal, redrawn."""
 
 import io
+from types import SimpleNamespace
 
+from gcs.commands.flight_status import FlightStatus
 from gcs.commands.status_line import StatusLine
 from gcs.commands.transfer import Bars
 
@@ -72,3 +74,22 @@ def test_disabled_bars_write_nothing(capsys):
     bars("upload mission", 5, 10)
     bars.close()
     assert capsys.readouterr().err == ""
+
+
+def test_the_flight_status_into_a_log_is_one_line_every_few_seconds_and_the_last_at_the_end():
+    out, clock = io.StringIO(), Clock()
+    status = FlightStatus(out, every_s=5.0, clock=clock)
+    f = SimpleNamespace(vehicle=SimpleNamespace(name="uav1"), pose=None, velocity=(0.0, 0.0), current_seq=0,
+                        contacts=[], replans=[])
+    status(f)  # no fix yet: nothing to say
+    for k in range(60):
+        clock.now = k * 0.25
+        f.pose, f.velocity, f.current_seq = SimpleNamespace(x=10.0 * k, y=0.0), (20.0, 0.0), 1 + k // 20
+        status(f)
+    status.done()
+    lines = out.getvalue().splitlines()
+    assert "\r" not in out.getvalue()
+    assert len(lines) == 4  # at 0, 5 and 10 s, and the last state (14.75 s) once at the end
+    assert lines[0].startswith("uav1: item 1  at (    0.0,     0.0) m  20.0 m/s")
+    assert lines[-1].startswith("uav1: item 3  at (  590.0,     0.0) m")
+

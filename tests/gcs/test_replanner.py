@@ -2,7 +2,7 @@
 
 from shapely.geometry import LineString, Polygon
 
-from gcs.pipeline import MilpReplanner, RecedingReplanner
+from gcs.flight.replanners import MilpReplanner, RecedingReplanner
 from planning.problem import PlannerSettings, Problem, Uav, Vehicle, Waypoint
 from planning.site import Home
 

@@ -68,7 +68,7 @@ def test_a_scenario_slower_than_the_vehicle_can_fly_is_refused():
 
 
 def test_the_l1_period_and_bank_limit_make_the_tracking_models_tuning():
-    from gcs.pipeline import guidance_of
+    from gcs.flight.as_flown_check import guidance_of
     from planning.tracking import ARDUPLANE_PERIOD_SCALE
 
     values = {"AIRSPEED_CRUISE": 22.0, "ROLL_LIMIT_DEG": 45.0, "NAVL1_PERIOD": 18.0}

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from gcs.flight import FlightError
-from gcs.pipeline import check_as_flown
+from gcs.flight.as_flown_check import check_as_flown
 from missions.as_flown import as_flown
 from missions.geodesy import LocalFrame
 from missions.items import MissionSet, RawItem
@@ -66,7 +66,7 @@ def test_plan_and_upload_refuses_a_mission_entering_an_obstacle_as_flown_and_sug
 
 def test_plan_and_upload_plans_again_with_room_until_the_mission_clears_as_flown():
     from gcs.flight import UavTarget
-    from gcs.pipeline import room_to_fly
+    from gcs.flight.as_flown_check import room_to_fly
     from planning.scenario_spec import parse_scenario
 
     problem = parse_scenario(SCENARIO, "s.toml").problem
@@ -91,7 +91,7 @@ def test_plan_and_upload_plans_again_with_room_until_the_mission_clears_as_flown
 
 def test_when_no_plan_has_the_room_the_last_one_is_kept_and_then_refused():
     from gcs.flight import UavTarget
-    from gcs.pipeline import room_to_fly
+    from gcs.flight.as_flown_check import room_to_fly
     from planning.scenario_spec import parse_scenario
 
     problem = parse_scenario(SCENARIO, "s.toml").problem
@@ -122,7 +122,7 @@ goal = [800.0, 800.0]
 
 def test_a_track_that_clears_by_less_than_the_model_error_is_planned_again_then_refused():
     from gcs.flight import UavTarget
-    from gcs.pipeline import room_to_fly
+    from gcs.flight.as_flown_check import room_to_fly
     from missions.as_flown import MODEL_ERROR_M
     from planning.scenario_spec import parse_scenario
 
@@ -148,7 +148,7 @@ def test_a_track_that_clears_by_less_than_the_model_error_is_planned_again_then_
 
 def test_more_room_that_flies_worse_keeps_the_plan_that_lacks_least():
     from gcs.flight import UavTarget
-    from gcs.pipeline import ROOM_REPLANS, room_to_fly
+    from gcs.flight.as_flown_check import ROOM_REPLANS, room_to_fly
     from planning.scenario_spec import parse_scenario
 
     close = _plan(obstacle_north=870.0)  # 16.9 m as flown: 1.1 m short
@@ -169,7 +169,7 @@ def test_more_room_that_flies_worse_keeps_the_plan_that_lacks_least():
 
 def test_room_that_closes_the_way_is_halved_until_a_plan_exists():
     from gcs.flight import UavTarget
-    from gcs.pipeline import room_to_fly
+    from gcs.flight.as_flown_check import room_to_fly
     from planning.scenario_spec import parse_scenario
 
     problem = parse_scenario(SCENARIO, "s.toml").problem

@@ -12,7 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 import gcs.pipeline as pipeline
 from gcs.contacts import Policy
 from gcs.demo import clearance, goal_time, run_demo, true_track
-from gcs.flight import EventLog
+from gcs.flight import EventLog, ReplanFailed
 from gcs.pipeline import FlyOptions, fly, load
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.compare import compare
@@ -205,7 +205,7 @@ def test_a_forced_solver_failure_takes_the_next_rung_and_clears_the_obstacle(tmp
 
     def refuse_plain(self, start, avoid, time_limit=None, visited=frozenset()):
         if self.problem.vehicle.f_max == 16.8:  # the scenario's own f_max: the first rung only
-            raise pipeline.ReplanFailed("infeasible", "forced for the test")
+            raise ReplanFailed("infeasible", "forced for the test")
         return real(self, start, avoid, time_limit, visited)
 
     monkeypatch.setattr(pipeline.MilpReplanner, "__call__", refuse_plain)
