@@ -42,7 +42,7 @@ from missions.commands import (
     MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
     MAV_FRAME_MISSION,
 )
-from missions.geodesy import LocalFrame
+from missions.geodesy import LocalFrame, deg_to_e7
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionItem, MissionSet, RawItem
 from planning.plan import Plan, PlannedObstacle, UavPath
 from planning.site import Home
@@ -354,7 +354,7 @@ def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFra
         lat, lon = frame.to_geodetic([p[0] for p in ring], [p[1] for p in ring])
         for a, b in zip(lat, lon, strict=True):
             fence.append(RawItem(seq=len(fence), frame=MAV_FRAME_GLOBAL, command=command, autocontinue=0,
-                                 param1=float(len(ring)), x=_int7(a), y=_int7(b),
+                                 param1=float(len(ring)), x=deg_to_e7(a), y=deg_to_e7(b),
                                  mission_type=MISSION_TYPE_FENCE))
 
     if area is not None:
@@ -375,12 +375,13 @@ def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFra
     if return_point and bases and fence:
         a, b = frame.point_to_geodetic(*bases[0])
         fence.append(RawItem(seq=len(fence), frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_FENCE_RETURN_POINT,
-                             autocontinue=0, x=_int7(a), y=_int7(b), z=0.0, mission_type=MISSION_TYPE_FENCE))
+                             autocontinue=0, x=deg_to_e7(a), y=deg_to_e7(b), z=0.0,
+                             mission_type=MISSION_TYPE_FENCE))
     rally = []
     for k, base in enumerate(bases):
         a, b = frame.point_to_geodetic(*base)
         rally.append(RawItem(seq=k, frame=MAV_FRAME_GLOBAL_RELATIVE_ALT, command=MAV_CMD_NAV_RALLY_POINT,
-                             autocontinue=0, x=_int7(a), y=_int7(b), z=float(rally_altitude_m),
+                             autocontinue=0, x=deg_to_e7(a), y=deg_to_e7(b), z=float(rally_altitude_m),
                              mission_type=MISSION_TYPE_RALLY))
     return MissionSet(fence=tuple(fence), rally=tuple(rally))
 
@@ -593,9 +594,6 @@ def _ring(corners: Sequence[XY], what: str) -> list[XY]:
     return pts
 
 
-def _int7(deg: float) -> int:
-    return round(float(deg) * 1e7)
-
 
 def _deg7(deg: float) -> float:
-    return _int7(deg) / 1e7
+    return deg_to_e7(deg) / 1e7

@@ -59,3 +59,8 @@ class LocalFrame:
     def point_to_local(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
         n, e = self.to_local(lat_deg, lon_deg)
         return float(n), float(e)
+
+
+def deg_to_e7(deg: float) -> int:
+    """Degrees as MAVLink's int32 degE7 (MISSION_ITEM_INT x/y, GLOBAL_POSITION_INT lat/lon)."""
+    return round(float(deg) * 1e7)

@@ -23,6 +23,17 @@ OBSTACLE_KINDS = ("obstacle", "no_fly")
 
 
 G = 9.80665  # m/s^2, standard gravity
+
+
+def bank_turn_rate(airspeed: float, bank_deg: float) -> float:
+    """rad/s of a level turn at `bank_deg`: g tan(bank) / v (every bank-limited turn uses this)."""
+    return G * math.tan(math.radians(bank_deg)) / airspeed
+
+
+def bank_turn_radius(speed: float, bank_deg: float) -> float:
+    """m of a level turn at `bank_deg`: v^2 / (g tan(bank))."""
+    return speed * speed / (G * math.tan(math.radians(bank_deg)))
+
 MAX_POLYGON_SIDES = 64  # M in (3.54)-(3.55); cos(pi / 64) = 0.9988
 # The local frame is flat (north, east of home): beyond this its error and the models' sizes grow
 # past use, and a fixed-wing UAV is no faster than sound.
@@ -110,7 +121,7 @@ class Vehicle:
         return math.degrees(math.atan((self.f_max if force is None else force) / self.mass / G))
 
     def force_for_bank(self, bank_deg: float) -> float:
-        return self.mass * G * math.tan(math.radians(bank_deg))
+        return self.mass * G * math.tan(math.radians(bank_deg))  # the force bank_turn_rate turns with
 
     @property
     def a_max_outer(self) -> float:

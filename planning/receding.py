@@ -201,7 +201,7 @@ def plan_receding(problem: Problem, *, horizon_steps: int = 15, execute_steps: i
             last = _last_leg(problem, state, horizon_steps, time_limit_per_solve)
             if last is None:
                 return _failed(problem, t0, "final state unreachable from the receding-horizon chain",
-                               samples, visits, solves, clock=clock)
+                               samples, solves, clock=clock)
             solves.append(last.solve_time_s)
             _append(samples, list(last.uavs[0].samples), len(last.uavs[0].samples) - 1, dt)
             arrival = len(samples) - 1
@@ -209,7 +209,7 @@ def plan_receding(problem: Problem, *, horizon_steps: int = 15, execute_steps: i
         short = _short_problem(problem, state, horizon_steps, final_leg=False)
         leg, why = _solve_leg(short, ctgs[aim], rest_after[aim], horizon_steps, time_limit_per_solve)
         if leg is None:
-            return _failed(problem, t0, f"a short-horizon MILP failed ({why})", samples, visits, solves,
+            return _failed(problem, t0, f"a short-horizon MILP failed ({why})", samples, solves,
                            clock=clock)
         solves.append(leg.time_s)
         if progress:
@@ -221,7 +221,7 @@ def plan_receding(problem: Problem, *, horizon_steps: int = 15, execute_steps: i
         aim += 1
     if aim < len(tour) or u.target is not None:
         return _failed(problem, t0, "receding horizon did not reach the goal within max_iterations",
-                       samples, visits, solves, clock=clock)
+                       samples, solves, clock=clock)
     return _finish(problem, samples, visits, None, t0, solves, clock)
 
 
@@ -276,13 +276,13 @@ def _planned(problem: Problem):
                  for o in problem.known_obstacles)
 
 
-def _failed(problem: Problem, t0: float, reason: str, samples=None, visits=None, solves=None,
-            clock: Callable[[], float] = time.monotonic) -> Plan:
+def _failed(problem: Problem, t0: float, reason: str, samples: Sequence[Sample] = (),
+            solves: Sequence[float] = (), clock: Callable[[], float] = time.monotonic) -> Plan:
     return Plan(status="infeasible", objective=None, bound=None, mip_gap=None,
                 solve_time_s=round(clock() - t0, 4), dt=problem.planner.dt, home=problem.home,
                 altitude=problem.vehicle.altitude, uavs=(), obstacles=_planned(problem), safe=False,
                 extra={"planner": "receding", "infeasible_reason": reason, "infeasible_family": "receding",
-                       "executed_samples": len(samples or []), "solves": len(solves or [])})
+                       "executed_samples": len(samples), "solves": len(solves)})
 
 
 def replan_from_state(problem: Problem, uav_state: Sequence[float], extra_obstacles: Sequence[Obstacle], *,

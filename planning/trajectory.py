@@ -38,6 +38,8 @@ import shapely
 from planning.geometry import Point
 
 _SHRINK = 1e-9  # keep strictly inside the limits despite float rounding
+# Less than the search timer's 0.8/0.6 split (planning/search/flight.py), on purpose: a warm start
+# is repaired into the MILP's discrete steps afterwards and needs force left for that.
 _A_LAT = 0.7  # share of the acceleration budget planned for turning ...
 _A_TAN = 0.5  # ... and for slowing down ahead of a turn; the rest is left for corrections
 _A_MIN_SPEED_TURN = 0.9  # a turn that must be flown at the minimum speed uses more of it
@@ -116,7 +118,7 @@ def warm_start_trajectory(
     arrive_tol = corner_tolerance if arrival_tolerance is None else arrival_tolerance
 
     hits = sorted({h for h in given if 0 < h < len(pts) - 1} | {len(pts) - 1}) if len(pts) > 1 else []
-    ref = _Reference(pts, cruise, v_lo, acc, corner_tolerance, set(hits), arrive_tol)
+    ref = _Reference(pts, cruise, v_lo, acc, corner_tolerance, set(hits))
 
     p = np.array(pts[0], dtype=float)
     v = np.array(start_velocity, dtype=float)
@@ -184,7 +186,8 @@ class _Reference:
     """The route with arcs at its corners, as a dense polyline with arc length, a speed cap from
     the arcs and a backward pass for braking ahead of them."""
 
-    def __init__(self, pts, cruise, v_lo, acc, tol, hits, arrive_tol):
+    def __init__(self, pts: Sequence[Point], cruise: float, v_lo: float, acc: float, tol: float,
+                 hits: set[int]) -> None:
         a_lat, a_tan = _A_LAT * acc, _A_TAN * acc
         n = len(pts)
         p = np.array(pts)
@@ -330,7 +333,8 @@ def _arc_towards(b: np.ndarray, u1: np.ndarray, sign: float, r: float, c: np.nda
     return q[: max(k, 1) + 1]
 
 
-def _desired_velocity(ref, p, v, s_here, hit_queue, dt, v_lo, cruise) -> np.ndarray:
+def _desired_velocity(ref: _Reference, p: np.ndarray, v: np.ndarray, s_here: float, hit_queue: list[float],
+                      dt: float, v_lo: float, cruise: float) -> np.ndarray:
     speed = float(np.hypot(*v))
     if s_here >= ref.length - 1e-6:  # past the end: circle it, as slowly as allowed
         target = ref.at(ref.length)
@@ -438,7 +442,9 @@ def _circle_meet(c: np.ndarray, rc: float, r0: float) -> list[np.ndarray]:
     return out
 
 
-def _result(x, vv, ff, pts, hits, s_hits, prog, reach, v_lo, v_max, arrive_tol, cuts, air) -> WarmStart:
+def _result(x: np.ndarray, vv: np.ndarray, ff: np.ndarray, pts: Sequence[Point], hits: list[int],
+            s_hits: list[float], prog: np.ndarray, reach: float, v_lo: float, v_max: float, arrive_tol: float,
+            cuts: dict[int, float], air: np.ndarray) -> WarmStart:
     speed = np.hypot(vv[:, 0] - air[0], vv[:, 1] - air[1])  # the airspeed
     bad = np.nonzero((speed < v_lo * (1 - 1e-12)) | (speed > v_max))[0]
     speed_ok_from = int(bad[-1]) + 1 if len(bad) else 0

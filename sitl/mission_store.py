@@ -20,6 +20,7 @@ from dataclasses import replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from missions.commands import GLOBAL_FRAMES
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, RawItem
 
 ACCEPTED = mav.MAV_MISSION_ACCEPTED
@@ -38,7 +39,6 @@ FRAME_GLOBAL_INT = 5
 FRAME_GLOBAL_RELATIVE_ALT_INT = 6
 FRAME_GLOBAL_TERRAIN_ALT = 10
 FRAME_GLOBAL_TERRAIN_ALT_INT = 11
-GLOBAL_FRAMES = (0, 3, 5, 6, 10, 11)
 
 CMD_NAV_WAYPOINT = 16
 CMD_NAV_LOITER_UNLIM = 17

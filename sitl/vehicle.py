@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 import pymap3d
 
 from missions.items import RawItem
+from planning.problem import G, bank_turn_rate
 
-G = 9.80665
 CMD_WAYPOINT, CMD_LOITER_UNLIM, CMD_LOITER_TURNS, CMD_LOITER_TIME = 16, 17, 18, 19
 CMD_RTL, CMD_LAND, CMD_TAKEOFF, CMD_LOITER_TO_ALT = 20, 21, 22, 31
 CMD_DO_JUMP, CMD_DO_CHANGE_SPEED = 177, 178
@@ -404,7 +404,7 @@ class Vehicle:
             s.airspeed = af.min_airspeed  # launched
         dv = speed - s.airspeed
         s.airspeed += max(-af.accel * dt, min(af.accel * dt, dv))
-        max_rate = G * math.tan(math.radians(af.max_bank_deg)) / s.airspeed
+        max_rate = bank_turn_rate(s.airspeed, af.max_bank_deg)
         error = _wrap(course - s.heading)
         rate = max(-max_rate, min(max_rate, error / max(dt, 1.0)))
         s.heading = _wrap(s.heading + rate * dt)

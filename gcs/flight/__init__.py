@@ -21,7 +21,12 @@ Modules, one concern each:
   contact_regions.py the squares a contact stands for (as is, in the way, avoided)
   prediction.py      where the vehicle will be when a re-plan is ready, and how it flies the items
   ladder.py          the re-plan ladder: rungs, checks, upload, records
+  replanners.py      the planners re-plans use (MILP from the measured state, detour, receding), rungs()
   hold.py            the last rung: hold clear of everything and tell the operator
+  hold_circle.py     where to hold: a loiter circle clear of the obstacles, or RTL
+  inflight.py        a re-planned mission that keeps the items the vehicle is flying (ArduPilot)
+  as_flown_check.py  a first mission checked as the autopilot's L1 guidance flies it, before upload
+  join.py            a flying vehicle put on a loiter and waited for until it joins its plan
   ports.py           what a flight is given (vehicle port, planner, converter, safety check), rungs, records
   flight_view.py     FlightView: what ladder, hold and prediction read and set on a LiveFlight
   vehicle_clock.py   the vehicle's clock (time_boot_ms run on at the measured rate)

@@ -12,8 +12,8 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
 
 from gcs.contacts import Contact, ContactTracker, VehiclePose
-from gcs.fallback import Hold
 from gcs.flight.event_log import EventLog
+from gcs.flight.hold_circle import Hold
 from gcs.flight.ports import (
     Converter,
     Polygon,

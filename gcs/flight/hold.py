@@ -7,16 +7,17 @@ import math
 
 from gcs.contacts import Contact
 from gcs.errors import GcsError
-from gcs.fallback import Hold, choose_hold, turn_in_wind
 from gcs.flight.flight_view import FlightView
+from gcs.flight.hold_circle import Hold, choose_hold
 from gcs.flight.ports import KEPT, State
 from gcs.flight.prediction import command_s, start_state
+from planning.fixed_wing import turn_in_wind
 
 
 def pick_hold(f: FlightView, at: State | None = None) -> Hold:
     """The hold the vehicle would fly from `at` (default: where it is once a hold command is
     through), clear of the known obstacles and the active contacts' true squares by the margin
-    and by what the wind swells its loiter (gcs.fallback.turn_in_wind). Pure: nothing is sent."""
+    and by what the wind swells its loiter (planning.fixed_wing.turn_in_wind). Pure: nothing is sent."""
     assert f.pose is not None
     if at is None:
         # It flies on along its path while the command goes out: hold from that moment.

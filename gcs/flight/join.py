@@ -17,8 +17,9 @@ from typing import Any
 from shapely.geometry import Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
-from gcs.fallback import Hold, choose_hold, turn_in_wind
+from gcs.flight.hold_circle import Hold, choose_hold
 from gcs.flight.ports import FlightError
+from planning.fixed_wing import turn_in_wind
 
 JOIN_TOLERANCE_M = 25.0  # from the plan's start, at the least
 JOIN_HEADING_DEG = 45.0
@@ -86,7 +87,7 @@ def hold_for_plan(port: Any, here: tuple[float, float], velocity: tuple[float, f
                   altitude: float, frame: Any, clock: Callable[[], float], name: str,
                   timeout_s: float = HOLD_TIMEOUT_S, bank_deg: float = 45.0,
                   wind: tuple[float, float] = (0.0, 0.0)) -> Hold:
-    """Put a flying vehicle on a loiter circle clear of `polygons` (gcs.fallback.choose_hold; its
+    """Put a flying vehicle on a loiter circle clear of `polygons` (gcs.flight.hold_circle.choose_hold; its
     turns at `bank_deg` in `wind`, the air's velocity) and wait until it flies it: from a known
     circle the plan's start is one it comes by every lap. FlightError, before any mission is sent,
     when no clear circle is near or it does not settle."""

@@ -18,10 +18,10 @@ from gcs.errors import GcsError
 from gcs.flight.contact_regions import avoid_square
 from gcs.flight.flight_view import FlightView
 from gcs.flight.hold import command_hold, pick_hold
+from gcs.flight.inflight import keep_flown_prefix
 from gcs.flight.ports import KEPT, Polygon, ReplanFailed, ReplanRecord, ReplanStatus, Rung, State
 from gcs.flight.prediction import command_s, flown_entry, lead, start_state, time_to_conflict
 from gcs.flight.progress import passed_waypoints
-from gcs.inflight import keep_flown_prefix
 from planning.plan import Plan
 
 UPLOAD_FAILURES = (ReplanStatus.UPLOAD_FAILED, ReplanStatus.UPLOAD_FAILED_UNKNOWN)

@@ -12,7 +12,7 @@ from typing import Any
 from pymavlink import mavutil
 
 from gcs import commands_mav
-from gcs.fallback import Hold
+from gcs.flight.hold_circle import Hold
 from gcs.flight.ports import FlightError
 from gcs.flight.vehicle_limits import VehicleLimits
 from gcs.link import Link

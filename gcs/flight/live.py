@@ -30,11 +30,11 @@ from gcs.contacts import (
     decode_adsb_vehicle,
     decode_obstacle_distance_3d,
 )
-from gcs.fallback import Hold
 from gcs.flight import ladder, progress
 from gcs.flight.contact_regions import true_squares, way_region
 from gcs.flight.event_log import EventLog
 from gcs.flight.hold import command_hold, hold_ring
+from gcs.flight.hold_circle import Hold
 from gcs.flight.ports import (
     Converter,
     Polygon,
@@ -80,7 +80,7 @@ class LiveFlight:
     clock: Callable[[], float] = time.monotonic
     known_polygons: Sequence[Polygon] = ()  # a-priori obstacles, always avoided
     uav_index: int = 0
-    in_place: bool = False  # the autopilot overwrites items as they arrive (ArduPilot): gcs/inflight.py
+    in_place: bool = False  # the autopilot stores items as they arrive (ArduPilot): inflight.py
     visited_waypoints: set[int] = field(default_factory=set)  # scenario waypoint ids already flown past
     # Wall seconds an in-flight upload is expected to take: the first upload's, then as measured.
     expected_upload_s: float = 0.0

@@ -13,7 +13,7 @@ from typing import Any, Protocol
 
 from gcs.contacts import Contact
 from gcs.errors import GcsError
-from gcs.fallback import Hold
+from gcs.flight.hold_circle import Hold
 from missions.items import MissionSet
 from planning.plan import Plan
 

@@ -7,11 +7,11 @@ import math
 from collections.abc import Mapping, Sequence
 
 from gcs.contacts import Contact
-from gcs.fallback import flown_conflict, fly_towards, predict_on_circle, time_to_entry
 from gcs.flight.contact_regions import way_region
 from gcs.flight.flight_view import FlightView
 from gcs.flight.ports import Polygon, State
 from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
+from planning.fixed_wing import flown_conflict, fly_towards, predict_on_circle, time_to_entry
 from planning.plan import Plan
 
 
@@ -77,7 +77,7 @@ def time_to_conflict(f: FlightView, active: Sequence[Contact]) -> float:
 def flown_entry(f: FlightView, plan: Plan, index_map: Mapping[int, int], start: State,
                 truth: Sequence[Polygon]) -> tuple[float, float] | None:
     """Where the vehicle would enter an obstacle flying the new mission's items as a
-    fixed-wing does (`gcs.fallback.fly_track`: bank-limited, drifting in the plan's wind) from the
+    fixed-wing does (`planning.fixed_wing.fly_track`: bank-limited, drifting in the plan's wind) from the
     predicted start at its real speed; the plan's own samples are checked by `safety`, this checks
     the turns between its items."""
     samples = plan.uavs[0].samples

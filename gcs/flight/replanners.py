@@ -12,13 +12,14 @@ import dataclasses
 import math
 from collections.abc import Sequence
 
-from gcs.fallback import NoPathError, detour_plan
 from gcs.flight.ports import Polygon, ReplanFailed, ReplanStatus, Rung, State
 from gcs.flight.settings import ReplanSettings
+from planning.geometric_detour import detour_plan
 from planning.milp import solve
 from planning.plan import Plan
 from planning.problem import Obstacle, PlannerSettings, Problem
 from planning.receding import replan_from_state
+from planning.visibility import NoPathError
 
 
 def _for_start(planner: PlannerSettings, speed: float, v_min: float) -> PlannerSettings:

@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from gcs.fallback import predict_on_circle
+from planning.fixed_wing import predict_on_circle
 from planning.launch import on_ground
 from planning.problem import CALM, Problem, Wind
 

@@ -6,8 +6,7 @@ from collections.abc import Sequence
 
 from gcs.transfer.results import TransferError, TransferErrorKind
 from gcs.transfer.storage import AUTOPILOT_NAME, refusal
-from gcs.transfer.wire import GLOBAL_FRAMES
-from missions.commands import command_name
+from missions.commands import GLOBAL_FRAMES, command_name
 from missions.items import FLOAT32_MAX, MISSION_TYPE_MISSION, RawItem
 
 MAX_ITEMS = 65535  # MISSION_COUNT.count is uint16

@@ -7,10 +7,8 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from missions.commands import GLOBAL_FRAMES  # x/y in degrees (so does a legacy float MISSION_ITEM)
 from missions.items import RawItem
-
-# Frames whose x/y are latitude/longitude (so a legacy float MISSION_ITEM carries degrees there).
-GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 
 Target = tuple[int, int]  # (system id, component id) of the vehicle
 

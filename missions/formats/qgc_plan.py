@@ -43,6 +43,7 @@ from missions.commands import (
 )
 from missions.formats._json_lines import BadConstant, LinedDict, LinedList, loads_with_lines
 from missions.formats.errors import MissionFileError
+from missions.geodesy import deg_to_e7
 from missions.items import (
     FLOAT32_MAX,
     MISSION_TYPE_FENCE,
@@ -105,7 +106,7 @@ def parse_document(text: str) -> QgcPlan:
         if home is None:
             raise mission.error("plannedHomePosition", "ArduPilot missions need a home (seq 0)")
         items.append(RawItem(seq=0, frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_WAYPOINT,
-                             x=_int7(home[0]), y=_int7(home[1]), z=home[2]))
+                             x=deg_to_e7(home[0]), y=deg_to_e7(home[1]), z=home[2]))
     for k, entry in enumerate(mission.list("items")):
         item = _Obj(entry, f"mission.items[{k}]", parent=mission)
         kind = item.get("type", str)
@@ -132,7 +133,7 @@ def parse_document(text: str) -> QgcPlan:
             (lat, lon, alt), at = points.numbers_at("points", 3, index=k)
             _check_lat_lon(at, f"points[{k}]", lat, lon)
             rally.append(RawItem(seq=k, frame=MAV_FRAME_GLOBAL_RELATIVE_ALT, command=MAV_CMD_NAV_RALLY_POINT,
-                                 autocontinue=0, x=_int7(lat), y=_int7(lon), z=alt,
+                                 autocontinue=0, x=deg_to_e7(lat), y=deg_to_e7(lon), z=alt,
                                  mission_type=MISSION_TYPE_RALLY))
     return QgcPlan(mission_set=MissionSet(mission=tuple(items), fence=tuple(fence), rally=tuple(rally)),
                    firmware_type=firmware, vehicle_type=vehicle, cruise_speed_m_s=cruise,
@@ -154,8 +155,8 @@ def for_autopilot(doc: QgcPlan, autopilot: str) -> tuple[MissionSet, str | None]
             raise MissionFileError("the plan has no plannedHomePosition, which an ArduPilot vehicle needs as "
                                    "mission item 0", line=1, field="mission.plannedHomePosition")
         lat, lon, alt = doc.home
-        home = RawItem(seq=0, frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_WAYPOINT, x=_int7(lat),
-                       y=_int7(lon), z=alt)
+        home = RawItem(seq=0, frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_WAYPOINT, x=deg_to_e7(lat),
+                       y=deg_to_e7(lon), z=alt)
         mission = (home, *(replace(i, seq=i.seq + 1) for i in ms.mission))
         note = (f"the plan is laid out for firmwareType {doc.firmware_type}; its plannedHomePosition goes "
                 "first as ArduPilot's home item")
@@ -371,7 +372,8 @@ def _fence(geofence: _Obj) -> list[RawItem]:
 
     def add(command: int, lat: float, lon: float, param1: float = 0.0, z: float = 0.0) -> None:
         items.append(RawItem(seq=len(items), frame=MAV_FRAME_GLOBAL, command=command, autocontinue=0,
-                             param1=param1, x=_int7(lat), y=_int7(lon), z=z, mission_type=MISSION_TYPE_FENCE))
+                             param1=param1, x=deg_to_e7(lat), y=deg_to_e7(lon), z=z,
+                             mission_type=MISSION_TYPE_FENCE))
 
     for k, entry in enumerate(geofence.get("polygons", list, default=[])):
         polygon = _Obj(entry, f"{geofence.field('polygons')}[{k}]", parent=geofence)
@@ -412,9 +414,6 @@ def _check_lat_lon(obj: _Obj, key: str, lat: float, lon: float, lon_field: str |
     if not -180.0 <= lon <= 180.0:
         raise obj.error(lon_field or key, f"longitude {lon} outside -180..180")
 
-
-def _int7(deg: float) -> int:
-    return round(deg * 1e7)
 
 
 # --- writing -------------------------------------------------------------------------------------

@@ -56,11 +56,6 @@ def _best_tour(problem: Problem, start: Vec, target: Vec | None,
     return (0.0 if best == math.inf else best), list(best_order)
 
 
-def tour_length(problem: Problem, start: Vec, target: Vec | None) -> float:
-    """Length of a good tour start -> all waypoints -> target (given order if fixed)."""
-    return _best_tour(problem, start, target)[0]
-
-
 def shares(problem: Problem) -> list[list[Vec]]:
     """Waypoints per UAV for sizing: each to the UAV whose start is nearest, counting what that UAV
     already has (the MILP shares them optimally; this only needs to be a fair guess)."""

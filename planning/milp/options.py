@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -31,7 +31,6 @@ class Formulation:
                    cuts=False, tour_bound=False, fuel_cap=False, horizon_search=False)
 
     def describe(self) -> str:
-        levers = ("prune", "tight_big_m", "warm_start", "improve", "cuts", "tour_bound", "fuel_cap",
-                  "horizon_search")
-        on = [k for k in levers if getattr(self, k)]
+        """Every switch: the levers on, in field order, then the min-speed encoding."""
+        on = [f.name for f in fields(self) if f.type in ("bool", bool) and getattr(self, f.name)]
         return "+".join(on + [f"minspeed={self.min_speed_encoding}"])

@@ -113,13 +113,6 @@ def uav_reach(problem: Problem, uav: Uav, n_steps: int, *, target_at_end: bool,
     return UavReach(forward=forward, full=full)
 
 
-def lin_range(poly: Polygon, n: np.ndarray) -> tuple[float, float]:
-    """min and max of n·p over a polygon (over its vertices; exact for polygons)."""
-    if poly.is_empty:
-        return math.inf, -math.inf
-    return _span(shapely.get_coordinates(poly), n)
-
-
 def _span(vertices: np.ndarray, n: np.ndarray) -> tuple[float, float]:
     if not len(vertices):
         return math.inf, -math.inf

@@ -20,7 +20,7 @@ def _tol_box(at: tuple[float, float], tol: float):
 
 
 def _box_rows(m: Model, p: int, k: int, at: tuple[float, float], tol: float, switch: int | None,
-              family: str, *, on_when_one: bool = True) -> None:
+              family: str) -> None:
     """|x_k - at_x| <= tol and |y_k - at_y| <= tol, enforced when column `switch` is 1."""
     for axis in range(2):
         q = int(m.state[p][k, axis])

@@ -53,7 +53,7 @@ Solver = Callable[..., Plan]
 MILP_VISIT_LIMIT = 20000
 
 
-def _turn_check(spec: SearchSpec, limits: Limits, lane_spacing: float) -> tuple[list[str], str | None]:
+def _turn_check(limits: Limits, lane_spacing: float) -> tuple[list[str], str | None]:
     """Notes on lane turns, and a reason if they cannot be flown above v_min."""
     radius = limits.v_max ** 2 / limits.accel  # R = m v^2 / f_max, the whole force turning
     if limits.turn_radius() <= lane_spacing / 2:
@@ -379,7 +379,7 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
     t0 = clock()
     grid = lawnmower.lanes(spec.area, spec.camera_range, spec.gamma)
     step = lawnmower.spacing(spec.camera_range, spec.gamma)
-    notes, reason = _turn_check(spec, limits, step)
+    notes, reason = _turn_check(limits, step)
     skip = 1
     if reason:
         # The neighbouring column is too close to turn into above v_min: fly every skip-th column

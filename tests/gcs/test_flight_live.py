@@ -13,6 +13,7 @@ from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings, Rung,
 from gcs.flight.prediction import lead, start_state
 from missions.items import MissionSet, RawItem
 from planning.plan import Plan, Sample, UavPath, Visit
+from planning.problem import G
 from planning.safety import check_plan
 from planning.site import Home
 
@@ -280,7 +281,7 @@ def test_a_vehicle_heading_away_from_its_path_is_predicted_where_it_really_flies
     flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=20.0, margin=5.0, lead_s=2.0)
     flight.handle(radar(0.0, 150.0))
     x, y, vx, vy = planner.calls[0][0]
-    r = 400.0 / 9.81
+    r = 400.0 / G
     assert x == pytest.approx(r * math.sin(40.0 / r), abs=1.0)
     assert y == pytest.approx(r * (1 - math.cos(40.0 / r)), abs=1.0)
     assert math.degrees(math.atan2(vy, vx)) == pytest.approx(math.degrees(40.0 / r), abs=3.0)

@@ -1,6 +1,6 @@
 """The re-planned mission keeps the slots the vehicle is flying (in-place storage)."""
 
-from gcs.inflight import keep_flown_prefix
+from gcs.flight.inflight import keep_flown_prefix
 from missions.items import MissionSet, RawItem
 
 

@@ -265,3 +265,14 @@ def test_automatic_horizon_counts_the_turns_of_a_sluggish_vehicle():
     plan = solve(pr)
     assert plan.status in ("optimal", "feasible") and plan.safe
     check_plan_physics(pr, plan)
+
+
+def test_formulation_describe_names_every_switch():
+    import dataclasses
+
+    from planning.milp.options import Formulation
+
+    switches = [f.name for f in dataclasses.fields(Formulation) if f.type in ("bool", bool)]
+    every = Formulation(**{name: True for name in switches})
+    assert every.describe().split("+") == [*switches, "minspeed=log"]
+    assert Formulation.thesis().describe() == "minspeed=direction"

@@ -5,16 +5,12 @@ import math
 import pytest
 from shapely.geometry import LineString, Point, Polygon
 
-from gcs.fallback import (
-    NoPathError,
-    choose_hold,
-    detour_plan,
-    fly_towards,
-    predict_on_circle,
-    time_to_entry,
-    turn_in_wind,
-)
+from gcs.flight.hold_circle import choose_hold
+from planning.fixed_wing import fly_towards, predict_on_circle, time_to_entry, turn_in_wind
+from planning.geometric_detour import detour_plan
+from planning.problem import G
 from planning.site import Home
+from planning.visibility import NoPathError
 
 HOME = Home(lat=60.0, lon=10.0, alt=0.0)
 AHEAD = ((150.0, -40.0), (230.0, -40.0), (230.0, 40.0), (150.0, 40.0))  # 80-m square, x north
@@ -36,7 +32,7 @@ def test_detour_enters_its_route_by_a_turn_the_vehicle_can_fly_and_stays_clear()
     assert (s[-1].x, s[-1].y) == pytest.approx((400.0, 0.0))
     # About a quarter turn at 0.48 rad/s takes ~3 s; the route starts where it ends.
     assert 2.5 < plan.extra["turn_s"] < 3.6
-    r = 400.0 / 9.81
+    r = 400.0 / G
     assert plan.extra["route"][0][1] == pytest.approx(r, abs=3.0)
     times = [q.t for q in s]
     assert times == sorted(times)
@@ -78,11 +74,11 @@ def test_predictions_on_a_circle_and_towards_targets():
 def test_a_turn_in_wind_is_widest_downwind_and_swells_a_tight_loiter():
     # Calm: the present speed's turn, and a 60-m loiter needs no more than a 45-deg bank at 20 m/s.
     turn, widening = turn_in_wind((20.0, 0.0), (0.0, 0.0), bank_deg=45.0, radius=60.0)
-    assert turn == pytest.approx(20.0 ** 2 / 9.81) and widening == 0.0
+    assert turn == pytest.approx(20.0 ** 2 / G) and widening == 0.0
     # 22 m/s of airspeed in 8 m/s of wind, flying upwind (14 m/s over the ground): downwind it
     # makes 30 m/s over the ground, a 91.7-m turn at 45 deg, so a 60-m loiter swells by 31.7 m.
     turn, widening = turn_in_wind((14.0, 0.0), (-8.0, 0.0), bank_deg=45.0, radius=60.0)
-    assert turn == pytest.approx(30.0 ** 2 / 9.81) and widening == pytest.approx(turn - 60.0)
+    assert turn == pytest.approx(30.0 ** 2 / G) and widening == pytest.approx(turn - 60.0)
     # The vehicle's own estimate may be stronger than the plan's wind: sized by that too.
     assert turn_in_wind((14.0, 0.0), (-8.0, 0.0), bank_deg=45.0, radius=60.0, gust=2.0)[0] == \
-        pytest.approx(32.0 ** 2 / 9.81)
+        pytest.approx(32.0 ** 2 / G)
