@@ -17,10 +17,10 @@ import numpy as np
 import shapely
 from shapely.strtree import STRtree
 
+from planning.milp.route_warm_start import warm_start_trajectory
 from planning.plan import Plan, Sample, UavPath
 from planning.safety import check_plan
 from planning.site import Home
-from planning.trajectory import warm_start_trajectory
 from planning.visibility import _adjacency, build_graph, cost_to_go, shortest_path
 
 

@@ -162,8 +162,8 @@ def _printed_spiral(path: Path) -> str:
     from planning.plan import UavPath
     from planning.search import spiral
     from planning.search.coverage import certify
-    from planning.search.flight import timed
     from planning.search.plan_search import limits_of
+    from planning.search.timing import timed
 
     problem, spec = _search_scenario(path)
     r, big_r = spec.camera_range, spec.radius

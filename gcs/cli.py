@@ -18,7 +18,7 @@ COMMAND_MODULES = (
     "gcs.commands.transfer",
     "gcs.commands.plan",
     "gcs.commands.export",
-    "gcs.commands.flight",
+    "gcs.commands.fly",
     "gcs.commands.signing",
 )
 

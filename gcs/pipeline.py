@@ -16,7 +16,6 @@ from typing import Any
 
 from shapely.geometry import Point
 
-from gcs.commands_mav import CommandError
 from gcs.contacts import Contact, ContactError, ContactTracker, Policy, decode_json_line, square
 from gcs.errors import GcsError
 from gcs.flight import (
@@ -41,6 +40,7 @@ from gcs.flight.replanners import MilpReplanner, rungs
 from gcs.flight.vehicle_limits import LimitsError, bank_of, fit_to_vehicle, read_limits, read_param
 from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
 from gcs.link import LinePort, open_line_port, open_link
+from gcs.mav_command import CommandError
 from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.native_backend import NativeBackend

@@ -27,7 +27,6 @@ from shapely.geometry import Polygon, box
 from shapely.strtree import STRtree
 
 from planning.geometry import Point, as_polygon, enlarge
-from planning.trajectory import WarmStart, warm_start_trajectory  # noqa: F401  (the planners' entry point)
 
 Bounds4 = tuple[float, float, float, float]  # x_min, y_min, x_max, y_max
 

@@ -11,7 +11,7 @@ from typing import Any
 
 from pymavlink import mavutil
 
-from gcs import commands_mav
+from gcs import mav_command
 from gcs.flight.hold_circle import Hold
 from gcs.flight.ports import FlightError
 from gcs.flight.vehicle_limits import VehicleLimits
@@ -98,7 +98,7 @@ class LinkVehicle:
 
     def _hold(self, hold: Hold, lat: float, lon: float, alt: float, radius: float) -> None:
         if hold.kind == "rtl":
-            commands_mav.command_long(self.link, mavutil.mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, (),
+            mav_command.command_long(self.link, mavutil.mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, (),
                                       what="return to launch", timeout_s=0.5, retries=4)
             return
         if not (math.isfinite(lat) and math.isfinite(lon)):
@@ -106,24 +106,24 @@ class LinkVehicle:
         # ArduPlane DO_REPOSITION: param2 bit 0 switches to GUIDED; param3 the loiter radius, negative
         # for counter-clockwise as in its loiter items. COMMAND_INT only: the position needs 1e-7 deg.
         # Telemetry arriving meanwhile (a few ms) is not passed on: the next fix replaces it.
-        commands_mav.command_int(self.link, mavutil.mavlink.MAV_CMD_DO_REPOSITION,
+        mav_command.command_int(self.link, mavutil.mavlink.MAV_CMD_DO_REPOSITION,
                                  (-1.0, 1.0, -radius if hold.ccw else radius, math.nan),
                                  int(round(lat * 1e7)), int(round(lon * 1e7)), alt, what="hold at a point",
                                  timeout_s=0.5, retries=4)
 
     def set_mode(self, mode: str, on_message: Callable[[Any], None] | None = None) -> None:
         with self._passing(on_message):
-            commands_mav.set_mode(self.link, mode, on_message=on_message)
+            mav_command.set_mode(self.link, mode, on_message=on_message)
 
     def confirm_mode(self, mode: str, on_message: Callable[[Any], None] | None = None,
                      within_s: float = 5.0) -> None:
-        """Until the vehicle reports `mode` (commands_mav.confirm_mode); CommandError otherwise."""
+        """Until the vehicle reports `mode` (mav_command.confirm_mode); CommandError otherwise."""
         with self._passing(on_message):
-            commands_mav.confirm_mode(self.link, mode, within_s=within_s, on_message=on_message)
+            mav_command.confirm_mode(self.link, mode, within_s=within_s, on_message=on_message)
 
     def disarm(self, on_message: Callable[[Any], None] | None = None) -> None:
         with self._passing(on_message):
-            commands_mav.disarm(self.link, on_message=on_message)
+            mav_command.disarm(self.link, on_message=on_message)
 
     def recv(self, timeout: float) -> Any | None:
         if self._backlog:
@@ -136,7 +136,7 @@ class LinkVehicle:
         """Arm; refusals are asked again for up to wait_s (pre-arm checks still settling)."""
         say = self.say or (lambda _text: None)
         with self._passing(on_message):
-            commands_mav.arm(self.link, on_message=on_message, wait_s=wait_s,
+            mav_command.arm(self.link, on_message=on_message, wait_s=wait_s,
                              on_retry=lambda why: say(f"{self.name}: {why} Asking again."))
 
     def close(self) -> None:

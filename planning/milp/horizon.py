@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 
+from planning.milp.route_warm_start import warm_start_trajectory
 from planning.problem import Problem
 
 Vec = tuple[float, float]
@@ -72,12 +73,11 @@ def shares(problem: Problem) -> list[list[Vec]]:
 
 def flown_time_s(problem: Problem, uav_index: int, cap_s: float,
                  order: list[Vec] | None = None) -> float | None:
-    """Time the vehicle model takes to fly UAV uav_index's tour (planning/trajectory.py), None if it
+    """Time the vehicle model takes to fly UAV uav_index's tour (route_warm_start.py), None if it
     does not arrive within cap_s. Unlike length / v_max this counts the turns: the thesis vehicle
     (1.5 N) needs about 740 m of radius at top speed, so a tour that doubles back at a waypoint
     takes two to three times its straight-line time. `order`: the waypoints to fly, in order
     (default: all of them, in the best tour's order)."""
-    from planning.trajectory import warm_start_trajectory
     from planning.visibility import shortest_path
 
     u, veh, dt = problem.uavs[uav_index], problem.vehicle, problem.planner.dt

@@ -20,6 +20,7 @@ import numpy as np
 
 from planning.milp.geometry import planned_polygon
 from planning.milp.model import Model
+from planning.milp.route_warm_start import warm_start_trajectory
 from planning.milp.turns import clear_turn, loiter_circle
 
 Vec = tuple[float, float]
@@ -195,10 +196,8 @@ def turn_acceleration(m: Model) -> float:
 
 def fly(m: Model, p: int, order: list[int], cruise: float, turn_radius: float, steps: int | None = None,
          loops: tuple[int, list[Vec]] = (0, [])):
-    """UAV p's route flown through the vehicle model (planning/trajectory.py) for the horizon;
+    """UAV p's route flown through the vehicle model (planning/milp/route_warm_start.py) for the horizon;
     `loops`: that many times round a loiter circle through the target at the end."""
-    from planning.trajectory import warm_start_trajectory
-
     pr, n = m.problem, m.n_steps if steps is None else steps
     u, veh = pr.uavs[p], pr.vehicle
     path, hits = stops_route(m, p, order, turn_radius)

@@ -15,8 +15,8 @@ from shapely.ops import unary_union
 
 from planning.problem import Problem
 from planning.search.crossing import meets_obstacle
-from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline, timed
 from planning.search.routing import SAMPLE_DT, Point, route_margin
+from planning.search.timing import Limits, Track, flyover_polyline, rounded_polyline, timed
 from planning.visibility import NoPathError, shortest_path
 
 # Kept between the obstacle and the chords the UAV flies between samples.

@@ -27,7 +27,6 @@ from planning.search import lawnmower, patch, tour
 from planning.search.anytime import WorthWaiting
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
-from planning.search.flight import Limits, Track, flyover_polyline, rounded_polyline, timed
 from planning.search.routing import (
     SAMPLE_DT,
     Point,
@@ -43,6 +42,7 @@ from planning.search.routing import (
 from planning.search.separation import closest_approach
 from planning.search.spec import SearchSpec
 from planning.search.takeoff import departure, search_launches
+from planning.search.timing import Limits, Track, flyover_polyline, rounded_polyline, timed
 
 Solver = Callable[..., Plan]
 

@@ -26,9 +26,9 @@ from planning.geometry import enlarge
 from planning.problem import Problem
 from planning.search import dubins, lawnmower
 from planning.search.coverage import footprint
-from planning.search.flight import Limits
 from planning.search.routing import Point, route_margin
 from planning.search.spec import SearchSpec
+from planning.search.timing import Limits
 
 RING_CLEARANCE_M = 2.0  # the ring sits this far outside the routing margin, so it is clear of it
 SLIVER = 1e-3  # unseen pieces smaller than this share of the area are not worth a stop

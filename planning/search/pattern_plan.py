@@ -13,7 +13,10 @@ from planning.search import iamsar, patch, spiral, tour
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
 from planning.search.detour import detour
-from planning.search.flight import (
+from planning.search.routing import SAMPLE_DT, ends, known_region, route, turn_region
+from planning.search.spec import SearchSpec
+from planning.search.takeoff import departure, search_launches
+from planning.search.timing import (
     TURN_MARGIN,
     Limits,
     Track,
@@ -23,9 +26,6 @@ from planning.search.flight import (
     rounded_polyline,
     timed,
 )
-from planning.search.routing import SAMPLE_DT, ends, known_region, route, turn_region
-from planning.search.spec import SearchSpec
-from planning.search.takeoff import departure, search_launches
 
 # A replaced turn may drop pattern points up to this share of the camera range from its path:
 # the camera still sees nearly all they saw, and the patch stops take care of the rest.

@@ -21,13 +21,13 @@ from planning.safety import check_plan
 from planning.search import patch, spiral
 from planning.search.coverage import certify
 from planning.search.detour import detour
-from planning.search.flight import Limits
 from planning.search.lawnmower_plan import Solver, plan_lawnmower, sharing_note
 from planning.search.pattern_plan import fly_pattern, pattern_track, with_patches
 from planning.search.routing import SAMPLE_DT, SearchPlanError, flight_time, limits_of, route_margin
 from planning.search.separation import closest_approach, separate
 from planning.search.spec import SearchSpec
 from planning.search.takeoff import launch_entries, search_launches, with_launch_notes
+from planning.search.timing import Limits
 from planning.site import Bounds
 from planning.visibility import NoPathError
 

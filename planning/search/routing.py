@@ -16,7 +16,7 @@ from shapely.ops import unary_union
 from planning.geometry import enlarge
 from planning.plan import Sample, UavPath, Visit
 from planning.problem import Problem
-from planning.search.flight import Limits, Track, rounded_polyline
+from planning.search.timing import Limits, Track, rounded_polyline
 from planning.visibility import shortest_path
 
 Point = tuple[float, float]

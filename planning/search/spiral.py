@@ -37,7 +37,7 @@ from shapely.geometry import Point as ShapelyPoint
 
 from planning.search import dubins
 from planning.search.coverage import footprint
-from planning.search.flight import TURN_MARGIN, Limits, Track, densify
+from planning.search.timing import TURN_MARGIN, Limits, Track, densify
 
 
 class SpiralError(ValueError):

@@ -19,7 +19,7 @@ import numpy as np
 from planning.launch import Launch, launch_altitudes, launches_needed, make_launch
 from planning.plan import UavPath
 from planning.problem import Problem
-from planning.search.flight import Limits, Track, line
+from planning.search.timing import Limits, Track, line
 
 Point = tuple[float, float]
 

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from gcs.commands_mav import CommandError, arm, command_int, mode_params, set_mode
+from gcs.mav_command import CommandError, arm, command_int, mode_params, set_mode
 
 
 @dataclass

@@ -80,10 +80,10 @@ def test_a_command_that_passes_messages_on_drops_the_kept_ones(tmp_path):
         on_message(lnk.recv(0.1))
 
     import gcs.flight.link_vehicle as lv
-    real, lv.commands_mav.set_mode = lv.commands_mav.set_mode, fake_set_mode
+    real, lv.mav_command.set_mode = lv.mav_command.set_mode, fake_set_mode
     try:
         port.set_mode("AUTO", on_message=passed.append)
     finally:
-        lv.commands_mav.set_mode = real
+        lv.mav_command.set_mode = real
     assert [m.get_type() for m in passed] == ["HEARTBEAT"]
     assert port.recv(0.0) is None

@@ -4,7 +4,7 @@ import warnings
 
 import numpy as np
 
-from planning.trajectory import _feasible
+from planning.milp.route_warm_start import _feasible
 
 
 def test_highs_writes_nothing_to_stdout_not_even_its_banner():

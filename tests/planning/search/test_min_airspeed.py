@@ -9,9 +9,9 @@ from shapely.geometry import LineString, Point, Polygon, box
 
 from planning.plan import UavPath
 from planning.search import dubins, iamsar, spiral
-from planning.search.flight import TURN_MARGIN, Limits, airborne, flyover_polyline, rounded_polyline, timed
 from planning.search.plan_search import below_v_min, plan_search
 from planning.search.spec import parse_search
+from planning.search.timing import TURN_MARGIN, Limits, airborne, flyover_polyline, rounded_polyline, timed
 from tests.planning.search.conftest import make_problem
 
 THESIS = Limits(v_max=20.0, v_min=5.0, accel=1.5 / 2.8)  # r_min = v_min^2 / (0.8 a) = 58 m

@@ -8,9 +8,9 @@ from shapely.geometry import LineString, Point
 from planning.problem import Obstacle
 from planning.safety import check_plan
 from planning.search.detour import detour
-from planning.search.flight import Limits, line
 from planning.search.plan_search import plan_search
 from planning.search.spec import parse_search
+from planning.search.timing import Limits, line
 from tests.planning.search.conftest import make_problem
 
 AREA = {"area": [0.0, 50.0, 850.0, 550.0], "camera_range": 178.0, "planner": "heuristic"}

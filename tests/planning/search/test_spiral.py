@@ -5,9 +5,9 @@ import pytest
 from shapely.geometry import LineString, Point
 
 from planning.search import spiral
-from planning.search.flight import Limits
 from planning.search.plan_search import plan_search
 from planning.search.spec import parse_search
+from planning.search.timing import Limits
 
 LIM = Limits(v_max=20.0, v_min=5.0, accel=15.0 / 2.8)
 

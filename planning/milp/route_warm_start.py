@@ -38,7 +38,7 @@ import shapely
 from planning.geometry import Point
 
 _SHRINK = 1e-9  # keep strictly inside the limits despite float rounding
-# Less than the search timer's 0.8/0.6 split (planning/search/flight.py), on purpose: a warm start
+# Less than the search timer's 0.8/0.6 split (planning/search/timing.py), on purpose: a warm start
 # is repaired into the MILP's discrete steps afterwards and needs force left for that.
 _A_LAT = 0.7  # share of the acceleration budget planned for turning ...
 _A_TAN = 0.5  # ... and for slowing down ahead of a turn; the rest is left for corrections

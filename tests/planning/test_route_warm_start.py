@@ -4,12 +4,11 @@ import numpy as np
 import pytest
 
 from planning.geometry import enlarge
+from planning.milp.route_warm_start import warm_start_trajectory
 from planning.plan import Plan, Sample, UavPath
 from planning.safety import check_plan
 from planning.site import Home
-from planning.trajectory import warm_start_trajectory
 from planning.visibility import shortest_path
-from planning.visibility import warm_start_trajectory as announced
 
 THESIS = dict(v_max=20.0, v_min=5.0, f_max=1.5, mass=2.8, dt=3.0)  # chapter 3-4 vehicle
 V_LO = 5.0 / math.cos(math.pi / 10)  # the minimum speed the 10-sided direction binaries need
@@ -129,8 +128,7 @@ def test_one_point_route_circles_it_at_minimum_speed():
     assert np.hypot(ws.vx, ws.vy)[20:].max() < 5.6
 
 
-def test_announced_name_and_bad_input():
-    assert announced is warm_start_trajectory
+def test_bad_input_is_named():
     with pytest.raises(ValueError, match="mass"):
         warm_start_trajectory([(0, 0), (1, 1)], start_velocity=(5, 0), v_max=20, v_min=5, f_max=1.5,
                               mass=0.0, dt=3, steps=5)
