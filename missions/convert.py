@@ -15,37 +15,29 @@ takeoff pitch in whole units), so what the vehicle reports back after an upload 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
-import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from missions.commands import (
     MAV_CMD_DO_CHANGE_SPEED,
-    MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
-    MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-    MAV_CMD_NAV_FENCE_RETURN_POINT,
     MAV_CMD_NAV_LAND,
     MAV_CMD_NAV_LOITER_TIME,
     MAV_CMD_NAV_LOITER_TURNS,
     MAV_CMD_NAV_LOITER_UNLIM,
-    MAV_CMD_NAV_RALLY_POINT,
     MAV_CMD_NAV_RETURN_TO_LAUNCH,
     MAV_CMD_NAV_TAKEOFF,
     MAV_CMD_NAV_WAYPOINT,
     MAV_FRAME_GLOBAL,
-    MAV_FRAME_GLOBAL_RELATIVE_ALT,
     MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
     MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
     MAV_FRAME_MISSION,
 )
 from missions.geodesy import LocalFrame, deg_to_e7
-from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionItem, MissionSet, RawItem
-from planning.plan import Plan, PlannedObstacle, UavPath
-from planning.site import Home
+from missions.items import MissionItem, MissionSet, RawItem
+from missions.thinning import Guards, thin
+from planning.plan import Plan, UavPath
 
 XY = tuple[float, float]
 AUTOPILOTS = ("ardupilot", "px4")
@@ -185,8 +177,9 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
         speed_points = {k for k in speed_points if k >= climb_end}
         commanded = [None if k < climb_end else c for k, c in enumerate(commanded)]
     must_keep = {last} | visits | speed_points | ({climb_end} if climb_end else set())
-    guards = _guards([o.polygon for o in plan.obstacles], options.clearance_m)
-    kept = _thin(xy, must_keep, guards, options) if options.thin else list(range(1, last + 1))
+    guards = Guards([o.polygon for o in plan.obstacles], options.clearance_m)
+    kept = (thin(xy, must_keep, guards, max_span=options.max_thin_span, max_dev=options.max_deviation_m)
+            if options.thin else list(range(1, last + 1)))
     previous = dict(zip(kept, [0, *kept[:-1]], strict=True))
     following = dict(zip(kept, [*kept[1:], None], strict=True))
     # ArduPlane flies RTL straight home (it does not route around fences), so a return that would
@@ -283,7 +276,7 @@ def plan_to_missions(plan: Plan, *, uav: str | None = None,
 
 
 def _waypoint(xy: np.ndarray, before: int, k: int, after: int | None, speed: np.ndarray, height: np.ndarray,
-              at: dict[str, float], dt: float, visits: set[int], guards: _Guards,
+              at: dict[str, float], dt: float, visits: set[int], guards: Guards,
               options: ConvertOptions) -> MissionItem:
     nav_frame = MAV_FRAME_GLOBAL_TERRAIN_ALT_INT if options.terrain else MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
     accept = _acceptance(xy, before, k, after, speed[k], dt, k in visits, guards, options)
@@ -314,98 +307,6 @@ def ends_at_rest(path: UavPath) -> bool:
         return False
     last = path.samples[-1]
     return math.hypot(last.vx, last.vy) < LANDED_SPEED_M_S
-
-
-# --- geofence and rally --------------------------------------------------------------------------
-
-def fence_and_rally(obstacles: Plan | Iterable[object], *, home: Home | LocalFrame,
-                    area: Sequence[XY] | None = None, bases: Sequence[XY] | None = None,
-                    rally_altitude_m: float = 100.0, return_point: bool = True) -> MissionSet:
-    """Geofence and rally points that make the autopilot enforce what the planner avoided.
-
-    `obstacles`: a Plan (its true obstacle polygons and, unless `bases` is given, the places where
-    its paths end at rest), or polygons / planning.problem.Obstacle / PlannedObstacle in local
-    metres (Obstacles with known=False are skipped: only radar reveals them). Each becomes an
-    exclusion polygon; `area` (the operating or search area) an inclusion polygon; every base a
-    rally point and the first one the fence's breach return point. The true polygons are used,
-    not the planner's enlarged ones: a plan may cut into its margin between samples, never into
-    the obstacle, so the vehicle never breaches a fence by flying the plan.
-    """
-    frame = home if isinstance(home, LocalFrame) else LocalFrame(home.lat, home.lon, home.alt)
-    polygons: list[tuple[XY, ...]] = []
-    if isinstance(obstacles, Plan):
-        polygons = [o.polygon for o in obstacles.obstacles]
-        if bases is None:
-            bases = [(u.samples[-1].x, u.samples[-1].y) for u in obstacles.uavs if ends_at_rest(u)]
-    else:
-        for o in obstacles:
-            if isinstance(o, PlannedObstacle):
-                polygons.append(o.polygon)
-            elif hasattr(o, "polygon"):
-                if getattr(o, "known", True):
-                    polygons.append(o.polygon)  # type: ignore[attr-defined]
-            else:
-                polygons.append(tuple(o))  # type: ignore[arg-type]
-    bases = list(bases or ())
-    fence: list[RawItem] = []
-
-    def polygon_items(corners: Sequence[XY], command: int, what: str) -> None:
-        ring = _ring(corners, what)
-        lat, lon = frame.to_geodetic([p[0] for p in ring], [p[1] for p in ring])
-        for a, b in zip(lat, lon, strict=True):
-            fence.append(RawItem(seq=len(fence), frame=MAV_FRAME_GLOBAL, command=command, autocontinue=0,
-                                 param1=float(len(ring)), x=deg_to_e7(a), y=deg_to_e7(b),
-                                 mission_type=MISSION_TYPE_FENCE))
-
-    if area is not None:
-        inclusion = Polygon(_ring(area, "area"))
-        if isinstance(obstacles, Plan):
-            for u in obstacles.uavs:
-                track = LineString([(s.x, s.y) for s in u.samples]) if len(u.samples) > 1 else None
-                if track is not None and not inclusion.buffer(1e-6).covers(track):
-                    raise ConversionError(f"UAV {u.name!r}'s planned path leaves the inclusion area; the "
-                                          "vehicle would breach its fence flying the plan")
-        for i, b in enumerate(bases):
-            if not inclusion.covers(Point(b)):
-                raise ConversionError(f"base {i} at {tuple(b)} lies outside the inclusion area; the vehicle "
-                                      "would breach its own fence going home")
-        polygon_items(area, MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, "area")
-    for i, corners in enumerate(polygons):
-        polygon_items(corners, MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION, f"obstacle {i}")
-    if return_point and bases and fence:
-        a, b = frame.point_to_geodetic(*bases[0])
-        fence.append(RawItem(seq=len(fence), frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_FENCE_RETURN_POINT,
-                             autocontinue=0, x=deg_to_e7(a), y=deg_to_e7(b), z=0.0,
-                             mission_type=MISSION_TYPE_FENCE))
-    rally = []
-    for k, base in enumerate(bases):
-        a, b = frame.point_to_geodetic(*base)
-        rally.append(RawItem(seq=k, frame=MAV_FRAME_GLOBAL_RELATIVE_ALT, command=MAV_CMD_NAV_RALLY_POINT,
-                             autocontinue=0, x=deg_to_e7(a), y=deg_to_e7(b), z=float(rally_altitude_m),
-                             mission_type=MISSION_TYPE_RALLY))
-    return MissionSet(fence=tuple(fence), rally=tuple(rally))
-
-
-def operating_area(plan: Plan, *, areas: Sequence[Sequence[XY]] = (), bases: Sequence[XY] = (),
-                   margin_m: float = 100.0) -> list[XY]:
-    """A 4-corner inclusion fence around everything the plan flies, the given areas and the bases.
-
-    For plans with no operating bounds of their own (a search plan's area cannot be the fence
-    itself: the vehicles fly to it from their bases and turn outside it at the ends of lanes). The
-    smallest rotated rectangle around the convex hull grown by `margin_m`: every planned sample is
-    at least that far inside, and 4 vertices fit any autopilot's fence storage.
-    """
-    if not (math.isfinite(margin_m) and margin_m > 0):
-        raise ConversionError(f"the fence margin must be a positive number of metres, not {margin_m}")
-    points = [(s.x, s.y) for u in plan.uavs for s in u.samples]
-    points += [(float(p[0]), float(p[1])) for area in areas for p in area]
-    points += [(float(b[0]), float(b[1])) for b in bases]
-    if not points:
-        raise ConversionError("the plan has no paths, areas or bases to put an operating area around")
-    grown = shapely.MultiPoint(points).convex_hull.buffer(margin_m)
-    box = shapely.minimum_rotated_rectangle(grown)
-    corners = [(float(x), float(y)) for x, y in box.exterior.coords[:-1]]
-    return corners
 
 
 # --- the pieces ----------------------------------------------------------------------------------
@@ -441,68 +342,8 @@ def _speed_commands(speed: np.ndarray, options: ConvertOptions) -> tuple[list[fl
     return commanded, changes
 
 
-class _Guards:
-    """True obstacles grown by the clearance, in a spatial index for many intersection tests."""
-
-    def __init__(self, obstacles: Sequence[Sequence[XY]], clearance_m: float) -> None:
-        self.shapes = [Polygon(o).buffer(clearance_m) for o in obstacles if len(o) >= 3]
-        self.tree = shapely.STRtree(self.shapes) if self.shapes else None
-
-    def __bool__(self) -> bool:
-        return self.tree is not None
-
-    def hit(self, geom: Any) -> bool:
-        return self.tree is not None and len(self.tree.query(geom, predicate="intersects")) > 0
-
-
-def _guards(obstacles: Sequence[Sequence[XY]], clearance_m: float) -> _Guards:
-    return _Guards(obstacles, clearance_m)
-
-
-def _thin(xy: np.ndarray, must_keep: set[int], guards: _Guards, options: ConvertOptions) -> list[int]:
-    """Samples 1..last to give NAV items: a sample is dropped only if the shortcut past it is safe."""
-    last = len(xy) - 1
-    kept = []
-    i = 0
-    while i < last:
-        j = i + 1  # the plan's own segment is always allowed
-        while (j < last and j not in must_keep and j - i < options.max_thin_span
-               and _shortcut_ok(xy, i, j + 1, guards, options.max_deviation_m)):
-            j += 1
-        kept.append(j)
-        i = j
-    return kept
-
-
-def _shortcut_ok(xy: np.ndarray, i: int, j: int, guards: _Guards, max_dev: float) -> bool:
-    """Segment xy[i] -> xy[j] replaces the planned samples in between: clear and close enough?"""
-    chord = LineString([xy[i], xy[j]])
-    if chord.length == 0.0:
-        return False
-    if guards.hit(chord):
-        return False
-    # Plan -> chord: distance to a segment is convex, so the samples bound it exactly.
-    a, b = xy[i], xy[j]
-    d = b - a
-    t = ((xy[i + 1:j] - a) @ d) / (d @ d)
-    foot = a + np.clip(t, 0.0, 1.0)[:, None] * d
-    if np.any(np.hypot(*(foot - xy[i + 1:j]).T) > max_dev):
-        return False
-    # Chord -> plan: if the samples progress monotonically along the chord, every chord point lies
-    # between the feet of two consecutive samples, and the planned segment joining them crosses its
-    # normal no farther away than the farther sample: the bound above holds both ways.
-    if np.all(np.diff(np.concatenate(([0.0], t, [1.0]))) >= 0.0):
-        return True
-    # Otherwise sample the chord: distance is 1-Lipschitz along it, so points `step` apart bound it.
-    step = max(max_dev / 10, 0.05)
-    n = int(math.ceil(chord.length / step)) + 1
-    points = shapely.points(a + np.linspace(0.0, 1.0, n)[:, None] * d)
-    worst = float(np.max(shapely.distance(LineString(xy[i:j + 1]), points)))
-    return worst + step / 2 <= max_dev
-
-
 def _acceptance(xy: np.ndarray, prev: int, k: int, nxt: int | None, v: float, dt: float, visited: bool,
-                guards: _Guards, options: ConvertOptions) -> float:
+                guards: Guards, options: ConvertOptions) -> float:
     """Acceptance radius at sample k, in whole metres as ArduPilot stores it.
 
     Half a step's travel, so that two consecutive samples are never inside at once; at a planned
@@ -543,7 +384,7 @@ def _loiter(spec: Loiter, frame: int, altitude: float, where: dict[str, float]) 
     return MissionItem(command=MAV_CMD_NAV_LOITER_UNLIM, yaw_deg=0.0, **common)
 
 
-def _end_loiter(xy: np.ndarray, velocity: np.ndarray, dt: float, radius_m: int, guards: _Guards,
+def _end_loiter(xy: np.ndarray, velocity: np.ndarray, dt: float, radius_m: int, guards: Guards,
                 previous: np.ndarray) -> tuple[XY, int] | None:
     """Centre and signed radius (ArduPilot: positive clockwise) of a clear loiter at the path's end.
 
@@ -582,17 +423,6 @@ def _end_loiter(xy: np.ndarray, velocity: np.ndarray, dt: float, radius_m: int, 
                 return (float(centre[0]), float(centre[1])), sign * r
         r -= max(1, r // 8)
     return None
-
-
-def _ring(corners: Sequence[XY], what: str) -> list[XY]:
-    pts = [(float(p[0]), float(p[1])) for p in corners]
-    if len(pts) >= 2 and pts[0] == pts[-1]:
-        pts = pts[:-1]
-    shape = Polygon(pts) if len(pts) >= 3 else None
-    if shape is None or not shape.is_valid or shape.area <= 0:
-        raise ConversionError(f"{what}: a fence polygon needs 3 or more corners and must not cross itself")
-    return pts
-
 
 
 def _deg7(deg: float) -> float:

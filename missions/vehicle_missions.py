@@ -22,10 +22,9 @@ from missions.convert import (
     ConvertedMission,
     ConvertOptions,
     ends_at_rest,
-    fence_and_rally,
-    operating_area,
     plan_to_missions,
 )
+from missions.fence_rally import operating_area, plan_fence_and_rally
 from missions.items import MissionSet, RawItem
 from planning.plan import Plan, UavPath
 
@@ -109,8 +108,8 @@ def uav_missions(plan: Plan, uav: str, options: ConvertOptions, *, fence: FenceO
     if fence.enabled:
         if area is None:
             area = inclusion_area(plan, margin_m=fence.margin_m)
-        extra = fence_and_rally(plan, home=plan.home, area=area, bases=_own_first(bases_of(plan), path),
-                                rally_altitude_m=options.altitude_m or plan.altitude)
+        extra = plan_fence_and_rally(plan, home=plan.home, area=area, bases=_own_first(bases_of(plan), path),
+                                     rally_altitude_m=options.altitude_m or plan.altitude)
     return UavMissions(converted=converted, fence_and_rally=extra, note=note)
 
 

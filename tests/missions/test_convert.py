@@ -18,11 +18,10 @@ from missions.convert import (
     ConversionError,
     ConvertOptions,
     Loiter,
-    fence_and_rally,
-    operating_area,
     plan_to_all_missions,
     plan_to_missions,
 )
+from missions.fence_rally import fence_and_rally, operating_area, plan_fence_and_rally
 from missions.formats import qgc_plan, wpl
 from missions.geodesy import LocalFrame
 from missions.items import MissionItem, raw_items_equal
@@ -170,8 +169,9 @@ def test_seq_for_resumes_at_the_next_nav_item():
 
 def test_converted_missions_round_trip_exactly_through_both_file_formats():
     m = plan_to_missions(DETOUR, options=ConvertOptions(loiter_at_visits=Loiter()))
-    extra = fence_and_rally(DETOUR, home=HOME, area=[(-100, -300), (1000, -300), (1000, 300), (-100, 300)],
-                            bases=[(0.0, 0.0)])
+    extra = plan_fence_and_rally(DETOUR, home=HOME,
+                                 area=[(-100, -300), (1000, -300), (1000, 300), (-100, 300)],
+                                 bases=[(0.0, 0.0)])
     ms = m.mission_set(extra)
     assert raw_items_equal(wpl.parse(wpl.dump(ms.mission)), ms.mission)
     back = qgc_plan.parse(qgc_plan.dump(ms))
@@ -181,7 +181,8 @@ def test_converted_missions_round_trip_exactly_through_both_file_formats():
 
 def test_fence_and_rally_from_a_plan():
     area = [(-100, -300), (1000, -300), (1000, 300), (-100, 300)]
-    ms = fence_and_rally(DETOUR, home=HOME, area=area, bases=[(0.0, 0.0), (900.0, 0.0)], rally_altitude_m=80)
+    ms = plan_fence_and_rally(DETOUR, home=HOME, area=area, bases=[(0.0, 0.0), (900.0, 0.0)],
+                              rally_altitude_m=80)
     commands = [i.command for i in ms.fence]
     assert commands == [5001] * 4 + [5002] * 4 + [5000]
     assert all(i.param1 == 4 for i in ms.fence[:8]) and {i.mission_type for i in ms.fence} == {1}
@@ -191,12 +192,11 @@ def test_fence_and_rally_from_a_plan():
     assert ms.mission == ()
 
 
-def test_fence_skips_obstacles_only_radar_knows_and_refuses_a_base_outside_the_area():
+def test_fence_has_the_polygons_it_is_given_and_refuses_a_base_outside_the_area():
     from planning.problem import Obstacle
 
-    hidden = Obstacle.square((500.0, 0.0), 20.0, known=False)
-    known = Obstacle.square((200.0, 0.0), 20.0)
-    ms = fence_and_rally([known, hidden], home=HOME)
+    known = Obstacle.square((200.0, 0.0), 20.0).polygon
+    ms = fence_and_rally([known], home=HOME)
     assert len(ms.fence) == 4 and ms.rally == ()
     with pytest.raises(ConversionError, match="outside the inclusion area"):
         fence_and_rally([known], home=HOME, area=square(0, 0, 50), bases=[(500.0, 0.0)])
@@ -206,7 +206,7 @@ def test_fence_skips_obstacles_only_radar_knows_and_refuses_a_base_outside_the_a
 
 def test_mavsdk_reads_a_converted_plan_with_its_fence(mavsdk_mission_raw):
     m = plan_to_missions(DETOUR)
-    ms = m.mission_set(fence_and_rally(DETOUR, home=HOME, bases=[(0.0, 0.0)]))
+    ms = m.mission_set(plan_fence_and_rally(DETOUR, home=HOME, bases=[(0.0, 0.0)]))
     imported = mavsdk_mission_raw.import_qgroundcontrol_mission_from_string(qgc_plan.dump(ms))
     assert [(i.command, i.x, i.y) for i in imported.mission_items[1:]] == [
         (i.command, i.x, i.y) for i in ms.mission[1:]]
@@ -239,7 +239,7 @@ def test_thinning_cost_stays_small_on_a_long_plan():
 
 def test_an_inclusion_fence_the_plan_itself_would_breach_is_refused():
     with pytest.raises(ConversionError, match="leaves the inclusion area"):
-        fence_and_rally(DETOUR, home=HOME, area=[(-100, -300), (500, -300), (500, 300), (-100, 300)])
+        plan_fence_and_rally(DETOUR, home=HOME, area=[(-100, -300), (500, -300), (500, 300), (-100, 300)])
 
 
 def test_a_path_that_reaches_a_goal_in_flight_is_not_landed_there():
@@ -247,10 +247,10 @@ def test_a_path_that_reaches_a_goal_in_flight_is_not_landed_there():
     flying = type(flying)(name=flying.name, samples=flying.samples, arrival_index=len(flying.samples) - 1)
     plan = plan_of(flying)
     assert plan_to_missions(plan).items[-1].command == MAV_CMD_NAV_RETURN_TO_LAUNCH
-    assert fence_and_rally(plan, home=HOME).rally == ()  # a goal is no rally point
+    assert plan_fence_and_rally(plan, home=HOME).rally == ()  # a goal is no rally point
     landed = plan_of(path_along([(0, 0), (300, 0)], arrival=True))
     assert plan_to_missions(landed).items[-1].command == MAV_CMD_NAV_LAND
-    assert len(fence_and_rally(landed, home=HOME).rally) == 1
+    assert len(plan_fence_and_rally(landed, home=HOME).rally) == 1
 
 
 def test_acceptance_radius_shrinks_where_cutting_the_corner_would_graze_an_obstacle():
@@ -312,7 +312,7 @@ def test_operating_area_is_four_corners_around_paths_areas_and_bases_with_the_ma
     points = [(s.x, s.y) for u in plan.uavs for s in u.samples] + area + [(-100.0, -50.0)]
     assert all(ring.covers(Point(p)) for p in points)
     # and it is a fence that the plan itself never breaches
-    ms = fence_and_rally(plan, home=plan.home, area=corners, bases=[(-100.0, -50.0)])
+    ms = plan_fence_and_rally(plan, home=plan.home, area=corners, bases=[(-100.0, -50.0)])
     assert [i.command for i in ms.fence[:4]] == [5001] * 4
     with pytest.raises(ConversionError, match="margin"):
         operating_area(plan, margin_m=0.0)

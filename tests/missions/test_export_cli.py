@@ -10,7 +10,8 @@ import pytest
 from shapely.geometry import Point, Polygon
 
 from gcs.cli import main
-from missions.convert import ConvertOptions, fence_and_rally, plan_to_missions
+from missions.convert import ConvertOptions, plan_to_missions
+from missions.fence_rally import plan_fence_and_rally
 from missions.formats import read_mission_file
 from missions.geodesy import LocalFrame
 from missions.items import raw_items_equal
@@ -33,7 +34,7 @@ def test_export_plan_writes_what_the_converter_gives(plan_json, tmp_path, capsys
     assert main(["export", str(plan_json), "--format", "plan", "--out", str(out)]) == 0
     back = read_mission_file(out)
     expected = uav_missions(PLAN, "uav1", ConvertOptions()).mission_set
-    assert raw_items_equal(expected.fence, fence_and_rally(PLAN, home=PLAN.home).fence)
+    assert raw_items_equal(expected.fence, plan_fence_and_rally(PLAN, home=PLAN.home).fence)
     for part in ("mission", "fence", "rally"):
         assert raw_items_equal(getattr(back, part), getattr(expected, part)), part
     assert len(back.fence) == 5 and len(back.rally) == 1  # obstacle polygon + return point; the base
@@ -76,7 +77,7 @@ def test_several_uavs_get_one_file_each_or_the_one_asked_for(tmp_path, capsys):
         back = read_mission_file(tmp_path / file)
         assert raw_items_equal(back.mission, uav_missions(two, name, ConvertOptions()).converted.items), name
         other = [e for n, e in ends.items() if n != name]
-        expected = fence_and_rally(two, home=two.home, bases=[ends[name], *other])
+        expected = plan_fence_and_rally(two, home=two.home, bases=[ends[name], *other])
         assert raw_items_equal(back.fence, expected.fence) and raw_items_equal(back.rally, expected.rally)
         assert back.fence[-1].command == 5000 and back.rally[0].x == back.fence[-1].x  # own base first
         assert len(back.rally) == 2  # every base is a rally point for every UAV

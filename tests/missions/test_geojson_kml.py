@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from shapely.geometry import shape
 
-from missions.convert import ConvertOptions, fence_and_rally, plan_to_missions
+from missions.convert import ConvertOptions, plan_to_missions
+from missions.fence_rally import plan_fence_and_rally
 from missions.formats import geojson, kml
 from missions.geodesy import LocalFrame
 from tests.missions.plans import HOME, path_along, plan_of, square
@@ -20,7 +21,7 @@ FRAME = LocalFrame(HOME.lat, HOME.lon, HOME.alt)
 
 def _exports(**options):
     m = plan_to_missions(PLAN, options=ConvertOptions(**options))
-    ms = m.mission_set(fence_and_rally(PLAN, home=HOME, area=AREA))
+    ms = m.mission_set(plan_fence_and_rally(PLAN, home=HOME, area=AREA))
     kwargs = dict(home=HOME, plan=PLAN, missions={"uav1": ms}, sample_maps={"uav1": m.sample_of_seq},
                   search_area=AREA)
     return m, ms, json.loads(geojson.dump(**kwargs)), kml.dump(**kwargs)
