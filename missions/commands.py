@@ -38,6 +38,13 @@ GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 # Frames whose x/y are metres (MISSION_ITEM_INT: metres * 1e4).
 LOCAL_FRAMES = frozenset({1, 4, 7, 8, 9, 12, 20, 21})
 
+# The NAV commands a vehicle flies to, in order, whose x/y/z (param5..7) are a position: waypoint,
+# the loiters, land, take-off and loiter-to-alt. (What each autopilot's own storage keeps as a
+# location differs, and is gcs/transfer/storage.py's.)
+NAV_TO_POSITION = frozenset({16, 17, 18, 19, 21, 22, 31})
+# Fence vertices and circles, and rally points: positions too, not flown to.
+FENCE_RALLY_POSITION = frozenset({5000, 5001, 5002, 5003, 5004, 5100})
+
 FENCE_COMMANDS = frozenset(range(5000, 5005))
 RALLY_COMMANDS = frozenset({MAV_CMD_NAV_RALLY_POINT})
 

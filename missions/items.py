@@ -10,7 +10,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from missions.commands import GLOBAL_FRAMES, command_name, xy_scale
+from missions.commands import FENCE_RALLY_POSITION, GLOBAL_FRAMES, NAV_TO_POSITION, command_name, xy_scale
 
 MISSION_TYPE_MISSION = 0
 MISSION_TYPE_FENCE = 1
@@ -76,7 +76,7 @@ _PARAM_LAYOUT: dict[int, tuple[str | None, str | None, str | None, str | None]] 
     5100: (None, None, None, None),  # NAV_RALLY_POINT
 }
 # Commands whose x/y/z are a position (the rest leave them 0).
-_LOCATED = frozenset({16, 17, 18, 19, 21, 22, 31, 5000, 5001, 5002, 5003, 5004, 5100})
+_LOCATED = NAV_TO_POSITION | FENCE_RALLY_POSITION
 _INT_FIELDS = frozenset({"vertex_count", "inclusion_group", "speed_type", "land_mode",
                          "heading_required", "takeoff_flags"})
 

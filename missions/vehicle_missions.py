@@ -17,6 +17,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from missions.commands import NAV_TO_POSITION
 from missions.convert import (
     ConversionError,
     ConvertedMission,
@@ -30,7 +31,6 @@ from planning.plan import Plan, UavPath
 
 XY = tuple[float, float]
 MAV_CMD_NAV_WAYPOINT = 16
-NAV_COMMANDS = {16, 17, 18, 19, 21, 22, 31}  # waypoint, loiters, land, takeoff, loiter-to-alt
 DEFAULT_TOLERANCE_M = 5.0  # the planner's default Δ, for plans that do not say theirs
 
 
@@ -57,7 +57,7 @@ class UavMissions:
         """Mission seq of each NAV item -> the plan sample it flies to (for MISSION_CURRENT)."""
         items, samples = self.converted.items, self.converted.sample_of_seq
         return {seq: k for seq, k in enumerate(samples)
-                if k is not None and items[seq].command in NAV_COMMANDS}
+                if k is not None and items[seq].command in NAV_TO_POSITION}
 
 
 def tolerance_of(plan: Plan, fallback: float = DEFAULT_TOLERANCE_M) -> float:

@@ -23,6 +23,7 @@ from missions.commands import (
     MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
     MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
     MAV_CMD_NAV_FENCE_RETURN_POINT,
+    NAV_TO_POSITION,
     command_name,
 )
 from missions.geodesy import LocalFrame
@@ -34,7 +35,6 @@ ABSOLUTE_FRAMES = frozenset({0, 5})
 RELATIVE_FRAMES = frozenset({3, 6})
 TERRAIN_FRAMES = frozenset({10, 11})
 _POLYGON_VERTEX = (MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
-_NAV_ROUTE = frozenset({16, 17, 18, 19, 21, 22, 31})  # items a vehicle flies to, in order
 
 Coord = tuple[float, ...]
 
@@ -131,7 +131,7 @@ def _mission_features(home: Home, uav: str, items: Sequence[RawItem],
         out.append(Feature(kind="mission_item", name=f"{uav} #{item.seq} {command_name(item.command)}",
                            geometry="Point", coordinates=coord, alt_mode=_alt_mode(item.frame),
                            properties=props))
-        if item.command in _NAV_ROUTE:
+        if item.command in NAV_TO_POSITION:
             route.append(coord)
             route_terrain |= item.frame in TERRAIN_FRAMES
     if len(route) >= 2:

@@ -39,6 +39,7 @@ from missions.commands import (
     MAV_FRAME_GLOBAL,
     MAV_FRAME_GLOBAL_INT,
     MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    NAV_TO_POSITION,
     xy_scale,
 )
 from missions.formats._json_lines import BadConstant, LinedDict, LinedList, loads_with_lines
@@ -56,7 +57,6 @@ from missions.items import (
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12
 MAV_TYPE_FIXED_WING = 1
-_LOCATED = frozenset({16, 17, 18, 19, 21, 22, 31})  # NAV commands whose param5..7 are a position
 _INT32 = 2**31
 
 
@@ -336,7 +336,7 @@ def _simple_item(item: _Obj, seq: int) -> RawItem:
             if k < 4:
                 values.append(math.nan)  # QGC and MAVSDK: null means NaN, MAVLink's "unset"
                 continue
-            if command in _LOCATED:
+            if command in NAV_TO_POSITION:
                 raise item.error(name, "null; this command needs a position")
             values.append(0.0)
             continue
