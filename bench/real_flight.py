@@ -40,7 +40,7 @@ from shapely.geometry import LineString, Point, Polygon  # noqa: E402
 from gcs.demo import OnboardRadar, clearance  # noqa: E402
 from gcs.errors import GcsError  # noqa: E402
 from gcs.flight import EventLog  # noqa: E402
-from gcs.pipeline import FlyOptions, fly, load  # noqa: E402
+from gcs.pipeline import FlyOptions, UploadOptions, fly, load  # noqa: E402
 from missions.as_flown import as_flown  # noqa: E402
 from planning.search.coverage import footprint  # noqa: E402
 from tests.real.autopilots import arduplane  # noqa: E402
@@ -216,8 +216,8 @@ def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, o
             radar = OnboardRadar(sc, seed=seed) if kind == "radar" else None
             options = FlyOptions(replan=kind == "radar", contact_source=radar,
                                  sighted=radar.seen_from if radar is not None else None)
-            result = fly(path, connect=vehicle.connect_url, options=options, log=log, timeout_s=60.0,
-                         state_dir=out / "backups", say=said.append, scenario=sc)
+            upload = UploadOptions(connect=vehicle.connect_url, timeout_s=60.0, state_dir=out / "backups")
+            result = fly(path, upload, options, log, say=said.append, scenario=sc)
     except (GcsError, TimeoutError) as exc:
         row.outcome = f"refused: {str(exc)[:160]}"
         row.notes = said

@@ -33,7 +33,7 @@ import numpy as np
 
 from gcs.demo import clearance, goal_time
 from gcs.flight import EventLog
-from gcs.pipeline import FlyOptions, fly, load, plan_problem
+from gcs.pipeline import FlyOptions, UploadOptions, fly, load, plan_problem
 from sitl import Sitl, SitlConfig
 
 GOAL = (0.0, 400.0)
@@ -128,8 +128,8 @@ def fly_once(world: Path, out: Path, speedup: float, known: bool) -> Flown:
     config = SitlConfig(listen="tcpin:127.0.0.1:0", world=str(world), log=str(sitl_log), speedup=speedup,
                         boot_no_space_s=0.0)
     with Sitl(config) as sim:
-        r = fly(world, connect=sim.connect_url, options=FlyOptions(replan=not known), log=log, timeout_s=10.0,
-                state_dir=out, takeoff_alt=10.0, plan=plan)
+        upload = UploadOptions(connect=sim.connect_url, timeout_s=10.0, state_dir=out, takeoff_alt=10.0)
+        r = fly(world, upload, FlyOptions(replan=not known), log, plan=plan)
     log.close()
     f = r.flight
     until = goal_time(sitl_log, max(f.index_map)) if r.complete else None

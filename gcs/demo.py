@@ -29,7 +29,7 @@ from shapely.geometry import Point, Polygon
 from gcs.arduplane_sitl import arduplane_sitl, find_binary
 from gcs.contacts import Contact
 from gcs.flight import EventLog, LiveFlight, ReplanSettings, ReplanStatus
-from gcs.pipeline import FlightResult, FlyOptions, fly, load
+from gcs.pipeline import FlightResult, FlyOptions, UploadOptions, fly, load
 from gcs.transfer.base import TransferConfig
 from planning.plot import Contact as PlotContact
 from planning.plot import render_plan
@@ -149,9 +149,9 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
             if exe is not None:
                 radar = OnboardRadar(sc, seed=seed)
                 options = replace(options, contact_source=radar, sighted=radar.seen_from)
-            result = fly(scenario, connect=url, options=options, log=log, timeout_s=connect_s,
-                         state_dir=out / "backups", status=status, takeoff_alt=DEMO_TAKEOFF_ALT_M,
-                         transfer=transfer, scenario=sc)
+            upload = UploadOptions(connect=url, timeout_s=connect_s, state_dir=out / "backups",
+                                   takeoff_alt=DEMO_TAKEOFF_ALT_M, transfer=transfer)
+            result = fly(scenario, upload, options, log, status=status, scenario=sc)
     finally:
         log.close()
     f = result.flight

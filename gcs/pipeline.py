@@ -136,19 +136,32 @@ class UploadRun:
             port.close()
 
 
-def plan_and_upload(path: str | Path, *, connect: str | None, timeout_s: float, state_dir: Path,
-                    time_limit: float | None = None, signing_key: str | None = None,
+@dataclass(frozen=True, kw_only=True)
+class UploadOptions:
+    """How to reach the vehicles and what to send them, for plan-and-upload and fly."""
+
+    connect: str | None  # one link for every UAV; None: each [[uav]]'s own connect
+    timeout_s: float  # wall s to wait for a vehicle's heartbeat
+    state_dir: Path  # where each vehicle's previous mission is backed up
+    signing_key: str | None = None
+    transfer: TransferConfig | None = None
+    uav: str | None = None  # only this UAV of the scenario
+    fence_margin_m: float = FenceOptions().margin_m
+    takeoff_alt: float | None = None  # m: the take-off item's altitude (and the climb-out planned)
+
+
+def plan_and_upload(path: str | Path, upload: UploadOptions, *, time_limit: float | None = None,
                     progress: Callable[[Any], None] | None = None, say: Callable[[str], None] | None = None,
-                    plan: Plan | None = None, takeoff_alt: float | None = None,
-                    transfer: TransferConfig | None = None,
-                    scenario: ScenarioSpec | None = None, uav: str | None = None,
-                    fence_margin_m: float = FenceOptions().margin_m,
+                    plan: Plan | None = None, scenario: ScenarioSpec | None = None,
                     sighted: Callable[[tuple[float, float]], Sequence[Contact]] | None = None) -> UploadRun:
-    """Plan (unless given), check, convert and upload to every UAV's vehicle (`uav`: only that
-    one); FlightError naming each UAV that failed. Each vehicle gets what `gcs export` writes for
-    it: mission, fence (obstacles, the operating area) and rally points. The caller closes the
+    """Plan (unless given), check, convert and upload to every UAV's vehicle (`upload.uav`: only
+    that one); FlightError naming each UAV that failed. Each vehicle gets what `gcs export` writes
+    for it: mission, fence (obstacles, the operating area) and rally points. The caller closes the
     returned run's vehicles. `scenario`: `path` already loaded. `sighted`: contacts a sensor
     reports from a position; those seen from each start are planned round as obstacles."""
+    connect, timeout_s, state_dir, uav = upload.connect, upload.timeout_s, upload.state_dir, upload.uav
+    signing_key, transfer, takeoff_alt = upload.signing_key, upload.transfer, upload.takeoff_alt
+    fence_margin_m = upload.fence_margin_m
     scenario = scenario or read_scenario(path)
     targets = select_targets(scenario, connect, uav)
     ports_seen: dict[str, LinkVehicle] = {}
@@ -313,14 +326,13 @@ class FlightResult:
     wall_s: float
 
 
-def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: EventLog, timeout_s: float,
-        state_dir: Path, time_limit: float | None = None, signing_key: str | None = None,
-        status: Callable[[LiveFlight], None] | None = None, say: Callable[[str], None] | None = None,
-        plan: Plan | None = None, takeoff_alt: float | None = None,
-        transfer: TransferConfig | None = None, scenario: ScenarioSpec | None = None,
-        uav: str | None = None, fence_margin_m: float = FenceOptions().margin_m) -> FlightResult:
+def fly(path: str | Path, upload: UploadOptions, options: FlyOptions, log: EventLog, *,
+        time_limit: float | None = None, status: Callable[[LiveFlight], None] | None = None,
+        say: Callable[[str], None] | None = None, plan: Plan | None = None,
+        scenario: ScenarioSpec | None = None) -> FlightResult:
     """Plan and upload, arm and AUTO, then follow the flight and re-plan on conflicting contacts.
-    `scenario`: `path` already loaded; `uav`: the one UAV to fly when the scenario has several."""
+    `scenario`: `path` already loaded; `upload.uav`: the one UAV to fly when the scenario has several."""
+    connect, uav = upload.connect, upload.uav
     t0 = time.monotonic()
     scenario = scenario or read_scenario(path)
     if options.replan and scenario.search is not None:
@@ -332,10 +344,8 @@ def fly(path: str | Path, *, connect: str | None, options: FlyOptions, log: Even
         raise FlightError(f"gcs fly follows one UAV at a time; this scenario has {len(targets)} "
                           f"({', '.join(t.name for t in targets)}): pick one with --uav NAME "
                           "(plan-and-upload uploads several to their own vehicles). Nothing was uploaded.")
-    run = plan_and_upload(path, connect=connect, timeout_s=timeout_s, state_dir=state_dir,
-                          time_limit=time_limit, signing_key=signing_key, say=say, plan=plan,
-                          takeoff_alt=takeoff_alt, transfer=transfer, scenario=scenario, uav=uav,
-                          fence_margin_m=fence_margin_m, sighted=options.sighted)
+    run = plan_and_upload(path, upload, time_limit=time_limit, say=say, plan=plan, scenario=scenario,
+                          sighted=options.sighted)
     radar: LinePort | None = None
     try:
         p = run.plan
@@ -502,6 +512,6 @@ def _line_poller(port: LinePort, flight: LiveFlight, frame: LocalFrame) -> Calla
 
 load = read_scenario  # the name gcs.demo and bench/replan_bench.py import
 
-__all__ = ["FlyOptions", "FlightResult", "GcsError", "MilpReplanner", "ScenarioSpec",
+__all__ = ["FlyOptions", "FlightResult", "GcsError", "MilpReplanner", "ScenarioSpec", "UploadOptions",
            "UploadRun", "convert", "fly", "load", "plan_and_upload", "plan_problem", "plan_safety",
            "select_targets"]

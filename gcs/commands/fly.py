@@ -20,7 +20,7 @@ from gcs.commands.flight_status import FlightStatus
 from gcs.contacts import Policy
 from gcs.errors import GcsError
 from gcs.flight import EventLog, ReplanSettings, ReplanStatus
-from gcs.pipeline import FlyOptions, UploadRun, fly, plan_and_upload
+from gcs.pipeline import FlyOptions, UploadOptions, UploadRun, fly, plan_and_upload
 from gcs.scenario import with_scenario_area
 from gcs.transfer.base import TransferConfig
 from planning.launch import launch_lines
@@ -78,12 +78,15 @@ def _print_upload(run: UploadRun) -> None:
               f"{c.get('fence', 0)} fence and {c.get('rally', 0)} rally items in {o.seconds:.2f} s.")
 
 
+def _upload_options(args: argparse.Namespace) -> UploadOptions:
+    return UploadOptions(connect=args.connect, timeout_s=args.connect_timeout,
+                         state_dir=Path(args.state_dir) if args.state_dir else _default_state_dir(),
+                         signing_key=args.signing_key, transfer=_transfer(args), uav=args.uav,
+                         fence_margin_m=args.fence_margin, takeoff_alt=args.takeoff_alt)
+
+
 def cmd_plan_and_upload(args: argparse.Namespace) -> int:
-    run = plan_and_upload(args.scenario, connect=args.connect, timeout_s=args.connect_timeout,
-                          state_dir=Path(args.state_dir) if args.state_dir else _default_state_dir(),
-                          time_limit=args.time_limit, signing_key=args.signing_key, say=_say,
-                          takeoff_alt=args.takeoff_alt, transfer=_transfer(args), uav=args.uav,
-                          fence_margin_m=args.fence_margin)
+    run = plan_and_upload(args.scenario, _upload_options(args), time_limit=args.time_limit, say=_say)
     try:
         _print_upload(run)
         if args.out:
@@ -116,12 +119,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
     log = EventLog(args.log)
     status = FlightStatus()
     try:
-        result = fly(args.scenario, connect=args.connect, options=_fly_options(args), log=log,
-                     timeout_s=args.connect_timeout,
-                     state_dir=Path(args.state_dir) if args.state_dir else _default_state_dir(),
-                     time_limit=args.time_limit, signing_key=args.signing_key, status=status, say=_say,
-                     takeoff_alt=args.takeoff_alt, transfer=_transfer(args), uav=args.uav,
-                     fence_margin_m=args.fence_margin)
+        result = fly(args.scenario, _upload_options(args), _fly_options(args), log,
+                     time_limit=args.time_limit, status=status, say=_say)
     finally:
         status.done()
         log.close()

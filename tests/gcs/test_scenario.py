@@ -7,7 +7,7 @@ import pytest
 
 from gcs.errors import GcsError
 from gcs.flight import EventLog, FlightError
-from gcs.pipeline import FlyOptions, fly, plan_and_upload
+from gcs.pipeline import FlyOptions, UploadOptions, fly, plan_and_upload
 from gcs.scenario import plan_scenario, read_scenario
 
 SCENARIOS = Path(__file__).parents[2] / "scenarios"
@@ -73,10 +73,10 @@ def test_plan_and_upload_and_fly_use_a_scenario_already_read(tmp_path):
     spiral = read_scenario(SCENARIOS / "search_spiral.toml")
     gone = tmp_path / "gone.toml"  # were it read again, the error would name this file
     with pytest.raises(FlightError, match=r"uav\[0\] \('uav1'\) has no vehicle"):
-        plan_and_upload(gone, connect=None, timeout_s=1.0, state_dir=tmp_path, scenario=spiral)
+        plan_and_upload(gone, UploadOptions(connect=None, timeout_s=1.0, state_dir=tmp_path), scenario=spiral)
     with pytest.raises(FlightError, match="Live re-planning of search patterns is not built yet"):
-        fly(gone, connect=None, options=FlyOptions(replan=True), log=EventLog(None),
-            timeout_s=1.0, state_dir=tmp_path, scenario=spiral)
+        fly(gone, UploadOptions(connect=None, timeout_s=1.0, state_dir=tmp_path), FlyOptions(replan=True),
+            EventLog(None), scenario=spiral)
 
 
 @pytest.mark.parametrize(("entry", "said"), [('foo = "bar"', "unknown key 'foo'"),

@@ -12,7 +12,7 @@ from shapely.geometry import LineString, Polygon
 from bench.real_flight import HOME, Wind, obstacle_field
 from gcs.demo import OnboardRadar, clearance
 from gcs.flight import EventLog
-from gcs.pipeline import FlyOptions, fly, load
+from gcs.pipeline import FlyOptions, UploadOptions, fly, load
 from tests.real.autopilots import arduplane
 
 INSTANCE = 6  # shared with test_wind.py: modules run one after another
@@ -29,9 +29,10 @@ def test_a_plane_faster_than_its_planner_holds_first_and_never_enters_an_obstacl
     radar = OnboardRadar(sc, seed=SEED)
     try:
         with arduplane(INSTANCE, tmp_path, speedup=12, home=(*HOME, sc.problem.home.heading)) as vehicle:
-            result = fly(path, connect=vehicle.connect_url, scenario=sc, log=log, timeout_s=60.0,
-                         options=FlyOptions(replan=True, contact_source=radar, sighted=radar.seen_from),
-                         state_dir=tmp_path / "backups", say=said.append)
+            upload = UploadOptions(connect=vehicle.connect_url, timeout_s=60.0,
+                                   state_dir=tmp_path / "backups")
+            options = FlyOptions(replan=True, contact_source=radar, sighted=radar.seen_from)
+            result = fly(path, upload, options, log, scenario=sc, say=said.append)
     finally:
         log.close()
     events = [json.loads(line) for line in (tmp_path / "flight.jsonl").read_text().splitlines()]

@@ -15,7 +15,7 @@ from shapely.geometry import LineString, Polygon
 from bench.real_flight import HOME, Wind, obstacle_field
 from gcs.demo import clearance
 from gcs.flight import EventLog
-from gcs.pipeline import FlyOptions, fly, load
+from gcs.pipeline import FlyOptions, UploadOptions, fly, load
 from missions.commands import MAV_CMD_DO_CHANGE_SPEED
 from tests.real.autopilots import arduplane
 from tests.real.in_flight import set_params, take_off_and_circle
@@ -34,8 +34,9 @@ def _fly(tmp_path, text: str, wind: Wind, *, airborne: bool):
             set_params(vehicle.second_url, {"SIM_WIND_SPD": wind.speed, "SIM_WIND_DIR": wind.from_deg})
             if airborne:
                 take_off_and_circle(vehicle.second_url)
-            result = fly(path, connect=vehicle.connect_url, options=FlyOptions(replan=False), log=log,
-                         timeout_s=60.0, state_dir=tmp_path / "backups", say=said.append, scenario=sc)
+            upload = UploadOptions(connect=vehicle.connect_url, timeout_s=60.0,
+                                   state_dir=tmp_path / "backups")
+            result = fly(path, upload, FlyOptions(replan=False), log, say=said.append, scenario=sc)
     finally:
         log.close()
     track = list(result.flight.track)

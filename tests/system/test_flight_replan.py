@@ -13,7 +13,7 @@ import gcs.pipeline as pipeline
 from gcs.contacts import Policy
 from gcs.demo import clearance, goal_time, run_demo, true_track
 from gcs.flight import EventLog, ReplanFailed
-from gcs.pipeline import FlyOptions, fly, load
+from gcs.pipeline import FlyOptions, UploadOptions, fly, load
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.compare import compare
 from sitl import Sitl, SitlConfig
@@ -102,8 +102,9 @@ def fly_world(tmp_path: Path, path: Path, speedup: float, sims: list | None = No
             sims.append(sim)
         if on_sim is not None:
             on_sim(sim)
-        result = fly(path, connect=sim.connect_url, options=FlyOptions(**options), log=log, timeout_s=10.0,
-                     state_dir=tmp_path, takeoff_alt=10.0, transfer=transfer)
+        upload = UploadOptions(connect=sim.connect_url, timeout_s=10.0, state_dir=tmp_path, takeoff_alt=10.0,
+                               transfer=transfer)
+        result = fly(path, upload, FlyOptions(**options), log)
     log.close()
     return result, events(tmp_path / "flight.jsonl"), sitl_log
 

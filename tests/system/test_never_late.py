@@ -8,7 +8,7 @@ from pathlib import Path
 
 from gcs.demo import clearance, goal_time, true_track
 from gcs.flight import EventLog
-from gcs.pipeline import FlyOptions, fly, load
+from gcs.pipeline import FlyOptions, UploadOptions, fly, load
 from sitl import Sitl, SitlConfig
 
 from .test_flight_replan import WORLD
@@ -29,8 +29,8 @@ def fly_one(tmp_path: Path, *, speedup: float, radar_range: float):
     config = SitlConfig(listen="tcpin:127.0.0.1:0", world=str(path), log=str(sitl_log), speedup=speedup,
                         boot_no_space_s=0.0)
     with Sitl(config) as sim:
-        result = fly(path, connect=sim.connect_url, options=FlyOptions(), log=log, timeout_s=10.0,
-                     state_dir=tmp_path, takeoff_alt=10.0)
+        upload = UploadOptions(connect=sim.connect_url, timeout_s=10.0, state_dir=tmp_path, takeoff_alt=10.0)
+        result = fly(path, upload, FlyOptions(), log)
     log.close()
     track = true_track(sitl_log, goal_time(sitl_log, max(result.flight.index_map)))
     truth = [o.polygon for o in load(path).problem.obstacles]
