@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from planning.milp.model import Model
+from planning.milp.model import Model, SeparationBinaries, SideBinaries
 
 
 def _disjunction(m: Model, family: str, sides: list[list[tuple[list[int], list[float], float, float]]],
@@ -98,7 +98,7 @@ def add_obstacles(m: Model) -> None:
                     continue
                 cols = _disjunction(m, fam, sides, _relax(m, p, k0 if inter else k1))
                 if cols:
-                    m.side_binaries.append((p, ends, list(zip(side_planes, cols, strict=True))))
+                    m.side_binaries.append(SideBinaries(p, ends, list(zip(side_planes, cols, strict=True))))
 
 
 def _big(m: Model, p: int, k: int, normal: np.ndarray, off: float) -> float:
@@ -163,7 +163,8 @@ def add_separation(m: Model) -> None:
                 cols = _disjunction(m, "separation", sides, _relax(m, p, k) + _relax(m, q, k))
                 if cols:
                     steps = sorted({k0, k1} - {0})
-                    m.separation_binaries.append((p, q, steps, list(zip(side_axes, cols, strict=True))))
+                    apart = list(zip(side_axes, cols, strict=True))
+                    m.separation_binaries.append(SeparationBinaries(p, q, steps, apart))
 
 
 def _diff_range(sp: tuple[float, float], sq: tuple[float, float]) -> tuple[float, float]:

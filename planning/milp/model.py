@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,6 +23,31 @@ class BuildTimeout(Exception):
     """The time limit ran out while the model was still being built; the message says how far."""
 
 
+class VisitBinary(NamedTuple):
+    """Waypoint visited by `uav` at `step` when column `col` is 1 (6.17-6.18)."""
+
+    uav: int
+    step: int
+    col: int
+
+
+class SideBinaries(NamedTuple):
+    """One obstacle disjunction: `uav` between `steps` keeps outside one side; a column per side."""
+
+    uav: int
+    steps: Sequence[int]
+    sides: list[tuple[tuple[np.ndarray, float], int]]  # ((normal, offset), col)
+
+
+class SeparationBinaries(NamedTuple):
+    """One separation disjunction between `uav` and `other` at `steps`; a column per axis side."""
+
+    uav: int
+    other: int
+    steps: Sequence[int]
+    axes: list[tuple[np.ndarray, int]]  # (unit direction the pair is apart along, col)
+
+
 @dataclass
 class Model:
     problem: Problem
@@ -36,13 +62,11 @@ class Model:
     arrival: list[dict[int, int]] = field(default_factory=list)
     arrived: list[dict[int, int]] = field(default_factory=list)
     stays: list[bool] = field(default_factory=list)  # True: base, position kept after arrival
-    visits: list[list[tuple[int, int, int]]] = field(default_factory=list)  # per waypoint (uav, step, col)
+    visits: list[list[VisitBinary]] = field(default_factory=list)  # per waypoint, its candidates
     pieces: list[Piece] = field(default_factory=list)
     arrival_time: list[tuple[list[int], list[float]]] = field(default_factory=list)  # per UAV (cols, coefs)
-    # (uav, steps, [((normal, offset), col)]) for each obstacle disjunction with binaries
-    side_binaries: list = field(default_factory=list)
-    # (uav, other uav, steps, [(axis, col)]) for each separation disjunction with binaries
-    separation_binaries: list = field(default_factory=list)
+    side_binaries: list[SideBinaries] = field(default_factory=list)  # each obstacle disjunction's
+    separation_binaries: list[SeparationBinaries] = field(default_factory=list)  # each pair's
     # (uav, step) -> binaries choosing the min-speed direction
     speed_binaries: dict[tuple[int, int], list[int]] = field(default_factory=dict)
     # Found while building: a family whose every option was pruned away (model is infeasible).

@@ -12,7 +12,7 @@ import math
 
 from shapely.geometry import box
 
-from planning.milp.model import Model
+from planning.milp.model import Model, VisitBinary
 
 
 def _tol_box(at: tuple[float, float], tol: float):
@@ -129,7 +129,7 @@ def add_waypoints(m: Model) -> None:
         fam = f"waypoint[{c}]"
         tol = pr.tolerance(w)
         region = _tol_box(w.at, tol)
-        cand: list[tuple[int, int, int]] = []
+        cand: list[VisitBinary] = []
         for p in range(len(pr.uavs)):
             for k in range(1, n + 1):
                 if windows and not windows[c][0] <= k <= windows[c][1]:
@@ -137,7 +137,7 @@ def add_waypoints(m: Model) -> None:
                 if m.formulation.prune and not m.reach[p].full[k].intersects(region):
                     continue
                 col = m.b.binary("waypoint")
-                cand.append((p, k, col))
+                cand.append(VisitBinary(p, k, col))
                 _box_rows(m, p, k, w.at, tol, col, fam)
                 before = m.arrived_col(p, k - 1)
                 if before is not None:
