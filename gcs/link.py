@@ -283,6 +283,13 @@ class LinePort:
     def fileno(self) -> int:
         return self._sock.fileno()
 
+    def wait(self, timeout_s: float) -> bool:
+        """Until a datagram is waiting or `timeout_s` passes; True when one is."""
+        import select
+
+        ready, _, _ = select.select([self._sock], [], [], max(0.0, timeout_s))
+        return bool(ready)
+
     def close(self) -> None:
         self._sock.close()
 

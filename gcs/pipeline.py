@@ -16,7 +16,7 @@ from typing import Any
 
 from shapely.geometry import Point
 
-from gcs.contacts import Contact, ContactError, ContactTracker, Policy, decode_json_line, square
+from gcs.contacts import Contact, ContactTracker, Policy, square
 from gcs.errors import GcsError
 from gcs.flight import (
     EventLog,
@@ -36,6 +36,7 @@ from gcs.flight import (
 from gcs.flight.as_flown_check import check_as_flown, guidance_of, room_to_fly
 from gcs.flight.join import hold_for_plan, wait_for_start
 from gcs.flight.progress import MISSION_STATE_NO_MISSION
+from gcs.flight.radar_lines import RadarLines
 from gcs.flight.replanners import MilpReplanner, rungs
 from gcs.flight.vehicle_limits import LimitsError, bank_of, fit_to_vehicle, read_limits, read_param
 from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
@@ -309,6 +310,8 @@ class FlyOptions:
     replan_time_limit: float = 0.4  # wall s for the first MILP re-plan (its incumbent is taken)
     fallback: bool = True  # the ladder after a failed re-plan (full bank, detour, hold)
     radar_udp: str | None = None  # udpin:HOST:PORT for external JSON-line contacts
+    radar_wait_s: float = 1.0  # s listening there before planning: contacts heard are planned round
+    radar_port: LinePort | None = None  # such a port already open (taken over and closed); else radar_udp
     # In-process contacts, asked on every turn of the follow loop (the demo's simulated radar
     # aboard a real autopilot's SITL)
     contact_source: Callable[[LiveFlight], Sequence[Contact]] | None = None
@@ -344,9 +347,23 @@ def fly(path: str | Path, upload: UploadOptions, options: FlyOptions, log: Event
         raise FlightError(f"gcs fly follows one UAV at a time; this scenario has {len(targets)} "
                           f"({', '.join(t.name for t in targets)}): pick one with --uav NAME "
                           "(plan-and-upload uploads several to their own vehicles). Nothing was uploaded.")
-    run = plan_and_upload(path, upload, time_limit=time_limit, say=say, plan=plan, scenario=scenario,
-                          sighted=options.sighted)
     radar: LinePort | None = None
+    lines: RadarLines | None = None
+    sighted = options.sighted
+    if options.radar_udp or options.radar_port is not None:
+        radar = options.radar_port or open_line_port(str(options.radar_udp))
+        log.write("radar_port", address=list(radar.address))
+        home = scenario.problem.home
+        lines = RadarLines(radar, LocalFrame(home.lat, home.lon, home.alt).point_to_local, log)
+        lines.listen(options.radar_wait_s)
+        sighted = _both(options.sighted, lines.heard)
+    try:
+        run = plan_and_upload(path, upload, time_limit=time_limit, say=say, plan=plan, scenario=scenario,
+                              sighted=sighted)
+    except BaseException:
+        if radar is not None:
+            radar.close()
+        raise
     try:
         p = run.plan
         log.write("plan", status=p.status, objective=p.objective, mip_gap=p.mip_gap,
@@ -358,6 +375,9 @@ def fly(path: str | Path, upload: UploadOptions, options: FlyOptions, log: Event
         uav_index = next(i for i, u in enumerate(p.uavs) if u.name == name)
         missions, index_map = run.converted[name]
         problem = run.scenario.problem
+        if sighted is not None:  # what was planned round before the flight stays avoided in it
+            s0 = p.uavs[uav_index].samples[0]
+            problem = with_sighted(problem, [(s0.x, s0.y)], sighted, None)
         frame = LocalFrame(p.home.lat, p.home.lon, p.home.alt)
         autopilot = vehicle.link.vehicle.autopilot if vehicle.link.vehicle else "ardupilot"
 
@@ -386,11 +406,7 @@ def fly(path: str | Path, upload: UploadOptions, options: FlyOptions, log: Event
             # The link's own measure of how long an upload takes, until re-plans measure theirs.
             expected_upload_s=next((o.seconds for o in run.outcomes if o.target.name == name), 0.0),
         )
-        poll = None
-        if options.radar_udp:
-            radar = open_line_port(options.radar_udp)
-            log.write("radar_port", address=list(radar.address))
-            poll = _line_poller(radar, flight, frame)
+        poll = lines.poll if lines is not None else None
         if options.contact_source is not None:
             poll = _with_source(poll, options.contact_source, flight)
         if options.arm:
@@ -498,16 +514,13 @@ def _with_source(poll: Callable[[], list] | None, source: Callable[[LiveFlight],
     return both
 
 
-def _line_poller(port: LinePort, flight: LiveFlight, frame: LocalFrame) -> Callable[[], list]:
-    def poll() -> list:
-        out = []
-        for line in port.poll():
-            try:
-                out.append(decode_json_line(line, flight.clock(), frame.point_to_local))
-            except ContactError as exc:
-                flight.log.write("contact_error", message=str(exc))
-        return out
-    return poll
+def _both(a: Callable[[tuple[float, float]], Sequence[Contact]] | None,
+          b: Callable[[tuple[float, float]], Sequence[Contact]] | None,
+          ) -> Callable[[tuple[float, float]], Sequence[Contact]] | None:
+    """Contacts sighted by either sensor."""
+    if a is None or b is None:
+        return a or b
+    return lambda start: [*a(start), *b(start)]
 
 
 load = read_scenario  # the name gcs.demo and bench/replan_bench.py import

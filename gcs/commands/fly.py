@@ -111,7 +111,7 @@ def _fly_options(args: argparse.Namespace) -> FlyOptions:
         settings=ReplanSettings(contact_half_size=args.contact_size, margin=args.margin),
         move_threshold_m=args.move_threshold, replan_time_limit=args.replan_time_limit,
         fallback=not args.no_fallback,
-        radar_udp=args.radar_udp, timeout_s=args.timeout,
+        radar_udp=args.radar_udp, radar_wait_s=args.radar_wait, timeout_s=args.timeout,
     )
 
 
@@ -192,6 +192,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-fallback", action="store_true",
                    help="after a failed re-plan only hold (no full-bank MILP or detour rungs)")
     p.add_argument("--radar-udp", metavar="udpin:HOST:PORT", help="also take JSON-line contacts from here")
+    p.add_argument("--radar-wait", type=non_negative("seconds"), default=1.0, metavar="S",
+                   help="seconds to listen on --radar-udp before planning: contacts heard are planned round "
+                        "(default 1)")
     p.add_argument("--timeout", type=SECONDS, metavar="S", help="give up on the flight after this long")
     p.set_defaults(func=cmd_fly)
 

@@ -5,15 +5,18 @@ station is told nothing in advance. Speed-ups are chosen so that one flight take
 """
 
 import json
+import socket
 from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
+from shapely.geometry import LineString, Polygon
 
 import gcs.pipeline as pipeline
-from gcs.contacts import Policy
+from gcs.contacts import Policy, square
 from gcs.demo import clearance, goal_time, run_demo, true_track
 from gcs.flight import EventLog, ReplanFailed
-from gcs.pipeline import FlyOptions, UploadOptions, fly, load
+from gcs.link import open_line_port
+from gcs.pipeline import FlyOptions, UploadOptions, fly, load, plan_problem
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.compare import compare
 from sitl import Sitl, SitlConfig
@@ -270,3 +273,22 @@ def test_fresh_policy_flies_the_demo_too(tmp_path):
     contacts = [e for e in events(d.flight_log) if e["type"] == "contact"]
     assert len(contacts) > len({e["id"] for e in contacts})  # the same obstacle seen again and again
     assert len(d.flight.flight.replans) < len(contacts)  # ... without a re-plan each time
+
+
+def test_a_contact_an_external_radar_reports_before_the_flight_is_planned_round(tmp_path):
+    path = world(tmp_path, "")
+    mast = Polygon(square((145.0, 160.0), 25.0))
+    unaware = plan_problem(load(path).problem)
+    assert LineString([(q.x, q.y) for q in unaware.uavs[0].samples]).intersects(mast)  # it is in the way
+    # Over --radar-udp, before anything is planned.
+    port = open_line_port("udpin:127.0.0.1:0")
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.sendto(json.dumps({"id": "mast", "x": 145.0, "y": 160.0, "half_size": 25.0}).encode(), port.address)
+    assert port.wait(5.0)
+    result, log, _ = fly_world(tmp_path, path, speedup=5.0, replan=False, radar_port=port, radar_wait_s=0.0)
+    first = result.flight.plans[0]
+    assert not LineString([(q.x, q.y) for q in first.uavs[0].samples]).intersects(mast)
+    assert result.complete
+    assert not any(e["type"] == "contact_error" for e in log)
+    # and it stays avoided in the flight (a re-plan would keep clear of it too)
+    assert any(Polygon(k).equals(mast) for k in result.flight.known_polygons)
