@@ -403,6 +403,7 @@ def fly(path: str | Path, upload: UploadOptions, options: FlyOptions, log: Event
             say=say or (lambda _text: None),
             known_polygons=[o.polygon for o in problem.known_obstacles], uav_index=uav_index,
             in_place=autopilot == "ardupilot",
+            guidance=guidance_of(vehicle) if autopilot == "ardupilot" else None,
             # The link's own measure of how long an upload takes, until re-plans measure theirs.
             expected_upload_s=next((o.seconds for o in run.outcomes if o.target.name == name), 0.0),
         )

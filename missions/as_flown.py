@@ -74,7 +74,7 @@ def as_flown(plan: Plan, uav: str, mission: Sequence[RawItem], guidance: Guidanc
         s0 = path.samples[0]
         speed = float(np.hypot(s0.vx - wx, s0.vy - wy)) or 15.0
     track = fly(legs, start, heading, speed, guidance, origin=origin, wind=plan.wind).points
-    clearance, entry = _clearance(track, [o.polygon for o in plan.obstacles])
+    clearance, entry = clearance_of(track, [o.polygon for o in plan.obstacles])
     return AsFlown(uav, track, clearance, entry)
 
 
@@ -93,8 +93,10 @@ def _start(plan: Plan, uav: str) -> tuple[tuple[float, float], float, float | No
     return (s.x, s.y), heading, math.hypot(ax, ay) or None, (s.x, s.y)
 
 
-def _clearance(track: np.ndarray, polygons: Sequence[Sequence[tuple[float, float]]],
-               ) -> tuple[float, tuple[int, float] | None]:
+def clearance_of(track: np.ndarray, polygons: Sequence[Sequence[tuple[float, float]]],
+                 ) -> tuple[float, tuple[int, float] | None]:
+    """(least distance from the track to a polygon, (polygon index, metres inside) of the deepest
+    entry or None)."""
     if len(track) < 2 or not polygons:
         return math.inf, None
     line = LineString(track)

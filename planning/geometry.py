@@ -88,3 +88,9 @@ def corner_cutting_margin(v_max: float, dt: float, corners: Corners) -> float:
         interior = math.pi - turn
         worst = max(worst, math.cos(interior / 2.0))
     return v_max * dt / 2.0 * worst
+
+
+def out_and_back(ends: Sequence[tuple[Point, Point]], p: Point) -> float:
+    """The shortest start -> p -> end over the (start, end) pairs in `ends`: the least any one UAV
+    must fly, in straight lines, to visit p (a floor under every plan: obstacles only add)."""
+    return min(math.dist(s, p) + math.dist(p, e) for s, e in ends)

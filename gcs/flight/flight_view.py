@@ -30,6 +30,7 @@ from gcs.flight.vehicle_clock import VehicleClock
 from gcs.flight.wind_watch import WindWatch
 from missions.items import MissionSet
 from planning.plan import Plan
+from planning.tracking import Guidance
 
 
 class FlightView(Protocol):
@@ -41,6 +42,7 @@ class FlightView(Protocol):
     safety: SafetyCheck
     tracker: ContactTracker
     to_global: ToGlobal | None
+    guidance: Guidance | None
     settings: ReplanSettings
     log: EventLog
     say: Callable[[str], None]

@@ -22,6 +22,7 @@ from gcs.flight.inflight import keep_flown_prefix
 from gcs.flight.ports import KEPT, Polygon, ReplanFailed, ReplanRecord, ReplanStatus, Rung, State
 from gcs.flight.prediction import command_s, flown_entry, lead, start_state, time_to_conflict
 from gcs.flight.progress import passed_waypoints
+from missions.as_flown import as_flown, clearance_of
 from planning.plan import Plan
 
 UPLOAD_FAILURES = (ReplanStatus.UPLOAD_FAILED, ReplanStatus.UPLOAD_FAILED_UNKNOWN)
@@ -167,6 +168,12 @@ def try_rung(f: FlightView, rung: Rung, c: Contact, where: tuple[float, float], 
                     f"flying its items from ({start[0]:.0f}, {start[1]:.0f}) at {speed:.0f} m/s with a "
                     f"{f.settings.max_bank_deg:.0f}-degree bank limit would enter an obstacle at "
                     f"({hit[0]:.0f}, {hit[1]:.0f}); {KEPT}")
+    if f.guidance is not None:
+        _, entry = clearance_of(as_flown(plan, plan.uavs[0].name, missions.mission, f.guidance).track, truth)
+        if entry is not None:
+            return done(ReplanStatus.UNFLYABLE, plan_time,
+                        f"as the autopilot's guidance flies its items (turning early at each), it would "
+                        f"enter an obstacle by {entry[1]:.0f} m; {KEPT}")
     climbing = f.climb_out_end()
     if f.in_place or climbing is not None:
         # (on PX4 only the take-off being flown is kept: the route after it is the new plan's)

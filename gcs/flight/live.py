@@ -55,6 +55,7 @@ from gcs.flight.wind_watch import WindWatch
 from missions.convert import launch_of
 from missions.items import MissionSet
 from planning.plan import Plan
+from planning.tracking import Guidance
 
 AUTO_MODES = frozenset({"AUTO", "MISSION"})  # ArduPilot's and PX4's names (pymavlink mode_string_v10)
 
@@ -74,6 +75,9 @@ class LiveFlight:
     tracker: ContactTracker
     to_local: ToLocal
     to_global: ToGlobal | None = None  # needed for a hold at a point
+    # The autopilot's own guidance (ArduPlane's L1, planning/tracking.py): a re-plan's mission is
+    # flown through it before upload, since L1 turns early and cuts the inside of every corner.
+    guidance: Guidance | None = None
     settings: ReplanSettings = field(default_factory=ReplanSettings)
     log: EventLog = field(default_factory=lambda: EventLog(None))
     say: Callable[[str], None] = field(default=lambda _text: None)  # one sentence for the operator

@@ -25,6 +25,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from planning.geometry import out_and_back
 from planning.milp.budget import Budget
 from planning.milp.build import build
 from planning.milp.model import Model
@@ -69,7 +70,7 @@ def _lower_bound(m: Model) -> int:
         lb = max(lb, math.ceil(d / step - 1e-9))
     for w in pr.waypoints:
         near = pr.tolerance(w) * math.sqrt(2) + slack
-        d = min(math.dist(u.start[:2], w.at) + math.dist(w.at, u.target) for u in pr.uavs)
+        d = out_and_back([(u.start[:2], u.target) for u in pr.uavs], w.at)
         lb = max(lb, math.ceil(max(0.0, d - near) / step - 1e-9))
     return lb
 

@@ -20,6 +20,7 @@ from shapely.geometry import LineString
 from shapely.geometry import Point as ShapelyPoint
 from shapely.ops import unary_union
 
+from planning.geometry import out_and_back
 from planning.milp.track_reference import FlownTrack
 from planning.plan import Plan, Sample, UavPath
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
@@ -253,8 +254,7 @@ def sharing_note(paths: Sequence[UavPath], heuristic: dict[str, Any]) -> str | N
 def _lower_bound(problem: Problem, wps: Sequence[Point], limits: Limits) -> float:
     """No plan can be faster than the farthest waypoint's out-and-back at v_max (a loose floor)."""
     uav_ends = ends(problem)
-    far = max(min(math.dist(s, p) + math.dist(p, b) for s, b in uav_ends) for p in wps)
-    return far / limits.v_max
+    return max(out_and_back(uav_ends, p) for p in wps) / limits.v_max
 
 
 def _milp_problem(problem: Problem, spec: SearchSpec, uavs: Sequence[Uav], wps: Sequence[Point],

@@ -10,6 +10,7 @@ from gcs.contacts import Contact, Policy, square
 from gcs.errors import GcsError
 from gcs.flight import ReplanFailed, ReplanSettings, follow
 from planning.plan import Visit
+from planning.tracking import Guidance
 from tests.gcs.live_flight_fakes import (
     convert,
     current,
@@ -225,3 +226,26 @@ def test_a_contact_seen_before_the_first_fix_is_planned_at_its_next_sighting():
     flight.handle(position(0.0, 20.0, t_ms=500))
     rec = flight.handle(radar(0.0, 200.0))
     assert rec is not None and rec.status == "verified"
+
+
+def test_a_replan_the_autopilots_early_turns_would_cut_into_the_contact_is_not_uploaded():
+    # The detour's samples and a bank-limited pursuit both clear the contact; ArduPlane's L1
+    # guidance, turning early at each item, cuts the corner round it and would enter it.
+    plain, _, _, _ = make()
+    plain.handle(position(0.0, 100.0, vy=10.0))
+    plain.handle(current(5))
+    assert plain.handle(radar(0.0, 200.0)).status == "verified"
+
+    flight, vehicle, _, _ = make()
+    flight.guidance = Guidance.arduplane()
+    flight.handle(position(0.0, 100.0, vy=10.0))
+    flight.handle(current(5))
+    rec = flight.handle(radar(0.0, 200.0))
+    assert rec.status == "unflyable" and "as the autopilot's guidance flies its items" in rec.message
+    assert vehicle.uploads == []
+    # a contact whose corner leaves room for the early turn is planned round as before
+    roomy, vehicle, _, _ = make()
+    roomy.guidance = Guidance.arduplane()
+    roomy.handle(position(0.0, 100.0, vy=10.0))
+    roomy.handle(current(5))
+    assert roomy.handle(radar(0.0, 230.0)).status == "verified" and len(vehicle.uploads) == 1
