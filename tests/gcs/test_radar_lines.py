@@ -51,7 +51,7 @@ def test_contacts_heard_before_the_flight_become_obstacles_and_bad_lines_are_log
 
 def test_listen_returns_once_its_time_is_up_with_nothing_heard():
     port = open_line_port("udpin:127.0.0.1:0")
-    ticks = iter([0.0, 0.0, 0.5, 0.5, 1.5])
+    ticks = iter([0.0, 0.999999, 0.999999, 1.5])  # two waits of a microsecond, then past the end
     try:
         lines = RadarLines(port, lambda lat, lon: (0.0, 0.0), EventLog(None), clock=lambda: next(ticks))
         lines.listen(1.0)  # the clock, not the socket, ends it (select waits at most what is left)
