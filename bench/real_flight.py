@@ -19,6 +19,9 @@ any margin; goal 0), the smallest clearance, the p95 and worst cross-track error
 distance from the plan the vehicle was flying then), the goal reached, re-plan latency from
 contact to verified mission, coverage of the search area along the flown track (goal >= 99.5 %)
 and the flown time against the plan's.
+
+Run it alone on the machine: at speed-up 10 a wall second of re-planning delayed by other work is
+ten vehicle seconds, and flights run beside a test suite entered obstacles that alone they clear.
 """
 
 from __future__ import annotations
