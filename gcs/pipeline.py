@@ -46,9 +46,9 @@ from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.native_backend import NativeBackend
 from missions.convert import ConversionError, ConvertOptions
-from missions.geodesy import LocalFrame
 from missions.items import MissionSet
 from missions.vehicle_missions import FenceOptions, uav_missions
+from planning.geodesy import LocalFrame
 from planning.plan import Plan
 from planning.problem import Obstacle, Problem
 from planning.safety import check_plan

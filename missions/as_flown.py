@@ -17,8 +17,8 @@ import numpy as np
 from shapely.geometry import LineString, Point, Polygon
 
 from missions.commands import MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT
-from missions.geodesy import LocalFrame
 from missions.items import RawItem
+from planning.geodesy import LocalFrame
 from planning.plan import Plan
 from planning.tracking import Guidance, Leg, fly
 

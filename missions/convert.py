@@ -6,7 +6,7 @@ nothing. Thinning drops samples that lie on a straight enough stretch, but only 
 is checked with shapely to keep clear of every true obstacle and to stay within a set distance of
 the planned path; acceptance radii are cut down until the corner they let the vehicle cut is clear
 too, and a landing approach descends along a glide slope. Geometry stays in local metres until
-the last step; missions.geodesy is the only place metres become degrees.
+the last step; planning.geodesy is the only place metres become degrees.
 
 Values are rounded the way ArduPilot stores them (acceptance radius, loiter radius, turns and
 takeoff pitch in whole units), so what the vehicle reports back after an upload is what we sent.
@@ -34,9 +34,9 @@ from missions.commands import (
     MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
     MAV_FRAME_MISSION,
 )
-from missions.geodesy import LocalFrame, deg_to_e7
 from missions.items import MissionItem, MissionSet, RawItem
 from missions.thinning import Guards, thin
+from planning.geodesy import LocalFrame, deg_to_e7
 from planning.plan import Plan, UavPath
 
 XY = tuple[float, float]

@@ -25,8 +25,8 @@ from missions.commands import (
     MAV_FRAME_GLOBAL_RELATIVE_ALT,
 )
 from missions.convert import ConversionError, ends_at_rest
-from missions.geodesy import LocalFrame, deg_to_e7
 from missions.items import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionSet, RawItem
+from planning.geodesy import LocalFrame, deg_to_e7
 from planning.plan import Plan, UavPath
 from planning.site import Home
 

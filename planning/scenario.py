@@ -31,9 +31,9 @@ import re
 import tomllib
 from typing import Any
 
-import pymap3d
 from pymap3d.haversine import anglesep
 
+from planning.geodesy import LocalFrame
 from planning.problem import (
     MAX_FROM_HOME_M,
     LaunchModel,
@@ -264,8 +264,7 @@ class _Geo:
             # far points fold back into the flat frame (the antipode lands 30 km from home)
             raise w.error(table, index, key, f"lies {away / 1000:.0f} km from home; positions are planned "
                           f"in a flat frame around home and must lie within {MAX_FROM_HOME_M / 1000:.0f} km")
-        n, e, _ = pymap3d.geodetic2ned(lat, lon, self.home.alt, self.home.lat, self.home.lon, self.home.alt)
-        return (float(n), float(e))
+        return LocalFrame(self.home.lat, self.home.lon, self.home.alt).point_to_local(lat, lon)
 
 
 def _obstacle(w: _Where, geo: _Geo, i: int, t: dict[str, Any]) -> Obstacle:

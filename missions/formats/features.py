@@ -26,8 +26,8 @@ from missions.commands import (
     NAV_TO_POSITION,
     command_name,
 )
-from missions.geodesy import LocalFrame
 from missions.items import MissionItem, MissionSet, RawItem
+from planning.geodesy import LocalFrame
 from planning.plan import Plan
 from planning.site import Home
 

@@ -44,7 +44,6 @@ from missions.commands import (
 )
 from missions.formats._json_lines import BadConstant, LinedDict, LinedList, loads_with_lines
 from missions.formats.errors import MissionFileError
-from missions.geodesy import deg_to_e7
 from missions.items import (
     FLOAT32_MAX,
     MISSION_TYPE_FENCE,
@@ -53,6 +52,7 @@ from missions.items import (
     MissionSet,
     RawItem,
 )
+from planning.geodesy import deg_to_e7
 
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12

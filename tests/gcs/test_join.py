@@ -9,7 +9,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from gcs.flight.join import at_start, hold_for_plan, wait_for_start
 from gcs.flight.ports import FlightError
-from missions.geodesy import LocalFrame
+from planning.geodesy import LocalFrame
 
 FRAME = LocalFrame(63.43, 10.39, 10.0)
 

@@ -9,7 +9,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from gcs.flight.vehicle_state import StateReader, VehicleState, read_state, with_vehicle_states
-from missions.geodesy import LocalFrame
+from planning.geodesy import LocalFrame
 from planning.problem import Problem, Uav
 from planning.site import Home
 

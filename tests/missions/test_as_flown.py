@@ -10,8 +10,8 @@ import pytest
 from gcs.flight import FlightError
 from gcs.flight.as_flown_check import check_as_flown
 from missions.as_flown import as_flown
-from missions.geodesy import LocalFrame
 from missions.items import MissionSet, RawItem
+from planning.geodesy import LocalFrame
 from planning.plan import Plan, PlannedObstacle, Sample, UavPath
 from planning.site import Home
 

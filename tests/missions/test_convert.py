@@ -23,8 +23,8 @@ from missions.convert import (
 )
 from missions.fence_rally import fence_and_rally, operating_area, plan_fence_and_rally
 from missions.formats import qgc_plan, wpl
-from missions.geodesy import LocalFrame
 from missions.items import MissionItem, raw_items_equal
+from planning.geodesy import LocalFrame
 from tests.missions.plans import HOME, arc, path_along, plan_of, square
 
 FRAME = LocalFrame(HOME.lat, HOME.lon, HOME.alt)

@@ -13,9 +13,9 @@ from gcs.cli import main
 from missions.convert import ConvertOptions, plan_to_missions
 from missions.fence_rally import plan_fence_and_rally
 from missions.formats import read_mission_file
-from missions.geodesy import LocalFrame
 from missions.items import raw_items_equal
 from missions.vehicle_missions import uav_missions
+from planning.geodesy import LocalFrame
 from tests.missions.plans import path_along, plan_of, square
 
 PLAN = plan_of(path_along([(0, 0), (200, 130), (400, 0), (600, 0)], arrival=True),

@@ -10,8 +10,8 @@ import pytest
 
 from gcs.cli import main
 from missions.formats import read_mission_file
-from missions.geodesy import LocalFrame
 from missions.items import raw_items_equal
+from planning.geodesy import LocalFrame
 
 BOUNDED = """
 [home]

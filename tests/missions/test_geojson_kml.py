@@ -10,7 +10,7 @@ from shapely.geometry import shape
 from missions.convert import ConvertOptions, plan_to_missions
 from missions.fence_rally import plan_fence_and_rally
 from missions.formats import geojson, kml
-from missions.geodesy import LocalFrame
+from planning.geodesy import LocalFrame
 from tests.missions.plans import HOME, path_along, plan_of, square
 
 PLAN = plan_of(path_along([(0, 0), (200, 130), (400, 0), (900, 0)], arrival=True),

@@ -9,9 +9,9 @@ from shapely.geometry import LineString, Polygon
 
 from missions.commands import MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT
 from missions.convert import ConvertOptions, plan_to_missions
-from missions.geodesy import LocalFrame
 from missions.items import MissionItem
 from planning.choose import plan
+from planning.geodesy import LocalFrame
 from planning.launch import LaunchError, climb_samples, launch_lines, make_launch
 from planning.problem import LaunchModel, ProblemError
 from planning.scenario import ScenarioError

@@ -9,8 +9,8 @@ import time
 from dataclasses import dataclass
 
 from missions.commands import MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT
-from missions.geodesy import LocalFrame
 from missions.items import MissionItem
+from planning.geodesy import LocalFrame
 from tests.real.raw import RawLink
 from tests.real.waypoint_flight import arm_and_auto
 

@@ -12,7 +12,7 @@ from gcs.cli import main
 from gcs.pipeline import convert, load, plan_problem
 from gcs.transfer.compare import compare
 from missions.commands import MAV_CMD_NAV_WAYPOINT
-from missions.geodesy import LocalFrame
+from planning.geodesy import LocalFrame
 from sitl import Sitl, SitlConfig
 
 HOME = (63.4186, 10.4020, 50.0)

@@ -4,7 +4,7 @@ import numpy as np
 import pymap3d.vincenty
 import pytest
 
-from missions.geodesy import LocalFrame
+from planning.geodesy import LocalFrame
 
 HOME = LocalFrame(67.28, 14.4, 10.0)  # Bodø: far north, where flat-earth shortcuts hurt most
 
