@@ -6,6 +6,7 @@ and everything that talks to a vehicle goes through gcs.flight's LinkVehicle ove
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
@@ -347,24 +348,20 @@ def fly(path: str | Path, upload: UploadOptions, options: FlyOptions, log: Event
         raise FlightError(f"gcs fly follows one UAV at a time; this scenario has {len(targets)} "
                           f"({', '.join(t.name for t in targets)}): pick one with --uav NAME "
                           "(plan-and-upload uploads several to their own vehicles). Nothing was uploaded.")
-    radar: LinePort | None = None
-    lines: RadarLines | None = None
-    sighted = options.sighted
-    if options.radar_udp or options.radar_port is not None:
-        radar = options.radar_port or open_line_port(str(options.radar_udp))
-        log.write("radar_port", address=list(radar.address))
-        home = scenario.problem.home
-        lines = RadarLines(radar, LocalFrame(home.lat, home.lon, home.alt).point_to_local, log)
-        lines.listen(options.radar_wait_s)
-        sighted = _both(options.sighted, lines.heard)
-    try:
+    with contextlib.ExitStack() as closing:  # the radar port and the vehicles, however it ends
+        lines: RadarLines | None = None
+        sighted = options.sighted
+        if options.radar_udp or options.radar_port is not None:
+            radar = options.radar_port or open_line_port(str(options.radar_udp))
+            closing.callback(radar.close)
+            log.write("radar_port", address=list(radar.address))
+            home = scenario.problem.home
+            lines = RadarLines(radar, LocalFrame(home.lat, home.lon, home.alt).point_to_local, log)
+            lines.listen(options.radar_wait_s)
+            sighted = _both(options.sighted, lines.heard)
         run = plan_and_upload(path, upload, time_limit=time_limit, say=say, plan=plan, scenario=scenario,
                               sighted=sighted)
-    except BaseException:
-        if radar is not None:
-            radar.close()
-        raise
-    try:
+        closing.callback(run.close)
         p = run.plan
         log.write("plan", status=p.status, objective=p.objective, mip_gap=p.mip_gap,
                   solve_time_s=p.solve_time_s, safe=p.safe)
@@ -444,10 +441,6 @@ def fly(path: str | Path, upload: UploadOptions, options: FlyOptions, log: Event
         log.write("end", uav=name, complete=complete, replans=len(flight.replans),
                   verified=sum(r.status == ReplanStatus.VERIFIED for r in flight.replans))
         return FlightResult(run=run, flight=flight, complete=complete, wall_s=time.monotonic() - t0)
-    finally:
-        if radar is not None:
-            radar.close()
-        run.close()
 
 
 JOIN_TIMEOUT_S = 90.0  # wall s for a flying vehicle to come by its plan's start
