@@ -34,7 +34,7 @@ from gcs.flight import (
     uav_targets,
     upload_all,
 )
-from gcs.flight.as_flown_check import check_as_flown, guidance_of, room_to_fly
+from gcs.flight.as_flown_check import check_as_flown, guidance_of, lacking_as_flown, room_to_fly
 from gcs.flight.join import hold_for_plan, wait_for_start
 from gcs.flight.progress import MISSION_STATE_NO_MISSION
 from gcs.flight.radar_lines import RadarLines
@@ -46,6 +46,7 @@ from gcs.mav_command import CommandError
 from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.native_backend import NativeBackend
+from missions.as_flown import MODEL_ERROR_M
 from missions.convert import ConversionError, ConvertOptions
 from missions.items import MissionSet
 from missions.vehicle_missions import FenceOptions, uav_missions
@@ -195,30 +196,46 @@ def plan_and_upload(path: str | Path, upload: UploadOptions, *, time_limit: floa
         t0 = time.monotonic()
         prepared = _prepared(problem, targets, opener, say, wind_given=wind_given, lead_wall_s=lead)
         if sighted is not None:
-            problem = with_sighted(problem, [prepared.problem.uavs[t.index].start[:2] for t in targets],
-                                   sighted, say)
+            starts = [prepared.problem.uavs[t.index].start[:2] for t in targets]
+            problem = with_sighted(problem, starts, sighted, say)
+            # the first plan's problem too: a vehicle on the ground is planned from it as it is
+            seen = with_sighted(prepared.problem, starts, sighted, None)
+            prepared = dataclasses.replace(prepared, problem=seen)
         circles = _holds_for_plan(problem, targets, ports_seen, prepared, say) if prepared.airborne else {}
-        for attempt in range(AIRBORNE_TRIES):
-            if attempt > 0 or circles:  # from the loiter, or later: the state as it is now
-                t0 = time.monotonic()
-                prepared = _prepared(problem, targets, opener, None, wind_given=wind_given, lead_wall_s=lead,
-                                     circles=circles)
-                if sighted is not None and circles:  # what the sensor sees from the loiter too
-                    starts = [prepared.problem.uavs[i].start[:2] for i in circles]
-                    seen = with_sighted(prepared.problem, starts, sighted, say)
-                    prepared = dataclasses.replace(prepared, problem=seen)
-            plan = plan_problem(prepared.problem, time_limit=time_limit, progress=progress,
-                                search=scenario.search)
-            airborne = prepared.airborne
 
+        def prepare_now(phase_deg: float = 0.0) -> Prepared:
+            """The vehicles' state as it is now, from the loiter `phase_deg` on round it."""
+            now = _prepared(problem, targets, opener, None, wind_given=wind_given, lead_wall_s=lead,
+                            circles=circles, circle_phase_deg=phase_deg)
+            if sighted is not None and circles:  # what the sensor sees from the loiter too
+                starts = [now.problem.uavs[i].start[:2] for i in circles]
+                now = dataclasses.replace(now, problem=with_sighted(now.problem, starts, sighted, say))
+            return now
+
+        def planned(p: Problem) -> Plan:
+            return plan_problem(p, time_limit=time_limit, progress=progress, search=scenario.search)
+
+        def plan_from(now: Prepared) -> tuple[Plan, float]:
+            """The plan from `now` with room as flown (room_to_fly), and what it still lacks."""
+            nonlocal airborne
+            airborne = now.airborne
             opened = [ports_seen[t.name].link.vehicle if t.name in ports_seen else None for t in targets]
             flown_by_l1 = [t for t, v in zip(targets, opened, strict=True)
                            if v is not None and v.autopilot == "ardupilot"]
-            plan = room_to_fly(plan, prepared.problem, flown_by_l1,
-                               lambda p, t: uploaded(p, t, "ardupilot")[0],
-                               lambda p: plan_problem(p, time_limit=time_limit, progress=progress,
-                                                      search=scenario.search), say,
-                               lambda t: guidance_of(ports_seen[t.name]))
+            as_sent = lambda p, t: uploaded(p, t, "ardupilot")[0]  # noqa: E731
+            guidance = lambda t: guidance_of(ports_seen[t.name])  # noqa: E731
+            roomy = room_to_fly(planned(now.problem), now.problem, flown_by_l1, as_sent, planned, say,
+                                guidance)
+            return roomy, lacking_as_flown(roomy, flown_by_l1, as_sent, guidance)
+
+        for attempt in range(AIRBORNE_TRIES):
+            if attempt > 0 or circles:  # from the loiter, or later: the state as it is now
+                t0 = time.monotonic()
+                prepared = prepare_now()
+            plan, lacking = plan_from(prepared)
+            if circles and lacking > 0.0:
+                plan, prepared = _round_the_loiter((lacking, plan, prepared), plan_from, prepare_now, say)
+                airborne = prepared.airborne
             took = time.monotonic() - t0 + UPLOAD_LEAD_S
             # flying straight, a vehicle passed the start if planning took longer than allowed for
             off = max((max(0.0, took - lead) * pace for pace in prepared.pace.values()), default=0.0)
@@ -262,9 +279,37 @@ AIRBORNE_LEAD_S = 2.0
 UPLOAD_LEAD_S = 1.0  # wall s from the plan to the mission flown: upload, read-back, AUTO
 AIRBORNE_TRIES = 2
 AIRBORNE_START_TOLERANCE_M = 20.0
+# Where round its loiter a flying vehicle's plan may start, degrees on from where it will be: it
+# comes by every one of them each lap, and from some the turn onto the plan swings wide into an
+# obstacle as flown where from others it does not.
+LOITER_PHASES_DEG = (0.0, 90.0, 180.0, 270.0)
+
+
+def _round_the_loiter(first: tuple[float, Plan, Prepared],
+                      plan_from: Callable[[Prepared], tuple[Plan, float]],
+                      prepare_now: Callable[[float], Prepared],
+                      say: Callable[[str], None] | None) -> tuple[Plan, Prepared]:
+    """The plan from the point of the loiter whose track as flown lacks least of the model's
+    error, trying each of LOITER_PHASES_DEG after the first (`first`: what it lacks, the plan,
+    the state it starts from) until one lacks nothing."""
+    best = first
+    for phase in LOITER_PHASES_DEG[1:]:
+        if say is not None:
+            say(f"From there its track as flown would lack {best[0]:.1f} m of the {MODEL_ERROR_M:g} m "
+                f"clearance; planning from {phase:.0f} deg further round its loiter.")
+        now = prepare_now(phase)
+        plan, lacking = plan_from(now)
+        if lacking < best[0]:
+            best = (lacking, plan, now)
+        if lacking == 0.0:
+            break
+    return best[1], best[2]
+
+
 def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[UavTarget], LinkVehicle],
               say: Callable[[str], None] | None, wind_given: bool = True, lead_wall_s: float = 0.0,
-              circles: dict[int, tuple[float, float]] | None = None) -> Prepared:
+              circles: dict[int, tuple[float, float]] | None = None,
+              circle_phase_deg: float = 0.0) -> Prepared:
     """The problem with what each vehicle reports (gcs.flight.vehicle_state); a vehicle that
     cannot be opened is left to the upload, which names the failure. A flying vehicle is planned
     from where it will be `lead_wall_s` after its state was read (the last thing read from it)."""
@@ -292,7 +337,8 @@ def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[
             notes += fitted.notes
         states[t.index] = read_state(port.recv, port.link.clock)  # last: a flying vehicle moves on
     prepared = with_vehicle_states(problem, states, frame.point_to_local, wind_given=wind_given,
-                                   lead_wall_s=lead_wall_s, circles=circles)
+                                   lead_wall_s=lead_wall_s, circles=circles,
+                                   circle_phase_deg=circle_phase_deg)
     prepared = dataclasses.replace(prepared, notes=(*notes, *prepared.notes))
     for note in prepared.notes:
         if say is not None:

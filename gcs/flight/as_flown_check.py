@@ -46,14 +46,7 @@ def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
     before anything is sent."""
     best: tuple[float, Plan] | None = None
     for attempt in range(ROOM_REPLANS + 1):
-        lacking = 0.0
-        for target in targets:
-            flown = as_flown(plan, plan.uavs[target.index].name, as_uploaded(plan, target).mission,
-                             guidance(target))
-            if flown.shortfall() > 0.0:
-                lacking = max(lacking, flown.shortfall())
-                if say is not None:
-                    say(f"{flown.sentence()}.")
+        lacking = lacking_as_flown(plan, targets, as_uploaded, guidance, say)
         if best is None or lacking < best[0]:
             best = (lacking, plan)
         if lacking == 0.0 or attempt == ROOM_REPLANS:
@@ -87,6 +80,23 @@ def room_to_fly(plan: Plan, problem: Problem, targets: Sequence[UavTarget],
             f"({best[0]:.1f} m short of it)." if best[0] > 0 else
             f"Keeping the plan that keeps {MODEL_ERROR_M:g} m as flown.")
     return best[1]
+
+
+def lacking_as_flown(plan: Plan, targets: Sequence[UavTarget],
+                     as_uploaded: Callable[[Plan, UavTarget], MissionSet],
+                     guidance: Callable[[UavTarget], Guidance] = lambda _t: Guidance.arduplane(),
+                     say: Callable[[str], None] | None = None) -> float:
+    """Metres the worst of `targets`' missions, as ArduPlane's L1 guidance flies them, lacks of
+    the model's error from the true obstacles (0: every one keeps it); each short one is said."""
+    lacking = 0.0
+    for target in targets:
+        flown = as_flown(plan, plan.uavs[target.index].name, as_uploaded(plan, target).mission,
+                         guidance(target))
+        if flown.shortfall() > 0.0:
+            lacking = max(lacking, flown.shortfall())
+            if say is not None:
+                say(f"{flown.sentence()}.")
+    return lacking
 
 
 def _with_clearance(problem: Problem, clearance: float) -> Problem:

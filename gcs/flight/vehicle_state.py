@@ -141,14 +141,16 @@ class Prepared:
 def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | None],
                         to_local: Callable[[float, float], tuple[float, float]], *,
                         wind_given: bool = True, lead_wall_s: float = 0.0,
-                        circles: Mapping[int, tuple[float, float]] | None = None) -> Prepared:
+                        circles: Mapping[int, tuple[float, float]] | None = None,
+                        circle_phase_deg: float = 0.0) -> Prepared:
     """Each UAV's start as its vehicle reports it: flying, from where it flies; on the ground,
     with the vehicle's heading when the scenario gives none (and a note where the two disagree,
     or where it does not stand at the scenario's start). A flying vehicle's wind estimate is
     planned with when the scenario has no [wind] (`wind_given`), and compared with it when it has.
     A flying vehicle keeps flying while the plan is made and sent: it is planned from where it
     will be `lead_wall_s` wall seconds on (at its clock rate): round the loiter centre it was put
-    on (`circles`, per UAV index), else turning as it turns now."""
+    on (`circles`, per UAV index), and `circle_phase_deg` further round it, else turning as it
+    turns now."""
     uavs = list(problem.uavs)
     airborne: set[str] = set()
     notes: list[str] = []
@@ -185,7 +187,9 @@ def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | No
             if circles and i in circles:
                 # round the circle the airspeed holds, not the ground speed: in wind that is fast
                 # on the downwind side and slow on the upwind one
-                ahead = predict_on_circle(here, (state.vn, state.ve), circles[i], lead_s)
+                r = math.dist(here, circles[i])
+                round_s = math.radians(circle_phase_deg) * r / max(math.hypot(state.vn, state.ve), 1.0)
+                ahead = predict_on_circle(here, (state.vn, state.ve), circles[i], lead_s + round_s)
                 air = math.hypot(state.vn - wind.velocity[0], state.ve - wind.velocity[1])
                 start = (ahead[0], ahead[1], *over_ground(ahead[2:], air, wind.velocity))
             else:
@@ -195,9 +199,14 @@ def with_vehicle_states(problem: Problem, states: Mapping[int, VehicleState | No
             speed = math.hypot(state.vn, state.ve)
             if abs(state.turn_rate_dps) < CIRCLING_DPS:  # one circling comes by its start each lap
                 pace[u.name] = speed * state.clock_rate
-            ahead = (f"; planned from where it will be {lead_s:.0f} s on, ({start[0]:.0f}, {start[1]:.0f}) "
-                     f"m, turning {state.turn_rate_dps:+.0f} deg/s as now" if lead_s > 0 else
-                     ": planned from there")
+            if circles and i in circles:
+                ahead = (f"; planned from ({start[0]:.0f}, {start[1]:.0f}) m on its loiter, where it will be "
+                         f"{lead_s + round_s:.0f} s on")
+            elif lead_s > 0:
+                ahead = (f"; planned from where it will be {lead_s:.0f} s on, ({start[0]:.0f}, "
+                         f"{start[1]:.0f}) m, turning {state.turn_rate_dps:+.0f} deg/s as now")
+            else:
+                ahead = ": planned from there"
             notes.append(f"{u.name}: flying at ({here[0]:.0f}, {here[1]:.0f}) m, {speed:.1f} m/s, "
                          f"{state.relative_alt:.0f} m up{ahead}, with no take-off")
             continue

@@ -198,3 +198,40 @@ def test_a_heading_just_west_of_north_is_lent_as_000_not_360():
     state = VehicleState(armed=False, lat=HOME.lat, lon=HOME.lon, relative_alt=0.0, heading_deg=359.97)
     prepared = with_vehicle_states(problem(), {0: state}, FRAME.point_to_local)
     assert prepared.problem.uavs[0].heading == 0.0  # PX4 SIH pointing north reported 359.97
+
+
+def test_a_plan_may_start_a_quarter_lap_further_round_the_loiter():
+    lat, lon = FRAME.point_to_geodetic(0.0, 0.0)
+    # at the circle's west point, flying north: clockwise round (0, 100), seen from above
+    state = VehicleState(armed=True, lat=lat, lon=lon, relative_alt=60.0, vn=20.0, ve=0.0, heading_deg=0.0,
+                         turn_rate_dps=11.5, clock_rate=1.0)
+    now = with_vehicle_states(problem(), {0: state}, FRAME.point_to_local, circles={0: (0.0, 100.0)})
+    on = with_vehicle_states(problem(), {0: state}, FRAME.point_to_local, circles={0: (0.0, 100.0)},
+                             circle_phase_deg=90.0)
+    assert now.problem.uavs[0].start == pytest.approx((0.0, 0.0, 20.0, 0.0), abs=0.5)
+    assert on.problem.uavs[0].start == pytest.approx((100.0, 100.0, 0.0, 20.0), abs=0.5)  # north point, east
+    assert "on its loiter" in on.notes[-1]
+
+
+def test_round_the_loiter_keeps_the_first_start_whose_track_keeps_the_margin():
+    from gcs.pipeline import LOITER_PHASES_DEG, _round_the_loiter
+
+    tried: list[float] = []
+
+    def prepare_now(phase: float):
+        tried.append(phase)
+        return f"state at {phase:g}"
+
+    def plan_from(state: str):
+        lacking = {"state at 90": 4.0, "state at 180": 0.0}[state]
+        return f"plan from {state}", lacking
+
+    said: list[str] = []
+    plan, state = _round_the_loiter((6.0, "first plan", "state at 0"), plan_from, prepare_now, said.append)
+    assert (plan, state) == ("plan from state at 180", "state at 180")
+    assert tried == [90.0, 180.0]  # and no further once one keeps the margin
+    assert "lack 6.0 m" in said[0] and "lack 4.0 m" in said[1]
+    # none keeps it: the one that lacks least, for check_as_flown to refuse with its sentence
+    plan, _ = _round_the_loiter((1.0, "first plan", "state at 0"), lambda s: ("other", 3.0),
+                                lambda p: "s", None)
+    assert plan == "first plan" and len(LOITER_PHASES_DEG) == 4

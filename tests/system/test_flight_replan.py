@@ -287,6 +287,8 @@ def test_a_contact_an_external_radar_reports_before_the_flight_is_planned_round(
     assert port.wait(5.0)
     result, log, _ = fly_world(tmp_path, path, speedup=5.0, replan=False, radar_port=port, radar_wait_s=0.0)
     first = result.flight.plans[0]
+    # planned round as an obstacle of the first plan (from the ground: its climb-out alone can miss it)
+    assert any(Polygon(o.polygon).equals(mast) for o in first.obstacles)
     assert not LineString([(q.x, q.y) for q in first.uavs[0].samples]).intersects(mast)
     assert result.complete
     assert not any(e["type"] == "contact_error" for e in log)
