@@ -22,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gcs.scenario import plan_scenario, read_scenario  # noqa: E402
+from gcs.read_and_plan import plan_scenario, read_scenario  # noqa: E402
 from planning.plan import Plan  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

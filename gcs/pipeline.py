@@ -43,7 +43,7 @@ from gcs.flight.vehicle_limits import LimitsError, bank_of, fit_to_vehicle, read
 from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
 from gcs.link import LinePort, open_line_port, open_link
 from gcs.mav_command import CommandError
-from gcs.scenario import plan_scenario, read_scenario, with_scenario_area
+from gcs.read_and_plan import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.native_backend import NativeBackend
 from missions.as_flown import MODEL_ERROR_M

@@ -12,7 +12,7 @@ from typing import Any
 
 from planning.problem import Problem
 from planning.radar_spec import RadarSpec, RadarSpecError, parse_radar
-from planning.scenario import field_error, load_scenario_tables, problem_from_tables
+from planning.scenario_reader import field_error, load_scenario_tables, problem_from_tables
 from planning.search.spec import SearchSpec, SearchSpecError, parse_search
 
 

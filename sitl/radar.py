@@ -1,6 +1,6 @@
 """A simulated radar: obstacles of the world file within range of the true vehicle, as MAVLink.
 
-The world is a scenario TOML read with planning/scenario.py (the same parser the planner uses, so
+The world is a scenario TOML read with planning/scenario_reader.py (the same parser the planner uses, so
 one file describes both what the planner knows and what is really there): its [home], every
 [[obstacle]] whatever its `known` flag, and a [radar] table:
 
@@ -38,7 +38,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from shapely.geometry import Point, Polygon
 
 from planning.radar_spec import RadarSpec, RadarSpecError, parse_radar
-from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
+from planning.scenario_reader import ScenarioError, load_scenario_tables, problem_from_tables
 
 
 class WorldError(ValueError):

@@ -28,7 +28,7 @@ from typing import Any
 
 from gcs.commands.argtypes import SECONDS, positive
 from gcs.errors import GcsError
-from gcs.scenario import plan_scenario, read_scenario
+from gcs.read_and_plan import plan_scenario, read_scenario
 from missions.convert import (
     AUTOPILOTS,
     ENDS,

@@ -21,7 +21,7 @@ from gcs.contacts import Policy
 from gcs.errors import GcsError
 from gcs.flight import EventLog, ReplanSettings, ReplanStatus
 from gcs.pipeline import FlyOptions, UploadOptions, UploadRun, fly, plan_and_upload
-from gcs.scenario import with_scenario_area
+from gcs.read_and_plan import with_scenario_area
 from gcs.transfer.base import TransferConfig
 from planning.launch import launch_lines
 

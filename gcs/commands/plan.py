@@ -14,7 +14,7 @@ from pathlib import Path
 from gcs.commands.argtypes import SECONDS
 from gcs.commands.status_line import StatusLine
 from gcs.errors import GcsError
-from gcs.scenario import plan_scenario, read_scenario
+from gcs.read_and_plan import plan_scenario, read_scenario
 from planning.launch import launch_lines
 from planning.milp import SolveProgress
 from planning.plan import Plan

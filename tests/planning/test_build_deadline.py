@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gcs.scenario import read_scenario
+from gcs.read_and_plan import read_scenario
 from planning.milp import solve
 
 FIELD = Path(__file__).parents[2] / "scenarios" / "random_field_s1.toml"

@@ -14,7 +14,7 @@ from planning.choose import plan
 from planning.geodesy import LocalFrame
 from planning.launch import LaunchError, climb_samples, launch_lines, make_launch
 from planning.problem import LaunchModel, ProblemError
-from planning.scenario import ScenarioError
+from planning.scenario_reader import ScenarioError
 from planning.scenario_spec import parse_scenario
 
 # A plane whose planner turn is about what ArduPlane flies at a 30 degree bank (2.8 kg, 16 N).

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from planning.scenario import ScenarioError
+from planning.scenario_reader import ScenarioError
 from planning.scenario_spec import parse_scenario
 
 SCENARIOS = Path(__file__).parents[2] / "scenarios"

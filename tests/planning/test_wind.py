@@ -14,7 +14,7 @@ from missions.convert import ConvertOptions, plan_to_missions
 from planning.choose import plan as plan_scenario
 from planning.milp.motion import directions
 from planning.plan import Plan
-from planning.scenario import ScenarioError
+from planning.scenario_reader import ScenarioError
 from planning.scenario_spec import parse_scenario
 from planning.tracking import Guidance, Leg, fly
 

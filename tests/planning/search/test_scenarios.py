@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from planning.scenario import ScenarioError
+from planning.scenario_reader import ScenarioError
 from planning.scenario_spec import parse_scenario
 from planning.search.plan_search import plan_search
 

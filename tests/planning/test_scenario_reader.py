@@ -1,6 +1,6 @@
 import pytest
 
-from planning.scenario import ScenarioError, load_scenario_tables, problem_from_tables
+from planning.scenario_reader import ScenarioError, load_scenario_tables, problem_from_tables
 from planning.scenario_spec import parse_scenario
 
 BASE = """

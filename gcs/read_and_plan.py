@@ -14,7 +14,7 @@ from gcs.errors import GcsError
 from planning import choose
 from planning.plan import Plan
 from planning.problem import Problem, ProblemError
-from planning.scenario import ScenarioError
+from planning.scenario_reader import ScenarioError
 from planning.scenario_spec import ScenarioSpec, parse_scenario
 from planning.search.plan_search import SearchPlanError
 
