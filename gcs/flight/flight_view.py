@@ -11,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
 
-from gcs.contacts import Contact, ContactTracker, VehiclePose
+from gcs.contacts import ContactTracker, VehiclePose
 from gcs.flight.event_log import EventLog
-from gcs.flight.hold_circle import Hold
+from gcs.flight.hold_circle import HoldState
 from gcs.flight.ports import (
     Converter,
     Polygon,
@@ -29,7 +29,7 @@ from gcs.flight.settings import ReplanSettings
 from gcs.flight.vehicle_clock import VehicleClock
 from gcs.flight.wind_watch import WindWatch
 from missions.items import MissionSet
-from planning.plan import Plan
+from planning.plan import Plan, UavPath
 from planning.tracking import Guidance
 
 
@@ -68,14 +68,11 @@ class FlightView(Protocol):
     expected_command_s: float | None
     measured_lead_s: float | None
     first_conflict: dict[str, float]
-    draining: bool
-    holding: Hold | None
-    hold_contact: Contact | None
+    holding: HoldState | None
     hold_tries: int
-    hold_last_s: float
     stuck: str | None
 
-    def handle(self, msg: Any) -> ReplanRecord | None: ...
+    def take(self, msg: Any) -> None: ...
 
     def drain(self, limit: int = 64) -> None: ...
 
@@ -86,6 +83,8 @@ class FlightView(Protocol):
     def vehicle_now(self) -> float: ...
 
     def truth(self) -> list[Polygon]: ...
+
+    def flown_path(self) -> UavPath: ...
 
     def remaining_path(self) -> list[tuple[float, float]]: ...
 

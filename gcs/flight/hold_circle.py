@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from shapely.geometry import LineString, Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
+from gcs.contacts import Contact
 from planning.fixed_wing import XY, Polygon
 
 
@@ -21,6 +22,17 @@ class Hold:
     clearance_m: float  # of the circle (or the way home) from the nearest obstacle
     clear: bool  # clearance at least the margin
     why: str
+
+
+@dataclass(kw_only=True)
+class HoldState:
+    """A hold of ours in force: the circle (or RTL) flown, the contact it was commanded for, and
+    the vehicle time it was commanded or last re-planned from (re-plans from it come no sooner
+    than retry_after_s apart)."""
+
+    hold: Hold
+    contact: Contact
+    last_try_s: float
 
 
 def _arc(pos: XY, heading: XY, side: float, turn_radius: float, angle: float) -> list[XY]:

@@ -19,6 +19,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 
 from gcs.flight.hold_circle import Hold, choose_hold
 from gcs.flight.ports import FlightError
+from gcs.flight.vehicle_events import PositionFix, event_of
 from planning.fixed_wing import turn_in_wind
 
 JOIN_TOLERANCE_M = 25.0  # from the plan's start, at the least
@@ -110,9 +111,10 @@ def hold_for_plan(port: Any, here: tuple[float, float], velocity: tuple[float, f
     last: float | None = None
     while clock() < end:
         msg = port.recv(0.1)
-        if msg is None or msg.get_type() != "GLOBAL_POSITION_INT":
+        fix = None if msg is None else event_of(msg)
+        if not isinstance(fix, PositionFix):
             continue
-        x, y = frame.point_to_local(msg.lat / 1e7, msg.lon / 1e7)
+        x, y = frame.point_to_local(fix.lat, fix.lon)
         if abs(math.dist((x, y), hold.centre) - radius) > HOLD_SETTLE_M:
             arc, last = 0.0, None
             continue

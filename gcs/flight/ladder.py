@@ -45,7 +45,7 @@ def replan(f: FlightView, c: Contact, where: tuple[float, float], *, resume: boo
     active = f.tracker.active(f.vehicle_now())
     truth = f.truth()
     rate = f.clock_rate()
-    path = f.plan.uavs[f.uav_index if f.plan is f.plans[0] else 0]
+    path = f.flown_path()
     f.visited_waypoints |= passed_waypoints(path, f.index_map, f.current_seq)
     if resume:
         deadline = f.clock() + f.settings.hold_budget_s
@@ -240,14 +240,10 @@ def try_rung(f: FlightView, rung: Rung, c: Contact, where: tuple[float, float], 
 def _wait_until(f: FlightView, vehicle_s: float) -> None:
     """Take the vehicle's messages (fixes, contacts to remember) until its clock reaches `vehicle_s`."""
     wall_end = f.clock() + max(0.0, vehicle_s - f.vehicle_now()) / f.clock_rate() + 1.0
-    f.draining = True
-    try:
-        while f.vehicle_now() < vehicle_s and f.clock() < wall_end:
-            msg = f.vehicle.recv(0.05)
-            if msg is not None:
-                f.handle(msg)
-    finally:
-        f.draining = False
+    while f.vehicle_now() < vehicle_s and f.clock() < wall_end:
+        msg = f.vehicle.recv(0.05)
+        if msg is not None:
+            f.take(msg)
 
 
 def _entered_from_now(f: FlightView, plan: Plan, index_map: Any, start: State, truth: Sequence[Polygon],
@@ -267,21 +263,22 @@ def _entered_from_now(f: FlightView, plan: Plan, index_map: Any, start: State, t
 
 def resume(f: FlightView) -> ReplanRecord | None:
     """From the hold, try the ladder's plans again every retry interval (vehicle time)."""
-    if f.vehicle_now() - f.hold_last_s < f.settings.retry_after_s or f.pose is None:
+    held = f.holding
+    assert held is not None
+    if f.vehicle_now() - held.last_try_s < f.settings.retry_after_s or f.pose is None:
         return None
-    assert f.hold_contact is not None and f.holding is not None
-    if (f.holding.kind == "loiter" and f.vehicle_now() - f.hold_last_s < JOIN_WAIT_S
-            and math.dist((f.pose.x, f.pose.y), f.holding.centre) > 1.5 * f.settings.loiter_radius):
+    if (held.hold.kind == "loiter" and f.vehicle_now() - held.last_try_s < JOIN_WAIT_S
+            and math.dist((f.pose.x, f.pose.y), held.hold.centre) > 1.5 * f.settings.loiter_radius):
         # Not on its circle yet: where it joins it is a guess; once circling, its way is known and
         # a re-plan can start from a point on it however long the planner takes.
         return None
-    f.hold_last_s = f.vehicle_now()
+    held.last_try_s = f.vehicle_now()
     f.hold_tries += 1
-    rec = replan(f, f.hold_contact, (f.pose.x, f.pose.y), resume=True)
+    rec = replan(f, held.contact, (f.pose.x, f.pose.y), resume=True)
     if rec.status != ReplanStatus.VERIFIED and f.hold_tries >= f.settings.max_resumes:
         assert f.holding is not None
-        doing = "returning to launch" if f.holding.kind == "rtl" else "loitering"
-        cx, cy = f.holding.centre
+        doing = "returning to launch" if f.holding.hold.kind == "rtl" else "loitering"
+        cx, cy = f.holding.hold.centre
         f.stuck = (f"no safe route from the hold was found in {f.hold_tries} tries (last: "
                    f"{rec.message}); the vehicle is left {doing} at ({cx:.0f}, {cy:.0f}) "
                    "for the operator")

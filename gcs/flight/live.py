@@ -18,8 +18,6 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from pymavlink import mavutil
-
 from gcs.contacts import (
     Contact,
     ContactError,
@@ -34,7 +32,7 @@ from gcs.flight import ladder, progress
 from gcs.flight.contact_regions import true_squares, way_region
 from gcs.flight.event_log import EventLog
 from gcs.flight.hold import command_hold, hold_ring
-from gcs.flight.hold_circle import Hold
+from gcs.flight.hold_circle import HoldState
 from gcs.flight.ports import (
     Converter,
     Polygon,
@@ -50,11 +48,22 @@ from gcs.flight.ports import (
 from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
 from gcs.flight.settings import ReplanSettings
 from gcs.flight.vehicle_clock import VehicleClock
-from gcs.flight.vehicle_state import AIRBORNE_ALT_M, NO_ORIGIN_E7
+from gcs.flight.vehicle_events import (
+    ContactMessage,
+    Heartbeat,
+    ItemReached,
+    MissionCurrent,
+    PositionFix,
+    StatusText,
+    VehicleEvent,
+    WindEstimate,
+    event_of,
+)
+from gcs.flight.vehicle_state import AIRBORNE_ALT_M
 from gcs.flight.wind_watch import WindWatch
 from missions.convert import launch_of
 from missions.items import MissionSet
-from planning.plan import Plan
+from planning.plan import Plan, UavPath
 from planning.tracking import Guidance
 
 AUTO_MODES = frozenset({"AUTO", "MISSION"})  # ArduPilot's and PX4's names (pymavlink mode_string_v10)
@@ -111,15 +120,12 @@ class LiveFlight:
     auto_time_s: float | None = None  # vehicle time it was first seen in AUTO: the mission flown from there
     complete_vehicle_time_s: float | None = None
     vehicle_clock: VehicleClock = field(default_factory=VehicleClock)
-    draining: bool = False  # taking queued messages before a re-plan: contacts are only remembered
     measured_lead_s: float | None = None  # vehicle s the last re-plan took, planning and upload
     _unresolved: dict[str, float] = field(default_factory=dict)  # contact id -> vehicle time of failure
     first_conflict: dict[str, float] = field(default_factory=dict)  # contact id -> wall time in the way
-    holding: Hold | None = None  # the hold commanded because no re-plan was verified in time
-    hold_contact: Contact | None = None
+    holding: HoldState | None = None  # the hold commanded because no re-plan was verified in time
     stuck: str | None = None  # why the flight was left holding (no more re-plans are tried)
-    hold_tries: int = 0
-    hold_last_s: float = -math.inf  # vehicle time of the last re-plan from the hold
+    hold_tries: int = 0  # re-plans from holds, the whole flight (settings.max_resumes)
     wind: WindWatch = field(init=False)  # the vehicle's wind estimate against the plan's
 
     def __post_init__(self) -> None:
@@ -132,77 +138,90 @@ class LiveFlight:
 
     def handle(self, msg: Any) -> ReplanRecord | None:
         """Take one message from the vehicle; returns the re-plan it caused, if any."""
-        kind = msg.get_type()
+        event = event_of(msg)
+        return None if event is None else self.apply(event)
+
+    def take(self, msg: Any) -> None:
+        """Take one message for what it says, starting nothing: the fixes and contacts that queue
+        while a re-plan runs are remembered (the re-plan about to run avoids them too) but
+        neither climb the ladder again nor resume from a hold."""
+        event = event_of(msg)
+        if event is not None:
+            self.apply(event, decide=False)
+
+    def apply(self, event: VehicleEvent, *, decide: bool = True) -> ReplanRecord | None:
+        """Take what one message said (gcs.flight.vehicle_events); returns the re-plan it caused
+        (none when not `decide`: see `take`)."""
         now = self.clock()
-        if kind == "GLOBAL_POSITION_INT":
-            # (a fix the link kept during an upload is as old as when it was read)
-            kept = self.vehicle.received_at
-            self._on_position(msg, now if kept is None else kept)
-            if progress.loitering_at_end(self.plan, self.uav_index, self.missions, self.index_map,
-                                         self.current_seq, self.pose):
-                self._finish(f"loitering at item {self.current_seq}, the plan's last")
-            if self.holding is not None and self.stuck is None and not self.draining:
-                return ladder.resume(self)
-        elif kind == "MISSION_CURRENT":
-            self.mission_state = int(getattr(msg, "mission_state", 0))
-            if msg.seq != self.current_seq:
-                self.current_seq = int(msg.seq)
-                self.log.write("progress", uav=self.vehicle.name, current=self.current_seq)
-            if getattr(msg, "mission_state", 0) == progress.MISSION_STATE_COMPLETE:
-                self._finish("mission_state complete")
-            elif self.index_map and self.current_seq > max(self.index_map):
-                # Past the plan's last item (e.g. on the closing RTL): the plan is flown, even if
-                # the MISSION_ITEM_REACHED for that item was lost on the link.
-                self._finish(f"current item {self.current_seq} is past the plan's last")
-        elif kind == "MISSION_ITEM_REACHED":
-            seq = int(msg.seq)
-            if seq not in self.reached:
-                self.reached.add(seq)
-                self.log.write("reached", uav=self.vehicle.name, seq=seq)
-            if self.index_map and seq >= max(self.index_map):
-                self._finish(f"reached item {seq}, the plan's last")
-        elif kind == "OBSTACLE_DISTANCE_3D":
-            try:
-                c = decode_obstacle_distance_3d(msg, now, self.pose)
-            except ContactError as exc:
-                self.log.write("contact_error", message=str(exc))
-                return None
-            return self.on_contact(c)
-        elif kind == "STATUSTEXT":
-            text = str(msg.text).strip("\x00 ")
-            if text:
-                self.said.append(text)
-                self.log.write("statustext", uav=self.vehicle.name, severity=int(msg.severity), text=text)
-        elif kind == "ADSB_VEHICLE":
-            return self.on_contact(decode_adsb_vehicle(msg, now, self.to_local))
-        elif kind == "WIND" and self.vehicle_time_s is not None:
-            flying = bool(self.armed) and (self.relative_alt_m or 0.0) > AIRBORNE_ALT_M
-            sentence = self.wind.feed(self.vehicle_time_s, float(msg.speed), float(msg.direction), flying)
-            if sentence is not None:
-                self.log.write("wind", uav=self.vehicle.name, speed=round(float(msg.speed), 1),
-                               from_deg=round(float(msg.direction) % 360.0, 1), message=sentence)
-                self.say(sentence)
-        elif kind == "HEARTBEAT" and msg.autopilot != mavutil.mavlink.MAV_AUTOPILOT_INVALID:
-            mode = mavutil.mode_string_v10(msg)
-            if mode != self.mode:
-                left_auto, before = self._left_auto_on_its_own(mode), self.mode
-                self.mode = mode
-                self.log.write("mode", uav=self.vehicle.name, mode=mode, source="vehicle")
-                if mode in AUTO_MODES and self.auto_time_s is None:
-                    self.auto_time_s = self.vehicle_time_s
-                if left_auto:
-                    said = f" (it said: {' / '.join(self.said[-3:])})" if self.said else ""
-                    self.stuck = (f"the vehicle left {before} for {mode} on its own at "
-                                  f"item {self.current_seq}, before the plan's end: a failsafe (geofence, "
-                                  f"battery, RC or link loss) or the pilot{said}")
-                    self.log.write("stuck", uav=self.vehicle.name, message=self.stuck)
-            armed = bool(msg.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-            if armed != self.armed:
-                self.log.write("armed" if armed else "disarmed", uav=self.vehicle.name, source="vehicle")
-            if self.armed and not armed and progress.on_final_landing(self.missions, self.current_seq):
-                self._finish(f"landed: disarmed on item {self.current_seq}, the mission's landing")
-            self.armed = armed
+        match event:
+            case PositionFix():
+                # (a fix the link kept during an upload is as old as when it was read)
+                kept = self.vehicle.received_at
+                self._on_position(event, now if kept is None else kept)
+                if progress.loitering_at_end(self.flown_path().samples, self.missions, self.index_map,
+                                             self.current_seq, self.pose):
+                    self._finish(f"loitering at item {self.current_seq}, the plan's last")
+                if decide and self.holding is not None and self.stuck is None:
+                    return ladder.resume(self)
+            case MissionCurrent(seq=seq, mission_state=state):
+                self.mission_state = state
+                if seq != self.current_seq:
+                    self.current_seq = seq
+                    self.log.write("progress", uav=self.vehicle.name, current=self.current_seq)
+                if state == progress.MISSION_STATE_COMPLETE:
+                    self._finish("mission_state complete")
+                elif self.index_map and self.current_seq > max(self.index_map):
+                    # Past the plan's last item (e.g. on the closing RTL): the plan is flown, even if
+                    # the MISSION_ITEM_REACHED for that item was lost on the link.
+                    self._finish(f"current item {self.current_seq} is past the plan's last")
+            case ItemReached(seq=seq):
+                if seq not in self.reached:
+                    self.reached.add(seq)
+                    self.log.write("reached", uav=self.vehicle.name, seq=seq)
+                if self.index_map and seq >= max(self.index_map):
+                    self._finish(f"reached item {seq}, the plan's last")
+            case ContactMessage(kind="OBSTACLE_DISTANCE_3D", msg=msg):
+                try:
+                    c = decode_obstacle_distance_3d(msg, now, self.pose)
+                except ContactError as exc:
+                    self.log.write("contact_error", message=str(exc))
+                    return None
+                return self.on_contact(c, decide=decide)
+            case ContactMessage(msg=msg):
+                return self.on_contact(decode_adsb_vehicle(msg, now, self.to_local), decide=decide)
+            case StatusText(text=text, severity=severity):
+                if text:
+                    self.said.append(text)
+                    self.log.write("statustext", uav=self.vehicle.name, severity=severity, text=text)
+            case WindEstimate(speed=speed, from_deg=from_deg) if self.vehicle_time_s is not None:
+                flying = bool(self.armed) and (self.relative_alt_m or 0.0) > AIRBORNE_ALT_M
+                sentence = self.wind.feed(self.vehicle_time_s, speed, from_deg, flying)
+                if sentence is not None:
+                    self.log.write("wind", uav=self.vehicle.name, speed=round(speed, 1),
+                                   from_deg=round(from_deg, 1), message=sentence)
+                    self.say(sentence)
+            case Heartbeat(mode=mode, armed=armed):
+                self._on_heartbeat(mode, armed)
         return None
+
+    def _on_heartbeat(self, mode: str, armed: bool) -> None:
+        if mode != self.mode:
+            left_auto, before = self._left_auto_on_its_own(mode), self.mode
+            self.mode = mode
+            self.log.write("mode", uav=self.vehicle.name, mode=mode, source="vehicle")
+            if mode in AUTO_MODES and self.auto_time_s is None:
+                self.auto_time_s = self.vehicle_time_s
+            if left_auto:
+                said = f" (it said: {' / '.join(self.said[-3:])})" if self.said else ""
+                self.stuck = (f"the vehicle left {before} for {mode} on its own at "
+                              f"item {self.current_seq}, before the plan's end: a failsafe (geofence, "
+                              f"battery, RC or link loss) or the pilot{said}")
+                self.log.write("stuck", uav=self.vehicle.name, message=self.stuck)
+        if armed != self.armed:
+            self.log.write("armed" if armed else "disarmed", uav=self.vehicle.name, source="vehicle")
+        if self.armed and not armed and progress.on_final_landing(self.missions, self.current_seq):
+            self._finish(f"landed: disarmed on item {self.current_seq}, the mission's landing")
+        self.armed = armed
 
     def _left_auto_on_its_own(self, mode: str) -> bool:
         """A change out of AUTO that no hold of ours asked for, with plan items still to fly."""
@@ -213,14 +232,9 @@ class LiveFlight:
         # (at the plan's last item ArduPlane may switch to RTL for the mission's closing item)
         return self.current_seq < max(self.index_map)
 
-    def _on_position(self, msg: Any, now: float) -> None:
-        if abs(msg.lat) < NO_ORIGIN_E7 and abs(msg.lon) < NO_ORIGIN_E7:
-            # Until its EKF has an origin ArduPlane streams GLOBAL_POSITION_INT within metres of
-            # 0, 0 (its dead-reckoned offset, seen on 4.7 SITL): no fix, and taken as one it would
-            # put the vehicle thousands of km away.
-            return
-        x, y = self.to_local(msg.lat / 1e7, msg.lon / 1e7)
-        vx, vy = msg.vx / 100.0, msg.vy / 100.0
+    def _on_position(self, fix: PositionFix, now: float) -> None:
+        x, y = self.to_local(fix.lat, fix.lon)
+        vx, vy = fix.vn, fix.ve
         if math.hypot(vx, vy) > 0.5:
             heading = math.atan2(vy, vx)
         else:
@@ -228,12 +242,11 @@ class LiveFlight:
         self.pose = VehiclePose(x=x, y=y, heading_rad=heading)
         self.velocity = (vx, vy)
         self.track.append((x, y))
-        vt = msg.time_boot_ms / 1000.0
-        self.track_times_s.append(vt)
-        self.relative_alt_m = msg.relative_alt / 1000.0
+        self.track_times_s.append(fix.vehicle_time_s)
+        self.relative_alt_m = fix.relative_alt_m
         self.speeds.append(math.hypot(vx, vy))
-        self.vehicle_time_s = vt
-        self.vehicle_clock.on_fix(now, vt)
+        self.vehicle_time_s = fix.vehicle_time_s
+        self.vehicle_clock.on_fix(now, fix.vehicle_time_s)
 
     def clock_rate(self) -> float:
         """Vehicle seconds per wall second, as measured (a SITL's speed-up; 1 for a real vehicle)."""
@@ -264,13 +277,20 @@ class LiveFlight:
         the tracker holds active (a contact's margin is the planners' business, not the truth's)."""
         return [*self.known_polygons, *true_squares(self.tracker.active(self.vehicle_now()), self.settings)]
 
+    def flown_path(self) -> UavPath:
+        """This vehicle's path in the plan it flies now: its UAV's in the first plan, the only one
+        in a re-plan (the re-planners plan for this vehicle alone)."""
+        return self.plan.uavs[self.uav_index if self.plan is self.plans[0] else 0]
+
     def remaining_path(self) -> list[tuple[float, float]]:
         """What the vehicle will fly: from where it is straight to its current item, then the plan's
         samples from there on."""
-        return progress.remaining_path(self.plan.uavs[self.uav_index].samples, self.index_map,
+        return progress.remaining_path(self.flown_path().samples, self.index_map,
                                        self.current_seq, self.pose)
 
-    def on_contact(self, c: Contact) -> ReplanRecord | None:
+    def on_contact(self, c: Contact, *, decide: bool = True) -> ReplanRecord | None:
+        """Track contact `c`; where it is news in the way of the mission flown (and `decide`),
+        climb the re-plan ladder for it. Holding, one in the way of the hold moves the hold."""
         event = self.tracker.observe(c, at=self.vehicle_now())
         where = (self.pose.x, self.pose.y) if self.pose else (math.nan, math.nan)
         seen_from = list(where) if self.pose else None  # JSON has no NaN
@@ -283,7 +303,7 @@ class LiveFlight:
         if self.holding is not None:
             # Holding: the contact is remembered for the re-plan from the hold; it only matters now
             # if it is in the way of the hold itself.
-            ring = hold_ring(self.holding, self.settings.loiter_radius)
+            ring = hold_ring(self.holding.hold, self.settings.loiter_radius)
             in_way = conflicts(way_region(c, self.settings), ring)
             self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y],
                            event=event or "retry", conflict=in_way, vehicle=seen_from, holding=True)
@@ -293,7 +313,7 @@ class LiveFlight:
         in_way = conflicts(way_region(c, self.settings), self.remaining_path())
         self.log.write("contact", uav=self.vehicle.name, id=c.id, contact=[c.x, c.y], event=event or "retry",
                        conflict=in_way, vehicle=seen_from)
-        if self.draining:
+        if not decide:
             return None  # seen and remembered: the re-plan about to run avoids it too
         if not (in_way and self.settings.enabled) or self.complete:
             self._unresolved.pop(c.id, None)
@@ -314,15 +334,11 @@ class LiveFlight:
     def drain(self, limit: int = 64) -> None:
         """Take what the vehicle already sent before planning: the latest fix, and every contact
         of the same radar sweep, so one re-plan starts from fresh telemetry and avoids them all."""
-        self.draining = True
-        try:
-            for _ in range(limit):
-                msg = self.vehicle.recv(0.0)
-                if msg is None:
-                    break
-                self.handle(msg)
-        finally:
-            self.draining = False
+        for _ in range(limit):
+            msg = self.vehicle.recv(0.0)
+            if msg is None:
+                break
+            self.take(msg)
 
     def climb_out_end(self) -> tuple[int, State] | None:
         """While the vehicle flies the first plan's take-off, or is still to: its item's seq, and
@@ -347,7 +363,7 @@ class LiveFlight:
         """The mapped item at the end of the plan leg nearest the vehicle now (or `at`)."""
         plan = plan or self.plan
         index_map = self.index_map if index_map is None else index_map
-        samples = plan.uavs[0 if plan is not self.plan else self.uav_index].samples
+        samples = (plan.uavs[0] if plan is not self.plan else self.flown_path()).samples
         if not index_map:
             return 0
         assert self.pose is not None

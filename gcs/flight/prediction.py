@@ -44,7 +44,7 @@ def start_state(f: FlightView, lead_s: float | None = None, *, capped: bool = Tr
     # The last fix is older than now when messages queued behind a re-plan: fly that too.
     stale = f.stale_s()
     if f.holding is not None:
-        centre = f.holding.centre
+        centre = f.holding.hold.centre
         if math.dist((f.pose.x, f.pose.y), centre) > 1.5 * f.settings.loiter_radius:
             # Still on its way to the hold: it flies towards the centre, not round a circle that
             # wide (predicted so, a start could land inside an obstacle the vehicle flies past).
@@ -54,7 +54,7 @@ def start_state(f: FlightView, lead_s: float | None = None, *, capped: bool = Tr
         # On its circle the vehicle's way is known however far ahead: no cap.
         return predict_on_circle((f.pose.x, f.pose.y), f.velocity, centre, ahead + stale)
     ahead = min(ahead + stale, f.settings.max_lead_s) if capped else ahead + stale
-    samples = f.plan.uavs[f.uav_index].samples
+    samples = f.flown_path().samples
     seq = f.first_item_ahead()
     k = f.index_map.get(seq, len(samples) - 1)
     targets = [(q.x, q.y) for q in samples[k:]]
@@ -89,3 +89,4 @@ def flown_entry(f: FlightView, plan: Plan, index_map: Mapping[int, int], start: 
     seconds = 1.5 * (samples[-1].t - samples[0].t) + 10.0
     return flown_conflict(fly_from, targets, truth, seconds=seconds, max_bank_deg=f.settings.max_bank_deg,
                           wind=f.wind.plan_wind)
+

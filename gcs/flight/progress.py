@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 
 from gcs.contacts import VehiclePose
 from missions.items import MissionSet
-from planning.plan import Plan, Sample, UavPath
+from planning.plan import Sample, UavPath
 
 MISSION_STATE_NO_MISSION = 1  # MAVLink MISSION_STATE enum: none, or (PX4) one its check refused
 MISSION_STATE_COMPLETE = 5
@@ -57,7 +57,7 @@ def passed_waypoints(path: UavPath, index_map: Mapping[int, int], current_seq: i
     return {v.waypoint for v in path.visits if v.index < target}
 
 
-def loitering_at_end(plan: Plan, uav_index: int, missions: MissionSet, index_map: Mapping[int, int],
+def loitering_at_end(samples: Sequence[Sample], missions: MissionSet, index_map: Mapping[int, int],
                      current_seq: int, pose: VehiclePose | None) -> bool:
     """A plan ending in a loiter is flown once the vehicle circles there (a loiter without end
     is never reported reached)."""
@@ -66,7 +66,7 @@ def loitering_at_end(plan: Plan, uav_index: int, missions: MissionSet, index_map
     item = next((i for i in missions.mission if i.seq == current_seq), None)
     if item is None or item.command not in LOITER_COMMANDS:
         return False
-    s = plan.uavs[uav_index].samples[index_map[current_seq]]
+    s = samples[index_map[current_seq]]
     radius = abs(item.param2 if item.command == 31 else item.param3) or 60.0
     return math.dist((pose.x, pose.y), (s.x, s.y)) <= 1.5 * radius + 10.0
 

@@ -249,3 +249,24 @@ def test_a_replan_the_autopilots_early_turns_would_cut_into_the_contact_is_not_u
     roomy.handle(position(0.0, 100.0, vy=10.0))
     roomy.handle(current(5))
     assert roomy.handle(radar(0.0, 230.0)).status == "verified" and len(vehicle.uploads) == 1
+
+
+def test_the_second_uav_of_the_first_plan_is_followed_through_its_replans():
+    # `gcs fly --uav uav2`: the vehicle flies the first plan's second path; a re-plan is for it alone
+    from planning.plan import Sample, UavPath
+
+    flight, vehicle, _, clock = make()
+    other = UavPath(name="uav0", samples=tuple(Sample(t=3.0 * i, x=-500.0, y=y, vx=0.0, vy=10.0)
+                                               for i, y in enumerate(range(0, 301, 30))))
+    first = dataclasses.replace(flight.plan, uavs=(other, flight.plan.uavs[0]))
+    flight.plan, flight.plans[0], flight.uav_index = first, first, 1
+    flight.handle(position(0.0, 70.0))
+    flight.handle(current(4))
+    assert flight.remaining_path()[1] == (0.0, 90.0)  # its own path, not uav0's
+    assert flight.handle(radar(0.0, 200.0)).status == "verified"
+    assert len(flight.plan.uavs) == 1 and flight.flown_path() is flight.plan.uavs[0]
+    clock.t += 1.0
+    flight.handle(position(10.0, 90.0, t_ms=1000))  # telemetry on the new route goes on being followed
+    flight.handle(current(3))
+    assert flight.remaining_path()[0] == pytest.approx((10.0, 90.0), abs=0.01)
+    assert flight.first_item_ahead() >= 2

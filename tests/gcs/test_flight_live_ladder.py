@@ -198,7 +198,7 @@ def test_from_a_hold_a_plan_ready_early_waits_for_the_vehicle_to_reach_its_start
     flight.handle(radar(0.0, 200.0))
     assert flight.holding is not None
     planner.fail = None
-    cx, cy = flight.holding.centre
+    cx, cy = flight.holding.hold.centre
     clock.t += 2.5  # the vehicle's clock runs with the wall's here
     on_circle = (cx - 60.0, cy)  # on the circle, 60 m south of its centre, flying east
     asked = clock.t

@@ -106,7 +106,7 @@ def test_a_vehicle_on_its_way_to_the_hold_is_predicted_flying_towards_it():
     flight.handle(current(4))
     flight.handle(radar(0.0, 200.0))
     assert flight.holding is not None
-    cx, cy = flight.holding.centre
+    cx, cy = flight.holding.hold.centre
     tries = len(planner.calls)
     clock.t += 2.5
     far = (cx + 200.0, cy)  # 200 m north of the centre of a 60-m circle, flying south: not on it yet
@@ -115,3 +115,4 @@ def test_a_vehicle_on_its_way_to_the_hold_is_predicted_flying_towards_it():
     x, y, vx, vy = start_state(flight, lead_s=1.0)
     assert math.dist((x, y), (cx, cy)) == pytest.approx(180.0, abs=1.0)  # 1 s at 20 m/s closer
     assert vx == pytest.approx(-20.0, abs=0.5)
+

@@ -51,11 +51,12 @@ def test_a_plan_ending_in_a_loiter_is_flown_once_the_vehicle_circles_there():
                 uavs=(UavPath(name="uav1", samples=SAMPLES),), safe=True)
     loiter = RawItem(seq=5, frame=6, command=17, param3=60.0)  # NAV_LOITER_UNLIM, 60 m radius
     missions = MissionSet(mission=(*(RawItem(seq=s, frame=6, command=16) for s in range(1, 5)), loiter))
-    assert loitering_at_end(plan, 0, missions, INDEX, 5, pose(200.0, 290.0))  # within 1.5 r + 10
-    assert not loitering_at_end(plan, 0, missions, INDEX, 5, pose(200.0, 301.0))
-    assert not loitering_at_end(plan, 0, missions, INDEX, 4, pose(200.0, 200.0))  # not the last item
+    samples = plan.uavs[0].samples
+    assert loitering_at_end(samples, missions, INDEX, 5, pose(200.0, 290.0))  # within 1.5 r + 10
+    assert not loitering_at_end(samples, missions, INDEX, 5, pose(200.0, 301.0))
+    assert not loitering_at_end(samples, missions, INDEX, 4, pose(200.0, 200.0))  # not the last item
     waypoint_end = MissionSet(mission=(*missions.mission[:4], RawItem(seq=5, frame=6, command=16)))
-    assert not loitering_at_end(plan, 0, waypoint_end, INDEX, 5, pose(200.0, 200.0))
+    assert not loitering_at_end(samples, waypoint_end, INDEX, 5, pose(200.0, 200.0))
 
 
 def test_point_segment_distance_clamps_to_the_ends():
