@@ -53,22 +53,8 @@ class AsFlown:
 def as_flown(plan: Plan, uav: str, mission: Sequence[RawItem], guidance: Guidance | None = None) -> AsFlown:
     """The predicted track of `mission` (items as uploaded, seq order) and its clearance."""
     path = next(p for p in plan.uavs if p.name == uav)
-    frame = LocalFrame(plan.home.lat, plan.home.lon, plan.home.alt)
     start, heading, speed, origin = _start(plan, uav)
-    legs: list[Leg] = []
-    target: float | None = None
-    taking_off = any(it.command == MAV_CMD_NAV_TAKEOFF for it in mission)
-    after_takeoff = not taking_off
-    for it in mission:
-        if it.command == MAV_CMD_NAV_TAKEOFF:
-            after_takeoff = True
-        elif it.command == MAV_CMD_DO_CHANGE_SPEED and it.param2 > 0:
-            target = float(it.param2)
-        elif it.command == MAV_CMD_NAV_WAYPOINT and after_takeoff and it.seq > 0:
-            legs.append(Leg(frame.point_to_local(it.x / 1e7, it.y / 1e7), float(it.param2), target))
-            target = None
-        elif it.seq > 0 and it.command != MAV_CMD_NAV_WAYPOINT and after_takeoff and legs:
-            break  # a loiter, RTL or landing: the prediction ends at the last waypoint before it
+    legs = mission_legs(plan, mission)
     wx, wy = plan.wind
     if speed is None:
         s0 = path.samples[0]
@@ -76,6 +62,28 @@ def as_flown(plan: Plan, uav: str, mission: Sequence[RawItem], guidance: Guidanc
     track = fly(legs, start, heading, speed, guidance, origin=origin, wind=plan.wind).points
     clearance, entry = clearance_of(track, [o.polygon for o in plan.obstacles])
     return AsFlown(uav, track, clearance, entry)
+
+
+def mission_legs(plan: Plan, mission: Sequence[RawItem], from_seq: int = 0) -> list[Leg]:
+    """The waypoints of `mission` (items as uploaded, seq order) the autopilot flies after any
+    take-off, up to the first loiter, RTL or landing, each with its acceptance radius and the
+    airspeed commanded before it; those before item `from_seq` left out (already flown)."""
+    frame = LocalFrame(plan.home.lat, plan.home.lon, plan.home.alt)
+    legs: list[Leg] = []
+    target: float | None = None
+    after_takeoff = not any(it.command == MAV_CMD_NAV_TAKEOFF for it in mission)
+    for it in mission:
+        if it.command == MAV_CMD_NAV_TAKEOFF:
+            after_takeoff = True
+        elif it.command == MAV_CMD_DO_CHANGE_SPEED and it.param2 > 0:
+            target = float(it.param2)
+        elif it.command == MAV_CMD_NAV_WAYPOINT and after_takeoff and it.seq > 0:
+            if it.seq >= from_seq:
+                legs.append(Leg(frame.point_to_local(it.x / 1e7, it.y / 1e7), float(it.param2), target))
+                target = None
+        elif it.seq > 0 and it.command != MAV_CMD_NAV_WAYPOINT and after_takeoff and legs:
+            break  # a loiter, RTL or landing: the prediction ends at the last waypoint before it
+    return legs
 
 
 def _start(plan: Plan, uav: str) -> tuple[tuple[float, float], float, float | None, tuple[float, float]]:

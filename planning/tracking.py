@@ -137,7 +137,9 @@ def _passed(pos: tuple[float, float], prev: tuple[float, float], leg: Leg) -> bo
     """Within the acceptance radius, or past the line through the waypoint square to the leg."""
     bx, by = leg.at
     dx, dy = bx - pos[0], by - pos[1]
-    if math.hypot(dx, dy) <= max(leg.acceptance_m, 0.0):
+    if math.hypot(dx, dy) <= max(leg.acceptance_m, 1.0):
+        # (at least a metre: a waypoint where the vehicle already is -- a re-plan's first item,
+        # rounded to 1e-7 degrees -- is reached, not circled back to)
         return True
     lx, ly = bx - prev[0], by - prev[1]
     if math.hypot(lx, ly) < 1e-6:

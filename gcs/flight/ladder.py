@@ -20,9 +20,10 @@ from gcs.flight.flight_view import FlightView
 from gcs.flight.hold import command_hold, pick_hold
 from gcs.flight.inflight import keep_flown_prefix
 from gcs.flight.ports import KEPT, Polygon, ReplanFailed, ReplanRecord, ReplanStatus, Rung, State
-from gcs.flight.prediction import command_s, flown_entry, lead, start_state, time_to_conflict
+from gcs.flight.prediction import command_s, flown_entry, guided_entry, lead, start_state, time_to_conflict
 from gcs.flight.progress import passed_waypoints
 from missions.as_flown import as_flown, clearance_of
+from missions.items import MissionSet
 from planning.plan import Plan
 
 UPLOAD_FAILURES = (ReplanStatus.UPLOAD_FAILED, ReplanStatus.UPLOAD_FAILED_UNKNOWN)
@@ -200,7 +201,7 @@ def try_rung(f: FlightView, rung: Rung, c: Contact, where: tuple[float, float], 
         _wait_until(f, commit_at - command_s(f) * f.clock_rate())
     # Judged against what is known now: contacts that arrived while it planned, uploaded and waited
     # were remembered but not planned round, and once seen they cause no re-plan of their own.
-    late = _entered_from_now(f, plan, index_map, start, f.truth(), flown_from)
+    late = _entered_from_now(f, plan, missions, index_map, start, f.truth(), flown_from)
     if late is not None:
         # Planning and upload took longer than predicted: from where the vehicle really is now its
         # turn onto the new route would cut into an obstacle. It holds instead (the new mission
@@ -246,19 +247,24 @@ def _wait_until(f: FlightView, vehicle_s: float) -> None:
             f.take(msg)
 
 
-def _entered_from_now(f: FlightView, plan: Plan, index_map: Any, start: State, truth: Sequence[Polygon],
-                      out: list[State]) -> str | None:
+def _entered_from_now(f: FlightView, plan: Plan, missions: MissionSet, index_map: Any, start: State,
+                      truth: Sequence[Polygon], out: list[State]) -> str | None:
     """Why flying `plan`'s items from the vehicle's state once the commands are through (fresh
-    telemetry taken; a holding vehicle circles on meanwhile) would enter an obstacle, or None.
-    That state is appended to `out`, for the log."""
+    telemetry taken; a holding vehicle circles on meanwhile) would enter an obstacle, or None:
+    flown bank-limited, and by the autopilot's own guidance where it is modelled. That state is
+    appended to `out`, for the log."""
     f.drain()
     now = start_state(f, lead_s=command_s(f) * f.clock_rate())
     out.append(now)
+    where = (f"from ({now[0]:.0f}, {now[1]:.0f}), where it is now (the plan starts at ({start[0]:.0f}, "
+             f"{start[1]:.0f}))")
     hit = flown_entry(f, plan, index_map, now, truth)
-    if hit is None:
-        return None
-    return (f"from ({now[0]:.0f}, {now[1]:.0f}), where it is now (the plan starts at ({start[0]:.0f}, "
-            f"{start[1]:.0f})), its items would enter an obstacle at ({hit[0]:.0f}, {hit[1]:.0f})")
+    if hit is not None:
+        return f"{where}, its items would enter an obstacle at ({hit[0]:.0f}, {hit[1]:.0f})"
+    entry = guided_entry(f, plan, missions.mission, index_map, now, truth)
+    if entry is not None:
+        return f"{where}, its guidance would fly its items {entry[1]:.0f} m into an obstacle"
+    return None
 
 
 def resume(f: FlightView) -> ReplanRecord | None:

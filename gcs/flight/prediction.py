@@ -11,8 +11,11 @@ from gcs.flight.contact_regions import way_region
 from gcs.flight.flight_view import FlightView
 from gcs.flight.ports import Polygon, State
 from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
+from missions.as_flown import clearance_of, mission_legs
+from missions.items import RawItem
 from planning.fixed_wing import flown_conflict, fly_towards, predict_on_circle, time_to_entry
 from planning.plan import Plan
+from planning.tracking import fly
 
 
 def lead(f: FlightView) -> float:
@@ -90,3 +93,22 @@ def flown_entry(f: FlightView, plan: Plan, index_map: Mapping[int, int], start: 
     return flown_conflict(fly_from, targets, truth, seconds=seconds, max_bank_deg=f.settings.max_bank_deg,
                           wind=f.wind.plan_wind)
 
+
+def guided_entry(f: FlightView, plan: Plan, mission: Sequence[RawItem], index_map: Mapping[int, int],
+                 now: State, truth: Sequence[Polygon]) -> tuple[int, float] | None:
+    """(obstacle index, metres inside) where the autopilot's own guidance (`f.guidance`, ArduPlane's
+    L1) would take the vehicle into an obstacle flying the new mission's items from its state
+    `now`; None where it would not, or where there is no such model. Making an item current (and
+    AUTO) clears ArduPlane's cross-track, so the first leg runs from where the vehicle is: the
+    plan's own start may be metres away, and L1 swings wider than the bank-limited pursuit of
+    `flown_entry` at a sharp first turn."""
+    if f.guidance is None:
+        return None
+    seq0 = f.first_item_ahead(plan, index_map, (now[0], now[1]))
+    legs = mission_legs(plan, mission, from_seq=seq0)
+    wind = f.wind.plan_wind
+    air = (now[2] - wind[0], now[3] - wind[1])
+    heading = math.degrees(math.atan2(air[1], air[0]))
+    track = fly(legs, (now[0], now[1]), heading, math.hypot(*air), f.guidance, origin=(now[0], now[1]),
+                wind=wind).points
+    return clearance_of(track, truth)[1]

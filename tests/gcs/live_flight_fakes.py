@@ -9,6 +9,7 @@ from gcs.contacts import ContactTracker, Policy
 from gcs.errors import GcsError
 from gcs.flight import EventLog, LiveFlight, ReplanFailed, ReplanSettings
 from missions.items import MissionSet, RawItem
+from planning.geodesy import LocalFrame
 from planning.plan import Plan, Sample, UavPath
 from planning.safety import check_plan
 from planning.site import Home
@@ -24,9 +25,16 @@ class Clock:
         return self.t
 
 
+FRAME = LocalFrame(HOME.lat, HOME.lon, HOME.alt)
+
+
 def to_local(lat: float, lon: float) -> tuple[float, float]:
-    # A flat stand-in: 1e-5 degree = 1 m. Geodesy has its own tests.
-    return ((lat - 60.0) * 1e5, (lon - 10.0) * 1e5)
+    # The same frame the missions are read back in (missions/as_flown.py flies their items)
+    return FRAME.point_to_local(lat, lon)
+
+
+def to_global(x: float, y: float) -> tuple[float, float]:
+    return FRAME.point_to_geodetic(x, y)
 
 
 def plan_through(points: list[tuple[float, float]], dt: float = 3.0) -> Plan:
@@ -37,8 +45,9 @@ def plan_through(points: list[tuple[float, float]], dt: float = 3.0) -> Plan:
 
 def convert(plan: Plan):
     samples = plan.uavs[0].samples
-    items = tuple(RawItem(seq=i + 1, frame=6, command=16, x=int((60 + s.x / 1e5) * 1e7),
-                          y=int((10 + s.y / 1e5) * 1e7), z=100.0) for i, s in enumerate(samples))
+    at = [to_global(s.x, s.y) for s in samples]
+    items = tuple(RawItem(seq=i + 1, frame=6, command=16, x=round(lat * 1e7), y=round(lon * 1e7), z=100.0)
+                  for i, (lat, lon) in enumerate(at))
     return MissionSet(mission=items), {i + 1: i for i in range(len(samples))}
 
 
@@ -106,8 +115,9 @@ class Planner:
 
 
 def position(x: float, y: float, vx: float = 0.0, vy: float = 10.0, t_ms: int = 0):
+    lat, lon = to_global(x, y)
     return mav.MAVLink_global_position_int_message(
-        time_boot_ms=t_ms, lat=int((60 + x / 1e5) * 1e7), lon=int((10 + y / 1e5) * 1e7), alt=100000,
+        time_boot_ms=t_ms, lat=round(lat * 1e7), lon=round(lon * 1e7), alt=100000,
         relative_alt=100000, vx=int(vx * 100), vy=int(vy * 100), vz=0, hdg=9000)
 
 
@@ -130,7 +140,7 @@ def make(policy=Policy.REMEMBER, fail_upload=False, planner_fail=None, through=F
     planner = Planner(clock, fail=planner_fail, through=through)
     flight = LiveFlight(
         vehicle=vehicle, plan=plan, index_map=index_map, missions=missions, replanner=planner,
-        fallbacks=fallbacks, to_global=lambda x, y: (60 + x / 1e5, 10 + y / 1e5), converter=convert,
+        fallbacks=fallbacks, to_global=to_global, converter=convert,
         safety=safety, tracker=ContactTracker(policy=policy), to_local=to_local,
         settings=ReplanSettings(clock_rate=1.0, contact_half_size=50.0, margin=10.0, lead_s=1.0),
         log=EventLog(log, clock), clock=clock,

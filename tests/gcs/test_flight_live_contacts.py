@@ -31,7 +31,7 @@ def test_conflicting_contact_replans_uploads_and_sets_the_item_ahead(tmp_path):
     assert vehicle.backups == [convert(plan_through([(0.0, y) for y in range(0, 301, 30)]))[0]]
     # The planner started one lead second ahead of the fix and avoided the enlarged square.
     start, avoid = planner.calls[0]
-    assert start == pytest.approx((0.0, 80.0, 0.0, 10.0))
+    assert start == pytest.approx((0.0, 80.0, 0.0, 10.0), abs=0.01)
     assert avoid == [((-60.0, 140.0), (60.0, 140.0), (60.0, 260.0), (-60.0, 260.0))]
     # New mission: start(0,80) -> (70,110) -> (70,300) -> goal; the vehicle at (0,70) is on leg 1.
     assert vehicle.current == [2] and flight.current_seq == 2
@@ -176,7 +176,7 @@ def test_a_start_inside_the_margin_shrinks_that_margin_but_never_the_obstacle():
     flight.settings = ReplanSettings(clock_rate=1.0, contact_half_size=50.0, margin=10.0, lead_s=0.0)
     flight.handle(radar(0.0, 200.0))
     got = [c for p in planner.calls[0][1][0] for c in p]
-    assert got == pytest.approx([c for p in square((0.0, 200.0), 55.0) for c in p])  # 1 m of 6 left
+    assert got == pytest.approx([c for p in square((0.0, 200.0), 55.0) for c in p], abs=0.01)  # 1 m of 6 left
 
 
 # ---- the fallback ladder ---------------------------------------------------------------------
@@ -228,27 +228,43 @@ def test_a_contact_seen_before_the_first_fix_is_planned_at_its_next_sighting():
     assert rec is not None and rec.status == "verified"
 
 
-def test_a_replan_the_autopilots_early_turns_would_cut_into_the_contact_is_not_uploaded():
-    # The detour's samples and a bank-limited pursuit both clear the contact; ArduPlane's L1
-    # guidance, turning early at each item, cuts the corner round it and would enter it.
-    plain, _, _, _ = make()
-    plain.handle(position(0.0, 100.0, vy=10.0))
-    plain.handle(current(5))
-    assert plain.handle(radar(0.0, 200.0)).status == "verified"
+def turning_at(turn_y: float, speed: float):
+    """A re-planner whose route turns north at (0, turn_y), short of the contact at (0, 200), and
+    passes its north side; its samples fly at `speed`."""
+    def plan(start, avoid, time_limit=None, visited=frozenset()):
+        route = plan_through([start[:2], (0.0, turn_y), (70.0, turn_y), (70.0, 300.0), (0.0, 300.0)])
+        samples = tuple(dataclasses.replace(q, vx=0.0, vy=speed) for q in route.uavs[0].samples)
+        return dataclasses.replace(route, uavs=(dataclasses.replace(route.uavs[0], samples=samples),))
+    return plan
 
+
+def flown_at_20(turn_y: float, speed: float, guidance: Guidance | None):
     flight, vehicle, _, _ = make()
-    flight.guidance = Guidance.arduplane()
-    flight.handle(position(0.0, 100.0, vy=10.0))
-    flight.handle(current(5))
-    rec = flight.handle(radar(0.0, 200.0))
+    flight.replanner, flight.guidance = turning_at(turn_y, speed), guidance
+    flight.handle(position(0.0, 40.0, vy=20.0))
+    flight.handle(current(2))
+    return flight.handle(radar(0.0, 200.0)), vehicle
+
+
+def test_a_replan_the_autopilots_guidance_would_swing_into_the_contact_is_not_uploaded():
+    # Its samples and a bank-limited pursuit clear the contact; ArduPlane's L1 guidance swings
+    # wide of the turn at (0, 100), 56 m on at 20 m/s, into it.
+    assert flown_at_20(100.0, 20.0, None)[0].status == "verified"
+    rec, vehicle = flown_at_20(100.0, 20.0, Guidance.arduplane())
     assert rec.status == "unflyable" and "as the autopilot's guidance flies its items" in rec.message
     assert vehicle.uploads == []
-    # a contact whose corner leaves room for the early turn is planned round as before
-    roomy, vehicle, _, _ = make()
-    roomy.guidance = Guidance.arduplane()
-    roomy.handle(position(0.0, 100.0, vy=10.0))
-    roomy.handle(current(5))
-    assert roomy.handle(radar(0.0, 230.0)).status == "verified" and len(vehicle.uploads) == 1
+    # a turn that leaves room for the swing is flown as before
+    rec, vehicle = flown_at_20(80.0, 20.0, Guidance.arduplane())
+    assert rec.status == "verified" and len(vehicle.uploads) == 1
+
+
+def test_the_guidance_is_flown_again_from_where_the_vehicle_is_when_the_replan_is_made_current():
+    # The plan starts at 15 m/s (clear as planned); the vehicle flies at 20 and is 8 m short of
+    # the start: from there its guidance swings into the contact, so it holds instead.
+    rec, vehicle = flown_at_20(100.0, 15.0, Guidance.arduplane())
+    assert rec.status == "stale" and "its guidance would fly its items" in rec.message
+    assert len(vehicle.uploads) == 1 and len(vehicle.holds) == 1 and vehicle.current == []
+    assert flown_at_20(100.0, 15.0, None)[0].status == "verified"  # pursuit alone sees nothing
 
 
 def test_the_second_uav_of_the_first_plan_is_followed_through_its_replans():

@@ -18,6 +18,7 @@ from tests.gcs.live_flight_fakes import (
     make,
     position,
     radar,
+    to_global,
 )
 
 
@@ -56,7 +57,7 @@ def test_no_replan_in_time_holds_clear_of_the_contact_then_resumes_from_the_hold
     from shapely.geometry import Point, Polygon
     ring = Point(hold.centre).buffer(60.0).exterior
     assert ring.distance(Polygon(square((0.0, 200.0), 50.0))) >= 10.0
-    assert (lat, lon) == (60 + hold.centre[0] / 1e5, 10 + hold.centre[1] / 1e5)
+    assert (lat, lon) == to_global(*hold.centre)
     assert vehicle.uploads == []  # the verified mission stays on the vehicle, paused
     assert said and "is in the way" in said[0] and "loitering at" in said[0]
     events = [json.loads(line) for line in (tmp_path / "f.jsonl").read_text().splitlines()]

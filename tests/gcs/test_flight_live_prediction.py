@@ -116,3 +116,32 @@ def test_a_vehicle_on_its_way_to_the_hold_is_predicted_flying_towards_it():
     assert math.dist((x, y), (cx, cy)) == pytest.approx(180.0, abs=1.0)  # 1 s at 20 m/s closer
     assert vx == pytest.approx(-20.0, abs=0.5)
 
+
+def test_the_autopilots_guidance_is_flown_from_where_the_vehicle_is_when_its_item_is_made_current():
+    # A left turn at (0, 200) at 22 m/s: ArduPlane's L1 swings 62 m wide of it before it settles.
+    from types import SimpleNamespace
+
+    from gcs.flight.prediction import guided_entry
+    from missions.items import RawItem
+    from planning.geodesy import LocalFrame
+    from planning.tracking import Guidance
+    from tests.gcs.live_flight_fakes import HOME
+
+    corners = [(0.0, 0.0), (0.0, 200.0), (300.0, 200.0)]
+    frame = LocalFrame(HOME.lat, HOME.lon, HOME.alt)
+    items = []
+    for seq, p in enumerate(corners, start=1):
+        lat, lon = frame.point_to_geodetic(*p)
+        items.append(RawItem(seq=seq, frame=6, command=16, x=round(lat * 1e7), y=round(lon * 1e7), z=100.0))
+    plan = plan_through(corners)
+    index_map = {1: 0, 2: 1, 3: 2}
+    view = SimpleNamespace(guidance=Guidance.arduplane(), wind=SimpleNamespace(plan_wind=(0.0, 0.0)),
+                           first_item_ahead=lambda plan, index_map, at: 2)
+    outside = [(20.0, 210.0), (120.0, 210.0), (120.0, 260.0), (20.0, 260.0)]  # 10 m off the second leg
+    far = [(30.0, 0.0), (100.0, 0.0), (100.0, 60.0), (30.0, 60.0)]
+    entry = guided_entry(view, plan, items, index_map, (0.0, 0.0, 0.0, 22.0), [far, outside])
+    assert entry is not None and entry[0] == 1 and entry[1] > 1.0
+    assert guided_entry(view, plan, items, index_map, (0.0, 0.0, 0.0, 22.0), [far]) is None
+    # no model of the autopilot's guidance (PX4, or the pursuit model alone): nothing to say
+    assert guided_entry(SimpleNamespace(guidance=None), plan, items, index_map, (0.0, 0.0, 0.0, 22.0),
+                        [outside]) is None
