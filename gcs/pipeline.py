@@ -232,10 +232,11 @@ def plan_and_upload(path: str | Path, upload: UploadOptions, *, time_limit: floa
             if attempt > 0 or circles:  # from the loiter, or later: the state as it is now
                 t0 = time.monotonic()
                 prepared = prepare_now()
-            plan, lacking = plan_from(prepared)
-            if circles and lacking > 0.0:
-                plan, prepared = _round_the_loiter((lacking, plan, prepared), plan_from, prepare_now, say)
+            if circles:
+                plan, prepared = _round_the_loiter(prepared, plan_from, prepare_now, say)
                 airborne = prepared.airborne
+            else:
+                plan, _ = plan_from(prepared)
             took = time.monotonic() - t0 + UPLOAD_LEAD_S
             # flying straight, a vehicle passed the start if planning took longer than allowed for
             off = max((max(0.0, took - lead) * pace for pace in prepared.pace.values()), default=0.0)
@@ -285,24 +286,35 @@ AIRBORNE_START_TOLERANCE_M = 20.0
 LOITER_PHASES_DEG = (0.0, 90.0, 180.0, 270.0)
 
 
-def _round_the_loiter(first: tuple[float, Plan, Prepared],
-                      plan_from: Callable[[Prepared], tuple[Plan, float]],
+def _round_the_loiter(now: Prepared, plan_from: Callable[[Prepared], tuple[Plan, float]],
                       prepare_now: Callable[[float], Prepared],
                       say: Callable[[str], None] | None) -> tuple[Plan, Prepared]:
     """The plan from the point of the loiter whose track as flown lacks least of the model's
-    error, trying each of LOITER_PHASES_DEG after the first (`first`: what it lacks, the plan,
-    the state it starts from) until one lacks nothing."""
-    best = first
-    for phase in LOITER_PHASES_DEG[1:]:
-        if say is not None:
-            say(f"From there its track as flown would lack {best[0]:.1f} m of the {MODEL_ERROR_M:g} m "
-                f"clearance; planning from {phase:.0f} deg further round its loiter.")
-        now = prepare_now(phase)
-        plan, lacking = plan_from(now)
-        if lacking < best[0]:
+    error: from `now` first, then from each of LOITER_PHASES_DEG further round, until one lacks
+    nothing. A point no plan starts from (a contact sighted from the loiter whose safety region
+    takes it in) is passed over; FlightError, the first one's, when none has a plan."""
+    best: tuple[float, Plan, Prepared] | None = None
+    failed: FlightError | None = None
+    why = ""  # what was wrong with the start tried last
+    for phase in LOITER_PHASES_DEG:
+        if phase > 0.0:
+            if say is not None:
+                say(f"From there {why}; planning from {phase:.0f} deg further round its loiter.")
+            now = prepare_now(phase)
+        try:
+            plan, lacking = plan_from(now)
+        except FlightError as exc:
+            failed = failed or exc
+            why = f"there is no plan ({exc})"
+            continue
+        why = f"its track as flown would lack {lacking:.1f} m of the {MODEL_ERROR_M:g} m clearance"
+        if best is None or lacking < best[0]:
             best = (lacking, plan, now)
         if lacking == 0.0:
             break
+    if best is None:
+        raise FlightError(f"From none of {len(LOITER_PHASES_DEG)} starts round its loiter is there a plan; "
+                          f"from the first: {failed}") from None
     return best[1], best[2]
 
 

@@ -214,6 +214,7 @@ def test_a_plan_may_start_a_quarter_lap_further_round_the_loiter():
 
 
 def test_round_the_loiter_keeps_the_first_start_whose_track_keeps_the_margin():
+    from gcs.flight import FlightError
     from gcs.pipeline import LOITER_PHASES_DEG, _round_the_loiter
 
     tried: list[float] = []
@@ -223,15 +224,23 @@ def test_round_the_loiter_keeps_the_first_start_whose_track_keeps_the_margin():
         return f"state at {phase:g}"
 
     def plan_from(state: str):
-        lacking = {"state at 90": 4.0, "state at 180": 0.0}[state]
+        if state == "state at 90":
+            raise FlightError("No plan to fly: obstacle blocks the way.")
+        lacking = {"state at 0": 6.0, "state at 180": 0.0}[state]
         return f"plan from {state}", lacking
 
     said: list[str] = []
-    plan, state = _round_the_loiter((6.0, "first plan", "state at 0"), plan_from, prepare_now, said.append)
+    plan, state = _round_the_loiter("state at 0", plan_from, prepare_now, said.append)
     assert (plan, state) == ("plan from state at 180", "state at 180")
     assert tried == [90.0, 180.0]  # and no further once one keeps the margin
-    assert "lack 6.0 m" in said[0] and "lack 4.0 m" in said[1]
+    assert "lack 6.0 m" in said[0] and "no plan (No plan to fly" in said[1]
     # none keeps it: the one that lacks least, for check_as_flown to refuse with its sentence
-    plan, _ = _round_the_loiter((1.0, "first plan", "state at 0"), lambda s: ("other", 3.0),
-                                lambda p: "s", None)
-    assert plan == "first plan" and len(LOITER_PHASES_DEG) == 4
+    plan, _ = _round_the_loiter("s", lambda s: (f"plan {len(tried)}", 3.0 + len(tried)),
+                                tried.append, None)
+    assert plan == "plan 2" and len(LOITER_PHASES_DEG) == 4
+
+    def nowhere(_state):
+        raise FlightError("No plan to fly: obstacle blocks the way.")
+
+    with pytest.raises(FlightError, match="From none of 4 starts round its loiter.*blocks the way"):
+        _round_the_loiter("s", nowhere, lambda p: "s", None)
