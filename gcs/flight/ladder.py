@@ -193,6 +193,10 @@ def try_rung(f: FlightView, rung: Rung, c: Contact, where: tuple[float, float], 
         return done(ReplanStatus.UPLOAD_FAILED, plan_time, f"upload failed ({exc}); {KEPT}")
     # The slower of this upload and the running mean: a lossy link's retries come in bursts.
     f.expected_upload_s = max(upload_s, 0.5 * (f.expected_upload_s + upload_s))
+    # What the vehicle said while the upload ran is about the mission it flew then: taken under the
+    # new mission's numbering, an old item reached reads as the new plan's last (seen on ArduPlane:
+    # "reached item 5, the plan's last" from 300 m short of its goal, mid-upload).
+    f.drain(limit=100_000)
     f.plan, f.index_map, f.missions = plan, index_map, missions
     f.plans.append(plan)
     f.plan_times_s.append(f.vehicle_now())
