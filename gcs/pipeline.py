@@ -198,8 +198,9 @@ def plan_and_upload(path: str | Path, upload: UploadOptions, *, time_limit: floa
         if sighted is not None:
             starts = [prepared.problem.uavs[t.index].start[:2] for t in targets]
             problem = with_sighted(problem, starts, sighted, say)
-            # the first plan's problem too: a vehicle on the ground is planned from it as it is
-            seen = with_sighted(prepared.problem, starts, sighted, None)
+            # the first plan's problem too (a vehicle on the ground is planned from it as it is);
+            # the vehicles' fit changes no obstacle, so the sensor is not asked twice
+            seen = dataclasses.replace(prepared.problem, obstacles=problem.obstacles)
             prepared = dataclasses.replace(prepared, problem=seen)
         circles = _holds_for_plan(problem, targets, ports_seen, prepared, say) if prepared.airborne else {}
 

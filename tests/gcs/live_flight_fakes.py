@@ -132,11 +132,12 @@ def radar(x: float, y: float, oid: int = 1):
 
 
 def make(policy=Policy.REMEMBER, fail_upload=False, planner_fail=None, through=False, log=None,
-         fallbacks=()):
+         fallbacks=(), vehicle_of=None):
+    """`vehicle_of`: the vehicle, made from the clock (default: a FakeVehicle)."""
     clock = Clock()
     plan = plan_through([(0.0, y) for y in range(0, 301, 30)])
     missions, index_map = convert(plan)
-    vehicle = FakeVehicle(clock, fail=fail_upload)
+    vehicle = vehicle_of(clock) if vehicle_of is not None else FakeVehicle(clock, fail=fail_upload)
     planner = Planner(clock, fail=planner_fail, through=through)
     flight = LiveFlight(
         vehicle=vehicle, plan=plan, index_map=index_map, missions=missions, replanner=planner,

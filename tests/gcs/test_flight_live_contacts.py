@@ -291,13 +291,10 @@ def test_the_second_uav_of_the_first_plan_is_followed_through_its_replans():
 def test_an_item_reached_during_the_upload_is_the_old_missions_not_the_new_plans_last():
     # ArduPlane reports items of the mission it flies while the new one arrives; the new plan has
     # four items, so read under its numbering, the old item 4 would end the flight at once.
-    from gcs.flight import LiveFlight
     from tests.gcs.live_flight_fakes import DriftingVehicle
 
-    flight, _, _, clock = make()
-    vehicle = DriftingVehicle(clock, mav.MAVLink_mission_item_reached_message(seq=4))
-    flight = LiveFlight(**{**{f.name: getattr(flight, f.name) for f in dataclasses.fields(LiveFlight)
-                              if f.init}, "vehicle": vehicle})
+    reached = mav.MAVLink_mission_item_reached_message(seq=4)
+    flight, _, _, _ = make(vehicle_of=lambda clock: DriftingVehicle(clock, reached))
     flight.handle(position(0.0, 70.0))
     flight.handle(current(4))
     rec = flight.handle(radar(0.0, 200.0))
