@@ -31,7 +31,7 @@ from planning.milp.build import build
 from planning.milp.model import Model
 from planning.milp.options import Formulation
 from planning.milp.references import earliest_reference_step
-from planning.milp.run import RunResult, SolveProgress, run
+from planning.milp.run import ProbeCap, RunResult, SolveProgress, run
 from planning.milp.warmstart import mip_start
 from planning.problem import Problem
 
@@ -97,7 +97,7 @@ def _probe(pr: Problem, f: Formulation, n: int, stay: int, like: Model) -> Model
 
 
 def _answer(m: Model, f: Formulation, budget: Budget, share: float, warm: bool = True,
-            cap: float = math.inf) -> RunResult:
+            cap: ProbeCap | None = None) -> RunResult:
     """Has the probe model a plan? Its warm start first (milliseconds when the route fits; not
     tried when `warm` is False), then HiGHS on the feasibility problem with a share of the time left."""
     if m.blocked:
@@ -109,8 +109,8 @@ def _answer(m: Model, f: Formulation, budget: Budget, share: float, warm: bool =
     # Without the sub-MIP heuristics and the restart after the root: on the lawnmower's hardest
     # probes (one step either side of the optimum, thesis 6.10) 2.1-8.9 s instead of 5.8-11 s, the
     # heuristics spending most LP iterations on probes that are infeasible anyway.
-    return run(m.b, time_limit=budget.slice(cap, share), mip_gap=1.0, feasibility_only=True,
-               clock=budget.clock, sub_mip_heuristics=False, restart=False)
+    return run(m.b, time_limit=budget.slice(share=share), mip_gap=1.0, feasibility_only=True,
+               clock=budget.clock, sub_mip_heuristics=False, restart=False, cap=cap)
 
 
 def _polished(m: Model, x: np.ndarray, budget: Budget) -> np.ndarray:
@@ -126,11 +126,11 @@ def _polished(m: Model, x: np.ndarray, budget: Budget) -> np.ndarray:
 def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_gap: float,
                      progress: Callable[[SolveProgress], None] | None = None,
                      enough: Callable[[SolveProgress], str | None] | None = None,
-                     probe_cap_s: float = math.inf,
+                     probe_cap: ProbeCap | None = None,
                      useful_below_s: float | None = None) -> tuple[RunResult, Model]:
     """Best plan found and its model (whose horizon is that plan's), with the proven bound; `enough`
-    may end the search after any probe with a sentence saying why, and no probe's HiGHS run takes
-    more than `probe_cap_s` (one that runs out moves the search up without proving anything), and
+    may end the search after any probe with a sentence saying why, and no probe's HiGHS run goes
+    beyond `probe_cap` (one that runs out moves the search up without proving anything), and
     no horizon of `useful_below_s` or more is tried."""
     pr, f, dt = m0.problem, m0.formulation, m0.problem.planner.dt
     best_m, best_x = m0, start
@@ -152,7 +152,7 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
         mid = (lo + hi) // 2
         m = _probe(pr, f, mid, stay, m0)
         warm = mid > no_warm
-        r = _answer(m, f, probes, 1.0 if lo == hi else PROBE_SHARE, warm, probe_cap_s)  # the last: all of it
+        r = _answer(m, f, probes, 1.0 if lo == hi else PROBE_SHARE, warm, probe_cap)  # the last: all of it
         if warm and not m.blocked and r.model_status != "warm start":
             no_warm = mid
         nodes += r.nodes
@@ -163,6 +163,11 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
             best_m, best_x, ub = m, r.x, last_arrival(m, r.x)
             hi = ub - 1
             first = first if first is not None else budget.elapsed()
+        elif r.root_capped and probe_cap is not None:
+            # the next probes are models of about its size, nearer the optimum: no easier
+            stopped = (f"its probe of {mid * dt:.0f} s spent {probe_cap.root_s:g} s at the root "
+                       f"without a first node: the model is too large for the wait")
+            break
         else:
             lo = mid + 1  # no answer in its time: look for a better plan above it, bound unchanged
         if ub is not None:
@@ -176,9 +181,9 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
             stopped = why
             break
     top = ub if ub is not None else hi + 1
-    if stopped is None and proven < top and lo > hi and math.isfinite(probe_cap_s):
+    if stopped is None and proven < top and lo > hi and probe_cap is not None:
         stopped = (f"its probes between {proven * dt:.0f} and {top * dt:.0f} s ran out of their "
-                   f"{probe_cap_s:g} s without an answer")
+                   f"{probe_cap.describe()} without an answer")
     if best_x is None and useful_below_s is not None and stopped is None and proven > hi:
         stopped = f"it proved that no plan of its model flies under {useful_below_s:.0f} s"
     if best_x is None:

@@ -37,6 +37,7 @@ class RunResult:
     model_status: str
     nodes: int = 0  # branch-and-bound nodes: the work, free of the machine's load
     stopped: str | None = None  # why the caller stopped the search before its bound met the plan
+    root_capped: bool = False  # stopped by ProbeCap.root_s before its first node
 
     def __post_init__(self) -> None:
         self.status = PlanStatus(self.status)
@@ -60,17 +61,34 @@ class QuietHighs(highspy.Highs):
 MIN_RUN_S = 0.01  # below this a HiGHS run cannot even read the model: not started
 
 
+@dataclass(frozen=True)
+class ProbeCap:
+    """How far one probe of a search may go without an answer. Nodes, not seconds: a node count
+    gives the same answer on a loaded machine as on an idle one (HiGHS is deterministic for a given
+    model and seed), where a 2 s cap turned the thesis's case 3 from a MILP win into a heuristic
+    plan whenever the machine ran at half speed. Only the root, which may run long before its first
+    node on a large model, is capped in seconds, with room for a slow machine: the thesis cases'
+    roots take 0.6-1.1 s, a two-UAV polygon field's more than 20."""
+
+    nodes: int
+    root_s: float
+
+    def describe(self) -> str:
+        return f"{self.nodes} nodes ({self.root_s:g} s at the root)"
+
+
 def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.ndarray | None = None,
         progress: Callable[[SolveProgress], None] | None = None, feasibility_only: bool = False,
         threads: int | None = None, clock_offset: float = 0.0,
         clock: Callable[[], float] = time.monotonic, sub_mip_heuristics: bool = True,
-        restart: bool = True) -> RunResult:
+        restart: bool = True, cap: ProbeCap | None = None) -> RunResult:
     """Solve; times in progress reports and first_feasible_s are offset by `clock_offset` seconds.
 
     sub_mip_heuristics=False switches off HiGHS's RINS/RENS-type heuristics, which spend most of
     the root's time on these models and rarely beat a good MIP start (fig. 4.9: 3.9 s instead of 9.8 s).
     restart=False keeps HiGHS from restarting the search after the root's reductions fix a few
     binaries: on the small feasibility probes of min_time the second root costs more than it saves.
+    cap: at most that many branch-and-bound nodes, and that long before the first.
     """
     if time_limit < MIN_RUN_S:
         return RunResult("no_solution", None, None, None, None, 0.0, None, "not started: no time left")
@@ -84,6 +102,8 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
         h.setOptionValue("mip_max_improving_sols", 1)
     if not restart:
         h.setOptionValue("mip_allow_restart", False)
+    if cap is not None:
+        h.setOptionValue("mip_max_nodes", int(cap.nodes))
     if not sub_mip_heuristics:
         for name in ("rins", "rens", "root_reduced_cost", "zi_round", "shifting"):
             h.setOptionValue(f"mip_heuristic_run_{name}", False)
@@ -94,6 +114,7 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
     t0 = clock() - clock_offset
     first: list[float] = []
     last_report = [0.0]
+    root_capped: list[float] = []
 
     def on_incumbent(e: highspy.cb.HighsCallbackEvent) -> None:
         out = e.data_out
@@ -105,7 +126,11 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
 
     def on_tick(e: highspy.cb.HighsCallbackEvent) -> None:
         now = clock() - t0
-        if now - last_report[0] < 0.5:
+        if cap is not None and e.data_out.mip_node_count <= 0 and now - clock_offset > cap.root_s:
+            e.data_in.user_interrupt = True
+            root_capped.append(now)
+            return
+        if not progress or now - last_report[0] < 0.5:
             return
         last_report[0] = now
         out = e.data_out
@@ -113,7 +138,7 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
                                "progress"))
 
     h.cbMipImprovingSolution.subscribe(on_incumbent)
-    if progress:
+    if progress or cap is not None:
         h.cbMipInterrupt.subscribe(on_tick)
     if start is not None:
         sol = highspy.HighsSolution()
@@ -145,4 +170,4 @@ def run(builder: ModelBuilder, *, time_limit: float, mip_gap: float, start: np.n
         first.append(elapsed + clock_offset)
     return RunResult(status=status, x=x, objective=obj, bound=bound, gap=gap, time_s=elapsed,
                      first_feasible_s=first[0] if first else None, model_status=h.modelStatusToString(ms),
-                     nodes=int(info.mip_node_count))
+                     nodes=int(info.mip_node_count), root_capped=bool(root_capped) and not has_sol)

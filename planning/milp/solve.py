@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Callable, Sequence
 
@@ -20,7 +19,7 @@ from planning.milp.improve import improve
 from planning.milp.model import BuildTimeout, Model, horizon_steps
 from planning.milp.options import Formulation
 from planning.milp.references import reference_steps
-from planning.milp.run import RunResult, SolveProgress, run
+from planning.milp.run import ProbeCap, RunResult, SolveProgress, run
 from planning.milp.track_reference import FlownTrack
 from planning.milp.warmstart import mip_start
 from planning.plan import Plan
@@ -54,7 +53,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
           orders: Sequence[Sequence[int]] | None = None,
           tracks: Sequence[FlownTrack] | None = None,
           enough: Callable[[SolveProgress], str | None] | None = None,
-          probe_cap_s: float = math.inf, useful_below_s: float | None = None) -> Plan:
+          probe_cap: ProbeCap | None = None, useful_below_s: float | None = None) -> Plan:
     """Optimal plan for `problem` (status optimal / feasible with gap / infeasible / no_solution).
 
     Every HiGHS run (warm start, improvement, search, and the diagnosis of an infeasible model)
@@ -66,7 +65,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
     first route; `tracks` (one per UAV: the path that tour flew, with its timing) its first
     reference, so that the search starts next to the tour. `enough` is asked after each step of a
     min-time search with its incumbent and proven bound: a sentence stops the search there (the
-    plan so far is returned, feasible, with the sentence as extra["stopped"]), and `probe_cap_s`
+    plan so far is returned, feasible, with the sentence as extra["stopped"]), and `probe_cap`
     caps each of its probes, so that an anytime caller hears from it every few seconds.
     `useful_below_s`: a plan arriving later than that is of no use to the caller (it has a faster
     one), so the min-time search neither looks for one nor starts from a warm start.
@@ -119,7 +118,7 @@ def solve(problem: Problem, *, time_limit: float | None = None,
             r = RunResult("infeasible", None, None, None, None, 0.0, None, "pruned")
         else:
             r, start, warm_s, m = _search(m, f, budget, problem.planner.mip_gap, progress, enough,
-                                              probe_cap_s, useful_below_s)
+                                              probe_cap, useful_below_s)
         if r.status == "infeasible" and auto and attempt < tries - 1 and not budget.expired():
             n = int(n * 1.4) + 1
             continue
@@ -177,7 +176,7 @@ def _orders(problem: Problem, orders: Sequence[Sequence[int]] | None) -> list[li
 def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
             progress: Callable[[SolveProgress], None] | None,
             enough: Callable[[SolveProgress], str | None] | None = None,
-            probe_cap_s: float = math.inf, useful_below_s: float | None = None,
+            probe_cap: ProbeCap | None = None, useful_below_s: float | None = None,
             ) -> tuple[RunResult, np.ndarray | None, float, Model]:
     """Warm start, improvement and the full search of one built model, all within `budget`."""
     clock = budget.clock
@@ -204,7 +203,7 @@ def _search(m: Model, f: Formulation, budget: Budget, mip_gap: float,
             m, start = _capped(m, start, warm)
     warm_s = found[0] if found else 0.0
     if min_time.applies(m):
-        r, m = min_time.earliest_arrival(m, start, budget, mip_gap, progress, enough, probe_cap_s,
+        r, m = min_time.earliest_arrival(m, start, budget, mip_gap, progress, enough, probe_cap,
                                          useful_below_s)
         return r, start, warm_s, m
     if f.cuts:

@@ -4,9 +4,10 @@ The heuristic tour is the first answer, in milliseconds. Planning time counts ag
 (thesis 6.8), so the MILP that may improve on it runs only while the flight time it could still
 save is more than the wait it would cost: after each step of its horizon search the bound says how
 much faster any plan could be, and the last step's duration how long the next is likely to take
-(they get harder, not easier, near the optimum). Each step is capped at PROBE_CAP_S, so the rule
+(they get harder, not easier, near the optimum). Each step is capped (PROBE_CAP), so the rule
 hears from the search every few seconds, and two steps in a row that moved neither the plan nor the
-bound end it too. The first sentence this returns stops the search.
+bound end it too. The cap counts branch-and-bound nodes, so that which steps answer does not depend
+on how loaded the machine is. The first sentence this returns stops the search.
 """
 
 from __future__ import annotations
@@ -14,27 +15,27 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from planning.milp.run import SolveProgress
+from planning.milp.run import ProbeCap, SolveProgress
 
-# A probe of the thesis cases' horizon search takes 0.05-1.2 s with the camera's visit tolerance,
-# the hardest (proving the optimum) up to 4 s; one of a two-UAV polygon field ran 22 s for nothing.
-PROBE_CAP_S = 2.0
+# The thesis cases' probes answer within 1-349 nodes (0.01-1.6 s on the 2-core machine; case 4's
+# 69 s plan needs the 349); a two-UAV polygon field's root alone ran 22 s for nothing.
+PROBE_CAP = ProbeCap(nodes=600, root_s=4.0)
 FRUITLESS_STEPS = 2
 
 
 @dataclass
 class WorthWaiting:
-    """A stop rule for `planning.milp.solve(enough=..., probe_cap_s=...)`: `heuristic_s` is the
+    """A stop rule for `planning.milp.solve(enough=..., probe_cap=...)`: `heuristic_s` is the
     tour's flight time."""
 
     heuristic_s: float
-    probe_cap_s: float = PROBE_CAP_S
+    probe_cap: ProbeCap = PROBE_CAP
     history: list[SolveProgress] = field(default_factory=list)
 
     def solve_options(self) -> dict[str, Any]:
         """Keyword arguments for `planning.milp.solve`: this rule, the probe cap, and no search for
         plans slower than the tour."""
-        return {"enough": self, "probe_cap_s": self.probe_cap_s, "useful_below_s": self.heuristic_s}
+        return {"enough": self, "probe_cap": self.probe_cap, "useful_below_s": self.heuristic_s}
 
     def _fruitless_steps(self) -> int:
         """How many of the last steps moved neither plan nor bound. Before the first there was no

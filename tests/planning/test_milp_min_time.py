@@ -113,3 +113,21 @@ def test_no_reference_arrives_before_its_route_flown_at_top_speed_from_rest_to_r
     assert earliest_reference_step(m) == math.floor(t / pr.planner.dt)
     plan = solve(pr)
     assert plan.status == "optimal" and plan.uavs[0].arrival_index >= earliest_reference_step(m)
+
+
+def test_a_probe_cap_counts_nodes_and_stops_a_long_root_by_the_injected_clock():
+    import itertools
+    import math
+
+    from planning.milp.run import ProbeCap
+
+    m = build(_one_uav_tour(), 25, LONG_MODEL)
+    whole = run(m.b, time_limit=30.0, mip_gap=1e-4)
+    assert whole.status == "optimal" and whole.nodes > 10
+    capped = run(m.b, time_limit=30.0, mip_gap=1e-4, cap=ProbeCap(nodes=3, root_s=math.inf))
+    assert capped.status != "optimal" and capped.nodes < whole.nodes
+    # a clock 10 s on at every reading: the first check at the root is past its 5 s
+    ticks = itertools.count()
+    rooted = run(m.b, time_limit=1e6, mip_gap=1e-4, cap=ProbeCap(nodes=10**6, root_s=5.0),
+                 clock=lambda: 10.0 * next(ticks))
+    assert rooted.status == "no_solution" and rooted.nodes == 0
