@@ -61,7 +61,7 @@ def wait_for_start(recv: Callable[[float], Any | None], on_message: Callable[[An
         if msg is None:
             continue
         on_message(msg)
-        if msg.get_type() != "GLOBAL_POSITION_INT":
+        if not isinstance(event_of(msg), PositionFix):
             continue
         now = where()
         if now is None:

@@ -14,11 +14,11 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from gcs.flight.vehicle_events import Heading, Heartbeat, PositionFix, WindEstimate, event_of
 from planning.fixed_wing import predict_on_circle
 from planning.launch import on_ground
 from planning.problem import CALM, Problem, Wind
 
-NO_ORIGIN_E7 = 100_000  # degE7: within 0.01 deg of 0, 0 a position is "no origin yet" (ArduPlane)
 AIRBORNE_ALT_M = 5.0  # above home: flying, not rolling
 HEADING_DISAGREES_DEG = 15.0
 START_DISAGREES_M = 50.0
@@ -26,6 +26,7 @@ WIND_DISAGREES_MS = 3.0  # between the scenario's wind and the vehicle's estimat
 WIND_CALM_MS = 1.0  # an estimate below this is taken as calm air
 CIRCLING_DPS = 3.0  # turning at least this steadily, a vehicle circles (a lap within 2 minutes)
 TURN_SPAN_S = 2.0  # vehicle seconds of track a flying vehicle's turn rate is measured over
+TRACK_SPEED_MS = 2.0  # over the ground: slower, its track is not worth the name
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,23 +58,22 @@ class StateReader:
         self.fixes: list[tuple[float, float, float]] = []  # (wall s, vehicle s, track deg) while moving
 
     def feed(self, msg: Any, wall_s: float = 0.0) -> None:
-        kind = msg.get_type()
-        if kind == "HEARTBEAT" and getattr(msg, "autopilot", 0) != 8:  # 8: MAV_AUTOPILOT_INVALID (a GCS)
-            self.armed = bool(msg.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
-        elif kind == "GLOBAL_POSITION_INT" and (abs(msg.lat) >= NO_ORIGIN_E7 or abs(msg.lon) >= NO_ORIGIN_E7):
-            self.position = (msg.lat / 1e7, msg.lon / 1e7, msg.relative_alt / 1000.0, msg.vx / 100.0,
-                             msg.vy / 100.0)
-            if self.heading is None and msg.hdg != 65535:
-                self.heading = msg.hdg / 100.0 % 360.0
-            if math.hypot(msg.vx, msg.vy) > 200:  # 2 m/s: a track worth the name
-                track = math.degrees(math.atan2(msg.vy, msg.vx))
-                self.fixes.append((wall_s, msg.time_boot_ms / 1000.0, track))
-        elif kind == "ATTITUDE":
-            self.heading = math.degrees(msg.yaw) % 360.0
-        elif kind == "VFR_HUD" and self.heading is None:
-            self.heading = float(msg.heading) % 360.0
-        elif kind == "WIND":  # ArduPilot's estimate: direction is where it blows from
-            self.wind = (float(msg.speed), float(msg.direction) % 360.0)
+        match event_of(msg):
+            case Heartbeat(armed=armed):
+                self.armed = armed
+            case PositionFix() as fix:
+                self.position = (fix.lat, fix.lon, fix.relative_alt_m, fix.vn, fix.ve)
+                if self.heading is None and fix.heading_deg is not None:
+                    self.heading = fix.heading_deg
+                if math.hypot(fix.vn, fix.ve) > TRACK_SPEED_MS:
+                    track = math.degrees(math.atan2(fix.ve, fix.vn))
+                    self.fixes.append((wall_s, fix.vehicle_time_s, track))
+            case Heading(degrees=degrees, from_hud=from_hud):
+                # the attitude's yaw wins; the HUD's rounded heading only stands in for it
+                if not from_hud or self.heading is None:
+                    self.heading = degrees
+            case WindEstimate(speed=speed, from_deg=from_deg):
+                self.wind = (speed, from_deg)
 
     @property
     def complete(self) -> bool:

@@ -7,6 +7,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from gcs.flight.vehicle_events import (
     ContactMessage,
+    Heading,
     Heartbeat,
     ItemReached,
     MissionCurrent,
@@ -21,7 +22,20 @@ def test_a_fix_is_in_degrees_metres_and_seconds():
     msg = mav.MAVLink_global_position_int_message(12_500, 634_186_000, 104_020_000, 0, 40_000, 1_250, -300,
                                                   0, 9_000)
     assert event_of(msg) == PositionFix(lat=63.4186, lon=10.402, vn=12.5, ve=-3.0, relative_alt_m=40.0,
-                                        vehicle_time_s=12.5)
+                                        vehicle_time_s=12.5, heading_deg=90.0)
+
+
+def test_headings_come_from_the_fix_the_attitude_and_the_hud():
+    import math
+
+    fix = mav.MAVLink_global_position_int_message(0, 634_186_000, 104_020_000, 0, 0, 0, 0, 0, 27_050)
+    assert event_of(fix).heading_deg == pytest.approx(270.5)
+    unknown = mav.MAVLink_global_position_int_message(0, 634_186_000, 104_020_000, 0, 0, 0, 0, 0, 65535)
+    assert event_of(unknown).heading_deg is None
+    yaw = event_of(mav.MAVLink_attitude_message(0, 0.0, 0.0, math.radians(-90.0), 0, 0, 0))
+    assert yaw == Heading(degrees=pytest.approx(270.0), from_hud=False)
+    hud = mav.MAVLink_vfr_hud_message(20.0, 21.0, 95, 50, 100.0, 1.0)
+    assert event_of(hud) == Heading(degrees=95.0, from_hud=True)
 
 
 def test_a_fix_from_before_the_ekf_had_an_origin_is_no_fix():

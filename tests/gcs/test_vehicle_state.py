@@ -47,6 +47,15 @@ def test_reader_takes_attitude_yaw_as_the_heading_and_ignores_a_ground_stations_
     assert state is not None and not state.armed and not state.airborne
 
 
+def test_the_huds_rounded_heading_only_stands_in_until_the_attitude_gives_one():
+    r = StateReader()
+    r.feed(mav.MAVLink_vfr_hud_message(0.0, 0.0, 95, 0, 0.0, 0.0))
+    assert r.heading == pytest.approx(95.0)
+    r.feed(mav.MAVLink_attitude_message(0, 0.0, 0.0, math.radians(100.4), 0, 0, 0))
+    r.feed(mav.MAVLink_vfr_hud_message(0.0, 0.0, 95, 0, 0.0, 0.0))
+    assert r.heading == pytest.approx(100.4)
+
+
 def test_reader_skips_arduplanes_position_before_its_ekf_has_an_origin():
     r = StateReader()
     r.feed(mav.MAVLink_global_position_int_message(0, 12, -40, 0, 0, 0, 0, 0, 65535))
