@@ -1,7 +1,7 @@
 """The geometric detour: the visibility-graph shortest route to a goal around enlarged obstacles,
 entered by the hard turn a fixed-wing can fly now, as a Plan (the live ladder's quick rung).
 
-Not the search patterns' detours round known obstacles (planning/search/detour.py).
+Not the search patterns' bypasses of known obstacles (planning/search/track_bypass.py).
 """
 
 from __future__ import annotations

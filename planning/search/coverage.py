@@ -43,7 +43,7 @@ def footprint(xy: Sequence[tuple[float, float]] | np.ndarray, r_cam: float,
     """The ground within r_cam of the polyline through `xy`.
 
     Buffered in overlapping pieces and united: GEOS's buffer of one long polyline that crosses and
-    doubles back on itself (an expanding square's legs, a detour) can come back invalid and too
+    doubles back on itself (an expanding square's legs, a bypass) can come back invalid and too
     large (measured: 11.75 km2 instead of 11.25, hiding a 0.3 km2 gap), the pieces' union does not."""
     pts = np.asarray(xy, dtype=float).reshape(-1, 2)
     if len(pts) == 0:

@@ -22,7 +22,7 @@ def meets_obstacle(points: Sequence[Point] | np.ndarray, obstacles: Sequence[Bas
     """True when the polyline through `points` meets any of `obstacles` grown by `margin` metres.
 
     Fewer than two points fly no segment and meet nothing. `margin` is what the caller must keep
-    between the polyline and the obstacles (e.g. the chord allowance of a detour); 0 is the
+    between the polyline and the obstacles (e.g. the chord allowance of a bypass); 0 is the
     obstacles themselves.
     """
     if len(points) < 2 or not obstacles:

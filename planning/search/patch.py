@@ -1,7 +1,7 @@
 """Patches for what a search track left unseen around known obstacles.
 
 Going around an obstacle (a lawnmower lane cut where its waypoints fall inside it, a pattern's
-detour) keeps the UAV a routing margin and more away from it, and on the far side of the way
+bypass) keeps the UAV a routing margin and more away from it, and on the far side of the way
 around the camera misses a strip it could have seen. The patch puts stops back where they help:
 
   * waypoints of the lawnmower grid over each unseen piece, those clear of the obstacles kept;

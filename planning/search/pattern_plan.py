@@ -12,7 +12,6 @@ from planning.problem import Problem
 from planning.search import iamsar, patch, spiral, tour
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
-from planning.search.detour import detour
 from planning.search.routing import SAMPLE_DT, ends, known_region, route, turn_region
 from planning.search.spec import SearchSpec
 from planning.search.takeoff import departure, search_launches
@@ -26,6 +25,7 @@ from planning.search.timing import (
     rounded_polyline,
     timed,
 )
+from planning.search.track_bypass import bypass_obstacles
 
 # A replaced turn may drop pattern points up to this share of the camera range from its path:
 # the camera still sees nearly all they saw, and the patch stops take care of the rest.
@@ -186,7 +186,7 @@ def with_patches(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits)
     """The track extended by stops over what it leaves unseen (planning/search/patch.py), flown
     on from its end (a fly-over turn off its last heading, legs routed around known obstacles),
     and how many stops were added."""
-    trk = flyable(trk, problem, spec, limits)  # a detour's joins may turn too sharply for v_min
+    trk = flyable(trk, problem, spec, limits)  # a bypass's joins may turn too sharply for v_min
     miss = patch.unseen([trk.xy], problem, spec, limits)
     runs = patch.patch_stops(miss, problem, spec, limits)
     if not runs or len(trk.xy) < 2:
@@ -216,11 +216,11 @@ def _patched(trk: Track, stops: list, problem: Problem, spec: SearchSpec, limits
     for p in stops:
         way.extend(route(way[-1], p, problem, limits)[1:])
     lead_in = tuple(map(float, trk.xy[-2]))
-    # The ring stops lie just outside the routing margin, well inside the band detour() cuts
-    # out, so detour() is the last resort, for when neither way of joining the stops is clear.
+    # The ring stops lie just outside the routing margin, well inside the band bypass_obstacles() cuts
+    # out, so bypass_obstacles() is the last resort, for when neither way of joining the stops is clear.
     tries = [flyover_polyline([lead_in, *way], limits, avoid=known_region(problem)),
              rounded_polyline([lead_in, *way], limits)]
     more = next((t for t in tries if not _blocked(t, problem)), None)
     if more is None:
-        more, _ = detour(tries[0], problem, limits)
+        more, _ = bypass_obstacles(tries[0], problem, limits)
     return flyable(trk + Track(more.xy[1:], more.v_limit[1:]), problem, spec, limits)

@@ -20,7 +20,6 @@ from planning.problem import Problem
 from planning.safety import check_plan
 from planning.search import patch, spiral
 from planning.search.coverage import certify
-from planning.search.detour import detour
 from planning.search.lawnmower_plan import Solver, plan_lawnmower, sharing_note
 from planning.search.pattern_plan import fly_pattern, pattern_track, with_patches
 from planning.search.routing import SAMPLE_DT, SearchPlanError, flight_time, limits_of, route_margin
@@ -28,6 +27,7 @@ from planning.search.separation import closest_approach, separate
 from planning.search.spec import SearchSpec
 from planning.search.takeoff import launch_entries, search_launches, with_launch_notes
 from planning.search.timing import Limits
+from planning.search.track_bypass import bypass_obstacles
 from planning.site import Bounds
 from planning.visibility import NoPathError
 
@@ -63,10 +63,10 @@ def _plan_search(problem: Problem, spec: SearchSpec, *, solver: Solver | None, t
         paths, info, milp_plan = plan_lawnmower(problem, spec, limits, solver, clock, progress, time_limit)
     else:
         trk, info = pattern_track(problem, spec, limits)
-        trk, detours = detour(trk, problem, limits)
-        if detours:
+        trk, bypasses = bypass_obstacles(trk, problem, limits)
+        if bypasses:
             info.setdefault("notes", []).append(
-                f"the pattern goes around known obstacles in {detours} place(s); the coverage figure "
+                f"the pattern goes around known obstacles in {bypasses} place(s); the coverage figure "
                 "shows what the camera still saw")
         trk, added = with_patches(trk, problem, spec, limits)
         if added:

@@ -24,7 +24,7 @@ CHORD_ALLOWANCE_M = 1.0
 MARGIN_STEPS = (1.0, 1.25, 1.5, 2.0, 3.0)  # of the routing margin, tried in turn
 
 
-def detour(trk: Track, problem: Problem, limits: Limits) -> tuple[Track, int]:
+def bypass_obstacles(trk: Track, problem: Problem, limits: Limits) -> tuple[Track, int]:
     """The track with every stretch through a known obstacle replaced by a way around it, and how
     many stretches were replaced. A track that starts or ends inside an obstacle loses that end."""
     polys = [o.shape for o in problem.known_obstacles]

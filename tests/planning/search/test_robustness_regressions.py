@@ -9,11 +9,11 @@ from shapely.geometry import LineString, Point
 from planning.problem import Obstacle, Uav
 from planning.safety import check_plan
 from planning.search import iamsar, lawnmower, patch
-from planning.search.detour import lead_in_m
 from planning.search.plan_search import plan_search
 from planning.search.routing import known_region, limits_of, route, route_margin
 from planning.search.spec import parse_search
 from planning.search.timing import Limits, Track, flyover_polyline, line, timed
+from planning.search.track_bypass import lead_in_m
 from tests.planning.search.conftest import make_problem
 
 

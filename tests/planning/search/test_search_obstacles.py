@@ -7,10 +7,10 @@ from shapely.geometry import LineString, Point
 
 from planning.problem import Obstacle
 from planning.safety import check_plan
-from planning.search.detour import detour
 from planning.search.plan_search import plan_search
 from planning.search.spec import parse_search
 from planning.search.timing import Limits, line
+from planning.search.track_bypass import bypass_obstacles
 from tests.planning.search.conftest import make_problem
 
 AREA = {"area": [0.0, 50.0, 850.0, 550.0], "camera_range": 178.0, "planner": "heuristic"}
@@ -57,7 +57,7 @@ def test_detour_replaces_only_the_stretch_through_the_obstacle():
     limits = Limits(v_max=20.0, v_min=5.0, accel=15.0 / 2.8)
     straight = line((0.0, 0.0), (1000.0, 0.0), limits)
     problem = with_obstacles(make_problem((0.0, 0.0)), (400.0, -40.0, 480.0, 40.0))
-    around, n = detour(straight, problem, limits)
+    around, n = bypass_obstacles(straight, problem, limits)
     assert n == 1
     flown = LineString(around.xy)
     assert not flown.intersects(problem.obstacles[0].shape)
