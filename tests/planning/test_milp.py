@@ -257,7 +257,7 @@ def test_automatic_horizon_counts_the_turns_of_a_sluggish_vehicle():
 
     uav = (Uav(name="u", start=(0.0, 0.0, 8.0, 0.0), goal=(0.0, 60.0)),)
     pr = problem(uavs=uav, waypoints=(Waypoint(at=(300.0, 0.0)),), vehicle=Vehicle(f_max=1.5),
-                 planner={"horizon": None, "cost": "fuel", "time_limit": 20.0})
+                 planner={"horizon": None, "cost": "fuel", "time_limit": 6.0})
     flown = flown_time_s(pr, 0, cap_s=600.0)
     straight = (300.0 + math.hypot(300.0, 60.0)) / 20.0
     assert flown is not None and flown > 1.5 * straight

@@ -118,5 +118,5 @@ def test_two_uavs_starting_inside_their_separation_are_refused_naming_both():
     assert message.startswith("uav[1].start") and "'uav1' (uav[0])" in message
     assert "separation of 20 m" in message
     # 25 m apart along east is outside the separation (per axis): planned
-    far = plan(_problem(BASE + second.replace("[5.0, 3.0,", "[5.0, 25.0,")), time_limit=10.0)
+    far = plan(_problem(BASE + second.replace("[5.0, 3.0,", "[5.0, 25.0,")), time_limit=3.0)
     assert len(far.uavs) == 2
