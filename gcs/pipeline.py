@@ -38,6 +38,7 @@ from gcs.flight.as_flown_check import check_as_flown, guidance_of, lacking_as_fl
 from gcs.flight.join import hold_for_plan, wait_for_start
 from gcs.flight.progress import MISSION_STATE_NO_MISSION
 from gcs.flight.radar_lines import RadarLines
+from gcs.flight.replan_timings import ReplanTimings
 from gcs.flight.replanners import MilpReplanner, rungs
 from gcs.flight.vehicle_limits import LimitsError, bank_of, fit_to_vehicle, read_limits, read_param
 from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
@@ -461,7 +462,8 @@ def fly(path: str | Path, upload: UploadOptions, options: FlyOptions, log: Event
             in_place=autopilot == "ardupilot",
             guidance=guidance_of(vehicle) if autopilot == "ardupilot" else None,
             # The link's own measure of how long an upload takes, until re-plans measure theirs.
-            expected_upload_s=next((o.seconds for o in run.outcomes if o.target.name == name), 0.0),
+            timings=ReplanTimings(upload_s=next((o.seconds for o in run.outcomes if o.target.name == name),
+                                                0.0)),
         )
         poll = lines.poll if lines is not None else None
         if options.contact_source is not None:

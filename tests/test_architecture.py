@@ -66,3 +66,27 @@ def test_the_private_name_check_sees_a_private_read(tmp_path):
     (tmp_path / "m.py").write_text("from a import _b\nx = flight._hold\ny = self._own\n")
     assert [h.split(": ", 1)[1] for h in _private_reads(tmp_path / "m.py", tmp_path)] == ["from a import _b",
                                                                                     "flight._hold"]
+
+
+def _flight_writes(path: Path) -> list[str]:
+    """Assignments to a field of the flight (`f.x = ...`, `f.x += ...`) in a module acting on a
+    FlightView."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        targets = node.targets if isinstance(node, ast.Assign) else (
+            [node.target] if isinstance(node, ast.AugAssign | ast.AnnAssign) else [])
+        for t in targets:
+            for sub in ast.walk(t):
+                if isinstance(sub, ast.Attribute) and isinstance(sub.value, ast.Name) and sub.value.id == "f":
+                    found.append(f"{path.name}:{node.lineno}: f.{sub.attr}")
+    return found
+
+
+def test_the_ladder_asks_the_flight_to_apply_what_it_decided_instead_of_setting_its_fields(tmp_path):
+    acting = [p for p in sorted((ROOT / "gcs" / "flight").glob("*.py"))
+              if "f: FlightView" in p.read_text(encoding="utf-8")]
+    assert {p.name for p in acting} >= {"ladder.py", "hold.py", "prediction.py"}
+    found = [hit for path in acting for hit in _flight_writes(path)]
+    assert not found, "fields of the flight set outside it:\n" + "\n".join(found)
+    (tmp_path / "m.py").write_text("f.holding = None\nf.tries += 1\nf.adopt(p)\ng.x = 1\n")
+    assert [h.split(": ", 1)[1] for h in _flight_writes(tmp_path / "m.py")] == ["f.holding", "f.tries"]

@@ -28,7 +28,9 @@ Modules, one concern each:
   as_flown_check.py  a first mission checked as the autopilot's L1 guidance flies it, before upload
   join.py            a flying vehicle put on a loiter and waited for until it joins its plan
   ports.py           what a flight is given (vehicle port, planner, converter, safety check), rungs, records
-  flight_view.py     FlightView: what ladder, hold and prediction read and set on a LiveFlight
+  flight_view.py     FlightView: what ladder, hold and prediction read of a LiveFlight and ask of it
+  replan_timings.py  what re-plans took (upload, commands, lead), for where the next one starts
+  vehicle_events.py  the vehicle's messages as typed events; vehicle_state.py: its state before a plan
   vehicle_clock.py   the vehicle's clock (time_boot_ms run on at the measured rate)
   settings.py        ReplanSettings; event_log.py: the JSON-lines flight log
   fleet.py           which vehicle flies which UAV; the first upload to all of them

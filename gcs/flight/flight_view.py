@@ -2,8 +2,9 @@
 
 `LiveFlight` (live.py) is the flight and calls those modules; they take this protocol instead of
 importing it, so imports run one way (live -> ladder -> hold, prediction -> flight_view). Every name
-here is a public field or method of LiveFlight: what the ladder reads, and what it sets (the hold,
-the re-plans it recorded, the lead it measured).
+here is a public field or method of LiveFlight. The fields are read, never set: what a re-plan
+changes (the mission adopted and made current, a hold begun or tried from, waypoints passed, the
+record kept, what it took) the flight is asked to apply, so its own bookkeeping stays in one place.
 """
 
 from __future__ import annotations
@@ -11,9 +12,9 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
 
-from gcs.contacts import ContactTracker, VehiclePose
+from gcs.contacts import Contact, ContactTracker, VehiclePose
 from gcs.flight.event_log import EventLog
-from gcs.flight.hold_circle import HoldState
+from gcs.flight.hold_circle import Hold, HoldState
 from gcs.flight.ports import (
     Converter,
     Polygon,
@@ -25,6 +26,7 @@ from gcs.flight.ports import (
     ToGlobal,
     VehiclePort,
 )
+from gcs.flight.replan_timings import ReplanTimings
 from gcs.flight.settings import ReplanSettings
 from gcs.flight.vehicle_clock import VehicleClock
 from gcs.flight.wind_watch import WindWatch
@@ -54,25 +56,33 @@ class FlightView(Protocol):
     plan: Plan
     index_map: Mapping[int, int]
     missions: MissionSet
-    plans: list[Plan]
-    plan_times_s: list[float]
-    replans: list[ReplanRecord]
     visited_waypoints: set[int]
     pose: VehiclePose | None
     velocity: tuple[float, float]
     current_seq: int
     wind: WindWatch
     vehicle_clock: VehicleClock
-    # what the ladder measures and decides
-    expected_upload_s: float
-    expected_command_s: float | None
-    measured_lead_s: float | None
+    # what the re-plans measured and decided
+    timings: ReplanTimings
     first_conflict: dict[str, float]
     holding: HoldState | None
-    hold_tries: int
     stuck: str | None
 
     def take(self, msg: Any) -> None: ...
+
+    def adopt(self, plan: Plan, index_map: Mapping[int, int], missions: MissionSet) -> None: ...
+
+    def now_flying(self, seq: int) -> None: ...
+
+    def hold_for(self, hold: Hold, contact: Contact) -> None: ...
+
+    def try_from_hold(self) -> int: ...
+
+    def give_up(self, why: str) -> None: ...
+
+    def passed(self, waypoints: set[int]) -> None: ...
+
+    def keep(self, record: ReplanRecord) -> None: ...
 
     def drain(self, limit: int = 64) -> None: ...
 

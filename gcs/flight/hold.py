@@ -8,7 +8,7 @@ import math
 from gcs.contacts import Contact
 from gcs.errors import GcsError
 from gcs.flight.flight_view import FlightView
-from gcs.flight.hold_circle import Hold, HoldState, choose_hold
+from gcs.flight.hold_circle import Hold, choose_hold
 from gcs.flight.ports import KEPT, State
 from gcs.flight.prediction import command_s, start_state
 from planning.fixed_wing import turn_in_wind
@@ -49,7 +49,7 @@ def command_hold(f: FlightView, c: Contact, why: str, hold: Hold | None = None) 
                     centre=list(hold.centre), reason=why, message=msg)
         f.say(f"{f.vehicle.name}: WARNING: {msg}. Take control.")
         return
-    f.holding = HoldState(hold=hold, contact=c, last_try_s=f.vehicle_now())
+    f.hold_for(hold, c)
     what = ("returning to launch" if hold.kind == "rtl"
             else f"loitering at ({hold.centre[0]:.0f}, {hold.centre[1]:.0f}) in GUIDED")
     msg = f"{what}: {hold.why}"

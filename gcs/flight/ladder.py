@@ -22,7 +22,6 @@ from gcs.flight.inflight import keep_flown_prefix
 from gcs.flight.ports import KEPT, Polygon, ReplanFailed, ReplanRecord, ReplanStatus, Rung, State
 from gcs.flight.prediction import command_s, flown_entry, guided_entry, lead, start_state, time_to_conflict
 from gcs.flight.progress import passed_waypoints
-from missions.as_flown import as_flown, clearance_of
 from missions.items import MissionSet
 from planning.plan import Plan
 
@@ -47,7 +46,7 @@ def replan(f: FlightView, c: Contact, where: tuple[float, float], *, resume: boo
     truth = f.truth()
     rate = f.clock_rate()
     path = f.flown_path()
-    f.visited_waypoints |= passed_waypoints(path, f.index_map, f.current_seq)
+    f.passed(passed_waypoints(path, f.index_map, f.current_seq))
     if resume:
         deadline = f.clock() + f.settings.hold_budget_s
     else:
@@ -55,7 +54,7 @@ def replan(f: FlightView, c: Contact, where: tuple[float, float], *, resume: boo
         # Plan while the vehicle can still be turned away in time, the upload that follows
         # included; never past the budget.
         deadline = min(c.t + f.settings.budget_s,
-                       f.clock() + max(0.0, (ttc - f.settings.reserve_s) / rate - f.expected_upload_s - 0.05))
+                       f.clock() + max(0.0, (ttc - f.settings.reserve_s) / rate - f.timings.upload_s - 0.05))
     cap = getattr(f.replanner, "time_limit", 0.5 * f.settings.budget_s)
     first = Rung(name="milp", planner=f.replanner, time_cap_s=min(cap, f.settings.budget_s))
     rungs = [first, *f.fallbacks]
@@ -80,7 +79,7 @@ def replan(f: FlightView, c: Contact, where: tuple[float, float], *, resume: boo
         if resume:
             # From the hold: plan from where the circling vehicle will be once this rung has had its
             # whole time, the upload and the commands; a plan ready sooner waits there for it.
-            ahead = (limit + f.expected_upload_s + command_s(f)) * rate
+            ahead = (limit + f.timings.upload_s + command_s(f)) * rate
             start, commit_at = start_state(f, lead_s=ahead), f.vehicle_now() + ahead
         if not resume and f.holding is None and f.climb_out_end() is None:
             why = _late(f, active, limit)
@@ -125,7 +124,7 @@ def _late(f: FlightView, active: Sequence[Contact], limit: float) -> str | None:
     enough to the contact to need a hold, that hold must still be clear from where it will be.
     Otherwise it turns away now, and plans from the hold while it circles (never late)."""
     rate = f.clock_rate()
-    spend = (limit + f.settings.overrun_s + f.expected_upload_s + command_s(f)) * rate
+    spend = (limit + f.settings.overrun_s + f.timings.upload_s + command_s(f)) * rate
     ttc = time_to_conflict(f, active)
     if ttc - spend > _another_try_s(f):
         return None  # time for this rung and another try before any hold is needed
@@ -169,12 +168,11 @@ def try_rung(f: FlightView, rung: Rung, c: Contact, where: tuple[float, float], 
                     f"flying its items from ({start[0]:.0f}, {start[1]:.0f}) at {speed:.0f} m/s with a "
                     f"{f.settings.max_bank_deg:.0f}-degree bank limit would enter an obstacle at "
                     f"({hit[0]:.0f}, {hit[1]:.0f}); {KEPT}")
-    if f.guidance is not None:
-        _, entry = clearance_of(as_flown(plan, plan.uavs[0].name, missions.mission, f.guidance).track, truth)
-        if entry is not None:
-            return done(ReplanStatus.UNFLYABLE, plan_time,
-                        f"as the autopilot's guidance flies its items (turning early at each), it would "
-                        f"enter an obstacle by {entry[1]:.0f} m; {KEPT}")
+    entry = guided_entry(f, plan, missions.mission, index_map, start, truth)
+    if entry is not None:
+        return done(ReplanStatus.UNFLYABLE, plan_time,
+                    f"as the autopilot's guidance flies its items (turning early at each), it would "
+                    f"enter an obstacle by {entry[1]:.0f} m; {KEPT}")
     climbing = f.climb_out_end()
     if f.in_place or climbing is not None:
         # (on PX4 only the take-off being flown is kept: the route after it is the new plan's)
@@ -191,15 +189,12 @@ def try_rung(f: FlightView, rung: Rung, c: Contact, where: tuple[float, float], 
                         f"upload failed and the vehicle's mission is not known to be either the "
                         f"old or the new one ({exc})")
         return done(ReplanStatus.UPLOAD_FAILED, plan_time, f"upload failed ({exc}); {KEPT}")
-    # The slower of this upload and the running mean: a lossy link's retries come in bursts.
-    f.expected_upload_s = max(upload_s, 0.5 * (f.expected_upload_s + upload_s))
+    f.timings.uploaded(upload_s)
     # What the vehicle said while the upload ran is about the mission it flew then: taken under the
     # new mission's numbering, an old item reached reads as the new plan's last (seen on ArduPlane:
     # "reached item 5, the plan's last" from 300 m short of its goal, mid-upload).
     f.drain(limit=100_000)
-    f.plan, f.index_map, f.missions = plan, index_map, missions
-    f.plans.append(plan)
-    f.plan_times_s.append(f.vehicle_now())
+    f.adopt(plan, index_map, missions)
     ready_s = f.clock() - t0  # planned and uploaded: what the next re-plan's lead is judged by
     if commit_at is not None:
         _wait_until(f, commit_at - command_s(f) * f.clock_rate())
@@ -225,20 +220,16 @@ def try_rung(f: FlightView, rung: Rung, c: Contact, where: tuple[float, float], 
     except GcsError as exc:
         return done(ReplanStatus.SET_CURRENT_FAILED, plan_time,
                     f"new mission verified but setting item {seq} (and AUTO) failed ({exc})", plan)
-    took, was = f.clock() - c0, f.expected_command_s
-    f.expected_command_s = took if was is None else max(took, 0.5 * (was + took))
-    f.current_seq = seq
+    took = f.clock() - c0
+    f.timings.commanded(took)
     resumed = " and AUTO resumed from the hold" if f.holding is not None else ""
-    if f.holding is not None:
-        f.log.write("mode", uav=f.vehicle.name, mode="AUTO", source="ground station")
-        f.say(f"{f.vehicle.name}: new route verified; leaving the hold for the mission.")
-    f.holding = None
+    f.now_flying(seq)
     what = f"new mission verified ({upload_s:.2f} s upload, {rung.name}), current item {seq}{resumed}"
     rec = done(ReplanStatus.VERIFIED, plan_time, what, plan)
     if not resume:
         # What this re-plan took (without waiting for the vehicle to reach its start), in vehicle
         # seconds, is the best guess for the next one.
-        f.measured_lead_s = (ready_s + took) * f.clock_rate()
+        f.timings.replanned((ready_s + took) * f.clock_rate())
     return rec
 
 
@@ -282,18 +273,14 @@ def resume(f: FlightView) -> ReplanRecord | None:
         # Not on its circle yet: where it joins it is a guess; once circling, its way is known and
         # a re-plan can start from a point on it however long the planner takes.
         return None
-    held.last_try_s = f.vehicle_now()
-    f.hold_tries += 1
+    tries = f.try_from_hold()
     rec = replan(f, held.contact, (f.pose.x, f.pose.y), resume=True)
-    if rec.status != ReplanStatus.VERIFIED and f.hold_tries >= f.settings.max_resumes:
+    if rec.status != ReplanStatus.VERIFIED and tries >= f.settings.max_resumes:
         assert f.holding is not None
         doing = "returning to launch" if f.holding.hold.kind == "rtl" else "loitering"
         cx, cy = f.holding.hold.centre
-        f.stuck = (f"no safe route from the hold was found in {f.hold_tries} tries (last: "
-                   f"{rec.message}); the vehicle is left {doing} at ({cx:.0f}, {cy:.0f}) "
-                   "for the operator")
-        f.log.write("stuck", uav=f.vehicle.name, message=f.stuck)
-        f.say(f"{f.vehicle.name}: {f.stuck}.")
+        f.give_up(f"no safe route from the hold was found in {tries} tries (last: {rec.message}); the "
+                  f"vehicle is left {doing} at ({cx:.0f}, {cy:.0f}) for the operator")
     return rec
 
 
@@ -304,7 +291,7 @@ def record(f: FlightView, c: Contact, where: tuple[float, float], status: Replan
     `flown_from`: the state a verified plan was judged from when it was made current."""
     rec = ReplanRecord(contact=c, vehicle_at=where, status=status, latency_s=f.clock() - t0,
                        plan_time_s=plan_time, message=message, plan=plan, rung=rung, resume=resume)
-    f.replans.append(rec)
+    f.keep(rec)
     extra: dict[str, Any] = {"start": [round(v, 2) for v in start]} if start is not None else {}
     if flown_from is not None:
         extra["flown_from"] = [round(v, 2) for v in flown_from]

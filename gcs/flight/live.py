@@ -32,7 +32,7 @@ from gcs.flight import ladder, progress
 from gcs.flight.contact_regions import true_squares, way_region
 from gcs.flight.event_log import EventLog
 from gcs.flight.hold import command_hold, hold_ring
-from gcs.flight.hold_circle import HoldState
+from gcs.flight.hold_circle import Hold, HoldState
 from gcs.flight.ports import (
     Converter,
     Polygon,
@@ -46,6 +46,7 @@ from gcs.flight.ports import (
     VehiclePort,
 )
 from gcs.flight.progress import MAV_CMD_NAV_TAKEOFF
+from gcs.flight.replan_timings import ReplanTimings
 from gcs.flight.settings import ReplanSettings
 from gcs.flight.vehicle_clock import VehicleClock
 from gcs.flight.vehicle_events import (
@@ -95,9 +96,8 @@ class LiveFlight:
     uav_index: int = 0
     in_place: bool = False  # the autopilot stores items as they arrive (ArduPilot): inflight.py
     visited_waypoints: set[int] = field(default_factory=set)  # scenario waypoint ids already flown past
-    # Wall seconds an in-flight upload is expected to take: the first upload's, then as measured.
-    expected_upload_s: float = 0.0
-    expected_command_s: float | None = None  # wall s for set-current (and AUTO): measured; else settings
+    # What re-plans take: the first upload's seconds until re-plans measure their own.
+    timings: ReplanTimings = field(default_factory=ReplanTimings)
 
     pose: VehiclePose | None = None
     velocity: tuple[float, float] = (0.0, 0.0)
@@ -120,7 +120,6 @@ class LiveFlight:
     auto_time_s: float | None = None  # vehicle time it was first seen in AUTO: the mission flown from there
     complete_vehicle_time_s: float | None = None
     vehicle_clock: VehicleClock = field(default_factory=VehicleClock)
-    measured_lead_s: float | None = None  # vehicle s the last re-plan took, planning and upload
     _unresolved: dict[str, float] = field(default_factory=dict)  # contact id -> vehicle time of failure
     first_conflict: dict[str, float] = field(default_factory=dict)  # contact id -> wall time in the way
     holding: HoldState | None = None  # the hold commanded because no re-plan was verified in time
@@ -140,6 +139,45 @@ class LiveFlight:
         """Take one message from the vehicle; returns the re-plan it caused, if any."""
         event = event_of(msg)
         return None if event is None else self.apply(event)
+
+    def adopt(self, plan: Plan, index_map: Mapping[int, int], missions: MissionSet) -> None:
+        """The re-plan's mission is verified on the vehicle: from here on what the vehicle says
+        about its items is read under its numbering (it may not be current yet)."""
+        self.plan, self.index_map, self.missions = plan, index_map, missions
+        self.plans.append(plan)
+        self.plan_times_s.append(self.vehicle_now())
+
+    def now_flying(self, seq: int) -> None:
+        """Item `seq` of the adopted mission was made current (and AUTO resumed, from a hold)."""
+        self.current_seq = seq
+        if self.holding is not None:
+            self.log.write("mode", uav=self.vehicle.name, mode="AUTO", source="ground station")
+            self.say(f"{self.vehicle.name}: new route verified; leaving the hold for the mission.")
+        self.holding = None
+
+    def hold_for(self, hold: Hold, contact: Contact) -> None:
+        """A hold for `contact` was commanded: re-plans are tried from it (ladder.resume)."""
+        self.holding = HoldState(hold=hold, contact=contact, last_try_s=self.vehicle_now())
+
+    def try_from_hold(self) -> int:
+        """A re-plan from the hold begins now; how many the flight has tried so far, this one too."""
+        assert self.holding is not None
+        self.holding.last_try_s = self.vehicle_now()
+        self.hold_tries += 1
+        return self.hold_tries
+
+    def give_up(self, why: str) -> None:
+        """No more re-plans are tried: the vehicle is left holding, for the operator."""
+        self.stuck = why
+        self.log.write("stuck", uav=self.vehicle.name, message=why)
+        self.say(f"{self.vehicle.name}: {why}.")
+
+    def passed(self, waypoints: set[int]) -> None:
+        """Scenario waypoints flown past: no re-plan flies to them again."""
+        self.visited_waypoints |= waypoints
+
+    def keep(self, record: ReplanRecord) -> None:
+        self.replans.append(record)
 
     def take(self, msg: Any) -> None:
         """Take one message for what it says, starting nothing: the fixes and contacts that queue

@@ -19,17 +19,13 @@ from planning.tracking import fly
 
 
 def lead(f: FlightView) -> float:
-    """Vehicle seconds a re-plan is expected to take, planning and upload, so it starts where the
-    vehicle will be: as the last re-plan took, else the planning guess plus the expected upload
-    (over a lossy link the upload, not the planner, takes most of it: 1-2.5 s at 20 % loss)."""
-    guess = (f.settings.lead_s + f.expected_upload_s) * f.clock_rate()
-    return min(f.measured_lead_s if f.measured_lead_s is not None else guess, f.settings.max_lead_s)
+    """Vehicle seconds a re-plan is expected to take (ReplanTimings.lead)."""
+    return f.timings.lead(f.settings, f.clock_rate())
 
 
 def command_s(f: FlightView) -> float:
-    """Wall seconds the commands that change what the vehicle flies (set-current and a mode, or a
-    hold) are expected to take: as measured, else the settings' guess."""
-    return f.settings.command_s if f.expected_command_s is None else f.expected_command_s
+    """Wall seconds the commands that change what the vehicle flies are expected to take."""
+    return f.timings.command(f.settings)
 
 
 def start_state(f: FlightView, lead_s: float | None = None, *, capped: bool = True) -> State:

@@ -12,6 +12,7 @@ from gcs.flight import ReplanFailed, ReplanSettings, follow
 from planning.plan import Visit
 from planning.tracking import Guidance
 from tests.gcs.live_flight_fakes import (
+    DriftingVehicle,
     convert,
     current,
     make,
@@ -258,13 +259,27 @@ def test_a_replan_the_autopilots_guidance_would_swing_into_the_contact_is_not_up
     assert rec.status == "verified" and len(vehicle.uploads) == 1
 
 
-def test_the_guidance_is_flown_again_from_where_the_vehicle_is_when_the_replan_is_made_current():
-    # The plan starts at 15 m/s (clear as planned); the vehicle flies at 20 and is 8 m short of
-    # the start: from there its guidance swings into the contact, so it holds instead.
+def test_the_guidance_is_flown_from_the_vehicles_own_speed_before_upload_and_again_once_uploaded():
+    # Before upload: the plan's samples fly 15 m/s, the vehicle 20. From the predicted start at its
+    # own speed the guidance swings into the contact: refused, nothing uploaded.
     rec, vehicle = flown_at_20(100.0, 15.0, Guidance.arduplane())
+    assert rec.status == "unflyable" and "as the autopilot's guidance flies its items" in rec.message
+    assert vehicle.uploads == []
+
+    # Once uploaded: planned at the vehicle's 15 m/s, but the fix that came in during the upload
+    # says it sped up to 20. From there its guidance swings into the contact, so it holds instead.
+    def flown(then, guidance):
+        flight, vehicle, _, _ = make(vehicle_of=lambda clock: DriftingVehicle(clock, then))
+        flight.replanner, flight.guidance = turning_at(100.0, 15.0), guidance
+        flight.handle(position(0.0, 40.0, vy=15.0))
+        flight.handle(current(2))
+        return flight.handle(radar(0.0, 200.0)), vehicle
+
+    rec, vehicle = flown(position(0.0, 55.0, vy=20.0, t_ms=500), Guidance.arduplane())
     assert rec.status == "stale" and "its guidance would fly its items" in rec.message
     assert len(vehicle.uploads) == 1 and len(vehicle.holds) == 1 and vehicle.current == []
-    assert flown_at_20(100.0, 15.0, None)[0].status == "verified"  # pursuit alone sees nothing
+    assert flown(position(0.0, 55.0, vy=20.0, t_ms=500), None)[0].status == "verified"  # pursuit sees nothing
+    assert flown(position(0.0, 55.0, vy=15.0, t_ms=500), Guidance.arduplane())[0].status == "verified"
 
 
 def test_the_second_uav_of_the_first_plan_is_followed_through_its_replans():
@@ -291,7 +306,6 @@ def test_the_second_uav_of_the_first_plan_is_followed_through_its_replans():
 def test_an_item_reached_during_the_upload_is_the_old_missions_not_the_new_plans_last():
     # ArduPlane reports items of the mission it flies while the new one arrives; the new plan has
     # four items, so read under its numbering, the old item 4 would end the flight at once.
-    from tests.gcs.live_flight_fakes import DriftingVehicle
 
     reached = mav.MAVLink_mission_item_reached_message(seq=4)
     flight, _, _, _ = make(vehicle_of=lambda clock: DriftingVehicle(clock, reached))

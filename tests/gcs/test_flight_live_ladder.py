@@ -134,7 +134,7 @@ def test_a_contact_closer_than_a_replan_takes_is_turned_away_from_first(tmp_path
     # them the vehicle would be in the contact, with no way out. It holds first, without planning.
     flight, vehicle, planner, _ = make(log=tmp_path / "f.jsonl")
     flight.settings = dataclasses.replace(flight.settings, budget_s=5.0)
-    flight.expected_upload_s = 4.6
+    flight.timings.upload_s = 4.6
     flight.handle(position(0.0, 20.0, vy=20.0))
     flight.handle(current(2))
     rec = flight.handle(radar(0.0, 200.0))
@@ -151,7 +151,7 @@ def test_a_contact_closer_than_a_replan_takes_is_turned_away_from_first(tmp_path
 def test_a_contact_far_enough_for_the_ladder_is_planned_round_without_a_hold():
     flight, vehicle, planner, _ = make()
     flight.settings = dataclasses.replace(flight.settings, budget_s=5.0)
-    flight.expected_upload_s = 0.3
+    flight.timings.upload_s = 0.3
     flight.handle(position(0.0, 20.0, vy=20.0))
     flight.handle(current(2))
     rec = flight.handle(radar(0.0, 200.0))
@@ -167,7 +167,7 @@ def test_a_rung_that_would_end_too_late_is_not_tried_the_vehicle_turns_away():
                                                         time_cap_s=2.5)])
     flight.settings = dataclasses.replace(flight.settings, budget_s=5.0)
     flight.replanner.time_limit = 0.2
-    flight.expected_upload_s = 2.0
+    flight.timings.upload_s = 2.0
     flight.handle(position(0.0, 0.0, vy=20.0))
     flight.handle(current(1))
     rec = flight.handle(radar(0.0, 200.0))

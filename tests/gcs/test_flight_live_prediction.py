@@ -93,7 +93,7 @@ def test_the_first_replan_starts_where_the_vehicle_is_after_planning_and_the_exp
     starts = []
     for upload_s in (0.0, 2.0):
         flight, _, planner, _ = make()
-        flight.expected_upload_s = upload_s
+        flight.timings.upload_s = upload_s
         flight.handle(position(0.0, 70.0))
         flight.handle(radar(0.0, 200.0))
         starts.append(planner.calls[0][0][1])
