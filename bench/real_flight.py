@@ -43,7 +43,8 @@ from shapely.geometry import LineString, Point, Polygon  # noqa: E402
 from gcs.demo import OnboardRadar, clearance  # noqa: E402
 from gcs.errors import GcsError  # noqa: E402
 from gcs.flight import EventLog  # noqa: E402
-from gcs.pipeline import FlyOptions, UploadOptions, fly, load  # noqa: E402
+from gcs.fly_pipeline import FlyOptions, fly  # noqa: E402
+from gcs.pipeline import UploadOptions, load  # noqa: E402
 from missions.as_flown import as_flown  # noqa: E402
 from planning.search.coverage import footprint  # noqa: E402
 from tests.real.autopilots import arduplane  # noqa: E402

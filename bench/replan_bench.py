@@ -33,7 +33,8 @@ import numpy as np
 
 from gcs.demo import clearance, goal_time
 from gcs.flight import EventLog
-from gcs.pipeline import FlyOptions, UploadOptions, fly, load, plan_problem
+from gcs.fly_pipeline import FlyOptions, fly
+from gcs.pipeline import UploadOptions, load, plan_problem
 from sitl import Sitl, SitlConfig
 
 GOAL = (0.0, 400.0)

@@ -29,7 +29,8 @@ from shapely.geometry import Point, Polygon
 from gcs.arduplane_sitl import arduplane_sitl, find_binary
 from gcs.contacts import Contact
 from gcs.flight import EventLog, LiveFlight, ReplanSettings, ReplanStatus
-from gcs.pipeline import FlightResult, FlyOptions, UploadOptions, fly, load
+from gcs.fly_pipeline import FlightResult, FlyOptions, fly
+from gcs.pipeline import UploadOptions, load
 from gcs.transfer.base import TransferConfig
 from planning.plot import Contact as PlotContact
 from planning.plot import render_plan

@@ -1,59 +1,53 @@
-"""Scenario -> Plan -> MissionSet -> vehicles -> flight: the work behind plan-and-upload, fly and demo.
+"""Scenario -> Plan -> MissionSet -> vehicles: the work behind `gcs plan-and-upload`, and the
+upload that `gcs fly` (gcs.fly_pipeline) and the demo begin with.
 
 Each step is a function of the previous step's value; the planners stay pure (no clocks, no I/O)
-and everything that talks to a vehicle goes through gcs.flight's LinkVehicle over gcs.link.
+and everything that talks to a vehicle goes through gcs.flight's LinkVehicle over gcs.link. Where
+each vehicle begins (on the ground, or from a loiter) is gcs.vehicle_starts'.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from shapely.geometry import Point
-
-from gcs.contacts import Contact, ContactTracker, Policy, square
+from gcs.contacts import Contact
 from gcs.errors import GcsError
 from gcs.flight import (
-    EventLog,
     FlightError,
     LinkVehicle,
-    LiveFlight,
     Polygon,
-    ReplanSettings,
-    ReplanStatus,
     UavTarget,
     UploadOutcome,
-    follow,
     require_all,
     uav_targets,
     upload_all,
 )
 from gcs.flight.as_flown_check import check_as_flown, guidance_of, lacking_as_flown, room_to_fly
-from gcs.flight.join import hold_for_plan, wait_for_start
-from gcs.flight.progress import MISSION_STATE_NO_MISSION
-from gcs.flight.radar_lines import RadarLines
-from gcs.flight.replan_timings import ReplanTimings
-from gcs.flight.replanners import MilpReplanner, rungs
-from gcs.flight.vehicle_limits import LimitsError, bank_of, fit_to_vehicle, read_limits, read_param
-from gcs.flight.vehicle_state import Prepared, VehicleState, read_state, with_vehicle_states
-from gcs.link import LinePort, open_line_port, open_link
-from gcs.mav_command import CommandError
+from gcs.flight.vehicle_state import Prepared
+from gcs.link import open_link
 from gcs.read_and_plan import plan_scenario, read_scenario, with_scenario_area
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.native_backend import NativeBackend
-from missions.as_flown import MODEL_ERROR_M
+from gcs.vehicle_starts import (
+    AIRBORNE_LEAD_S,
+    AIRBORNE_START_TOLERANCE_M,
+    AIRBORNE_TRIES,
+    UPLOAD_LEAD_S,
+    holds_for_plan,
+    prepared_problem,
+    round_the_loiter,
+    with_sighted,
+)
 from missions.convert import ConversionError, ConvertOptions
 from missions.items import MissionSet
 from missions.vehicle_missions import FenceOptions, uav_missions
-from planning.geodesy import LocalFrame
 from planning.plan import Plan
-from planning.problem import Obstacle, Problem
+from planning.problem import Problem
 from planning.safety import check_plan
 from planning.scenario_spec import ScenarioSpec
 from planning.search.spec import SearchSpec
@@ -195,7 +189,7 @@ def plan_and_upload(path: str | Path, upload: UploadOptions, *, time_limit: floa
         lead = AIRBORNE_LEAD_S
         wind_given = "wind" in scenario.tables
         t0 = time.monotonic()
-        prepared = _prepared(problem, targets, opener, say, wind_given=wind_given, lead_wall_s=lead)
+        prepared = prepared_problem(problem, targets, opener, say, wind_given=wind_given, lead_wall_s=lead)
         if sighted is not None:
             starts = [prepared.problem.uavs[t.index].start[:2] for t in targets]
             problem = with_sighted(problem, starts, sighted, say)
@@ -203,11 +197,11 @@ def plan_and_upload(path: str | Path, upload: UploadOptions, *, time_limit: floa
             # the vehicles' fit changes no obstacle, so the sensor is not asked twice
             seen = dataclasses.replace(prepared.problem, obstacles=problem.obstacles)
             prepared = dataclasses.replace(prepared, problem=seen)
-        circles = _holds_for_plan(problem, targets, ports_seen, prepared, say) if prepared.airborne else {}
+        circles = holds_for_plan(problem, targets, ports_seen, prepared, say) if prepared.airborne else {}
 
         def prepare_now(phase_deg: float = 0.0) -> Prepared:
             """The vehicles' state as it is now, from the loiter `phase_deg` on round it."""
-            now = _prepared(problem, targets, opener, None, wind_given=wind_given, lead_wall_s=lead,
+            now = prepared_problem(problem, targets, opener, None, wind_given=wind_given, lead_wall_s=lead,
                             circles=circles, circle_phase_deg=phase_deg)
             if sighted is not None and circles:  # what the sensor sees from the loiter too
                 starts = [now.problem.uavs[i].start[:2] for i in circles]
@@ -235,7 +229,7 @@ def plan_and_upload(path: str | Path, upload: UploadOptions, *, time_limit: floa
                 t0 = time.monotonic()
                 prepared = prepare_now()
             if circles:
-                plan, prepared = _round_the_loiter(prepared, plan_from, prepare_now, say)
+                plan, prepared = round_the_loiter(prepared, plan_from, prepare_now, say)
                 airborne = prepared.airborne
             else:
                 plan, _ = plan_from(prepared)
@@ -275,311 +269,7 @@ def plan_and_upload(path: str | Path, upload: UploadOptions, *, time_limit: floa
         raise
     return run
 
-
-# A vehicle flying while it is planned for: the plan starts where it will be this long (wall s)
-# after its state was read, first as guessed, then as the first plan took (with the upload).
-AIRBORNE_LEAD_S = 2.0
-UPLOAD_LEAD_S = 1.0  # wall s from the plan to the mission flown: upload, read-back, AUTO
-AIRBORNE_TRIES = 2
-AIRBORNE_START_TOLERANCE_M = 20.0
-# Where round its loiter a flying vehicle's plan may start, degrees on from where it will be: it
-# comes by every one of them each lap, and from some the turn onto the plan swings wide into an
-# obstacle as flown where from others it does not.
-LOITER_PHASES_DEG = (0.0, 90.0, 180.0, 270.0)
-
-
-def _round_the_loiter(now: Prepared, plan_from: Callable[[Prepared], tuple[Plan, float]],
-                      prepare_now: Callable[[float], Prepared],
-                      say: Callable[[str], None] | None) -> tuple[Plan, Prepared]:
-    """The plan from the point of the loiter whose track as flown lacks least of the model's
-    error: from `now` first, then from each of LOITER_PHASES_DEG further round, until one lacks
-    nothing. A point no plan starts from (a contact sighted from the loiter whose safety region
-    takes it in) is passed over; FlightError, the first one's, when none has a plan."""
-    best: tuple[float, Plan, Prepared] | None = None
-    failed: FlightError | None = None
-    why = ""  # what was wrong with the start tried last
-    for phase in LOITER_PHASES_DEG:
-        if phase > 0.0:
-            if say is not None:
-                say(f"From there {why}; planning from {phase:.0f} deg further round its loiter.")
-            now = prepare_now(phase)
-        try:
-            plan, lacking = plan_from(now)
-        except FlightError as exc:
-            failed = failed or exc
-            why = f"there is no plan ({exc})"
-            continue
-        why = f"its track as flown would lack {lacking:.1f} m of the {MODEL_ERROR_M:g} m clearance"
-        if best is None or lacking < best[0]:
-            best = (lacking, plan, now)
-        if lacking == 0.0:
-            break
-    if best is None:
-        raise FlightError(f"From none of {len(LOITER_PHASES_DEG)} starts round its loiter is there a plan; "
-                          f"from the first: {failed}") from None
-    return best[1], best[2]
-
-
-def _prepared(problem: Problem, targets: Sequence[UavTarget], opener: Callable[[UavTarget], LinkVehicle],
-              say: Callable[[str], None] | None, wind_given: bool = True, lead_wall_s: float = 0.0,
-              circles: dict[int, tuple[float, float]] | None = None,
-              circle_phase_deg: float = 0.0) -> Prepared:
-    """The problem with what each vehicle reports (gcs.flight.vehicle_state); a vehicle that
-    cannot be opened is left to the upload, which names the failure. A flying vehicle is planned
-    from where it will be `lead_wall_s` after its state was read (the last thing read from it)."""
-    frame = LocalFrame(problem.home.lat, problem.home.lon, problem.home.alt)
-    states: dict[int, VehicleState | None] = {}
-    notes: list[str] = []
-    for t in targets:
-        try:
-            port = opener(t)
-        except GcsError:
-            continue
-        vehicle = port.link.vehicle
-        if vehicle is not None:
-            link = port.link
-
-            def read(name: str, link: Any = link, vehicle: Any = vehicle) -> float | None:
-                return read_param(link.send, link.recv, link.clock, (vehicle.sysid, vehicle.compid), name)
-
-            port.limits = read_limits(read, vehicle.autopilot)
-            try:
-                fitted = fit_to_vehicle(problem, port.limits, t.name)
-            except LimitsError as exc:
-                raise FlightError(f"{exc}.") from None
-            problem = fitted.problem
-            notes += fitted.notes
-        states[t.index] = read_state(port.recv, port.link.clock)  # last: a flying vehicle moves on
-    prepared = with_vehicle_states(problem, states, frame.point_to_local, wind_given=wind_given,
-                                   lead_wall_s=lead_wall_s, circles=circles,
-                                   circle_phase_deg=circle_phase_deg)
-    prepared = dataclasses.replace(prepared, notes=(*notes, *prepared.notes))
-    for note in prepared.notes:
-        if say is not None:
-            say(note)
-    return prepared
-
-
-@dataclass(kw_only=True)
-class FlyOptions:
-    replan: bool = True
-    arm: bool = True
-    arm_wait_s: float = 30.0  # keep asking while pre-arm checks fail (a vehicle that just booted)
-    policy: Policy = Policy.REMEMBER
-    settings: ReplanSettings = field(default_factory=ReplanSettings)
-    move_threshold_m: float = 20.0
-    replan_time_limit: float = 0.4  # wall s for the first MILP re-plan (its incumbent is taken)
-    fallback: bool = True  # the ladder after a failed re-plan (full bank, detour, hold)
-    radar_udp: str | None = None  # udpin:HOST:PORT for external JSON-line contacts
-    radar_wait_s: float = 1.0  # s listening there before planning: contacts heard are planned round
-    radar_port: LinePort | None = None  # such a port already open (taken over and closed); else radar_udp
-    # In-process contacts, asked on every turn of the follow loop (the demo's simulated radar
-    # aboard a real autopilot's SITL)
-    contact_source: Callable[[LiveFlight], Sequence[Contact]] | None = None
-    # What that sensor reports from a position before the flight: planned round from the start
-    # (a vehicle already flying circles near obstacles its radar sees before the mission begins)
-    sighted: Callable[[tuple[float, float]], Sequence[Contact]] | None = None
-    timeout_s: float | None = None  # wall seconds for the whole flight; None: from the plan
-
-
-@dataclass(kw_only=True)
-class FlightResult:
-    run: UploadRun
-    flight: LiveFlight
-    complete: bool
-    wall_s: float
-
-
-def fly(path: str | Path, upload: UploadOptions, options: FlyOptions, log: EventLog, *,
-        time_limit: float | None = None, status: Callable[[LiveFlight], None] | None = None,
-        say: Callable[[str], None] | None = None, plan: Plan | None = None,
-        scenario: ScenarioSpec | None = None) -> FlightResult:
-    """Plan and upload, arm and AUTO, then follow the flight and re-plan on conflicting contacts.
-    `scenario`: `path` already loaded; `upload.uav`: the one UAV to fly when the scenario has several."""
-    connect, uav = upload.connect, upload.uav
-    t0 = time.monotonic()
-    scenario = scenario or read_scenario(path)
-    if options.replan and scenario.search is not None:
-        raise FlightError("Live re-planning of search patterns is not built yet: a re-plan would fly "
-                          "straight to the base and drop the rest of the search. Nothing was uploaded; "
-                          "fly the search without --replan.")
-    targets = select_targets(scenario, connect, uav)
-    if len(targets) != 1:
-        raise FlightError(f"gcs fly follows one UAV at a time; this scenario has {len(targets)} "
-                          f"({', '.join(t.name for t in targets)}): pick one with --uav NAME "
-                          "(plan-and-upload uploads several to their own vehicles). Nothing was uploaded.")
-    with contextlib.ExitStack() as closing:  # the radar port and the vehicles, however it ends
-        lines: RadarLines | None = None
-        sighted = options.sighted
-        if options.radar_udp or options.radar_port is not None:
-            radar = options.radar_port or open_line_port(str(options.radar_udp))
-            closing.callback(radar.close)
-            log.write("radar_port", address=list(radar.address))
-            home = scenario.problem.home
-            lines = RadarLines(radar, LocalFrame(home.lat, home.lon, home.alt).point_to_local, log)
-            lines.listen(options.radar_wait_s)
-            sighted = _both(options.sighted, lines.heard)
-        run = plan_and_upload(path, upload, time_limit=time_limit, say=say, plan=plan, scenario=scenario,
-                              sighted=sighted)
-        closing.callback(run.close)
-        p = run.plan
-        log.write("plan", status=p.status, objective=p.objective, mip_gap=p.mip_gap,
-                  solve_time_s=p.solve_time_s, safe=p.safe)
-        for o in run.outcomes:
-            log.write("upload", uav=o.target.name, ok=o.ok, seconds=round(o.seconds, 4), counts=o.counts,
-                      error=o.error)
-        (name, vehicle), = run.ports.items()
-        uav_index = next(i for i, u in enumerate(p.uavs) if u.name == name)
-        missions, index_map = run.converted[name]
-        problem = run.scenario.problem
-        if sighted is not None:  # what was planned round before the flight stays avoided in it
-            s0 = p.uavs[uav_index].samples[0]
-            problem = with_sighted(problem, [(s0.x, s0.y)], sighted, None)
-        frame = LocalFrame(p.home.lat, p.home.lon, p.home.alt)
-        autopilot = vehicle.link.vehicle.autopilot if vehicle.link.vehicle else "ardupilot"
-
-        def converter(new: Plan) -> tuple[MissionSet, dict[int, int]]:
-            # No closing item: a straight RTL or a loiter at the goal may cross what the radar found;
-            # at the end the autopilot does its own default (ArduPlane: RTL, PX4: hold).
-            ms, imap = convert(new, new.uavs[0].name, autopilot=autopilot,
-                               tolerance=problem.planner.waypoint_tolerance, takeoff=False, fence=False,
-                               end="none")
-            # Only the mission changes in flight; fence and rally stay as verified at the start.
-            return MissionSet(mission=ms.mission), imap
-
-        settings = dataclasses.replace(options.settings, enabled=options.replan)
-        if settings.loiter_bank_deg is None and vehicle.limits is not None and vehicle.limits.bank_deg:
-            settings = dataclasses.replace(settings, loiter_bank_deg=bank_of(vehicle.limits, 45.0))
-        flight = LiveFlight(
-            vehicle=vehicle, plan=p, index_map=index_map, missions=missions,
-            replanner=MilpReplanner(problem, uav_index, time_limit=options.replan_time_limit),
-            fallbacks=rungs(problem, uav_index, settings) if options.fallback else (),
-            converter=converter, safety=plan_safety,
-            tracker=ContactTracker(policy=options.policy, move_threshold_m=options.move_threshold_m),
-            to_local=frame.point_to_local, to_global=frame.point_to_geodetic, settings=settings, log=log,
-            say=say or (lambda _text: None),
-            known_polygons=[o.polygon for o in problem.known_obstacles], uav_index=uav_index,
-            in_place=autopilot == "ardupilot",
-            guidance=guidance_of(vehicle) if autopilot == "ardupilot" else None,
-            # The link's own measure of how long an upload takes, until re-plans measure theirs.
-            timings=ReplanTimings(upload_s=next((o.seconds for o in run.outcomes if o.target.name == name),
-                                                0.0)),
-        )
-        poll = lines.poll if lines is not None else None
-        if options.contact_source is not None:
-            poll = _with_source(poll, options.contact_source, flight)
-        if options.arm:
-            vehicle.arm(on_message=flight.handle, wait_s=options.arm_wait_s)
-            log.write("arm", uav=name)
-            if name in run.airborne:
-                start = p.uavs[uav_index].samples[0]
-                wait_for_start(vehicle.recv, flight.handle, lambda: _where(flight),
-                               (start.x, start.y, start.vx, start.vy), clock=time.monotonic,
-                               timeout_s=JOIN_TIMEOUT_S, name=name)
-                log.write("join", uav=name, at=[start.x, start.y])
-            vehicle.set_mode("AUTO", on_message=flight.handle)
-            heard = len(flight.said)  # what it says while confirming goes into the error itself
-            try:
-                vehicle.confirm_mode("AUTO", on_message=flight.handle)
-            except CommandError as exc:
-                vehicle.disarm(on_message=flight.handle)  # armed on the ground a moment ago
-                log.write("mode_refused", uav=name, mode="AUTO", message=str(exc))
-                said = flight.said[:heard][-4:]
-                why = f" Before that it said: {' / '.join(said)}." if said else ""
-                if flight.mission_state == MISSION_STATE_NO_MISSION:
-                    # PX4 reports its feasibility check's verdict only here (the reason goes out
-                    # as a MAVLink EVENT, not a STATUSTEXT).
-                    why += (" It reports the uploaded mission as no mission: its own mission check "
-                            "refused it (PX4 fixed-wing: a mission without a landing, when "
-                            "MIS_TKO_LAND_REQ asks for one; or a waypoint outside the geofence).")
-                raise FlightError(f"{exc}{why} It was disarmed again and holds the verified mission; "
-                                  "nothing was flown.") from None
-            log.write("mode", uav=name, mode="AUTO")
-        flight_timeout = options.timeout_s or _default_timeout(p)
-        complete = follow(flight, timeout_s=flight_timeout, poll=poll, status=status)
-        # the track as the vehicle reported it, local metres: what was flown against what was planned
-        log.write("track", uav=name, points=[[round(x, 1), round(y, 1)] for x, y in flight.track])
-        log.write("end", uav=name, complete=complete, replans=len(flight.replans),
-                  verified=sum(r.status == ReplanStatus.VERIFIED for r in flight.replans))
-        return FlightResult(run=run, flight=flight, complete=complete, wall_s=time.monotonic() - t0)
-
-
-JOIN_TIMEOUT_S = 90.0  # wall s for a flying vehicle to come by its plan's start
-HOLD_RADIUS_M = 80.0  # the loiter a flying vehicle is planned from
-
-
-def with_sighted(problem: Problem, starts: Sequence[tuple[float, float]],
-                 sighted: Callable[[tuple[float, float]], Sequence[Contact]],
-                 say: Callable[[str], None] | None) -> Problem:
-    """The problem with each contact seen from a start as a known square obstacle (thesis 3.9)."""
-    seen: dict[str, Contact] = {}
-    known = [o.shape for o in problem.known_obstacles]
-    for start in starts:
-        for c in sighted(start):
-            if not any(k.contains(Point(c.position)) for k in known):  # one it knows already
-                seen.setdefault(c.id, c)
-    if not seen:
-        return problem
-    default = ReplanSettings().contact_half_size
-    extra = tuple(Obstacle(polygon=square(c.position, c.half_size if c.half_size is not None else default),
-                           name=f"contact {c.id}") for c in seen.values())
-    if say is not None:
-        say(f"{len(seen)} contact(s) seen before the flight ({', '.join(seen)}) are planned round as "
-            "obstacles")
-    return dataclasses.replace(problem, obstacles=(*problem.obstacles, *extra))
-
-
-def _holds_for_plan(problem: Problem, targets: Sequence[UavTarget], ports: dict[str, LinkVehicle],
-                    found: Prepared, say: Callable[[str], None] | None) -> dict[int, tuple[float, float]]:
-    """Each flying vehicle put on a clear loiter (gcs.flight.join.hold_for_plan): its centre."""
-    frame = LocalFrame(problem.home.lat, problem.home.lon, problem.home.alt)
-    polygons = [o.polygon for o in problem.known_obstacles]
-    circles: dict[int, tuple[float, float]] = {}
-    for t in targets:
-        if t.name not in found.airborne or t.name not in ports:
-            continue
-        u = found.problem.uavs[t.index]
-        bank = bank_of(ports[t.name].limits, 45.0)
-        hold = hold_for_plan(ports[t.name], u.start[:2], u.start[2:], polygons, radius=HOLD_RADIUS_M,
-                             margin=max(problem.planner.clearance, 20.0), altitude=problem.vehicle.altitude,
-                             frame=frame, clock=time.monotonic, name=t.name, bank_deg=bank,
-                             wind=found.problem.wind.velocity)
-        circles[t.index] = hold.centre
-        if say is not None:
-            say(f"{t.name}: flying; put on a {HOLD_RADIUS_M:.0f} m loiter at ({hold.centre[0]:.0f}, "
-                f"{hold.centre[1]:.0f}) in GUIDED to be planned from ({hold.why})")
-    return circles
-
-
-def _where(f: LiveFlight) -> tuple[tuple[float, float], tuple[float, float], float, float] | None:
-    if f.pose is None or len(f.track) < 2:
-        return None
-    return (f.pose.x, f.pose.y), f.velocity, f.clock_rate(), math.dist(f.track[-1], f.track[-2])
-
-
-def _default_timeout(plan: Plan) -> float:
-    duration = max((u.samples[-1].t for u in plan.uavs if u.samples), default=60.0)
-    return 3.0 * duration + 60.0
-
-
-def _with_source(poll: Callable[[], list] | None, source: Callable[[LiveFlight], Sequence[Contact]],
-                 flight: LiveFlight) -> Callable[[], list]:
-    def both() -> list:
-        return [*(poll() if poll else ()), *source(flight)]
-    return both
-
-
-def _both(a: Callable[[tuple[float, float]], Sequence[Contact]] | None,
-          b: Callable[[tuple[float, float]], Sequence[Contact]] | None,
-          ) -> Callable[[tuple[float, float]], Sequence[Contact]] | None:
-    """Contacts sighted by either sensor."""
-    if a is None or b is None:
-        return a or b
-    return lambda start: [*a(start), *b(start)]
-
-
 load = read_scenario  # the name gcs.demo and bench/replan_bench.py import
 
-__all__ = ["FlyOptions", "FlightResult", "GcsError", "MilpReplanner", "ScenarioSpec", "UploadOptions",
-           "UploadRun", "convert", "fly", "load", "plan_and_upload", "plan_problem", "plan_safety",
-           "select_targets"]
+__all__ = ["GcsError", "ScenarioSpec", "UploadOptions", "UploadRun", "convert", "load", "plan_and_upload",
+           "plan_problem", "plan_safety", "select_targets"]

@@ -1,7 +1,7 @@
 """`gcs plan-and-upload`, `gcs fly` and `gcs demo`: what the operator runs to fly a plan.
 
-Thin: parse, call gcs.pipeline / gcs.demo, print. Exit status 0 only when everything claimed was
-verified on the vehicle (and, for fly, the plan was flown to its end).
+Thin: parse, call gcs.pipeline / gcs.fly_pipeline / gcs.demo, print. Exit status 0 only when
+everything claimed was verified on the vehicle (and, for fly, the plan was flown to its end).
 
 Each vehicle gets what `gcs export` writes for its UAV: the mission, the geofence (known obstacles
 excluded, the scenario's bounds or a search plan's rectangle included) and every base as a rally
@@ -20,7 +20,8 @@ from gcs.commands.flight_status import FlightStatus
 from gcs.contacts import Policy
 from gcs.errors import GcsError
 from gcs.flight import EventLog, ReplanSettings, ReplanStatus
-from gcs.pipeline import FlyOptions, UploadOptions, UploadRun, fly, plan_and_upload
+from gcs.fly_pipeline import FlyOptions, fly
+from gcs.pipeline import UploadOptions, UploadRun, plan_and_upload
 from gcs.read_and_plan import with_scenario_area
 from gcs.transfer.base import TransferConfig
 from planning.launch import launch_lines

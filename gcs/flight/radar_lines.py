@@ -2,7 +2,7 @@
 
 Every line is decoded once; a bad one is logged and skipped. What has been heard before the flight
 is planned round like the contacts an onboard sensor sights from the start (`heard`, for
-gcs.pipeline.with_sighted); during the flight each poll hands the new contacts to the live flight.
+gcs.vehicle_starts.with_sighted); during the flight each poll hands the new contacts to the live flight.
 """
 
 from __future__ import annotations

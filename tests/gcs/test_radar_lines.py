@@ -8,7 +8,7 @@ import socket
 from gcs.flight import EventLog
 from gcs.flight.radar_lines import RadarLines
 from gcs.link import open_line_port
-from gcs.pipeline import with_sighted
+from gcs.vehicle_starts import with_sighted
 from planning.problem import Problem, Uav
 from planning.site import Home
 

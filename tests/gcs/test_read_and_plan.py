@@ -7,7 +7,8 @@ import pytest
 
 from gcs.errors import GcsError
 from gcs.flight import EventLog, FlightError
-from gcs.pipeline import FlyOptions, UploadOptions, fly, plan_and_upload
+from gcs.fly_pipeline import FlyOptions, fly
+from gcs.pipeline import UploadOptions, plan_and_upload
 from gcs.read_and_plan import plan_scenario, read_scenario
 
 SCENARIOS = Path(__file__).parents[2] / "scenarios"

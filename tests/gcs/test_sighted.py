@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from gcs.contacts import Contact, square
-from gcs.pipeline import with_sighted
+from gcs.vehicle_starts import with_sighted
 from planning.problem import Obstacle, Problem, Uav
 from planning.site import Home
 

@@ -209,7 +209,7 @@ def test_a_heading_just_west_of_north_is_lent_as_000_not_360():
     assert prepared.problem.uavs[0].heading == 0.0  # PX4 SIH pointing north reported 359.97
 
 
-def test_a_plan_may_start_a_quarter_lap_further_round_the_loiter():
+def test_a_plan_may_start_a_quarter_lap_furtherround_the_loiter():
     lat, lon = FRAME.point_to_geodetic(0.0, 0.0)
     # at the circle's west point, flying north: clockwise round (0, 100), seen from above
     state = VehicleState(armed=True, lat=lat, lon=lon, relative_alt=60.0, vn=20.0, ve=0.0, heading_deg=0.0,
@@ -224,7 +224,7 @@ def test_a_plan_may_start_a_quarter_lap_further_round_the_loiter():
 
 def test_round_the_loiter_keeps_the_first_start_whose_track_keeps_the_margin():
     from gcs.flight import FlightError
-    from gcs.pipeline import LOITER_PHASES_DEG, _round_the_loiter
+    from gcs.vehicle_starts import LOITER_PHASES_DEG, round_the_loiter
 
     tried: list[float] = []
 
@@ -239,12 +239,12 @@ def test_round_the_loiter_keeps_the_first_start_whose_track_keeps_the_margin():
         return f"plan from {state}", lacking
 
     said: list[str] = []
-    plan, state = _round_the_loiter("state at 0", plan_from, prepare_now, said.append)
+    plan, state = round_the_loiter("state at 0", plan_from, prepare_now, said.append)
     assert (plan, state) == ("plan from state at 180", "state at 180")
     assert tried == [90.0, 180.0]  # and no further once one keeps the margin
     assert "lack 6.0 m" in said[0] and "no plan (No plan to fly" in said[1]
     # none keeps it: the one that lacks least, for check_as_flown to refuse with its sentence
-    plan, _ = _round_the_loiter("s", lambda s: (f"plan {len(tried)}", 3.0 + len(tried)),
+    plan, _ = round_the_loiter("s", lambda s: (f"plan {len(tried)}", 3.0 + len(tried)),
                                 tried.append, None)
     assert plan == "plan 2" and len(LOITER_PHASES_DEG) == 4
 
@@ -252,4 +252,4 @@ def test_round_the_loiter_keeps_the_first_start_whose_track_keeps_the_margin():
         raise FlightError("No plan to fly: obstacle blocks the way.")
 
     with pytest.raises(FlightError, match="From none of 4 starts round its loiter.*blocks the way"):
-        _round_the_loiter("s", nowhere, lambda p: "s", None)
+        round_the_loiter("s", nowhere, lambda p: "s", None)

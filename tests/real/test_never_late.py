@@ -12,7 +12,8 @@ from shapely.geometry import LineString, Polygon
 from bench.real_flight import HOME, Wind, obstacle_field
 from gcs.demo import OnboardRadar, clearance
 from gcs.flight import EventLog
-from gcs.pipeline import FlyOptions, UploadOptions, fly, load
+from gcs.fly_pipeline import FlyOptions, fly
+from gcs.pipeline import UploadOptions, load
 from tests.real.autopilots import arduplane
 
 INSTANCE = 6  # shared with test_wind.py: modules run one after another

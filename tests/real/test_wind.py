@@ -15,7 +15,8 @@ from shapely.geometry import LineString, Polygon
 from bench.real_flight import HOME, Wind, obstacle_field
 from gcs.demo import clearance
 from gcs.flight import EventLog
-from gcs.pipeline import FlyOptions, UploadOptions, fly, load
+from gcs.fly_pipeline import FlyOptions, fly
+from gcs.pipeline import UploadOptions, load
 from missions.commands import MAV_CMD_DO_CHANGE_SPEED
 from tests.real.autopilots import arduplane
 from tests.real.in_flight import set_params, take_off_and_circle

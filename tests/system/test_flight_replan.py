@@ -11,12 +11,13 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mav
 from shapely.geometry import LineString, Polygon
 
-import gcs.pipeline as pipeline
+import gcs.fly_pipeline as fly_pipeline
 from gcs.contacts import Policy, square
 from gcs.demo import clearance, goal_time, run_demo, true_track
 from gcs.flight import EventLog, ReplanFailed
+from gcs.fly_pipeline import FlyOptions, fly
 from gcs.link import open_line_port
-from gcs.pipeline import FlyOptions, UploadOptions, fly, load, plan_problem
+from gcs.pipeline import UploadOptions, load, plan_problem
 from gcs.transfer.base import TransferConfig
 from gcs.transfer.compare import compare
 from sitl import Sitl, SitlConfig
@@ -164,14 +165,14 @@ def test_an_infeasible_replan_holds_clear_of_the_obstacle_and_says_so(tmp_path, 
     sims: list = []
     held = []
 
-    class Watching(pipeline.MilpReplanner):
+    class Watching(fly_pipeline.MilpReplanner):
         def __call__(self, start, avoid, time_limit=None, visited=frozenset()):
             held.append(sims[0].mission())
             return super().__call__(start, avoid, time_limit, visited)
 
-    monkeypatch.setattr(pipeline, "MilpReplanner", Watching)
+    monkeypatch.setattr(fly_pipeline, "MilpReplanner", Watching)
     said: list[str] = []
-    monkeypatch.setattr(pipeline, "LiveFlight", _saying(said))
+    monkeypatch.setattr(fly_pipeline, "LiveFlight", _saying(said))
     result, log, sitl_log = fly_world(tmp_path, path, speedup=6.0, sims=sims)
     replans = [e for e in log if e["type"] == "replan"]
     assert replans and all(e["status"] != "verified" for e in replans)
@@ -194,7 +195,7 @@ def test_an_infeasible_replan_holds_clear_of_the_obstacle_and_says_so(tmp_path, 
 
 
 def _saying(said: list[str]):
-    class Saying(pipeline.LiveFlight):
+    class Saying(fly_pipeline.LiveFlight):
         def __post_init__(self) -> None:
             super().__post_init__()
             self.say = said.append
@@ -205,14 +206,14 @@ def _saying(said: list[str]):
 def test_a_forced_solver_failure_takes_the_next_rung_and_clears_the_obstacle(tmp_path, monkeypatch):
     # The demo's first obstacle, straight on the path; the first MILP re-plan is made to fail.
     path = world(tmp_path, "[[obstacle]]\nat = [0.0, 200.0]\nhalf_size = 50.0\nknown = false")
-    real = pipeline.MilpReplanner.__call__
+    real = fly_pipeline.MilpReplanner.__call__
 
     def refuse_plain(self, start, avoid, time_limit=None, visited=frozenset()):
         if self.problem.vehicle.f_max == 16.8:  # the scenario's own f_max: the first rung only
             raise ReplanFailed("infeasible", "forced for the test")
         return real(self, start, avoid, time_limit, visited)
 
-    monkeypatch.setattr(pipeline.MilpReplanner, "__call__", refuse_plain)
+    monkeypatch.setattr(fly_pipeline.MilpReplanner, "__call__", refuse_plain)
     result, log, sitl_log = fly_world(tmp_path, path, speedup=3.0)
     replans = [e for e in log if e["type"] == "replan"]
     assert replans[0]["rung"] == "milp" and "forced for the test" in replans[0]["message"]

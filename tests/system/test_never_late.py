@@ -8,7 +8,8 @@ from pathlib import Path
 
 from gcs.demo import clearance, goal_time, true_track
 from gcs.flight import EventLog
-from gcs.pipeline import FlyOptions, UploadOptions, fly, load
+from gcs.fly_pipeline import FlyOptions, fly
+from gcs.pipeline import UploadOptions, load
 from sitl import Sitl, SitlConfig
 
 from .test_flight_replan import WORLD
