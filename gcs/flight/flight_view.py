@@ -50,7 +50,6 @@ class FlightView(Protocol):
     say: Callable[[str], None]
     clock: Callable[[], float]
     known_polygons: Sequence[Polygon]
-    uav_index: int
     in_place: bool
     # what it flies and has flown
     plan: Plan
@@ -66,7 +65,6 @@ class FlightView(Protocol):
     timings: ReplanTimings
     first_conflict: dict[str, float]
     holding: HoldState | None
-    stuck: str | None
 
     def take(self, msg: Any) -> None: ...
 
