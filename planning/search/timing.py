@@ -101,6 +101,11 @@ def line(a: tuple[float, float], b: tuple[float, float], limits: Limits, step: f
     return Track(xy, np.full(len(xy), limits.v_max))
 
 
+# A corner the polyline goes straight through (collinear waypoints along a lane): no arc, and no
+# reason to slow down, unlike a reversal.
+_STRAIGHT = object()
+
+
 def rounded_polyline(points: Sequence[tuple[float, float]], limits: Limits, step: float = 5.0,
                      max_radius: float | None = None) -> Track:
     """Legs joined by arcs of the largest radius (up to the v_max turn radius, or max_radius) that
@@ -119,7 +124,7 @@ def rounded_polyline(points: Sequence[tuple[float, float]], limits: Limits, step
         u_in, u_out = d_in / l_in, d_out / l_out
         turn = math.atan2(u_in[0] * u_out[1] - u_in[1] * u_out[0], float(u_in @ u_out))
         if abs(turn) < 1e-6:
-            corners.append(None)
+            corners.append(_STRAIGHT)
             continue
         room_in = l_in / 2.0 if i > 1 else l_in
         room_out = l_out / 2.0 if i < len(pts) - 2 else l_out
@@ -134,12 +139,12 @@ def rounded_polyline(points: Sequence[tuple[float, float]], limits: Limits, step
     cursor = pts[0]
     for i in range(1, len(pts)):
         c = corners[i - 1] if i < len(pts) - 1 else None
-        end = pts[i] if c is None else pts[i] - c[3] * c[0]
+        end = pts[i] if c is None or c is _STRAIGHT else pts[i] - c[3] * c[0]
         seg = densify([tuple(cursor), tuple(end)], step)
         xy_parts.append(seg)
         v_parts.append(np.full(len(seg), limits.v_max))
-        if c is None:
-            if i < len(pts) - 1:  # a sharp reversal: stop-and-turn point, speed floored to v_min
+        if c is None or c is _STRAIGHT:
+            if c is None and i < len(pts) - 1:  # a sharp reversal: stop-and-turn, speed floored to v_min
                 v_parts[-1][-1] = limits.v_min
             cursor = end
             continue
