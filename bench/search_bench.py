@@ -81,19 +81,19 @@ def _run(path: Path | tuple[Problem, SearchSpec], planner: str, time_limit: floa
         "cov": e["coverage"]["fraction"], "ovl": e["coverage"]["overlap_fraction"],
         "used": e["planner_used"], "status": plan.status, "notes": e.get("notes", []),
         "milp": e.get("milp"), "heuristic": e.get("heuristic"), "wall": time.perf_counter() - t0,
+        # What its visiting order flies by the tour's timing model, the one every plan is judged on.
+        "flown": (e.get("milp") or {}).get("flight_time_s", e["flight_time_s"]),
     }
 
 
 def _within(r: dict, best: float, share: float = 0.01) -> float | None:
-    """Seconds until the plan in hand (the tour, then the MILP's incumbents as its progress reported
-    them) first flew within `share` of `best`; None if it never did."""
+    """Seconds until the plan in hand (the tour, then the MILP's order once flown) first flew within
+    `share` of `best`; None if it never did. The MILP's incumbents on the way are in its own model's
+    seconds, not the flights', so they do not count."""
     h = r["heuristic"]
     if h["flight_time_s"] <= (1 + share) * best:
         return h["plan_time_s"]
     if r["used"] == "milp" and r["flight"] <= (1 + share) * best:
-        for t, incumbent, _ in (r["milp"] or {}).get("progress", []):
-            if incumbent is not None and incumbent <= (1 + share) * best:
-                return h["plan_time_s"] + t
         return r["plan"]
     return None
 
@@ -108,8 +108,8 @@ def _anytime_rows(sc: Path, cases: list[tuple[str, str]], args: argparse.Namespa
         a = _run(sc / name, "auto", args.time_limit) if not args.no_milp else h
         long = _run(sc / name, "milp", args.long_limit) if not args.no_milp else {"error": "skipped"}
         best, source = h["flight"], "tour"
-        if "error" not in long and long["flight"] < best and long["cov"] >= 0.995:
-            best, source = long["flight"], f"MILP {args.long_limit:g} s"
+        if "error" not in long and long["flown"] < best and long["milp"]["coverage"] >= 0.995:
+            best, source = long["flown"], f"MILP {args.long_limit:g} s"
         within = _within(a, best) if "error" not in a else None
         stopped = ((a.get("milp") or {}).get("stopped") or "-") if "error" not in a else a["error"]
         print(f"| {label} | {h['plan']:.2f} / {h['flight']:.1f} | {a.get('used')}, {a.get('plan', 0):.2f}, "

@@ -296,6 +296,26 @@ def run(case: Case) -> Result:
     return res
 
 
+def long_run(case: Case, limit: float) -> str:
+    """The seed's lawnmower MILP given `limit` seconds, its visiting order flown by the tour's
+    timing model (the one `auto` judges on): the best known plan, against which `auto` is measured."""
+    from dataclasses import replace
+
+    from planning.milp import solve
+    from planning.search.plan_search import plan_search
+
+    spec = parse_scenario(case.toml, f"seed{case.seed}.toml")
+    assert spec.search is not None
+    try:
+        plan = plan_search(spec.problem, replace(spec.search, planner="milp"), solver=solve, time_limit=limit)
+    except SearchPlanError as exc:
+        return f"MILP {limit:g} s: no plan ({exc})"
+    m = plan.extra["milp"]
+    return (f"MILP {limit:g} s: its order flies {m['flight_time_s']:.0f} s as the tour is "
+            f"({m['model_flight_s']:.0f} s by its own model), seeing {100 * m['coverage']:.2f} %; "
+            f"the tour {plan.extra['heuristic']['flight_time_s']:.0f} s")
+
+
 def case_fmax(case: Case) -> float:
     return 15.0 if "15N" in case.label else 1.5
 
@@ -311,6 +331,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="seeds 0-19, no MILP")
     ap.add_argument("--no-milp", action="store_true", help="never use the MILP")
     ap.add_argument("--verbose", action="store_true", help="print each scenario's TOML on failure")
+    ap.add_argument("--long-limit", type=float, default=0.0,
+                    help="also give each auto seed's MILP this many seconds, for the best known plan")
     ap.add_argument("--show", type=int, default=None, help="print the TOML of this seed and exit")
     args = ap.parse_args(argv)
     seeds = _seeds("0-19") if args.quick else _seeds(args.seeds)
@@ -335,6 +357,8 @@ def main(argv: list[str] | None = None) -> int:
         slow += f" {r.flight_s:8.0f}" if r.flight_s is not None else "        -"
         print(f"{s:4d} {r.label:52s} {r.outcome:10s} {r.plan_s:7.2f} {cov} {mx} {ovl} {sep} {frc} {slow} "
               f"{r.planner}")
+        if args.long_limit > 0 and r.planner in ("heuristic", "milp") and 'planner = "auto"' in case.toml:
+            print(f"     {long_run(case, args.long_limit)}")
         if r.outcome != "ok":
             print(f"     {r.detail[:400]}")
             if args.verbose:

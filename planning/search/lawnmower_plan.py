@@ -207,6 +207,15 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
             if spec.order == "free" and polish:  # 2-opt would join columns a skip order keeps apart
                 orders.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
                                for (s, b), sh in zip(uav_ends, shares, strict=True)])
+    paths, order, chosen = fly_best(problem, spec, orders, index, limits)
+    return paths, order, {**chosen, "candidates": 2 * len(orders)}
+
+
+def fly_best(problem: Problem, spec: SearchSpec, orders: Sequence[list[list[Point]]], index: dict[Point, int],
+             limits: Limits) -> tuple[list[UavPath], list[list[Point]], dict[str, Any]]:
+    """Each order (the stops each UAV visits) flown fly-over and fly-by by the one timing model all
+    lawnmower plans share; the fastest that is clear of known obstacles and sees at least
+    `spec.coverage_goal` of the area (else the one that sees most), and how it was chosen."""
     styles = {"fly-over": functools.partial(flyover_polyline, avoid=known_region(problem)),
               "fly-by": rounded_polyline}
     flown, labels, used = [], [], []
@@ -227,10 +236,33 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
     # A UAV given no share sits on its base: one sample, no line.
     track = unary_union([LineString([(s.x, s.y) for s in u.samples]) if len(u.samples) > 1
                          else ShapelyPoint(u.samples[0].x, u.samples[0].y) for u in flown[best]])
-    miss = max(track.distance(ShapelyPoint(p)) for p in wps)
+    miss = max(track.distance(ShapelyPoint(p)) for p in index)
     return flown[best], used[best], {"corners": labels[best], "waypoint_miss_max_m": miss,
-                         "waypoints_visited": sum(len(u.visits) for u in flown[best]),
-                         "candidates": len(flown), "flight_by_crew_s": by_crew, "seen_fraction": seen[best]}
+                                     "waypoints_visited": sum(len(u.visits) for u in flown[best]),
+                                     "flight_by_crew_s": by_crew, "seen_fraction": seen[best]}
+
+
+def milp_orders(plan: Plan, problem: Problem, wps: Sequence[Point]) -> list[list[Point]]:
+    """The stops each UAV of `problem` visits in the MILP's plan, in the order it visits them; a
+    waypoint two UAVs pass counts for the first to reach it."""
+    by_name = {u.name: u for u in plan.uavs}
+    first: dict[int, tuple[float, str]] = {}
+    for u in plan.uavs:
+        for v in u.visits:
+            t = u.samples[v.index].t
+            if v.waypoint not in first or t < first[v.waypoint][0]:
+                first[v.waypoint] = (t, u.name)
+    out = []
+    for u in problem.uavs:
+        path = by_name.get(u.name)
+        mine = [] if path is None else sorted(
+            (v for v in path.visits if first[v.waypoint][1] == u.name), key=lambda v: v.index)
+        stops: list[Point] = []
+        for v in mine:
+            if wps[v.waypoint] not in stops:
+                stops.append(wps[v.waypoint])
+        out.append(stops)
+    return out
 
 
 def sharing_note(paths: Sequence[UavPath], heuristic: dict[str, Any]) -> str | None:
@@ -373,6 +405,51 @@ def _solve_milp(problem: Problem, spec: SearchSpec, wps: list[Point], heur: Sequ
     return plan, horizon, rules
 
 
+def _milp_or_tour(problem: Problem, spec: SearchSpec, plan: Plan, wps: Sequence[Point],
+                  heur: Sequence[UavPath], how: dict[str, Any], limits: Limits, info: dict[str, Any],
+                  stops: Sequence[str]) -> tuple[list[UavPath], Plan | None] | None:
+    """The MILP's plan against the tour, both flown by one timing model: the MILP's own model (a
+    speed polygon around v_max, visits at 3-s samples within the camera's tolerance, arrival on the
+    move) flies any order some 1-8 % faster than the tour's flyer does (thesis cases 1 and 3: its
+    108 and 114 s orders are the tour's own, 116.8 and 115.0 s flown). So what the MILP offers is
+    its visiting order and sharing: they are flown as the tour is, and kept if that flies sooner.
+    Asked for by name (planner = "milp"), its own trajectory is the plan. None: keep the tour."""
+    model_flight = flight_time(plan.uavs)
+    index = {p: i for i, p in enumerate(wps)}
+    flown, _, flown_how = fly_best(problem, spec, [milp_orders(plan, problem, wps)], index, limits)
+    milp_flight = flight_time(flown)
+    info["milp"].update(model_flight_s=model_flight, flight_time_s=milp_flight, mip_gap=plan.mip_gap,
+                        coverage=flown_how["seen_fraction"], corners=flown_how["corners"])
+    heur_flight, heur_seen = flight_time(heur), how["seen_fraction"]
+    if spec.planner == "milp":
+        gap = closest_approach(plan.uavs)
+        if gap < problem.planner.separation:
+            info["notes"].append(f"MILP plan discarded: UAVs come within {gap:.0f} m "
+                                 f"(separation {problem.planner.separation:g} m)")
+            return None
+        info["notes"].append(f"the MILP's trajectory flies {model_flight:.0f} s by its own model; its "
+                             f"visiting order flown as the tour is flies {milp_flight:.0f} s, the tour "
+                             f"{heur_flight:.0f} s")
+        return list(plan.uavs), plan
+    if flown_how["seen_fraction"] < min(spec.coverage_goal, heur_seen):
+        info["notes"].append(f"MILP plan ({milp_flight:.0f} s) discarded: flown as the tour is, its camera "
+                             f"sees {100 * flown_how['seen_fraction']:.2f} % of the area, the tour "
+                             f"{100 * heur_seen:.2f} %")
+        return None
+    if milp_flight < heur_flight - SAMPLE_DT / 2:  # the flights' resolution: one sample
+        # The planning time is spent either way: the faster flight is the better plan now.
+        info["notes"].append(f"the MILP's visiting order, flown as the tour is, flies {milp_flight:.0f} s "
+                             f"against the tour's {heur_flight:.0f} s ({model_flight:.0f} s by the MILP's "
+                             "own model)")
+        return flown, None
+    why = f" (it stopped: {stops[0]})" if stops else ""
+    info["notes"].append(
+        f"heuristic tour kept: the MILP's best visiting order, flown as the tour is, flies "
+        f"{milp_flight:.0f} s, not less than the tour's {heur_flight:.0f} s ({model_flight:.0f} s by the "
+        f"MILP's own model){why}")
+    return None
+
+
 def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: Solver | None,
                clock: Callable[[], float], progress: Callable[..., Any] | None,
                time_limit: float | None) -> tuple[list[UavPath], dict[str, Any], Plan | None]:
@@ -444,28 +521,12 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
     if stops:
         info["milp"]["stopped"] = stops[0]
     if plan.status.usable and plan.uavs:
-        milp_flight = flight_time(plan.uavs)
-        info["milp"].update(flight_time_s=milp_flight, mip_gap=plan.mip_gap)
-        gap = closest_approach(plan.uavs)
-        seen, heur_seen = _seen_fraction(plan.uavs, spec), how["seen_fraction"]
-        info["milp"]["coverage"] = seen
-        if gap < problem.planner.separation:
-            info["notes"].append(f"MILP plan discarded: UAVs come within {gap:.0f} m "
-                                 f"(separation {problem.planner.separation:g} m)")
-        elif seen < min(spec.coverage_goal, heur_seen) and spec.planner != "milp":
-            info["notes"].append(f"MILP plan ({milp_flight:.0f} s) discarded: its camera sees "
-                                 f"{100 * seen:.2f} % of the area, the tour {100 * heur_seen:.2f} %")
-        elif spec.planner == "milp" or milp_flight < heur_flight:
-            # The planning time is spent either way: the faster flight is the better plan now.
-            used = {**info, "planner_used": "milp", "plan_time_s": heur_time + milp_time}
+        chosen = _milp_or_tour(problem, spec, plan, wps, heur, how, limits, info, stops)
+        if chosen is not None:
+            paths, milp_plan = chosen
             if stops:
                 info["notes"].append(f"MILP stopped after {milp_time:.1f} s: {stops[0]}")
-            return list(plan.uavs), used, plan
-        else:
-            why = f" (it stopped: {stops[0]})" if stops else ""
-            info["notes"].append(
-                f"heuristic tour kept: the MILP's best in {milp_time:.1f} s flies {milp_flight:.0f} s, "
-                f"not less than the tour's {heur_flight:.0f} s{why}")
+            return paths, {**info, "planner_used": "milp", "plan_time_s": heur_time + milp_time}, milp_plan
     else:
         if spec.planner == "milp":
             why = plan.extra.get("infeasible_reason") or plan.status

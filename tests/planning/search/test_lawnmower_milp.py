@@ -97,6 +97,11 @@ def test_auto_is_never_worse_than_the_tour_and_says_why_it_stopped():
         if case == 2:  # fixed order: the MILP proves it cannot beat the tour's 128 s, and ends there
             assert e["planner_used"] == "heuristic"
             assert "no plan of its model flies under 128 s" in e["milp"]["stopped"]
-        else:  # passing waypoints as far off as the camera allows, the MILP beats the tour (108 s, 126 s)
-            assert e["planner_used"] == "milp" and e["flight_time_s"] < 0.95 * e["heuristic"]["flight_time_s"]
-            assert e["milp"]["coverage"] >= spec.coverage_goal
+        else:
+            # The MILP's model flies case 3 in 108 s, but its visiting order is the tour's own: flown
+            # by the one model both share, it is no faster, and the choice is made on that model.
+            m = e["milp"]
+            assert m["model_flight_s"] < m["flight_time_s"]
+            faster = m["flight_time_s"] < e["heuristic"]["flight_time_s"] - 0.5
+            assert e["planner_used"] == ("milp" if faster else "heuristic")
+            assert any("flown as the tour is" in n for n in e["notes"])

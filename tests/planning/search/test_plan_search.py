@@ -3,7 +3,9 @@ import math
 import pytest
 
 from planning.plan import Plan
+from planning.search import tour
 from planning.search.plan_search import SearchPlanError, closest_approach, plan_search
+from planning.search.routing import path_with_visits
 from planning.search.spec import parse_search
 from tests.planning.search.conftest import make_problem
 
@@ -86,8 +88,18 @@ class _Clock:
         return self.now
 
 
-def _fake_solver(clock: _Clock, solve_s: float, slow: float, status: str = "optimal"):
-    """Stands in for planning.milp.solve: flies the heuristic's own route `slow` times slower."""
+REAL_TWO_OPT = tour.two_opt
+
+
+def _in_list_order(base, stops, back, **_):
+    return list(stops)
+
+
+def _fake_solver(clock: _Clock, solve_s: float, slow: float = 1.0, status: str = "optimal",
+                 polished: bool = True):
+    """Stands in for planning.milp.solve: the heuristic's plan of the sub-problem, its samples' times
+    scaled by `slow` (the MILP's own model); `polished=False`: its visiting order is the lanes' list
+    order, without the tour's 2-opt."""
     from dataclasses import replace as rep
 
     calls = []
@@ -95,34 +107,56 @@ def _fake_solver(clock: _Clock, solve_s: float, slow: float, status: str = "opti
     def solve(problem, *, time_limit, progress, **_):
         calls.append((problem, time_limit))
         clock.now += min(solve_s, time_limit)
-        inner = plan_search(problem, parse_search({**THESIS, "planner": "heuristic"}))
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(tour, "two_opt", REAL_TWO_OPT if polished else _in_list_order)
+            inner = plan_search(problem, parse_search({**THESIS, "planner": "heuristic"}))
         if status != "optimal" or solve_s > time_limit:
             return rep(inner, status="no_solution" if status == "optimal" else status, uavs=(),
                        extra={"infeasible_reason": "waypoint visits: the horizon is too short"})
-        uavs = tuple(rep(u, samples=tuple(rep(s, t=s.t * slow) for s in u.samples)) for u in inner.uavs)
+        # A MILP visits every waypoint; a fly-by tour passes some further off than its visits count.
+        wps = [w.at for w in problem.waypoints]
+        uavs = tuple(path_with_visits(u.name, [rep(s, t=s.t * slow) for s in u.samples], wps,
+                                      range(len(wps)), math.inf) for u in inner.uavs)
         return rep(inner, status="optimal", uavs=uavs, extra={})
 
     solve.calls = calls
     return solve
 
 
-def test_auto_keeps_the_faster_flight_and_caps_the_wait(one_uav):
+def test_auto_keeps_the_faster_flight_and_caps_the_wait(one_uav, monkeypatch):
+    # The tour without its 2-opt flies the lanes in list order; the "MILP" finds the polished order.
+    monkeypatch.setattr(tour, "two_opt", _in_list_order)
     clock = _Clock()
-    fast = _fake_solver(clock, solve_s=2.0, slow=0.9)  # 10 % shorter flight for 2 s of planning
+    fast = _fake_solver(clock, solve_s=2.0)
     plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=fast, clock=clock)
-    assert plan.extra["planner_used"] == "milp"
+    e = plan.extra
+    assert e["planner_used"] == "milp"
+    assert e["flight_time_s"] == pytest.approx(e["milp"]["flight_time_s"])
+    assert e["flight_time_s"] < e["heuristic"]["flight_time_s"] - 5.0
     sub, limit = fast.calls[0]
     assert sub.planner.cost == "time" and sub.planner.horizon > 0 and len(sub.waypoints) == 8
     assert all(u.base == (0.0, 0.0) for u in sub.uavs)
     # The MILP was allowed no more time than the flight it could possibly save.
-    assert limit <= plan.extra["heuristic"]["flight_time_s"]
+    assert limit <= e["heuristic"]["flight_time_s"]
+
+
+def test_auto_judges_the_milp_by_the_tours_timing_model(one_uav):
+    # Its own model flies the tour's very order 10 % faster: flown as the tour is, it is no faster.
+    clock = _Clock()
+    same = _fake_solver(clock, solve_s=2.0, slow=0.9)
+    plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=same, clock=clock)
+    e = plan.extra
+    assert e["planner_used"] == "heuristic"
+    assert e["milp"]["model_flight_s"] == pytest.approx(0.9 * e["heuristic"]["flight_time_s"], abs=1.0)
+    assert e["milp"]["flight_time_s"] == pytest.approx(e["heuristic"]["flight_time_s"], abs=0.5)
+    assert any("heuristic tour kept" in n and "flown as the tour is" in n for n in e["notes"])
 
     clock = _Clock()
-    worse = _fake_solver(clock, solve_s=2.0, slow=1.1)  # its model flies the tour 10 % slower
+    worse = _fake_solver(clock, solve_s=2.0, slow=0.8, polished=False)  # a worse order, a kind model
     plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=worse, clock=clock)
     assert plan.extra["planner_used"] == "heuristic"
     assert plan.extra["flight_time_s"] == pytest.approx(plan.extra["heuristic"]["flight_time_s"])
-    assert any("heuristic tour kept" in n for n in plan.extra["notes"])
+    assert plan.extra["milp"]["flight_time_s"] > plan.extra["heuristic"]["flight_time_s"] + 5.0
 
 
 def test_auto_hands_the_milp_the_tour_and_a_stop_rule(one_uav):
