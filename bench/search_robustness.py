@@ -303,12 +303,13 @@ def long_run(case: Case, limit: float) -> str:
 
     from planning.milp import solve
     from planning.search.plan_search import plan_search
+    from planning.site import ProblemError
 
     spec = parse_scenario(case.toml, f"seed{case.seed}.toml")
     assert spec.search is not None
     try:
         plan = plan_search(spec.problem, replace(spec.search, planner="milp"), solver=solve, time_limit=limit)
-    except SearchPlanError as exc:
+    except (SearchPlanError, ProblemError) as exc:
         return f"MILP {limit:g} s: no plan ({exc})"
     m = plan.extra["milp"]
     return (f"MILP {limit:g} s: its order flies {m['flight_time_s']:.0f} s as the tour is "

@@ -117,6 +117,24 @@ def lanes(
     return out
 
 
+def rows(lanes_: Sequence[Sequence[tuple[float, float]]], step: float) -> list[list[tuple[float, float]]]:
+    """The same waypoints swept across the columns instead of along them: grouped into rows where
+    their along-column coordinate leaves a gap of more than half a step, each row flown across, in
+    alternate directions. Over an area wider than it is long, and for UAVs whose bases lie along a
+    column's end, rows are the shorter way round (thesis case-3 area with two UAVs on its side:
+    their 60-s MILP found the row sweep). Columns of a polygon have their own row offsets, so a row
+    may hold two waypoints of one column: they are taken in the row's direction of sweep, and the
+    caller's coverage check has the last word."""
+    points = sorted((p for lane in lanes_ for p in lane), key=lambda p: (p[1], p[0]))
+    out: list[list[tuple[float, float]]] = []
+    for p in points:
+        if out and p[1] - out[-1][-1][1] <= step / 2:
+            out[-1].append(p)
+        else:
+            out.append([p])
+    return [sorted(row, key=lambda p: (p[0], p[1]), reverse=k % 2 == 1) for k, row in enumerate(out)]
+
+
 def waypoints(area: Polygon, r_cam: float, gamma: float) -> list[tuple[float, float]]:
     """The thesis's wp_set: all waypoints in zig-zag visiting order."""
     return [p for lane in lanes(area, r_cam, gamma) for p in lane]

@@ -24,7 +24,7 @@ from planning.geometry import out_and_back
 from planning.milp.track_reference import FlownTrack
 from planning.plan import Plan, Sample, UavPath
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
-from planning.search import lawnmower, patch, tour
+from planning.search import lawnmower, patch, tour, tour_search
 from planning.search.anytime import WorthWaiting
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
@@ -136,7 +136,7 @@ def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, 
                 trk = climb + trk
         samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem),
                         straight_until_m=straight)
-        mine = [p for p in share if p not in claimed]
+        mine = list(dict.fromkeys(p for p in share if p not in claimed))  # a joint waypoint once
         claimed.update(mine)
         # Samples are SAMPLE_DT apart, so a passed waypoint is up to half a step from the nearest.
         reach = problem.planner.waypoint_tolerance + limits.v_max * SAMPLE_DT / 2
@@ -185,8 +185,6 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
     uav_ends = ends(problem)
     wps = [p for lane in lanes for p in lane]
     index = {p: i for i, p in enumerate(wps)}
-    lane_starts = set(itertools.accumulate([0] + [len(run) for run in lanes]))
-    orders = []
     # The split balances straight-line lengths, not flight times: on a small area a third UAV's
     # share can cost more in transit and a staggered take-off than it saves (thesis case-3 area,
     # three bases: 73 s against two UAVs' 66 s). So fewer UAVs are candidates too, the rest idle.
@@ -194,6 +192,23 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
     # crew only pays where transit and take-off weigh as much as the lanes: a few waypoints per UAV.
     everyone = tuple(range(len(uav_ends)))
     crews = _crews(len(uav_ends)) if len(wps) <= CREW_WAYPOINTS * len(uav_ends) else [everyone]
+    free = spec.order == "free" and polish  # 2-opt would join columns a skip order keeps apart
+    orders = _split_orders(lanes, uav_ends, crews, free)
+    if free:
+        orders += _searched_orders(orders, lanes, uav_ends, crews,
+                                   lawnmower.spacing(spec.camera_range, spec.gamma))
+    paths, order, chosen = fly_best(problem, spec, orders, index, limits)
+    return paths, order, {**chosen, "candidates": 2 * len(orders)}
+
+
+def _split_orders(lanes: list[list[Point]], uav_ends: Sequence[tuple[Point, Point]],
+                  crews: Sequence[tuple[int, ...]], polish: bool) -> list[list[list[Point]]]:
+    """Per crew, the lanes' list cut into one run per UAV between lanes, or anywhere (a UAV starting
+    mid-lane first flies to the previous UAV's last waypoint so the lane stays whole), and with
+    `polish` each of those shortened by 2-opt."""
+    wps = [p for lane in lanes for p in lane]
+    lane_starts = set(itertools.accumulate([0] + [len(run) for run in lanes]))
+    orders = []
     for crew in crews:
         for cuts in (sorted(lane_starts), None):
             ranges = tour.split(wps, [uav_ends[p] for p in crew], cuts, lanes_from=lane_starts)
@@ -204,11 +219,43 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
                     share.insert(0, wps[a - 1])  # finish the lane the previous UAV left
                 shares[p] = share
             orders.append(shares)
-            if spec.order == "free" and polish:  # 2-opt would join columns a skip order keeps apart
+            if polish:
                 orders.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
                                for (s, b), sh in zip(uav_ends, shares, strict=True)])
-    paths, order, chosen = fly_best(problem, spec, orders, index, limits)
-    return paths, order, {**chosen, "candidates": 2 * len(orders)}
+    return orders
+
+
+# Starting orders the local search improves, and searched orders flown beside the split's: each
+# search costs up to tour_search.MOVE_BUDGET moves and each flight 0.6 s on 500 waypoints.
+SEARCH_STARTS = 3
+SEARCHED_FLIGHTS = 3
+
+
+def _makespan(order: Sequence[Sequence[Point]],
+              uav_ends: Sequence[tuple[Point, Point]]) -> tuple[float, float]:
+    lengths = [tour_search.route_length(a, sh, b) for (a, b), sh in zip(uav_ends, order, strict=True)]
+    return max(lengths), sum(lengths)
+
+
+def _searched_orders(orders: list[list[list[Point]]], lanes: list[list[Point]],
+                     uav_ends: Sequence[tuple[Point, Point]], crews: Sequence[tuple[int, ...]],
+                     step: float) -> list[list[list[Point]]]:
+    """Orders the split does not reach: the waypoints swept in rows instead of columns
+    (lawnmower.rows), and the straight-line-best few of all after moving stops between and within
+    UAVs (tour_search). The best few of these by straight-line makespan, none already in `orders`."""
+    rows = _split_orders(lawnmower.rows(lanes, step), uav_ends, crews, True)
+    starts = _distinct(sorted(orders + rows, key=lambda o: _makespan(o, uav_ends)))[:SEARCH_STARTS]
+    searched = [tour_search.improve(o, uav_ends) for o in starts]
+    fresh = [o for o in _distinct(rows + searched) if o not in orders]
+    return sorted(fresh, key=lambda o: _makespan(o, uav_ends))[:SEARCHED_FLIGHTS]
+
+
+def _distinct(orders: Sequence[list[list[Point]]]) -> list[list[list[Point]]]:
+    out: list[list[list[Point]]] = []
+    for o in orders:
+        if o not in out:
+            out.append(o)
+    return out
 
 
 def fly_best(problem: Problem, spec: SearchSpec, orders: Sequence[list[list[Point]]], index: dict[Point, int],
@@ -336,7 +383,7 @@ def _orders(wps: Sequence[Point], shares: Sequence[Sequence[Point]]) -> list[lis
     seen: set[int] = set()
     out = []
     for share in shares:
-        mine = [index[p] for p in share if index[p] not in seen]
+        mine = list(dict.fromkeys(index[p] for p in share if index[p] not in seen))
         seen.update(mine)
         out.append(mine)
     return out

@@ -3,7 +3,7 @@ import math
 import pytest
 
 from planning.plan import Plan
-from planning.search import tour
+from planning.search import lawnmower, tour, tour_search
 from planning.search.plan_search import SearchPlanError, closest_approach, plan_search
 from planning.search.routing import path_with_visits
 from planning.search.spec import parse_search
@@ -88,11 +88,20 @@ class _Clock:
         return self.now
 
 
-REAL_TWO_OPT = tour.two_opt
+REAL = [(tour, "two_opt", tour.two_opt), (tour_search, "improve", tour_search.improve),
+        (lawnmower, "rows", lawnmower.rows)]
 
 
-def _in_list_order(base, stops, back, **_):
-    return list(stops)
+def _in_list_order(mp: pytest.MonkeyPatch) -> None:
+    """The tour without its 2-opt, local search and row sweeps: the lanes in list order."""
+    mp.setattr(tour, "two_opt", lambda base, stops, back, **_: list(stops))
+    mp.setattr(tour_search, "improve", lambda shares, ends, **_: [list(s) for s in shares])
+    mp.setattr(lawnmower, "rows", lambda lanes, step: [list(lane) for lane in lanes])
+
+
+def _as_found(mp: pytest.MonkeyPatch) -> None:
+    for module, name, fn in REAL:
+        mp.setattr(module, name, fn)
 
 
 def _fake_solver(clock: _Clock, solve_s: float, slow: float = 1.0, status: str = "optimal",
@@ -108,7 +117,7 @@ def _fake_solver(clock: _Clock, solve_s: float, slow: float = 1.0, status: str =
         calls.append((problem, time_limit))
         clock.now += min(solve_s, time_limit)
         with pytest.MonkeyPatch.context() as mp:
-            mp.setattr(tour, "two_opt", REAL_TWO_OPT if polished else _in_list_order)
+            (_as_found if polished else _in_list_order)(mp)
             inner = plan_search(problem, parse_search({**THESIS, "planner": "heuristic"}))
         if status != "optimal" or solve_s > time_limit:
             return rep(inner, status="no_solution" if status == "optimal" else status, uavs=(),
@@ -125,7 +134,7 @@ def _fake_solver(clock: _Clock, solve_s: float, slow: float = 1.0, status: str =
 
 def test_auto_keeps_the_faster_flight_and_caps_the_wait(one_uav, monkeypatch):
     # The tour without its 2-opt flies the lanes in list order; the "MILP" finds the polished order.
-    monkeypatch.setattr(tour, "two_opt", _in_list_order)
+    _in_list_order(monkeypatch)
     clock = _Clock()
     fast = _fake_solver(clock, solve_s=2.0)
     plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=fast, clock=clock)
