@@ -141,6 +141,7 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
         hi = min(hi, math.ceil(useful_below_s / dt - 1e-9) - 1)
     nodes, first = 0, (budget.elapsed() if start is not None else None)
     stopped: str | None = None
+    out_of_time = False  # a probe left unanswered by its share of the time, not by the node cap
     stay = stay_steps(pr) if any(u.base is not None for u in pr.uavs) else 0
     probes = budget.sub(budget.left() - min(POLISH_CAP_S, POLISH_SHARE * budget.left()))  # rest: polish
     # Largest horizon whose warm start found nothing: a reference that does not fit in n steps fits
@@ -170,6 +171,7 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
             break
         else:
             lo = mid + 1  # no answer in its time: look for a better plan above it, bound unchanged
+            out_of_time = out_of_time or probe_cap is None or r.nodes < probe_cap.nodes
         if ub is not None:
             now = SolveProgress(budget.elapsed(), ub * dt, proven * dt, (ub - proven) / ub, "incumbent")
             if progress:
@@ -181,9 +183,10 @@ def earliest_arrival(m0: Model, start: np.ndarray | None, budget: Budget, mip_ga
             stopped = why
             break
     top = ub if ub is not None else hi + 1
-    if stopped is None and proven < top and lo > hi and probe_cap is not None:
-        stopped = (f"its probes between {proven * dt:.0f} and {top * dt:.0f} s ran out of their "
-                   f"{probe_cap.describe()} without an answer")
+    if stopped is None and proven < top and (lo > hi or probes.expired()) and probe_cap is not None:
+        spent = "the time limit" if out_of_time or lo <= hi else f"their {probe_cap.describe()}"
+        stopped = (f"its probes between {proven * dt:.0f} and {top * dt:.0f} s ran out of {spent} "
+                   "without an answer")
     if best_x is None and useful_below_s is not None and stopped is None and proven > hi:
         stopped = f"it proved that no plan of its model flies under {useful_below_s:.0f} s"
     if best_x is None:

@@ -48,6 +48,14 @@ from planning.search.timing import Limits, Track, flyover_polyline, rounded_poly
 Solver = Callable[..., Plan]
 
 
+# What planner = "auto" spends in all, the tour's time included. Judged by the one timing model both
+# fly, the MILP's orders beat the searched tour on none of the thesis cases, the polygon field or the
+# robustness bench's auto seeds given 30-60 s (seed 48's flew 3 % sooner but saw too little): it is a
+# check that the tour is as good as it looks, and the operator should not wait longer for it than
+# for a plan (under 5 s with the checks that follow). Asked for by name, planner = "milp" runs to
+# the time limit.
+AUTO_WAIT_S = 4.5
+
 # Visit binaries (waypoints x time steps x UAVs) beyond which `auto` does not try the MILP: robustness
 # seed 72 (421 waypoints, 1255 steps) spent 43 s building and solving under a 5 s limit for no plan,
 # while the thesis cases (12-15 waypoints, 40-60 steps) have a few hundred to a few thousand.
@@ -550,6 +558,11 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
         if limit < 1.0:
             info["notes"].append(f"MILP skipped: it could save at most {max(budget, 0):.1f} s of flight")
             return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
+        if AUTO_WAIT_S - heur_time < 1.0:
+            info["notes"].append(f"MILP skipped: the tour took {heur_time:.1f} s of the {AUTO_WAIT_S:g} s "
+                                 "planner = 'auto' waits in all")
+            return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
+        limit = min(limit, AUTO_WAIT_S - heur_time)
         steps = problem.planner.horizon_factor * heur_flight / problem.planner.dt
         visits = len(wps) * steps * len(problem.uavs)
         if visits > MILP_VISIT_LIMIT:

@@ -3,6 +3,7 @@
 import math
 
 from planning.milp import solve
+from planning.search.lawnmower_plan import AUTO_WAIT_S
 from planning.search.plan_search import closest_approach, plan_search
 from planning.search.spec import parse_search
 from tests.planning.search.conftest import make_problem
@@ -91,13 +92,13 @@ def test_auto_is_never_worse_than_the_tour_and_says_why_it_stopped():
         plan = plan_search(problem, replace(spec, planner="auto"), solver=solve, time_limit=60.0)
         e = plan.extra
         assert e["flight_time_s"] <= e["heuristic"]["flight_time_s"] + 1e-9
-        assert e["plan_time_s"] < 60.0
+        assert e["plan_time_s"] < AUTO_WAIT_S + 0.5  # the tour, the MILP and the checks after it
         if e["milp"].get("stopped"):
             assert any(e["milp"]["stopped"] in n for n in e["notes"])
         if case == 2:  # fixed order: the MILP proves it cannot beat the tour's 128 s, and ends there
             assert e["planner_used"] == "heuristic"
             assert "no plan of its model flies under 128 s" in e["milp"]["stopped"]
-        else:
+        elif "model_flight_s" in e["milp"]:
             # The MILP's model flies case 3 in 108 s, but its visiting order is the tour's own: flown
             # by the one model both share, it is no faster, and the choice is made on that model.
             m = e["milp"]
@@ -105,3 +106,5 @@ def test_auto_is_never_worse_than_the_tour_and_says_why_it_stopped():
             faster = m["flight_time_s"] < e["heuristic"]["flight_time_s"] - 0.5
             assert e["planner_used"] == ("milp" if faster else "heuristic")
             assert any("flown as the tour is" in n for n in e["notes"])
+        else:  # auto's wait ran out before the MILP's first plan, and it says so
+            assert e["planner_used"] == "heuristic" and "time limit" in e["milp"]["stopped"]
