@@ -20,7 +20,6 @@ from shapely.geometry import LineString
 from shapely.geometry import Point as ShapelyPoint
 from shapely.ops import unary_union
 
-from planning.geometry import out_and_back
 from planning.milp.track_reference import FlownTrack
 from planning.plan import Plan, Sample, UavPath
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
@@ -28,6 +27,7 @@ from planning.search import lawnmower, patch, tour, tour_search
 from planning.search.anytime import WorthWaiting
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
+from planning.search.floor import makespan_floor
 from planning.search.routing import (
     SAMPLE_DT,
     Point,
@@ -322,7 +322,7 @@ def milp_orders(plan: Plan, problem: Problem, wps: Sequence[Point]) -> list[list
 
 def sharing_note(paths: Sequence[UavPath], heuristic: dict[str, Any]) -> str | None:
     """How much sooner several UAVs finish than one alone would (by the tour), and what the area
-    allows: no plan ends before the farthest waypoint's out-and-back from its nearest base."""
+    allows: no plan ends before the floor of `floor.makespan_floor`."""
     one = heuristic.get("flight_by_crew_s", {}).get("1")
     if len(paths) < 2 or not one:
         return None
@@ -330,8 +330,9 @@ def sharing_note(paths: Sequence[UavPath], heuristic: dict[str, Any]) -> str | N
     idle = [p.name for p in paths if not p.visits]
     note = (f"{len(paths)} UAVs finish {100 * (1 - flight / one):.0f} % sooner than the best one alone "
             f"would by the tour ({flight:.0f} s against {one:.0f} s); no plan can finish in under "
-            f"{floor:.0f} s, the farthest waypoint's out-and-back from its nearest base at top speed, so "
-            f"this area and these bases allow at most {100 * (1 - floor / one):.0f} %")
+            f"{floor:.0f} s (in straight lines at top speed, the farthest waypoint's out-and-back, or the "
+            f"route of the two waypoints one UAV must share among any {len(paths) + 1}), so this area and "
+            f"these bases allow at most {100 * (1 - floor / one):.0f} %")
     if idle:
         verb = "stays on its base" if len(idle) == 1 else "stay on their bases"
         note += f"; {', '.join(idle)} {verb}: a share of the work would have finished later"
@@ -339,9 +340,8 @@ def sharing_note(paths: Sequence[UavPath], heuristic: dict[str, Any]) -> str | N
 
 
 def _lower_bound(problem: Problem, wps: Sequence[Point], limits: Limits) -> float:
-    """No plan can be faster than the farthest waypoint's out-and-back at v_max (a loose floor)."""
-    uav_ends = ends(problem)
-    return max(out_and_back(uav_ends, p) for p in wps) / limits.v_max
+    """No plan can finish sooner (floor.py: out-and-backs, and pairs one UAV must share)."""
+    return makespan_floor(ends(problem), wps, limits.v_max)
 
 
 def _milp_problem(problem: Problem, spec: SearchSpec, uavs: Sequence[Uav], wps: Sequence[Point],

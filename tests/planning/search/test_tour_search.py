@@ -1,14 +1,18 @@
 """The tour's local search, its row sweeps, and the timing of waypoints flown straight through."""
 
 import math
+import random
 from pathlib import Path
 
 from shapely.geometry import box
 
 from planning.scenario_spec import parse_scenario
 from planning.search import lawnmower, tour_search
+from planning.search.floor import makespan_floor
 from planning.search.plan_search import plan_search
+from planning.search.spec import parse_search
 from planning.search.timing import Limits, rounded_polyline, timed
+from tests.planning.search.conftest import make_problem
 
 AGILE = Limits(v_max=20.0, v_min=5.0, accel=15.0 / 2.8)
 
@@ -28,8 +32,6 @@ def test_a_stop_moves_to_the_uav_it_is_nearest():
 
 
 def test_improve_keeps_every_stop_once_and_never_lengthens_the_longest_route():
-    import random
-
     rng = random.Random(3)
     for _ in range(20):
         ends = [((rng.uniform(0, 500), 0.0),) * 2 for _ in range(rng.randint(1, 3))]
@@ -72,3 +74,20 @@ def test_the_polygon_field_tour_finds_the_row_sweep():
     assert plan.extra["planner_used"] == "heuristic" and plan.safe
     assert plan.extra["flight_time_s"] < 125.0
     assert plan.extra["coverage"]["fraction"] >= sc.search.coverage_goal
+
+
+def test_the_floor_holds_under_every_tour_and_proves_what_the_bases_allow():
+    spec = parse_search({"area": [0.0, 50.0, 850.0, 550.0], "camera_range": 178.0, "planner": "heuristic"})
+    rng = random.Random(5)
+    for _ in range(6):
+        bases = [(rng.uniform(-100, 900), rng.uniform(-100, 0)) for _ in range(rng.randint(1, 3))]
+        plan = plan_search(make_problem(*bases), spec)
+        wps = [tuple(p) for p in plan.extra["search_waypoints"]]
+        ends = [(b, b) for b in bases]
+        assert makespan_floor(ends, wps, 20.0) <= plan.extra["flight_time_s"]
+    # Two bases along the area's west edge: two of the top row's three waypoints share a UAV, so no
+    # plan ends before 61 s, more than the 58 s that 45 % sooner than one UAV's 106 s would need.
+    grid = [p for lane in lawnmower.lanes(box(0.0, 50.0, 850.0, 550.0), 178.0, 0.8) for p in lane]
+    two = [((212.5, 0.0),) * 2, ((637.5, 0.0),) * 2]
+    assert makespan_floor(two, grid, 20.0) > 0.55 * 105.7
+    assert makespan_floor(two[:1], grid, 20.0) > makespan_floor(two, grid, 20.0)
