@@ -122,13 +122,14 @@ def rows(lanes_: Sequence[Sequence[tuple[float, float]]], step: float) -> list[l
     their along-column coordinate leaves a gap of more than half a step, each row flown across, in
     alternate directions. Over an area wider than it is long, and for UAVs whose bases lie along a
     column's end, rows are the shorter way round (thesis case-3 area with two UAVs on its side:
-    their 60-s MILP found the row sweep). Columns of a polygon have their own row offsets, so a row
-    may hold two waypoints of one column: they are taken in the row's direction of sweep, and the
-    caller's coverage check has the last word."""
+    their 60-s MILP found the row sweep). Columns of a polygon have their own row offsets: a row takes
+    at most one waypoint of each column, the next one of that column starting a row of its own, and
+    the caller's coverage check has the last word."""
     points = sorted((p for lane in lanes_ for p in lane), key=lambda p: (p[1], p[0]))
     out: list[list[tuple[float, float]]] = []
     for p in points:
-        if out and p[1] - out[-1][-1][1] <= step / 2:
+        same_column = out and any(abs(q[0] - p[0]) < 1e-6 for q in out[-1])
+        if out and p[1] - out[-1][-1][1] <= step / 2 and not same_column:
             out[-1].append(p)
         else:
             out.append([p])

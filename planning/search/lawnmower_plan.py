@@ -250,7 +250,9 @@ def _searched_orders(orders: list[list[list[Point]]], lanes: list[list[Point]],
                      step: float) -> list[list[list[Point]]]:
     """Orders the split does not reach: the waypoints swept in rows instead of columns
     (lawnmower.rows), and the straight-line-best few of all after moving stops between and within
-    UAVs (tour_search). The best few of these by straight-line makespan, none already in `orders`."""
+    UAVs (tour_search). The best few of these by straight-line makespan, none already in `orders`.
+    Weighing corners by what the flyer loses in them ranked no better: over the robustness bench's
+    80 fields it saved 0.1 % of flight time and cost up to 12 s of planning."""
     rows = _split_orders(lawnmower.rows(lanes, step), uav_ends, crews, True)
     starts = _distinct(sorted(orders + rows, key=lambda o: _makespan(o, uav_ends)))[:SEARCH_STARTS]
     searched = [tour_search.improve(o, uav_ends) for o in starts]

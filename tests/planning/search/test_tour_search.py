@@ -54,6 +54,7 @@ def test_rows_sweep_the_thesis_grid_across_its_columns():
     rows = lawnmower.rows(grid, lawnmower.spacing(178.0, 0.8))
     assert sorted(p for r in rows for p in r) == sorted(p for c in grid for p in c)
     assert len(rows) == 2 and all(len({p[1] for p in r}) == 1 for r in rows)
+    assert all(len({p[0] for p in r}) == len(r) for r in rows)  # one waypoint per column and row
     assert [p[0] for p in rows[0]] == sorted(p[0] for p in rows[0])  # out one way...
     assert [p[0] for p in rows[1]] == sorted((p[0] for p in rows[1]), reverse=True)  # ...back the other
 
@@ -67,12 +68,13 @@ def test_a_waypoint_flown_straight_through_costs_no_speed():
 
 
 def test_the_polygon_field_tour_finds_the_row_sweep():
-    # Its columns split between two UAVs flew 133 s; swept in rows, the 60-s MILP's order flew 125 s.
+    # Its columns split between two UAVs flew 133 s; the best of three 60-s MILP runs found the row
+    # sweep whose lower and upper halves are flown as loops, 114.8 s as the tour flies it.
     path = Path("scenarios/search_polygon_lawnmower.toml")
     sc = parse_scenario(path.read_text(encoding="utf-8"), str(path))
     plan = plan_search(sc.problem, sc.search)
     assert plan.extra["planner_used"] == "heuristic" and plan.safe
-    assert plan.extra["flight_time_s"] < 125.0
+    assert plan.extra["flight_time_s"] < 116.0
     assert plan.extra["coverage"]["fraction"] >= sc.search.coverage_goal
 
 
