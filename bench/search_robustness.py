@@ -311,10 +311,13 @@ def long_run(case: Case, limit: float) -> str:
         plan = plan_search(spec.problem, replace(spec.search, planner="milp"), solver=solve, time_limit=limit)
     except (SearchPlanError, ProblemError) as exc:
         return f"MILP {limit:g} s: no plan ({exc})"
-    m = plan.extra["milp"]
+    m, tour = plan.extra["milp"], plan.extra["heuristic"]["flight_time_s"]
+    better = m["flight_time_s"] < tour - 0.5 and m["coverage"] >= spec.search.coverage_goal
+    verdict = (f"its order is the best known, {100 * (1 - m['flight_time_s'] / tour):.1f} % sooner"
+               if better else "the tour is the best known")
     return (f"MILP {limit:g} s: its order flies {m['flight_time_s']:.0f} s as the tour is "
             f"({m['model_flight_s']:.0f} s by its own model), seeing {100 * m['coverage']:.2f} %; "
-            f"the tour {plan.extra['heuristic']['flight_time_s']:.0f} s")
+            f"the tour {tour:.0f} s: {verdict}")
 
 
 def case_fmax(case: Case) -> float:
@@ -333,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-milp", action="store_true", help="never use the MILP")
     ap.add_argument("--verbose", action="store_true", help="print each scenario's TOML on failure")
     ap.add_argument("--long-limit", type=float, default=0.0,
-                    help="also give each auto seed's MILP this many seconds, for the best known plan")
+                    help="also give each lawnmower seed's MILP this many seconds, for the best known plan")
     ap.add_argument("--show", type=int, default=None, help="print the TOML of this seed and exit")
     args = ap.parse_args(argv)
     seeds = _seeds("0-19") if args.quick else _seeds(args.seeds)
@@ -358,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
         slow += f" {r.flight_s:8.0f}" if r.flight_s is not None else "        -"
         print(f"{s:4d} {r.label:52s} {r.outcome:10s} {r.plan_s:7.2f} {cov} {mx} {ovl} {sep} {frc} {slow} "
               f"{r.planner}")
-        if args.long_limit > 0 and r.planner in ("heuristic", "milp") and 'planner = "auto"' in case.toml:
+        if args.long_limit > 0 and r.outcome == "ok" and 'pattern = "lawnmower"' in case.toml:
             print(f"     {long_run(case, args.long_limit)}")
         if r.outcome != "ok":
             print(f"     {r.detail[:400]}")
