@@ -108,7 +108,7 @@ def _anytime_rows(sc: Path, cases: list[tuple[str, str]], args: argparse.Namespa
         a = _run(sc / name, "auto", args.time_limit) if not args.no_milp else h
         long = _run(sc / name, "milp", args.long_limit) if not args.no_milp else {"error": "skipped"}
         best, source = h["flight"], "tour"
-        if "error" not in long and long["flown"] < best and long["milp"]["coverage"] >= 0.995:
+        if "error" not in long and long["flown"] < best - 0.5 and long["milp"]["coverage"] >= 0.995:
             best, source = long["flown"], f"MILP {args.long_limit:g} s"
         within = _within(a, best) if "error" not in a else None
         stopped = ((a.get("milp") or {}).get("stopped") or "-") if "error" not in a else a["error"]

@@ -170,6 +170,12 @@ def _clear_of_obstacles(paths: Sequence[UavPath], problem: Problem) -> bool:
 CREW_WAYPOINTS = 4
 
 
+# Waypoints up to which each UAV alone is a candidate too when smaller crews are not: the sharing
+# note needs the best single UAV's time to say what several saved (polygon field, 17 waypoints and
+# three UAVs: 8 more flights of 0.01 s each).
+SOLO_WAYPOINTS = 60
+
+
 def _crews(n: int) -> list[tuple[int, ...]]:
     """The sets of UAVs (indices) the tour shares the work between: all of them, then every set of
     one fewer (and, for up to three UAVs, every smaller set too)."""
@@ -200,6 +206,8 @@ def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]]
     # crew only pays where transit and take-off weigh as much as the lanes: a few waypoints per UAV.
     everyone = tuple(range(len(uav_ends)))
     crews = _crews(len(uav_ends)) if len(wps) <= CREW_WAYPOINTS * len(uav_ends) else [everyone]
+    if len(uav_ends) > 1 and len(wps) <= SOLO_WAYPOINTS and len(crews) == 1:
+        crews += [(k,) for k in everyone]  # each alone too, so the notes can say what sharing saved
     free = spec.order == "free" and polish  # 2-opt would join columns a skip order keeps apart
     orders = _split_orders(lanes, uav_ends, crews, free)
     if free:

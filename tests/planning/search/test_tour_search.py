@@ -76,6 +76,9 @@ def test_the_polygon_field_tour_finds_the_row_sweep():
     assert plan.extra["planner_used"] == "heuristic" and plan.safe
     assert plan.extra["flight_time_s"] < 116.0
     assert plan.extra["coverage"]["fraction"] >= sc.search.coverage_goal
+    # 17 waypoints are too many to try every crew, but each UAV alone is tried for the sharing note.
+    shared = [n for n in plan.extra["notes"] if "sooner than the best one alone" in n]
+    assert len(shared) == 1 and "allow at most" in shared[0]
 
 
 def test_the_floor_holds_under_every_tour_and_proves_what_the_bases_allow():
