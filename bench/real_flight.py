@@ -1,7 +1,7 @@
 """Plans flown on ArduPilot's own ArduPlane SITL: do they hold as the real autopilot flies them?
 
     GCS_ARDUPLANE=../shared/ardupilot/arduplane .venv/bin/python bench/real_flight.py \\
-        [--fields N] [--kinds known,radar,search] [--speedup K] [--seed S] [--wind SPEED/FROM ...]
+        [--fields N] [--kinds known,radar,search,lawnmower] [--speedup K] [--seed S] [--wind SPEED/FROM ...]
         [--airborne | --starts ground,air] [--radar-range M] [--out DIR]
 
 For each seed and kind a field is drawn (never hand-picked) and flown with `gcs fly` on a fresh
@@ -9,7 +9,9 @@ ArduPlane, standing at home on a runway whose heading is drawn too:
   - known:  3-5 square obstacles between the start and a goal 1.2-1.8 km away, all known;
   - radar:  the same kind of field, none known: contacts come from the simulator's radar model
             swept from the position the plane reports, and `gcs fly --replan` re-plans on them;
-  - search: a spiral or a lawnmower (parallel track) over an area near home, ending in a landing.
+  - search: a spiral or a lawnmower (parallel track) over an area near home, ending in a landing;
+  - lawnmower: the chapter-6 lawnmower over a rectangle or a five-sided field there, planned by
+            `auto` (the tour with its row sweeps and local search; the MILP checks it from the air).
 `--wind 8/270` sets the simulator's wind (SIM_WIND_SPD / SIM_WIND_DIR, blowing from 270 deg) over
 PARAM_SET and writes the same into the scenario's [wind]; `--airborne` first has the plane take
 off in ArduPlane's TAKEOFF mode and circle, so that `gcs fly` plans from its measured state.
@@ -151,6 +153,29 @@ def search_field(seed: int, *, wind: Wind) -> str:
     return text
 
 
+def lawnmower_field(seed: int, *, wind: Wind) -> str:
+    """A lawnmower over a rectangle or a five-sided field 500-900 m from home, planned by `auto`
+    (the tour, its row sweeps and local search, checked by the MILP from the air)."""
+    rng = random.Random(10_000 + seed)  # its own stream: the other kinds' fields stay as they were
+    bearing = rng.uniform(0.0, 2 * math.pi)
+    dist = rng.uniform(500.0, 900.0)
+    cx, cy = dist * math.cos(bearing), dist * math.sin(bearing)
+    heading = (math.degrees(bearing) + rng.uniform(-45.0, 45.0)) % 360.0
+    text = _header(wind, "time", heading)
+    a, b = rng.uniform(200.0, 350.0), rng.uniform(200.0, 350.0)
+    if rng.random() < 0.5:
+        corners = [(cx - a, cy - b), (cx + a, cy - b), (cx + a, cy + b), (cx - a, cy + b)]
+    else:
+        corners = [(cx + r * a * math.cos(t), cy + r * b * math.sin(t))
+                   for t, r in ((k * 2 * math.pi / 5 + rng.uniform(-0.3, 0.3), rng.uniform(0.8, 1.2))
+                                for k in range(5))]
+    poly = ", ".join(f"[{x:.1f}, {y:.1f}]" for x, y in corners)
+    text += (f"\n[search]\npattern = \"lawnmower\"\npolygon = [{poly}]\n"
+             f"camera_range = {rng.uniform(90.0, 130.0):.1f}\n")
+    text += "\n[[uav]]\nname = \"uav1\"\nstart = [0.0, 0.0, 0.0, 0.0]\nbase = [0.0, 0.0]\n"
+    return text
+
+
 @dataclass
 class Row:
     kind: str
@@ -200,6 +225,8 @@ def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, o
     row = Row(kind, seed, str(wind), "airborne" if airborne else "ground")
     if kind == "search":
         text = search_field(seed, wind=wind)
+    elif kind == "lawnmower":
+        text = lawnmower_field(seed, wind=wind)
     else:
         text = obstacle_field(seed, known=kind == "known", wind=wind, radar_range=radar_range)
     out.mkdir(parents=True, exist_ok=True)
@@ -245,7 +272,7 @@ def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, o
         row.xtrack_p95_m = float(sorted(xt)[int(0.95 * (len(xt) - 1))])
         row.xtrack_max_m = max(xt)
     target = sc.problem.uavs[0].target
-    if kind != "search" and target is not None:
+    if kind not in ("search", "lawnmower") and target is not None:
         # ArduPlane passes a waypoint within WP_RADIUS and then circles it at its loiter radius
         row.goal = result.complete and min(math.dist(p, target) for p in track) <= GOAL_REACHED_M
     if sc.search is not None and len(track) > 1:

@@ -44,6 +44,7 @@ from planning.search.separation import closest_approach
 from planning.search.spec import SearchSpec
 from planning.search.takeoff import departure, search_launches
 from planning.search.timing import Limits, Track, flyover_polyline, rounded_polyline, timed
+from planning.site import ProblemError
 
 Solver = Callable[..., Plan]
 
@@ -581,8 +582,18 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
                 f"{visits:.0f} visit binaries, beyond the {MILP_VISIT_LIMIT} that build and solve in seconds")
             return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
     t1 = clock()
-    plan, horizon, rules = _solve_milp(problem, spec, wps, heur, shares, limits, solver, limit, progress,
-                                       anytime=spec.planner == "auto")
+    try:
+        plan, horizon, rules = _solve_milp(problem, spec, wps, heur, shares, limits, solver, limit,
+                                           progress, anytime=spec.planner == "auto")
+    except ProblemError as exc:
+        # The search chose the MILP's horizon (6.25), not the user: say what is too large for it.
+        why = (f"the lawnmower MILP cannot be built for this search ({exc}); the horizon is sized from "
+               f"the tour's {heur_flight:.0f} s of flight")
+        if spec.planner == "milp":
+            raise SearchPlanError(why + ": plan it with planner = 'heuristic' or 'auto', or raise "
+                                  "[planner] dt") from exc
+        info["notes"].append(f"MILP skipped: {why}")
+        return heur, {**info, "planner_used": "heuristic", "plan_time_s": clock() - t0}, None
     milp_time = clock() - t1
     info["milp"] = {"status": plan.status, "plan_time_s": milp_time, "horizon_s": horizon,
                     "time_limit_s": limit,

@@ -242,3 +242,16 @@ def test_a_third_uav_that_would_finish_later_stays_on_its_base():
     assert flights[3] == pytest.approx(crews[3]["2"]) and crews[3]["2"] < crews[3]["3"]
     assert flights[3] < flights[1] and flights[2] < flights[1]
     assert "stays on its base" in note
+
+
+def test_a_milp_too_large_to_build_is_explained_not_raised_as_a_field_error(one_uav):
+    from planning.site import ProblemError
+
+    def too_large(problem, **_):
+        raise ProblemError("planner.horizon", "a horizon of 3766 s at dt = 3 s is 1255 steps")
+
+    with pytest.raises(SearchPlanError, match="cannot be built for this search.*planner = 'heuristic'"):
+        plan_search(one_uav, parse_search({**THESIS, "planner": "milp"}), solver=too_large)
+    plan = plan_search(one_uav, parse_search({**THESIS, "planner": "auto"}), solver=too_large)
+    assert plan.extra["planner_used"] == "heuristic"
+    assert any(n.startswith("MILP skipped: the lawnmower MILP cannot be built") for n in plan.extra["notes"])
