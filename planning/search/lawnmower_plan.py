@@ -1,49 +1,39 @@
-"""The lawnmower of ch. 6: heuristic tour of the waypoints, and the MILP when it pays.
+"""The lawnmower of ch. 6: the heuristic tour (lawnmower_tour.py), checked by the MILP when it may pay.
 
-Computation time counts against the search (thesis 6.8): the MILP is only worth running while it
-can still save flight time, so under planner = "auto" it is given at most the time it could save
-(heuristic flight time minus a lower bound on any flight time) and its plan is kept only if plan
-time + flight time beats the heuristic's. The result says which planner was used and why.
+Computation time counts against the search (thesis 6.8): under planner = "auto" the MILP gets at
+most the flight time it could save (the tour's less the floor of floor.py) and at most AUTO_WAIT_S
+in all, and stops when its bound says the rest is not worth the wait (anytime.py). Its visiting
+order is then flown as the tour is, and the faster flight kept: the planning time is spent either
+way. The result says which planner was used and why.
 """
 
 from __future__ import annotations
 
-import functools
-import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from shapely.geometry import LineString
-from shapely.geometry import Point as ShapelyPoint
-from shapely.ops import unary_union
 
 from planning.milp.track_reference import FlownTrack
 from planning.plan import Plan, Sample, UavPath
 from planning.problem import PlannerSettings, Problem, Uav, Waypoint
-from planning.search import lawnmower, patch, tour, tour_search
+from planning.search import lawnmower
 from planning.search.anytime import WorthWaiting
-from planning.search.coverage import footprint
-from planning.search.crossing import meets_obstacle
 from planning.search.floor import makespan_floor
+from planning.search.lawnmower_tour import fly_best, free_lanes, heuristic_tour, patch_lanes
 from planning.search.routing import (
     SAMPLE_DT,
     Point,
     SearchPlanError,
     ends,
     flight_time,
-    known_region,
-    path_with_visits,
-    route,
-    transit,
-    turn_region,
 )
 from planning.search.separation import closest_approach
 from planning.search.spec import SearchSpec
-from planning.search.takeoff import departure, search_launches
-from planning.search.timing import Limits, Track, flyover_polyline, rounded_polyline, timed
+from planning.search.takeoff import search_launches
+from planning.search.timing import Limits
 from planning.site import ProblemError
 
 Solver = Callable[..., Plan]
@@ -74,238 +64,6 @@ def _turn_check(limits: Limits, lane_spacing: float) -> tuple[list[str], str | N
     if v_turn < limits.v_min:
         return [note], note + f", below the minimum airspeed {limits.v_min:g} m/s"
     return [note], None
-
-
-def free_lanes(problem: Problem, lanes: list[list[Point]],
-               limits: Limits) -> tuple[list[list[Point]], list[Point]]:
-    """The lanes without the waypoints a UAV cannot fly over (inside a known obstacle grown by the
-    routing margin), and those left out; a lane an obstacle cuts in two becomes two lanes."""
-    blocked = patch.blocked_region(problem, limits)
-    if blocked is None:
-        return lanes, []
-    kept: list[list[Point]] = []
-    dropped: list[Point] = []
-    for lane in lanes:
-        run: list[Point] = []
-        for p in lane:
-            if blocked.contains(ShapelyPoint(p)):
-                dropped.append(p)
-                if run:
-                    kept.append(run)
-                run = []
-            else:
-                run.append(p)
-        if run:
-            kept.append(run)
-    return kept, dropped
-
-
-def _patch_lanes(problem: Problem, spec: SearchSpec, lanes: list[list[Point]],
-                 limits: Limits) -> list[list[Point]]:
-    """Runs of extra waypoints over what the lanes cut by obstacles leave unseen, chained
-    nearest-first from the last lane's end (the lanes as flown in order, legs between them routed)."""
-    flown: list[Point] = []
-    for lane in lanes:
-        start = flown[-1] if flown else lane[0]
-        flown.extend(route(start, lane[0], problem, limits)[1:] if flown else [lane[0]])
-        flown.extend(lane[1:])
-    miss = patch.unseen([flown], problem, spec, limits)
-    runs = patch.patch_stops(miss, problem, spec, limits)
-    if not runs:
-        return []
-    return patch.chain(runs, flown[-1])
-
-
-def _routed(stops: list[Point], problem: Problem, limits: Limits) -> list[Point]:
-    """The stops joined by legs that go around known obstacles (corner points added)."""
-    if not problem.known_obstacles:
-        return stops
-    out = [stops[0]]
-    for a, b in zip(stops, stops[1:], strict=False):
-        out.extend(route(a, b, problem, limits)[1:])
-    return out
-
-
-def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, int],
-                limits: Limits, corners: Callable[..., Track]) -> list[UavPath]:
-    paths = []
-    claimed: set[Point] = set()  # a lane shared by two UAVs: its joint waypoint counts for the first
-    launches, _ = search_launches(problem)
-    for u, (start, base), share in zip(problem.uavs, ends(problem), shares, strict=True):
-        straight = 0.0
-        if not share:
-            trk = transit(start, base, problem, limits)
-        else:
-            climb, origin, straight = departure(launches.get(u.name), start, limits)
-            # One polyline from start to base, so every corner (also where a transit meets the
-            # lanes) gets its turn arc instead of a jump in heading; after the climb-out, if any,
-            # whose end turns onto it.
-            trk = corners(_routed([origin, *share, base], problem, limits), limits)
-            if climb is not None:
-                trk = climb + trk
-        samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem),
-                        straight_until_m=straight)
-        mine = list(dict.fromkeys(p for p in share if p not in claimed))  # a joint waypoint once
-        claimed.update(mine)
-        # Samples are SAMPLE_DT apart, so a passed waypoint is up to half a step from the nearest.
-        reach = problem.planner.waypoint_tolerance + limits.v_max * SAMPLE_DT / 2
-        paths.append(path_with_visits(u.name, samples, mine, [index[p] for p in mine], reach))
-    return paths
-
-
-def _seen_fraction(paths: Sequence[UavPath], spec: SearchSpec) -> float:
-    seen = unary_union([footprint([(s.x, s.y) for s in p.samples], spec.camera_range, quad_segs=8)
-                        for p in paths if p.samples])
-    return float(seen.intersection(spec.area).area / spec.area.area)
-
-
-def _clear_of_obstacles(paths: Sequence[UavPath], problem: Problem) -> bool:
-    shapes = [o.shape for o in problem.obstacles]
-    return not any(meets_obstacle([(s.x, s.y) for s in p.samples], shapes) for p in paths)
-
-
-# Waypoints per UAV up to which fewer UAVs are tried too. The split's straight-line lengths do not
-# tell: over the case-3 area (8 waypoints, three bases) two UAVs' longest route is 1.39x the three's
-# and still flies sooner, 68 s against 73 s. At 10 per UAV (robustness seed 0, the 1.5 N vehicle)
-# the extra candidates tripled the tour's time, to 1.25 s, and none of them won.
-CREW_WAYPOINTS = 4
-
-
-# Waypoints up to which each UAV alone is a candidate too when smaller crews are not: the sharing
-# note needs the best single UAV's time to say what several saved (polygon field, 17 waypoints and
-# three UAVs: 8 more flights of 0.01 s each).
-SOLO_WAYPOINTS = 60
-
-
-def _crews(n: int) -> list[tuple[int, ...]]:
-    """The sets of UAVs (indices) the tour shares the work between: all of them, then every set of
-    one fewer (and, for up to three UAVs, every smaller set too)."""
-    sizes = range(n, 0, -1) if n <= 3 else (n, n - 1)
-    return [c for k in sizes for c in itertools.combinations(range(n), k)]
-
-
-def _heuristic_tour(problem: Problem, spec: SearchSpec, lanes: list[list[Point]],
-                    limits: Limits,
-                    polish: bool = True) -> tuple[list[UavPath], list[list[Point]], dict[str, Any]]:
-    """The fastest of a few tours that sees at least `spec.coverage_goal` of the area (else the
-    one that sees most), and how it was chosen.
-
-    Candidates: shares cut only between lanes, or anywhere (a UAV starting mid-lane first flies
-    to the previous UAV's last waypoint so the lane stays whole); with a free order also both
-    shortened by 2-opt (not for a skip order: 2-opt would join the columns it keeps apart); each
-    flown fly-over (through every waypoint, then turning) and fly-by
-    (corners cut by the turn arc). Waypoints 2*r_cam*gamma apart only guarantee coverage when
-    flown lane by lane (for gamma > 0.71 a grid cell's centre is beyond r_cam of all four
-    corners), so every candidate must prove itself with the seen fraction."""
-    uav_ends = ends(problem)
-    wps = [p for lane in lanes for p in lane]
-    index = {p: i for i, p in enumerate(wps)}
-    # The split balances straight-line lengths, not flight times: on a small area a third UAV's
-    # share can cost more in transit and a staggered take-off than it saves (thesis case-3 area,
-    # three bases: 73 s against two UAVs' 66 s). So fewer UAVs are candidates too, the rest idle.
-    # Flying a candidate is most of the tour's time (0.6 s each on 500 waypoints), and a smaller
-    # crew only pays where transit and take-off weigh as much as the lanes: a few waypoints per UAV.
-    everyone = tuple(range(len(uav_ends)))
-    crews = _crews(len(uav_ends)) if len(wps) <= CREW_WAYPOINTS * len(uav_ends) else [everyone]
-    if len(uav_ends) > 1 and len(wps) <= SOLO_WAYPOINTS and len(crews) == 1:
-        crews += [(k,) for k in everyone]  # each alone too, so the notes can say what sharing saved
-    free = spec.order == "free" and polish  # 2-opt would join columns a skip order keeps apart
-    orders = _split_orders(lanes, uav_ends, crews, free)
-    if free:
-        orders += _searched_orders(orders, lanes, uav_ends, crews,
-                                   lawnmower.spacing(spec.camera_range, spec.gamma))
-    paths, order, chosen = fly_best(problem, spec, orders, index, limits)
-    return paths, order, {**chosen, "candidates": 2 * len(orders)}
-
-
-def _split_orders(lanes: list[list[Point]], uav_ends: Sequence[tuple[Point, Point]],
-                  crews: Sequence[tuple[int, ...]], polish: bool) -> list[list[list[Point]]]:
-    """Per crew, the lanes' list cut into one run per UAV between lanes, or anywhere (a UAV starting
-    mid-lane first flies to the previous UAV's last waypoint so the lane stays whole), and with
-    `polish` each of those shortened by 2-opt."""
-    wps = [p for lane in lanes for p in lane]
-    lane_starts = set(itertools.accumulate([0] + [len(run) for run in lanes]))
-    orders = []
-    for crew in crews:
-        for cuts in (sorted(lane_starts), None):
-            ranges = tour.split(wps, [uav_ends[p] for p in crew], cuts, lanes_from=lane_starts)
-            shares: list[list[Point]] = [[] for _ in uav_ends]
-            for p, (a, b) in zip(crew, ranges, strict=True):
-                share = list(wps[a:b])
-                if share and a not in lane_starts:
-                    share.insert(0, wps[a - 1])  # finish the lane the previous UAV left
-                shares[p] = share
-            orders.append(shares)
-            if polish:
-                orders.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
-                               for (s, b), sh in zip(uav_ends, shares, strict=True)])
-    return orders
-
-
-# Starting orders the local search improves, and searched orders flown beside the split's: each
-# search costs up to tour_search.MOVE_BUDGET moves and each flight 0.6 s on 500 waypoints.
-SEARCH_STARTS = 3
-SEARCHED_FLIGHTS = 3
-
-
-def _makespan(order: Sequence[Sequence[Point]],
-              uav_ends: Sequence[tuple[Point, Point]]) -> tuple[float, float]:
-    lengths = [tour_search.route_length(a, sh, b) for (a, b), sh in zip(uav_ends, order, strict=True)]
-    return max(lengths), sum(lengths)
-
-
-def _searched_orders(orders: list[list[list[Point]]], lanes: list[list[Point]],
-                     uav_ends: Sequence[tuple[Point, Point]], crews: Sequence[tuple[int, ...]],
-                     step: float) -> list[list[list[Point]]]:
-    """Orders the split does not reach: the waypoints swept in rows instead of columns
-    (lawnmower.rows), and the straight-line-best few of all after moving stops between and within
-    UAVs (tour_search). The best few of these by straight-line makespan, none already in `orders`.
-    Weighing corners by what the flyer loses in them ranked no better: over the robustness bench's
-    80 fields it saved 0.1 % of flight time and cost up to 12 s of planning."""
-    rows = _split_orders(lawnmower.rows(lanes, step), uav_ends, crews, True)
-    starts = _distinct(sorted(orders + rows, key=lambda o: _makespan(o, uav_ends)))[:SEARCH_STARTS]
-    searched = [tour_search.improve(o, uav_ends) for o in starts]
-    fresh = [o for o in _distinct(rows + searched) if o not in orders]
-    return sorted(fresh, key=lambda o: _makespan(o, uav_ends))[:SEARCHED_FLIGHTS]
-
-
-def _distinct(orders: Sequence[list[list[Point]]]) -> list[list[list[Point]]]:
-    out: list[list[list[Point]]] = []
-    for o in orders:
-        if o not in out:
-            out.append(o)
-    return out
-
-
-def fly_best(problem: Problem, spec: SearchSpec, orders: Sequence[list[list[Point]]], index: dict[Point, int],
-             limits: Limits) -> tuple[list[UavPath], list[list[Point]], dict[str, Any]]:
-    """Each order (the stops each UAV visits) flown fly-over and fly-by by the one timing model all
-    lawnmower plans share; the fastest that is clear of known obstacles and sees at least
-    `spec.coverage_goal` of the area (else the one that sees most), and how it was chosen."""
-    styles = {"fly-over": functools.partial(flyover_polyline, avoid=known_region(problem)),
-              "fly-by": rounded_polyline}
-    flown, labels, used = [], [], []
-    for order in orders:
-        for name, corners in styles.items():
-            flown.append(_fly_shares(problem, order, index, limits, corners))
-            labels.append(name)
-            used.append(order)
-    # Fly-by arcs can cut into an obstacle next to a routed corner: such candidates go last.
-    safe = [k for k in range(len(flown)) if _clear_of_obstacles(flown[k], problem)] or list(range(len(flown)))
-    seen = {k: _seen_fraction(flown[k], spec) for k in safe}
-    good = [k for k in safe if seen[k] >= spec.coverage_goal] or [max(safe, key=lambda k: seen[k])]
-    best = min(good, key=lambda k: flight_time(flown[k]))
-    by_crew: dict[str, float] = {}  # fastest candidate per number of UAVs with a share (JSON keys)
-    for k in good:
-        crew = str(sum(1 for sh in used[k] if sh))
-        by_crew[crew] = min(by_crew.get(crew, math.inf), flight_time(flown[k]))
-    # A UAV given no share sits on its base: one sample, no line.
-    track = unary_union([LineString([(s.x, s.y) for s in u.samples]) if len(u.samples) > 1
-                         else ShapelyPoint(u.samples[0].x, u.samples[0].y) for u in flown[best]])
-    miss = max(track.distance(ShapelyPoint(p)) for p in index)
-    return flown[best], used[best], {"corners": labels[best], "waypoint_miss_max_m": miss,
-                                     "waypoints_visited": sum(len(u.visits) for u in flown[best]),
-                                     "flight_by_crew_s": by_crew, "seen_fraction": seen[best]}
 
 
 def milp_orders(plan: Plan, problem: Problem, wps: Sequence[Point]) -> list[list[Point]]:
@@ -535,7 +293,7 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
         notes = [reason + f"; so the lanes are flown in {skip} passes, each taking every {skip}th "
                  f"column ({skip * step:.0f} m apart)"]
     lanes, dropped = free_lanes(problem, grid, limits)
-    extra = _patch_lanes(problem, spec, lanes, limits) if dropped else []
+    extra = patch_lanes(problem, spec, lanes, limits) if dropped else []
     lanes = lanes + extra
     wps = [p for lane in lanes for p in lane]
     if not wps:
@@ -546,7 +304,7 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
     if extra:
         notes.append(f"{sum(map(len, extra))} search waypoint(s) added around the obstacles to see what "
                      "the cut lanes leave unseen")
-    heur, shares, how = _heuristic_tour(problem, spec, lanes, limits, polish=skip == 1)
+    heur, shares, how = heuristic_tour(problem, spec, lanes, limits, polish=skip == 1)
     heur_time = clock() - t0
     heur_flight = flight_time(heur)
     how["floor_s"] = _lower_bound(problem, wps, limits)
