@@ -234,7 +234,7 @@ def _milp_or_tour(problem: Problem, spec: SearchSpec, plan: Plan, wps: Sequence[
                   stops: Sequence[str]) -> tuple[list[UavPath], Plan | None] | None:
     """The MILP's plan against the tour, both flown by one timing model: the MILP's own model (a
     speed polygon around v_max, visits at 3-s samples within the camera's tolerance, arrival on the
-    move) flies any order some 1-8 % faster than the tour's flyer does (thesis cases 1 and 3: its
+    move) flies any order some 1-8 % faster than the tour's flyer does (thesis cases 3 and 1: its
     108 and 114 s orders are the tour's own, 116.8 and 115.0 s flown). So what the MILP offers is
     its visiting order and sharing: they are flown as the tour is, and kept if that flies sooner.
     Asked for by name (planner = "milp"), its own trajectory is the plan. None: keep the tour."""
