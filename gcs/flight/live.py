@@ -251,10 +251,9 @@ class LiveFlight:
                 self.auto_time_s = self.vehicle_time_s
             if left_auto:
                 said = f" (it said: {' / '.join(self.said[-3:])})" if self.said else ""
-                self.stuck = (f"the vehicle left {before} for {mode} on its own at "
-                              f"item {self.current_seq}, before the plan's end: a failsafe (geofence, "
-                              f"battery, RC or link loss) or the pilot{said}")
-                self.log.write("stuck", uav=self.vehicle.name, message=self.stuck)
+                self.give_up(f"the vehicle left {before} for {mode} on its own at item "
+                             f"{self.current_seq}, before the plan's end: a failsafe (geofence, battery, "
+                             f"RC or link loss) or the pilot{said}")
         if armed != self.armed:
             self.log.write("armed" if armed else "disarmed", uav=self.vehicle.name, source="vehicle")
         if self.armed and not armed and progress.on_final_landing(self.missions, self.current_seq):

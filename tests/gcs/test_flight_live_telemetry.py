@@ -97,13 +97,17 @@ def test_leaving_auto_on_its_own_before_the_end_stops_the_flight_with_the_reason
     """PX4's geofence failsafe switched a take-off to LOITER (seen on PX4 SITL): waiting for the
     plan's end would wait for the whole timeout."""
     flight, *_ = make()
+    told: list[str] = []
+    flight.say = told.append
     flight.handle(heartbeat(armed=True, mode=10))  # AUTO
     flight.handle(current(2))
     flight.handle(mav.MAVLink_statustext_message(severity=4, text=b"Geofence breached"))
     flight.handle(heartbeat(armed=True, mode=11))  # RTL
     assert flight.stuck is not None and "left AUTO for RTL on its own at item 2" in flight.stuck
     assert "Geofence breached" in flight.stuck
-    assert any(e["type"] == "stuck" for e in flight.log.events)
+    assert [e["type"] for e in flight.log.events].count("stuck") == 1
+    # The operator is told, in the same sentence a hold that gives up says.
+    assert any("left AUTO for RTL on its own" in t for t in told)
 
 
 def test_leaving_auto_at_the_plans_last_item_or_for_our_own_hold_is_not_a_failsafe():
