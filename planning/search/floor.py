@@ -16,16 +16,14 @@ import itertools
 import math
 from collections.abc import Sequence
 
+from planning.geometry import out_and_back
+
 Point = tuple[float, float]
 Ends = tuple[Point, Point]  # (start, base) of one UAV
 
 # Waypoints (the farthest out and back) the pigeonhole sets are drawn from: C(12, 4) = 495 sets for
 # three UAVs. Any subset gives a valid floor; the farthest give the highest.
 CANDIDATES = 12
-
-
-def _single(ends: Sequence[Ends], p: Point) -> float:
-    return min(math.dist(s, p) + math.dist(p, b) for s, b in ends)
 
 
 def _pair(ends: Sequence[Ends], p: Point, q: Point) -> float:
@@ -38,8 +36,8 @@ def makespan_floor(ends: Sequence[Ends], waypoints: Sequence[Point], v_max: floa
     """Seconds no plan of these UAVs (start, base) visiting every waypoint can finish under."""
     if not waypoints:
         return 0.0
-    far = sorted(waypoints, key=lambda p: _single(ends, p), reverse=True)
-    best = _single(ends, far[0])
+    far = sorted(waypoints, key=lambda p: out_and_back(ends, p), reverse=True)
+    best = out_and_back(ends, far[0])
     k = len(ends)
     pool = far[:CANDIDATES]
     if len(pool) > k:

@@ -81,11 +81,7 @@ def milp_orders(plan: Plan, problem: Problem, wps: Sequence[Point]) -> list[list
         path = by_name.get(u.name)
         mine = [] if path is None else sorted(
             (v for v in path.visits if first[v.waypoint][1] == u.name), key=lambda v: v.index)
-        stops: list[Point] = []
-        for v in mine:
-            if wps[v.waypoint] not in stops:
-                stops.append(wps[v.waypoint])
-        out.append(stops)
+        out.append(list(dict.fromkeys(wps[v.waypoint] for v in mine)))
     return out
 
 
@@ -320,7 +316,7 @@ def plan_lawnmower(problem: Problem, spec: SearchSpec, limits: Limits, solver: S
         info["notes"].append("MILP skipped: it does not plan a search's take-off yet; the tour flies "
                              "the climb-out from the ground")
         return heur, {**info, "planner_used": "heuristic", "plan_time_s": heur_time}, None
-    budget = heur_flight - _lower_bound(problem, wps, limits)
+    budget = heur_flight - how["floor_s"]
     limit = time_limit if time_limit is not None else problem.planner.time_limit
     if spec.planner == "auto":
         limit = min(limit, budget)

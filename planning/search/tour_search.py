@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from planning.search.lawnmower import path_length
+
 Point = tuple[float, float]
 Ends = tuple[Point, Point]  # (start, base) of one UAV
 
@@ -26,10 +28,10 @@ MOVE_BUDGET = 400_000
 
 
 def route_length(start: Point, stops: Sequence[Point], base: Point) -> float:
+    """start -> stops -> base in straight lines; 0 for no stops: a UAV with no share stays home."""
     if not stops:
-        return 0.0  # a UAV with no share stays on its base
-    d = math.dist(start, stops[0]) + math.dist(stops[-1], base)
-    return d + sum(math.dist(a, b) for a, b in zip(stops, stops[1:], strict=False))
+        return 0.0
+    return math.dist(start, stops[0]) + math.dist(stops[-1], base) + path_length(stops)
 
 
 def _key(lengths: Sequence[float]) -> tuple[float, float]:
@@ -74,22 +76,18 @@ class _Search:
         route = self.routes[u]
         seg = route[i:i + seg_len]
         rest = route[:i] + route[i + seg_len:]
-        inner = sum(math.dist(a, b) for a, b in zip(seg, seg[1:], strict=False))
+        inner = path_length(seg)
         rest_len = route_length(self.ends[u][0], rest, self.ends[u][1])
         old = _key(self.lengths)
         for v in range(len(self.routes)):
             target = rest if v == u else self.routes[v]
             base_len = rest_len if v == u else self.lengths[v]
-            a_v, b_v = self.ends[v]
             for j in range(len(target) + 1):
                 p, q = self._node(v, j, target), self._node(v, j + 1, target)
-                gap = math.dist(p, q) if target else 0.0
+                gap = math.dist(p, q) if target else 0.0  # an empty route costs nothing, not p -> q
                 for run in (seg, seg[::-1]):
                     self.budget -= 1
-                    if target:
-                        added = math.dist(p, run[0]) + inner + math.dist(run[-1], q) - gap
-                    else:
-                        added = math.dist(a_v, run[0]) + inner + math.dist(run[-1], b_v)
+                    added = math.dist(p, run[0]) + inner + math.dist(run[-1], q) - gap
                     lengths = list(self.lengths)
                     lengths[u] = rest_len
                     lengths[v] = base_len + added
