@@ -106,5 +106,12 @@ def test_auto_is_never_worse_than_the_tour_and_says_why_it_stopped():
             faster = m["flight_time_s"] < e["heuristic"]["flight_time_s"] - 0.5
             assert e["planner_used"] == ("milp" if faster else "heuristic")
             assert any("flown as the tour is" in n for n in e["notes"])
-        else:  # auto's wait ran out before the MILP's first plan, and it says so
-            assert e["planner_used"] == "heuristic" and "time limit" in e["milp"]["stopped"]
+        else:
+            # No MILP plan within auto's wait. Which valid stop comes first depends on the warm start
+            # and on how far the probes get in wall-clock time, so any of them may be the reason; the
+            # tour is kept and the note says why.
+            assert e["planner_used"] == "heuristic"
+            stop = e["milp"]["stopped"]
+            assert any(why in stop for why in ("time limit", "found neither a faster plan",
+                                               "no plan of its model flies under")), stop
+            assert any(n.startswith("heuristic tour kept") and stop in n for n in e["notes"])
