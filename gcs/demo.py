@@ -24,7 +24,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from shapely.geometry import Point, Polygon
+from shapely.geometry import LineString, Point, Polygon
 
 from gcs.arduplane_sitl import arduplane_sitl, find_binary
 from gcs.contacts import Contact
@@ -88,10 +88,18 @@ def goal_time(sitl_log: Path, seq: int) -> float | None:
     return None
 
 
+def nearest_pass(track: list[tuple[float, float]], point: tuple[float, float]) -> float:
+    """How close the track, as a polyline, came to `point`. The simulator logs its state once a
+    simulated second, 20 m apart at cruise, so the nearest logged sample alone overstates a miss
+    by up to several metres."""
+    if not track:
+        return math.inf
+    line = LineString(track) if len(track) > 1 else Point(track[0])
+    return float(line.distance(Point(point)))
+
+
 def clearance(track: list[tuple[float, float]], polygons: list[tuple[tuple[float, float], ...]]) -> float:
     """Smallest signed distance of the track (as a polyline) to the polygons; negative inside."""
-    from shapely.geometry import LineString
-
     if not track or not polygons:
         return math.inf
     line = LineString(track) if len(track) > 1 else Point(track[0])
@@ -165,7 +173,7 @@ def run_demo(*, out_dir: Path | None = None, speedup: float = DEMO_SPEEDUP, scen
         track = list(f.track)  # the follow loop ends when the plan is flown
     truth = [o.polygon for o in sc.problem.obstacles]
     goal = sc.problem.uavs[0].target or (0.0, 0.0)
-    miss = min((math.dist(p, goal) for p in track), default=math.inf)
+    miss = nearest_pass(track, goal)
     png = out / "demo.png"
     _plot(result, sc.problem, track, png)
     return DemoResult(flight=result, out_dir=out, png=png, flight_log=flight_log,

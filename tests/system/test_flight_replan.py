@@ -13,7 +13,7 @@ from shapely.geometry import LineString, Polygon
 
 import gcs.fly_pipeline as fly_pipeline
 from gcs.contacts import Policy, square
-from gcs.demo import clearance, goal_time, run_demo, true_track
+from gcs.demo import clearance, goal_time, nearest_pass, run_demo, true_track
 from gcs.flight import EventLog, ReplanFailed
 from gcs.fly_pipeline import FlyOptions, fly
 from gcs.link import open_line_port
@@ -32,7 +32,7 @@ def events(path: Path) -> list[dict]:
 def check_demo(d, goal_within: float = 25.0) -> list[dict]:
     # The plan reaches the goal within its tolerance (5 m); the simulated fixed-wing counts the last
     # item reached when it crosses the line through it, so its true track passes within a turn's
-    # worth of it (measured 7-17 m).
+    # worth of it (measured 5-18 m in six runs, on the track between its logged samples).
     assert d.flight.complete, "the flight did not reach the end of its plan"
     assert d.min_clearance_m > 0.0, f"the true vehicle entered an obstacle ({d.min_clearance_m:.1f} m)"
     assert d.goal_miss_m < goal_within
@@ -41,6 +41,13 @@ def check_demo(d, goal_within: float = 25.0) -> list[dict]:
     assert any(e["status"] == "verified" for e in replans)
     assert all(e["latency_s"] > 0 for e in replans if e["status"] == "verified")
     return replans
+
+
+def test_the_goal_miss_is_measured_between_logged_samples():
+    # Logged a second apart at 20 m/s, two samples 10 m either side of a goal the track passes
+    # 3 m from: the nearest sample is 10.4 m away, the track itself 3 m.
+    assert abs(nearest_pass([(-10.0, 3.0), (10.0, 3.0)], (0.0, 0.0)) - 3.0) < 1e-9
+    assert nearest_pass([], (0.0, 0.0)) == float("inf")
 
 
 def test_demo_flies_around_every_obstacle_and_reaches_the_goal(tmp_path):
