@@ -42,7 +42,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from shapely.geometry import LineString, Point, Polygon  # noqa: E402
 
-from gcs.demo import OnboardRadar, clearance  # noqa: E402
+from gcs.demo import OnboardRadar, clearance, nearest_pass  # noqa: E402
 from gcs.errors import GcsError  # noqa: E402
 from gcs.flight import EventLog  # noqa: E402
 from gcs.fly_pipeline import FlyOptions, fly  # noqa: E402
@@ -274,7 +274,7 @@ def fly_one(kind: str, seed: int, *, wind: Wind, airborne: bool, speedup: int, o
     target = sc.problem.uavs[0].target
     if kind not in ("search", "lawnmower") and target is not None:
         # ArduPlane passes a waypoint within WP_RADIUS and then circles it at its loiter radius
-        row.goal = result.complete and min(math.dist(p, target) for p in track) <= GOAL_REACHED_M
+        row.goal = result.complete and nearest_pass(track, target) <= GOAL_REACHED_M
     if sc.search is not None and len(track) > 1:
         area = sc.search.area
         row.coverage = footprint(track, sc.search.camera_range).intersection(area).area / area.area
