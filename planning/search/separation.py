@@ -20,21 +20,31 @@ def airborne(path: UavPath) -> tuple[float, float]:
     return moving[0] - SAMPLE_DT, moving[-1] + SAMPLE_DT
 
 
+def _track(path: UavPath) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
+    t = np.array([s.t for s in path.samples])
+    x = np.array([s.x for s in path.samples])
+    y = np.array([s.y for s in path.samples])
+    return t, x, y, airborne(path)
+
+
+def _pair_approach(a: tuple, b: tuple, delay_b: float = 0.0) -> float:
+    """Closest approach of two tracks (from `_track`) while both are airborne, `b` held
+    `delay_b` seconds longer on the ground."""
+    (ta, xa, ya, (a0, a1)), (tb, xb, yb, (b0, b1)) = a, b
+    lo, hi = max(a0, b0 + delay_b), min(a1, b1 + delay_b)
+    if hi <= lo:
+        return math.inf
+    t = np.arange(lo, hi, 0.25)
+    dx = np.interp(t, ta, xa) - np.interp(t, tb + delay_b, xb)
+    dy = np.interp(t, ta, ya) - np.interp(t, tb + delay_b, yb)
+    return float(np.min(np.hypot(dx, dy)))
+
+
 def closest_approach(paths: Sequence[UavPath]) -> float:
     """Smallest distance between any two UAVs at equal times while both are airborne."""
-    best = math.inf
-    for i in range(len(paths)):
-        for j in range(i + 1, len(paths)):
-            a, b = paths[i].samples, paths[j].samples
-            (a0, a1), (b0, b1) = airborne(paths[i]), airborne(paths[j])
-            lo, hi = max(a0, b0), min(a1, b1)
-            if hi <= lo:
-                continue
-            t = np.arange(lo, hi, 0.25)
-            pa = [np.interp(t, [s.t for s in a], [getattr(s, k) for s in a]) for k in ("x", "y")]
-            pb = [np.interp(t, [s.t for s in b], [getattr(s, k) for s in b]) for k in ("x", "y")]
-            best = min(best, float(np.min(np.hypot(pa[0] - pb[0], pa[1] - pb[1]))))
-    return best
+    tracks = [_track(p) for p in paths]
+    return min((_pair_approach(tracks[i], tracks[j])
+                for i in range(len(tracks)) for j in range(i + 1, len(tracks))), default=math.inf)
 
 
 def delayed(path: UavPath, delay: float) -> UavPath:
@@ -48,13 +58,21 @@ def delayed(path: UavPath, delay: float) -> UavPath:
 
 
 def separate(paths: list[UavPath], separation: float) -> tuple[list[UavPath], list[str]]:
-    """Hold later UAVs on the ground until no two come closer than `separation` (shared bases)."""
+    """Hold later UAVs on the ground, 5 s at a time, until none comes closer than `separation`
+    to one before it (shared bases). Only the pairs with the UAV being held are measured: the
+    ones before it are placed already, and a pair among them that cannot be kept apart must not
+    hold this one back too."""
     notes = []
+    tracks = [_track(p) for p in paths]
     for i in range(1, len(paths)):
         delay = 0.0
-        while closest_approach(paths[: i + 1]) < separation and delay < 600.0:
+        def nearest(delay: float, i: int = i) -> float:
+            return min(_pair_approach(tracks[j], tracks[i], delay) for j in range(i))
+
+        while delay < 600.0 and nearest(delay) < separation:
             delay += 5.0
-            paths[i] = delayed(paths[i], 5.0)
         if delay:
+            paths[i] = delayed(paths[i], delay)
+            tracks[i] = _track(paths[i])
             notes.append(f"{paths[i].name} takes off {delay:.0f} s later to keep {separation:g} m separation")
     return paths, notes
