@@ -19,8 +19,8 @@ from shapely.geometry import LineString
 from shapely.geometry import Point as ShapelyPoint
 from shapely.ops import unary_union
 
-from planning.plan import UavPath
-from planning.problem import Problem
+from planning.plan import Sample, UavPath
+from planning.problem import Problem, Uav
 from planning.search import lawnmower, patch, tour, tour_search
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
@@ -91,30 +91,43 @@ def _routed(stops: list[Point], problem: Problem, limits: Limits) -> list[Point]
 
 
 def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, int],
-                limits: Limits, corners: Callable[..., Track]) -> list[UavPath]:
+                limits: Limits, corners: Callable[..., Track],
+                flown: dict[tuple, list[Sample]] | None = None) -> list[UavPath]:
+    """Each UAV's share flown (`flown`: samples already flown, by UAV, corners and share; candidate
+    orders often differ in one UAV's share only, and flying is most of the tour's time)."""
     paths = []
     claimed: set[Point] = set()  # a lane shared by two UAVs: its joint waypoint counts for the first
     launches, _ = search_launches(problem)
     for u, (start, base), share in zip(problem.uavs, ends(problem), shares, strict=True):
-        straight = 0.0
-        if not share:
-            trk = transit(start, base, problem, limits)
-        else:
-            climb, origin, straight = departure(launches.get(u.name), start, limits)
-            # One polyline from start to base, so every corner (also where a transit meets the
-            # lanes) gets its turn arc instead of a jump in heading; after the climb-out, if any,
-            # whose end turns onto it.
-            trk = corners(_routed([origin, *share, base], problem, limits), limits)
-            if climb is not None:
-                trk = climb + trk
-        samples = timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem),
-                        straight_until_m=straight)
+        key = (u.name, corners, tuple(share))
+        samples = None if flown is None else flown.get(key)
+        if samples is None:
+            samples = _fly_share(problem, u, start, base, share, launches, limits, corners)
+            if flown is not None:
+                flown[key] = samples
         mine = list(dict.fromkeys(p for p in share if p not in claimed))  # a joint waypoint once
         claimed.update(mine)
         # Samples are SAMPLE_DT apart, so a passed waypoint is up to half a step from the nearest.
         reach = problem.planner.waypoint_tolerance + limits.v_max * SAMPLE_DT / 2
         paths.append(path_with_visits(u.name, samples, mine, [index[p] for p in mine], reach))
     return paths
+
+
+def _fly_share(problem: Problem, u: Uav, start: Point, base: Point, share: list[Point],
+               launches: dict, limits: Limits, corners: Callable[..., Track]) -> list[Sample]:
+    straight = 0.0
+    if not share:
+        trk = transit(start, base, problem, limits)
+    else:
+        climb, origin, straight = departure(launches.get(u.name), start, limits)
+        # One polyline from start to base, so every corner (also where a transit meets the
+        # lanes) gets its turn arc instead of a jump in heading; after the climb-out, if any,
+        # whose end turns onto it.
+        trk = corners(_routed([origin, *share, base], problem, limits), limits)
+        if climb is not None:
+            trk = climb + trk
+    return timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem),
+                 straight_until_m=straight)
 
 
 def seen_fraction(paths: Sequence[UavPath], spec: SearchSpec) -> float:
@@ -249,9 +262,10 @@ def fly_best(problem: Problem, spec: SearchSpec, orders: Sequence[list[list[Poin
     styles = {"fly-over": functools.partial(flyover_polyline, avoid=known_region(problem)),
               "fly-by": rounded_polyline}
     flown, labels, used = [], [], []
+    shares: dict[tuple, list[Sample]] = {}
     for order in orders:
         for name, corners in styles.items():
-            flown.append(_fly_shares(problem, order, index, limits, corners))
+            flown.append(_fly_shares(problem, order, index, limits, corners, shares))
             labels.append(name)
             used.append(order)
     # Fly-by arcs can cut into an obstacle next to a routed corner: such candidates go last.
