@@ -13,6 +13,8 @@ import itertools
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 Point = tuple[float, float]
 Ends = tuple[Point, Point]  # (start, base) of one UAV
 
@@ -96,18 +98,35 @@ def split(stops: Sequence[Point], ends: Sequence[Ends], cuts_at: Sequence[int] |
     return best[1]
 
 
+def reversal_terms(xy: np.ndarray, i: int, j0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For reversing route points xy[i..j], each j from j0 to len(xy) - 2: the two new legs'
+    length (a-c plus b-d), and the old legs a-b and c-d, where a = xy[i-1], b = xy[i], c = xy[j]
+    and d = xy[j+1]. All j at once: a pure-Python double loop was most of a 400-stop tour's time."""
+    a, b = xy[i - 1], xy[i]
+    c, d = xy[j0:-1], xy[j0 + 1:]
+    new = np.hypot(c[:, 0] - a[0], c[:, 1] - a[1]) + np.hypot(d[:, 0] - b[0], d[:, 1] - b[1])
+    return new, np.full(len(c), math.hypot(b[0] - a[0], b[1] - a[1])), np.hypot(*(d - c).T)
+
+
 def two_opt(base: Point, stops: list[Point], back: Point, *, max_rounds: int = 50) -> list[Point]:
-    """Reverse sub-runs while that shortens base -> stops -> back."""
+    """Reverse sub-runs while that shortens base -> stops -> back (each round tries every i, and
+    for each i every j in turn, on the route as the reversals before left it)."""
     route = [base, *stops, back]
+    xy = np.array(route, dtype=float)
     n = len(route)
     for _ in range(max_rounds):
         improved = False
         for i in range(1, n - 2):
-            for j in range(i + 1, n - 1):
-                a, b, c, d = route[i - 1], route[i], route[j], route[j + 1]
-                if math.dist(a, c) + math.dist(b, d) < math.dist(a, b) + math.dist(c, d) - 1e-9:
-                    route[i:j + 1] = reversed(route[i:j + 1])
-                    improved = True
+            j0 = i + 1
+            while j0 < n - 1:
+                new, ab, cd = reversal_terms(xy, i, j0)
+                hits = np.flatnonzero(new < ab + cd - 1e-9)
+                if not len(hits):
+                    break
+                j = j0 + int(hits[0])
+                route[i:j + 1] = reversed(route[i:j + 1])
+                xy[i:j + 1] = xy[i:j + 1][::-1].copy()
+                improved, j0 = True, j + 1
         if not improved:
             break
     return route[1:-1]

@@ -16,7 +16,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 from planning.search.lawnmower import path_length
+from planning.search.tour import reversal_terms
 
 Point = tuple[float, float]
 Ends = tuple[Point, Point]  # (start, base) of one UAV
@@ -49,14 +52,6 @@ class _Search:
         self.lengths = [route_length(a, r, b) for (a, b), r in zip(self.ends, self.routes, strict=True)]
         self.budget = budget
 
-    def _node(self, u: int, k: int, route: Sequence[Point]) -> Point:
-        """Position k of start + route + base."""
-        if k == 0:
-            return self.ends[u][0]
-        if k == len(route) + 1:
-            return self.ends[u][1]
-        return route[k - 1]
-
     def or_opt(self) -> bool:
         """The first improving move of a run of stops to another place; True if one was made."""
         n_uav = len(self.routes)
@@ -81,40 +76,60 @@ class _Search:
         old = _key(self.lengths)
         for v in range(len(self.routes)):
             target = rest if v == u else self.routes[v]
-            base_len = rest_len if v == u else self.lengths[v]
-            for j in range(len(target) + 1):
-                p, q = self._node(v, j, target), self._node(v, j + 1, target)
-                gap = math.dist(p, q) if target else 0.0  # an empty route costs nothing, not p -> q
-                for run in (seg, seg[::-1]):
-                    self.budget -= 1
-                    added = math.dist(p, run[0]) + inner + math.dist(run[-1], q) - gap
-                    lengths = list(self.lengths)
-                    lengths[u] = rest_len
-                    lengths[v] = base_len + added
-                    if _better(_key(lengths), old):
-                        if v == u:
-                            self.routes[u] = target[:j] + list(run) + target[j:]
-                        else:
-                            self.routes[u] = rest
-                            self.routes[v] = target[:j] + list(run) + target[j:]
-                        self.lengths = lengths
-                        return True
+            lengths = list(self.lengths)
+            lengths[u] = rest_len
+            base_len = lengths[v]
+            # Every place j (between nodes j and j+1 of start + target + base), each way round.
+            nodes = np.array([self.ends[v][0], *target, self.ends[v][1]], dtype=float)
+            p, q = nodes[:-1], nodes[1:]
+            gap = np.hypot(*(q - p).T) if target else np.zeros(len(p))  # an empty route costs nothing
+            added = np.stack([_dist(p, run[0]) + inner + _dist(q, run[-1]) - gap
+                              for run in (seg, seg[::-1])], axis=1).ravel()
+            new = base_len + added
+            # The makespan and the total as _key has them: the other routes' max, the sum in order.
+            others = lengths[:v] + lengths[v + 1:]
+            top = np.maximum(new, max(others)) if others else new
+            total = sum(lengths[:v]) + new
+            for later in lengths[v + 1:]:
+                total = total + later
+            better = (top < old[0] - 1e-6) | ((top < old[0] + 1e-9) & (total < old[1] - 1e-6))
+            hits = np.flatnonzero(better)
+            if not len(hits):
+                self.budget -= len(added)
+                continue
+            k = int(hits[0])
+            self.budget -= k + 1
+            j, run = k // 2, (seg, seg[::-1])[k % 2]
+            if v != u:
+                self.routes[u] = rest
+            self.routes[v] = target[:j] + list(run) + target[j:]
+            lengths[v] = float(new[k])
+            self.lengths = lengths
+            return True
         return False
 
     def two_opt(self) -> bool:
         """The first improving reversal of a sub-run within a route; True if one was made."""
         for u, route in enumerate(self.routes):
-            full = [self.ends[u][0], *route, self.ends[u][1]]
+            full = np.array([self.ends[u][0], *route, self.ends[u][1]], dtype=float)
             for i in range(1, len(full) - 2):
-                for j in range(i + 1, len(full) - 1):
-                    self.budget -= 1
-                    a, b, c, d = full[i - 1], full[i], full[j], full[j + 1]
-                    delta = math.dist(a, c) + math.dist(b, d) - math.dist(a, b) - math.dist(c, d)
-                    if delta < -1e-6:
-                        route[i - 1:j] = reversed(route[i - 1:j])
-                        self.lengths[u] += delta
-                        return True
+                new, ab, cd = reversal_terms(full, i, i + 1)
+                delta = new - ab - cd
+                hits = np.flatnonzero(delta < -1e-6)
+                if not len(hits):
+                    self.budget -= len(delta)
+                    continue
+                k = int(hits[0])
+                self.budget -= k + 1
+                j = i + 1 + k
+                route[i - 1:j] = reversed(route[i - 1:j])
+                self.lengths[u] += float(delta[k])
+                return True
         return False
+
+
+def _dist(pts: np.ndarray, p: Point) -> np.ndarray:
+    return np.hypot(pts[:, 0] - p[0], pts[:, 1] - p[1])
 
 
 def improve(shares: Sequence[Sequence[Point]], ends: Sequence[Ends], *,
