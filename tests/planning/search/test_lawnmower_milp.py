@@ -92,7 +92,9 @@ def test_auto_is_never_worse_than_the_tour_and_says_why_it_stopped():
         plan = plan_search(problem, replace(spec, planner="auto"), solver=solve, time_limit=60.0)
         e = plan.extra
         assert e["flight_time_s"] <= e["heuristic"]["flight_time_s"] + 1e-9
-        assert e["plan_time_s"] < AUTO_WAIT_S + 0.5  # the tour, the MILP and the checks after it
+        # The MILP is given what is left of auto's wait after the tour (how long the whole plan
+        # takes on this machine is the benchmark's to say, bench/search_bench.py).
+        assert e["milp"]["time_limit_s"] <= AUTO_WAIT_S - e["heuristic"]["plan_time_s"] + 1e-9
         if e["milp"].get("stopped"):
             assert any(e["milp"]["stopped"] in n for n in e["notes"])
         if case == 2:  # fixed order: the MILP proves it cannot beat the tour's 128 s, and ends there
