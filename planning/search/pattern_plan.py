@@ -12,7 +12,7 @@ from planning.problem import Problem
 from planning.search import iamsar, patch, spiral, tour
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
-from planning.search.routing import SAMPLE_DT, ends, known_region, route, turn_region
+from planning.search.routing import SAMPLE_DT, Point, ends, known_region, route, turn_region
 from planning.search.spec import SearchSpec
 from planning.search.takeoff import departure, search_launches
 from planning.search.timing import (
@@ -123,6 +123,16 @@ def _blocked(trk: Track, problem: Problem) -> bool:
     return meets_obstacle(trk.xy, [o.shape for o in problem.known_obstacles])
 
 
+def _clear_way(way: list[Point], problem: Problem, limits: Limits, *, rounded_first: bool) -> Track:
+    """The routed corners `way` rounded (turning before each corner) or flown over (turning beyond
+    it, with each turn tightened where it would swing into an obstacle), the first of the two, in
+    the order asked, that stays clear of the known obstacles; else the flown-over one."""
+    flown_over = flyover_polyline(way, limits, avoid=known_region(problem))
+    rounded = rounded_polyline(way, limits)
+    tries = [rounded, flown_over] if rounded_first else [flown_over, rounded]
+    return next((t for t in tries if not _blocked(t, problem)), flown_over)
+
+
 def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
     """Share the pattern among the UAVs by arc length and fly transit in, share, transit home."""
     uav_ends = ends(problem)
@@ -152,9 +162,7 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
             # If that turn's loop meets an obstacle, a rounded corner (slowing to turn) instead.
             lead_in = tuple(map(float, piece.xy[-2])) if len(piece.xy) > 1 else p1
             way = [lead_in, *route(p1, base, problem, limits)]
-            tries = [flyover_polyline(way, limits, avoid=known_region(problem)),
-                     rounded_polyline(way, limits)]
-            back = next((t for t in tries if not _blocked(t, problem)), tries[0])
+            back = _clear_way(way, problem, limits, rounded_first=False)
             back = Track(back.xy[1:], back.v_limit[1:]) if len(back.xy) > 1 else back
         d0 = piece.xy[1] - piece.xy[0] if len(piece.xy) > 1 else np.array([1.0, 0.0])
         h0 = math.atan2(d0[1], d0[0])
@@ -167,12 +175,13 @@ def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
             inbound = rounded_polyline(corners[:-1], limits) + inbound
         if problem.known_obstacles and _blocked(inbound, problem):
             # The steered-in leg swings into an obstacle: the routed corners instead, the last one
-            # rounded onto the pattern's first step.
+            # turned onto the pattern's first step. A rounded corner turns early, cutting towards
+            # the obstacle it goes round (by up to 0.4 turn radii at a right angle, more than the
+            # routing margin); flown over, it turns beyond the corner, away from it.
+            way = [*corners, tuple(map(float, piece.xy[1]))] if len(piece.xy) > 1 else corners
             if len(piece.xy) > 1:
-                inbound = rounded_polyline([*corners, tuple(map(float, piece.xy[1]))], limits)
                 piece = Track(piece.xy[1:], piece.v_limit[1:])
-            else:
-                inbound = rounded_polyline(corners, limits)
+            inbound = _clear_way(way, problem, limits, rounded_first=True)
         full = inbound + piece + back
         if climb is not None:
             full = climb + full

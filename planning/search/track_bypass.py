@@ -15,7 +15,7 @@ from shapely.ops import unary_union
 
 from planning.problem import Problem
 from planning.search.crossing import meets_obstacle
-from planning.search.routing import SAMPLE_DT, Point, route_margin
+from planning.search.routing import SAMPLE_DT, Point, SearchPlanError, leaving_margin, route_margin
 from planning.search.timing import Limits, Track, flyover_polyline, rounded_polyline, timed
 from planning.visibility import NoPathError, shortest_path
 
@@ -30,9 +30,7 @@ def bypass_obstacles(trk: Track, problem: Problem, limits: Limits) -> tuple[Trac
     polys = [o.shape for o in problem.known_obstacles]
     if not polys or len(trk.xy) < 2:
         return trk, 0
-    # Cut where the track comes within the widest margin tried, so every try starts from free points.
-    grown = unary_union([p.buffer(MARGIN_STEPS[-1] * route_margin(limits) + 1.0) for p in polys])
-    inside = shapely.contains_xy(grown, trk.xy[:, 0], trk.xy[:, 1])
+    inside = _cut_mask(trk, polys, limits)
     if not inside.any():
         return trk, 0
     step = float(np.median(np.hypot(*np.diff(trk.xy, axis=0).T))) or 1.0
@@ -66,9 +64,31 @@ def bypass_obstacles(trk: Track, problem: Problem, limits: Limits) -> tuple[Trac
         replaced += 1
     xy_parts.append(trk.xy[cursor:])
     v_parts.append(trk.v_limit[cursor:])
+    if not any(len(p) for p in xy_parts):
+        raise SearchPlanError(
+            f"the pattern's whole track lies within the {route_margin(limits):.0f} m the UAVs keep from "
+            "known obstacles, so none of it can be flown; move the search area or its centre away "
+            "from them")
     xy, v = np.vstack([p for p in xy_parts if len(p)]), np.concatenate([p for p in v_parts if len(p)])
     keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])
     return Track(xy[keep], v[keep]), replaced
+
+
+def _cut_mask(trk: Track, polys: list, limits: Limits) -> np.ndarray:
+    """Which track points are cut out. Cut where the track comes within the widest margin tried,
+    so every try starts from free points; but a small pattern next to obstacles would be cut out
+    whole that way, or lose an end that is only near an obstacle, not within the routing margin of
+    it. So the widest margin that keeps such ends and some of the track is used."""
+    strict = unary_union([p.buffer(route_margin(limits) + 1.0) for p in polys])
+    free_ends = [not strict.contains(shapely.Point(*trk.xy[k])) for k in (0, -1)]
+    inside = np.zeros(len(trk.xy), dtype=bool)
+    for factor in reversed(MARGIN_STEPS):
+        grown = unary_union([p.buffer(factor * route_margin(limits) + 1.0) for p in polys])
+        inside = shapely.contains_xy(grown, trk.xy[:, 0], trk.xy[:, 1])
+        ends_kept = not any(free and inside[k] for free, k in zip(free_ends, (0, -1), strict=True))
+        if ends_kept and not inside.all():
+            break
+    return inside
 
 
 def lead_in_m(limits: Limits) -> float:
@@ -85,9 +105,13 @@ def _around(ends: list[Point], polys: list, limits: Limits) -> Track:
     the flown arcs stay clear (with the chord allowance), else the corners are flown over."""
     shapes = [list(p.exterior.coords)[:-1] for p in polys]
     corners: list[Point] = []
-    for factor in MARGIN_STEPS:
+    margins = [factor * route_margin(limits) for factor in MARGIN_STEPS]
+    # A cut closer to an obstacle than the margin (a small pattern hemmed in, cut at a narrower
+    # band, see _cut_mask): the way around keeps what the cut points allow.
+    closest = leaving_margin(ends[2], ends[3], tuple(tuple(map(tuple, c)) for c in shapes), margins[0])
+    for margin in margins if closest >= margins[0] else [closest]:
         try:
-            middle = shortest_path(ends[2], ends[3], shapes, margin=factor * route_margin(limits))
+            middle = shortest_path(ends[2], ends[3], shapes, margin=margin)
         except (NoPathError, ValueError):
             break  # the cut points themselves lie within this margin
         corners = [*ends[:2], *middle, *ends[4:]]

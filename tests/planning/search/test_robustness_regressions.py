@@ -289,3 +289,30 @@ def test_steps_near_rest_are_slowed_too_when_they_need_more_than_f_max():
     plan = plan_search(problem, spec)
     assert plan.extra["coverage"]["fraction"] >= 0.99
     assert max(implied_force_max(u.samples, 2.8) for u in plan.uavs) <= 1.5 * 1.001
+
+
+def test_a_transit_into_the_pattern_turns_round_an_obstacle_corner_without_cutting_it():
+    # Robustness seed 161: uav2's way in from its base runs down the block's west side and turns
+    # east round its south-west corner onto its share. The routed corner was rounded at the turn
+    # radius (75 m at 20 m/s): the arc began 75 m before the corner and cut 5.5 m into the block.
+    problem = with_boxes(make_problem((932.1, 1386.2), (1397.9, 2544.2), separation=20.0),
+                         (1273.6, 1108.3, 1662.8, 1200.7))
+    spec = parse_search({"pattern": "creeping_line", "camera_range": 33.9, "gamma": 0.8, "order": "fixed",
+                         "polygon": [[1312.7, 736.0], [929.0, 940.5], [717.1, 1325.0], [736.2, 1429.6],
+                                     [1344.0, 1430.9], [1525.5, 1183.6]], "planner": "heuristic"})
+    plan = plan_search(problem, spec)
+    assert check_plan(plan, [o.polygon for o in problem.obstacles]).safe
+    assert plan.extra["coverage"]["fraction"] >= 0.99 * seeable(problem, spec)
+
+
+def test_a_small_pattern_hemmed_in_by_obstacles_is_flown_where_it_is_free():
+    # Robustness seed 127: a 215 m spiral between two blocks, the 1.5 N vehicle (93 m routing
+    # margin). Every point of it lies within the widest margin the bypass cuts at (281 m), so the
+    # whole track was cut out and nothing was left to fly (a crash). Its outer laps are free.
+    problem = with_boxes(make_problem((1774.4, 504.0), f_max=1.5),
+                         (2007.4, 250.3, 2082.3, 423.6), (1797.1, 226.5, 1938.7, 421.2))
+    spec = parse_search({"pattern": "spiral", "camera_range": 50.8, "gamma": 0.6, "center": [1950.9, 464.3],
+                         "radius": 215.3, "planner": "heuristic"})
+    plan = plan_search(problem, spec)
+    assert check_plan(plan, [o.polygon for o in problem.obstacles]).safe
+    assert plan.extra["coverage"]["fraction"] > 0.5
