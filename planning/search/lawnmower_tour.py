@@ -203,6 +203,9 @@ def _split_orders(lanes: list[list[Point]], uav_ends: Sequence[tuple[Point, Poin
     wps = [p for lane in lanes for p in lane]
     lane_starts = set(itertools.accumulate([0] + [len(run) for run in lanes]))
     orders = []
+    # Cuts between lanes and anywhere often give a UAV the same share (always for one UAV), and
+    # 2-opt is most of the split's time on a large field (0.7 s on 2000 waypoints).
+    polished = functools.cache(lambda s, sh, b: tuple(tour.two_opt(s, list(sh), b)) if len(sh) > 2 else sh)
     for crew in crews:
         for cuts in (sorted(lane_starts), None):
             ranges = tour.split(wps, [uav_ends[p] for p in crew], cuts, lanes_from=lane_starts)
@@ -214,7 +217,7 @@ def _split_orders(lanes: list[list[Point]], uav_ends: Sequence[tuple[Point, Poin
                 shares[p] = share
             orders.append(shares)
             if polish:
-                orders.append([tour.two_opt(s, sh, b) if len(sh) > 2 else sh
+                orders.append([list(polished(s, tuple(sh), b))
                                for (s, b), sh in zip(uav_ends, shares, strict=True)])
     return orders
 

@@ -114,11 +114,17 @@ def path_with_visits(name: str, samples: list[Sample], visit_points: Sequence[Po
     """The path, with a Visit at the nearest sample of each waypoint it passes within max_miss."""
     xy = np.array([(s.x, s.y) for s in samples])
     visits = []
-    for wid, p in zip(waypoint_ids, visit_points, strict=True):
-        d = np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])
-        k = int(np.argmin(d))
-        if d[k] <= max_miss:
-            visits.append(Visit(waypoint=wid, index=k))
+    if len(visit_points):
+        # Nearest samples from a tree (a 2000-waypoint field against 6000 samples took 0.13 s per
+        # path by brute force); of samples equally near, the first, as argmin would take.
+        tree = shapely.STRtree(shapely.points(xy))
+        (ip, near) = tree.query_nearest(shapely.points(np.asarray(visit_points, dtype=float)),
+                                        all_matches=True)
+        first = np.full(len(visit_points), len(xy), dtype=int)
+        np.minimum.at(first, ip, near)
+        for wid, p, k in zip(waypoint_ids, visit_points, first, strict=True):
+            if np.hypot(xy[k, 0] - p[0], xy[k, 1] - p[1]) <= max_miss:
+                visits.append(Visit(waypoint=wid, index=int(k)))
     visits.sort(key=lambda v: v.index)
     return UavPath(name=name, samples=tuple(samples), visits=tuple(visits), arrival_index=len(samples) - 1)
 
