@@ -32,6 +32,7 @@ from planning.search.routing import (
     known_region,
     path_with_visits,
     route,
+    route_through,
     transit,
     turn_region,
 )
@@ -82,12 +83,7 @@ def patch_lanes(problem: Problem, spec: SearchSpec, lanes: list[list[Point]],
 
 def _routed(stops: list[Point], problem: Problem, limits: Limits) -> list[Point]:
     """The stops joined by legs that go around known obstacles (corner points added)."""
-    if not problem.known_obstacles:
-        return stops
-    out = [stops[0]]
-    for a, b in zip(stops, stops[1:], strict=False):
-        out.extend(route(a, b, problem, limits)[1:])
-    return out
+    return route_through(stops, problem, limits) if problem.known_obstacles else stops
 
 
 def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, int],

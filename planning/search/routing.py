@@ -60,6 +60,26 @@ def route(a: Point, b: Point, problem: Problem, limits: Limits) -> list[Point]:
     return shortest_path(a, b, polys, margin=margin)
 
 
+def route_through(stops: Sequence[Point], problem: Problem, limits: Limits) -> list[Point]:
+    """The stops joined by `route` legs (corner points added where a leg goes around known
+    obstacles). Legs in sight are found all at once: a 2000-stop tour routed leg by leg spent a
+    second on line-of-sight checks, flown ten times over."""
+    polys = tuple(o.polygon for o in problem.known_obstacles)
+    if not polys or len(stops) < 2:
+        return list(stops)
+    xy = np.asarray(stops, dtype=float)
+    region = _grown(polys, route_margin(limits))
+    inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1])
+    legs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+    # What route() returns without a search: neither end within the margin (so it keeps the full
+    # margin) and the leg clear of the grown obstacles.
+    direct = ~inside[:-1] & ~inside[1:] & ~shapely.intersects(region, legs)
+    out = [stops[0]]
+    for k, (a, b) in enumerate(zip(stops, stops[1:], strict=False)):
+        out.extend([b] if direct[k] else route(a, b, problem, limits)[1:])
+    return out
+
+
 @functools.lru_cache(maxsize=64)
 def _grown(polys: tuple[tuple[Point, ...], ...], margin: float) -> BaseGeometry:
     """The obstacles grown (mitred, as the visibility graph grows them) by `margin`, as one
