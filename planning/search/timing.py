@@ -195,7 +195,11 @@ def timed(track: Track, limits: Limits, dt: float, *, v_start: float = 0.0, v_en
             # covers less than the track's spacing).
             lo = max(int(np.searchsorted(s, sq[max(k - 1, 0)])) - 1, 0)
             hi = int(np.searchsorted(s, sq[min(k + 2, len(sq) - 1)], side="right")) + 1
-            cap[lo:hi] *= 0.8
+            # Airborne, never below v_min (a fixed-wing cannot fly it): a replacement turn's
+            # speed is only 12 % above it, and one round of 0.8 took it to 4.5 m/s of 5. Near
+            # take-off and landing, already below it, the speed may fall as far as needed.
+            floor = np.where(cap[lo:hi] >= limits.v_min, limits.v_min, 0.0)
+            cap[lo:hi] = np.maximum(cap[lo:hi] * 0.8, floor)
     # The force that takes each sample's velocity to the next one's (zero-order hold, as the MILP's).
     fx = np.append(mass * np.diff(vx) / dtq, 0.0)
     fy = np.append(mass * np.diff(vy) / dtq, 0.0)

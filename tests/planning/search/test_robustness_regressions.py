@@ -316,3 +316,20 @@ def test_a_small_pattern_hemmed_in_by_obstacles_is_flown_where_it_is_free():
     plan = plan_search(problem, spec)
     assert check_plan(plan, [o.polygon for o in problem.obstacles]).safe
     assert plan.extra["coverage"]["fraction"] > 0.5
+
+
+def test_the_force_repair_of_a_sampled_turn_never_slows_below_v_min():
+    # Robustness seed 149: a creeping line with lanes 33 m apart for the agile vehicle. Its lane
+    # ends are turned by replacement loops at 1.25 r_min, whose speed is 12 % above v_min; where a
+    # sampled step still needed more than f_max, the repair slowed it by 0.8 at a time, to
+    # 4.3 m/s of 5: 5 s below v_min (seed 188: 21 s, down to 4.0 m/s).
+    problem = with_boxes(make_problem((-95.1, 152.1)), (-373.8, 319.2, -242.6, 528.7),
+                         (-19.1, -191.7, 189.7, -17.5))
+    spec = parse_search({"pattern": "creeping_line", "camera_range": 33.2, "gamma": 0.5, "order": "fixed",
+                         "area": [-324.0, -472.1, 240.9, 846.4], "planner": "heuristic"})
+    plan = plan_search(problem, spec)
+    assert plan.extra["below_v_min_s"] == 0.0
+    limits = limits_of(problem)
+    worst = max(math.hypot(b.vx - a.vx, b.vy - a.vy) / (b.t - a.t)
+                for u in plan.uavs for a, b in zip(u.samples, u.samples[1:], strict=False))
+    assert worst <= 1.25 * limits.accel  # the force the robustness bench allows
