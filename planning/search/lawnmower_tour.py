@@ -81,11 +81,6 @@ def patch_lanes(problem: Problem, spec: SearchSpec, lanes: list[list[Point]],
     return patch.chain(runs, flown[-1])
 
 
-def _routed(stops: list[Point], problem: Problem, limits: Limits) -> list[Point]:
-    """The stops joined by legs that go around known obstacles (corner points added)."""
-    return route_through(stops, problem, limits) if problem.known_obstacles else stops
-
-
 def _fly_shares(problem: Problem, shares: list[list[Point]], index: dict[Point, int],
                 limits: Limits, corners: Callable[..., Track],
                 flown: dict[tuple, list[Sample]] | None = None) -> list[UavPath]:
@@ -119,7 +114,7 @@ def _fly_share(problem: Problem, u: Uav, start: Point, base: Point, share: list[
         # One polyline from start to base, so every corner (also where a transit meets the
         # lanes) gets its turn arc instead of a jump in heading; after the climb-out, if any,
         # whose end turns onto it.
-        trk = corners(_routed([origin, *share, base], problem, limits), limits)
+        trk = corners(route_through([origin, *share, base], problem, limits), limits)
         if climb is not None:
             trk = climb + trk
     return timed(trk, limits, SAMPLE_DT, mass=problem.vehicle.mass, avoid=turn_region(problem),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -12,7 +13,7 @@ from planning.problem import Problem
 from planning.search import iamsar, patch, spiral, tour
 from planning.search.coverage import footprint
 from planning.search.crossing import meets_obstacle
-from planning.search.routing import SAMPLE_DT, Point, ends, known_region, route, turn_region
+from planning.search.routing import SAMPLE_DT, Point, ends, known_region, route, route_through, turn_region
 from planning.search.spec import SearchSpec
 from planning.search.takeoff import departure, search_launches
 from planning.search.timing import (
@@ -123,14 +124,16 @@ def _blocked(trk: Track, problem: Problem) -> bool:
     return meets_obstacle(trk.xy, [o.shape for o in problem.known_obstacles])
 
 
-def _clear_way(way: list[Point], problem: Problem, limits: Limits, *, rounded_first: bool) -> Track:
+def _clear_way(way: list[Point], problem: Problem, limits: Limits, *, rounded_first: bool,
+               otherwise: Callable[[Track], Track] = lambda t: t) -> Track:
     """The routed corners `way` rounded (turning before each corner) or flown over (turning beyond
     it, with each turn tightened where it would swing into an obstacle), the first of the two, in
-    the order asked, that stays clear of the known obstacles; else the flown-over one."""
+    the order asked, that stays clear of the known obstacles; else `otherwise` of the flown-over one."""
     flown_over = flyover_polyline(way, limits, avoid=known_region(problem))
     rounded = rounded_polyline(way, limits)
     tries = [rounded, flown_over] if rounded_first else [flown_over, rounded]
-    return next((t for t in tries if not _blocked(t, problem)), flown_over)
+    clear = next((t for t in tries if not _blocked(t, problem)), None)
+    return clear if clear is not None else otherwise(flown_over)
 
 
 def fly_pattern(problem: Problem, trk: Track, limits: Limits) -> list[UavPath]:
@@ -220,16 +223,10 @@ def with_patches(trk: Track, problem: Problem, spec: SearchSpec, limits: Limits)
 
 def _patched(trk: Track, stops: list, problem: Problem, spec: SearchSpec, limits: Limits) -> Track:
     """The track flown on from its end through `stops`, flyable (see with_patches)."""
-    end = tuple(map(float, trk.xy[-1]))
-    way = [end]
-    for p in stops:
-        way.extend(route(way[-1], p, problem, limits)[1:])
+    way = route_through([tuple(map(float, trk.xy[-1])), *stops], problem, limits)
     lead_in = tuple(map(float, trk.xy[-2]))
     # The ring stops lie just outside the routing margin, well inside the band bypass_obstacles() cuts
     # out, so bypass_obstacles() is the last resort, for when neither way of joining the stops is clear.
-    tries = [flyover_polyline([lead_in, *way], limits, avoid=known_region(problem)),
-             rounded_polyline([lead_in, *way], limits)]
-    more = next((t for t in tries if not _blocked(t, problem)), None)
-    if more is None:
-        more, _ = bypass_obstacles(tries[0], problem, limits)
+    more = _clear_way([lead_in, *way], problem, limits, rounded_first=False,
+                      otherwise=lambda t: bypass_obstacles(t, problem, limits)[0])
     return flyable(trk + Track(more.xy[1:], more.v_limit[1:]), problem, spec, limits)
