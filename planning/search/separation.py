@@ -66,10 +66,7 @@ def separate(paths: list[UavPath], separation: float) -> tuple[list[UavPath], li
     tracks = [_track(p) for p in paths]
     for i in range(1, len(paths)):
         delay = 0.0
-        def nearest(delay: float, i: int = i) -> float:
-            return min(_pair_approach(tracks[j], tracks[i], delay) for j in range(i))
-
-        while delay < 600.0 and nearest(delay) < separation:
+        while delay < 600.0 and min(_pair_approach(t, tracks[i], delay) for t in tracks[:i]) < separation:
             delay += 5.0
         if delay:
             paths[i] = delayed(paths[i], delay)

@@ -98,14 +98,14 @@ def split(stops: Sequence[Point], ends: Sequence[Ends], cuts_at: Sequence[int] |
     return best[1]
 
 
-def reversal_terms(xy: np.ndarray, i: int, j0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def reversal_terms(xy: np.ndarray, i: int, j0: int) -> tuple[np.ndarray, float, np.ndarray]:
     """For reversing route points xy[i..j], each j from j0 to len(xy) - 2: the two new legs'
     length (a-c plus b-d), and the old legs a-b and c-d, where a = xy[i-1], b = xy[i], c = xy[j]
     and d = xy[j+1]. All j at once: a pure-Python double loop was most of a 400-stop tour's time."""
     a, b = xy[i - 1], xy[i]
     c, d = xy[j0:-1], xy[j0 + 1:]
     new = np.hypot(c[:, 0] - a[0], c[:, 1] - a[1]) + np.hypot(d[:, 0] - b[0], d[:, 1] - b[1])
-    return new, np.full(len(c), math.hypot(b[0] - a[0], b[1] - a[1])), np.hypot(*(d - c).T)
+    return new, math.hypot(b[0] - a[0], b[1] - a[1]), np.hypot(*(d - c).T)
 
 
 def two_opt(base: Point, stops: list[Point], back: Point, *, max_rounds: int = 50) -> list[Point]:
